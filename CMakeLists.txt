@@ -1,0 +1,49 @@
+cmake_minimum_required(VERSION 3.25)
+project(facet VERSION 0.1.0 LANGUAGES C CXX)
+
+# Layout (DESIGN §1): hal <- tracker <- output <- firmware; tests depend on all.
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE RelWithDebInfo CACHE STRING "" FORCE)
+endif()
+set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
+set(CMAKE_LIBRARY_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/lib)
+set(CMAKE_ARCHIVE_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/lib)
+
+option(FACET_SANITIZE "Build with AddressSanitizer and UBSan" OFF)
+option(FACET_TRACKER_ONLY "Build only hal + tracker and their tests (cross builds)" OFF)
+option(FACET_NATIVE "Tune for the build machine (-march=native); off for portable binaries" OFF)
+
+add_compile_options(-Wall -Wextra -Werror)
+if(FACET_NATIVE)
+  add_compile_options(-march=native)
+endif()
+if(FACET_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
+# Where the shared data sets live unless $FACET_DATA says otherwise (DESIGN §8).
+set(FACET_DEFAULT_DATA_DIR "${CMAKE_SOURCE_DIR}/../shared/data" CACHE PATH "Default data folder")
+get_filename_component(FACET_DEFAULT_DATA_DIR "${FACET_DEFAULT_DATA_DIR}" ABSOLUTE)
+
+find_package(PkgConfig REQUIRED)
+find_package(Threads REQUIRED)
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs videoio objdetect)
+
+include(cmake/version.cmake)
+
+enable_testing()
+
+add_subdirectory(hal)
+add_subdirectory(tracker)
+if(NOT FACET_TRACKER_ONLY)
+  add_subdirectory(output)
+  add_subdirectory(firmware)
+endif()
+add_subdirectory(tests)

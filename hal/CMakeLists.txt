@@ -1,0 +1,18 @@
+# hal: Frame, Error/expected, clocks, the Camera interface and its backends (DESIGN §1, §2).
+add_library(facet_hal
+  src/error.cpp
+  src/clock.cpp
+  src/data.cpp
+  src/uri.cpp
+  src/camera.cpp
+  src/replay_camera.cpp
+  src/v4l2_camera.cpp
+  src/libcamera_camera.cpp
+)
+target_include_directories(facet_hal
+  PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include ${CMAKE_BINARY_DIR}/generated
+  PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
+target_link_libraries(facet_hal PUBLIC Threads::Threads PRIVATE opencv_core opencv_imgproc opencv_imgcodecs opencv_videoio)
+
+add_executable(facet-hal-probe tools/facet_hal_probe.cpp)
+target_link_libraries(facet-hal-probe PRIVATE facet_hal)

@@ -1,0 +1,21 @@
+#include "facet/hal/data.h"
+
+#include <cstdlib>
+#include <filesystem>
+
+#include "facet/facet_version.h"
+
+namespace facet::hal {
+
+std::string data_dir() {
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  if (const char* env = std::getenv("FACET_DATA"); env && *env) {
+    return fs::is_directory(env, ec) ? std::string(env) : std::string();
+  }
+  if (fs::is_directory("../shared/data", ec)) return fs::absolute("../shared/data", ec).string();
+  if (fs::is_directory(FACET_DEFAULT_DATA_DIR, ec)) return FACET_DEFAULT_DATA_DIR;
+  return {};
+}
+
+}  // namespace facet::hal

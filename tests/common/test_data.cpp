@@ -1,0 +1,44 @@
+#include "test_data.h"
+
+#include <unistd.h>
+
+#include <cstdlib>
+#include <filesystem>
+#include <mutex>
+#include <vector>
+
+#include "facet/hal/data.h"
+
+namespace facet::test {
+
+std::string data_dir() { return facet::hal::data_dir(); }
+
+namespace {
+// Removes its folders when static objects are destroyed at exit.
+struct ScratchList {
+  std::mutex mu;
+  std::vector<std::string> dirs;
+  ~ScratchList() {
+    std::error_code ec;
+    for (const auto& d : dirs) std::filesystem::remove_all(d, ec);
+  }
+};
+ScratchList& scratch_list() {
+  static ScratchList list;
+  return list;
+}
+}  // namespace
+
+std::string scratch_dir(const std::string& tag) {
+  auto& list = scratch_list();
+  std::lock_guard<std::mutex> lock(list.mu);
+  static int counter = 0;
+  auto dir = std::filesystem::temp_directory_path() /
+             ("facet-test-" + tag + "-" + std::to_string(getpid()) + "-" + std::to_string(counter++));
+  std::filesystem::remove_all(dir);
+  std::filesystem::create_directories(dir);
+  list.dirs.push_back(dir.string());
+  return dir.string();
+}
+
+}  // namespace facet::test

@@ -1,0 +1,25 @@
+#pragma once
+// Test helpers: the shared data folder (skip when absent) and scratch folders.
+
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <string>
+
+namespace facet::test {
+
+// $FACET_DATA or ../shared/data; empty when absent.
+std::string data_dir();
+
+// A fresh empty folder under the system temp dir, removed at process exit.
+std::string scratch_dir(const std::string& tag);
+
+}  // namespace facet::test
+
+// Skips the current test with a message when the shared data (or `rel` inside it) is absent.
+#define FACET_REQUIRE_DATA(rel)                                                       \
+  do {                                                                                \
+    if (::facet::test::data_dir().empty()) GTEST_SKIP() << "no data folder: set FACET_DATA or place ../shared/data"; \
+    if (!std::string(rel).empty() && !std::filesystem::exists(::facet::test::data_dir() + "/" + (rel))) \
+      GTEST_SKIP() << "data file absent: " << (rel);                                   \
+  } while (0)

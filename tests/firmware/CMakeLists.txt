@@ -1,0 +1,1 @@
+# Firmware suites (facetd loop, config, update engine).

@@ -1,0 +1,1 @@
+# Output sink suites (file, hid, net, usb, display).

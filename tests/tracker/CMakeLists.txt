@@ -1,0 +1,1 @@
+# Tracker suites (face model, fitter, regressor, runtime).

@@ -1,0 +1,53 @@
+#pragma once
+// TrackResult: what the tracker produces for each processed frame (DESIGN §2), and the ARKit-52
+// blendshape order every output uses (DESIGN §3).
+//
+// Conventions: rotation is a unit quaternion (w, x, y, z) taking head-frame vectors to the camera
+// frame (OpenCV camera: x right, y down, z forward). The head frame is the face model's (x toward
+// the subject's left, y up, z out of the face), origin at the midpoint of the outer eye corners,
+// millimetres. Looking straight into the camera is 180° about x.
+
+#include <array>
+#include <cstdint>
+#include <string_view>
+
+namespace facet::tracker {
+
+inline constexpr int kNumLandmarks = 68;
+inline constexpr int kNumBlendshapes = 52;
+
+enum class TrackState : uint8_t { kSearching = 0, kTracking = 1, kLost = 2 };
+std::string_view to_string(TrackState s);
+
+struct Point2f {
+  float x = 0, y = 0;
+};
+
+// Per-stage costs of one frame, microseconds.
+struct StageTimes {
+  float detect = 0, sample = 0, regress = 0, post_process = 0, dem = 0;
+};
+
+struct TrackResult {
+  uint64_t seq = 0;
+  int64_t capture_ns = 0;  // CLOCK_MONOTONIC
+  int64_t done_ns = 0;     // CLOCK_MONOTONIC, when tracking finished
+  TrackState state = TrackState::kSearching;
+  int faces_seen = 0;
+  float confidence = 0;                     // 0..1
+  std::array<float, 4> rotation{1, 0, 0, 0};  // w, x, y, z: head -> camera
+  std::array<float, 3> translation_mm{0, 0, 0};
+  std::array<float, kNumBlendshapes> blendshapes{};  // ARKit order, [0, 1]
+  std::array<Point2f, kNumLandmarks> landmarks{};    // image pixels, iBUG order
+  float focal_px = 0;
+  int frame_width = 0, frame_height = 0;
+  StageTimes times_us;
+};
+
+// ARKit blendshape names in output order (DESIGN §3), e.g. kArkitNames[24] == "jawOpen".
+extern const std::array<std::string_view, kNumBlendshapes> kArkitNames;
+
+// Index of an ARKit name, or -1.
+int arkit_index(std::string_view name);
+
+}  // namespace facet::tracker
