@@ -1,0 +1,38 @@
+#pragma once
+// Tracker: the per-frame face tracker (DESIGN §1): searching → tracking → lost state machine over
+// the face detector, the DDE regressor, post-processing and DEM adaptation. One TrackResult per frame.
+//
+// Ownership: the caller owns the Tracker (std::unique_ptr from create()). The Tracker reads the
+// frame's luma plane during track() only and keeps no reference to it.
+// Thread safety: one thread at a time calls track()/reset(); distinct Trackers are independent.
+// Real time: after the first frames (warm-up), track() allocates nothing.
+
+#include <memory>
+#include <string>
+
+#include "facet/hal/error.h"
+#include "facet/hal/frame.h"
+#include "facet/tracker/track_result.h"
+
+namespace facet::tracker {
+
+struct TrackerOptions {
+  std::string regressor_path;   // DDE model file; empty = the shipped tracker/models/dde.model
+  std::string face_model_path;  // face.fmodel; empty = the shipped tracker/models/face.fmodel
+  bool fixed_point = true;      // the firmware runtime (fixed-point); false = float reference
+  int detect_every = 0;         // frames between detector cross-checks while tracking (0 = never)
+};
+
+class Tracker {
+ public:
+  virtual ~Tracker() = default;
+  static Result<std::unique_ptr<Tracker>> create(const TrackerOptions& options);
+
+  // Tracks one frame; fills every TrackResult field (DESIGN §2). Errors only for unusable input
+  // (empty or zero-size luma plane); a frame without a face is a result in state searching/lost.
+  virtual Result<TrackResult> track(const hal::Frame& frame) = 0;
+  // Forgets the face (back to searching), e.g. after a camera reopen.
+  virtual void reset() = 0;
+};
+
+}  // namespace facet::tracker
