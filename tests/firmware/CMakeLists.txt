@@ -1,1 +1,3 @@
 # Firmware suites (facetd loop, config, update engine).
+facet_add_test(firmware_config_test SOURCES test_config.cpp test_config_store.cpp test_board.cpp
+               LIBS facet_firmware LABELS "unit;reliability")

@@ -1,0 +1,68 @@
+#pragma once
+// BoardProfile: what differs between a PC, the emulated board and a Raspberry Pi, as data
+// (board/<name>/board.json, docs/board-profile.md): camera candidates, USB device controller, DRM
+// card, LEDs, update slots, where the configs live, and the read-only device layer (serial, USB IDs,
+// trusted update keys) that no config request can change.
+// Thread safety: plain values and free functions.
+
+#include <array>
+#include <cstdint>
+#include <map>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "facet/firmware/issues.h"
+#include "facet/hal/error.h"
+
+namespace facet::firmware {
+
+inline constexpr int kBoardSchemaVersion = 1;
+
+// The read-only layer. Lives in the board profile (read-only root file system) and optionally a
+// per-unit file on a read-only partition (device.file) that overrides serial and keys.
+struct DeviceLayer {
+  std::string serial;                                  // USB iSerial and status reports
+  uint16_t usb_vid = 0x1209, usb_pid = 0x0001;         // DESIGN §4 development IDs
+  std::vector<std::array<uint8_t, 32>> trusted_keys;   // ed25519 public keys for update images
+};
+
+struct UpdateSlots {
+  std::string slot_a, slot_b;  // block devices or image files of the A/B pair
+  std::string boot_state;      // where the boot-state record lives
+};
+
+struct BoardProfile {
+  std::string name;         // equals its folder name
+  std::string description;
+  std::string arch;         // x86_64, aarch64 or any
+  std::vector<std::string> camera_candidates;  // in order; "{root}" expanded
+  std::string udc;          // USB device controller for the gadget; "" = none (host)
+  std::string drm_card;     // "/dev/dri/cardN", "auto" or "" (no display: offscreen)
+  std::string drm_connector;
+  std::map<std::string, std::string> leds;  // role (status, error) → sysfs LED folder
+  std::optional<UpdateSlots> update;        // nullopt: this board is not updated in place
+  std::string default_config;  // absolute path of the board's default user config
+  std::string user_config;     // absolute path of the changeable user config; "" = none
+  DeviceLayer device;
+  std::string dir;   // absolute folder of board.json
+  std::string root;  // what "{root}" expands to: the folder holding board/ (the source tree)
+};
+
+// Validates a parsed board.json (all issues reported, each naming its field).
+std::optional<BoardProfile> board_from_text(const std::string& text, const std::string& dir, Issues& issues);
+
+// Reads and validates DIR/board.json (plus device.file if named). EINVAL lists every issue.
+Result<BoardProfile> load_board(const std::string& dir);
+
+// Where board NAME's folder is: BOARD_DIR/NAME when board_dir is given, else $FACET_BOARD_DIR/NAME,
+// else <exe>/../../board/NAME (build/bin/facetd in a source tree), else the configured source tree.
+// ENOENT listing the places tried.
+Result<std::string> find_board_dir(const std::string& name, const std::string& board_dir,
+                                   const std::string& exe_path);
+
+// The first camera candidate that is present on this machine (a device node or replay file that
+// exists; libcamera: is taken as present). ENODEV listing the candidates when none is.
+Result<std::string> pick_camera(const BoardProfile& board);
+
+}  // namespace facet::firmware

@@ -1,0 +1,114 @@
+#pragma once
+// Config: facetd's user configuration (docs/config.md), the changeable layer. One JSON file; every
+// field is validated (type, range, enum), unknown fields are rejected, and ALL problems are reported,
+// each naming its field path. The read-only board/device layer (board.h) is separate: no config
+// request can change it (apply_config_request refuses its fields with EPERM).
+//
+// Sink options are validated by the sink registry (output/sink.h create_sink) through a
+// SinkValidator the caller passes, so this module does not depend on which sinks a build has.
+// Thread safety: plain values and free functions; no shared state.
+
+#include <nlohmann/json.hpp>
+
+#include <array>
+#include <functional>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "facet/firmware/issues.h"
+#include "facet/hal/error.h"
+#include "facet/tracker/track_result.h"
+
+namespace facet::firmware {
+
+// The schema this firmware reads and writes. Older files are migrated on load; newer ones (left by a
+// newer firmware before a rollback) are not guessed at: see load_config().
+inline constexpr int kConfigSchemaVersion = 1;
+
+enum class LogLevel { kError = 0, kWarn = 1, kInfo = 2, kDebug = 3 };
+enum class RecenterMode { kOff, kFirstTracked };
+
+struct ReopenPolicy {
+  int initial_ms = 100;   // first wait after the camera is lost
+  int max_ms = 5000;      // the wait doubles up to this bound (no restart storm)
+  int max_attempts = 0;   // consecutive failed reopens before facetd gives up; 0 = never
+};
+
+struct CameraConfig {
+  std::string uri = "auto";  // "auto" = the board profile's first camera candidate that exists
+  int timeout_ms = 200;      // one wait for a frame; also bounds how fast a stop is noticed
+  ReopenPolicy reopen;
+};
+
+struct TrackerConfig {
+  std::string model;       // DDE regressor file; "" = the shipped one
+  std::string face_model;  // face.fmodel; "" = the shipped one
+  bool fixed_point = true;
+  int detect_every = 0;
+};
+
+struct SinkConfig {
+  std::string name;         // registry name (file, hid, vmc, ...)
+  bool enabled = true;
+  int queue_depth = 2;      // bounded queue in front of the sink; a full queue drops its oldest entry
+  nlohmann::json options;   // the sink's own fields (everything but enabled/queue_depth)
+};
+
+// One-Euro filter (Casiez et al. 2012) parameters, applied to pose, blendshapes and landmarks.
+struct SmoothingConfig {
+  bool enabled = true;
+  double min_cutoff_hz = 1.0;  // cutoff at rest: lower = smoother, more lag
+  double beta = 0.05;          // speed coefficient: higher = less lag on fast moves
+  double d_cutoff_hz = 1.0;    // cutoff of the derivative estimate
+};
+
+struct ControlsConfig {
+  bool mirror = false;                     // swap Left/Right shapes, negate yaw, roll and x (DESIGN §2)
+  RecenterMode recenter = RecenterMode::kOff;
+  std::array<float, tracker::kNumBlendshapes> gain;  // per ARKit shape, output = clamp(w * gain, 0, 1)
+  SmoothingConfig smoothing;
+  ControlsConfig() { gain.fill(1.0f); }
+};
+
+struct RealtimeConfig {
+  bool sched_fifo = false;  // SCHED_FIFO for capture and tracker threads (a warning if refused)
+  int priority = 10;        // 1..99
+  int capture_cpu = -1;     // CPU to pin each thread to; -1 = not pinned
+  int tracker_cpu = -1;
+  int sink_cpu = -1;
+};
+
+struct Config {
+  int schema_version = kConfigSchemaVersion;
+  std::string board;  // the board this file is for; "" = any
+  CameraConfig camera;
+  TrackerConfig tracker;
+  std::vector<SinkConfig> sinks;  // in the file's key order
+  ControlsConfig controls;
+  RealtimeConfig realtime;
+  LogLevel log_level = LogLevel::kInfo;
+  int status_interval_ms = 1000;
+};
+
+// Validates one sink's options (its registry's create_sink). The error names the field.
+using SinkValidator = std::function<Result<void>(const std::string& name, const nlohmann::json& options)>;
+
+// Validates a parsed document into a Config. Every problem goes to `issues`; returns nullopt if any.
+std::optional<Config> config_from_json(const nlohmann::json& doc, Issues& issues, const SinkValidator& sinks);
+
+// Parses and validates JSON text (syntax errors and duplicate keys are issues too).
+std::optional<Config> config_from_text(const std::string& text, Issues& issues, const SinkValidator& sinks);
+
+// Fields that belong to the read-only board/device layer; a config request naming one is refused.
+bool is_read_only_field(const std::string& top_level_key);
+
+// A config change request (over USB, facetctl): an RFC 7386 merge patch applied to the current
+// document. EPERM naming the field for any read-only-layer field; EINVAL listing every issue when the
+// result does not validate. On success returns the new document (schema_version set to current).
+Result<nlohmann::json> apply_config_request(const nlohmann::json& current, const nlohmann::json& patch,
+                                            const SinkValidator& sinks);
+
+std::string_view to_string(LogLevel level);
+
+}  // namespace facet::firmware

@@ -1,0 +1,59 @@
+#pragma once
+// Private: a small schema checker over nlohmann::json used by the config and board validators.
+// Every getter reports a problem into the Issues list (naming the field path) and returns the
+// fallback, so one pass collects ALL problems of a file instead of stopping at the first.
+
+#include <nlohmann/json.hpp>
+
+#include <cstdint>
+#include <initializer_list>
+#include <optional>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "facet/firmware/issues.h"
+
+namespace facet::firmware::detail {
+
+using nlohmann::json;
+
+std::string join_path(const std::string& parent, std::string_view key);
+std::string json_type_name(const json& j);
+
+// Parses JSON text. Syntax errors and duplicate object keys (which nlohmann would silently
+// collapse to the last value) become issues; returns nullopt when the text is not usable.
+std::optional<json> parse_json(const std::string& text, Issues& issues);
+
+class Checker {
+ public:
+  explicit Checker(Issues& issues) : issues_(issues) {}
+
+  void add(const std::string& path, std::string message) { issues_.push_back({path, std::move(message)}); }
+  size_t count() const { return issues_.size(); }
+
+  // True when `j` is an object; reports every key not in `allowed` as unknown.
+  bool object(const json& j, const std::string& path, std::initializer_list<std::string_view> allowed);
+  // Reports `key` missing from `obj` when absent; true when present.
+  bool require(const json& obj, const std::string& path, std::string_view key);
+
+  // Optional scalar fields of object `obj` (at `path`): absent → fallback; wrong → issue + fallback.
+  bool get_bool(const json& obj, const std::string& path, std::string_view key, bool fallback);
+  int64_t get_int(const json& obj, const std::string& path, std::string_view key, int64_t fallback, int64_t lo,
+                  int64_t hi);
+  double get_number(const json& obj, const std::string& path, std::string_view key, double fallback, double lo,
+                    double hi);
+  std::string get_string(const json& obj, const std::string& path, std::string_view key, std::string fallback,
+                         bool allow_empty = true);
+  std::string get_enum(const json& obj, const std::string& path, std::string_view key, std::string fallback,
+                       std::initializer_list<std::string_view> choices);
+  // A string or null; null and absent give "".
+  std::string get_optional_string(const json& obj, const std::string& path, std::string_view key);
+  // An integer value itself (not a field).
+  std::optional<int64_t> as_int(const json& j, const std::string& path, int64_t lo, int64_t hi);
+
+ private:
+  Issues& issues_;
+};
+
+}  // namespace facet::firmware::detail
