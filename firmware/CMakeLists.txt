@@ -7,6 +7,10 @@ add_library(facet_firmware
   src/config.cpp
   src/config_store.cpp
   src/board.cpp
+  src/stats.cpp
+  src/controls.cpp
+  src/log.cpp
+  src/loop.cpp
 )
 target_include_directories(facet_firmware PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
                                           PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)

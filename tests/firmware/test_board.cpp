@@ -96,6 +96,9 @@ const BadBoard kBadBoards[] = {
 };
 #undef BASE_FIELDS
 
+// Test names in ctest: the case name, not the struct's bytes.
+void PrintTo(const BadBoard& c, std::ostream* os) { *os << c.name; }
+
 class BadBoardTable : public ::testing::TestWithParam<BadBoard> {};
 
 TEST_P(BadBoardTable, ReportsTheField) {

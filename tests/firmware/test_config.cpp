@@ -71,6 +71,9 @@ const BadCase kBad[] = {
     {"board_type", R"({"schema_version": 1, "board": 3})", "board", "expected a string"},
 };
 
+// Test names in ctest: the case name, not the struct's bytes.
+void PrintTo(const BadCase& c, std::ostream* os) { *os << c.name; }
+
 class BadConfig : public ::testing::TestWithParam<BadCase> {};
 
 TEST_P(BadConfig, ReportsTheFieldAndWhy) {

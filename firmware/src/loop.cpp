@@ -1,0 +1,451 @@
+#include "facet/firmware/loop.h"
+
+#include <pthread.h>
+#include <sched.h>
+
+#include <algorithm>
+#include <cstring>
+
+#include "facet/firmware/log.h"
+#include "facet/hal/clock.h"
+
+namespace facet::firmware {
+
+namespace {
+
+// Applies SCHED_FIFO and/or CPU pinning to the calling thread; refusals are warnings.
+void apply_realtime(const char* thread, bool fifo, int priority, int cpu) {
+  pthread_setname_np(pthread_self(), thread);
+  if (fifo) {
+    sched_param sp{};
+    sp.sched_priority = priority;
+    int e = pthread_setschedparam(pthread_self(), SCHED_FIFO, &sp);
+    if (e != 0) {
+      FACET_LOG_WARN("%s thread: SCHED_FIFO priority %d refused (%s: %s); running SCHED_OTHER", thread, priority,
+                     errno_name(e).c_str(), std::strerror(e));
+    } else {
+      FACET_LOG_DEBUG("%s thread: SCHED_FIFO priority %d", thread, priority);
+    }
+  }
+  if (cpu >= 0) {
+    cpu_set_t set;
+    CPU_ZERO(&set);
+    CPU_SET(cpu, &set);
+    int e = pthread_setaffinity_np(pthread_self(), sizeof set, &set);
+    if (e != 0) {
+      FACET_LOG_WARN("%s thread: pinning to CPU %d refused (%s: %s); not pinned", thread, cpu,
+                     errno_name(e).c_str(), std::strerror(e));
+    } else {
+      FACET_LOG_DEBUG("%s thread: pinned to CPU %d", thread, cpu);
+    }
+  }
+}
+
+}  // namespace
+
+std::string_view to_string(LoopState s) {
+  switch (s) {
+    case LoopState::kStarting: return "starting";
+    case LoopState::kRunning: return "running";
+    case LoopState::kCameraLost: return "camera-lost";
+    case LoopState::kStopping: return "stopping";
+    case LoopState::kEnded: return "ended";
+  }
+  return "?";
+}
+
+std::string_view to_string(LoopEnd e) {
+  switch (e) {
+    case LoopEnd::kStopped: return "stopped";
+    case LoopEnd::kEndOfStream: return "end_of_stream";
+    case LoopEnd::kMaxFrames: return "max_frames";
+  }
+  return "?";
+}
+
+// One sink, its bounded drop-oldest ring and its thread.
+struct Loop::SinkRunner {
+  std::unique_ptr<output::Sink> sink;
+  std::string name;
+  std::vector<Item> ring;  // preallocated, capacity = queue depth
+  size_t head = 0, size = 0;
+  std::mutex mu;
+  std::condition_variable cv;
+  bool done = false;  // the tracker has finished: drain and exit
+  std::atomic<bool> busy{false};
+  std::atomic<uint64_t> queue_drops{0}, publish_errors{0};
+  LatencyHistogram capture_to_published;
+  output::SinkCounters counters;  // copied after each publish, under mu
+  std::thread thread;
+};
+
+Loop::Loop(LoopOptions options, std::unique_ptr<tracker::Tracker> tracker, std::vector<SinkSlot> sinks,
+           CameraOpener opener)
+    : options_(std::move(options)),
+      tracker_(std::move(tracker)),
+      opener_(std::move(opener)),
+      controls_(options_.controls) {
+  if (!opener_) opener_ = [](const std::string& uri) { return hal::open_camera(uri); };
+  for (auto& s : sinks) {
+    auto r = std::make_unique<SinkRunner>();
+    r->name = std::string(s.sink->name());
+    r->sink = std::move(s.sink);
+    r->ring.resize(size_t(std::max(1, s.queue_depth)));
+    sinks_.push_back(std::move(r));
+  }
+}
+
+Loop::~Loop() { stop(); }
+
+void Loop::stop() {
+  {
+    std::lock_guard<std::mutex> lock(stop_mu_);
+    stop_.store(true);
+  }
+  stop_cv_.notify_all();
+  mail_cv_.notify_all();
+}
+
+bool Loop::wait_stop_for(int ms) {
+  std::unique_lock<std::mutex> lock(stop_mu_);
+  return stop_cv_.wait_for(lock, std::chrono::milliseconds(ms), [&] { return stop_.load(); });
+}
+
+void Loop::finish(LoopEnd end) {
+  {
+    std::lock_guard<std::mutex> lock(stop_mu_);
+    if (!stop_.load()) end_ = end;
+  }
+  stop();
+}
+
+Result<void> Loop::open_camera_now() {
+  auto cam = opener_(options_.camera_uri);
+  if (!cam) return unexpected<Error>(cam.error());
+  if (auto r = (*cam)->start(); !r) return fail(r.error().code, "camera '" + options_.camera_uri + "': " + r.error().message);
+  camera_ = std::move(*cam);
+  return {};
+}
+
+bool Loop::pipeline_idle() {
+  {
+    std::lock_guard<std::mutex> lock(mail_mu_);
+    if (mail_ || tracker_busy_.load()) return false;
+  }
+  for (auto& s : sinks_) {
+    std::lock_guard<std::mutex> lock(s->mu);
+    if (s->size > 0 || s->busy.load()) return false;
+  }
+  return true;
+}
+
+Result<LoopEnd> Loop::run() {
+  if (auto r = open_camera_now(); !r) return unexpected<Error>(r.error());
+  FACET_LOG_INFO("camera %s: %s", options_.camera_uri.c_str(), camera_->info().description.c_str());
+  for (size_t i = 0; i < sinks_.size(); ++i) {
+    if (auto r = sinks_[i]->sink->open(); !r) {
+      for (size_t j = 0; j < i; ++j) sinks_[j]->sink->close();
+      camera_->stop();
+      return fail(r.error().code, "sink '" + sinks_[i]->name + "': " + r.error().message);
+    }
+  }
+  state_.store(int(LoopState::kRunning));
+  for (auto& s : sinks_) s->thread = std::thread([this, &s] { sink_main(*s); });
+  std::thread tracker([this] { tracker_main(); });
+  std::thread capture([this] { capture_main(); });
+
+  capture.join();
+  {
+    std::lock_guard<std::mutex> lock(mail_mu_);
+    capture_done_ = true;
+  }
+  mail_cv_.notify_all();
+  tracker.join();
+  for (auto& s : sinks_) {
+    {
+      std::lock_guard<std::mutex> lock(s->mu);
+      s->done = true;
+    }
+    s->cv.notify_all();
+  }
+  for (auto& s : sinks_) {
+    s->thread.join();
+    s->sink->close();
+    std::lock_guard<std::mutex> lock(s->mu);
+    s->counters = s->sink->counters();
+  }
+  if (camera_) {
+    camera_->stop();
+    camera_.reset();
+  }
+  state_.store(int(LoopState::kEnded));
+  if (fatal_) return unexpected<Error>(*fatal_);
+  return end_;
+}
+
+void Loop::capture_main() {
+  const auto& rt = options_.realtime;
+  apply_realtime("facet-capture", rt.sched_fifo, std::min(99, rt.priority + 1), rt.capture_cpu);
+  Backoff backoff(options_.reopen.initial_ms, options_.reopen.max_ms);
+  bool have_seq = false;
+  uint64_t last_seq = 0;
+  int failed_reopens = 0;
+  const auto timeout = std::chrono::milliseconds(options_.timeout_ms);
+  while (!stop_.load()) {
+    if (!camera_) {
+      // Lost: wait (bounded exponential), then try to reopen.
+      int wait = backoff.next_ms();
+      FACET_LOG_INFO("camera %s: reopen attempt %d in %d ms", options_.camera_uri.c_str(), backoff.attempts(), wait);
+      if (wait_stop_for(wait)) break;
+      reopen_attempts_.fetch_add(1);
+      auto r = open_camera_now();
+      if (!r) {
+        ++failed_reopens;
+        FACET_LOG_WARN("camera reopen failed: %s", r.error().to_string().c_str());
+        if (options_.reopen.max_attempts > 0 && failed_reopens >= options_.reopen.max_attempts) {
+          fatal_ = Error(r.error().code, "camera '" + options_.camera_uri + "' did not come back after " +
+                                             std::to_string(failed_reopens) + " attempts: " + r.error().message);
+          stop();
+          break;
+        }
+        continue;
+      }
+      failed_reopens = 0;
+      backoff.reset();
+      reopens_.fetch_add(1);
+      have_seq = false;  // a reopened camera numbers its frames anew
+      reset_tracker_.store(true);
+      state_.store(int(LoopState::kRunning));
+      FACET_LOG_INFO("camera %s: back (%s)", options_.camera_uri.c_str(), camera_->info().description.c_str());
+    }
+    auto f = camera_->next(timeout);
+    if (!f) {
+      const Error& e = f.error();
+      if (e.code == ETIMEDOUT) {
+        timeouts_.fetch_add(1);
+        continue;
+      }
+      if (e.code == ENODATA) {
+        // Orderly end: the tracker still takes the last frame (capture_done_), the queues drain.
+        FACET_LOG_INFO("camera %s: end of stream", options_.camera_uri.c_str());
+        std::lock_guard<std::mutex> lock(stop_mu_);
+        if (!stop_.load()) end_ = LoopEnd::kEndOfStream;
+        break;
+      }
+      camera_losses_.fetch_add(1);
+      state_.store(int(LoopState::kCameraLost));
+      FACET_LOG_WARN("camera lost: %s", e.to_string().c_str());
+      camera_->stop();
+      {
+        // Drop the frame not yet tracked; then wait until no queue holds this camera's frames, because
+        // driver-owned buffers must not outlive their camera.
+        std::lock_guard<std::mutex> lock(mail_mu_);
+        mail_.reset();
+      }
+      bool stopped = false;
+      while (!pipeline_idle() && !(stopped = wait_stop_for(2))) {
+      }
+      if (stopped) break;  // run() destroys the camera after the queues are gone
+      camera_.reset();
+      continue;
+    }
+    const hal::FramePtr& frame = *f;
+    frames_captured_.fetch_add(1, std::memory_order_relaxed);
+    if (have_seq && frame->sequence > last_seq + 1) sequence_gaps_.fetch_add(frame->sequence - last_seq - 1);
+    have_seq = true;
+    last_seq = frame->sequence;
+    {
+      std::lock_guard<std::mutex> lock(mail_mu_);
+      if (mail_) stale_drops_.fetch_add(1, std::memory_order_relaxed);
+      mail_ = frame;
+    }
+    mail_cv_.notify_one();
+  }
+}
+
+void Loop::tracker_main() {
+  const auto& rt = options_.realtime;
+  apply_realtime("facet-tracker", rt.sched_fifo, rt.priority, rt.tracker_cpu);
+  tracker::TrackState prev = tracker::TrackState::kSearching;
+  for (;;) {
+    hal::FramePtr frame;
+    {
+      std::unique_lock<std::mutex> lock(mail_mu_);
+      mail_cv_.wait_for(lock, std::chrono::milliseconds(100), [&] { return mail_ || capture_done_ || stop_.load(); });
+      heartbeat_.fetch_add(1, std::memory_order_relaxed);
+      // A stop abandons the pending frame; the end of a stream (capture done, no stop) drains it.
+      if (stop_.load()) break;
+      if (!mail_) {
+        if (capture_done_) break;
+        continue;
+      }
+      frame = std::move(mail_);
+      mail_.reset();
+      tracker_busy_.store(true);
+    }
+    if (reset_tracker_.exchange(false)) {
+      tracker_->reset();
+      controls_.reset();
+      tracker_resets_.fetch_add(1);
+      prev = tracker::TrackState::kSearching;
+    }
+    const int64_t t0 = hal::monotonic_ns();
+    auto r = tracker_->track(*frame);
+    const int64_t t1 = hal::monotonic_ns();
+    if (!r) {
+      if (track_errors_.fetch_add(1) == 0) FACET_LOG_WARN("tracker: %s", r.error().to_string().c_str());
+      tracker_busy_.store(false);
+      continue;
+    }
+    Item item;
+    item.result = std::move(*r);
+    item.result.seq = frame->sequence;
+    item.result.capture_ns = frame->capture_ns;
+    if (item.result.done_ns == 0) item.result.done_ns = t1;
+    item.tracker_ns = t1 - t0;
+    capture_to_tracked_.record(t1 - frame->capture_ns);
+    tracker_time_.record(t1 - t0);
+    const auto state = item.result.state;
+    if (state == tracker::TrackState::kTracking && prev != tracker::TrackState::kTracking) {
+      if (acquisitions_.fetch_add(1) > 0) redetections_.fetch_add(1);
+    }
+    if (prev == tracker::TrackState::kTracking && state != tracker::TrackState::kTracking) losses_.fetch_add(1);
+    prev = state;
+    controls_.apply(item.result);
+    {
+      std::lock_guard<std::mutex> lock(status_mu_);
+      last_state_ = state;
+      last_faces_ = item.result.faces_seen;
+      last_tracker_ms_ = float(t1 - t0) / 1e6f;
+      top_shapes_ = {-1, -1, -1};
+      top_weights_ = {};
+      for (int i = 0; i < tracker::kNumBlendshapes; ++i) {
+        float w = item.result.blendshapes[size_t(i)];
+        for (size_t k = 0; k < 3; ++k) {
+          if (top_shapes_[k] < 0 || w > top_weights_[k]) {
+            for (size_t m = 2; m > k; --m) {
+              top_shapes_[m] = top_shapes_[m - 1];
+              top_weights_[m] = top_weights_[m - 1];
+            }
+            top_shapes_[k] = i;
+            top_weights_[k] = w;
+            break;
+          }
+        }
+      }
+    }
+    item.frame = frame;
+    frame.reset();
+    for (auto& s : sinks_) {
+      {
+        std::lock_guard<std::mutex> lock(s->mu);
+        const size_t cap = s->ring.size();
+        if (s->size == cap) {  // full: the oldest goes
+          s->ring[s->head].frame.reset();
+          s->head = (s->head + 1) % cap;
+          --s->size;
+          s->queue_drops.fetch_add(1, std::memory_order_relaxed);
+        }
+        Item& slot = s->ring[(s->head + s->size) % cap];
+        slot.result = item.result;
+        slot.frame = item.frame;
+        slot.tracker_ns = item.tracker_ns;
+        ++s->size;
+      }
+      s->cv.notify_one();
+    }
+    item.frame.reset();
+    tracker_busy_.store(false);
+    uint64_t n = frames_tracked_.fetch_add(1, std::memory_order_relaxed) + 1;
+    if (options_.max_frames > 0 && int64_t(n) >= options_.max_frames) finish(LoopEnd::kMaxFrames);
+  }
+}
+
+void Loop::sink_main(SinkRunner& s) {
+  const auto& rt = options_.realtime;
+  apply_realtime("facet-sink", false, 0, rt.sink_cpu);
+  Item item;
+  for (;;) {
+    {
+      std::unique_lock<std::mutex> lock(s.mu);
+      s.cv.wait(lock, [&] { return s.size > 0 || s.done; });
+      if (s.size == 0) break;  // done and drained
+      Item& slot = s.ring[s.head];
+      item.result = slot.result;
+      item.frame = std::move(slot.frame);
+      item.tracker_ns = slot.tracker_ns;
+      s.head = (s.head + 1) % s.ring.size();
+      --s.size;
+      s.busy.store(true);
+    }
+    auto r = s.sink->publish(item.result, item.frame);
+    const int64_t now = hal::monotonic_ns();
+    item.frame.reset();
+    {
+      // counters() is read here, between publishes: a sink sees one call at a time.
+      std::lock_guard<std::mutex> lock(s.mu);
+      s.counters = s.sink->counters();
+    }
+    s.busy.store(false);
+    if (!r) {
+      if (s.publish_errors.fetch_add(1) == 0) {
+        FACET_LOG_WARN("sink %s: %s (further errors counted, not logged)", s.name.c_str(),
+                       r.error().to_string().c_str());
+      }
+      continue;
+    }
+    const int64_t c2p = now - item.result.capture_ns;
+    s.capture_to_published.record(c2p);
+    capture_to_published_.record(c2p);
+    tracked_to_published_.record(now - item.result.done_ns);
+    overhead_.record(c2p - item.tracker_ns);
+  }
+}
+
+LoopStats Loop::stats() const {
+  LoopStats st;
+  st.state = LoopState(state_.load());
+  st.frames_captured = frames_captured_.load();
+  st.frames_tracked = frames_tracked_.load();
+  st.stale_drops = stale_drops_.load();
+  st.sequence_gaps = sequence_gaps_.load();
+  st.timeouts = timeouts_.load();
+  st.camera_losses = camera_losses_.load();
+  st.reopen_attempts = reopen_attempts_.load();
+  st.reopens = reopens_.load();
+  st.tracker_resets = tracker_resets_.load();
+  st.track_errors = track_errors_.load();
+  st.acquisitions = acquisitions_.load();
+  st.redetections = redetections_.load();
+  st.losses = losses_.load();
+  st.heartbeat = heartbeat_.load();
+  st.capture_to_tracked = capture_to_tracked_.summary();
+  st.tracker_time = tracker_time_.summary();
+  st.capture_to_published = capture_to_published_.summary();
+  st.tracked_to_published = tracked_to_published_.summary();
+  st.loop_overhead = overhead_.summary();
+  for (const auto& s : sinks_) {
+    SinkStats ss;
+    ss.name = s->name;
+    ss.queue_drops = s->queue_drops.load();
+    ss.publish_errors = s->publish_errors.load();
+    {
+      std::lock_guard<std::mutex> lock(s->mu);
+      ss.counters = s->counters;
+    }
+    ss.capture_to_published = s->capture_to_published.summary();
+    st.sink_drops += ss.queue_drops + ss.counters.dropped;
+    st.sinks.push_back(std::move(ss));
+  }
+  {
+    std::lock_guard<std::mutex> lock(status_mu_);
+    st.track_state = last_state_;
+    st.faces_seen = last_faces_;
+    st.last_tracker_ms = last_tracker_ms_;
+    st.top_shapes = top_shapes_;
+    st.top_weights = top_weights_;
+  }
+  return st;
+}
+
+}  // namespace facet::firmware
