@@ -7,6 +7,8 @@ add_library(facet_display
   src/egl_util.cpp
   src/offscreen_backend.cpp
   src/renderer.cpp
+  src/kms_select.cpp
+  src/kms_backend.cpp
 )
 target_include_directories(facet_display PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/../include
                                          PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)

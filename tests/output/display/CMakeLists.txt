@@ -9,3 +9,9 @@ facet_add_test(display_mesh_test SOURCES test_avatar_mesh.cpp
 facet_add_test(display_render_test SOURCES test_renderer.cpp
   LIBS facet_display facet_display_test_mesh opencv_core opencv_imgcodecs LABELS gl
   ENVIRONMENT ASAN_OPTIONS=detect_leaks=0)
+
+facet_add_test(display_kms_select_test SOURCES test_kms_select.cpp LIBS facet_display LABELS unit)
+target_compile_definitions(display_kms_select_test PRIVATE
+  FACET_DISPLAY_FIXTURES="${CMAKE_CURRENT_SOURCE_DIR}/fixtures")
+facet_add_test(display_kms_backend_test SOURCES test_kms_backend.cpp LIBS facet_display LABELS gl
+  ENVIRONMENT ASAN_OPTIONS=detect_leaks=0)
