@@ -1,4 +1,21 @@
 # Output sink suites (file, hid, net, usb, display).
+set(FACET_GOLDEN_DIR ${CMAKE_CURRENT_SOURCE_DIR}/golden)
+add_executable(output_make_golden make_golden.cpp)
+target_link_libraries(output_make_golden PRIVATE facet_output)
+set_target_properties(output_make_golden PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
+
+facet_add_test(output_pose_test SOURCES test_pose.cpp LIBS facet_output LABELS unit)
+facet_add_test(output_registry_test SOURCES test_registry.cpp LIBS facet_output LABELS unit)
+facet_add_test(output_hid_test SOURCES test_hid.cpp hid_descriptor_walker.cpp LIBS facet_output LABELS unit)
+
+target_compile_definitions(output_hid_test PRIVATE FACET_GOLDEN_DIR="${FACET_GOLDEN_DIR}")
+
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/display/CMakeLists.txt)
   add_subdirectory(display)
 endif()
+
+# Independent Python decoders of the golden packets (struct, from the documented layouts).
+find_package(Python3 COMPONENTS Interpreter REQUIRED)
+add_test(NAME output_golden_python
+         COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/parse_golden.py ${FACET_GOLDEN_DIR})
+set_tests_properties(output_golden_python PROPERTIES LABELS unit)

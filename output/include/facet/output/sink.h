@@ -37,6 +37,10 @@ class Sink {
   virtual Result<void> publish(const tracker::TrackResult& result, const hal::FramePtr& frame) = 0;
   virtual void close() = 0;
   virtual SinkCounters counters() const = 0;
+  // The user's "recenter" control: the sink takes its next tracked result as the neutral pose
+  // (facet/output/pose.h). Sinks that send no pose ignore it. Called on the sink's own thread,
+  // between publish() calls, like publish().
+  virtual void recenter() {}
 };
 
 using SinkFactory = std::function<Result<std::unique_ptr<Sink>>(const nlohmann::json& options)>;
@@ -46,7 +50,9 @@ void register_sink(std::string name, SinkFactory factory);
 // Creates a sink from its options; EINVAL naming the field on bad options, ENOENT for an unknown name.
 Result<std::unique_ptr<Sink>> create_sink(std::string_view name, const nlohmann::json& options);
 std::vector<std::string> sink_names();
-// Registers every sink this build has (file, hid, vmc, osf, ifm, opentrack, display...).
+// Registers every sink this build has: file, hid, vmc, osf, ifm, opentrack (and display when the
+// renderer is built in). Each sink's options and defaults are documented in its header:
+// file_sink.h, hid.h, vmc.h, osf.h, ifm.h, opentrack.h. Safe to call more than once.
 void register_builtin_sinks();
 
 }  // namespace facet::output
