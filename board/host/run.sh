@@ -1,15 +1,13 @@
 #!/usr/bin/env bash
-# The main job on the host board: runs the firmware on this PC (a webcam if there is one, else the
-# sample clip). Builds first when needed.
-# Usage: board/host/run.sh [extra arguments]
+# The main job on the host board: runs the firmware on this PC, `facetd --board host` — a webcam
+# (v4l2:/dev/video0) until Ctrl-C if one is present, else the sample clip once in real time, ending
+# by itself at the end of the clip. Outputs (from the file sink of board/host/config.json):
+# out/results.jsonl and out/overlay.mp4. Builds first when needed.
+# Usage: board/host/run.sh [extra facetd arguments, e.g. --camera 'replay:clip.mp4' --log-level debug]
 set -euo pipefail
 here=$(cd "$(dirname "$0")" && pwd)
 root=$(cd "$here/../.." && pwd)
 "$here/setup.sh"
 cd "$root"
-if [ -e /dev/video0 ]; then
-  uri="v4l2:/dev/video0"
-else
-  uri="replay:build/samples/franck.mp4?pace=fast"
-fi
-exec build/bin/facet-hal-probe "$@" "$uri"
+mkdir -p out
+exec build/bin/facetd --board host "$@"

@@ -99,8 +99,7 @@ void read_sinks(Checker& ck, const json& j, std::vector<SinkConfig>& out, const 
 
 void read_controls(Checker& ck, const json& j, ControlsConfig& c) {
   const std::string p = "controls";
-  if (!ck.object(j, p, {"mirror", "recenter", "gain", "smoothing"})) return;
-  c.mirror = ck.get_bool(j, p, "mirror", c.mirror);
+  if (!ck.object(j, p, {"recenter", "gain", "smoothing"})) return;
   std::string rc = ck.get_enum(j, p, "recenter", "off", {"off", "first_tracked"});
   c.recenter = rc == "first_tracked" ? RecenterMode::kFirstTracked : RecenterMode::kOff;
   if (j.contains("gain")) {

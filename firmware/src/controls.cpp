@@ -2,7 +2,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <string>
 
 namespace facet::firmware {
 
@@ -10,23 +9,12 @@ namespace {
 
 using Quat = std::array<float, 4>;  // w, x, y, z
 
-Quat mul(const Quat& a, const Quat& b) {
-  return {a[0] * b[0] - a[1] * b[1] - a[2] * b[2] - a[3] * b[3],
-          a[0] * b[1] + a[1] * b[0] + a[2] * b[3] - a[3] * b[2],
-          a[0] * b[2] - a[1] * b[3] + a[2] * b[0] + a[3] * b[1],
-          a[0] * b[3] + a[1] * b[2] - a[2] * b[1] + a[3] * b[0]};
-}
-
-Quat conj(const Quat& q) { return {q[0], -q[1], -q[2], -q[3]}; }
-
 Quat normalized(Quat q) {
   float n = std::sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]);
   if (n < 1e-12f) return {1, 0, 0, 0};
   for (auto& c : q) c /= n;
   return q;
 }
-
-constexpr Quat kLookingIntoCamera = {0, 1, 0, 0};  // 180° about x (DESIGN §2)
 
 double smoothing_alpha(double cutoff_hz, double dt) {
   double tau = 1.0 / (2 * M_PI * cutoff_hz);
@@ -58,21 +46,8 @@ double OneEuroFilter::filter(double x, double t) {
 }
 
 Controls::Controls(const ControlsConfig& config) : config_(config) {
-  for (int i = 0; i < tracker::kNumBlendshapes; ++i) {
-    std::string n(tracker::kArkitNames[size_t(i)]);
-    mirror_of_[size_t(i)] = i;
-    for (auto [from, to] : {std::pair{"Left", "Right"}, std::pair{"Right", "Left"}}) {
-      auto p = n.find(from);
-      if (p != std::string::npos) {
-        std::string partner = n.substr(0, p) + to + n.substr(p + std::string(from).size());
-        int j = tracker::arkit_index(partner);
-        if (j >= 0) mirror_of_[size_t(i)] = j;
-      }
-    }
-  }
   const auto& s = config_.smoothing;
   for (auto& f : filters_) f = OneEuroFilter(s.min_cutoff_hz, s.beta, s.d_cutoff_hz);
-  if (config_.recenter == RecenterMode::kFirstTracked) recenter_requested_ = true;
 }
 
 void Controls::reset() {
@@ -102,22 +77,10 @@ void Controls::smooth(tracker::TrackResult& r) {
 }
 
 void Controls::apply(tracker::TrackResult& r) {
-  const bool tracking = r.state == tracker::TrackState::kTracking;
-  if (!tracking) {
+  if (r.state != tracker::TrackState::kTracking) {
     reset();
   } else if (config_.smoothing.enabled) {
     smooth(r);
-  }
-  if (tracking && recenter_requested_.exchange(false, std::memory_order_relaxed)) {
-    center_ = mul(kLookingIntoCamera, conj(normalized(r.rotation)));
-    have_center_ = true;
-  }
-  if (have_center_) r.rotation = normalized(mul(center_, r.rotation));
-  if (config_.mirror) {
-    auto w = r.blendshapes;
-    for (int i = 0; i < tracker::kNumBlendshapes; ++i) r.blendshapes[size_t(i)] = w[size_t(mirror_of_[size_t(i)])];
-    r.rotation = {r.rotation[0], r.rotation[1], -r.rotation[2], -r.rotation[3]};
-    r.translation_mm[0] = -r.translation_mm[0];
   }
   for (int i = 0; i < tracker::kNumBlendshapes; ++i) {
     r.blendshapes[size_t(i)] = std::clamp(r.blendshapes[size_t(i)] * config_.gain[size_t(i)], 0.0f, 1.0f);

@@ -50,8 +50,8 @@ const BadCase kBad[] = {
     {"sink_unknown", R"({"schema_version": 1, "sinks": {"nosuch": {}}})", "sinks.nosuch", "unknown sink"},
     {"sink_option_from_registry", R"({"schema_version": 1, "sinks": {"file": {"path": 7}}})", "sinks.file.path",
      "expected a string"},
-    {"controls_mirror", R"({"schema_version": 1, "controls": {"mirror": "on"}})", "controls.mirror",
-     "expected true or false"},
+    {"controls_mirror_is_per_sink", R"({"schema_version": 1, "controls": {"mirror": true}})", "controls.mirror",
+     "unknown field"},
     {"controls_recenter_enum", R"({"schema_version": 1, "controls": {"recenter": "always"}})", "controls.recenter",
      "'always' is not one of off, first_tracked"},
     {"gain_name", R"({"schema_version": 1, "controls": {"gain": {"jawopen": 1.5}}})", "controls.gain.jawopen",
@@ -117,7 +117,7 @@ TEST(Config, GoodFileGivesValuesAndDefaults) {
     "schema_version": 1, "board": "host",
     "camera": {"uri": "replay:x.y4m?pace=fast", "reopen": {"initial_ms": 50, "max_ms": 800}},
     "sinks": {"file": {"path": "out/r.jsonl", "queue_depth": 8}, "vmc": {"enabled": false, "port": 39539}},
-    "controls": {"mirror": true, "recenter": "first_tracked", "gain": {"jawOpen": 1.5},
+    "controls": {"recenter": "first_tracked", "gain": {"jawOpen": 1.5},
                  "smoothing": {"min_cutoff_hz": 2.0, "beta": 0.1}},
     "realtime": {"sched_fifo": true, "priority": 20, "tracker_cpu": 1},
     "log_level": "debug"
@@ -136,7 +136,6 @@ TEST(Config, GoodFileGivesValuesAndDefaults) {
   EXPECT_FALSE(cfg->sinks[0].options.contains("queue_depth"));  // firmware keys are not the sink's
   EXPECT_EQ(cfg->sinks[0].options["path"], "out/r.jsonl");
   EXPECT_FALSE(cfg->sinks[1].enabled);
-  EXPECT_TRUE(cfg->controls.mirror);
   EXPECT_EQ(cfg->controls.recenter, RecenterMode::kFirstTracked);
   EXPECT_FLOAT_EQ(cfg->controls.gain[size_t(tracker::arkit_index("jawOpen"))], 1.5f);
   EXPECT_FLOAT_EQ(cfg->controls.gain[0], 1.0f);
@@ -149,14 +148,14 @@ TEST(Config, GoodFileGivesValuesAndDefaults) {
 }
 
 TEST(ConfigRequest, MergesAPatchAndValidatesTheResult) {
-  nlohmann::json cur = {{"schema_version", 1}, {"controls", {{"mirror", false}}}};
-  auto next = apply_config_request(cur, {{"controls", {{"mirror", true}}}}, test::fake_sink_validator());
+  nlohmann::json cur = {{"schema_version", 1}, {"controls", {{"recenter", "off"}}}};
+  auto next = apply_config_request(cur, {{"controls", {{"recenter", "first_tracked"}}}}, test::fake_sink_validator());
   ASSERT_TRUE(next) << next.error().message;
-  EXPECT_EQ((*next)["controls"]["mirror"], true);
-  auto bad = apply_config_request(cur, {{"controls", {{"mirror", 5}}}}, test::fake_sink_validator());
+  EXPECT_EQ((*next)["controls"]["recenter"], "first_tracked");
+  auto bad = apply_config_request(cur, {{"controls", {{"recenter", 5}}}}, test::fake_sink_validator());
   ASSERT_FALSE(bad);
   EXPECT_EQ(bad.error().code, EINVAL);
-  EXPECT_NE(bad.error().message.find("controls.mirror"), std::string::npos);
+  EXPECT_NE(bad.error().message.find("controls.recenter"), std::string::npos);
 }
 
 TEST(ConfigRequest, CannotChangeTheReadOnlyLayer) {

@@ -17,45 +17,46 @@ namespace {
 namespace fs = std::filesystem;
 using nlohmann::json;
 
-json doc_with_mirror(bool mirror) {
-  return {{"schema_version", 1}, {"controls", {{"mirror", mirror}}}};
+// The field that tells the saved versions apart.
+json doc_with_flag(bool flag) {
+  return {{"schema_version", 1}, {"tracker", {{"fixed_point", flag}}}};
 }
 
 void write_text(const std::string& path, const std::string& text) {
   std::ofstream(path, std::ios::binary) << text;
 }
 
-bool loaded_mirror(const std::string& path) {
+bool loaded_flag(const std::string& path) {
   auto l = load_config(path, test::fake_sink_validator());
   EXPECT_TRUE(l) << (l ? "" : l.error().message);
-  return l && l->config.controls.mirror;
+  return l && l->config.tracker.fixed_point;
 }
 
 TEST(ConfigStore, SaveThenLoadRoundTrips) {
   std::string dir = test::scratch_dir("cfgstore");
   std::string path = dir + "/config.json";
-  ASSERT_TRUE(save_config(path, doc_with_mirror(true), test::fake_sink_validator()));
-  EXPECT_TRUE(loaded_mirror(path));
+  ASSERT_TRUE(save_config(path, doc_with_flag(true), test::fake_sink_validator()));
+  EXPECT_TRUE(loaded_flag(path));
   EXPECT_FALSE(fs::exists(path + ".tmp"));
   EXPECT_FALSE(fs::exists(path + ".bak"));  // nothing was there before
-  ASSERT_TRUE(save_config(path, doc_with_mirror(false), test::fake_sink_validator()));
-  EXPECT_FALSE(loaded_mirror(path));
+  ASSERT_TRUE(save_config(path, doc_with_flag(false), test::fake_sink_validator()));
+  EXPECT_FALSE(loaded_flag(path));
   // The backup is the previous good file.
   auto bak = load_config(path + ".bak", test::fake_sink_validator());
   ASSERT_TRUE(bak);
-  EXPECT_TRUE(bak->config.controls.mirror);
+  EXPECT_TRUE(bak->config.tracker.fixed_point);
 }
 
 TEST(ConfigStore, InvalidDocumentNeverReplacesAGoodFile) {
   std::string path = test::scratch_dir("cfgstore") + "/config.json";
-  ASSERT_TRUE(save_config(path, doc_with_mirror(true), test::fake_sink_validator()));
-  json bad = {{"schema_version", 1}, {"controls", {{"mirror", "yes"}}}, {"camera", {{"timeout_ms", 1}}}};
+  ASSERT_TRUE(save_config(path, doc_with_flag(true), test::fake_sink_validator()));
+  json bad = {{"schema_version", 1}, {"tracker", {{"fixed_point", "yes"}}}, {"camera", {{"timeout_ms", 1}}}};
   auto r = save_config(path, bad, test::fake_sink_validator());
   ASSERT_FALSE(r);
   EXPECT_EQ(r.error().code, EINVAL);
-  EXPECT_NE(r.error().message.find("controls.mirror"), std::string::npos);
+  EXPECT_NE(r.error().message.find("tracker.fixed_point"), std::string::npos);
   EXPECT_NE(r.error().message.find("camera.timeout_ms"), std::string::npos);
-  EXPECT_TRUE(loaded_mirror(path));
+  EXPECT_TRUE(loaded_flag(path));
   EXPECT_FALSE(fs::exists(path + ".tmp"));
 }
 
@@ -64,12 +65,12 @@ class CrashDuringSave : public ::testing::TestWithParam<SaveFaults::Step> {};
 TEST_P(CrashDuringSave, LeavesTheOldOrTheNewGoodFile) {
   const SaveFaults::Step step = GetParam();
   std::string path = test::scratch_dir("cfgcrash") + "/config.json";
-  ASSERT_TRUE(save_config(path, doc_with_mirror(false), test::fake_sink_validator()));
-  ASSERT_TRUE(save_config(path, doc_with_mirror(false), test::fake_sink_validator()));  // now a .bak exists too
+  ASSERT_TRUE(save_config(path, doc_with_flag(false), test::fake_sink_validator()));
+  ASSERT_TRUE(save_config(path, doc_with_flag(false), test::fake_sink_validator()));  // now a .bak exists too
 
   SaveFaults faults;
   faults.crash_before = [&](SaveFaults::Step s) { return s == step; };
-  auto r = save_config(path, doc_with_mirror(true), test::fake_sink_validator(), &faults);
+  auto r = save_config(path, doc_with_flag(true), test::fake_sink_validator(), &faults);
   ASSERT_FALSE(r);
   EXPECT_EQ(r.error().code, EINTR);
 
@@ -79,15 +80,15 @@ TEST_P(CrashDuringSave, LeavesTheOldOrTheNewGoodFile) {
   ASSERT_TRUE(l) << l.error().message;
   EXPECT_EQ(l->path, path);
   bool renamed = step == SaveFaults::Step::kSyncDir;
-  EXPECT_EQ(l->config.controls.mirror, renamed) << "crash before " << to_string(step);
+  EXPECT_EQ(l->config.tracker.fixed_point, renamed) << "crash before " << to_string(step);
   // The backup is always a good file.
   auto bak = load_config(path + ".bak", test::fake_sink_validator());
   ASSERT_TRUE(bak) << bak.error().message;
-  EXPECT_FALSE(bak->config.controls.mirror);
+  EXPECT_FALSE(bak->config.tracker.fixed_point);
 
   // And the next save after the reboot succeeds over any leftover temp file.
-  ASSERT_TRUE(save_config(path, doc_with_mirror(true), test::fake_sink_validator()));
-  EXPECT_TRUE(loaded_mirror(path));
+  ASSERT_TRUE(save_config(path, doc_with_flag(true), test::fake_sink_validator()));
+  EXPECT_TRUE(loaded_flag(path));
   EXPECT_FALSE(fs::exists(path + ".tmp"));
 }
 
@@ -103,20 +104,20 @@ INSTANTIATE_TEST_SUITE_P(EachStep, CrashDuringSave,
 
 TEST(ConfigStore, CorruptFileFallsBackToTheBackup) {
   std::string path = test::scratch_dir("cfgstore") + "/config.json";
-  ASSERT_TRUE(save_config(path, doc_with_mirror(true), test::fake_sink_validator()));
-  ASSERT_TRUE(save_config(path, doc_with_mirror(false), test::fake_sink_validator()));
-  write_text(path, "{\"schema_version\": 1, \"controls\": {\"mirr");  // torn by something outside facetd
+  ASSERT_TRUE(save_config(path, doc_with_flag(true), test::fake_sink_validator()));
+  ASSERT_TRUE(save_config(path, doc_with_flag(false), test::fake_sink_validator()));
+  write_text(path, "{\"schema_version\": 1, \"tracker\": {\"fixed_po");  // torn by something outside facetd
   auto l = load_config(path, test::fake_sink_validator());
   ASSERT_TRUE(l) << l.error().message;
   EXPECT_EQ(l->path, path + ".bak");
-  EXPECT_TRUE(l->config.controls.mirror);
+  EXPECT_TRUE(l->config.tracker.fixed_point);
   ASSERT_FALSE(l->skipped.empty());
   EXPECT_NE(l->skipped[0].message.find("not valid JSON"), std::string::npos);
   // Saving again must not copy the corrupt file over the good backup.
-  ASSERT_TRUE(save_config(path, doc_with_mirror(false), test::fake_sink_validator()));
+  ASSERT_TRUE(save_config(path, doc_with_flag(false), test::fake_sink_validator()));
   auto bak = load_config(path + ".bak", test::fake_sink_validator());
   ASSERT_TRUE(bak);
-  EXPECT_TRUE(bak->config.controls.mirror);
+  EXPECT_TRUE(bak->config.tracker.fixed_point);
 }
 
 TEST(ConfigStore, NoUsableFileReportsEveryCandidate) {
@@ -134,12 +135,12 @@ TEST(ConfigStore, NoUsableFileReportsEveryCandidate) {
 TEST(ConfigStore, NewerSchemaAfterRollbackUsesTheCopyKeptForOurVersion) {
   std::string path = test::scratch_dir("cfgver") + "/config.json";
   // A newer firmware (schema 2) wrote FILE and kept FILE.v1 for us; we were then rolled back.
-  write_text(path, R"({"schema_version": 2, "controls": {"mirror": false, "future_field": 1}})");
-  write_text(path + ".v1", R"({"schema_version": 1, "controls": {"mirror": true}})");
+  write_text(path, R"({"schema_version": 2, "tracker": {"fixed_point": false, "future_field": 1}})");
+  write_text(path + ".v1", R"({"schema_version": 1, "tracker": {"fixed_point": true}})");
   auto l = load_config(path, test::fake_sink_validator());
   ASSERT_TRUE(l) << l.error().message;
   EXPECT_EQ(l->path, path + ".v1");
-  EXPECT_TRUE(l->config.controls.mirror);
+  EXPECT_TRUE(l->config.tracker.fixed_point);
   // Without that copy, the newer file is refused with a message naming the version, not misread.
   fs::remove(path + ".v1");
   auto r = load_config(path, test::fake_sink_validator());

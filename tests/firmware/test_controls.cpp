@@ -1,4 +1,4 @@
-// User controls: mirror, gain, recenter and the One-Euro filter.
+// User controls applied by the loop: per-shape gain and the One-Euro filter.
 
 #include <gtest/gtest.h>
 
@@ -27,46 +27,6 @@ ControlsConfig no_smoothing() {
   return c;
 }
 
-// Rotation by `deg` about axis (x, y, z), as w, x, y, z.
-std::array<float, 4> axis_angle(float x, float y, float z, float deg) {
-  float h = float(deg * M_PI / 360.0);
-  return {std::cos(h), x * std::sin(h), y * std::sin(h), z * std::sin(h)};
-}
-
-std::array<float, 4> mul(const std::array<float, 4>& a, const std::array<float, 4>& b) {
-  return {a[0] * b[0] - a[1] * b[1] - a[2] * b[2] - a[3] * b[3], a[0] * b[1] + a[1] * b[0] + a[2] * b[3] - a[3] * b[2],
-          a[0] * b[2] - a[1] * b[3] + a[2] * b[0] + a[3] * b[1], a[0] * b[3] + a[1] * b[2] - a[2] * b[1] + a[3] * b[0]};
-}
-
-void expect_quat_near(const std::array<float, 4>& a, const std::array<float, 4>& b) {
-  float dot = std::fabs(a[0] * b[0] + a[1] * b[1] + a[2] * b[2] + a[3] * b[3]);  // q and -q are equal
-  EXPECT_NEAR(dot, 1.0f, 1e-5f) << a[0] << " " << a[1] << " " << a[2] << " " << a[3];
-}
-
-TEST(Controls, MirrorSwapsSidesAndNegatesYawRollAndX) {
-  auto c = no_smoothing();
-  c.mirror = true;
-  Controls ctl(c);
-  auto r = tracked(0);
-  r.blendshapes[size_t(arkit_index("eyeBlinkLeft"))] = 0.8f;
-  r.blendshapes[size_t(arkit_index("eyeBlinkRight"))] = 0.1f;
-  r.blendshapes[size_t(arkit_index("mouthSmileLeft"))] = 0.6f;
-  r.blendshapes[size_t(arkit_index("jawOpen"))] = 0.5f;
-  r.rotation = {0.9f, 0.1f, 0.3f, 0.2f};
-  r.translation_mm = {12, -5, 600};
-  ctl.apply(r);
-  EXPECT_FLOAT_EQ(r.blendshapes[size_t(arkit_index("eyeBlinkLeft"))], 0.1f);
-  EXPECT_FLOAT_EQ(r.blendshapes[size_t(arkit_index("eyeBlinkRight"))], 0.8f);
-  EXPECT_FLOAT_EQ(r.blendshapes[size_t(arkit_index("mouthSmileRight"))], 0.6f);
-  EXPECT_FLOAT_EQ(r.blendshapes[size_t(arkit_index("mouthSmileLeft"))], 0.0f);
-  EXPECT_FLOAT_EQ(r.blendshapes[size_t(arkit_index("jawOpen"))], 0.5f);  // unsided: unchanged
-  EXPECT_FLOAT_EQ(r.rotation[1], 0.1f);                                  // pitch axis kept
-  EXPECT_FLOAT_EQ(r.rotation[2], -0.3f);                                 // yaw negated
-  EXPECT_FLOAT_EQ(r.rotation[3], -0.2f);                                 // roll negated
-  EXPECT_FLOAT_EQ(r.translation_mm[0], -12.0f);
-  EXPECT_FLOAT_EQ(r.translation_mm[2], 600.0f);
-}
-
 TEST(Controls, GainScalesByShapeAndClamps) {
   auto c = no_smoothing();
   c.gain[size_t(arkit_index("jawOpen"))] = 1.5f;
@@ -83,39 +43,6 @@ TEST(Controls, GainScalesByShapeAndClamps) {
   EXPECT_FLOAT_EQ(r.blendshapes[size_t(arkit_index("browInnerUp"))], 1.0f);
   EXPECT_FLOAT_EQ(r.blendshapes[size_t(arkit_index("cheekPuff"))], 0.0f);
   EXPECT_FLOAT_EQ(r.blendshapes[size_t(arkit_index("mouthClose"))], 0.3f);
-}
-
-TEST(Controls, RecenterMakesThePoseAtThatMomentTheZeroPose) {
-  auto c = no_smoothing();
-  c.recenter = RecenterMode::kFirstTracked;
-  Controls ctl(c);
-  // The camera looks at the user from 20° below: their "straight ahead" is pitched in camera terms.
-  const auto rest = mul(axis_angle(1, 0, 0, 20), std::array<float, 4>{0, 1, 0, 0});
-  auto r = tracked(0);
-  r.rotation = rest;
-  ctl.apply(r);
-  EXPECT_TRUE(ctl.recentered());
-  expect_quat_near(r.rotation, {0, 1, 0, 0});  // now "looking into the camera"
-  // A later pure turn about the head's own vertical axis stays exactly that turn.
-  auto r2 = tracked(33000000);
-  r2.rotation = mul(rest, axis_angle(0, 1, 0, 30));
-  ctl.apply(r2);
-  expect_quat_near(r2.rotation, mul(std::array<float, 4>{0, 1, 0, 0}, axis_angle(0, 1, 0, 30)));
-}
-
-TEST(Controls, RecenterRequestWaitsForATrackedFrame) {
-  Controls ctl(no_smoothing());
-  ctl.request_recenter();
-  auto lost = tracked(0);
-  lost.state = TrackState::kLost;
-  lost.rotation = axis_angle(0, 1, 0, 40);
-  ctl.apply(lost);
-  EXPECT_FALSE(ctl.recentered());
-  auto r = tracked(1);
-  r.rotation = axis_angle(0, 0, 1, 10);
-  ctl.apply(r);
-  EXPECT_TRUE(ctl.recentered());
-  expect_quat_near(r.rotation, {0, 1, 0, 0});
 }
 
 TEST(OneEuro, SmoothsNoiseAndFollowsASustainedStep) {

@@ -63,9 +63,9 @@ struct SmoothingConfig {
   double d_cutoff_hz = 1.0;    // cutoff of the derivative estimate
 };
 
+// Mirror is a per-sink option of the pose-sending sinks (output/pose.h), not a loop control.
 struct ControlsConfig {
-  bool mirror = false;                     // swap Left/Right shapes, negate yaw, roll and x (DESIGN §2)
-  RecenterMode recenter = RecenterMode::kOff;
+  RecenterMode recenter = RecenterMode::kOff;  // kFirstTracked: the sinks take the first tracked pose as neutral
   std::array<float, tracker::kNumBlendshapes> gain;  // per ARKit shape, output = clamp(w * gain, 0, 1)
   SmoothingConfig smoothing;
   ControlsConfig() { gain.fill(1.0f); }

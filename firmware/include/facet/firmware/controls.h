@@ -1,22 +1,18 @@
 #pragma once
-// Controls: the user controls facetd applies to each TrackResult before the sinks see it
-// (docs/config.md "controls"): One-Euro smoothing, recenter, mirror, per-shape gain — in that order.
+// Controls: the user controls facetd applies to each TrackResult on the tracker thread, before the
+// sinks see it (docs/config.md "controls"): One-Euro smoothing, then per-shape gain.
 //
 // - Smoothing: a One-Euro filter (Casiez, Roussel, Vogel, CHI 2012) per scalar: rotation quaternion
 //   (sign-aligned, renormalised), translation, blendshapes, landmarks. Reset whenever the state is
 //   not `tracking`, so a re-detected face does not glide in from the old pose.
-// - Recenter: the rotation R0 of the recentering frame becomes the zero pose: R' = Rx(180°)·R0⁻¹·R
-//   (applied on the camera side, so a turn about the head's own axis stays a pure turn).
-//   Translation and landmarks are left in camera/image coordinates (the overlay draws them).
-// - Mirror: Left/Right blendshape pairs swapped; rotation conjugated by the x reflection
-//   (w, x, y, z) → (w, x, −y, −z), i.e. yaw and roll negated; x translation negated (DESIGN §2).
-// - Gain: weight × gain[shape] (by output name, after mirror), clamped to [0, 1].
+// - Gain: weight × gain[shape], clamped to [0, 1].
+// Recenter and mirror are NOT here: they belong to the pose conversion every sink shares
+// (output/include/facet/output/pose.h); the loop forwards recenter requests to the sinks.
 //
-// Thread safety: apply()/reset() from one thread (the tracker thread); request_recenter() from any.
+// Thread safety: apply()/reset() from one thread (the tracker thread).
 // Real time: no allocation after construction.
 
 #include <array>
-#include <atomic>
 
 #include "facet/firmware/config.h"
 #include "facet/tracker/track_result.h"
@@ -43,24 +39,17 @@ class Controls {
   explicit Controls(const ControlsConfig& config);
 
   void apply(tracker::TrackResult& r);
-  // Forget filter state and pending recenter bookkeeping (after a camera reopen).
+  // Forgets the filter state (after a camera reopen).
   void reset();
-  // Recenters on the next tracked frame.
-  void request_recenter() { recenter_requested_.store(true, std::memory_order_relaxed); }
-  bool recentered() const { return have_center_; }
 
  private:
   void smooth(tracker::TrackResult& r);
 
   ControlsConfig config_;
-  std::array<int, tracker::kNumBlendshapes> mirror_of_{};
   static constexpr int kScalars = 4 + 3 + tracker::kNumBlendshapes + 2 * tracker::kNumLandmarks;
   std::array<OneEuroFilter, kScalars> filters_;
   std::array<float, 4> last_q_{1, 0, 0, 0};
   bool filtering_ = false;
-  std::atomic<bool> recenter_requested_{false};
-  bool have_center_ = false;
-  std::array<float, 4> center_{1, 0, 0, 0};  // Rx(180°)·R0⁻¹, applied on the left
 };
 
 }  // namespace facet::firmware

@@ -1,0 +1,333 @@
+// facetd: the firmware daemon (DESIGN §1). Loads the board profile and the user config, opens the
+// camera, the tracker and the sinks, and runs the real-time loop until SIGTERM/SIGINT, the end of a
+// finite source, or a fatal error. Talks to systemd (READY, WATCHDOG, STATUS, STOPPING) when
+// $NOTIFY_SOCKET is set; sd_notify is a no-op otherwise.
+
+#include <signal.h>
+#include <systemd/sd-daemon.h>
+#include <unistd.h>
+
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <string>
+#include <thread>
+
+#include "facet/facet_version.h"
+#include "facet/firmware/board.h"
+#include "facet/firmware/config_store.h"
+#include "facet/firmware/log.h"
+#include "facet/firmware/loop.h"
+#include "facet/hal/clock.h"
+#include "wiring.h"
+
+namespace fs = std::filesystem;
+using namespace facet;
+using namespace facet::firmware;
+
+namespace {
+
+void usage(FILE* to) {
+  std::fprintf(to,
+               "usage: facetd [--board NAME] [--board-dir DIR] [--config FILE] [options]\n"
+               "       facetd --check-config FILE [--board NAME]\n"
+               "       facetd --install-config NEW --config FILE\n"
+               "       facetd --version | --help\n"
+               "Runs the face-tracking loop: camera -> tracker -> sinks (docs/config.md, docs/board-profile.md).\n"
+               "  --board NAME         board profile board/NAME/board.json (default: host)\n"
+               "  --board-dir DIR      folder holding the board folders (default: the source tree's board/)\n"
+               "  --config FILE        user config (default: the board's user config if present, else its default)\n"
+               "  --camera URI         override the camera (e.g. 'replay:clip.mp4?pace=fast')\n"
+               "  --max-frames N       stop after N tracked frames\n"
+               "  --log-level LEVEL    error, warn, info, debug (default: the config's log_level)\n"
+               "  --check-config FILE  validate FILE, print every invalid field, exit 1 if any\n"
+               "  --install-config NEW validate NEW and save it atomically as --config FILE (keeps FILE.bak)\n"
+               "  --version            firmware version, git hash, model\n"
+               "Signals: SIGTERM/SIGINT stop cleanly (a second one exits at once), SIGUSR1 recenters.\n"
+               "Output: a live status line on stderr (TTY) or periodic status log lines; at the end a summary\n"
+               "on stdout whose last line is key=value (end=... frames=... capture_to_published_p50_ms=...).\n");
+}
+
+std::optional<std::string> read_text(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) return std::nullopt;
+  std::ostringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+int check_config(const std::string& file, const std::string& board_name, const std::string& board_dir,
+                 const char* exe) {
+  auto text = read_text(file);
+  if (!text) {
+    std::printf("%s: cannot read\ncheck_config=unreadable issues=1 file=%s\n", file.c_str(), file.c_str());
+    return 1;
+  }
+  Issues issues;
+  auto validator = sink_validator();
+  auto cfg = config_from_text(*text, issues, validator);
+  if (cfg && !board_name.empty()) {
+    auto dir = find_board_dir(board_name, board_dir, exe);
+    if (!dir) {
+      issues.push_back({"", dir.error().message});
+    } else if (auto b = load_board(*dir); !b) {
+      issues.push_back({"", b.error().message});
+    } else if (!cfg->board.empty() && cfg->board != b->name) {
+      issues.push_back({"board", "'" + cfg->board + "' but this is board '" + b->name + "'"});
+    }
+  }
+  for (const auto& i : issues) std::printf("%s: %s\n", file.c_str(), i.to_string().c_str());
+  if (!validator) std::fprintf(stderr, "facetd: note: sink options not checked: this build has no sink registry\n");
+  std::printf("check_config=%s issues=%zu file=%s\n", issues.empty() ? "ok" : "invalid", issues.size(), file.c_str());
+  return issues.empty() ? 0 : 1;
+}
+
+int install_config(const std::string& src, const std::string& dest) {
+  auto text = read_text(src);
+  if (!text) {
+    std::fprintf(stderr, "facetd: cannot read '%s'\n", src.c_str());
+    return 1;
+  }
+  Issues issues;
+  auto doc = nlohmann::json::parse(*text, nullptr, /*allow_exceptions=*/false);
+  if (doc.is_discarded()) {
+    std::fprintf(stderr, "facetd: '%s' is not valid JSON (see --check-config)\n", src.c_str());
+    return 1;
+  }
+  auto r = save_config(dest, doc, sink_validator());
+  if (!r) {
+    std::fprintf(stderr, "facetd: %s\n", r.error().to_string().c_str());
+    std::printf("install_config=failed file=%s\n", dest.c_str());
+    return 1;
+  }
+  std::printf("install_config=ok file=%s backup=%s.bak\n", dest.c_str(), dest.c_str());
+  return 0;
+}
+
+int print_version() {
+  TrackerConfig defaults;
+  std::printf("facetd %s (git %s)\n", FACET_VERSION, FACET_GIT_HASH);
+  std::printf("tracker: %s; sink registry: %s\n", have_tracker() ? "built in" : "NOT in this build",
+              have_sink_registry() ? "built in" : "NOT in this build");
+  std::string model = model_identity(defaults);
+  std::printf("model: %s\n", model.c_str());
+  for (auto& c : model) c = c == ' ' ? '_' : c;
+  std::printf("version=%s git=%s config_schema=%d tracker=%d sinks=%d model=%s\n", FACET_VERSION, FACET_GIT_HASH,
+              kConfigSchemaVersion, int(have_tracker()), int(have_sink_registry()), model.c_str());
+  return 0;
+}
+
+struct Args {
+  std::string board = "host", board_dir, config, camera, check, install, log_level;
+  int64_t max_frames = -1;
+};
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  init_logging("facetd");
+  Args a;
+  bool board_given = false;
+  for (int i = 1; i < argc; ++i) {
+    std::string s = argv[i];
+    auto value = [&](const char* name) -> std::string {
+      if (i + 1 >= argc) {
+        std::fprintf(stderr, "facetd: %s needs a value\n", name);
+        std::exit(2);
+      }
+      return argv[++i];
+    };
+    if (s == "--help" || s == "-h") {
+      usage(stdout);
+      return 0;
+    } else if (s == "--version") {
+      return print_version();
+    } else if (s == "--board") {
+      a.board = value("--board");
+      board_given = true;
+    } else if (s == "--board-dir") {
+      a.board_dir = value("--board-dir");
+    } else if (s == "--config") {
+      a.config = value("--config");
+    } else if (s == "--camera") {
+      a.camera = value("--camera");
+    } else if (s == "--check-config") {
+      a.check = value("--check-config");
+    } else if (s == "--install-config") {
+      a.install = value("--install-config");
+    } else if (s == "--log-level") {
+      a.log_level = value("--log-level");
+    } else if (s == "--max-frames") {
+      a.max_frames = std::atoll(value("--max-frames").c_str());
+    } else {
+      std::fprintf(stderr, "facetd: unknown argument '%s'\n", s.c_str());
+      usage(stderr);
+      return 2;
+    }
+  }
+  if (!a.log_level.empty()) {
+    const char* names[] = {"error", "warn", "info", "debug"};
+    bool ok = false;
+    for (int l = 0; l < 4; ++l) {
+      if (a.log_level == names[l]) {
+        set_log_level(LogLevel(l));
+        ok = true;
+      }
+    }
+    if (!ok) {
+      std::fprintf(stderr, "facetd: --log-level '%s': expected error, warn, info or debug\n", a.log_level.c_str());
+      return 2;
+    }
+  }
+  if (!a.check.empty()) return check_config(a.check, board_given ? a.board : "", a.board_dir, argv[0]);
+  if (!a.install.empty()) {
+    if (a.config.empty()) {
+      std::fprintf(stderr, "facetd: --install-config needs --config FILE (the destination)\n");
+      return 2;
+    }
+    return install_config(a.install, a.config);
+  }
+
+  // Board and config.
+  auto dir = find_board_dir(a.board, a.board_dir, argv[0]);
+  if (!dir) {
+    FACET_LOG_ERROR("%s", dir.error().message.c_str());
+    return 1;
+  }
+  auto board = load_board(*dir);
+  if (!board) {
+    FACET_LOG_ERROR("%s", board.error().message.c_str());
+    return 1;
+  }
+  auto validator = sink_validator();
+  std::string cfg_path = a.config;
+  if (cfg_path.empty()) {
+    cfg_path = !board->user_config.empty() && (fs::exists(board->user_config) || fs::exists(board->user_config + ".bak"))
+                   ? board->user_config
+                   : board->default_config;
+  }
+  auto loaded = load_config(cfg_path, validator);
+  if (!loaded && a.config.empty() && cfg_path != board->default_config) {
+    FACET_LOG_WARN("%s; starting with the board default %s", loaded.error().message.c_str(),
+                   board->default_config.c_str());
+    loaded = load_config(board->default_config, validator);
+  }
+  if (!loaded) {
+    FACET_LOG_ERROR("%s", loaded.error().message.c_str());
+    return 1;
+  }
+  for (const auto& i : loaded->skipped) FACET_LOG_WARN("skipped %s", i.to_string().c_str());
+  const Config& cfg = loaded->config;
+  if (a.log_level.empty()) set_log_level(cfg.log_level);
+  if (!cfg.board.empty() && cfg.board != board->name) {
+    FACET_LOG_ERROR("config %s is for board '%s', not '%s'", loaded->path.c_str(), cfg.board.c_str(),
+                    board->name.c_str());
+    return 1;
+  }
+  FACET_LOG_INFO("facetd %s (git %s), board %s, config %s", FACET_VERSION, FACET_GIT_HASH, board->name.c_str(),
+                 loaded->path.c_str());
+
+  LoopOptions opt;
+  opt.camera_uri = !a.camera.empty() ? a.camera : cfg.camera.uri;
+  if (opt.camera_uri == "auto") {
+    auto cam = pick_camera(*board);
+    if (!cam) {
+      FACET_LOG_ERROR("%s", cam.error().message.c_str());
+      return 1;
+    }
+    opt.camera_uri = *cam;
+  }
+  opt.timeout_ms = cfg.camera.timeout_ms;
+  opt.reopen = cfg.camera.reopen;
+  opt.realtime = cfg.realtime;
+  opt.controls = cfg.controls;
+  opt.max_frames = a.max_frames;
+
+  auto trk = make_tracker(cfg.tracker);
+  if (!trk) {
+    FACET_LOG_ERROR("%s", trk.error().message.c_str());
+    return 1;
+  }
+  auto sinks = make_sinks(cfg.sinks);
+  if (!sinks) {
+    FACET_LOG_ERROR("%s", sinks.error().message.c_str());
+    return 1;
+  }
+  if (sinks->empty()) FACET_LOG_WARN("no sink is enabled: results go nowhere");
+
+  // Signals are taken synchronously by this thread (sigtimedwait); every other thread blocks them.
+  sigset_t sigs;
+  sigemptyset(&sigs);
+  for (int s : {SIGINT, SIGTERM, SIGUSR1, SIGHUP}) sigaddset(&sigs, s);
+  pthread_sigmask(SIG_BLOCK, &sigs, nullptr);
+
+  Loop loop(opt, std::move(*trk), std::move(*sinks));
+  Result<LoopEnd> result = fail(EINTR, "not run");
+  std::atomic<bool> done{false};
+  const int64_t t_start = hal::monotonic_ns();
+  std::thread runner([&] {
+    result = loop.run();
+    done.store(true);
+    ::kill(::getpid(), SIGHUP);  // wakes sigtimedwait at once
+  });
+
+  uint64_t watchdog_usec = 0;
+  const bool watchdog = sd_watchdog_enabled(0, &watchdog_usec) > 0;
+  bool ready = false, stopping = false;
+  int64_t last_status = t_start, last_plain = t_start, last_ping = 0;
+  uint64_t last_tracked = 0, last_heartbeat = 0;
+  const int64_t interval_ns = int64_t(cfg.status_interval_ms) * 1000000;
+  while (!done.load()) {
+    timespec ts{0, 100 * 1000000};
+    int sig = sigtimedwait(&sigs, nullptr, &ts);
+    if (sig == SIGINT || sig == SIGTERM) {
+      if (stopping) {
+        std::fprintf(stderr, "\nfacetd: second signal: exiting at once\n");
+        _exit(130);
+      }
+      stopping = true;
+      FACET_LOG_INFO("%s: stopping", strsignal(sig));
+      sd_notify(0, "STOPPING=1");
+      loop.stop();
+    }
+    const int64_t now = hal::monotonic_ns();
+    LoopStats st = loop.stats();
+    if (!ready && st.state == LoopState::kRunning) {
+      ready = true;
+      sd_notify(0, "READY=1");
+    }
+    // Healthy = the tracker thread is alive (its heartbeat advances even without frames).
+    if (watchdog && st.heartbeat != last_heartbeat && now - last_ping >= int64_t(watchdog_usec) * 500) {
+      sd_notify(0, "WATCHDOG=1");
+      last_ping = now;
+      last_heartbeat = st.heartbeat;
+    }
+    if (now - last_status >= interval_ns) {
+      double fps = double(st.frames_tracked - last_tracked) * 1e9 / double(now - last_status);
+      last_tracked = st.frames_tracked;
+      last_status = now;
+      std::string line = status_text(st, fps);
+      show_status_line(line);
+      sd_notifyf(0, "STATUS=%s", line.c_str());
+      if (!stderr_is_tty() && now - last_plain >= 5 * interval_ns) {
+        FACET_LOG_INFO("status: %s", line.c_str());
+        last_plain = now;
+      }
+    }
+  }
+  runner.join();
+  end_status_line();
+  const double seconds = double(hal::monotonic_ns() - t_start) / 1e9;
+  LoopStats st = loop.stats();
+  if (!result) {
+    FACET_LOG_ERROR("%s", result.error().message.c_str());
+    print_summary(stdout, st, "error", seconds);
+    return 1;
+  }
+  FACET_LOG_INFO("done: %s", std::string(to_string(*result)).c_str());
+  print_summary(stdout, st, std::string(to_string(*result)), seconds);
+  return 0;
+}

@@ -1,0 +1,152 @@
+#include "wiring.h"
+
+#include <sodium.h>
+
+#include <filesystem>
+#include <fstream>
+
+#include "facet/facet_version.h"
+#include "facet/output/sink.h"
+#include "facet/tracker/tracker.h"
+
+namespace facet::firmware {
+
+namespace fs = std::filesystem;
+
+bool have_tracker() { return FACET_HAVE_TRACKER != 0; }
+bool have_sink_registry() { return FACET_HAVE_SINKS != 0; }
+
+#if FACET_HAVE_SINKS
+namespace {
+void ensure_registry() {
+  static const bool once = [] {
+    output::register_builtin_sinks();
+    return true;
+  }();
+  (void)once;
+}
+}  // namespace
+#endif
+
+SinkValidator sink_validator() {
+#if FACET_HAVE_SINKS
+  ensure_registry();
+  return [](const std::string& name, const nlohmann::json& options) -> Result<void> {
+    auto s = output::create_sink(name, options);
+    if (!s) return unexpected<Error>(s.error());
+    return {};
+  };
+#else
+  return nullptr;
+#endif
+}
+
+Result<std::unique_ptr<tracker::Tracker>> make_tracker(const TrackerConfig& c) {
+#if FACET_HAVE_TRACKER
+  tracker::TrackerOptions o;
+  o.regressor_path = c.model;
+  o.face_model_path = c.face_model;
+  o.fixed_point = c.fixed_point;
+  o.detect_every = c.detect_every;
+  auto t = tracker::Tracker::create(o);
+  if (!t) return fail(t.error().code, "tracker: " + t.error().message);
+  return std::move(*t);
+#else
+  (void)c;
+  return fail(ENOSYS,
+              "this build has no tracker implementation: facet_tracker does not define "
+              "facet::tracker::Tracker::create yet (the regressor issue); rebuild when it has landed");
+#endif
+}
+
+Result<std::vector<SinkSlot>> make_sinks(const std::vector<SinkConfig>& sinks) {
+  std::vector<SinkSlot> out;
+  for (const auto& s : sinks) {
+    if (!s.enabled) continue;
+#if FACET_HAVE_SINKS
+    ensure_registry();
+    auto made = output::create_sink(s.name, s.options);
+    if (!made) return fail(made.error().code, "sinks." + s.name + ": " + made.error().message);
+    out.push_back({std::move(*made), s.queue_depth});
+#else
+    return fail(ENOSYS, "sinks." + s.name +
+                            ": this build has no sink registry (facet_output does not define create_sink yet); "
+                            "disable the sink or rebuild when the output issue has landed");
+#endif
+  }
+  return out;
+}
+
+std::string model_identity(const TrackerConfig& c) {
+  std::string path = c.model.empty() ? std::string(FACET_SOURCE_DIR) + "/tracker/models/dde.model" : c.model;
+  std::ifstream in(path, std::ios::binary);
+  if (!in) return path + " absent";
+  if (sodium_init() < 0) return path + " (sha256 unavailable)";
+  crypto_hash_sha256_state st;
+  crypto_hash_sha256_init(&st);
+  char buf[65536];
+  while (in.read(buf, sizeof buf) || in.gcount() > 0) {
+    crypto_hash_sha256_update(&st, reinterpret_cast<const unsigned char*>(buf), size_t(in.gcount()));
+  }
+  unsigned char h[crypto_hash_sha256_BYTES];
+  crypto_hash_sha256_final(&st, h);
+  char hex[13];
+  for (int i = 0; i < 6; ++i) std::snprintf(hex + 2 * i, 3, "%02x", h[i]);
+  return path + " sha256=" + hex;
+}
+
+namespace {
+void row(FILE* out, const char* name, const LatencyHistogram::Summary& s) {
+  std::fprintf(out, "  %-22s n=%-7llu p50=%8.3f ms  p99=%8.3f ms  max=%8.3f ms  mean=%8.3f ms\n", name,
+               (unsigned long long)s.count, s.p50_ms, s.p99_ms, s.max_ms, s.mean_ms);
+}
+}  // namespace
+
+void print_summary(FILE* out, const LoopStats& st, const std::string& end, double seconds) {
+  std::fprintf(out, "latency (capture timestamp → stage):\n");
+  row(out, "capture→tracked", st.capture_to_tracked);
+  row(out, "tracker time", st.tracker_time);
+  row(out, "tracked→published", st.tracked_to_published);
+  row(out, "capture→published", st.capture_to_published);
+  row(out, "loop overhead", st.loop_overhead);
+  for (const auto& s : st.sinks) {
+    std::fprintf(out, "  sink %-17s published=%llu queue_drops=%llu own_drops=%llu errors=%llu p50=%.3f ms p99=%.3f ms\n",
+                 s.name.c_str(), (unsigned long long)s.counters.published, (unsigned long long)s.queue_drops,
+                 (unsigned long long)s.counters.dropped, (unsigned long long)(s.publish_errors + s.counters.errors),
+                 s.capture_to_published.p50_ms, s.capture_to_published.p99_ms);
+  }
+  double fps = seconds > 0 ? double(st.frames_tracked) / seconds : 0;
+  std::fprintf(out,
+               "end=%s seconds=%.2f frames=%llu tracked=%llu fps=%.2f stale_drops=%llu sequence_gaps=%llu "
+               "timeouts=%llu camera_losses=%llu reopens=%llu acquisitions=%llu redetections=%llu losses=%llu "
+               "track_errors=%llu sink_drops=%llu tracker_p50_ms=%.3f tracker_p99_ms=%.3f "
+               "capture_to_published_p50_ms=%.3f capture_to_published_p99_ms=%.3f capture_to_published_max_ms=%.3f "
+               "overhead_p50_ms=%.3f overhead_p99_ms=%.3f\n",
+               end.c_str(), seconds, (unsigned long long)st.frames_captured, (unsigned long long)st.frames_tracked,
+               fps, (unsigned long long)st.stale_drops, (unsigned long long)st.sequence_gaps,
+               (unsigned long long)st.timeouts, (unsigned long long)st.camera_losses, (unsigned long long)st.reopens,
+               (unsigned long long)st.acquisitions, (unsigned long long)st.redetections,
+               (unsigned long long)st.losses, (unsigned long long)st.track_errors,
+               (unsigned long long)st.sink_drops, st.tracker_time.p50_ms, st.tracker_time.p99_ms,
+               st.capture_to_published.p50_ms, st.capture_to_published.p99_ms, st.capture_to_published.max_ms,
+               st.loop_overhead.p50_ms, st.loop_overhead.p99_ms);
+  std::fflush(out);
+}
+
+std::string status_text(const LoopStats& st, double fps) {
+  char buf[512];
+  int n = std::snprintf(buf, sizeof buf, "fps=%.1f tracker=%.1fms state=%s faces=%d camera=%s drops=%llu",
+                        fps, st.last_tracker_ms, std::string(tracker::to_string(st.track_state)).c_str(),
+                        st.faces_seen, std::string(to_string(st.state)).c_str(),
+                        (unsigned long long)(st.stale_drops + st.sink_drops));
+  std::string s(buf, size_t(n));
+  for (size_t k = 0; k < 3; ++k) {
+    if (st.top_shapes[k] < 0) break;
+    std::snprintf(buf, sizeof buf, "%s %s %.2f", k == 0 ? " |" : "",
+                  std::string(tracker::kArkitNames[size_t(st.top_shapes[k])]).c_str(), st.top_weights[k]);
+    s += buf;
+  }
+  return s;
+}
+
+}  // namespace facet::firmware

@@ -1,0 +1,182 @@
+// facetd as a process: --check-config, --install-config, --version, and a clean stop on SIGTERM
+// (a generous timeout catches a hang; nothing asserts elapsed time).
+
+#include <gtest/gtest.h>
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <fcntl.h>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <thread>
+
+#include "facet/facet_version.h"
+#include "loop_fixtures.h"
+#include "test_data.h"
+
+namespace {
+
+namespace fs = std::filesystem;
+using namespace std::chrono_literals;
+
+struct Proc {
+  pid_t pid = -1;
+  std::string out_path, err_path;
+};
+
+Proc spawn(const std::vector<std::string>& args, const std::string& dir) {
+  static int n = 0;
+  Proc p;
+  p.out_path = dir + "/out" + std::to_string(n) + ".txt";
+  p.err_path = dir + "/err" + std::to_string(n++) + ".txt";
+  p.pid = fork();
+  if (p.pid == 0) {
+    int o = open(p.out_path.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+    int e = open(p.err_path.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+    dup2(o, 1);
+    dup2(e, 2);
+    std::vector<char*> argv;
+    std::string exe = FACET_FACETD_PATH;
+    argv.push_back(exe.data());
+    for (auto& a : const_cast<std::vector<std::string>&>(args)) argv.push_back(a.data());
+    argv.push_back(nullptr);
+    execv(exe.c_str(), argv.data());
+    _exit(127);
+  }
+  return p;
+}
+
+// Waits for the process; -1000 when it did not exit within `limit` (then it is killed).
+int wait_exit(const Proc& p, std::chrono::seconds limit) {
+  auto until = std::chrono::steady_clock::now() + limit;
+  int status = 0;
+  while (std::chrono::steady_clock::now() < until) {
+    pid_t r = waitpid(p.pid, &status, WNOHANG);
+    if (r == p.pid) return WIFEXITED(status) ? WEXITSTATUS(status) : -WTERMSIG(status);
+    std::this_thread::sleep_for(20ms);
+  }
+  kill(p.pid, SIGKILL);
+  waitpid(p.pid, &status, 0);
+  return -1000;
+}
+
+std::string slurp(const std::string& path) {
+  std::ifstream in(path);
+  std::ostringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+std::string last_line(const std::string& text) {
+  std::string t = text;
+  while (!t.empty() && t.back() == '\n') t.pop_back();
+  auto p = t.rfind('\n');
+  return p == std::string::npos ? t : t.substr(p + 1);
+}
+
+int run(const std::vector<std::string>& args, const std::string& dir, std::string* out, std::string* err = nullptr) {
+  Proc p = spawn(args, dir);
+  int rc = wait_exit(p, 60s);
+  if (out) *out = slurp(p.out_path);
+  if (err) *err = slurp(p.err_path);
+  return rc;
+}
+
+bool facetd_has_tracker(const std::string& dir) {
+  std::string out;
+  run({"--version"}, dir, &out);
+  return last_line(out).find(" tracker=1 ") != std::string::npos;
+}
+
+TEST(Facetd, VersionEndsWithAKeyValueLine) {
+  std::string dir = facet::test::scratch_dir("facetd");
+  std::string out;
+  ASSERT_EQ(run({"--version"}, dir, &out), 0);
+  std::string last = last_line(out);
+  EXPECT_EQ(last.rfind("version=" FACET_VERSION " git=" FACET_GIT_HASH " config_schema=1 ", 0), 0u) << last;
+  EXPECT_NE(last.find(" model="), std::string::npos);
+}
+
+TEST(Facetd, CheckConfigNamesEveryInvalidFieldAndFails) {
+  std::string dir = facet::test::scratch_dir("facetd");
+  std::ofstream(dir + "/bad.json") << R"({"schema_version": 1, "camera": {"uri": "", "timeout_ms": 5},
+      "controls": {"gain": {"jawopen": 2}, "smoothing": {"beta": -1}}, "extra": true})";
+  std::string out;
+  EXPECT_EQ(run({"--check-config", dir + "/bad.json"}, dir, &out), 1);
+  for (const char* field : {"camera.uri", "camera.timeout_ms", "controls.gain.jawopen", "controls.smoothing.beta",
+                            "extra"}) {
+    EXPECT_NE(out.find(std::string(": ") + field + ": "), std::string::npos) << field << " not in:\n" << out;
+  }
+  EXPECT_EQ(last_line(out), "check_config=invalid issues=5 file=" + dir + "/bad.json");
+  std::ofstream(dir + "/good.json") << R"({"schema_version": 1, "board": "host", "sinks": {}})";
+  EXPECT_EQ(run({"--check-config", dir + "/good.json", "--board", "host"}, dir, &out), 0);
+  EXPECT_EQ(last_line(out).rfind("check_config=ok issues=0", 0), 0u);
+  // A config for another board is refused when the board is named.
+  std::ofstream(dir + "/rpi.json") << R"({"schema_version": 1, "board": "rpi"})";
+  EXPECT_EQ(run({"--check-config", dir + "/rpi.json", "--board", "host"}, dir, &out), 1);
+  EXPECT_NE(out.find("board: 'rpi' but this is board 'host'"), std::string::npos) << out;
+}
+
+TEST(Facetd, InstallConfigIsAtomicAndRefusesBadFiles) {
+  std::string dir = facet::test::scratch_dir("facetd");
+  std::string dest = dir + "/config.json";
+  std::ofstream(dir + "/a.json") << R"({"schema_version": 1, "log_level": "warn"})";
+  std::ofstream(dir + "/b.json") << R"({"schema_version": 1, "log_level": "debug"})";
+  std::ofstream(dir + "/bad.json") << R"({"schema_version": 1, "log_level": "chatty"})";
+  std::string out;
+  ASSERT_EQ(run({"--install-config", dir + "/a.json", "--config", dest}, dir, &out), 0);
+  ASSERT_EQ(run({"--install-config", dir + "/b.json", "--config", dest}, dir, &out), 0);
+  EXPECT_EQ(last_line(out), "install_config=ok file=" + dest + " backup=" + dest + ".bak");
+  std::string err;
+  EXPECT_EQ(run({"--install-config", dir + "/bad.json", "--config", dest}, dir, &out, &err), 1);
+  EXPECT_NE(err.find("log_level"), std::string::npos) << err;
+  EXPECT_NE(slurp(dest).find("\"debug\""), std::string::npos);     // the good file stayed
+  EXPECT_NE(slurp(dest + ".bak").find("\"warn\""), std::string::npos);  // the previous good one
+}
+
+TEST(Facetd, SaysWhatIsMissingInsteadOfRunningWithoutATracker) {
+  std::string dir = facet::test::scratch_dir("facetd");
+  if (facetd_has_tracker(dir)) GTEST_SKIP() << "this build has the tracker";
+  std::string out, err;
+  EXPECT_EQ(run({"--board", "host"}, dir, &out, &err), 1);
+  EXPECT_NE(err.find("no tracker implementation"), std::string::npos) << err;
+}
+
+TEST(Facetd, SigtermStopsTheLoopCleanly) {
+  std::string dir = facet::test::scratch_dir("facetd");
+  if (!facetd_has_tracker(dir)) GTEST_SKIP() << "this build has no tracker implementation yet";
+  std::string clip = facet::test::write_clip(dir, 60);
+  std::ofstream(dir + "/cfg.json") << R"({"schema_version": 1, "board": "host", "sinks": {},
+      "camera": {"uri": "replay:)" + clip + R"(?loop=1&fps=30"}})";
+  Proc p = spawn({"--board", "host", "--config", dir + "/cfg.json"}, dir);
+  // Let it start (its log says so), then ask it to stop.
+  for (int i = 0; i < 1000 && slurp(p.err_path).find("camera replay:") == std::string::npos; ++i) {
+    std::this_thread::sleep_for(10ms);
+  }
+  std::this_thread::sleep_for(300ms);
+  ASSERT_EQ(kill(p.pid, SIGTERM), 0);
+  int rc = wait_exit(p, 30s);  // generous: only a hang fails this
+  std::string out = slurp(p.out_path), err = slurp(p.err_path);
+  ASSERT_NE(rc, -1000) << "facetd did not stop after SIGTERM:\n" << err;
+  EXPECT_EQ(rc, 0) << err;
+  EXPECT_EQ(last_line(out).rfind("end=stopped ", 0), 0u) << out;
+  EXPECT_NE(err.find("stopping"), std::string::npos) << err;
+}
+
+TEST(Facetd, EndOfAFiniteClipEndsTheRun) {
+  std::string dir = facet::test::scratch_dir("facetd");
+  if (!facetd_has_tracker(dir)) GTEST_SKIP() << "this build has no tracker implementation yet";
+  std::string clip = facet::test::write_clip(dir, 20);
+  std::ofstream(dir + "/cfg.json") << R"({"schema_version": 1, "sinks": {},
+      "camera": {"uri": "replay:)" + clip + R"(?pace=fast"}})";
+  std::string out, err;
+  EXPECT_EQ(run({"--board", "host", "--config", dir + "/cfg.json"}, dir, &out, &err), 0) << err;
+  std::string last = last_line(out);
+  EXPECT_EQ(last.rfind("end=end_of_stream ", 0), 0u) << out;
+  EXPECT_NE(last.find(" frames=20 "), std::string::npos) << last;
+}
+
+}  // namespace
