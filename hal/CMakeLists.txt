@@ -1,10 +1,14 @@
 # hal: Frame, Error/expected, clocks, the Camera interface and its backends (DESIGN §1, §2).
+pkg_check_modules(TURBOJPEG REQUIRED IMPORTED_TARGET libturbojpeg)
+pkg_check_modules(LIBCAMERA REQUIRED IMPORTED_TARGET libcamera)
+
 add_library(facet_hal
   src/error.cpp
   src/clock.cpp
   src/data.cpp
   src/uri.cpp
   src/camera.cpp
+  src/convert.cpp
   src/replay_camera.cpp
   src/v4l2_camera.cpp
   src/libcamera_camera.cpp
@@ -12,7 +16,8 @@ add_library(facet_hal
 target_include_directories(facet_hal
   PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include ${CMAKE_BINARY_DIR}/generated
   PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
-target_link_libraries(facet_hal PUBLIC Threads::Threads PRIVATE opencv_core opencv_imgproc opencv_imgcodecs opencv_videoio)
+target_link_libraries(facet_hal PUBLIC Threads::Threads
+  PRIVATE opencv_core opencv_imgproc opencv_imgcodecs opencv_videoio PkgConfig::TURBOJPEG PkgConfig::LIBCAMERA)
 
 add_executable(facet-hal-probe tools/facet_hal_probe.cpp)
 target_link_libraries(facet-hal-probe PRIVATE facet_hal)

@@ -13,10 +13,18 @@ function(facet_add_test name)
   add_executable(${name} ${T_SOURCES})
   target_link_libraries(${name} PRIVATE facet_test_support GTest::gtest_main ${T_LIBS})
   set_target_properties(${name} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
-  string(REPLACE ";" "\\;" labels "${T_LABELS}")
-  string(REPLACE ";" "\\;" environment "${T_ENVIRONMENT}")
-  gtest_discover_tests(${name} PROPERTIES LABELS "${labels}" ENVIRONMENT "${environment}"
-                       DISCOVERY_TIMEOUT 60)
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 TEST_LIST ${name}_TESTS)
+  # gtest_discover_tests' PROPERTIES flattens list values (LABELS "unit;data" arrived as "unit"
+  # only), so the list-valued properties are set by a ctest include file that runs after
+  # discovery's own, as bracket arguments (kept whole, nothing in them evaluated).
+  set(props "LABELS [==[${T_LABELS}]==]")
+  if(T_ENVIRONMENT)
+    string(APPEND props " ENVIRONMENT [==[${T_ENVIRONMENT}]==]")
+  endif()
+  set(props_file ${CMAKE_CURRENT_BINARY_DIR}/${name}_properties.cmake)
+  file(WRITE ${props_file}
+       "if(${name}_TESTS)\n  set_tests_properties(\${${name}_TESTS} PROPERTIES ${props})\nendif()\n")
+  set_property(DIRECTORY APPEND PROPERTY TEST_INCLUDE_FILES ${props_file})
 endfunction()
 
 add_subdirectory(hal)

@@ -2,12 +2,23 @@
 // Camera: the one interface every frame source implements (DESIGN §1), selected by a URI:
 //   replay:PATH[?fps=N&loop=1&pace=realtime|fast&drop=N&stall_ms=N&stall_at=N&vanish_after=N]
 //   v4l2:/dev/videoN[?width=&height=&fps=&format=yuyv|nv12|grey|mjpeg]
-//   libcamera:[camera-id][?width=&height=]
+//   libcamera:[camera-id][?width=&height=]   (no id: the first camera; ids from list_cameras())
 //
-// Life cycle: open_camera() → start() → next()… → stop(). The caller owns the Camera
-// (std::unique_ptr); frames it returns are shared (FramePtr) and may outlive stop(), but not the
-// Camera object for backends whose buffers are driver-owned (they hold a reference to it).
-// Thread safety: one thread calls start/next/stop; frames may be passed to other threads.
+// Life cycle: open_camera() → start() → next()… → stop() (start() again resumes). The caller owns
+// the Camera (std::unique_ptr); frames it returns are shared (FramePtr).
+//
+// Buffers and frames (v4l2, libcamera): a frame holds one of the camera's few driver buffers
+// (typically 4) from next() until its last FramePtr is dropped; then the buffer goes back to the
+// driver. Consequences:
+//  - Hold frames briefly. When every buffer is held, next() times out (ETIMEDOUT, the message says
+//    so): the driver has nowhere to capture into.
+//  - A frame stays valid after stop(), after ENODEV and after the Camera is destroyed: the buffers,
+//    the mappings and the device stay open until the last frame goes (each frame shares ownership
+//    of them). So dropping the Camera does not release the device while frames are held —
+//    drop the frames too before reopening the same device.
+// Thread safety: one thread calls start/next/stop (and destroys the Camera); frames may be passed
+// to, read on and dropped on any other threads (dropping re-queues the buffer under the camera's
+// lock).
 
 #include <chrono>
 #include <memory>
