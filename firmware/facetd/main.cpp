@@ -46,7 +46,7 @@ void usage(FILE* to) {
                "  --check-config FILE  validate FILE, print every invalid field, exit 1 if any\n"
                "  --install-config NEW validate NEW and save it atomically as --config FILE (keeps FILE.bak)\n"
                "  --version            firmware version, git hash, model\n"
-               "Signals: SIGTERM/SIGINT stop cleanly (a second one exits at once), SIGUSR1 recenters.\n"
+               "Signals: SIGTERM/SIGINT stop cleanly (a second one exits at once), SIGUSR1 recenters the sinks.\n"
                "Output: a live status line on stderr (TTY) or periodic status log lines; at the end a summary\n"
                "on stdout whose last line is key=value (end=... frames=... capture_to_published_p50_ms=...).\n");
 }
@@ -292,6 +292,9 @@ int main(int argc, char** argv) {
       FACET_LOG_INFO("%s: stopping", strsignal(sig));
       sd_notify(0, "STOPPING=1");
       loop.stop();
+    } else if (sig == SIGUSR1) {
+      FACET_LOG_INFO("recenter requested");
+      loop.request_recenter();
     }
     const int64_t now = hal::monotonic_ns();
     LoopStats st = loop.stats();

@@ -73,6 +73,7 @@ struct Loop::SinkRunner {
   std::condition_variable cv;
   bool done = false;  // the tracker has finished: drain and exit
   std::atomic<bool> busy{false};
+  std::atomic<bool> recenter{false};
   std::atomic<uint64_t> queue_drops{0}, publish_errors{0};
   LatencyHistogram capture_to_published;
   output::SinkCounters counters;  // copied after each publish, under mu
@@ -91,11 +92,16 @@ Loop::Loop(LoopOptions options, std::unique_ptr<tracker::Tracker> tracker, std::
     r->name = std::string(s.sink->name());
     r->sink = std::move(s.sink);
     r->ring.resize(size_t(std::max(1, s.queue_depth)));
+    r->recenter = options_.controls.recenter == RecenterMode::kFirstTracked;
     sinks_.push_back(std::move(r));
   }
 }
 
 Loop::~Loop() { stop(); }
+
+void Loop::request_recenter() {
+  for (auto& s : sinks_) s->recenter.store(true);
+}
 
 void Loop::stop() {
   {
@@ -378,6 +384,7 @@ void Loop::sink_main(SinkRunner& s) {
       --s.size;
       s.busy.store(true);
     }
+    if (s.recenter.exchange(false)) s.sink->recenter();
     auto r = s.sink->publish(item.result, item.frame);
     const int64_t now = hal::monotonic_ns();
     item.frame.reset();

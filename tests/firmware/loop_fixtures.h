@@ -82,6 +82,7 @@ class RecordingSink final : public output::Sink {
     std::vector<uint64_t> seqs;
     bool opened = false, closed = false;
     bool frames_present = true;
+    std::vector<size_t> recenters;  // how many results had been published at each recenter()
   };
   RecordingSink(std::string name, Shared* shared, std::chrono::milliseconds cost)
       : name_(std::move(name)), shared_(shared), cost_(cost) {}
@@ -102,6 +103,10 @@ class RecordingSink final : public output::Sink {
   void close() override {
     std::lock_guard<std::mutex> lock(shared_->mu);
     shared_->closed = true;
+  }
+  void recenter() override {
+    std::lock_guard<std::mutex> lock(shared_->mu);
+    shared_->recenters.push_back(shared_->seqs.size());
   }
   output::SinkCounters counters() const override { return counters_; }
 

@@ -140,8 +140,10 @@ TEST(Facetd, InstallConfigIsAtomicAndRefusesBadFiles) {
 TEST(Facetd, SaysWhatIsMissingInsteadOfRunningWithoutATracker) {
   std::string dir = facet::test::scratch_dir("facetd");
   if (facetd_has_tracker(dir)) GTEST_SKIP() << "this build has the tracker";
+  std::string clip = facet::test::write_clip(dir, 5);
+  std::ofstream(dir + "/cfg.json") << R"({"schema_version": 1, "sinks": {}, "camera": {"uri": "replay:)" + clip + R"("}})";
   std::string out, err;
-  EXPECT_EQ(run({"--board", "host"}, dir, &out, &err), 1);
+  EXPECT_EQ(run({"--board", "host", "--config", dir + "/cfg.json"}, dir, &out, &err), 1);
   EXPECT_NE(err.find("no tracker implementation"), std::string::npos) << err;
 }
 

@@ -216,6 +216,34 @@ TEST(Loop, RealtimeRequestsThatAreRefusedOnlyWarn) {
   EXPECT_EQ(loop->stats().frames_captured, 10u);
 }
 
+TEST(Loop, RecenterReachesEverySinkBeforeItsNextPublish) {
+  Rig rig;
+  LoopOptions o;
+  o.controls.recenter = RecenterMode::kFirstTracked;
+  auto loop = rig.make("pace=fast", 0ms, 0ms, 2, o);
+  ASSERT_TRUE(loop->run());
+  ASSERT_EQ(rig.fast.recenters.size(), 1u);
+  EXPECT_EQ(rig.fast.recenters[0], 0u);  // before the first result
+  ASSERT_EQ(rig.slow.recenters.size(), 1u);
+  // At run time: requested from another thread, delivered once per sink.
+  Rig rig2;
+  auto loop2 = rig2.make("loop=1&fps=200");
+  auto fut = std::async(std::launch::async, [&] { return loop2->run(); });
+  while (loop2->stats().frames_tracked < 3) std::this_thread::sleep_for(2ms);
+  loop2->request_recenter();
+  for (int i = 0; i < 5000; ++i) {  // bounded: a lost request fails below instead of hanging
+    {
+      std::lock_guard<std::mutex> lock(rig2.fast.mu);
+      if (!rig2.fast.recenters.empty()) break;
+    }
+    std::this_thread::sleep_for(2ms);
+  }
+  loop2->stop();
+  ASSERT_EQ(fut.wait_for(20s), std::future_status::ready);
+  EXPECT_EQ(rig2.fast.recenters.size(), 1u);
+  EXPECT_GE(rig2.fast.recenters[0], 1u);
+}
+
 TEST(Backoff, DoublesUpToTheBoundAndResets) {
   Backoff b(100, 1000);
   std::vector<int> got;

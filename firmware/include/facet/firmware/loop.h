@@ -15,8 +15,8 @@
 // Latency histograms: capture → tracked, tracker time, capture → published and tracked → published
 // (over all sinks), and the loop overhead per publish (capture → published minus the tracker time).
 //
-// Ownership: the Loop owns the tracker, the sinks and the camera it opens. run() blocks; stop() and
-// stats() may be called from any other thread while it runs.
+// Ownership: the Loop owns the tracker, the sinks and the camera it opens. run() blocks; stop(),
+// request_recenter() and stats() may be called from any other thread while it runs.
 // Real time: no heap allocation per frame in the loop itself (queues are preallocated rings);
 // optional SCHED_FIFO and CPU pinning per thread (a warning when the system refuses them).
 
@@ -112,6 +112,9 @@ class Loop {
   // (ReopenPolicy.max_attempts), each naming the camera or sink.
   Result<LoopEnd> run();
   void stop();
+  // The user's recenter control: every sink's recenter() runs on its own thread before its next
+  // publish, and the sink takes its next tracked result as the neutral pose (output/pose.h).
+  void request_recenter();
   LoopStats stats() const;
 
  private:
