@@ -16,6 +16,10 @@ std::string errno_name(int code) {
     case EBUSY: return "EBUSY";
     case EEXIST: return "EEXIST";
     case ENODEV: return "ENODEV";
+    case ENXIO: return "ENXIO";
+    case EPIPE: return "EPIPE";
+    case ENOTTY: return "ENOTTY";
+    case EINTR: return "EINTR";
     case ENOTDIR: return "ENOTDIR";
     case EISDIR: return "EISDIR";
     case EINVAL: return "EINVAL";

@@ -497,7 +497,11 @@ std::vector<CameraListing> list_v4l2_nodes(V4l2Io& io, const std::vector<std::st
   std::vector<CameraListing> out;
   for (const auto& path : paths) {
     int fd = io.open(path.c_str(), O_RDWR | O_NONBLOCK);
-    if (fd < 0) continue;
+    if (fd < 0) {
+      // A node we may not open is still worth naming (the usual fix: the 'video' group).
+      if (errno == EACCES || errno == EPERM) out.push_back({"v4l2:" + path, "cannot open: " + errstr(errno)});
+      continue;
+    }
     v4l2_capability cap{};
     if (io.ioctl(fd, VIDIOC_QUERYCAP, &cap) == 0) {
       uint32_t caps = device_caps(cap);

@@ -36,7 +36,8 @@ std::shared_ptr<V4l2Io> system_v4l2_io();
 // Opens `uri` (scheme v4l2) on top of `io`. open_camera() uses system_v4l2_io().
 Result<std::unique_ptr<Camera>> open_v4l2_camera(const Uri& uri, std::shared_ptr<V4l2Io> io);
 
-// The capture-capable nodes among `paths` (QUERYCAP; output, metadata and m2m-only nodes skipped).
+// The capture-capable nodes among `paths` (QUERYCAP; output, metadata and m2m-only nodes skipped;
+// nodes that exist but may not be opened are listed with the reason).
 std::vector<CameraListing> list_v4l2_nodes(V4l2Io& io, const std::vector<std::string>& paths);
 
 }  // namespace facet::hal

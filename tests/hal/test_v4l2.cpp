@@ -41,6 +41,7 @@ class FakeV4l2 final : public V4l2Io {
   uint32_t row_pad = 0;  // extra bytes per row (bytesperline > packed width)
   unsigned max_buffers = 4;
   bool can_set_fps = true;
+  int dqbuf_errno = 0;  // when set, DQBUF fails with it
 
   // Observed state (read by the tests; guarded by mu).
   std::mutex mu;
@@ -100,6 +101,7 @@ class FakeV4l2 final : public V4l2Io {
 
   int open(const char* path, int flags) override {
     std::lock_guard l(mu);
+    if (std::strcmp(path, "/dev/video3") == 0) return errno = EACCES, -1;
     if (std::strcmp(path, kDev) != 0) return errno = ENOENT, -1;
     if (!(flags & O_NONBLOCK)) return errno = EINVAL, -1;  // the backend must not block in DQBUF
     open_ = true;
@@ -233,6 +235,7 @@ class FakeV4l2 final : public V4l2Io {
       }
       case VIDIOC_DQBUF: {
         if (!streaming) return errno = EINVAL, -1;
+        if (dqbuf_errno != 0) return errno = dqbuf_errno, -1;
         if (done.empty()) return errno = EAGAIN, -1;
         *static_cast<v4l2_buffer*>(arg) = done.front();
         done.pop_front();
@@ -488,6 +491,19 @@ TEST(V4l2, UnplugGivesEnodevAndFramesSurvive) {
   EXPECT_EQ(fake->mapped, 0);
 }
 
+TEST(V4l2, DqbufEpipeIsEnodev) {
+  auto fake = std::make_shared<FakeV4l2>();
+  fake->dqbuf_errno = EPIPE;  // what some drivers return when the stream broke (unplug mid-frame)
+  auto cam = open_fake(fake, "?width=32&height=4");
+  ASSERT_TRUE(cam);
+  ASSERT_TRUE((*cam)->start());
+  ASSERT_TRUE(fake->produce(yuyv_image(32, 4, int(fake->fmt.fmt.pix.bytesperline), 0), 0, 1000));
+  auto f = (*cam)->next(milliseconds(10));
+  ASSERT_FALSE(f);
+  EXPECT_EQ(f.error().code, ENODEV);
+  EXPECT_NE(f.error().message.find("EPIPE"), std::string::npos) << f.error().message;
+}
+
 TEST(V4l2, FramesOutliveStopAndCamera) {
   auto fake = std::make_shared<FakeV4l2>();
   auto cam = open_fake(fake, "?width=32&height=4");
@@ -623,8 +639,10 @@ TEST(V4l2, ReleaseFromAnotherThread) {
 
 TEST(V4l2, ListsOnlyCaptureNodes) {
   FakeV4l2 capture;
-  auto l = list_v4l2_nodes(capture, {kDev, "/dev/video99"});
-  ASSERT_EQ(l.size(), 1u);
+  auto l = list_v4l2_nodes(capture, {kDev, "/dev/video99", "/dev/video3"});
+  ASSERT_EQ(l.size(), 2u);
+  EXPECT_EQ(l[1].uri, "v4l2:/dev/video3");
+  EXPECT_NE(l[1].description.find("EACCES"), std::string::npos) << l[1].description;
   EXPECT_EQ(l[0].uri, std::string("v4l2:") + kDev);
   EXPECT_NE(l[0].description.find("Fake Cam"), std::string::npos) << l[0].description;
   EXPECT_NE(l[0].description.find("yuyv,mjpeg"), std::string::npos) << l[0].description;
