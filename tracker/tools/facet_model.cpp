@@ -174,8 +174,8 @@ int cmd_calibrate(const Args& a) {
   return 0;
 }
 
-void draw_debug(const std::string& dir, const std::string& data, const Face& face, const Landmarks2d& fitted,
-                double nme) {
+void draw_debug(const std::string& dir, const std::string& tag, const std::string& data, const Face& face,
+                const Landmarks2d& fitted, double nme) {
   cv::Mat img = cv::imread(data + "/images/" + face.name + ".jpg", cv::IMREAD_COLOR);
   if (img.empty()) return;
   constexpr int kUp = 3;
@@ -189,7 +189,7 @@ void draw_debug(const std::string& dir, const std::string& data, const Face& fac
   char text[128];
   std::snprintf(text, sizeof text, "%s NME %.2f%%", face.name.c_str(), nme);
   cv::putText(img, text, cv::Point(6, 20), cv::FONT_HERSHEY_SIMPLEX, 0.55, cv::Scalar(0, 255, 255), 1, cv::LINE_AA);
-  cv::imwrite(dir + "/" + face.name + ".png", img);
+  cv::imwrite(dir + "/" + tag + "_" + face.name + ".png", img);
 }
 
 int cmd_fit(const Args& a) {
@@ -273,7 +273,9 @@ int cmd_fit(const Args& a) {
     std::sort(order.begin(), order.end(), [&](int x, int y) { return nme[size_t(x)] < nme[size_t(y)]; });
     for (double q : {0.0, 0.25, 0.5, 0.75, 0.95, 1.0}) {
       const int i = order[size_t(q * double(order.size() - 1))];
-      draw_debug(dbg, data, (*faces)[size_t(i)], fitted[size_t(i)], nme[size_t(i)]);
+      char tag[16];
+      std::snprintf(tag, sizeof tag, "q%03d", int(std::lround(q * 100)));
+      draw_debug(dbg, tag, data, (*faces)[size_t(i)], fitted[size_t(i)], nme[size_t(i)]);
     }
     std::fprintf(stderr, "fit: debug images in %s (green annotation, red model)\n", dbg.c_str());
   }
