@@ -1,6 +1,6 @@
 # firmware: facetd (the real-time loop, configuration, sinks) and the update engine (DESIGN §1, §7).
 find_package(nlohmann_json 3.10 REQUIRED)
-pkg_check_modules(SYSTEMD REQUIRED IMPORTED_TARGET libsystemd)
+pkg_check_modules(SYSTEMD REQUIRED IMPORTED_TARGET GLOBAL libsystemd)
 
 add_library(facet_firmware
   src/json_check.cpp
@@ -50,12 +50,15 @@ message(STATUS "facetd: tracker implementation ${FACET_HAVE_TRACKER}, sink regis
 
 add_library(facet_facetd_wiring STATIC facetd/wiring.cpp)
 target_include_directories(facet_facetd_wiring PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/facetd)
-target_compile_definitions(facet_facetd_wiring PRIVATE FACET_HAVE_TRACKER=${FACET_HAVE_TRACKER}
-                                                       FACET_HAVE_SINKS=${FACET_HAVE_SINKS})
-target_link_libraries(facet_facetd_wiring PUBLIC facet_firmware PRIVATE PkgConfig::SODIUM)
+target_compile_definitions(facet_facetd_wiring PRIVATE FACET_HAVE_SINKS=${FACET_HAVE_SINKS})
+target_link_libraries(facet_facetd_wiring PUBLIC facet_firmware PkgConfig::SYSTEMD PRIVATE PkgConfig::SODIUM)
+
+add_library(facet_facetd_tracker STATIC facetd/tracker_factory.cpp)
+target_compile_definitions(facet_facetd_tracker PRIVATE FACET_HAVE_TRACKER=${FACET_HAVE_TRACKER})
+target_link_libraries(facet_facetd_tracker PUBLIC facet_facetd_wiring)
 
 add_executable(facetd facetd/main.cpp)
-target_link_libraries(facetd PRIVATE facet_facetd_wiring PkgConfig::SYSTEMD)
+target_link_libraries(facetd PRIVATE facet_facetd_tracker facet_facetd_wiring)
 
 add_executable(facetd-bench bench/facetd_bench.cpp)
-target_link_libraries(facetd-bench PRIVATE facet_facetd_wiring)
+target_link_libraries(facetd-bench PRIVATE facet_facetd_tracker facet_facetd_wiring)

@@ -65,7 +65,7 @@ void usage(FILE* to) {
   std::fprintf(to,
                "usage: facetd-bench [--clip FILE] [--frames N] [--tracker real|load:MS] [--mode realtime|fast|both]\n"
                "Measures facetd's loop latency (capture timestamp → sink publish) on the replay camera:\n"
-               "realtime = the clip's own rate (30 fps for franck.mp4), fast = as fast as it decodes.\n"
+               "realtime = paced at 30 fps, fast = as fast as it decodes.\n"
                "  --clip FILE   default build/samples/franck.mp4, else $FACET_DATA/video/franck.mp4\n"
                "  --frames N    frames per mode (default 300)\n"
                "  --tracker     real (default when built in) or load:MS (a fixed CPU load, not a tracker)\n"
@@ -133,7 +133,8 @@ int main(int argc, char** argv) {
       trk = std::move(*t);
     }
     LoopOptions o;
-    o.camera_uri = "replay:" + clip + "?loop=1&pace=" + m;
+    // realtime = 30 fps whatever the clip says (franck.mp4 is 24 fps); fast = as fast as it decodes.
+    o.camera_uri = "replay:" + clip + (m == "realtime" ? "?loop=1&fps=30&pace=realtime" : "?loop=1&pace=fast");
     o.max_frames = frames;
     o.controls.smoothing.enabled = true;
     std::vector<SinkSlot> sinks;

@@ -7,13 +7,11 @@
 
 #include "facet/facet_version.h"
 #include "facet/output/sink.h"
-#include "facet/tracker/tracker.h"
 
 namespace facet::firmware {
 
 namespace fs = std::filesystem;
 
-bool have_tracker() { return FACET_HAVE_TRACKER != 0; }
 bool have_sink_registry() { return FACET_HAVE_SINKS != 0; }
 
 #if FACET_HAVE_SINKS
@@ -38,24 +36,6 @@ SinkValidator sink_validator() {
   };
 #else
   return nullptr;
-#endif
-}
-
-Result<std::unique_ptr<tracker::Tracker>> make_tracker(const TrackerConfig& c) {
-#if FACET_HAVE_TRACKER
-  tracker::TrackerOptions o;
-  o.regressor_path = c.model;
-  o.face_model_path = c.face_model;
-  o.fixed_point = c.fixed_point;
-  o.detect_every = c.detect_every;
-  auto t = tracker::Tracker::create(o);
-  if (!t) return fail(t.error().code, "tracker: " + t.error().message);
-  return std::move(*t);
-#else
-  (void)c;
-  return fail(ENOSYS,
-              "this build has no tracker implementation: facet_tracker does not define "
-              "facet::tracker::Tracker::create yet (the regressor issue); rebuild when it has landed");
 #endif
 }
 

@@ -24,6 +24,7 @@ bool have_sink_registry();
 SinkValidator sink_validator();
 
 // Tracker::create with the configured options; ENOSYS when this build has no tracker implementation.
+// (tracker_factory.cpp; facetd's process tests link a test double in its place.)
 Result<std::unique_ptr<tracker::Tracker>> make_tracker(const TrackerConfig& config);
 
 // The enabled sinks, created through the registry; ENOSYS when sinks are enabled but the build has

@@ -6,3 +6,10 @@ facet_add_test(firmware_loop_test SOURCES test_loop.cpp test_controls.cpp
 facet_add_test(firmware_facetd_test SOURCES test_facetd_process.cpp LIBS facet_firmware LABELS "unit;reliability")
 target_compile_definitions(firmware_facetd_test PRIVATE FACET_FACETD_PATH="$<TARGET_FILE:facetd>")
 add_dependencies(firmware_facetd_test facetd)
+# facetd's own main linked with the FakeTracker (tests only): the signal/shutdown path is tested on a
+# real process whether or not this tree has the real Tracker yet.
+add_executable(facetd-with-fake-tracker ${CMAKE_SOURCE_DIR}/firmware/facetd/main.cpp fake_tracker_factory.cpp)
+target_link_libraries(facetd-with-fake-tracker PRIVATE facet_facetd_wiring)
+set_target_properties(facetd-with-fake-tracker PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
+target_compile_definitions(firmware_facetd_test PRIVATE FACET_FAKE_FACETD_PATH="$<TARGET_FILE:facetd-with-fake-tracker>")
+add_dependencies(firmware_facetd_test facetd-with-fake-tracker)

@@ -27,7 +27,7 @@ struct Proc {
   std::string out_path, err_path;
 };
 
-Proc spawn(const std::vector<std::string>& args, const std::string& dir) {
+Proc spawn(const std::string& exe_path, const std::vector<std::string>& args, const std::string& dir) {
   static int n = 0;
   Proc p;
   p.out_path = dir + "/out" + std::to_string(n) + ".txt";
@@ -39,7 +39,7 @@ Proc spawn(const std::vector<std::string>& args, const std::string& dir) {
     dup2(o, 1);
     dup2(e, 2);
     std::vector<char*> argv;
-    std::string exe = FACET_FACETD_PATH;
+    std::string exe = exe_path;
     argv.push_back(exe.data());
     for (auto& a : const_cast<std::vector<std::string>&>(args)) argv.push_back(a.data());
     argv.push_back(nullptr);
@@ -77,8 +77,9 @@ std::string last_line(const std::string& text) {
   return p == std::string::npos ? t : t.substr(p + 1);
 }
 
-int run(const std::vector<std::string>& args, const std::string& dir, std::string* out, std::string* err = nullptr) {
-  Proc p = spawn(args, dir);
+int run(const std::vector<std::string>& args, const std::string& dir, std::string* out, std::string* err = nullptr,
+        const std::string& exe = FACET_FACETD_PATH) {
+  Proc p = spawn(exe, args, dir);
   int rc = wait_exit(p, 60s);
   if (out) *out = slurp(p.out_path);
   if (err) *err = slurp(p.err_path);
@@ -89,6 +90,14 @@ bool facetd_has_tracker(const std::string& dir) {
   std::string out;
   run({"--version"}, dir, &out);
   return last_line(out).find(" tracker=1 ") != std::string::npos;
+}
+
+// The facetd mains to run the loop with: facetd's main with the FakeTracker always, and
+// build/bin/facetd itself once this build has the real Tracker.
+std::vector<std::string> facetds_that_track(const std::string& dir) {
+  std::vector<std::string> v{FACET_FAKE_FACETD_PATH};
+  if (facetd_has_tracker(dir)) v.push_back(FACET_FACETD_PATH);
+  return v;
 }
 
 TEST(Facetd, VersionEndsWithAKeyValueLine) {
@@ -149,36 +158,41 @@ TEST(Facetd, SaysWhatIsMissingInsteadOfRunningWithoutATracker) {
 
 TEST(Facetd, SigtermStopsTheLoopCleanly) {
   std::string dir = facet::test::scratch_dir("facetd");
-  if (!facetd_has_tracker(dir)) GTEST_SKIP() << "this build has no tracker implementation yet";
   std::string clip = facet::test::write_clip(dir, 60);
   std::ofstream(dir + "/cfg.json") << R"({"schema_version": 1, "board": "host", "sinks": {},
       "camera": {"uri": "replay:)" + clip + R"(?loop=1&fps=30"}})";
-  Proc p = spawn({"--board", "host", "--config", dir + "/cfg.json"}, dir);
-  // Let it start (its log says so), then ask it to stop.
-  for (int i = 0; i < 1000 && slurp(p.err_path).find("camera replay:") == std::string::npos; ++i) {
-    std::this_thread::sleep_for(10ms);
+  for (const auto& exe : facetds_that_track(dir)) {
+    SCOPED_TRACE(exe);
+    Proc p = spawn(exe, {"--board", "host", "--config", dir + "/cfg.json"}, dir);
+    // Let it start (its log names the camera), then ask it to stop.
+    for (int i = 0; i < 3000 && slurp(p.err_path).find("camera replay:") == std::string::npos; ++i) {
+      std::this_thread::sleep_for(10ms);
+    }
+    std::this_thread::sleep_for(300ms);
+    ASSERT_EQ(kill(p.pid, SIGTERM), 0);
+    int rc = wait_exit(p, 30s);  // generous: only a hang fails this
+    std::string out = slurp(p.out_path), err = slurp(p.err_path);
+    ASSERT_NE(rc, -1000) << "facetd did not stop after SIGTERM:\n" << err;
+    EXPECT_EQ(rc, 0) << err;
+    EXPECT_EQ(last_line(out).rfind("end=stopped ", 0), 0u) << out;
+    EXPECT_NE(err.find("stopping"), std::string::npos) << err;
+    EXPECT_EQ(out.find(" tracked=0 "), std::string::npos) << "it never tracked:\n" << out;
   }
-  std::this_thread::sleep_for(300ms);
-  ASSERT_EQ(kill(p.pid, SIGTERM), 0);
-  int rc = wait_exit(p, 30s);  // generous: only a hang fails this
-  std::string out = slurp(p.out_path), err = slurp(p.err_path);
-  ASSERT_NE(rc, -1000) << "facetd did not stop after SIGTERM:\n" << err;
-  EXPECT_EQ(rc, 0) << err;
-  EXPECT_EQ(last_line(out).rfind("end=stopped ", 0), 0u) << out;
-  EXPECT_NE(err.find("stopping"), std::string::npos) << err;
 }
 
 TEST(Facetd, EndOfAFiniteClipEndsTheRun) {
   std::string dir = facet::test::scratch_dir("facetd");
-  if (!facetd_has_tracker(dir)) GTEST_SKIP() << "this build has no tracker implementation yet";
   std::string clip = facet::test::write_clip(dir, 20);
   std::ofstream(dir + "/cfg.json") << R"({"schema_version": 1, "sinks": {},
       "camera": {"uri": "replay:)" + clip + R"(?pace=fast"}})";
-  std::string out, err;
-  EXPECT_EQ(run({"--board", "host", "--config", dir + "/cfg.json"}, dir, &out, &err), 0) << err;
-  std::string last = last_line(out);
-  EXPECT_EQ(last.rfind("end=end_of_stream ", 0), 0u) << out;
-  EXPECT_NE(last.find(" frames=20 "), std::string::npos) << last;
+  for (const auto& exe : facetds_that_track(dir)) {
+    SCOPED_TRACE(exe);
+    std::string out, err;
+    EXPECT_EQ(run({"--board", "host", "--config", dir + "/cfg.json"}, dir, &out, &err, exe), 0) << err;
+    std::string last = last_line(out);
+    EXPECT_EQ(last.rfind("end=end_of_stream ", 0), 0u) << out;
+    EXPECT_NE(last.find(" frames=20 "), std::string::npos) << last;
+  }
 }
 
 }  // namespace
