@@ -217,12 +217,15 @@ class V4l2Camera final : public Camera {
       std::unique_lock lock(s_->mutex());
       if (s_->io().ioctl(s_->fd(), VIDIOC_DQBUF, &b) < 0) {
         int err = errno;
-        if (err == EAGAIN && !(p.revents & (POLLERR | POLLHUP))) {
+        if (err == EAGAIN) {
           lock.unlock();
           if (monotonic_ns() >= deadline) return timed_out(timeout);
+          // vb2 also reports POLLERR while streaming with no buffer queued yet (every buffer
+          // held by frames across a stop/start): not an unplug; wait a little for a release.
+          if (p.revents & (POLLERR | POLLHUP)) sleep_until_ns(std::min(deadline, monotonic_ns() + 2000000));
           continue;
         }
-        if (is_gone(err) || (p.revents & (POLLERR | POLLHUP))) {
+        if (is_gone(err) || (p.revents & POLLHUP)) {
           s_->set_gone();
           return fail(ENODEV, "v4l2:" + s_->dev() + ": device disconnected (VIDIOC_DQBUF: " + errstr(err) + ")");
         }
@@ -382,7 +385,7 @@ Result<std::unique_ptr<Camera>> open_v4l2_camera(const Uri& uri, std::shared_ptr
   }
   if (!(caps & V4L2_CAP_STREAMING)) return fail(ENOTSUP, name + " (" + driver + "): no streaming I/O");
 
-  // Format: the one asked for, else the cheapest one the driver has (in-place luma first).
+  // Format: the one asked for, else the first of the preference list below the driver has.
   auto formats = enum_formats(*io, fd);
   std::string have;
   for (uint32_t f : formats) have += (have.empty() ? "" : ",") + fourcc_text(f);
@@ -397,7 +400,9 @@ Result<std::unique_ptr<Camera>> open_v4l2_camera(const Uri& uri, std::shared_ptr
     }
     n.fourcc = want_fourcc;
   } else {
-    for (uint32_t pref : {V4L2_PIX_FMT_GREY, V4L2_PIX_FMT_NV12, V4L2_PIX_FMT_YUYV, V4L2_PIX_FMT_MJPEG, V4L2_PIX_FMT_JPEG}) {
+    // Colour formats first (UVC pass-through needs them), cheapest luma first among them; grey
+    // before MJPEG, whose decode costs the most.
+    for (uint32_t pref : {V4L2_PIX_FMT_NV12, V4L2_PIX_FMT_YUYV, V4L2_PIX_FMT_GREY, V4L2_PIX_FMT_MJPEG, V4L2_PIX_FMT_JPEG}) {
       if (std::find(formats.begin(), formats.end(), pref) != formats.end()) {
         n.fourcc = pref;
         break;

@@ -53,6 +53,7 @@ class FakeV4l2 final : public V4l2Io {
   int mapped = 0;
   int last_poll_timeout = -2;
   bool streaming = false;
+  bool waiting_for_buffers = false;  // vb2: STREAMON done, no QBUF since (poll says POLLERR)
   bool unplugged = false;
   v4l2_format fmt{};
   v4l2_fract timeperframe{1, 30};
@@ -142,6 +143,7 @@ class FakeV4l2 final : public V4l2Io {
     last_poll_timeout = timeout_ms;
     fds[0].revents = 0;
     if (unplugged) fds[0].revents = POLLERR | POLLHUP;
+    else if (!streaming || waiting_for_buffers) fds[0].revents = POLLERR;
     else if (!done.empty()) fds[0].revents = POLLIN;
     return fds[0].revents ? 1 : 0;  // a fake: nothing will arrive while we "wait"
   }
@@ -229,6 +231,7 @@ class FakeV4l2 final : public V4l2Io {
           if (d.index == b->index) return errno = EINVAL, -1;  // still waiting for DQBUF
         }
         bufs[b->index].queued = true;
+        waiting_for_buffers = false;
         queue.push_back(b->index);
         ++qbufs;
         return 0;
@@ -243,6 +246,7 @@ class FakeV4l2 final : public V4l2Io {
       }
       case VIDIOC_STREAMON:
         streaming = true;
+        waiting_for_buffers = queue.empty();
         return 0;
       case VIDIOC_STREAMOFF:
         streaming = false;
@@ -446,88 +450,116 @@ TEST(V4l2, TimeoutUsesCallersBudget) {
   EXPECT_GT(fake->last_poll_timeout, 0);
   EXPECT_LE(fake->last_poll_timeout, 37);
   EXPECT_EQ(f.error().message.find("held by frames"), std::string::npos);
+}
 
-  // Every buffer held by the caller: the timeout says why nothing can come.
-  const int stride = int(fake->fmt.fmt.pix.bytesperline);
-  std::vector<FramePtr> held;
-  for (uint32_t i = 0; i < 4; ++i) {
-    ASSERT_TRUE(fake->produce(yuyv_image(32, 4, stride, 0), i, 1000));
-    auto g = (*cam)->next(milliseconds(10));
-    ASSERT_TRUE(g);
-    held.push_back(*g);
+// A started 32x4 YUYV camera on a fresh fake driver.
+class V4l2Started : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    auto c = open_fake(fake, "?width=32&height=4");
+    ASSERT_TRUE(c) << c.error().to_string();
+    cam = std::move(*c);
+    ASSERT_TRUE(cam->start());
+    stride = int(fake->fmt.fmt.pix.bytesperline);
   }
+  // Takes every buffer out of the driver's hands (one frame each).
+  std::vector<FramePtr> hold_all() {
+    std::vector<FramePtr> held;
+    for (uint32_t i = 0; i < fake->bufs.size(); ++i) {
+      EXPECT_TRUE(fake->produce(yuyv_image(32, 4, stride, 0), i, 1000));
+      auto g = cam->next(milliseconds(10));
+      EXPECT_TRUE(g);
+      if (g) held.push_back(*g);
+    }
+    return held;
+  }
+  std::shared_ptr<FakeV4l2> fake = std::make_shared<FakeV4l2>();
+  std::unique_ptr<Camera> cam;
+  int stride = 0;
+};
+
+// Every buffer held by the caller: the timeout says why nothing can come.
+TEST_F(V4l2Started, TimeoutSaysWhenAllBuffersAreHeld) {
+  auto held = hold_all();
+  ASSERT_EQ(held.size(), 4u);
   EXPECT_FALSE(fake->produce(yuyv_image(32, 4, stride, 0), 4, 1000));
-  auto t = (*cam)->next(milliseconds(5));
+  auto t = cam->next(milliseconds(5));
   ASSERT_FALSE(t);
   EXPECT_EQ(t.error().code, ETIMEDOUT);
   EXPECT_NE(t.error().message.find("all 4 buffers are held by frames"), std::string::npos) << t.error().message;
 }
 
-TEST(V4l2, UnplugGivesEnodevAndFramesSurvive) {
-  auto fake = std::make_shared<FakeV4l2>();
-  auto cam = open_fake(fake, "?width=32&height=4");
-  ASSERT_TRUE(cam);
-  ASSERT_TRUE((*cam)->start());
-  const int stride = int(fake->fmt.fmt.pix.bytesperline);
+TEST_F(V4l2Started, UnplugGivesEnodevAndFramesSurvive) {
   ASSERT_TRUE(fake->produce(yuyv_image(32, 4, stride, 7), 0, 1000));
-  auto held = (*cam)->next(milliseconds(10));
+  auto held = cam->next(milliseconds(10));
   ASSERT_TRUE(held);
   fake->unplug();
-  auto f = (*cam)->next(milliseconds(10));
+  auto f = cam->next(milliseconds(10));
   ASSERT_FALSE(f);
   EXPECT_EQ(f.error().code, ENODEV);
   EXPECT_NE(f.error().message.find(kDev), std::string::npos) << f.error().message;
-  auto again = (*cam)->next(milliseconds(10));
+  auto again = cam->next(milliseconds(10));
   ASSERT_FALSE(again);
   EXPECT_EQ(again.error().code, ENODEV);
   EXPECT_EQ((*held)->luma.at(0, 0), 7) << "a held frame stays readable after unplug";
   int qbufs = fake->qbufs;
   held = fail(EINVAL, "dropped");  // release after unplug: no QBUF attempted on a dead device
   EXPECT_EQ(fake->qbufs, qbufs);
-  (*cam)->stop();
-  EXPECT_FALSE((*cam)->start());
-  cam->reset();
+  cam->stop();
+  EXPECT_FALSE(cam->start());
+  cam.reset();
   EXPECT_EQ(fake->closes, 1);
   EXPECT_EQ(fake->mapped, 0);
 }
 
-TEST(V4l2, DqbufEpipeIsEnodev) {
-  auto fake = std::make_shared<FakeV4l2>();
+// Restarting while the caller holds every buffer: vb2 polls POLLERR until the first QBUF. That
+// is a timeout, not an unplug, and capture resumes once a frame is released.
+TEST_F(V4l2Started, RestartWithAllBuffersHeldIsNotAnUnplug) {
+  auto held = hold_all();
+  ASSERT_EQ(held.size(), 4u);
+  cam->stop();
+  ASSERT_TRUE(cam->start());
+  EXPECT_TRUE(fake->waiting_for_buffers);
+  auto t = cam->next(milliseconds(5));
+  ASSERT_FALSE(t);
+  EXPECT_EQ(t.error().code, ETIMEDOUT) << t.error().to_string();
+  EXPECT_NE(t.error().message.find("all 4 buffers are held"), std::string::npos) << t.error().message;
+  held.pop_back();  // QBUF: the driver has a buffer again
+  EXPECT_FALSE(fake->waiting_for_buffers);
+  ASSERT_TRUE(fake->produce(yuyv_image(32, 4, stride, 9), 4, 2000));
+  auto f = cam->next(milliseconds(10));
+  ASSERT_TRUE(f) << f.error().to_string();
+  EXPECT_EQ((*f)->luma.at(0, 0), 9);
+}
+
+TEST_F(V4l2Started, DqbufEpipeIsEnodev) {
   fake->dqbuf_errno = EPIPE;  // what some drivers return when the stream broke (unplug mid-frame)
-  auto cam = open_fake(fake, "?width=32&height=4");
-  ASSERT_TRUE(cam);
-  ASSERT_TRUE((*cam)->start());
-  ASSERT_TRUE(fake->produce(yuyv_image(32, 4, int(fake->fmt.fmt.pix.bytesperline), 0), 0, 1000));
-  auto f = (*cam)->next(milliseconds(10));
+  ASSERT_TRUE(fake->produce(yuyv_image(32, 4, stride, 0), 0, 1000));
+  auto f = cam->next(milliseconds(10));
   ASSERT_FALSE(f);
   EXPECT_EQ(f.error().code, ENODEV);
   EXPECT_NE(f.error().message.find("EPIPE"), std::string::npos) << f.error().message;
 }
 
-TEST(V4l2, FramesOutliveStopAndCamera) {
-  auto fake = std::make_shared<FakeV4l2>();
-  auto cam = open_fake(fake, "?width=32&height=4");
-  ASSERT_TRUE(cam);
-  ASSERT_TRUE((*cam)->start());
-  const int stride = int(fake->fmt.fmt.pix.bytesperline);
+TEST_F(V4l2Started, FramesOutliveStopAndCamera) {
   ASSERT_TRUE(fake->produce(yuyv_image(32, 4, stride, 1), 0, 1000));
   ASSERT_TRUE(fake->produce(yuyv_image(32, 4, stride, 2), 1, 2000));
-  auto a = (*cam)->next(milliseconds(10));
+  auto a = cam->next(milliseconds(10));
   ASSERT_TRUE(a);
-  (*cam)->stop();
+  cam->stop();
   EXPECT_FALSE(fake->streaming);
   int qbufs = fake->qbufs;
   // Restart while `a` is held: the other three buffers go back, `a`'s waits for its release.
-  ASSERT_TRUE((*cam)->start());
+  ASSERT_TRUE(cam->start());
   EXPECT_EQ(fake->qbufs, qbufs + 3);
   EXPECT_EQ(fake->queued_count(), 3u);
   a = fail(EINVAL, "dropped");
   EXPECT_EQ(fake->queued_count(), 4u);
 
   ASSERT_TRUE(fake->produce(yuyv_image(32, 4, stride, 3), 2, 3000));
-  auto b = (*cam)->next(milliseconds(10));
+  auto b = cam->next(milliseconds(10));
   ASSERT_TRUE(b);
-  cam->reset();  // the camera goes; the frame stays valid and keeps the device open
+  cam.reset();  // the camera goes; the frame stays valid and keeps the device open
   EXPECT_EQ(fake->closes, 0);
   EXPECT_EQ(fake->mapped, 4);
   EXPECT_EQ((*b)->luma.at(0, 0), 3);
@@ -568,16 +600,11 @@ TEST(V4l2, MjpegDecodedCorruptAndErrorFramesSkipped) {
   EXPECT_NE(t.error().message.find("bad frames skipped"), std::string::npos) << t.error().message;
 }
 
-TEST(V4l2, SequenceWrapIsWidened) {
-  auto fake = std::make_shared<FakeV4l2>();
-  auto cam = open_fake(fake, "?width=32&height=4");
-  ASSERT_TRUE(cam);
-  ASSERT_TRUE((*cam)->start());
-  const int stride = int(fake->fmt.fmt.pix.bytesperline);
+TEST_F(V4l2Started, SequenceWrapIsWidened) {
   std::vector<uint64_t> seqs;
   for (uint32_t s : {0xFFFFFFFEu, 0xFFFFFFFFu, 0u, 1u}) {
     ASSERT_TRUE(fake->produce(yuyv_image(32, 4, stride, 0), s, 1000));
-    auto f = (*cam)->next(milliseconds(10));
+    auto f = cam->next(milliseconds(10));
     ASSERT_TRUE(f);
     seqs.push_back((*f)->sequence);
   }
@@ -585,12 +612,7 @@ TEST(V4l2, SequenceWrapIsWidened) {
 }
 
 // Frames released on another thread while the capture thread dequeues (the facetd pattern).
-TEST(V4l2, ReleaseFromAnotherThread) {
-  auto fake = std::make_shared<FakeV4l2>();
-  auto cam = open_fake(fake, "?width=32&height=4");
-  ASSERT_TRUE(cam);
-  ASSERT_TRUE((*cam)->start());
-  const int stride = int(fake->fmt.fmt.pix.bytesperline);
+TEST_F(V4l2Started, ReleaseFromAnotherThread) {
   const auto img = yuyv_image(32, 4, stride, 0);
   std::mutex mu;
   std::condition_variable cv;
@@ -614,7 +636,7 @@ TEST(V4l2, ReleaseFromAnotherThread) {
   int delivered = 0;
   for (int spins = 0; delivered < 500 && spins < 1000000; ++spins) {
     if (fake->produce(img, seq, 1000 + seq)) ++seq;
-    auto f = (*cam)->next(milliseconds(1));
+    auto f = cam->next(milliseconds(1));
     if (!f) {
       ASSERT_EQ(f.error().code, ETIMEDOUT) << f.error().to_string();
       std::this_thread::yield();
