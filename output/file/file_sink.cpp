@@ -215,12 +215,12 @@ class FileSink final : public Sink {
 
   Result<void> open() override {
     if (!jsonl_path_.empty()) {
-      if (auto e = make_parent(jsonl_path_, "jsonl"); !e) return e;
+      if (auto e = make_parent(jsonl_path_, "results"); !e) return e;
       jsonl_ = std::fopen(jsonl_path_.c_str(), "w");
-      if (!jsonl_) return fail(errno, "sinks.file.jsonl: cannot open '" + jsonl_path_ + "': " + std::strerror(errno));
+      if (!jsonl_) return fail(errno, "sinks.file.results: cannot open '" + jsonl_path_ + "': " + std::strerror(errno));
     }
     if (!video_path_.empty()) {
-      if (auto e = make_parent(video_path_, "video"); !e) return e;
+      if (auto e = make_parent(video_path_, "overlay"); !e) return e;
     }
     return {};
   }
@@ -231,7 +231,7 @@ class FileSink final : public Sink {
       line += '\n';
       if (std::fputs(line.c_str(), jsonl_) < 0 || std::fflush(jsonl_) != 0) {
         ++counters_.errors;
-        return fail(errno, "sinks.file.jsonl: write to '" + jsonl_path_ + "' failed");
+        return fail(errno, "sinks.file.results: write to '" + jsonl_path_ + "' failed");
       }
     }
     if (!video_path_.empty() && frame) {
@@ -243,7 +243,7 @@ class FileSink final : public Sink {
           int fourcc = mp4 ? cv::VideoWriter::fourcc('m', 'p', '4', 'v') : cv::VideoWriter::fourcc('M', 'J', 'P', 'G');
           if (!writer_.open(video_path_, fourcc, fps_, size_, true)) {
             ++counters_.errors;
-            return fail(EIO, "sinks.file.video: OpenCV cannot write '" + video_path_ + "'");
+            return fail(EIO, "sinks.file.overlay: OpenCV cannot write '" + video_path_ + "'");
           }
         }
         if (img.size() != size_) cv::resize(img, img, size_);
@@ -279,11 +279,11 @@ class FileSink final : public Sink {
 
 Result<std::unique_ptr<Sink>> make_file_sink(const json& options) {
   OptionReader r(options, "sinks.file");
-  std::string jsonl = r.get_string("jsonl", "out/results.jsonl");
-  std::string video = r.get_string("video", "out/overlay.mp4");
+  std::string jsonl = r.get_string("results", "out/results.jsonl");
+  std::string video = r.get_string("overlay", "out/overlay.mp4");
   double fps = r.get_double("fps", 30, 1, 240);
   int top = int(r.get_int("top_blendshapes", 3, 0, tracker::kNumBlendshapes));
-  if (jsonl.empty() && video.empty()) r.error("jsonl", "and video are both empty: the sink would write nothing");
+  if (jsonl.empty() && video.empty()) r.error("results", "and overlay are both empty: the sink would write nothing");
   if (auto e = r.finish(); !e) return unexpected<Error>(e.error());
   return std::unique_ptr<Sink>(std::make_unique<FileSink>(jsonl, video, fps, top));
 }

@@ -44,7 +44,7 @@ void expect_same(const std::array<float, N>& a, const std::array<float, N>& b, c
 
 TEST(FileSink, JsonLinesRoundTrip) {
   std::string dir = test::scratch_dir("file_jsonl");
-  auto s = create_sink("file", {{"jsonl", dir + "/sub/results.jsonl"}, {"video", ""}});
+  auto s = create_sink("file", {{"results", dir + "/sub/results.jsonl"}, {"overlay", ""}});
   ASSERT_TRUE(s) << s.error().message;
   ASSERT_TRUE((*s)->open());
   tracker::TrackResult a = test::golden_result();
@@ -111,7 +111,7 @@ TEST(FileSink, OverlayVideoDrawsOnTheFrame) {
   std::string dir = test::scratch_dir("file_video");
   for (bool bgr : {false, true}) {
     std::string path = dir + (bgr ? "/bgr.avi" : "/luma.avi");
-    auto s = create_sink("file", {{"jsonl", ""}, {"video", path}, {"fps", 10}});
+    auto s = create_sink("file", {{"results", ""}, {"overlay", path}, {"fps", 10}});
     ASSERT_TRUE(s) << s.error().message;
     ASSERT_TRUE((*s)->open());
     tracker::TrackResult r = test::golden_result();
@@ -139,7 +139,7 @@ TEST(FileSink, OverlayVideoDrawsOnTheFrame) {
 
 TEST(FileSink, DefaultMp4IsWritten) {
   std::string dir = test::scratch_dir("file_mp4");
-  auto s = create_sink("file", {{"jsonl", dir + "/r.jsonl"}, {"video", dir + "/o.mp4"}});
+  auto s = create_sink("file", {{"results", dir + "/r.jsonl"}, {"overlay", dir + "/o.mp4"}});
   ASSERT_TRUE(s);
   ASSERT_TRUE((*s)->open());
   for (int k = 0; k < 3; ++k) ASSERT_TRUE((*s)->publish(test::golden_result(), make_frame(320, 240, true)));
@@ -160,7 +160,7 @@ TEST(FileSink, BadOptionsNameTheField) {
       {{{"fps", 0}}, "sinks.file.fps: 0 is out of range"},
       {{{"fps", "30"}}, "sinks.file.fps: must be a number"},
       {{{"top_blendshapes", 53}}, "sinks.file.top_blendshapes: 53 is out of range [0, 52]"},
-      {{{"jsonl", ""}, {"video", ""}}, "sinks.file.jsonl: and video are both empty"},
+      {{{"results", ""}, {"overlay", ""}}, "sinks.file.results: and overlay are both empty"},
       {{{"path", "x"}}, "sinks.file.path: unknown field"},
   };
   for (const auto& c : cases) {

@@ -27,8 +27,8 @@
 // add no video frame. The size is fixed by the first frame; later frames are resized to it.
 //
 // Options ("sinks.file"):
-//   jsonl  string  "out/results.jsonl"   "" = no JSON Lines
-//   video  string  "out/overlay.mp4"     "" = no video
+//   results  string  "out/results.jsonl"   the JSON Lines file; "" = none
+//   overlay  string  "out/overlay.mp4"     the overlay video; "" = none
 //   fps    number  1–240   30            the video's nominal frame rate
 //   top_blendshapes  int 0–52  3         how many of the largest weights the overlay lists
 // Parent folders are created by open(). Thread safety: single-threaded like every sink.
