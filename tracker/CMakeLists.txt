@@ -1,6 +1,36 @@
 # tracker: face model, fitter, DDE regressor, detector, Tracker state machine (DESIGN §1, §3).
-add_library(facet_tracker src/track_result.cpp)
+
+# The regressor runtime: no OpenCV, so a cross build can take it alone (issue 5).
+add_library(facet_regressor
+  src/regressor/shape_space.cpp
+  src/regressor/regressor.cpp
+  src/regressor/model_io.cpp
+)
+target_include_directories(facet_regressor PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_link_libraries(facet_regressor PUBLIC facet_hal)
+target_compile_definitions(facet_regressor PRIVATE FACET_TRACKER_MODEL_DIR="${CMAKE_CURRENT_SOURCE_DIR}/models")
+
+add_library(facet_tracker src/track_result.cpp src/detector/face_detector.cpp)
 target_include_directories(facet_tracker PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
                                          PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
-target_link_libraries(facet_tracker PUBLIC facet_hal Eigen3::Eigen)
+target_link_libraries(facet_tracker PUBLIC facet_hal facet_regressor Eigen3::Eigen
+                                    PRIVATE opencv_core opencv_imgproc opencv_objdetect)
 add_subdirectory(src/model)  # face model + fitter + facet-model (issue 3)
+
+# Training (pairs, fern training, face folders): tools and tests only.
+add_library(facet_tracker_train
+  train/trainer.cpp
+  train/pairs.cpp
+  train/face_set.cpp
+)
+target_include_directories(facet_tracker_train PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(facet_tracker_train PUBLIC facet_tracker facet_regressor Eigen3::Eigen
+                                          opencv_core opencv_imgproc opencv_imgcodecs Threads::Threads)
+
+if(NOT FACET_TRACKER_ONLY)
+  add_executable(facet-train tools/facet_train.cpp)
+  target_link_libraries(facet-train PRIVATE facet_tracker_train)
+  find_package(dlib REQUIRED)
+  add_executable(facet-eval tools/facet_eval.cpp tools/eval_video.cpp tools/ced_plot.cpp tools/dlib_reference.cpp)
+  target_link_libraries(facet-eval PRIVATE facet_tracker_train dlib::dlib opencv_highgui opencv_videoio)
+endif()

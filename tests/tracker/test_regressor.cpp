@@ -1,0 +1,230 @@
+// Regressor core: training reduces error every stage, fern lookup, mirror remap, model file checks.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cstring>
+#include <fstream>
+#include <random>
+
+#include "facet/tracker/regressor.h"
+#include "facet/tracker/shape_space.h"
+#include "synthetic_faces.h"
+#include "test_data.h"
+#include "train/trainer.h"
+
+using namespace facet;
+using namespace facet::tracker;
+
+namespace {
+
+struct TinySet {
+  std::vector<test::SyntheticFace> faces;
+  std::vector<hal::LumaView> views;
+  std::vector<train::TrainSample> samples;
+  std::vector<float> mean;
+};
+
+// Pairs: each face's truth, initial = the mean shape placed by the face's similarity, jittered.
+TinySet make_set(int faces, int per_face, uint64_t seed) {
+  TinySet s;
+  std::mt19937_64 rng(seed);
+  for (int i = 0; i < faces; ++i) s.faces.push_back(test::render_face(rng));
+  for (const auto& f : s.faces) s.views.push_back(f.view());
+  std::vector<std::vector<float>> shapes;
+  for (const auto& f : s.faces) shapes.push_back(f.landmarks);
+  s.mean = train::procrustes_mean(shapes);
+  std::normal_distribution<float> g(0, 1);
+  for (int i = 0; i < faces; ++i) {
+    for (int r = 0; r < per_face; ++r) {
+      train::TrainSample t;
+      t.image = i;
+      t.truth = s.faces[size_t(i)].landmarks;
+      Similarity p = fit_similarity(s.mean, t.truth);
+      p.tx += 2.5f * g(rng);
+      p.ty += 2.5f * g(rng);
+      p.a *= 1 + 0.05f * g(rng);
+      t.current.resize(t.truth.size());
+      for (size_t k = 0; k < kNumLandmarks; ++k) p.apply(s.mean[2 * k], s.mean[2 * k + 1], t.current[2 * k], t.current[2 * k + 1]);
+      s.samples.push_back(std::move(t));
+    }
+  }
+  return s;
+}
+
+double mean_point_error(const std::vector<train::TrainSample>& samples) {
+  double e = 0;
+  for (const auto& s : samples)
+    for (size_t k = 0; k < kNumLandmarks; ++k)
+      e += std::hypot(s.truth[2 * k] - s.current[2 * k], s.truth[2 * k + 1] - s.current[2 * k + 1]);
+  return e / double(samples.size() * kNumLandmarks);
+}
+
+train::TrainOptions tiny_options() {
+  train::TrainOptions o;
+  o.stages = 4;
+  o.ferns = 30;
+  o.depth = 4;
+  o.points = 80;
+  o.beta = 20;
+  o.threads = 2;
+  o.seed = 5;
+  return o;
+}
+
+RegressorModel train_tiny(TinySet& set, std::vector<train::StageReport>* report = nullptr) {
+  LandmarkSpace space;
+  const std::vector<float> scale(136, 1.f);
+  auto m = train::train_regressor(set.views, set.samples, space, set.mean, scale, tiny_options(), report);
+  EXPECT_TRUE(m.has_value()) << (m ? "" : m.error().message);
+  return m ? std::move(*m) : RegressorModel{};
+}
+
+}  // namespace
+
+TEST(RegressorTraining, ReducesErrorEveryStageAndGeneralises) {
+  TinySet set = make_set(40, 6, 11);
+  const double before = mean_point_error(set.samples);
+  std::vector<train::StageReport> report;
+  RegressorModel model = train_tiny(set, &report);
+  ASSERT_EQ(report.size(), 4u);
+  for (size_t t = 0; t < report.size(); ++t) {
+    EXPECT_LT(report[t].residual_after, report[t].residual_before) << "stage " << t;
+    if (t > 0) {
+      EXPECT_LT(report[t].residual_before, report[t - 1].residual_before) << "stage " << t;
+    }
+  }
+  EXPECT_LT(mean_point_error(set.samples), 0.7 * before);
+
+  // Held-out faces: the runtime moves fresh initial guesses toward the truth, stage after stage.
+  TinySet test_set = make_set(15, 1, 99);
+  Regressor reg(model);
+  RegressorWorkspace ws;
+  ws.prepare(reg.model());
+  LandmarkSpace space;
+  std::vector<double> err(5, 0.0);
+  for (auto& s : test_set.samples) {
+    std::vector<float> state = s.current;
+    for (int t = 0; t <= 4; ++t) {
+      if (t > 0) reg.run(test_set.views[size_t(s.image)], space, state, ws, t - 1, t);
+      for (size_t k = 0; k < kNumLandmarks; ++k)
+        err[size_t(t)] += std::hypot(s.truth[2 * k] - state[2 * k], s.truth[2 * k + 1] - state[2 * k + 1]);
+    }
+  }
+  for (int t = 1; t <= 4; ++t) EXPECT_LT(err[size_t(t)], err[size_t(t - 1)]) << "held-out stage " << t;
+}
+
+TEST(RegressorTraining, DeterministicForSeedAndThreads) {
+  TinySet a = make_set(20, 3, 3), b = make_set(20, 3, 3);
+  const auto ma = serialize(train_tiny(a)), mb = serialize(train_tiny(b));
+  EXPECT_EQ(ma, mb);
+}
+
+TEST(Fern, BinLookupMatchesBruteForce) {
+  std::mt19937_64 rng(7);
+  std::uniform_int_distribution<int> px(0, 255), idx(0, 49);
+  std::uniform_real_distribution<float> thr(-60, 60);
+  for (int trial = 0; trial < 200; ++trial) {
+    const int depth = 1 + trial % 8;
+    std::vector<FernTest> tests(static_cast<size_t>(depth));
+    for (auto& t : tests) {
+      t.a = uint16_t(idx(rng));
+      do t.b = uint16_t(idx(rng)); while (t.b == t.a);
+      t.threshold = std::round(thr(rng)) + (trial % 2 ? 0.5f : 0.f);
+    }
+    std::vector<uint8_t> v(50);
+    for (auto& x : v) x = uint8_t(px(rng));
+    // Reference: enumerate every bin and keep the one whose bit pattern agrees with all tests.
+    int expect = -1;
+    for (int b = 0; b < (1 << depth); ++b) {
+      bool ok = true;
+      for (int f = 0; f < depth; ++f) {
+        const bool bit = (b >> f) & 1;
+        const bool greater = int(v[tests[size_t(f)].a]) - int(v[tests[size_t(f)].b]) > tests[size_t(f)].threshold;
+        ok &= bit == greater;
+      }
+      if (ok) expect = b;
+    }
+    EXPECT_EQ(fern_bin(tests.data(), depth, v.data()), expect);
+  }
+}
+
+TEST(Mirror, PermutationIsAnInvolutionAndMirrorsTwiceToIdentity) {
+  const auto& p = mirror_permutation();
+  for (int i = 0; i < kNumLandmarks; ++i) EXPECT_EQ(p[p[size_t(i)]], i);
+  EXPECT_EQ(p[36], 45);
+  EXPECT_EQ(p[48], 54);
+  EXPECT_EQ(p[8], 8);
+  EXPECT_EQ(p[0], 16);
+  std::mt19937_64 rng(1);
+  const auto face = test::render_face(rng);
+  std::vector<float> m(136), mm(136);
+  mirror_landmarks(face.landmarks, face.size, m);
+  mirror_landmarks(m, face.size, mm);
+  for (size_t i = 0; i < 136; ++i) EXPECT_NEAR(mm[i], face.landmarks[i], 1e-4);
+  // The mirrored right eye corner (36) is where the left one (45) was, reflected.
+  EXPECT_NEAR(m[2 * 36], float(face.size - 1) - face.landmarks[2 * 45], 1e-4);
+}
+
+TEST(ModelFile, RoundTripAndRejectsCorruption) {
+  TinySet set = make_set(12, 2, 4);
+  const RegressorModel model = train_tiny(set);
+  const std::vector<uint8_t> bytes = serialize(model);
+  auto back = parse_regressor(bytes, "mem");
+  ASSERT_TRUE(back.has_value()) << back.error().message;
+  EXPECT_EQ(serialize(*back), bytes);
+
+  // Any flipped byte: checksum (or header) mismatch.
+  for (size_t pos : {size_t(0), size_t(9), size_t(20), bytes.size() / 2, bytes.size() - 1}) {
+    auto bad = bytes;
+    bad[pos] ^= 0x40;
+    EXPECT_FALSE(parse_regressor(bad, "mem").has_value()) << "flipped byte " << pos;
+  }
+  // Truncated or extended files.
+  EXPECT_FALSE(parse_regressor(std::span(bytes.data(), bytes.size() - 5), "mem").has_value());
+  auto longer = bytes;
+  longer.push_back(0);
+  EXPECT_FALSE(parse_regressor(longer, "mem").has_value());
+  // A valid checksum over an invalid table: an out-of-range point index is still refused.
+  RegressorModel broken = model;
+  broken.test[3].a = uint16_t(broken.points + 2);
+  auto e = parse_regressor(serialize(broken), "mem");
+  ASSERT_FALSE(e.has_value());
+  EXPECT_NE(e.error().message.find("fern test 3"), std::string::npos) << e.error().message;
+  broken = model;
+  broken.point[1].corner[2] = 70;
+  EXPECT_FALSE(parse_regressor(serialize(broken), "mem").has_value());
+  broken = model;
+  broken.bins[5] = std::nanf("");
+  EXPECT_FALSE(parse_regressor(serialize(broken), "mem").has_value());
+
+  const std::string dir = test::scratch_dir("regressor");
+  ASSERT_TRUE(save_regressor(model, dir + "/m.model").has_value());
+  auto loaded = load_regressor(dir + "/m.model");
+  ASSERT_TRUE(loaded.has_value());
+  EXPECT_EQ(serialize(*loaded), bytes);
+  EXPECT_FALSE(load_regressor(dir + "/absent.model").has_value());
+}
+
+TEST(Triangulation, DelaunayOfTemplateCoversThePointsAndBarycentricPointsReproduce) {
+  const auto tpl = test::template_shape();
+  const auto tris = train::delaunay(tpl);
+  EXPECT_GT(tris.size(), 80u);  // 68 points: 2n − 2 − hull ≈ 110 triangles
+  std::vector<int> used(68, 0);
+  for (const auto& t : tris)
+    for (int c : t) used[size_t(c)] = 1;
+  EXPECT_EQ(std::count(used.begin(), used.end(), 1), 68);
+  std::mt19937_64 rng(2);
+  const auto pts = train::random_points(tpl, tris, 200, 0.1f, rng);
+  // The points follow a similarity of the shape exactly (barycentric coordinates are affine-invariant).
+  std::vector<float> moved(136), xy0(400), xy1(400);
+  const Similarity s{1.3f, 0.4f, 10, -3};
+  for (size_t k = 0; k < 68; ++k) s.apply(tpl[2 * k], tpl[2 * k + 1], moved[2 * k], moved[2 * k + 1]);
+  place_points(pts.data(), 200, tpl, xy0.data());
+  place_points(pts.data(), 200, moved, xy1.data());
+  for (size_t i = 0; i < 200; ++i) {
+    float x, y;
+    s.apply(xy0[2 * i], xy0[2 * i + 1], x, y);
+    EXPECT_NEAR(x, xy1[2 * i], 1e-3);
+    EXPECT_NEAR(y, xy1[2 * i + 1], 1e-3);
+  }
+}

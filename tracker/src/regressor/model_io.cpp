@@ -1,0 +1,244 @@
+// The regressor's file format (regressor.h) and its validation.
+#include <bit>
+#include <cmath>
+#include <cstring>
+#include <fstream>
+
+#include "facet/tracker/regressor.h"
+
+namespace facet::tracker {
+namespace {
+
+static_assert(std::endian::native == std::endian::little, "model I/O assumes a little-endian host");
+
+constexpr char kMagic[8] = {'F', 'A', 'C', 'E', 'T', 'R', 'E', 'G'};
+constexpr uint32_t kVersion = 1;
+constexpr uint32_t kHeaderWords = 8;  // kind, T, K, F, P, dim, landmarks, reserved
+constexpr int kMaxStages = 64, kMaxFerns = 20000, kMaxDepth = 8, kMaxDim = 4096;
+
+uint32_t crc32(const uint8_t* p, size_t n) {
+  static const auto table = [] {
+    std::array<uint32_t, 256> t{};
+    for (uint32_t i = 0; i < 256; ++i) {
+      uint32_t c = i;
+      for (int k = 0; k < 8; ++k) c = (c & 1) ? 0xEDB88320u ^ (c >> 1) : c >> 1;
+      t[i] = c;
+    }
+    return t;
+  }();
+  uint32_t c = 0xFFFFFFFFu;
+  for (size_t i = 0; i < n; ++i) c = table[(c ^ p[i]) & 0xFF] ^ (c >> 8);
+  return c ^ 0xFFFFFFFFu;
+}
+
+class Writer {
+ public:
+  template <typename T>
+  void put(const T& v) {
+    const auto* p = reinterpret_cast<const uint8_t*>(&v);
+    bytes.insert(bytes.end(), p, p + sizeof(T));
+  }
+  void put_floats(const std::vector<float>& v) {
+    for (float f : v) put(f);
+  }
+  std::vector<uint8_t> bytes;
+};
+
+class Reader {
+ public:
+  explicit Reader(std::span<const uint8_t> b) : b_(b) {}
+  template <typename T>
+  bool get(T& v) {
+    if (pos_ + sizeof(T) > b_.size()) return false;
+    std::memcpy(&v, b_.data() + pos_, sizeof(T));
+    pos_ += sizeof(T);
+    return true;
+  }
+  bool get_floats(std::vector<float>& v, size_t n) {
+    if (pos_ + n * sizeof(float) > b_.size()) return false;
+    v.resize(n);
+    std::memcpy(v.data(), b_.data() + pos_, n * sizeof(float));
+    pos_ += n * sizeof(float);
+    return true;
+  }
+  size_t pos() const { return pos_; }
+
+ private:
+  std::span<const uint8_t> b_;
+  size_t pos_ = 0;
+};
+
+size_t table_bytes(uint64_t T, uint64_t K, uint64_t F, uint64_t P, uint64_t D) {
+  return size_t(2 * kNumLandmarks * 4 + D * 4 + 6 * 4 + T * P * 18 + T * K * F * 8 +
+                T * K * (uint64_t(1) << F) * D * 4);
+}
+
+bool finite_all(const std::vector<float>& v) {
+  for (float f : v)
+    if (!std::isfinite(f)) return false;
+  return true;
+}
+
+}  // namespace
+
+Result<void> validate(const RegressorModel& m) {
+  if (m.kind != ShapeKind::kLandmarks2d && m.kind != ShapeKind::kDde)
+    return fail(EINVAL, "regressor: unknown shape kind " + std::to_string(uint32_t(m.kind)));
+  if (m.stages < 1 || m.stages > kMaxStages) return fail(EINVAL, "regressor: stages out of range");
+  if (m.ferns < 1 || m.ferns > kMaxFerns) return fail(EINVAL, "regressor: ferns out of range");
+  if (m.depth < 1 || m.depth > kMaxDepth) return fail(EINVAL, "regressor: depth out of range");
+  if (m.points < 2 || m.points > 65535) return fail(EINVAL, "regressor: points out of range");
+  if (m.dim < 1 || m.dim > kMaxDim) return fail(EINVAL, "regressor: dim out of range");
+  const size_t T = size_t(m.stages), K = size_t(m.ferns), F = size_t(m.depth), P = size_t(m.points);
+  if (m.mean_shape.size() != 2 * kNumLandmarks)
+    return fail(EINVAL, "regressor: mean_shape size " + std::to_string(m.mean_shape.size()));
+  if (m.output_scale.size() != size_t(m.dim)) return fail(EINVAL, "regressor: output_scale size");
+  if (m.point.size() != T * P) return fail(EINVAL, "regressor: point table size");
+  if (m.test.size() != T * K * F) return fail(EINVAL, "regressor: test table size");
+  if (m.bins.size() != T * K * (size_t(1) << F) * size_t(m.dim))
+    return fail(EINVAL, "regressor: bin table size");
+  if (!finite_all(m.mean_shape)) return fail(EINVAL, "regressor: mean_shape not finite");
+  if (!finite_all(m.output_scale)) return fail(EINVAL, "regressor: output_scale not finite");
+  if (!finite_all(m.bins)) return fail(EINVAL, "regressor: bins not finite");
+  for (const BoxToShape* b : {&m.box_to_shape, &m.landmark_box_to_box}) {
+    if (!std::isfinite(b->scale) || !std::isfinite(b->dx) || !std::isfinite(b->dy) || b->scale <= 0)
+      return fail(EINVAL, "regressor: box mapping invalid");
+  }
+  for (size_t i = 0; i < m.point.size(); ++i) {
+    const IndexedPoint& p = m.point[i];
+    float sum = 0;
+    for (int j = 0; j < 3; ++j) {
+      if (p.corner[size_t(j)] >= kNumLandmarks)
+        return fail(EINVAL, "regressor: point " + std::to_string(i) + " corner index out of range");
+      if (!std::isfinite(p.weight[size_t(j)]) || std::fabs(p.weight[size_t(j)]) > 16)
+        return fail(EINVAL, "regressor: point " + std::to_string(i) + " weight out of range");
+      sum += p.weight[size_t(j)];
+    }
+    if (std::fabs(sum - 1) > 1e-3f)
+      return fail(EINVAL, "regressor: point " + std::to_string(i) + " weights do not sum to 1");
+  }
+  for (size_t i = 0; i < m.test.size(); ++i) {
+    const FernTest& t = m.test[i];
+    if (t.a >= m.points || t.b >= m.points || t.a == t.b)
+      return fail(EINVAL, "regressor: fern test " + std::to_string(i) + " point index invalid");
+    if (!std::isfinite(t.threshold) || std::fabs(t.threshold) > 255)
+      return fail(EINVAL, "regressor: fern test " + std::to_string(i) + " threshold out of range");
+  }
+  return {};
+}
+
+std::vector<uint8_t> serialize(const RegressorModel& m) {
+  Writer w;
+  for (char c : kMagic) w.put(c);
+  w.put(kVersion);
+  w.put(kHeaderWords);
+  w.put(uint32_t(m.kind));
+  w.put(uint32_t(m.stages));
+  w.put(uint32_t(m.ferns));
+  w.put(uint32_t(m.depth));
+  w.put(uint32_t(m.points));
+  w.put(uint32_t(m.dim));
+  w.put(uint32_t(kNumLandmarks));
+  w.put(uint32_t(0));
+  w.put_floats(m.mean_shape);
+  w.put_floats(m.output_scale);
+  for (const BoxToShape* b : {&m.box_to_shape, &m.landmark_box_to_box}) {
+    w.put(b->scale);
+    w.put(b->dx);
+    w.put(b->dy);
+  }
+  for (const IndexedPoint& p : m.point) {
+    for (uint16_t c : p.corner) w.put(c);
+    for (float f : p.weight) w.put(f);
+  }
+  for (const FernTest& t : m.test) {
+    w.put(t.a);
+    w.put(t.b);
+    w.put(t.threshold);
+  }
+  w.put_floats(m.bins);
+  w.put(crc32(w.bytes.data(), w.bytes.size()));
+  return std::move(w.bytes);
+}
+
+Result<RegressorModel> parse_regressor(std::span<const uint8_t> bytes, const std::string& what) {
+  Reader r(bytes);
+  char magic[8];
+  for (char& c : magic)
+    if (!r.get(c)) return fail(EINVAL, what + ": truncated header");
+  if (std::memcmp(magic, kMagic, 8) != 0) return fail(EINVAL, what + ": not a facet regressor (magic)");
+  uint32_t version = 0, words = 0, h[kHeaderWords];
+  if (!r.get(version) || !r.get(words)) return fail(EINVAL, what + ": truncated header");
+  if (version != kVersion)
+    return fail(EINVAL, what + ": unsupported version " + std::to_string(version));
+  if (words != kHeaderWords) return fail(EINVAL, what + ": header word count " + std::to_string(words));
+  for (uint32_t& v : h)
+    if (!r.get(v)) return fail(EINVAL, what + ": truncated header");
+  if (h[6] != kNumLandmarks) return fail(EINVAL, what + ": landmark count " + std::to_string(h[6]));
+  if (h[1] < 1 || h[1] > kMaxStages || h[2] < 1 || h[2] > kMaxFerns || h[3] < 1 || h[3] > kMaxDepth ||
+      h[4] < 2 || h[4] > 65535 || h[5] < 1 || h[5] > kMaxDim)
+    return fail(EINVAL, what + ": counts out of range");
+  const size_t expect = r.pos() + table_bytes(h[1], h[2], h[3], h[4], h[5]) + 4;
+  if (bytes.size() != expect)
+    return fail(EINVAL, what + ": size " + std::to_string(bytes.size()) + " != " +
+                            std::to_string(expect) + " expected from the counts");
+  uint32_t stored_crc = 0;
+  std::memcpy(&stored_crc, bytes.data() + bytes.size() - 4, 4);
+  if (crc32(bytes.data(), bytes.size() - 4) != stored_crc) return fail(EINVAL, what + ": checksum mismatch");
+
+  RegressorModel m;
+  m.kind = ShapeKind(h[0]);
+  m.stages = int(h[1]);
+  m.ferns = int(h[2]);
+  m.depth = int(h[3]);
+  m.points = int(h[4]);
+  m.dim = int(h[5]);
+  const size_t T = h[1], K = h[2], F = h[3], P = h[4], D = h[5];
+  r.get_floats(m.mean_shape, 2 * kNumLandmarks);
+  r.get_floats(m.output_scale, D);
+  for (BoxToShape* b : {&m.box_to_shape, &m.landmark_box_to_box}) {
+    r.get(b->scale);
+    r.get(b->dx);
+    r.get(b->dy);
+  }
+  m.point.resize(T * P);
+  for (IndexedPoint& p : m.point) {
+    for (uint16_t& c : p.corner) r.get(c);
+    for (float& f : p.weight) r.get(f);
+  }
+  m.test.resize(T * K * F);
+  for (FernTest& t : m.test) {
+    r.get(t.a);
+    r.get(t.b);
+    r.get(t.threshold);
+  }
+  r.get_floats(m.bins, T * K * (size_t(1) << F) * D);
+  if (auto ok = validate(m); !ok) return fail(EINVAL, what + ": " + ok.error().message);
+  return m;
+}
+
+Result<RegressorModel> load_regressor(const std::string& path) {
+  std::ifstream f(path, std::ios::binary);
+  if (!f) return fail(ENOENT, "regressor: cannot open '" + path + "'");
+  std::vector<uint8_t> bytes((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
+  if (f.bad()) return fail(EIO, "regressor: cannot read '" + path + "'");
+  return parse_regressor(bytes, "regressor '" + path + "'");
+}
+
+std::string default_regressor_path() { return std::string(FACET_TRACKER_MODEL_DIR) + "/dde.model"; }
+
+Result<void> save_regressor(const RegressorModel& model, const std::string& path) {
+  if (auto ok = validate(model); !ok) return fail(EINVAL, "regressor: not saving '" + path + "': " + ok.error().message);
+  const std::vector<uint8_t> bytes = serialize(model);
+  const std::string tmp = path + ".tmp";
+  {
+    std::ofstream f(tmp, std::ios::binary | std::ios::trunc);
+    if (!f) return fail(EIO, "regressor: cannot write '" + tmp + "'");
+    f.write(reinterpret_cast<const char*>(bytes.data()), std::streamsize(bytes.size()));
+    if (!f) return fail(EIO, "regressor: write failed '" + tmp + "'");
+  }
+  if (std::rename(tmp.c_str(), path.c_str()) != 0) return fail(errno, "regressor: cannot rename to '" + path + "'");
+  return {};
+}
+
+}  // namespace facet::tracker

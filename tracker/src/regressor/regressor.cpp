@@ -1,0 +1,86 @@
+#include "facet/tracker/regressor.h"
+
+#include <algorithm>
+#include <cmath>
+
+namespace facet::tracker {
+
+Similarity BoxToShape::place(float box_x, float box_y, float box_w, float box_h) const {
+  Similarity s;
+  s.a = box_w * scale;
+  s.b = 0;
+  s.tx = box_x + 0.5f * box_w + dx * box_w;
+  s.ty = box_y + 0.5f * box_h + dy * box_h;
+  return s;
+}
+
+void initial_landmarks(const RegressorModel& model, float box_x, float box_y, float box_w,
+                       float box_h, std::span<float> out) {
+  const Similarity s = model.box_to_shape.place(box_x, box_y, box_w, box_h);
+  for (size_t i = 0; i < kNumLandmarks; ++i)
+    s.apply(model.mean_shape[2 * i], model.mean_shape[2 * i + 1], out[2 * i], out[2 * i + 1]);
+}
+
+void box_from_landmark_box(const RegressorModel& model, float lx, float ly, float lw, float lh,
+                           float& bx, float& by, float& bw, float& bh) {
+  const BoxToShape& r = model.landmark_box_to_box;
+  bw = bh = r.scale * std::max(lw, lh);
+  const float cx = lx + 0.5f * lw + r.dx * lw, cy = ly + 0.5f * lh + r.dy * lh;
+  bx = cx - 0.5f * bw;
+  by = cy - 0.5f * bh;
+}
+
+void place_points(const IndexedPoint* pts, int n, std::span<const float> landmarks, float* xy) {
+  for (int i = 0; i < n; ++i) {
+    const IndexedPoint& p = pts[i];
+    float x = 0, y = 0;
+    for (int j = 0; j < 3; ++j) {
+      x += p.weight[size_t(j)] * landmarks[2 * size_t(p.corner[size_t(j)])];
+      y += p.weight[size_t(j)] * landmarks[2 * size_t(p.corner[size_t(j)]) + 1];
+    }
+    xy[2 * i] = x;
+    xy[2 * i + 1] = y;
+  }
+}
+
+void sample_points(const hal::LumaView& image, const float* xy, int n, uint8_t* out) {
+  const float max_x = float(image.width - 1), max_y = float(image.height - 1);
+  for (int i = 0; i < n; ++i) {
+    // Nearest pixel; NaN or far-off positions clamp to the border.
+    const float fx = std::clamp(xy[2 * i] + 0.5f, 0.f, max_x);
+    const float fy = std::clamp(xy[2 * i + 1] + 0.5f, 0.f, max_y);
+    out[i] = image.at(int(fx), int(fy));
+  }
+}
+
+void RegressorWorkspace::prepare(const RegressorModel& model) {
+  landmarks.assign(2 * kNumLandmarks, 0.f);
+  xy.assign(2 * size_t(model.points), 0.f);
+  values.assign(size_t(model.points), 0);
+  delta.assign(size_t(model.dim), 0.f);
+}
+
+void Regressor::run(const hal::LumaView& image, const ShapeSpace& space, std::span<float> state,
+                    RegressorWorkspace& ws, int first, int last) const {
+  const RegressorModel& m = model_;
+  if (last < 0 || last > m.stages) last = m.stages;
+  const int bins = m.bins_per_fern();
+  const size_t dim = size_t(m.dim);
+  for (int t = std::max(first, 0); t < last; ++t) {
+    space.landmarks(state, ws.landmarks);
+    const Similarity frame = fit_similarity(m.mean_shape, ws.landmarks);
+    place_points(m.stage_points(t), m.points, ws.landmarks, ws.xy.data());
+    sample_points(image, ws.xy.data(), m.points, ws.values.data());
+    std::fill(ws.delta.begin(), ws.delta.end(), 0.f);
+    for (int k = 0; k < m.ferns; ++k) {
+      const int b = fern_bin(m.fern_tests(t, k), m.depth, ws.values.data());
+      const float* out = m.fern_bins(t, k) + size_t(b) * dim;
+      (void)bins;
+      for (size_t d = 0; d < dim; ++d) ws.delta[d] += out[d];
+    }
+    for (size_t d = 0; d < dim; ++d) ws.delta[d] *= m.output_scale[d];
+    space.apply(state, ws.delta, frame);
+  }
+}
+
+}  // namespace facet::tracker

@@ -1,0 +1,234 @@
+// facet-eval: accuracy of the regressor on face folders (images) and tracking on clips (video).
+//   facet-eval images DIR [--init detector|box] [--compare dlib] [--predictions FILE] [--plot F.svg|png]
+// Summary last on stdout: NME=<mean>% median=<m>% fail8=<f>% n=<n> detected=<d>
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <iostream>
+#include <opencv2/imgproc.hpp>
+
+#include "ced_plot.h"
+#include "cli.h"
+#include "dlib_reference.h"
+#include "eval_video.h"
+#include "facet/tracker/face_detector.h"
+#include "facet/tracker/regressor.h"
+#include "train/face_set.h"
+#include "train/pairs.h"
+
+using namespace facet;
+using namespace facet::tracker;
+
+namespace {
+
+constexpr const char* kHelp = R"(usage: facet-eval images DIR [options]
+       facet-eval video FILE [options]
+images: single-image accuracy on a face folder (landmarks.tsv + images/).
+  --init detector|box  initial box: the face detector, falling back (counted) to a box derived from the
+                       ground-truth landmark box (default detector); box = always the derived box
+  --inits N            initial placements per face, median of the results (default 1)
+  --compare dlib       also run Debian's dlib 68-point predictor (its HOG detector, GT-box fallback)
+  --dlib-model PATH    default /usr/share/dlib/shape_predictor_68_face_landmarks.dat
+  --predictions FILE   write facet's 68 points per face (landmarks.tsv layout)
+  --per-face FILE      per-face NME table (default facet-eval-per-face.tsv in the current folder)
+  --plot FILE.svg|png  CED curves of facet (and dlib)
+  --model PATH         regressor model (default: the shipped tracker/models/dde.model)
+video: see facet-eval video --help.
+Last stdout line: NME=<mean>% median=<m>% fail8=<f>% n=<n> detected=<d>; with --compare dlib the line
+before it is dlib's, prefixed by "dlib ".
+)";
+
+struct Summary {
+  double mean = 0, median = 0, fail8 = 0;
+  size_t n = 0;
+};
+
+Summary summarise(std::vector<double> e) {
+  Summary s;
+  s.n = e.size();
+  if (e.empty()) return s;
+  for (double v : e) s.mean += v, s.fail8 += v > 8;
+  s.mean /= double(e.size());
+  s.fail8 = 100 * s.fail8 / double(e.size());
+  std::sort(e.begin(), e.end());
+  s.median = e.size() % 2 ? e[e.size() / 2] : 0.5 * (e[e.size() / 2 - 1] + e[e.size() / 2]);
+  return s;
+}
+
+void print_summary(const char* prefix, const Summary& s, int detected) {
+  std::printf("%sNME=%.2f%% median=%.2f%% fail8=%.1f%% n=%zu detected=%d\n", prefix, s.mean, s.median, s.fail8,
+              s.n, detected);
+}
+
+int run_images(const tools::Args& args) {
+  if (args.positional.size() < 2) {
+    std::cerr << "facet-eval images: DIR missing (see --help)\n";
+    return 2;
+  }
+  const std::string dir = args.positional[1];
+  const std::string init = args.get("init", "detector");
+  if (init != "detector" && init != "box") {
+    std::cerr << "facet-eval: --init must be detector or box\n";
+    return 2;
+  }
+  const int inits = std::max(1, int(args.number("inits", 1)));
+  const std::string model_path = args.get("model", default_regressor_path());
+  auto model = load_regressor(model_path);
+  if (!model) {
+    std::cerr << "facet-eval: " << model.error().to_string() << "\n";
+    return 1;
+  }
+  if (model->kind != ShapeKind::kLandmarks2d) {
+    std::cerr << "facet-eval: model kind " << uint32_t(model->kind) << " needs the face model (not supported here yet)\n";
+    return 1;
+  }
+  auto set = train::load_face_set(dir, true);
+  if (!set) {
+    std::cerr << "facet-eval: " << set.error().to_string() << "\n";
+    return 1;
+  }
+  auto det = FaceDetector::create();
+  if (!det) {
+    std::cerr << "facet-eval: " << det.error().to_string() << "\n";
+    return 1;
+  }
+  const bool with_dlib = args.get("compare") == "dlib";
+  if (args.has("compare") && !with_dlib) {
+    std::cerr << "facet-eval: --compare takes only 'dlib'\n";
+    return 2;
+  }
+  tools::DlibReference dlib;
+  if (with_dlib) {
+    std::string err;
+    if (!dlib.load(args.get("dlib-model", "/usr/share/dlib/shape_predictor_68_face_landmarks.dat"), err)) {
+      std::cerr << "facet-eval: " << err << "\n";
+      return 1;
+    }
+  }
+  Regressor reg(std::move(*model));
+  LandmarkSpace space;
+  RegressorWorkspace ws;
+  ws.prepare(reg.model());
+  const size_t n = set->names.size();
+  std::vector<std::vector<float>> preds(n), dlib_preds(n);
+  std::vector<double> nme(n), dlib_nme(n);
+  std::vector<int> detected_flag(n), dlib_detected(n);
+  int detected = 0, dlib_found = 0;
+  double regress_us = 0;
+  for (size_t i = 0; i < n; ++i) {
+    cv::Mat grey;
+    cv::cvtColor(set->images[i], grey, cv::COLOR_BGR2GRAY);
+    const hal::LumaView view{grey.data, grey.cols, grey.rows, int(grey.step)};
+    const auto& truth = set->landmarks[i];
+    FaceBox box;
+    std::optional<FaceBox> found;
+    if (init == "detector") found = train::detect_face_for(*det, view, truth);
+    if (found) {
+      box = *found;
+      ++detected;
+      detected_flag[i] = 1;
+    } else {
+      const FaceBox l = train::landmark_bbox(truth);
+      box_from_landmark_box(reg.model(), l.x, l.y, l.w, l.h, box.x, box.y, box.w, box.h);
+    }
+    std::vector<std::vector<float>> runs;
+    const auto t0 = std::chrono::steady_clock::now();
+    for (int r = 0; r < inits; ++r) {
+      // Deterministic spread of placements: scale ±4 %, shifts ±4 % of the box.
+      const float k = r == 0 ? 1.f : 1.f + 0.04f * float((r % 3) - 1);
+      const float sx = r == 0 ? 0.f : 0.04f * float(((r / 3) % 3) - 1), sy = r == 0 ? 0.f : 0.04f * float(((r + 1) % 3) - 1);
+      std::vector<float> state(2 * kNumLandmarks);
+      const float w = box.w * k, h = box.h * k;
+      initial_landmarks(reg.model(), box.x + 0.5f * box.w - 0.5f * w + sx * box.w, box.y + 0.5f * box.h - 0.5f * h + sy * box.h,
+                        w, h, state);
+      reg.run(view, space, state, ws);
+      runs.push_back(state);
+    }
+    regress_us += std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0).count();
+    std::vector<float> out(2 * kNumLandmarks);
+    for (size_t c = 0; c < out.size(); ++c) {
+      std::vector<float> v;
+      for (const auto& r : runs) v.push_back(r[c]);
+      std::nth_element(v.begin(), v.begin() + std::ptrdiff_t(v.size() / 2), v.end());
+      out[c] = v[v.size() / 2];
+    }
+    preds[i] = out;
+    nme[i] = train::nme_percent(truth, out);
+    if (with_dlib) {
+      bool hit = false;
+      const cv::Rect2f b = dlib.box_for(set->images[i], truth, hit);
+      dlib_found += hit;
+      dlib_detected[i] = hit;
+      dlib_preds[i] = dlib.predict(set->images[i], b);
+      dlib_nme[i] = train::nme_percent(truth, dlib_preds[i]);
+    }
+    if ((i + 1) % 20 == 0 || i + 1 == n) std::fprintf(stderr, "\rfacet-eval: %zu/%zu faces", i + 1, n);
+  }
+  std::fprintf(stderr, "\nfacet-eval: regressor %.0f us per face (%d initialisation%s), model %s\n",
+               regress_us / double(n), inits, inits > 1 ? "s" : "", model_path.c_str());
+  if (args.has("predictions")) {
+    if (auto ok = train::write_predictions(args.get("predictions"), *set, preds); !ok) {
+      std::cerr << "facet-eval: " << ok.error().to_string() << "\n";
+      return 1;
+    }
+  }
+  {
+    const std::string pf = args.get("per-face", "facet-eval-per-face.tsv");
+    std::ofstream f(pf);
+    f << "name\tfacet_nme\tdetected" << (with_dlib ? "\tdlib_nme\tdlib_detected" : "") << "\n";
+    for (size_t i = 0; i < n; ++i) {
+      f << set->names[i] << '\t' << nme[i] << '\t' << detected_flag[i];
+      if (with_dlib) f << '\t' << dlib_nme[i] << '\t' << dlib_detected[i];
+      f << '\n';
+    }
+    if (!f) {
+      std::cerr << "facet-eval: cannot write " << pf << "\n";
+      return 1;
+    }
+  }
+  if (args.has("plot")) {
+    std::vector<tools::CedCurve> curves;
+    char label[96];
+    const Summary fs = summarise(nme);
+    std::snprintf(label, sizeof label, "facet  mean %.2f%%  median %.2f%%", fs.mean, fs.median);
+    curves.push_back({label, nme});
+    if (with_dlib) {
+      const Summary ds = summarise(dlib_nme);
+      std::snprintf(label, sizeof label, "dlib   mean %.2f%%  median %.2f%%", ds.mean, ds.median);
+      curves.push_back({label, dlib_nme});
+    }
+    std::string err;
+    if (!tools::write_ced_plot(args.get("plot"), curves, 10.0, "CED on " + dir + " (" + std::to_string(n) + " faces)", err)) {
+      std::cerr << "facet-eval: " << err << "\n";
+      return 1;
+    }
+  }
+  if (with_dlib) print_summary("dlib ", summarise(dlib_nme), dlib_found);
+  print_summary("", summarise(nme), detected);
+  return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) try {
+  tools::Args args(argc, argv, {"help"});
+  if (args.positional.empty() || (args.has("help") && args.positional.empty())) {
+    std::cout << kHelp;
+    return args.has("help") ? 0 : 2;
+  }
+  if (args.positional[0] == "images") {
+    if (args.has("help")) {
+      std::cout << kHelp;
+      return 0;
+    }
+    return run_images(args);
+  }
+  if (args.positional[0] == "video") return tools::run_video(args);
+  std::cerr << "facet-eval: unknown subcommand '" << args.positional[0] << "' (images, video)\n";
+  return 2;
+} catch (const std::exception& e) {
+  std::cerr << "facet-eval: " << e.what() << "\n";
+  return 2;
+}

@@ -1,0 +1,198 @@
+// facet-train: trains the cascaded fern regressor on a face folder (landmarks.tsv + images/).
+//   facet-train --data ../shared/data/faces-300w/train --out tracker/models/dde.model
+// Progress (stage, fern, ETA) on stderr; the summary last on stdout as one key=value line.
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <iostream>
+#include <opencv2/imgproc.hpp>
+
+#include "cli.h"
+#include "facet/tracker/face_detector.h"
+#include "facet/tracker/regressor.h"
+#include "train/face_set.h"
+#include "train/pairs.h"
+#include "train/trainer.h"
+
+using namespace facet;
+using namespace facet::tracker;
+
+namespace {
+
+constexpr const char* kHelp = R"(usage: facet-train --data DIR --out MODEL [options]
+Trains the cascaded fern regressor (ESR landmarks parametrisation) on DIR (landmarks.tsv + images/).
+  --data DIR        training faces (e.g. ../shared/data/faces-300w/train)
+  --out MODEL       model file to write
+  --fits FILE       per-face model fits (DDE parametrisation; not used by the landmarks space yet)
+  --stages T        cascade stages (10)          --ferns K   ferns per stage (500)
+  --depth F         tests per fern (5)           --points P  shape-indexed points per stage (400)
+  --beta B          bin shrinkage (1000)         --oversample N  pairs per image (10)
+  --seed S          random seed (1)              --threads N  worker threads (2)
+  --limit N         use only the first N faces (quick runs)
+  --no-mirror       do not add mirrored faces
+  --help            this text
+Deterministic for a given seed and thread count.
+)";
+
+std::string fmt_time(double s) {
+  char b[32];
+  std::snprintf(b, sizeof b, "%d:%02d", int(s) / 60, int(s) % 60);
+  return b;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) try {
+  tools::Args args(argc, argv, {"help", "no-mirror"});
+  if (args.has("help")) {
+    std::cout << kHelp;
+    return 0;
+  }
+  const std::string data = args.get("data"), out = args.get("out");
+  if (data.empty() || out.empty()) {
+    std::cerr << "facet-train: --data and --out are required (see --help)\n";
+    return 2;
+  }
+  train::TrainOptions topt;
+  topt.stages = int(args.number("stages", 10));
+  topt.ferns = int(args.number("ferns", 500));
+  topt.depth = int(args.number("depth", 5));
+  topt.points = int(args.number("points", 400));
+  topt.beta = float(args.number("beta", 1000));
+  topt.seed = uint64_t(args.number("seed", 1));
+  topt.threads = int(args.number("threads", 2));
+  train::PairOptions popt;
+  popt.oversample = int(args.number("oversample", 10));
+  popt.seed = topt.seed * 7919 + 17;
+  const auto t0 = std::chrono::steady_clock::now();
+
+  auto set = train::load_face_set(data, true);
+  if (!set) {
+    std::cerr << "facet-train: " << set.error().to_string() << "\n";
+    return 1;
+  }
+  size_t n = set->names.size();
+  if (args.has("limit")) n = std::min(n, size_t(args.number("limit", double(n))));
+  const bool mirror = !args.has("no-mirror");
+  std::cerr << "facet-train: " << n << " faces from " << data << (mirror ? " + mirrored copies" : "") << "\n";
+
+  // Grey images: originals, mirrors, then the blurred copy of each (index + count).
+  std::vector<cv::Mat> grey;
+  std::vector<std::vector<float>> truth;
+  for (size_t i = 0; i < n; ++i) {
+    cv::Mat g;
+    cv::cvtColor(set->images[i], g, cv::COLOR_BGR2GRAY);
+    grey.push_back(g);
+    truth.push_back(set->landmarks[i]);
+  }
+  if (mirror) {
+    for (size_t i = 0; i < n; ++i) {
+      cv::Mat f;
+      cv::flip(grey[i], f, 1);
+      std::vector<float> m(2 * kNumLandmarks);
+      mirror_landmarks(truth[i], f.cols, m);
+      grey.push_back(f);
+      truth.push_back(m);
+    }
+  }
+  const size_t images = grey.size();
+  for (size_t i = 0; i < images; ++i) {
+    cv::Mat b;
+    cv::GaussianBlur(grey[i], b, cv::Size(0, 0), 1.2);
+    grey.push_back(b);
+  }
+  std::vector<hal::LumaView> views;
+  for (const cv::Mat& g : grey) views.push_back({g.data, g.cols, g.rows, int(g.step)});
+
+  // Detector boxes on every (original and mirrored) crop, and the box relations they give.
+  auto det = FaceDetector::create();
+  if (!det) {
+    std::cerr << "facet-train: " << det.error().to_string() << "\n";
+    return 1;
+  }
+  std::vector<std::optional<FaceBox>> found(images);
+  int detected = 0;
+  for (size_t i = 0; i < images; ++i) {
+    found[i] = train::detect_face_for(*det, views[i], truth[i]);
+    detected += found[i].has_value();
+  }
+  const std::vector<float> mean = train::procrustes_mean(truth);
+  const train::BoxStats st = train::measure_boxes(truth, found, mean);
+  if (st.measured < 10) {
+    std::cerr << "facet-train: the detector found only " << st.measured << " faces; cannot measure the box mapping\n";
+    return 1;
+  }
+  RegressorModel probe;
+  probe.landmark_box_to_box = st.landmark_box_to_box;
+  std::vector<FaceBox> boxes(images);
+  for (size_t i = 0; i < images; ++i) {
+    if (found[i]) {
+      boxes[i] = *found[i];
+    } else {
+      const FaceBox l = train::landmark_bbox(truth[i]);
+      box_from_landmark_box(probe, l.x, l.y, l.w, l.h, boxes[i].x, boxes[i].y, boxes[i].w, boxes[i].h);
+    }
+  }
+  std::fprintf(stderr,
+               "facet-train: detector %s found %d of %zu crops; box->shape scale %.4f dx %.4f dy %.4f "
+               "(sigma log-scale %.4f dx %.4f dy %.4f rot %.4f rad); landmark box->box scale %.4f dx %.4f dy %.4f\n",
+               det->cascade_path().c_str(), detected, images, st.box_to_shape.scale, st.box_to_shape.dx,
+               st.box_to_shape.dy, st.sigma_log_scale, st.sigma_dx, st.sigma_dy, st.sigma_rot,
+               st.landmark_box_to_box.scale, st.landmark_box_to_box.dx, st.landmark_box_to_box.dy);
+
+  std::vector<train::TrainSample> samples = train::landmark_pairs(truth, boxes, mean, st, popt);
+  std::cerr << "facet-train: " << samples.size() << " " << train::describe(popt) << "\n";
+  std::fprintf(stderr, "facet-train: T=%d K=%d F=%d P=%d beta=%g seed=%llu threads=%d\n", topt.stages,
+               topt.ferns, topt.depth, topt.points, double(topt.beta), (unsigned long long)topt.seed,
+               topt.threads);
+
+  LandmarkSpace space;
+  const std::vector<float> scale(size_t(space.dim()), 1.f);
+  const auto tt = std::chrono::steady_clock::now();
+  auto last = tt;
+  const int total = topt.stages * topt.ferns;
+  auto progress = [&](int stage, int fern) {
+    const auto now = std::chrono::steady_clock::now();
+    const int done = stage * topt.ferns + fern + 1;
+    if (done != total && now - last < std::chrono::milliseconds(500)) return;
+    last = now;
+    const double el = std::chrono::duration<double>(now - tt).count();
+    const double eta = el / done * (total - done);
+    const int w = 30, fill = int(double(w) * done / total);
+    std::fprintf(stderr, "\r[%s%s] stage %d/%d fern %d/%d elapsed %s ETA %s ", std::string(size_t(fill), '#').c_str(),
+                 std::string(size_t(w - fill), '.').c_str(), stage + 1, topt.stages, fern + 1, topt.ferns,
+                 fmt_time(el).c_str(), fmt_time(eta).c_str());
+    if (done == total) std::fprintf(stderr, "\n");
+  };
+  std::vector<train::StageReport> report;
+  auto model = train::train_regressor(views, samples, space, mean, scale, topt, &report, progress);
+  if (!model) {
+    std::cerr << "facet-train: " << model.error().to_string() << "\n";
+    return 1;
+  }
+  model->kind = ShapeKind::kLandmarks2d;
+  model->box_to_shape = st.box_to_shape;
+  model->landmark_box_to_box = st.landmark_box_to_box;
+  for (size_t t = 0; t < report.size(); ++t)
+    std::fprintf(stderr, "facet-train: stage %zu residual %.5f -> %.5f (mean-shape units, RMS per component)\n",
+                 t + 1, report[t].residual_before, report[t].residual_after);
+  // Training-set error of the cascade output (pairs, in % of the outer-eye distance).
+  double nme = 0;
+  for (const auto& s : samples) nme += train::nme_percent(s.truth, s.current);
+  nme /= double(samples.size());
+  if (auto ok = save_regressor(*model, out); !ok) {
+    std::cerr << "facet-train: " << ok.error().to_string() << "\n";
+    return 1;
+  }
+  const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  const double mb = double(std::filesystem::file_size(out)) / 1e6;
+  std::printf("model=%s faces=%zu images=%zu pairs=%zu detected=%d stages=%d ferns=%d depth=%d points=%d "
+              "train_nme=%.2f%% seconds=%.0f model_mb=%.1f\n",
+              out.c_str(), n, images, samples.size(), detected, topt.stages, topt.ferns, topt.depth, topt.points,
+              nme, secs, mb);
+  return 0;
+} catch (const std::exception& e) {
+  std::cerr << "facet-train: " << e.what() << "\n";
+  return 2;
+}

@@ -1,0 +1,162 @@
+#include "pairs.h"
+
+#include <algorithm>
+#include <cmath>
+#include <sstream>
+
+namespace facet::tracker::train {
+namespace {
+
+float median(std::vector<float> v) {
+  if (v.empty()) return 0;
+  std::nth_element(v.begin(), v.begin() + std::ptrdiff_t(v.size() / 2), v.end());
+  return v[v.size() / 2];
+}
+
+// Robust σ: 1.4826 × median absolute deviation.
+float robust_sigma(const std::vector<float>& v, float med) {
+  std::vector<float> d;
+  for (float x : v) d.push_back(std::fabs(x - med));
+  return 1.4826f * median(d);
+}
+
+}  // namespace
+
+FaceBox landmark_bbox(std::span<const float> p) {
+  float x0 = 1e30f, y0 = 1e30f, x1 = -1e30f, y1 = -1e30f;
+  for (size_t i = 0; i < kNumLandmarks; ++i) {
+    x0 = std::min(x0, p[2 * i]), x1 = std::max(x1, p[2 * i]);
+    y0 = std::min(y0, p[2 * i + 1]), y1 = std::max(y1, p[2 * i + 1]);
+  }
+  return {x0, y0, x1 - x0, y1 - y0};
+}
+
+BoxStats measure_boxes(const std::vector<std::vector<float>>& truth,
+                       const std::vector<std::optional<FaceBox>>& det, std::span<const float> mean) {
+  std::vector<float> ls, dx, dy, rot, bs, bdx, bdy;
+  for (size_t i = 0; i < truth.size(); ++i) {
+    if (!det[i]) continue;
+    const FaceBox& b = *det[i];
+    const Similarity s = fit_similarity(mean, truth[i]);
+    ls.push_back(std::log(s.scale() / b.w));
+    dx.push_back((s.tx - (b.x + 0.5f * b.w)) / b.w);
+    dy.push_back((s.ty - (b.y + 0.5f * b.h)) / b.h);
+    rot.push_back(std::atan2(s.b, s.a));
+    const FaceBox l = landmark_bbox(truth[i]);
+    bs.push_back(b.w / std::max(l.w, l.h));
+    bdx.push_back((b.x + 0.5f * b.w - (l.x + 0.5f * l.w)) / l.w);
+    bdy.push_back((b.y + 0.5f * b.h - (l.y + 0.5f * l.h)) / l.h);
+  }
+  BoxStats st;
+  st.measured = int(ls.size());
+  if (ls.empty()) return st;
+  const float mls = median(ls), mdx = median(dx), mdy = median(dy);
+  st.box_to_shape = {std::exp(mls), mdx, mdy};
+  st.landmark_box_to_box = {median(bs), median(bdx), median(bdy)};
+  st.sigma_log_scale = robust_sigma(ls, mls);
+  st.sigma_dx = robust_sigma(dx, mdx);
+  st.sigma_dy = robust_sigma(dy, mdy);
+  st.sigma_rot = robust_sigma(rot, median(rot));
+  return st;
+}
+
+std::string describe(const PairOptions& o) {
+  std::ostringstream s;
+  s << "pairs: " << o.oversample << " per image; initial shape: another face's with p=" << o.p_other_shape
+    << " else the mean; tracking pairs (truth jittered, sigma " << o.track_jitter << ") p=" << o.p_tracking
+    << "; detector-case jitter " << o.spread << "x the measured sigma; blur (Gaussian sigma 1.2) p=" << o.p_blur
+    << "; gain U[" << o.gain_lo << "," << o.gain_hi << "], gamma exp(U[-" << o.log_gamma << "," << o.log_gamma
+    << "]), bias U[-" << o.bias << "," << o.bias << "] p=" << o.p_photo << "; noise sigma U[0," << o.noise_max
+    << "] p=" << o.p_noise;
+  return s.str();
+}
+
+std::vector<TrainSample> landmark_pairs(const std::vector<std::vector<float>>& truth,
+                                        const std::vector<FaceBox>& box, std::span<const float> mean,
+                                        const BoxStats& st, const PairOptions& o) {
+  std::mt19937_64 rng(o.seed);
+  std::uniform_real_distribution<float> u01(0.f, 1.f);
+  std::normal_distribution<float> g(0.f, 1.f);
+  const size_t n = truth.size();
+  // Every face's shape in the mean frame, for "another face's shape" initialisations.
+  std::vector<std::vector<float>> normalised(n, std::vector<float>(2 * kNumLandmarks));
+  for (size_t i = 0; i < n; ++i) {
+    const Similarity s = fit_similarity(truth[i], mean);
+    for (size_t k = 0; k < kNumLandmarks; ++k)
+      s.apply(truth[i][2 * k], truth[i][2 * k + 1], normalised[i][2 * k], normalised[i][2 * k + 1]);
+  }
+  std::vector<TrainSample> out;
+  out.reserve(n * size_t(o.oversample));
+  for (size_t i = 0; i < n; ++i) {
+    for (int r = 0; r < o.oversample; ++r) {
+      TrainSample s;
+      s.truth = truth[i];
+      s.current.resize(2 * kNumLandmarks);
+      s.image = int(i);
+      Similarity place;
+      std::span<const float> shape = mean;
+      if (u01(rng) < o.p_tracking) {
+        place = fit_similarity(mean, truth[i]);
+        shape = normalised[i];
+        const float ls = o.track_jitter * g(rng), rot = o.track_jitter * g(rng);
+        const float k = std::exp(ls), c = std::cos(rot), sn = std::sin(rot);
+        const float a = place.a * k, b = place.b * k, face = 3 * place.scale();  // ≈ face width
+        place.a = a * c - b * sn;
+        place.b = a * sn + b * c;
+        const float cx = place.tx, cy = place.ty;
+        place.tx = cx + o.track_jitter * g(rng) * face;
+        place.ty = cy + o.track_jitter * g(rng) * face;
+      } else {
+        const FaceBox& b = box[i];
+        if (u01(rng) < o.p_other_shape) {
+          size_t j = size_t(u01(rng) * float(n)) % n;
+          if (j == i) j = (j + 1) % n;
+          shape = normalised[j];
+        }
+        BoxToShape m = st.box_to_shape;
+        m.scale *= std::exp(o.spread * st.sigma_log_scale * g(rng));
+        m.dx += o.spread * st.sigma_dx * g(rng);
+        m.dy += o.spread * st.sigma_dy * g(rng);
+        place = m.place(b.x, b.y, b.w, b.h);
+        const float rot = o.spread * st.sigma_rot * g(rng), c = std::cos(rot), sn = std::sin(rot);
+        const float a = place.a;
+        place.a = a * c;
+        place.b = a * sn;
+      }
+      for (size_t k = 0; k < kNumLandmarks; ++k)
+        place.apply(shape[2 * k], shape[2 * k + 1], s.current[2 * k], s.current[2 * k + 1]);
+      if (u01(rng) < o.p_blur) s.image = int(i + n);
+      if (u01(rng) < o.p_photo) {
+        const float gain = o.gain_lo + (o.gain_hi - o.gain_lo) * u01(rng);
+        const float gamma = std::exp(o.log_gamma * (2 * u01(rng) - 1));
+        const float bias = o.bias * (2 * u01(rng) - 1);
+        for (int v = 0; v < 256; ++v) {
+          const float y = 255.f * std::pow(float(v) / 255.f, gamma) * gain + bias;
+          s.lut[size_t(v)] = uint8_t(std::clamp(std::lround(y), 0l, 255l));
+        }
+      }
+      if (u01(rng) < o.p_noise) s.noise = o.noise_max * u01(rng);
+      out.push_back(std::move(s));
+    }
+  }
+  return out;
+}
+
+}  // namespace facet::tracker::train
+
+namespace facet::tracker::train {
+std::optional<FaceBox> detect_face_for(FaceDetector& detector, const hal::LumaView& grey,
+                                       std::span<const float> truth, int* faces_seen) {
+  auto faces = detector.detect(grey);
+  if (faces_seen) *faces_seen = faces ? int(faces->size()) : 0;
+  if (!faces || faces->empty()) return std::nullopt;
+  const FaceBox l = landmark_bbox(truth);
+  float best = 0.25f;
+  std::optional<FaceBox> pick;
+  for (const FaceBox& b : *faces) {
+    const float iou = box_iou(b, l);
+    if (iou >= best) best = iou, pick = b;
+  }
+  return pick;
+}
+}  // namespace facet::tracker::train

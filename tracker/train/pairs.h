@@ -1,0 +1,62 @@
+#pragma once
+// Guess-truth training pairs for the ESR (2D landmark) parametrisation, and the measured relation
+// between detector boxes and faces that places initial shapes (regressor.h: BoxToShape).
+//
+// A pair = (image, truth, initial guess, photometric augmentation). Initial guesses imitate what
+// the runtime starts from: a detector box placing the mean shape (or another face's shape, ESR), with
+// the box-to-face spread measured on the training crops; and, for tracking, the true shape with a
+// small similarity jitter (the previous frame's result).
+
+#include <cstdint>
+#include <optional>
+#include <random>
+#include <span>
+#include <string>
+#include <vector>
+
+#include "facet/tracker/face_detector.h"
+#include "facet/tracker/regressor.h"
+#include "trainer.h"
+
+namespace facet::tracker::train {
+
+FaceBox landmark_bbox(std::span<const float> pts);
+
+// Box relations measured on faces with a detection: medians and spreads.
+struct BoxStats {
+  BoxToShape box_to_shape;         // detector box -> mean-shape placement
+  BoxToShape landmark_box_to_box;  // landmark box -> detector box
+  float sigma_log_scale = 0, sigma_dx = 0, sigma_dy = 0, sigma_rot = 0;  // placement spread
+  int measured = 0;
+};
+BoxStats measure_boxes(const std::vector<std::vector<float>>& truth,
+                       const std::vector<std::optional<FaceBox>>& detections,
+                       std::span<const float> mean_shape);
+
+struct PairOptions {
+  int oversample = 10;          // pairs per image
+  float p_other_shape = 0.5f;   // initial shape from another face (else the mean shape)
+  float p_tracking = 0.2f;      // initial = truth with a small jitter (tracking case)
+  float track_jitter = 0.03f;   // σ of its scale (log), translation (box units), rotation (rad)
+  float spread = 1.0f;          // detector-case jitter = spread × the measured σ
+  float p_blur = 0.25f;         // use the blurred copy of the image
+  float p_photo = 0.7f;         // apply gain/gamma/bias
+  float gain_lo = 0.7f, gain_hi = 1.3f, log_gamma = 0.3f, bias = 15.f;
+  float p_noise = 0.3f, noise_max = 4.f;  // Gaussian noise σ ~ U(0, noise_max) grey levels
+  uint64_t seed = 1;
+};
+std::string describe(const PairOptions& o);
+
+// Pairs for images [0, n): image i has truth[i] and box[i]; its blurred copy is image i + n.
+std::vector<TrainSample> landmark_pairs(const std::vector<std::vector<float>>& truth,
+                                        const std::vector<FaceBox>& box, std::span<const float> mean,
+                                        const BoxStats& stats, const PairOptions& opt);
+
+}  // namespace facet::tracker::train
+
+namespace facet::tracker::train {
+// The detection that overlaps the landmarks' box best (IoU ≥ 0.25), as in the dlib protocol of
+// shared/notes/ert-same-data.md; nullopt when there is none.
+std::optional<FaceBox> detect_face_for(FaceDetector& detector, const hal::LumaView& grey,
+                                       std::span<const float> truth, int* faces_seen = nullptr);
+}  // namespace facet::tracker::train
