@@ -28,7 +28,7 @@ constexpr const char* kHelp = R"(usage: facet-eval images DIR [options]
 images: single-image accuracy on a face folder (landmarks.tsv + images/).
   --init detector|box  initial box: the face detector, falling back (counted) to a box derived from the
                        ground-truth landmark box (default detector); box = always the derived box
-  --inits N            initial placements per face, median of the results (default 1)
+  --inits N            initial placements per face, median of the results (default 5)
   --compare dlib       also run Debian's dlib 68-point predictor (its HOG detector, GT-box fallback)
   --dlib-model PATH    default /usr/share/dlib/shape_predictor_68_face_landmarks.dat
   --predictions FILE   write facet's 68 points per face (landmarks.tsv layout)
@@ -73,7 +73,7 @@ int run_images(const tools::Args& args) {
     std::cerr << "facet-eval: --init must be detector or box\n";
     return 2;
   }
-  const int inits = std::max(1, int(args.number("inits", 1)));
+  const int inits = std::clamp(int(args.number("inits", 5)), 1, 64);
   const std::string model_path = args.get("model", default_regressor_path());
   auto model = load_regressor(model_path);
   if (!model) {
@@ -110,7 +110,7 @@ int run_images(const tools::Args& args) {
   Regressor reg(std::move(*model));
   LandmarkSpace space;
   RegressorWorkspace ws;
-  ws.prepare(reg.model());
+  ws.prepare(reg.model(), inits);
   const size_t n = set->names.size();
   std::vector<std::vector<float>> preds(n), dlib_preds(n);
   std::vector<double> nme(n), dlib_nme(n);
@@ -133,27 +133,11 @@ int run_images(const tools::Args& args) {
       const FaceBox l = train::landmark_bbox(truth);
       box_from_landmark_box(reg.model(), l.x, l.y, l.w, l.h, box.x, box.y, box.w, box.h);
     }
-    std::vector<std::vector<float>> runs;
     const auto t0 = std::chrono::steady_clock::now();
-    for (int r = 0; r < inits; ++r) {
-      // Deterministic spread of placements: scale ±4 %, shifts ±4 % of the box.
-      const float k = r == 0 ? 1.f : 1.f + 0.04f * float((r % 3) - 1);
-      const float sx = r == 0 ? 0.f : 0.04f * float(((r / 3) % 3) - 1), sy = r == 0 ? 0.f : 0.04f * float(((r + 1) % 3) - 1);
-      std::vector<float> state(2 * kNumLandmarks);
-      const float w = box.w * k, h = box.h * k;
-      initial_landmarks(reg.model(), box.x + 0.5f * box.w - 0.5f * w + sx * box.w, box.y + 0.5f * box.h - 0.5f * h + sy * box.h,
-                        w, h, state);
-      reg.run(view, space, state, ws);
-      runs.push_back(state);
-    }
+    std::vector<float> start(2 * kNumLandmarks), out(2 * kNumLandmarks);
+    initial_landmarks(reg.model(), box.x, box.y, box.w, box.h, start);
+    reg.run_median(view, space, start, inits, out, ws);
     regress_us += std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0).count();
-    std::vector<float> out(2 * kNumLandmarks);
-    for (size_t c = 0; c < out.size(); ++c) {
-      std::vector<float> v;
-      for (const auto& r : runs) v.push_back(r[c]);
-      std::nth_element(v.begin(), v.begin() + std::ptrdiff_t(v.size() / 2), v.end());
-      out[c] = v[v.size() / 2];
-    }
     preds[i] = out;
     nme[i] = train::nme_percent(truth, out);
     if (with_dlib) {

@@ -1,6 +1,7 @@
 #include "facet/tracker/regressor.h"
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 
 namespace facet::tracker {
@@ -53,7 +54,8 @@ void sample_points(const hal::LumaView& image, const float* xy, int n, uint8_t* 
   }
 }
 
-void RegressorWorkspace::prepare(const RegressorModel& model) {
+void RegressorWorkspace::prepare(const RegressorModel& model, int max_inits) {
+  runs.assign(size_t(std::max(max_inits, 1)) * 2 * kNumLandmarks, 0.f);
   landmarks.assign(2 * kNumLandmarks, 0.f);
   xy.assign(2 * size_t(model.points), 0.f);
   values.assign(size_t(model.points), 0);
@@ -67,10 +69,12 @@ void Regressor::run(const hal::LumaView& image, const ShapeSpace& space, std::sp
   const int bins = m.bins_per_fern();
   const size_t dim = size_t(m.dim);
   for (int t = std::max(first, 0); t < last; ++t) {
+    const auto t0 = std::chrono::steady_clock::now();
     space.landmarks(state, ws.landmarks);
     const Similarity frame = fit_similarity(m.mean_shape, ws.landmarks);
     place_points(m.stage_points(t), m.points, ws.landmarks, ws.xy.data());
     sample_points(image, ws.xy.data(), m.points, ws.values.data());
+    const auto t1 = std::chrono::steady_clock::now();
     std::fill(ws.delta.begin(), ws.delta.end(), 0.f);
     for (int k = 0; k < m.ferns; ++k) {
       const int b = fern_bin(m.fern_tests(t, k), m.depth, ws.values.data());
@@ -80,6 +84,44 @@ void Regressor::run(const hal::LumaView& image, const ShapeSpace& space, std::sp
     }
     for (size_t d = 0; d < dim; ++d) ws.delta[d] *= m.output_scale[d];
     space.apply(state, ws.delta, frame);
+    const auto t2 = std::chrono::steady_clock::now();
+    ws.sample_ns += std::chrono::duration_cast<std::chrono::nanoseconds>(t1 - t0).count();
+    ws.regress_ns += std::chrono::duration_cast<std::chrono::nanoseconds>(t2 - t1).count();
+  }
+}
+
+void Regressor::run_median(const hal::LumaView& image, const LandmarkSpace& space,
+                           std::span<const float> start, int inits, std::span<float> out,
+                           RegressorWorkspace& ws) const {
+  constexpr size_t kS = 2 * kNumLandmarks;
+  inits = std::clamp(inits, 1, int(ws.runs.size() / kS));
+  float cx = 0, cy = 0;
+  for (size_t i = 0; i < kNumLandmarks; ++i) cx += start[2 * i] / kNumLandmarks, cy += start[2 * i + 1] / kNumLandmarks;
+  float size = 0;
+  for (size_t i = 0; i < kNumLandmarks; ++i) size = std::max(size, std::fabs(start[2 * i] - cx));
+  size *= 2;
+  for (int r = 0; r < inits; ++r) {
+    const float k = r == 0 ? 1.f : 1.f + 0.04f * float((r % 3) - 1);
+    const float sx = r == 0 ? 0.f : 0.04f * float(((r / 3) % 3) - 1) * size;
+    const float sy = r == 0 ? 0.f : 0.04f * float(((r + 1) % 3) - 1) * size;
+    std::span<float> st(ws.runs.data() + size_t(r) * kS, kS);
+    for (size_t i = 0; i < kNumLandmarks; ++i) {
+      st[2 * i] = cx + k * (start[2 * i] - cx) + sx;
+      st[2 * i + 1] = cy + k * (start[2 * i + 1] - cy) + sy;
+    }
+    run(image, space, st, ws);
+  }
+  // Median per coordinate (insertion sort of at most max_inits values, no allocation).
+  std::array<float, 64> v{};
+  const int n = std::min(inits, 64);
+  for (size_t c = 0; c < kS; ++c) {
+    for (int r = 0; r < n; ++r) {
+      float x = ws.runs[size_t(r) * kS + c];
+      int j = r;
+      while (j > 0 && v[size_t(j - 1)] > x) v[size_t(j)] = v[size_t(j - 1)], --j;
+      v[size_t(j)] = x;
+    }
+    out[c] = n % 2 ? v[size_t(n / 2)] : 0.5f * (v[size_t(n / 2 - 1)] + v[size_t(n / 2)]);
   }
 }
 

@@ -124,8 +124,10 @@ void sample_points(const hal::LumaView& image, const float* xy, int n, uint8_t* 
 
 struct RegressorWorkspace {
   std::vector<float> landmarks, xy, delta;
-  std::vector<uint8_t> values;
-  void prepare(const RegressorModel& model);
+  std::vector<uint8_t> values;   // the last stage's sampled grey levels
+  std::vector<float> runs;       // run_median scratch
+  int64_t sample_ns = 0, regress_ns = 0;  // accumulated by run(): placing+sampling, fern sums
+  void prepare(const RegressorModel& model, int max_inits = 9);
 };
 
 class Regressor {
@@ -138,6 +140,14 @@ class Regressor {
   // place). Requires space.dim() == model().dim and a workspace prepared for this model.
   void run(const hal::LumaView& image, const ShapeSpace& space, std::span<float> state,
            RegressorWorkspace& ws, int first = 0, int last = -1) const;
+
+  // For the landmark space (state = 136 image coordinates): runs the cascade from `inits`
+  // deterministic placements of `start` (itself, then scaled by 1 ± 4 % and shifted by ± 4 % of
+  // the shape's size about its centroid) and writes the per-coordinate median to `out`. The
+  // median over several starts is the 2013 runtime's device against error accumulation.
+  // Requires inits <= the max_inits the workspace was prepared with.
+  void run_median(const hal::LumaView& image, const LandmarkSpace& space, std::span<const float> start,
+                  int inits, std::span<float> out, RegressorWorkspace& ws) const;
 
  private:
   RegressorModel model_;
