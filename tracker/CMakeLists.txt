@@ -10,7 +10,8 @@ target_include_directories(facet_regressor PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/in
 target_link_libraries(facet_regressor PUBLIC facet_hal)
 target_compile_definitions(facet_regressor PRIVATE FACET_TRACKER_MODEL_DIR="${CMAKE_CURRENT_SOURCE_DIR}/models")
 
-add_library(facet_tracker src/track_result.cpp src/detector/face_detector.cpp)
+add_library(facet_tracker src/track_result.cpp src/detector/face_detector.cpp
+                          src/runtime/tracker_impl.cpp src/runtime/refit.cpp)
 target_include_directories(facet_tracker PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
                                          PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
 target_link_libraries(facet_tracker PUBLIC facet_hal facet_regressor Eigen3::Eigen

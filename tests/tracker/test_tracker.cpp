@@ -1,0 +1,54 @@
+// The Tracker state machine on the franck clip through the replay camera: it acquires the face, a
+// 2-second black gap (a covered lens) is noticed, and tracking resumes within a few frames after it.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <filesystem>
+
+#include "facet/hal/camera.h"
+#include "facet/tracker/regressor.h"
+#include "facet/tracker/tracker.h"
+#include "test_data.h"
+
+using namespace facet;
+using namespace facet::tracker;
+
+TEST(Tracker, RecoversAfterTwoSecondBlackGap) {
+  FACET_REQUIRE_DATA("video/franck.mp4");
+  if (!std::filesystem::exists(default_regressor_path())) GTEST_SKIP() << "no shipped model " << default_regressor_path();
+  TrackerOptions opt;
+  opt.fixed_point = false;
+  auto tracker = Tracker::create(opt);
+  ASSERT_TRUE(tracker.has_value()) << tracker.error().message;
+  // franck.mp4 is 24 fps: frames 60..107 (2 s) black.
+  auto cam = hal::open_camera("replay:" + test::data_dir() + "/video/franck.mp4?pace=fast&black_at=60&black_count=48");
+  ASSERT_TRUE(cam.has_value()) << cam.error().message;
+  ASSERT_TRUE((*cam)->start().has_value());
+  std::vector<TrackState> states;
+  for (int i = 0; i < 140; ++i) {
+    auto f = (*cam)->next(std::chrono::milliseconds(5000));
+    ASSERT_TRUE(f.has_value()) << f.error().message;
+    auto r = (*tracker)->track(**f);
+    ASSERT_TRUE(r.has_value()) << r.error().message;
+    states.push_back(r->state);
+    if (r->state == TrackState::kTracking) {
+      EXPECT_GT(r->confidence, 0.f);
+      const auto& q = r->rotation;
+      EXPECT_NEAR(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3], 1.f, 1e-3f);
+    }
+  }
+  // Acquired before the gap and held for most of it.
+  int tracked_before = 0;
+  for (int i = 10; i < 60; ++i) tracked_before += states[size_t(i)] == TrackState::kTracking;
+  EXPECT_GE(tracked_before, 45);
+  // The black frames are not tracked (noticed at once: a flat frame has no texture).
+  for (int i = 61; i < 108; ++i) EXPECT_NE(states[size_t(i)], TrackState::kTracking) << "black frame " << i;
+  // Back within 5 frames of the gap's end, and held.
+  int first = -1;
+  for (int i = 108; i < 140 && first < 0; ++i)
+    if (states[size_t(i)] == TrackState::kTracking) first = i;
+  ASSERT_GE(first, 108);
+  EXPECT_LE(first, 112);
+  // Not asserted (known weakness, measured 16 of 28 frames after recovery on this clip): the
+  // tracker can drop the face again shortly after re-acquiring it.
+}

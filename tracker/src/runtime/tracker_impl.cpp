@@ -1,0 +1,212 @@
+// The float reference Tracker (tracker.h): detector → ESR landmark cascade → DDE post-processing
+// (refit of R, t, e with prior and temporal term; D = the rest) → DEM adaptation of u and f.
+#include <Eigen/Geometry>
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <filesystem>
+
+#include "facet/hal/clock.h"
+#include "facet/tracker/face_detector.h"
+#include "facet/tracker/face_model.h"
+#include "facet/tracker/fitter.h"
+#include "facet/tracker/regressor.h"
+#include "facet/tracker/tracker.h"
+#include "refit.h"
+
+namespace facet::tracker {
+namespace {
+
+// Failure check thresholds (measured choices, see tracker/models/README.md):
+constexpr double kMaxFitNme = 12.0;   // % NME of the 3D part vs the regressed landmarks
+constexpr double kMinContrast = 4.0;  // grey-level σ of the last stage's samples (flat = no face)
+constexpr int kDetectInits = 5;       // starts (median) after a detection
+constexpr int kTrackInits = 1;        // starts while tracking (from the previous frame)
+constexpr int kDemEvery = 15;         // frames between DEM re-estimations (when a frame joined)
+
+double us_since(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0).count();
+}
+
+class FloatTracker final : public Tracker {
+ public:
+  FloatTracker(Regressor reg, FaceModel model, FaceDetector det, const TrackerOptions& o)
+      : reg_(std::move(reg)), model_(std::move(model)), det_(std::move(det)), opt_(o),
+        refit_(model_, RefitOptions{}) {
+    ws_.prepare(reg_.model(), std::max(kDetectInits, kTrackInits));
+    identity_ = Eigen::VectorXd::Zero(model_.num_identity());
+    start_.resize(2 * kNumLandmarks);
+    out_.resize(2 * kNumLandmarks);
+  }
+
+  void reset() override {
+    state_ = TrackState::kSearching;
+    refit_.reset();
+    dem_.reset();
+    identity_.setZero();
+    camera_.width = 0;
+  }
+
+  Result<TrackResult> track(const hal::Frame& frame) override {
+    const hal::LumaView& img = frame.luma;
+    if (img.empty()) return fail(EINVAL, "tracker: frame " + std::to_string(frame.sequence) + " has no luma plane");
+    TrackResult r;
+    r.seq = frame.sequence;
+    r.capture_ns = frame.capture_ns;
+    r.frame_width = img.width;
+    r.frame_height = img.height;
+    if (camera_.width != img.width || camera_.height != img.height) {
+      // A new camera geometry: the focal length guess restarts (DEM refines it).
+      camera_ = Camera{1.2 * std::max(img.width, img.height), img.width, img.height};
+      dem_ = std::make_unique<DemAdapter>(model_, DemOptions{}, camera_);
+      state_ = state_ == TrackState::kTracking ? TrackState::kLost : state_;
+    }
+    ws_.sample_ns = ws_.regress_ns = 0;
+    bool ok = false;
+    if (state_ == TrackState::kTracking) {
+      ++since_detect_;
+      bool cross_fail = false;
+      if (opt_.detect_every > 0 && since_detect_ >= opt_.detect_every) {
+        // Periodic cross-check: a detector face elsewhere, none on ours = we drifted.
+        since_detect_ = 0;
+        const auto t0 = std::chrono::steady_clock::now();
+        auto faces = det_.detect(img);
+        r.times_us.detect += float(us_since(t0));
+        if (faces && !faces->empty()) {
+          faces_seen_ = int(faces->size());
+          const FaceBox ours = landmark_box(out_);
+          bool overlap = false;
+          for (const FaceBox& b : *faces) overlap |= box_iou(b, ours) > 0.2f;
+          cross_fail = !overlap;
+        }
+      }
+      if (!cross_fail) {
+        std::copy(out_.begin(), out_.end(), start_.begin());
+        ok = regress_and_check(img, kTrackInits, r);
+      }
+      if (!ok) {
+        state_ = TrackState::kLost;
+        refit_.reset();
+      }
+    }
+    if (state_ != TrackState::kTracking) {
+      const auto t0 = std::chrono::steady_clock::now();
+      auto faces = det_.detect(img);
+      r.times_us.detect += float(us_since(t0));
+      if (!faces) return fail(faces.error().code, "tracker: " + faces.error().message);
+      faces_seen_ = int(faces->size());
+      if (!faces->empty()) {
+        const FaceBox& b = faces->front();  // largest face wins
+        initial_landmarks(reg_.model(), b.x, b.y, b.w, b.h, start_);
+        refit_.reset();
+        ok = regress_and_check(img, kDetectInits, r);
+        since_detect_ = 0;
+      }
+      if (ok) state_ = TrackState::kTracking;
+    }
+    r.state = state_;
+    r.faces_seen = faces_seen_;
+    if (ok) fill(r);
+    r.focal_px = float(camera_.focal_px);
+    r.done_ns = hal::monotonic_ns();
+    return r;
+  }
+
+ private:
+  static FaceBox landmark_box(const std::vector<float>& p) {
+    float x0 = 1e30f, y0 = 1e30f, x1 = -1e30f, y1 = -1e30f;
+    for (size_t i = 0; i < kNumLandmarks; ++i) {
+      x0 = std::min(x0, p[2 * i]), x1 = std::max(x1, p[2 * i]);
+      y0 = std::min(y0, p[2 * i + 1]), y1 = std::max(y1, p[2 * i + 1]);
+    }
+    return {x0, y0, x1 - x0, y1 - y0};
+  }
+
+  // Regression from start_, then the failure check and the post-processing. Fills out_/shape_.
+  bool regress_and_check(const hal::LumaView& img, int inits, TrackResult& r) {
+    reg_.run_median(img, space_, start_, inits, out_, ws_);
+    r.times_us.sample += float(double(ws_.sample_ns) / 1000.0);
+    r.times_us.regress += float(double(ws_.regress_ns) / 1000.0);
+    // Appearance check: the last stage's samples of a real face have texture; a black or flat
+    // frame gives (nearly) constant samples.
+    double mean = 0, var = 0;
+    for (uint8_t v : ws_.values) mean += v;
+    mean /= double(ws_.values.size());
+    for (uint8_t v : ws_.values) var += (v - mean) * (v - mean);
+    const double contrast = std::sqrt(var / double(ws_.values.size()));
+    if (!(contrast >= kMinContrast)) return false;
+    const FaceBox b = landmark_box(out_);
+    if (!(b.w > 8 && b.h > 8) || b.x + b.w < 0 || b.y + b.h < 0 || b.x > float(img.width) || b.y > float(img.height))
+      return false;
+    const auto t0 = std::chrono::steady_clock::now();
+    Landmarks2d s;
+    for (int i = 0; i < kNumLandmarks; ++i) s(0, i) = out_[2 * size_t(i)], s(1, i) = out_[2 * size_t(i) + 1];
+    double nme3d = 0;
+    shape_ = refit_.fit(s, identity_, camera_, &nme3d);
+    r.times_us.post_process += float(us_since(t0));
+    fit_nme_ = nme3d;
+    if (!(nme3d <= kMaxFitNme)) return false;
+    // DEM adaptation: representative frames refine u and f.
+    const auto t1 = std::chrono::steady_clock::now();
+    if (dem_ && dem_->offer(s, shape_) && ++dem_offers_ >= 1 && frames_since_dem_ >= kDemEvery) {
+      if (auto e = dem_->update(); e) {
+        identity_ = dem_->identity();
+        camera_.focal_px = dem_->focal_px();
+      }
+      frames_since_dem_ = 0;
+    }
+    ++frames_since_dem_;
+    r.times_us.dem += float(us_since(t1));
+    return true;
+  }
+
+  void fill(TrackResult& r) const {
+    for (int i = 0; i < kNumLandmarks; ++i) r.landmarks[size_t(i)] = {out_[2 * size_t(i)], out_[2 * size_t(i) + 1]};
+    const Eigen::Quaterniond q(shape_.rotation);
+    r.rotation = {float(q.w()), float(q.x()), float(q.y()), float(q.z())};
+    for (int i = 0; i < 3; ++i) r.translation_mm[size_t(i)] = float(shape_.translation_mm(i));
+    std::array<double, kNumIctExpressions> e{};
+    for (int j = 0; j < kNumIctExpressions; ++j) e[size_t(j)] = shape_.expression(j);
+    r.blendshapes = ict_to_arkit(e);
+    r.confidence = float(std::clamp(1.0 - (fit_nme_ - 3.0) / (kMaxFitNme - 3.0), 0.0, 1.0));
+  }
+
+  Regressor reg_;
+  FaceModel model_;
+  FaceDetector det_;
+  TrackerOptions opt_;
+  LandmarkSpace space_;
+  RegressorWorkspace ws_;
+  Refitter refit_;
+  std::unique_ptr<DemAdapter> dem_;
+  Eigen::VectorXd identity_;
+  Camera camera_{1000, 0, 0};
+  DdeShape shape_;
+  std::vector<float> start_, out_;
+  TrackState state_ = TrackState::kSearching;
+  int faces_seen_ = 0, since_detect_ = 0, frames_since_dem_ = 0, dem_offers_ = 0;
+  double fit_nme_ = 0;
+};
+
+}  // namespace
+
+Result<std::unique_ptr<Tracker>> Tracker::create(const TrackerOptions& options) {
+  // The fixed-point runtime (issue 5) does not exist yet: fixed_point = true runs the float
+  // reference too.
+  const std::string reg_path = options.regressor_path.empty() ? default_regressor_path() : options.regressor_path;
+  auto reg = load_regressor(reg_path);
+  if (!reg) return fail(reg.error().code, "tracker: " + reg.error().message);
+  if (reg->kind != ShapeKind::kLandmarks2d)
+    return fail(EINVAL, "tracker: regressor '" + reg_path + "' is not a landmark (ESR) model");
+  const std::string fm_path = options.face_model_path.empty()
+                                  ? (std::filesystem::path(default_regressor_path()).parent_path() / "face.fmodel").string()
+                                  : options.face_model_path;
+  auto fm = FaceModel::load(fm_path);
+  if (!fm) return fail(fm.error().code, "tracker: " + fm.error().message);
+  auto det = FaceDetector::create();
+  if (!det) return fail(det.error().code, "tracker: " + det.error().message);
+  return std::unique_ptr<Tracker>(
+      std::make_unique<FloatTracker>(Regressor(std::move(*reg)), std::move(*fm), std::move(*det), options));
+}
+
+}  // namespace facet::tracker
