@@ -13,7 +13,15 @@ add_library(facet_output
   hid/hid_descriptors.cpp
   hid/hid_writer.cpp
   hid/hid_sink.cpp
+  net/udp.cpp
+  net/osc.cpp
+  net/net_sink.cpp
+  net/vmc_sink.cpp
+  net/osf_sink.cpp
+  net/ifm_sink.cpp
+  net/opentrack_sink.cpp
 )
+target_compile_definitions(facet_output PRIVATE FACET_HAS_NET_SINKS=1)
 target_include_directories(facet_output PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
                                         PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
 target_link_libraries(facet_output

@@ -12,18 +12,24 @@ namespace facet::output {
 class RateLimiter {
  public:
   explicit RateLimiter(double rate_hz = 0) : period_ns_(rate_hz > 0 ? int64_t(1e9 / rate_hz) : 0) {}
+  // Admits on a fixed schedule (one slot per period, 10% early tolerance) so a 30 fps stream
+  // limited to 10 Hz gives 10 Hz, not 7.5; resynchronises after a gap or a backward jump.
   bool admit(int64_t capture_ns) {
     if (period_ns_ == 0) return true;
-    if (has_last_ && capture_ns - last_ns_ < period_ns_ && capture_ns >= last_ns_) return false;
-    has_last_ = true;
-    last_ns_ = capture_ns;
+    if (!has_next_ || capture_ns < next_ns_ - 2 * period_ns_ || capture_ns > next_ns_ + period_ns_) {
+      has_next_ = true;
+      next_ns_ = capture_ns + period_ns_;
+      return true;
+    }
+    if (capture_ns + period_ns_ / 10 < next_ns_) return false;
+    next_ns_ += period_ns_;
     return true;
   }
 
  private:
   int64_t period_ns_;
-  bool has_last_ = false;
-  int64_t last_ns_ = 0;
+  bool has_next_ = false;
+  int64_t next_ns_ = 0;
 };
 
 inline bool is_tracking(const tracker::TrackResult& r) {

@@ -7,6 +7,10 @@
 #include <string>
 
 #include "facet/output/hid.h"
+#include "facet/output/ifm.h"
+#include "facet/output/opentrack.h"
+#include "facet/output/osf.h"
+#include "facet/output/vmc.h"
 #include "pose_fixtures.h"
 
 using namespace facet;
@@ -44,6 +48,22 @@ int main(int argc, char** argv) {
                                             {0.5, -0.25, 0.125}, 2);
     if (!write_file(dir + "/hid_head_tracker3.bin", h.data(), h.size())) return 1;
     ++files;
+  }
+  {
+    PoseConverter c;
+    HeadPose p = c.convert(r);
+    auto o = opentrack::encode(p);
+    if (!write_file(dir + "/opentrack.bin", o.data(), o.size())) return 1;
+    auto f = osf::encode(r, p, test::kGoldenUnixTime, 0);
+    if (!write_file(dir + "/osf.bin", f.data(), f.size())) return 1;
+    std::string i1 = ifm::encode(p, false), i2 = ifm::encode(p, true);
+    if (!write_file(dir + "/ifm.txt", i1.data(), i1.size())) return 1;
+    if (!write_file(dir + "/ifm_v2.txt", i2.data(), i2.size())) return 1;
+    auto bundles = vmc::encode(r, p, vmc::Options{});
+    for (size_t k = 0; k < bundles.size(); ++k)
+      if (!write_file(dir + "/vmc_" + std::to_string(k) + ".bin", bundles[k].data(), bundles[k].size()))
+        return 1;
+    files += 4 + int(bundles.size());
   }
   std::printf("files=%d dir=%s\n", files, dir.c_str());
   return 0;

@@ -46,6 +46,9 @@ inline tracker::TrackResult result_with(const output::Quat& q, float tx = 0, flo
   return r;
 }
 
+// The Unix time the golden OpenSeeFace record carries.
+inline constexpr double kGoldenUnixTime = 1700000000.25;
+
 // A fixed, fully populated result for the golden packets.
 inline tracker::TrackResult golden_result() {
   tracker::TrackResult r;

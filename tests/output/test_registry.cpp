@@ -12,10 +12,8 @@ using nlohmann::json;
 
 namespace {
 
-struct Registered {
-  Registered() { register_builtin_sinks(); }
-};
-const Registered kRegistered;
+// The built-in sinks, registered before any test runs.
+const bool kRegistered = (register_builtin_sinks(), true);
 
 std::string error_of(const std::string& sink, const json& options) {
   auto s = create_sink(sink, options);
@@ -47,7 +45,7 @@ TEST(Registry, CustomFactoryIsUsed) {
 
 TEST(Registry, BuiltinsAreRegistered) {
   auto names = sink_names();
-  for (const char* n : {"hid"})
+  for (const char* n : {"hid", "vmc", "osf", "ifm", "opentrack"})
     EXPECT_NE(std::find(names.begin(), names.end(), n), names.end()) << n;
 }
 
