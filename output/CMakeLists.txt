@@ -9,6 +9,7 @@ add_library(facet_output
   src/options.cpp
   src/pose.cpp
   src/builtin.cpp
+  file/file_sink.cpp
   hid/hid_reports.cpp
   hid/hid_descriptors.cpp
   hid/hid_writer.cpp
@@ -21,7 +22,7 @@ add_library(facet_output
   net/ifm_sink.cpp
   net/opentrack_sink.cpp
 )
-target_compile_definitions(facet_output PRIVATE FACET_HAS_NET_SINKS=1)
+target_compile_definitions(facet_output PRIVATE FACET_HAS_NET_SINKS=1 FACET_HAS_FILE_SINK=1)
 target_include_directories(facet_output PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
                                         PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
 target_link_libraries(facet_output

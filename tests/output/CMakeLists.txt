@@ -8,6 +8,7 @@ facet_add_test(output_pose_test SOURCES test_pose.cpp LIBS facet_output LABELS u
 facet_add_test(output_registry_test SOURCES test_registry.cpp LIBS facet_output LABELS unit)
 facet_add_test(output_hid_test SOURCES test_hid.cpp hid_descriptor_walker.cpp LIBS facet_output LABELS unit)
 
+facet_add_test(output_file_test SOURCES test_file.cpp LIBS facet_output opencv_core opencv_videoio LABELS unit)
 pkg_check_modules(FACET_LIBLO REQUIRED IMPORTED_TARGET liblo)
 facet_add_test(output_net_test SOURCES test_net.cpp LIBS facet_output PkgConfig::FACET_LIBLO LABELS unit)
 target_compile_definitions(output_hid_test PRIVATE FACET_GOLDEN_DIR="${FACET_GOLDEN_DIR}")

@@ -45,7 +45,7 @@ TEST(Registry, CustomFactoryIsUsed) {
 
 TEST(Registry, BuiltinsAreRegistered) {
   auto names = sink_names();
-  for (const char* n : {"hid", "vmc", "osf", "ifm", "opentrack"})
+  for (const char* n : {"file", "hid", "vmc", "osf", "ifm", "opentrack"})
     EXPECT_NE(std::find(names.begin(), names.end(), n), names.end()) << n;
 }
 

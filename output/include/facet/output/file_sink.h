@@ -1,0 +1,49 @@
+#pragma once
+// File sink "file" (issue 6 item 4): JSON Lines of every TrackResult and an overlay video.
+//
+// JSON Lines: one object per published result, one line each, flushed per line. Fields:
+//   seq            integer   TrackResult::seq
+//   capture_ns     integer   CLOCK_MONOTONIC capture time
+//   done_ns        integer   CLOCK_MONOTONIC time tracking finished
+//   state          string    "searching" | "tracking" | "lost"
+//   faces_seen     integer
+//   confidence     number    0–1
+//   rotation       [w, x, y, z]   head → camera quaternion, as the tracker gave it (DESIGN §2)
+//   translation_mm [x, y, z]      camera frame, millimetres
+//   pose           {"yaw", "pitch", "roll"}  degrees, neutral-relative (facet/output/pose.h),
+//                  derived, not read back
+//   blendshapes    {name: weight}  the 52 ARKit names of DESIGN §3, in that order
+//   landmarks      [[x, y] × 68]   image pixels, iBUG order
+//   focal_px       number
+//   frame_width, frame_height  integers
+//   times_us       {"detect", "sample", "regress", "post_process", "dem"}  microseconds
+// Numbers are written with round-trip precision (a float read back is bit-identical).
+//
+// Overlay video (OpenCV VideoWriter, fourcc mp4v for .mp4/.m4v/.mov, MJPG otherwise): the frame
+// (its native BGR buffer when the camera gives BGR, YUYV and NV12 converted to colour, else the
+// luma plane), the 68 landmarks, the head axes projected from the head origin (x red = the
+// subject's left, y green = up, z blue = out of the face, 50 mm long; pinhole with focal_px and
+// the image centre), the state and the top blendshapes as labelled bars. Results without a frame
+// add no video frame. The size is fixed by the first frame; later frames are resized to it.
+//
+// Options ("sinks.file"):
+//   jsonl  string  "out/results.jsonl"   "" = no JSON Lines
+//   video  string  "out/overlay.mp4"     "" = no video
+//   fps    number  1–240   30            the video's nominal frame rate
+//   top_blendshapes  int 0–52  3         how many of the largest weights the overlay lists
+// Parent folders are created by open(). Thread safety: single-threaded like every sink.
+
+#include <nlohmann/json_fwd.hpp>
+
+#include "facet/hal/error.h"
+#include "facet/tracker/track_result.h"
+
+namespace facet::output {
+
+// The JSON object of one result (the fields above).
+nlohmann::json result_to_json(const tracker::TrackResult& r);
+// Reads back every field above except "pose"; EINVAL naming the field when one is missing or
+// has the wrong type.
+Result<tracker::TrackResult> result_from_json(const nlohmann::json& j);
+
+}  // namespace facet::output
