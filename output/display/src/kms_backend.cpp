@@ -451,6 +451,11 @@ std::string KmsBackend::describe() const {
          std::to_string(m.mode.vrefresh) + (m.atomic ? " atomic" : " legacy") + " on " + m.device;
 }
 
+void KmsBackend::make_current() { eglMakeCurrent(impl_->dpy, EGL_NO_SURFACE, EGL_NO_SURFACE, impl_->ctx); }
+void KmsBackend::release_current() {
+  eglMakeCurrent(impl_->dpy, EGL_NO_SURFACE, EGL_NO_SURFACE, EGL_NO_CONTEXT);
+}
+
 Result<bool> KmsBackend::begin_frame() {
   Impl& m = *impl_;
   const bool event = m.hotplug_event();

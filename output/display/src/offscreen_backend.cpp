@@ -94,6 +94,13 @@ Result<void> OffscreenBackend::end_frame() {
   return {};
 }
 
+void OffscreenBackend::make_current() {
+  eglMakeCurrent(impl_->display, EGL_NO_SURFACE, EGL_NO_SURFACE, impl_->context);
+}
+void OffscreenBackend::release_current() {
+  eglMakeCurrent(impl_->display, EGL_NO_SURFACE, EGL_NO_SURFACE, EGL_NO_CONTEXT);
+}
+
 Result<void> OffscreenBackend::read_rgba(std::span<uint8_t> rgba) {
   const size_t row = size_t(width_) * 4;
   if (rgba.size() < row * size_t(height_)) return fail(EINVAL, "offscreen: read_rgba buffer too small");

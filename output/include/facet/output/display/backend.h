@@ -7,8 +7,10 @@
 //  - kms: DRM/KMS + GBM + EGL on the HDMI connector with page flips (kms_backend.h).
 //
 // Ownership: the caller owns the backend (unique_ptr); it owns its EGL display, context and
-// buffers and releases them in its destructor. Thread safety: the GL context is current on the
-// thread that created the backend or last called begin_frame(); use a backend from one thread.
+// buffers and releases them in its destructor. Thread safety: one thread at a time. The GL context
+// is current on the thread that created the backend or last called begin_frame()/make_current();
+// to hand the backend to another thread (facetd opens sinks on its main thread and publishes on
+// the sink's), call release_current() on the old one first.
 
 #include <cstdint>
 #include <memory>
@@ -32,6 +34,10 @@ class DisplayBackend {
   // Finishes the frame begun by a successful begin_frame(): offscreen waits for the GPU; kms queues
   // a page flip (and waits for the previous one).
   virtual Result<void> end_frame() = 0;
+  // Binds the context (no surface) to the calling thread, e.g. to delete GL objects.
+  virtual void make_current() = 0;
+  // Unbinds the context from the calling thread.
+  virtual void release_current() = 0;
 };
 
 // An offscreen GLES 2 target of a fixed size.
@@ -47,6 +53,8 @@ class OffscreenBackend final : public DisplayBackend {
   int height() const override { return height_; }
   Result<bool> begin_frame() override;
   Result<void> end_frame() override;
+  void make_current() override;
+  void release_current() override;
 
   // Reads the last frame as RGBA8, top row first (GL's bottom-up rows are flipped here);
   // `rgba` must hold width × height × 4 bytes. Allocates nothing.

@@ -49,6 +49,8 @@ class KmsBackend final : public DisplayBackend {
   int height() const override;
   Result<bool> begin_frame() override;
   Result<void> end_frame() override;
+  void make_current() override;
+  void release_current() override;
 
   // "HDMI-A-1 1920x1080@60 atomic" style description of the current output ("" when none).
   std::string describe() const;

@@ -1,0 +1,136 @@
+// AvatarDisplay (avatar_display.h): backend + renderer + frame writers.
+#include "facet/output/display/avatar_display.h"
+
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+#include <opencv2/core.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/videoio.hpp>
+
+namespace facet::output::display {
+
+void frame_avatar(const std::array<float, 4>& rotation, const std::array<float, 3>& t,
+                  const AvatarFraming& f, AvatarInput& out) {
+  out.rotation = rotation;
+  float rx = 0, ry = 0;
+  if (f.follow_translation && t[2] > 1.0f) {  // the tracked ray, clamped to the middle of the view
+    rx = std::clamp(t[0] / t[2], -0.15f, 0.15f);
+    ry = std::clamp(t[1] / t[2], -0.10f, 0.10f);
+  }
+  out.translation_mm = {rx * f.distance_mm, ry * f.distance_mm - f.lift_mm, f.distance_mm};
+}
+
+struct AvatarDisplay::Impl {
+  AvatarDisplayOptions options;
+  std::unique_ptr<DisplayBackend> backend;
+  OffscreenBackend* offscreen = nullptr;  // = backend when offscreen
+  KmsBackend* kms = nullptr;
+  std::unique_ptr<AvatarRenderer> renderer;
+  cv::VideoWriter video;
+  cv::Mat bgr;  // read-back frame, allocated at open()
+  uint64_t png_index = 0;
+  std::string png_path;  // scratch, reserved at open()
+
+  ~Impl() {
+    if (!backend) return;
+    backend->make_current();  // the renderer deletes its GL objects in this context
+    renderer.reset();
+    backend.reset();
+  }
+};
+
+AvatarDisplay::AvatarDisplay(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
+AvatarDisplay::~AvatarDisplay() { close(); }
+
+Result<std::unique_ptr<AvatarDisplay>> AvatarDisplay::open(const AvatarDisplayOptions& o,
+                                                           const AvatarMesh& mesh) {
+  auto impl = std::make_unique<Impl>();
+  impl->options = o;
+  if (o.backend == AvatarDisplayOptions::Backend::kOffscreen) {
+    auto b = OffscreenBackend::create(o.width, o.height);
+    if (!b) return unexpected(b.error());
+    impl->offscreen = b->get();
+    impl->backend = std::move(*b);
+  } else {
+    auto b = KmsBackend::create(o.kms);
+    if (!b) return unexpected(b.error());
+    impl->kms = b->get();
+    impl->backend = std::move(*b);
+  }
+  // The context is current (surfaceless) after create(): build shaders and buffers once.
+  auto r = AvatarRenderer::create(mesh, o.renderer);
+  if (!r) return unexpected(r.error());
+  impl->renderer = std::move(*r);
+
+  if (impl->offscreen) {
+    impl->bgr.create(o.height, o.width, CV_8UC3);
+    std::error_code ec;
+    if (!o.mp4.empty()) {
+      const auto parent = std::filesystem::path(o.mp4).parent_path();
+      if (!parent.empty()) std::filesystem::create_directories(parent, ec);
+      try {  // third-party boundary
+        // H.264 when OpenCV's FFmpeg has an encoder for it, else MPEG-4 part 2.
+        for (const char* cc : {"avc1", "mp4v"}) {
+          impl->video.open(o.mp4, cv::VideoWriter::fourcc(cc[0], cc[1], cc[2], cc[3]), o.fps,
+                           cv::Size(o.width, o.height));
+          if (impl->video.isOpened()) break;
+        }
+      } catch (const cv::Exception& e) {
+        return fail(EIO, "display: mp4 '" + o.mp4 + "': " + e.what());
+      }
+      if (!impl->video.isOpened()) return fail(EIO, "display: mp4 '" + o.mp4 + "' cannot be opened for writing");
+    }
+    if (!o.png_dir.empty()) {
+      std::filesystem::create_directories(o.png_dir, ec);
+      if (ec) return fail(EIO, "display: png_dir '" + o.png_dir + "': " + ec.message());
+      impl->png_path.reserve(o.png_dir.size() + 32);
+    }
+  }
+  impl->backend->release_current();  // show() may run on another thread (facetd's sink thread)
+  return std::unique_ptr<AvatarDisplay>(new AvatarDisplay(std::move(impl)));
+}
+
+Result<bool> AvatarDisplay::show(const AvatarInput& input) {
+  Impl& m = *impl_;
+  // Unbind on every exit: the next call may come from another thread.
+  struct Release {
+    DisplayBackend* b;
+    ~Release() { b->release_current(); }
+  } release{m.backend.get()};
+  auto ready = m.backend->begin_frame();
+  if (!ready) return unexpected(ready.error());
+  if (!*ready) return false;
+  if (auto ok = m.renderer->draw(input, m.backend->width(), m.backend->height()); !ok)
+    return unexpected(ok.error());
+  if (auto ok = m.backend->end_frame(); !ok) return unexpected(ok.error());
+  if (m.offscreen && (m.video.isOpened() || !m.options.png_dir.empty())) {
+    if (auto ok = m.offscreen->read_bgr({m.bgr.data, m.bgr.total() * 3}); !ok) return unexpected(ok.error());
+    if (m.video.isOpened()) m.video.write(m.bgr);
+    if (!m.options.png_dir.empty()) {
+      char name[32];
+      std::snprintf(name, sizeof name, "/frame_%06llu.png", static_cast<unsigned long long>(m.png_index++));
+      m.png_path.assign(m.options.png_dir).append(name);
+      if (!cv::imwrite(m.png_path, m.bgr)) return fail(EIO, "display: cannot write " + m.png_path);
+    }
+  }
+  ++shown_;
+  return true;
+}
+
+void AvatarDisplay::close() {
+  if (impl_ && impl_->video.isOpened()) impl_->video.release();
+}
+
+const RenderTimes& AvatarDisplay::last_times() const { return impl_->renderer->last_times(); }
+
+std::string AvatarDisplay::describe() const {
+  const Impl& m = *impl_;
+  if (m.kms) return "kms " + (m.kms->describe().empty() ? std::string("(no display connected)") : m.kms->describe());
+  std::string s = "offscreen " + std::to_string(m.options.width) + "x" + std::to_string(m.options.height);
+  if (!m.options.mp4.empty()) s += " -> " + m.options.mp4;
+  if (!m.options.png_dir.empty()) s += " -> " + m.options.png_dir + "/";
+  return s;
+}
+
+}  // namespace facet::output::display

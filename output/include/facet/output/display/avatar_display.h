@@ -1,0 +1,73 @@
+#pragma once
+// AvatarDisplay: the display sink's engine — one backend (offscreen or kms), one AvatarRenderer
+// on it, and for the offscreen backend the writers of the rendered frames (an MP4 through
+// OpenCV's VideoWriter and/or numbered PNGs). The sink (output/display/src/display_sink.cpp)
+// converts TrackResults into AvatarInput and calls show().
+//
+// Framing (frame_avatar): the render camera sits where the real one is, but the head is kept at a
+// fixed distance so the avatar stays the same size: the head origin is placed on the same viewing
+// ray as the tracked one (x/z and y/z kept, clamped to the view), at `distance_mm`, raised by
+// `lift_mm` so that the eyes sit above the image centre. The rotation is used as given
+// (renderer.h: the avatar does in its own frame what the user does).
+//
+// Ownership: owns the backend, renderer and writers. Thread safety: one thread (the sink's);
+// everything GL happens on the thread that called open(). Real time: show() allocates nothing
+// after the first frame (buffers are sized at open()).
+
+#include <memory>
+#include <string>
+
+#include "facet/hal/error.h"
+#include "facet/output/display/avatar_mesh.h"
+#include "facet/output/display/kms_backend.h"
+#include "facet/output/display/renderer.h"
+
+namespace facet::output::display {
+
+struct AvatarFraming {
+  float distance_mm = 650;     // head origin distance from the render camera
+  float lift_mm = 30;          // eyes above the image centre
+  bool follow_translation = true;
+};
+
+// Head pose (head → camera, camera-frame translation) → the renderer's pose.
+void frame_avatar(const std::array<float, 4>& rotation, const std::array<float, 3>& translation_mm,
+                  const AvatarFraming& framing, AvatarInput& out);
+
+struct AvatarDisplayOptions {
+  enum class Backend { kOffscreen, kKms } backend = Backend::kOffscreen;
+  int width = 1280, height = 720;  // offscreen size (kms: the mode's)
+  std::string mp4;                 // offscreen: MP4 output path ("" = none)
+  std::string png_dir;             // offscreen: folder for frame_000000.png ... ("" = none)
+  double fps = 30;                 // MP4 frame rate
+  RendererOptions renderer;
+  KmsOptions kms;
+};
+
+class AvatarDisplay {
+ public:
+  // Creates the backend, builds the renderer from `mesh` and opens the writers (creating the
+  // MP4's folder). Errors name the option or file at fault.
+  static Result<std::unique_ptr<AvatarDisplay>> open(const AvatarDisplayOptions& options,
+                                                     const AvatarMesh& mesh);
+  ~AvatarDisplay();
+
+  // Renders one frame and sends it out (writes it, or flips it to the screen). Returns false when
+  // the frame was skipped because the kms backend has no connected display.
+  Result<bool> show(const AvatarInput& input);
+  // Finishes the MP4 (also done by the destructor).
+  void close();
+
+  uint64_t frames_shown() const { return shown_; }
+  const RenderTimes& last_times() const;
+  std::string describe() const;  // "offscreen 1280x720 → out/avatar.mp4" / the kms output
+
+  struct Impl;
+
+ private:
+  explicit AvatarDisplay(std::unique_ptr<Impl> impl);
+  std::unique_ptr<Impl> impl_;
+  uint64_t shown_ = 0;
+};
+
+}  // namespace facet::output::display
