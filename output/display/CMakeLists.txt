@@ -1,8 +1,10 @@
 # output/display: the avatar renderer (GLES 2) and its offscreen / kms backends (DESIGN §6).
+find_package(nlohmann_json 3.10 REQUIRED)
 pkg_check_modules(FACET_GL REQUIRED IMPORTED_TARGET egl glesv2)
 pkg_check_modules(FACET_KMS REQUIRED IMPORTED_TARGET gbm libdrm)
 
 add_library(facet_display
+  src/avatar_display.cpp
   src/avatar_mesh.cpp
   src/egl_util.cpp
   src/offscreen_backend.cpp
@@ -12,5 +14,19 @@ add_library(facet_display
 )
 target_include_directories(facet_display PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/../include
                                          PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
-target_link_libraries(facet_display PUBLIC facet_output facet_tracker facet_hal
-                                    PRIVATE PkgConfig::FACET_GL PkgConfig::FACET_KMS)
+target_link_libraries(facet_display PUBLIC facet_tracker facet_hal
+  PRIVATE PkgConfig::FACET_GL PkgConfig::FACET_KMS nlohmann_json::nlohmann_json
+          opencv_core opencv_imgcodecs opencv_videoio)
+target_sources(facet_display PRIVATE src/face_model_avatar.cpp)
+target_compile_definitions(facet_display PRIVATE
+  FACET_SHIPPED_FACE_MODEL="${PROJECT_SOURCE_DIR}/tracker/models/face.fmodel")
+
+add_executable(facet-avatar tools/facet_avatar.cpp)
+target_link_libraries(facet-avatar PRIVATE facet_display nlohmann_json::nlohmann_json
+                                           opencv_core opencv_imgcodecs)
+
+# The "display" sink joins facet_output (output/CMakeLists.txt: target_sources + the
+# FACET_HAS_DISPLAY_SINK define, registered by register_builtin_sinks()).
+target_sources(facet_output PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src/display_sink.cpp)
+target_compile_definitions(facet_output PRIVATE FACET_HAS_DISPLAY_SINK=1)
+target_link_libraries(facet_output PRIVATE facet_display)

@@ -21,6 +21,25 @@ void frame_avatar(const std::array<float, 4>& rotation, const std::array<float, 
   out.translation_mm = {rx * f.distance_mm, ry * f.distance_mm - f.lift_mm, f.distance_mm};
 }
 
+namespace {
+std::array<float, 4> qmul(const std::array<float, 4>& a, const std::array<float, 4>& b) {
+  return {a[0] * b[0] - a[1] * b[1] - a[2] * b[2] - a[3] * b[3],
+          a[0] * b[1] + a[1] * b[0] + a[2] * b[3] - a[3] * b[2],
+          a[0] * b[2] - a[1] * b[3] + a[2] * b[0] + a[3] * b[1],
+          a[0] * b[3] + a[1] * b[2] - a[2] * b[1] + a[3] * b[0]};
+}
+std::array<float, 4> about(int axis, float deg) {
+  const float h = deg * 3.14159265358979f / 360.0f;
+  std::array<float, 4> q{std::cos(h), 0, 0, 0};
+  q[size_t(1 + axis)] = std::sin(h);
+  return q;
+}
+}  // namespace
+
+std::array<float, 4> head_rotation_deg(float yaw, float pitch, float roll) {
+  return qmul(qmul(qmul(about(0, 180), about(1, yaw)), about(0, -pitch)), about(2, -roll));
+}
+
 struct AvatarDisplay::Impl {
   AvatarDisplayOptions options;
   std::unique_ptr<DisplayBackend> backend;

@@ -20,6 +20,9 @@ Result<void> AvatarMesh::validate() const {
   if (materials.size() != v)
     return fail(EINVAL, "avatar mesh: materials: " + std::to_string(materials.size()) +
                             " entries for " + std::to_string(v) + " vertices");
+  if (!lip_weight.empty() && lip_weight.size() != v)
+    return fail(EINVAL, "avatar mesh: lip_weight: size != vertices");
+  if (!eye_cos.empty() && eye_cos.size() != v) return fail(EINVAL, "avatar mesh: eye_cos: size != vertices");
   for (Material m : materials)
     if (int(m) >= kNumMaterials) return fail(EINVAL, "avatar mesh: materials: unknown value");
   for (size_t s = 0; s < shapes.size(); ++s) {

@@ -143,11 +143,12 @@ struct AvatarRenderer::Impl {
   std::array<float, 4 * kMaxGpuShapes> gpu_shapes{};
   std::array<float, 2 * tracker::kNumLandmarks> point_xy{};
 
-  GLint a_position = -1, a_normal = -1, a_material = -1, a_texel = -1;
+  GLint a_position = -1, a_normal = -1, a_material = -1, a_eye = -1, a_texel = -1;
   GLint u_model_view = -1, u_normal_matrix = -1, u_projection = -1, u_key = -1, u_fill = -1;
   GLint u_deltas = -1, u_shapes = -1, u_inv_height = -1;
 
   explicit Impl(const AvatarMesh& mesh, const RendererOptions& o) : options(o), blender(mesh) {}
+  int static_stride() const { return options.blend == BlendMode::kGpu ? 13 : 5; }
 
   ~Impl() {
     const GLuint buffers[] = {static_vbo, dynamic_vbo, ibo, quad_vbo, point_vbo};
@@ -190,6 +191,7 @@ struct AvatarRenderer::Impl {
     a_position = avatar.attr("a_position");
     a_normal = avatar.attr("a_normal");
     a_material = avatar.attr("a_material");
+    a_eye = avatar.attr("a_eye");
     a_texel = avatar.attr("a_texel");
     u_model_view = avatar.uni("u_model_view");
     u_normal_matrix = avatar.uni("u_normal_matrix");
@@ -200,18 +202,22 @@ struct AvatarRenderer::Impl {
     u_shapes = avatar.uni("u_shapes");
     u_inv_height = avatar.uni("u_inv_height");
 
-    // Static per-vertex data: material (4 floats), and for GPU blending also the neutral position
-    // and normal (6) and the delta-texture coordinate (2).
-    const int stride = gpu ? 12 : 4;
+    // Static per-vertex data: albedo + specular (4 floats), eye cosine (1), and for GPU blending
+    // also the neutral position and normal (6) and the delta-texture coordinate (2).
+    const int stride = static_stride();
     std::vector<float> stat(size_t(num_vertices) * size_t(stride));
     const auto neutral = blender.neutral();
+    const float* lips = kMaterialTable[int(Material::kLips)];
     for (int v = 0; v < num_vertices; ++v) {
       float* s = &stat[size_t(v) * size_t(stride)];
-      std::memcpy(s, kMaterialTable[int(mesh.materials[size_t(v)])], 4 * sizeof(float));
+      const float* mat = kMaterialTable[int(mesh.materials[size_t(v)])];
+      const float lw = mesh.lip_weight.empty() ? 0.0f : std::clamp(mesh.lip_weight[size_t(v)], 0.0f, 1.0f);
+      for (int k = 0; k < 4; ++k) s[k] = mat[k] + lw * (lips[k] - mat[k]);
+      s[4] = mesh.eye_cos.empty() ? -2.0f : mesh.eye_cos[size_t(v)];
       if (gpu) {
-        std::memcpy(s + 4, &neutral[6 * size_t(v)], 6 * sizeof(float));
-        s[10] = (float(v % kDeltaTextureWidth) + 0.5f) / float(kDeltaTextureWidth);
-        s[11] = float(v / kDeltaTextureWidth);
+        std::memcpy(s + 5, &neutral[6 * size_t(v)], 6 * sizeof(float));
+        s[11] = (float(v % kDeltaTextureWidth) + 0.5f) / float(kDeltaTextureWidth);
+        s[12] = float(v / kDeltaTextureWidth);
       }
     }
     glGenBuffers(1, &static_vbo);
@@ -427,9 +433,12 @@ Result<void> AvatarRenderer::draw(const AvatarInput& in, int width, int height) 
   glUniform3fv(m.u_fill, 1, fill);
 
   glBindBuffer(GL_ARRAY_BUFFER, m.static_vbo);
-  const GLsizei sstride = GLsizei((gpu ? 12 : 4) * sizeof(float));
+  const GLsizei sstride = GLsizei(m.static_stride() * sizeof(float));
   glEnableVertexAttribArray(GLuint(m.a_material));
   glVertexAttribPointer(GLuint(m.a_material), 4, GL_FLOAT, GL_FALSE, sstride, nullptr);
+  glEnableVertexAttribArray(GLuint(m.a_eye));
+  glVertexAttribPointer(GLuint(m.a_eye), 1, GL_FLOAT, GL_FALSE, sstride,
+                        reinterpret_cast<void*>(4 * sizeof(float)));
   if (gpu) {
     glUniform4fv(m.u_shapes, kMaxGpuShapes, m.gpu_shapes.data());
     glUniform1f(m.u_inv_height, 1.0f / float(m.delta_height));
@@ -437,12 +446,12 @@ Result<void> AvatarRenderer::draw(const AvatarInput& in, int width, int height) 
     glBindTexture(GL_TEXTURE_2D, m.delta_tex);
     glUniform1i(m.u_deltas, 0);
     glVertexAttribPointer(GLuint(m.a_position), 3, GL_FLOAT, GL_FALSE, sstride,
-                          reinterpret_cast<void*>(4 * sizeof(float)));
+                          reinterpret_cast<void*>(5 * sizeof(float)));
     glVertexAttribPointer(GLuint(m.a_normal), 3, GL_FLOAT, GL_FALSE, sstride,
-                          reinterpret_cast<void*>(7 * sizeof(float)));
+                          reinterpret_cast<void*>(8 * sizeof(float)));
     glEnableVertexAttribArray(GLuint(m.a_texel));
     glVertexAttribPointer(GLuint(m.a_texel), 2, GL_FLOAT, GL_FALSE, sstride,
-                          reinterpret_cast<void*>(10 * sizeof(float)));
+                          reinterpret_cast<void*>(11 * sizeof(float)));
   } else {
     const auto buf = m.blender.buffer();
     glBindBuffer(GL_ARRAY_BUFFER, m.dynamic_vbo);
@@ -461,6 +470,7 @@ Result<void> AvatarRenderer::draw(const AvatarInput& in, int width, int height) 
   glDisableVertexAttribArray(GLuint(m.a_position));
   glDisableVertexAttribArray(GLuint(m.a_normal));
   glDisableVertexAttribArray(GLuint(m.a_material));
+  glDisableVertexAttribArray(GLuint(m.a_eye));
   if (gpu) glDisableVertexAttribArray(GLuint(m.a_texel));
   glBindBuffer(GL_ARRAY_BUFFER, 0);
 

@@ -14,6 +14,7 @@ precision mediump float;
 varying vec3 v_pos;
 varying vec3 v_normal;
 varying vec4 v_material;
+varying float v_eye;
 uniform vec3 u_key_dir;
 uniform vec3 u_fill_dir;
 void main() {
@@ -29,6 +30,12 @@ void main() {
   float spec = pow(max(dot(n, h), 0.0), 28.0) * v_material.a;
   float rim = pow(1.0 - max(dot(n, v), 0.0), 3.0);
   vec3 albedo = v_material.rgb;
+  if (v_eye > -1.0) {  // eyeball shell: iris (≈ 29° around the gaze axis) with a darker limbus, pupil
+    float iris = smoothstep(0.862, 0.878, v_eye);
+    vec3 iris_col = mix(vec3(0.06, 0.12, 0.16), vec3(0.22, 0.36, 0.42), smoothstep(0.88, 0.95, v_eye));
+    albedo = mix(albedo, iris_col, iris);
+    albedo = mix(albedo, vec3(0.015), smoothstep(0.979, 0.984, v_eye));
+  }
   vec3 c = albedo * (0.10 + 0.80 * key + 0.25 * fill)
          + albedo * vec3(0.55, 0.12, 0.06) * terminator
          + vec3(spec)
@@ -42,17 +49,20 @@ inline constexpr const char* kAvatarVertexCpu = R"(
 attribute vec3 a_position;
 attribute vec3 a_normal;
 attribute vec4 a_material;
+attribute float a_eye;
 uniform mat4 u_model_view;
 uniform mat3 u_normal_matrix;
 uniform mat4 u_projection;
 varying vec3 v_pos;
 varying vec3 v_normal;
 varying vec4 v_material;
+varying float v_eye;
 void main() {
   vec4 p = u_model_view * vec4(a_position, 1.0);
   v_pos = p.xyz;
   v_normal = u_normal_matrix * a_normal;
   v_material = a_material;
+  v_eye = a_eye;
   gl_Position = u_projection * p;
 }
 )";
@@ -63,6 +73,7 @@ inline constexpr const char* kAvatarVertexGpu = R"(
 attribute vec3 a_position;
 attribute vec3 a_normal;
 attribute vec4 a_material;
+attribute float a_eye;
 attribute vec2 a_texel;  // (column + 0.5) / width, row inside a shape's block
 uniform mat4 u_model_view;
 uniform mat3 u_normal_matrix;
@@ -73,6 +84,7 @@ uniform float u_inv_height;
 varying vec3 v_pos;
 varying vec3 v_normal;
 varying vec4 v_material;
+varying float v_eye;
 void main() {
   vec3 pos = a_position;
   vec3 nrm = a_normal;
@@ -87,6 +99,7 @@ void main() {
   v_pos = p.xyz;
   v_normal = u_normal_matrix * nrm;
   v_material = a_material;
+  v_eye = a_eye;
   gl_Position = u_projection * p;
 }
 )";

@@ -15,3 +15,11 @@ target_compile_definitions(display_kms_select_test PRIVATE
   FACET_DISPLAY_FIXTURES="${CMAKE_CURRENT_SOURCE_DIR}/fixtures")
 facet_add_test(display_kms_backend_test SOURCES test_kms_backend.cpp LIBS facet_display LABELS gl
   ENVIRONMENT ASAN_OPTIONS=detect_leaks=0)
+
+# The ICT head from the shipped tracker/models/face.fmodel.
+facet_add_test(display_face_avatar_test SOURCES test_face_avatar.cpp LIBS facet_display LABELS unit)
+facet_add_test(display_golden_test SOURCES test_golden.cpp
+  LIBS facet_display opencv_core opencv_imgcodecs LABELS gl
+  ENVIRONMENT ASAN_OPTIONS=detect_leaks=0)
+target_compile_definitions(display_golden_test PRIVATE
+  FACET_DISPLAY_GOLDEN="${CMAKE_CURRENT_SOURCE_DIR}/golden")

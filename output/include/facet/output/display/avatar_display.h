@@ -34,6 +34,11 @@ struct AvatarFraming {
 void frame_avatar(const std::array<float, 4>& rotation, const std::array<float, 3>& translation_mm,
                   const AvatarFraming& framing, AvatarInput& out);
 
+// Head → camera rotation (w x y z) of a head turned by yaw, pitch, roll (degrees, DESIGN §2: yaw + =
+// to the subject's left, pitch + = chin up, roll + = toward the left shoulder) from looking into
+// the camera: Rx(180°) · Ry(yaw) · Rx(−pitch) · Rz(−roll), the decomposition of output/pose.h.
+std::array<float, 4> head_rotation_deg(float yaw, float pitch, float roll);
+
 struct AvatarDisplayOptions {
   enum class Backend { kOffscreen, kKms } backend = Backend::kOffscreen;
   int width = 1280, height = 720;  // offscreen size (kms: the mode's)

@@ -49,6 +49,13 @@ struct AvatarMesh {
   std::vector<float> positions;      // V × 3, neutral, mm, head frame
   std::vector<uint32_t> triangles;   // T × 3
   std::vector<Material> materials;   // V
+  // Optional (empty or V entries): how far each vertex's albedo is mixed from its material toward
+  // the lips' (0..1) — a soft lip border on a mesh without textures.
+  std::vector<float> lip_weight;
+  // Optional (empty or V entries): for the outer shell of an eyeball, the cosine of the angle
+  // between the vertex's direction from the eyeball centre and the gaze axis; the fragment shader
+  // paints iris and pupil from it (crisp circles on a coarse sphere). < -1 for other vertices.
+  std::vector<float> eye_cos;
   std::array<SparseDelta, tracker::kNumBlendshapes> shapes;  // ARKit order
 
   int num_vertices() const { return int(positions.size() / 3); }

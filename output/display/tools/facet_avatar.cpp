@@ -1,0 +1,247 @@
+// facet-avatar: render the avatar to PNG, benchmark the renderer, record a DRM device's resources.
+//
+//   facet-avatar render [--weights jawOpen=1,eyeBlinkLeft=0.5] [--yaw D] [--pitch D] [--roll D]
+//                       [--size 480x360] [--blend cpu|gpu] [--face-model PATH] --out x.png
+//   facet-avatar bench  [--size 1280x720] [--frames 200] [--active 16] [--blend cpu|gpu]
+//   facet-avatar kms-dump [--device /dev/dri/card0] [--out kms.json]
+// Summary last on stdout as one key=value line; progress and errors on stderr.
+#include <fcntl.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <iostream>
+#include <map>
+#include <nlohmann/json.hpp>
+#include <opencv2/core.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <string>
+#include <vector>
+
+#include "facet/hal/clock.h"
+#include "facet/output/display/avatar_display.h"
+#include "facet/output/display/backend.h"
+#include "facet/output/display/face_model_avatar.h"
+#include "facet/output/display/kms_select.h"
+#include "facet/output/display/renderer.h"
+
+namespace {
+
+using namespace facet::output::display;
+namespace tr = facet::tracker;
+
+constexpr const char* kHelp = R"(facet-avatar: the facet avatar renderer (GLES 2 via EGL) as a tool.
+
+  facet-avatar render [options] --out FILE.png
+      Renders one frame offscreen (EGL surfaceless, e.g. Mesa llvmpipe).
+      --weights LIST     ARKit weights, e.g. jawOpen=1,eyeBlinkLeft=0.5 (others 0)
+      --yaw/--pitch/--roll DEG   head pose relative to looking into the camera (DESIGN §2:
+                         yaw + = subject turns to their left, pitch + = chin up,
+                         roll + = toward the left shoulder)
+      --size WxH         default 480x360
+      --distance MM      framing distance, default 650 (smaller = closer)
+      --blend cpu|gpu    default cpu
+      --pip              add the picture-in-picture test pattern
+      --face-model PATH  default: the shipped tracker/models/face.fmodel
+  facet-avatar bench [options]
+      Frame time offscreen (set LP_NUM_THREADS for llvmpipe's thread count).
+      --size WxH (1280x720)  --frames N (200)  --active N (16 shapes moving)  --blend cpu|gpu
+  facet-avatar kms-dump [--device /dev/dri/card0] [--out kms.json]
+      Records the DRM resources as JSON in the layout of tests/output/display/fixtures/.
+  The golden images of tests/output/display/golden/ are made by `render` (docs/display.md).
+)";
+
+struct Args {
+  std::map<std::string, std::string> kv;
+  bool has(const std::string& k) const { return kv.count(k) > 0; }
+  std::string get(const std::string& k, const std::string& d = "") const {
+    auto it = kv.find(k);
+    return it == kv.end() ? d : it->second;
+  }
+};
+
+bool parse_size(const std::string& s, int& w, int& h) {
+  KmsRequest r;
+  if (!parse_kms_mode(s, r, "--size")) return false;
+  w = r.width, h = r.height;
+  return true;
+}
+
+int fail_exit(const std::string& msg) {
+  std::cerr << "facet-avatar: " << msg << "\n";
+  std::cout << "ok=0 error=\"" << msg << "\"\n";
+  return 1;
+}
+
+int cmd_render(const Args& a) {
+  int w = 480, h = 360;
+  if (!parse_size(a.get("size", "480x360"), w, h)) return fail_exit("--size: expected WxH");
+  const std::string out = a.get("out");
+  if (out.empty()) return fail_exit("render: --out FILE.png is required");
+  AvatarInput in;
+  std::string list = a.get("weights");
+  for (size_t p = 0; !list.empty() && p <= list.size();) {
+    size_t comma = list.find(',', p);
+    if (comma == std::string::npos) comma = list.size();
+    const std::string item = list.substr(p, comma - p);
+    const size_t eq = item.find('=');
+    const int idx = tr::arkit_index(item.substr(0, eq));
+    if (eq == std::string::npos || idx < 0) return fail_exit("--weights: bad item '" + item + "'");
+    in.weights[size_t(idx)] = std::strtof(item.c_str() + eq + 1, nullptr);
+    p = comma + 1;
+  }
+  in.rotation = head_rotation_deg(std::stof(a.get("yaw", "0")), std::stof(a.get("pitch", "0")),
+                          std::stof(a.get("roll", "0")));
+  AvatarFraming framing;
+  framing.distance_mm = std::stof(a.get("distance", "650"));
+  frame_avatar(in.rotation, {0, 0, 0}, framing, in);  // centred
+
+  auto mesh = load_avatar_mesh(a.get("face-model"));
+  if (!mesh) return fail_exit(mesh.error().to_string());
+  auto be = OffscreenBackend::create(w, h);
+  if (!be) return fail_exit(be.error().to_string());
+  RendererOptions ro;
+  ro.blend = a.get("blend", "cpu") == "gpu" ? BlendMode::kGpu : BlendMode::kCpu;
+  auto r = AvatarRenderer::create(*mesh, ro);
+  if (!r) return fail_exit(r.error().to_string());
+
+  // PiP test pattern: a gradient frame with the landmarks on a circle.
+  auto storage = std::make_shared<facet::hal::HeapStorage>(320 * 240);
+  facet::hal::Frame frame;
+  std::array<tr::Point2f, tr::kNumLandmarks> lm{};
+  if (a.has("pip")) {
+    for (int y = 0; y < 240; ++y)
+      for (int x = 0; x < 320; ++x) storage->bytes[size_t(y * 320 + x)] = uint8_t((x + y) * 255 / 560);
+    frame.luma = {storage->bytes.get(), 320, 240, 320};
+    for (int k = 0; k < tr::kNumLandmarks; ++k)
+      lm[size_t(k)] = {160 + 80 * std::cos(float(k) * 0.0924f), 120 + 80 * std::sin(float(k) * 0.0924f)};
+    in.pip_frame = &frame;
+    in.pip_landmarks = &lm;
+  }
+  if (auto ok = (*be)->begin_frame(); !ok) return fail_exit(ok.error().to_string());
+  if (auto ok = (*r)->draw(in, w, h); !ok) return fail_exit(ok.error().to_string());
+  if (auto ok = (*be)->end_frame(); !ok) return fail_exit(ok.error().to_string());
+  cv::Mat img(h, w, CV_8UC3);
+  if (auto ok = (*be)->read_bgr({img.data, img.total() * 3}); !ok) return fail_exit(ok.error().to_string());
+  if (!cv::imwrite(out, img)) return fail_exit("cannot write " + out);
+  std::cout << "ok=1 out=" << out << " size=" << w << "x" << h << " vertices=" << mesh->num_vertices()
+            << " triangles=" << mesh->num_triangles() << "\n";
+  return 0;
+}
+
+int cmd_bench(const Args& a) {
+  int w = 1280, h = 720;
+  if (!parse_size(a.get("size", "1280x720"), w, h)) return fail_exit("--size: expected WxH");
+  const int frames = std::max(10, std::atoi(a.get("frames", "200").c_str()));
+  const int active = std::clamp(std::atoi(a.get("active", "16").c_str()), 0, tr::kNumBlendshapes - 1);
+  const bool gpu = a.get("blend", "cpu") == "gpu";
+  auto mesh = load_avatar_mesh(a.get("face-model"));
+  if (!mesh) return fail_exit(mesh.error().to_string());
+  auto be = OffscreenBackend::create(w, h);
+  if (!be) return fail_exit(be.error().to_string());
+  RendererOptions ro;
+  ro.blend = gpu ? BlendMode::kGpu : BlendMode::kCpu;
+  auto r = AvatarRenderer::create(*mesh, ro);
+  if (!r) return fail_exit(r.error().to_string());
+
+  // `active` shapes in motion (the tracked ones first: skip tongueOut, index 51).
+  std::vector<double> frame_ms, blend_us, upload_us, submit_us, finish_us;
+  AvatarInput in;
+  for (int f = -10; f < frames; ++f) {  // 10 warm-up frames
+    for (int s = 0; s < active; ++s)
+      in.weights[size_t(s)] = 0.5f + 0.45f * std::sin(0.11f * float(f) + float(s));
+    in.rotation = head_rotation_deg(20 * std::sin(0.05f * float(f)), 8 * std::sin(0.07f * float(f)), 0);
+    frame_avatar(in.rotation, {0, 0, 0}, {}, in);
+    const int64_t t0 = facet::hal::monotonic_ns();
+    if (auto ok = (*be)->begin_frame(); !ok) return fail_exit(ok.error().to_string());
+    if (auto ok = (*r)->draw(in, w, h); !ok) return fail_exit(ok.error().to_string());
+    const int64_t t1 = facet::hal::monotonic_ns();
+    if (auto ok = (*be)->end_frame(); !ok) return fail_exit(ok.error().to_string());  // glFinish
+    const int64_t t2 = facet::hal::monotonic_ns();
+    if (f < 0) continue;
+    const auto& t = (*r)->last_times();
+    frame_ms.push_back(double(t2 - t0) / 1e6);
+    blend_us.push_back(t.blend_us);
+    upload_us.push_back(t.upload_us);
+    submit_us.push_back(t.draw_us);
+    finish_us.push_back(double(t2 - t1) / 1e3);
+    if (f % 50 == 0) std::cerr << "bench: frame " << f << "/" << frames << "\n";
+  }
+  auto mean = [](const std::vector<double>& v) {
+    double s = 0;
+    for (double x : v) s += x;
+    return s / double(v.size());
+  };
+  auto pct = [](std::vector<double> v, double p) {
+    std::sort(v.begin(), v.end());
+    return v[size_t(p * double(v.size() - 1))];
+  };
+  const char* threads = std::getenv("LP_NUM_THREADS");
+  char line[512];
+  std::snprintf(line, sizeof line,
+                "size=%dx%d blend=%s active=%d lp_threads=%s frames=%d frame_ms=%.2f p95_ms=%.2f fps=%.1f "
+                "blend_us=%.0f upload_us=%.0f submit_us=%.0f gpu_finish_us=%.0f",
+                w, h, gpu ? "gpu" : "cpu", active, threads ? threads : "default", frames, mean(frame_ms),
+                pct(frame_ms, 0.95), 1000.0 / mean(frame_ms), mean(blend_us), mean(upload_us),
+                mean(submit_us), mean(finish_us));
+  std::cout << line << "\n";
+  return 0;
+}
+
+int cmd_kms_dump(const Args& a) {
+  const std::string dev = a.get("device", "/dev/dri/card0");
+  const int fd = open(dev.c_str(), O_RDWR | O_CLOEXEC);
+  if (fd < 0) return fail_exit("cannot open " + dev + ": " + std::strerror(errno));
+  auto res = read_kms_resources(fd);
+  close(fd);
+  if (!res) return fail_exit(res.error().to_string());
+  nlohmann::json j = kms_resources_to_json(*res);
+  j["comment"] = "recorded by facet-avatar kms-dump from " + dev;
+  const std::string out = a.get("out", "kms.json");
+  std::FILE* f = std::fopen(out.c_str(), "w");
+  if (!f) return fail_exit("cannot write " + out);
+  const std::string text = j.dump(1) + "\n";
+  const bool written = std::fwrite(text.data(), 1, text.size(), f) == text.size();
+  if (std::fclose(f) != 0 || !written) return fail_exit("cannot write " + out);
+  auto sel = select_kms_output(*res, {});
+  std::cout << "ok=1 device=" << dev << " out=" << out << " connectors=" << res->connectors.size()
+            << " selection=" << (sel ? std::to_string(sel->connector) : "none") << "\n";
+  return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  if (argc < 2 || !std::strcmp(argv[1], "--help") || !std::strcmp(argv[1], "-h")) {
+    std::cout << kHelp;
+    return argc < 2 ? 1 : 0;
+  }
+  const std::string cmd = argv[1];
+  Args a;
+  for (int i = 2; i < argc; ++i) {
+    std::string k = argv[i];
+    if (k == "--help") {
+      std::cout << kHelp;
+      return 0;
+    }
+    if (k.rfind("--", 0) != 0) return fail_exit("unexpected argument '" + k + "'");
+    k = k.substr(2);
+    if (k == "pip") {
+      a.kv[k] = "1";
+      continue;
+    }
+    if (i + 1 >= argc) return fail_exit("--" + k + " needs a value");
+    a.kv[k] = argv[++i];
+  }
+  try {  // std::stof on a bad number
+    if (cmd == "render") return cmd_render(a);
+    if (cmd == "bench") return cmd_bench(a);
+    if (cmd == "kms-dump") return cmd_kms_dump(a);
+  } catch (const std::exception& e) {
+    return fail_exit(std::string("bad argument: ") + e.what());
+  }
+  return fail_exit("unknown command '" + cmd + "' (render, bench, kms-dump; --help)");
+}

@@ -1,0 +1,100 @@
+// Golden images of the ICT avatar (tests/output/display/golden/*.png), rendered offscreen on EGL
+// surfaceless (llvmpipe here) and compared with a tolerance: llvmpipe's rasterisation differs a
+// little across CPUs and LLVM versions. Regenerate with the commands in docs/display.md, e.g.
+//   build/bin/facet-avatar render --size 320x240 --weights jawOpen=1 --out tests/output/display/golden/jaw_open.png
+#include <gtest/gtest.h>
+
+#include <cstdlib>
+#include <opencv2/core.hpp>
+#include <opencv2/imgcodecs.hpp>
+
+#include "facet/output/display/avatar_display.h"
+#include "facet/output/display/backend.h"
+#include "facet/output/display/face_model_avatar.h"
+#include "image_compare.h"
+
+namespace facet::output::display {
+namespace {
+
+constexpr int kW = 320, kH = 240;
+constexpr int kChannelThreshold = 24;   // a pixel differs when a channel moves by more than this
+constexpr double kMaxDifferingShare = 0.01;  // ... and at most 1 % of the pixels may
+
+class Golden : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    auto mesh = load_avatar_mesh("");
+    ASSERT_TRUE(mesh) << mesh.error().to_string();
+    auto be = OffscreenBackend::create(kW, kH);
+    if (!be) GTEST_SKIP() << "no EGL surfaceless platform: " << be.error().to_string();
+    backend_ = be->release();
+    auto r = AvatarRenderer::create(*mesh, {});
+    ASSERT_TRUE(r) << r.error().to_string();
+    renderer_ = r->release();
+  }
+  static void TearDownTestSuite() {
+    delete renderer_;  // while the context is current
+    delete backend_;
+  }
+  void SetUp() override {
+    if (!backend_ || !renderer_) GTEST_SKIP() << "no renderer";
+  }
+
+  // The same input `facet-avatar render` builds.
+  static cv::Mat render(const char* weight, float yaw) {
+    AvatarInput in;
+    if (weight) in.weights[size_t(tracker::arkit_index(weight))] = 1;
+    frame_avatar(head_rotation_deg(yaw, 0, 0), {0, 0, 0}, {}, in);
+    EXPECT_TRUE(backend_->begin_frame());
+    EXPECT_TRUE(renderer_->draw(in, kW, kH));
+    EXPECT_TRUE(backend_->end_frame());
+    cv::Mat img(kH, kW, CV_8UC3);
+    EXPECT_TRUE(backend_->read_bgr({img.data, img.total() * 3}));
+    return img;
+  }
+  static cv::Mat golden(const std::string& name) {
+    const std::string path = std::string(FACET_DISPLAY_GOLDEN) + "/" + name;
+    cv::Mat g = cv::imread(path, cv::IMREAD_COLOR);
+    EXPECT_FALSE(g.empty()) << "missing golden " << path;
+    return g;
+  }
+  static void expect_matches(const cv::Mat& img, const std::string& name) {
+    const cv::Mat g = golden(name);
+    const auto d = test::compare_images(img, g, kChannelThreshold);
+    EXPECT_LE(d.differing_share, kMaxDifferingShare)
+        << name << ": " << d.differing_share * 100 << " % of pixels differ (max channel delta "
+        << d.max_channel_delta << ")";
+    if (d.differing_share > kMaxDifferingShare)
+      cv::imwrite(::testing::TempDir() + "/actual_" + name, img);
+  }
+
+  static OffscreenBackend* backend_;
+  static AvatarRenderer* renderer_;
+};
+OffscreenBackend* Golden::backend_ = nullptr;
+AvatarRenderer* Golden::renderer_ = nullptr;
+
+TEST_F(Golden, Neutral) { expect_matches(render(nullptr, 0), "neutral.png"); }
+TEST_F(Golden, JawOpen) { expect_matches(render("jawOpen", 0), "jaw_open.png"); }
+TEST_F(Golden, EyeBlinkLeft) { expect_matches(render("eyeBlinkLeft", 0), "eye_blink_left.png"); }
+TEST_F(Golden, Yaw30) { expect_matches(render(nullptr, 30), "yaw_30.png"); }
+
+// The tolerance is not so loose that the four states would pass for each other.
+TEST_F(Golden, TheGoldensAreDistinguishable) {
+  const cv::Mat n = golden("neutral.png");
+  for (const char* other : {"jaw_open.png", "eye_blink_left.png", "yaw_30.png"}) {
+    const auto d = test::compare_images(n, golden(other), kChannelThreshold);
+    EXPECT_GT(d.differing_share, 0.002) << other;
+  }
+}
+
+// eyeBlinkLeft closes the subject's left eye, which faces the viewer on the image's right.
+TEST_F(Golden, BlinkLeftClosesTheEyeOnTheImageRightOnly) {
+  const cv::Mat n = render(nullptr, 0), b = render("eyeBlinkLeft", 0);
+  const cv::Rect image_left(0, 0, kW / 2, kH / 2), image_right(kW / 2, 0, kW / 2, kH / 2);
+  EXPECT_EQ(test::compare_images(n(image_left), b(image_left), kChannelThreshold).differing_share, 0.0);
+  EXPECT_GT(test::compare_images(n(image_right), b(image_right), kChannelThreshold).differing_share, 0.002);
+}
+
+}  // namespace
+}  // namespace facet::output::display
