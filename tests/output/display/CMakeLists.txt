@@ -23,3 +23,6 @@ facet_add_test(display_golden_test SOURCES test_golden.cpp
   ENVIRONMENT ASAN_OPTIONS=detect_leaks=0)
 target_compile_definitions(display_golden_test PRIVATE
   FACET_DISPLAY_GOLDEN="${CMAKE_CURRENT_SOURCE_DIR}/golden")
+facet_add_test(display_sink_test SOURCES test_display_sink.cpp
+  LIBS facet_output facet_display opencv_core opencv_imgcodecs opencv_videoio LABELS gl
+  ENVIRONMENT ASAN_OPTIONS=detect_leaks=0)
