@@ -49,6 +49,8 @@ TEST(Tracker, RecoversAfterTwoSecondBlackGap) {
     if (states[size_t(i)] == TrackState::kTracking) first = i;
   ASSERT_GE(first, 108);
   EXPECT_LE(first, 112);
-  // Not asserted (known weakness, measured 16 of 28 frames after recovery on this clip): the
-  // tracker can drop the face again shortly after re-acquiring it.
+  // And held after recovery (before the refit fix it dropped the face again: 16 of 28 frames).
+  int held = 0;
+  for (int i = first; i < 140; ++i) held += states[size_t(i)] == TrackState::kTracking;
+  EXPECT_GE(held, (140 - first) * 9 / 10);
 }

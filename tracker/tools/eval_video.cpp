@@ -79,6 +79,7 @@ int run_video(const Args& args) {
 
   long frames = 0, dlib_frames = 0, tracked_agree = 0, redetections = 0, agree_n = 0, jitter_n = 0;
   double agree_sum = 0, jitter_sq = 0, track_ms = 0;
+  double stage_us[5] = {0, 0, 0, 0, 0}, dem_max_us = 0;
   bool ever_tracked = false, prev_tracking = false;
   std::vector<float> prev_pts, pts(136);
   cv::Mat bgr, grey;
@@ -96,6 +97,10 @@ int run_video(const Args& args) {
       return 1;
     }
     const bool tracking = r->state == TrackState::kTracking;
+    const StageTimes& st = r->times_us;
+    stage_us[0] += st.detect, stage_us[1] += st.sample, stage_us[2] += st.regress;
+    stage_us[3] += st.post_process, stage_us[4] += st.dem;
+    dem_max_us = std::max(dem_max_us, double(st.dem));
     for (int i = 0; i < 68; ++i) pts[2 * size_t(i)] = r->landmarks[size_t(i)].x, pts[2 * size_t(i) + 1] = r->landmarks[size_t(i)].y;
     if (tracking && !prev_tracking) {
       if (ever_tracked) ++redetections;
@@ -157,6 +162,12 @@ int run_video(const Args& args) {
   }
   std::fprintf(stderr, "\nfacet-eval video: %ld frames, dlib found the face in %ld, overlay %s\n", frames, dlib_frames,
                overlay_path.c_str());
+  if (frames > 0) {
+    const double n = double(frames) * 1000.0;
+    std::fprintf(stderr, "facet-eval video: mean ms per frame: detect %.3f sample %.3f regress %.3f post-process %.3f "
+                 "dem %.3f (dem max %.1f)\n", stage_us[0] / n, stage_us[1] / n, stage_us[2] / n, stage_us[3] / n,
+                 stage_us[4] / n, dem_max_us / 1000.0);
+  }
   if (frames == 0) {
     std::cerr << "facet-eval video: no frames in '" << file << "'\n";
     return 1;

@@ -264,10 +264,13 @@ bool DemAdapter::offer(const Landmarks2d& points, const DdeShape& shape) {
 Result<double> DemAdapter::update() {
   if (frames_.empty()) return fail(EINVAL, "dem: no representative frames held");
   FitOptions fo;
-  fo.lambda_identity = opt_.lambda_identity;
-  fo.contour_rounds = 2;
-  fo.iterations_per_round = 10;
-  fo.final_iterations = 30;
+  // The prior grows with the held frames: regressed landmarks of one person in one session are
+  // correlated, not independent views, and with a fixed prior u drifted to |u| ≈ 24 on the franck
+  // clip (the training fits average |u| ≈ 6) to absorb regression noise.
+  fo.lambda_identity = opt_.lambda_identity * double(frames_.size());
+  fo.contour_rounds = opt_.contour_rounds;
+  fo.iterations_per_round = opt_.iterations;
+  fo.final_iterations = opt_.iterations;
   auto solve = [&](double f) -> Result<FitResult> {
     std::vector<FitObservation> obs = frames_;
     for (FitObservation& o : obs) o.camera.focal_px = f;
@@ -276,14 +279,14 @@ Result<double> DemAdapter::update() {
   double best_f = camera_.focal_px;
   auto best = solve(best_f);
   if (!best) return unexpected<Error>(best.error());
-  if (opt_.adapt_focal) {
+  if (opt_.adapt_focal && updates_ < opt_.focal_updates) {
     // Golden-section search on log f; the energy is a smooth function of f through the fit.
     double lo = std::log(opt_.min_focal_px), hi = std::log(opt_.max_focal_px);
     const double gr = 0.5 * (std::sqrt(5.0) - 1);
     double x1 = hi - gr * (hi - lo), x2 = lo + gr * (hi - lo);
     auto e1 = solve(std::exp(x1)), e2 = solve(std::exp(x2));
     if (!e1 || !e2) return unexpected<Error>((e1 ? e2 : e1).error());
-    for (int it = 0; it < 12; ++it) {
+    for (int it = 0; it < opt_.focal_steps; ++it) {
       if (e1->energy < e2->energy) {
         hi = x2; x2 = x1; e2 = std::move(e1);
         x1 = hi - gr * (hi - lo);
@@ -305,6 +308,7 @@ Result<double> DemAdapter::update() {
   }
   camera_.focal_px = best_f;
   identity_ = best->identity;
+  ++updates_;
   return best->energy;
 }
 

@@ -2,11 +2,17 @@
 // Post-processing of DDE (Cao et al. 2014, survey §4): the 3D part of P = (R, t, e) refitted to the
 // regressed 2D landmarks s with the expression prior and a second-order temporal term, then
 // D = s − Π(R·B(u, e) + t):
-//   E(x) = |r(x)|² + λe·Σ_j e_j + λt·|J·(x − x̂)|²,  x = (ω, t, e), e ∈ [0, 1]
+//   E(x) = |r(x)|² + λe·Σ_j e_j + λt·|J₀·(x − x̂)|²,  e ∈ [0, 1]
 // r in percent of the outer-eye distance of s (the fitter's units), x̂ = 2·x₋₁ − x₋₂ the
-// constant-velocity prediction, J the projection Jacobian: the temporal term penalises predicted
-// landmark motion, so it is unit-free across rotation, translation and expression.
-// Gauss–Newton with an active set on e's bounds; a few iterations warm-started per frame.
+// constant-velocity prediction, J₀ the projection Jacobian at the frame's starting point: the
+// temporal term penalises predicted landmark motion, so it is unit-free across rotation,
+// translation and expression.
+// Variables as in the fitter (fitter.cpp): ω (rotation increment), (a_x, a_y, log s) with
+// t = (a_x/s, a_y/s, f/s), and e. The image offset and scale are well conditioned at any focal
+// length and survive a change of f by DEM unchanged (the head stays where it is in the image);
+// a raw t_z step is not (it diverged after DEM moved f, measured on the franck clip).
+// Levenberg–Marquardt with an active set on e's bounds; a few iterations warm-started per frame,
+// more from the closed-form pose after a detection.
 // Thread safety: a Refitter belongs to one tracker thread.
 
 #include "facet/tracker/dde_shape.h"
@@ -18,7 +24,7 @@ struct RefitOptions {
   double lambda_expression = 30;  // L1 prior on e (fitter units)
   double lambda_temporal = 0.3;   // 0 = no temporal term
   int iterations = 4;             // per frame when warm-started
-  int initial_iterations = 15;    // from the closed-form pose
+  int initial_iterations = 20;    // from the closed-form pose
 };
 
 class Refitter {
@@ -30,11 +36,18 @@ class Refitter {
   DdeShape fit(const Landmarks2d& observed, const Eigen::VectorXd& identity, const Camera& camera,
                double* nme_3d);
 
+  // The solver's view of the 3D part: rotation, image pose (a_x, a_y, log s) and expression.
+  struct State {
+    Eigen::Matrix3d rotation = Eigen::Matrix3d::Identity();
+    Eigen::Vector3d image_pose = Eigen::Vector3d::Zero();
+    ExpressionVector expression = ExpressionVector::Zero();
+  };
+
  private:
   const FaceModel* model_;
   RefitOptions opt_;
   int frames_ = 0;
-  DdeShape prev_, prev2_;
+  State prev_, prev2_;
 };
 
 }  // namespace facet::tracker

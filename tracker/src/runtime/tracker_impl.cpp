@@ -23,6 +23,7 @@ constexpr double kMinContrast = 4.0;  // grey-level σ of the last stage's sampl
 constexpr int kDetectInits = 5;       // starts (median) after a detection
 constexpr int kTrackInits = 1;        // starts while tracking (from the previous frame)
 constexpr int kDemEvery = 15;         // frames between DEM re-estimations (when a frame joined)
+constexpr double kStartKeepDisplacement = 0.5;  // share of D kept in the next frame's start shape
 
 double us_since(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0).count();
@@ -58,7 +59,7 @@ class FloatTracker final : public Tracker {
     if (camera_.width != img.width || camera_.height != img.height) {
       // A new camera geometry: the focal length guess restarts (DEM refines it).
       camera_ = Camera{1.2 * std::max(img.width, img.height), img.width, img.height};
-      dem_ = std::make_unique<DemAdapter>(model_, DemOptions{}, camera_);
+      reset_dem();
       state_ = state_ == TrackState::kTracking ? TrackState::kLost : state_;
     }
     ws_.sample_ns = ws_.regress_ns = 0;
@@ -81,7 +82,13 @@ class FloatTracker final : public Tracker {
         }
       }
       if (!cross_fail) {
-        std::copy(out_.begin(), out_.end(), start_.begin());
+        // Start from the model-regularised shape: the 3D part plus a share of D. Starting from
+        // the raw regressed points lets regression noise accumulate from frame to frame (the
+        // shape frays within a few hundred frames on the franck clip).
+        for (int i = 0; i < kNumLandmarks; ++i)
+          for (int c = 0; c < 2; ++c)
+            start_[2 * size_t(i) + size_t(c)] =
+                out_[2 * size_t(i) + size_t(c)] - float((1.0 - kStartKeepDisplacement) * shape_.displacement(c, i));
         ok = regress_and_check(img, kTrackInits, r);
       }
       if (!ok) {
@@ -100,6 +107,13 @@ class FloatTracker final : public Tracker {
         initial_landmarks(reg_.model(), b.x, b.y, b.w, b.h, start_);
         refit_.reset();
         ok = regress_and_check(img, kDetectInits, r);
+        if (!ok && identity_.squaredNorm() > 0) {
+          // The adapted identity or focal length may be what fails (another person, a bad
+          // adaptation): retry once from the mean face.
+          reset_dem();
+          refit_.reset();
+          ok = regress_and_check(img, kDetectInits, r);
+        }
         since_detect_ = 0;
       }
       if (ok) state_ = TrackState::kTracking;
@@ -113,6 +127,23 @@ class FloatTracker final : public Tracker {
   }
 
  private:
+  // f is barely observable from 68 landmarks: DEM searches it within webcam fields of view
+  // (≈ 20°–80° across the long side); unbounded, it ran to 6× the image size on the franck clip.
+  void reset_dem() {
+    DemOptions o;
+    const double side = std::max(camera_.width, camera_.height);
+    // A strong identity prior: with 5 per frame DEM fitted regression noise into u and the
+    // tracking from the model-regularised start suffered (franck, 600 frames: tracked 82 % vs
+    // 100 % with 50 or without DEM; agreement with dlib 5.8 % vs 3.7 %).
+    o.lambda_identity = 50;
+    o.min_focal_px = 0.6 * side;
+    o.max_focal_px = 3.0 * side;
+    camera_.focal_px = 1.2 * side;
+    identity_.setZero();
+    dem_ = std::make_unique<DemAdapter>(model_, o, camera_);
+    frames_since_dem_ = 0;
+  }
+
   static FaceBox landmark_box(const std::vector<float>& p) {
     float x0 = 1e30f, y0 = 1e30f, x1 = -1e30f, y1 = -1e30f;
     for (size_t i = 0; i < kNumLandmarks; ++i) {

@@ -69,9 +69,15 @@ DdeShape initial_pose(const FaceModel& m, const FitObservation& obs);
 struct DemOptions {
   int max_frames = 8;
   double min_expression_distance = 0.3;
-  double lambda_identity = 5;
+  double lambda_identity = 5;  // per held frame
   bool adapt_focal = true;
   double min_focal_px = 200, max_focal_px = 20000;
+  // f belongs to the camera, not the frame: it is searched in the first `focal_updates` updates
+  // only (a golden-section search of `focal_steps` steps, one joint solve each), then held.
+  int focal_updates = 1;
+  int focal_steps = 8;
+  // Solver effort per joint solve (the runtime budget: one solve of 8 frames ≈ 50 vars per frame).
+  int contour_rounds = 1, iterations = 15;
 };
 
 class DemAdapter {
@@ -92,6 +98,7 @@ class DemAdapter {
   Camera camera_;
   Eigen::VectorXd identity_;
   std::vector<FitObservation> frames_;
+  int updates_ = 0;
   std::vector<ExpressionVector> expressions_;
 };
 

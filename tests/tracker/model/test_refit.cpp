@@ -1,0 +1,90 @@
+// Refitter (the runtime's DDE post-processing): exact synthetic landmarks are refitted from the
+// closed-form start, warm starts keep fitting, and a change of focal length by DEM (which made the
+// old raw-t_z solver diverge on the franck clip) does not break the warm-started fit.
+#include <gtest/gtest.h>
+
+#include <Eigen/Geometry>
+
+#include "facet/tracker/fitter.h"
+#include "model_fixture.h"
+#include "refit.h"
+
+namespace facet::tracker {
+namespace {
+
+using test::committed_model;
+
+DdeShape posed(double yaw, double jaw) {
+  DdeShape p;
+  p.rotation = rotation_from_euler_deg(yaw, 5, -3);
+  p.translation_mm = Eigen::Vector3d(10, -5, 600);
+  p.expression[ict_index("jawOpen")] = jaw;
+  return p;
+}
+
+TEST(Refit, ClosedFormStartFitsExactLandmarks) {
+  const FaceModel& m = committed_model();
+  const Camera cam{432, 360, 288};
+  const Eigen::VectorXd u = Eigen::VectorXd::Zero(m.num_identity());
+  const DdeShape truth = posed(20, 0.6);
+  const Landmarks2d s = project_landmarks(m, u, cam, truth);
+  RefitOptions o;
+  o.lambda_expression = 0.5;  // exact data: a weak prior
+  Refitter r(m, o);
+  double nme = -1;
+  const DdeShape x = r.fit(s, u, cam, &nme);
+  EXPECT_LT(nme, 1.0);
+  EXPECT_NEAR(x.expression[ict_index("jawOpen")], 0.6, 0.15);
+  EXPECT_LT(Eigen::AngleAxisd(x.rotation.transpose() * truth.rotation).angle() * 180 / M_PI, 3.0);
+  // D makes the output reproduce the observation.
+  EXPECT_LT((project_landmarks(m, u, cam, x) - s).cwiseAbs().maxCoeff(), 1e-6);
+}
+
+TEST(Refit, WarmStartFollowsMotionAndSurvivesAFocalChange) {
+  const FaceModel& m = committed_model();
+  const Eigen::VectorXd u = Eigen::VectorXd::Zero(m.num_identity());
+  Camera cam{432, 360, 288};
+  RefitOptions o;
+  o.lambda_expression = 0.5;
+  Refitter r(m, o);
+  double nme = -1;
+  for (int f = 0; f < 6; ++f) {
+    const Landmarks2d s = project_landmarks(m, u, cam, posed(-10 + 4 * f, 0.1 * f));
+    r.fit(s, u, cam, &nme);
+    EXPECT_LT(nme, 1.5) << "frame " << f;
+  }
+  // DEM triples f: the same image must still be fitted from the warm start.
+  const Landmarks2d s = project_landmarks(m, u, cam, posed(14, 0.5));
+  cam.focal_px *= 3;
+  // (Not exactly 0: the perspective of f and 3f differ; the floor here is ≈ 1.9 %.)
+  r.fit(s, u, cam, &nme);
+  EXPECT_LT(nme, 3.0);
+  r.fit(s, u, cam, &nme);
+  EXPECT_LT(nme, 2.5);
+}
+
+TEST(Dem, FocalIsSearchedOnlyInTheFirstUpdates) {
+  const FaceModel& m = committed_model();
+  const Eigen::VectorXd u = Eigen::VectorXd::Zero(m.num_identity());
+  const Camera truth{500, 256, 256};
+  DemOptions opt;
+  opt.focal_updates = 1;
+  DemAdapter dem(m, opt, Camera{3000, 256, 256});
+  DdeShape p = posed(-20, 0);
+  for (int i = 0; i < 3; ++i) {
+    p.rotation = rotation_from_euler_deg(-20 + 20 * i, 0, 0);
+    p.expression.setZero();
+    p.expression[ict_index("jawOpen")] = 0.4 * i;
+    ASSERT_TRUE(dem.offer(project_landmarks(m, u, truth, p), p));
+  }
+  ASSERT_TRUE(dem.update());
+  const double f1 = dem.focal_px();
+  EXPECT_LT(f1, 3000);  // searched
+  p.expression[ict_index("mouthSmile_L")] = 1;
+  ASSERT_TRUE(dem.offer(project_landmarks(m, u, Camera{1500, 256, 256}, p), p));
+  ASSERT_TRUE(dem.update());
+  EXPECT_EQ(dem.focal_px(), f1);  // held
+}
+
+}  // namespace
+}  // namespace facet::tracker
