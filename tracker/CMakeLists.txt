@@ -23,10 +23,16 @@ add_library(facet_tracker_train
   train/trainer.cpp
   train/pairs.cpp
   train/face_set.cpp
+  train/profiler.cpp
 )
 target_include_directories(facet_tracker_train PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(facet_tracker_train PUBLIC facet_tracker facet_regressor Eigen3::Eigen
                                           opencv_core opencv_imgproc opencv_imgcodecs Threads::Threads)
+
+# Face profiling (issue 13): new views of the fitted training faces.
+add_executable(facet-profile tools/facet_profile.cpp)
+target_link_libraries(facet-profile PRIVATE facet_tracker_train)
+target_compile_definitions(facet-profile PRIVATE FACET_MODEL_DEFAULT="${PROJECT_SOURCE_DIR}/tracker/models/face.fmodel")
 
 if(NOT FACET_TRACKER_ONLY)
   add_executable(facet-train tools/facet_train.cpp)
