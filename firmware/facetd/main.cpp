@@ -251,7 +251,17 @@ int main(int argc, char** argv) {
     FACET_LOG_ERROR("%s", trk.error().message.c_str());
     return 1;
   }
-  auto sinks = make_sinks(cfg.sinks);
+  // The board profile says where its display is; the display sink's kms backend uses it unless
+  // the config names a device or connector itself ("auto" = the sink's own search).
+  std::vector<SinkConfig> sink_cfgs = cfg.sinks;
+  for (SinkConfig& sc : sink_cfgs) {
+    if (sc.name != "display" || !sc.options.is_object()) continue;
+    if (!sc.options.contains("device") && !board->drm_card.empty() && board->drm_card != "auto")
+      sc.options["device"] = board->drm_card;
+    if (!sc.options.contains("connector") && !board->drm_connector.empty())
+      sc.options["connector"] = board->drm_connector;
+  }
+  auto sinks = make_sinks(sink_cfgs);
   if (!sinks) {
     FACET_LOG_ERROR("%s", sinks.error().message.c_str());
     return 1;

@@ -149,6 +149,7 @@ Result<LoopEnd> Loop::run() {
   if (auto r = open_camera_now(); !r) return unexpected<Error>(r.error());
   FACET_LOG_INFO("camera %s: %s", options_.camera_uri.c_str(), camera_->info().description.c_str());
   for (size_t i = 0; i < sinks_.size(); ++i) {
+    sinks_[i]->sink->set_source(camera_->info());
     if (auto r = sinks_[i]->sink->open(); !r) {
       for (size_t j = 0; j < i; ++j) sinks_[j]->sink->close();
       camera_->stop();

@@ -8,6 +8,7 @@
 #include <filesystem>
 #include <nlohmann/json.hpp>
 #include <numeric>
+#include <optional>
 #include <opencv2/imgproc.hpp>
 #include <opencv2/videoio.hpp>
 
@@ -207,11 +208,16 @@ Result<void> make_parent(const std::string& path, const char* field) {
 
 class FileSink final : public Sink {
  public:
-  FileSink(std::string jsonl, std::string video, double fps, int top_n)
-      : jsonl_path_(std::move(jsonl)), video_path_(std::move(video)), fps_(fps), top_n_(top_n) {}
+  FileSink(std::string jsonl, std::string video, std::optional<double> fps, int top_n)
+      : jsonl_path_(std::move(jsonl)), video_path_(std::move(video)), fps_given_(fps.has_value()),
+        fps_(fps.value_or(30)), top_n_(top_n) {}
   ~FileSink() override { close(); }
 
   std::string_view name() const override { return "file"; }
+
+  void set_source(const hal::CameraInfo& camera) override {
+    if (!fps_given_ && camera.fps > 0) fps_ = camera.fps;
+  }
 
   Result<void> open() override {
     if (!jsonl_path_.empty()) {
@@ -266,6 +272,7 @@ class FileSink final : public Sink {
 
  private:
   std::string jsonl_path_, video_path_;
+  bool fps_given_;
   double fps_;
   int top_n_;
   std::FILE* jsonl_ = nullptr;
@@ -281,7 +288,8 @@ Result<std::unique_ptr<Sink>> make_file_sink(const json& options) {
   OptionReader r(options, "sinks.file");
   std::string jsonl = r.get_string("jsonl", "out/results.jsonl");
   std::string video = r.get_string("video", "out/overlay.mp4");
-  double fps = r.get_double("fps", 30, 1, 240);
+  std::optional<double> fps;
+  if (options.contains("fps")) fps = r.get_double("fps", 30, 1, 240);
   int top = int(r.get_int("top_blendshapes", 3, 0, tracker::kNumBlendshapes));
   if (jsonl.empty() && video.empty()) r.error("jsonl", "and video are both empty: the sink would write nothing");
   if (auto e = r.finish(); !e) return unexpected<Error>(e.error());

@@ -151,6 +151,26 @@ TEST(FileSink, DefaultMp4IsWritten) {
   EXPECT_EQ(img.cols, 320);
 }
 
+TEST(FileSink, VideoTakesTheCameraFrameRateUnlessGiven) {
+  std::string dir = test::scratch_dir("file_fps");
+  hal::CameraInfo camera;
+  camera.fps = 24;
+  for (bool given : {false, true}) {
+    const std::string path = dir + (given ? "/given.avi" : "/camera.avi");
+    json o = {{"jsonl", ""}, {"video", path}};
+    if (given) o["fps"] = 10;
+    auto s = create_sink("file", o);
+    ASSERT_TRUE(s) << s.error().message;
+    (*s)->set_source(camera);
+    ASSERT_TRUE((*s)->open());
+    for (int k = 0; k < 2; ++k) ASSERT_TRUE((*s)->publish(test::golden_result(), make_frame(64, 48, false)));
+    (*s)->close();
+    cv::VideoCapture cap(path);
+    ASSERT_TRUE(cap.isOpened()) << path;
+    EXPECT_NEAR(cap.get(cv::CAP_PROP_FPS), given ? 10.0 : 24.0, 0.01) << path;
+  }
+}
+
 TEST(FileSink, BadOptionsNameTheField) {
   struct Case {
     json options;

@@ -7,7 +7,7 @@
 //   width/height  offscreen size            default 1280 × 720
 //   mp4         offscreen MP4 path ("" = none)   default "out/avatar.mp4"
 //   png_dir     offscreen PNG folder ("" = none) default ""
-//   fps         MP4 frame rate              default 30
+//   fps         MP4 frame rate              default the camera's frame rate (30 if unknown)
 //   mirror      DESIGN §2 mirror for the avatar (Left/Right shapes swapped, yaw/roll/x negated);
 //               default false: the avatar does in its own frame what the user does (user turns to
 //               their left → the avatar turns to ITS left, seen by the viewer on the right, as if
@@ -35,10 +35,16 @@ using namespace display;
 
 class DisplaySink final : public Sink {
  public:
-  DisplaySink(AvatarDisplayOptions o, AvatarFraming framing, bool mirror, bool pip, std::string face_model)
-      : options_(std::move(o)), framing_(framing), pose_(mirror), pip_(pip), face_model_(std::move(face_model)) {}
+  DisplaySink(AvatarDisplayOptions o, AvatarFraming framing, bool mirror, bool pip, std::string face_model,
+              bool fps_given)
+      : options_(std::move(o)), framing_(framing), pose_(mirror), pip_(pip), face_model_(std::move(face_model)),
+        fps_given_(fps_given) {}
 
   std::string_view name() const override { return "display"; }
+
+  void set_source(const hal::CameraInfo& camera) override {
+    if (!fps_given_ && camera.fps > 0) options_.fps = camera.fps;
+  }
 
   Result<void> open() override {
     auto mesh = load_avatar_mesh(face_model_);
@@ -90,6 +96,7 @@ class DisplaySink final : public Sink {
   PoseConverter pose_;
   bool pip_;
   std::string face_model_;
+  bool fps_given_;
   std::unique_ptr<AvatarDisplay> display_;
   AvatarInput input_;
   std::array<tracker::Point2f, tracker::kNumLandmarks> landmarks_{};
@@ -120,7 +127,7 @@ Result<std::unique_ptr<Sink>> make_display_sink(const nlohmann::json& options) {
   if (!mode.empty())
     if (auto ok = parse_kms_mode(mode, o.kms.request, "mode"); !ok) r.error("mode", ok.error().message);
   if (auto ok = r.finish(); !ok) return unexpected(ok.error());
-  return std::unique_ptr<Sink>(new DisplaySink(std::move(o), framing, mirror, pip, face_model));
+  return std::unique_ptr<Sink>(new DisplaySink(std::move(o), framing, mirror, pip, face_model, options.contains("fps")));
 }
 
 }  // namespace facet::output

@@ -29,7 +29,8 @@
 // Options ("sinks.file"):
 //   jsonl  string  "out/results.jsonl"   "" = no JSON Lines
 //   video  string  "out/overlay.mp4"     "" = no video
-//   fps    number  1–240   30            the video's nominal frame rate
+//   fps    number  1–240   the camera's  the video's nominal frame rate (30 when the camera
+//                          frame rate      does not say)
 //   top_blendshapes  int 0–52  3         how many of the largest weights the overlay lists
 // Parent folders are created by open(). Thread safety: single-threaded like every sink.
 

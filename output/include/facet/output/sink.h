@@ -17,6 +17,7 @@
 #include <string_view>
 #include <vector>
 
+#include "facet/hal/camera.h"
 #include "facet/hal/error.h"
 #include "facet/hal/frame.h"
 #include "facet/tracker/track_result.h"
@@ -33,6 +34,9 @@ class Sink {
  public:
   virtual ~Sink() = default;
   virtual std::string_view name() const = 0;
+  // The camera the results come from, called once before open(): e.g. its frame rate for video
+  // writers whose fps option was not given.
+  virtual void set_source(const hal::CameraInfo& /*camera*/) {}
   virtual Result<void> open() = 0;
   virtual Result<void> publish(const tracker::TrackResult& result, const hal::FramePtr& frame) = 0;
   virtual void close() = 0;
