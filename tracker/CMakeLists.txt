@@ -5,16 +5,25 @@ add_library(facet_regressor
   src/regressor/shape_space.cpp
   src/regressor/regressor.cpp
   src/regressor/model_io.cpp
+  src/regressor/fixed_regressor.cpp
+  src/regressor/fixed_model_io.cpp
 )
 target_include_directories(facet_regressor PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(facet_regressor PUBLIC facet_hal)
 target_compile_definitions(facet_regressor PRIVATE FACET_TRACKER_MODEL_DIR="${CMAKE_CURRENT_SOURCE_DIR}/models")
+if(FACET_REGRESSOR_ONLY)  # cross builds: cmake/cross_core.cmake
+  return()
+endif()
+
+# Float model -> fixed-point model (Eigen eigensolver): facet-train quantize and Tracker::create.
+add_library(facet_regressor_quantize src/regressor/quantize.cpp)
+target_link_libraries(facet_regressor_quantize PUBLIC facet_regressor PRIVATE Eigen3::Eigen)
 
 add_library(facet_tracker src/track_result.cpp src/detector/face_detector.cpp
                           src/runtime/tracker_impl.cpp src/runtime/refit.cpp)
 target_include_directories(facet_tracker PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
                                          PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
-target_link_libraries(facet_tracker PUBLIC facet_hal facet_regressor Eigen3::Eigen
+target_link_libraries(facet_tracker PUBLIC facet_hal facet_regressor facet_regressor_quantize Eigen3::Eigen
                                     PRIVATE opencv_core opencv_imgproc opencv_objdetect)
 add_subdirectory(src/model)  # face model + fitter + facet-model (issue 3)
 
@@ -40,4 +49,7 @@ if(NOT FACET_TRACKER_ONLY)
   find_package(dlib REQUIRED)
   add_executable(facet-eval tools/facet_eval.cpp tools/eval_video.cpp tools/ced_plot.cpp tools/dlib_reference.cpp)
   target_link_libraries(facet-eval PRIVATE facet_tracker_train dlib::dlib opencv_highgui opencv_videoio)
+  # Benchmark: build it in the release preset (-O3 -march=native, see docs in the tool's --help).
+  add_executable(facet-bench tools/facet_bench.cpp tools/dlib_reference.cpp)
+  target_link_libraries(facet-bench PRIVATE facet_tracker_train dlib::dlib opencv_videoio)
 endif()

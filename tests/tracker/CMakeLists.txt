@@ -1,4 +1,14 @@
 # Tracker suites (face model, fitter, regressor, runtime).
+# Fixed-point core: also cross-built and run under qemu (cmake/cross_core.cmake).
+set(fixed_labels unit)
+if(CMAKE_CROSSCOMPILING)
+  list(APPEND fixed_labels qemu)
+endif()
+facet_add_test(tracker_fixed_golden_test SOURCES test_fixed_golden.cpp counting_allocator.cpp LIBS facet_regressor
+               LABELS ${fixed_labels})
+if(FACET_REGRESSOR_ONLY)
+  return()
+endif()
 add_subdirectory(model)  # face model + fitter (issue 3)
 facet_add_test(tracker_regressor_test SOURCES test_regressor.cpp LIBS facet_tracker_train LABELS unit)
 facet_add_test(tracker_runtime_test SOURCES test_tracker.cpp LIBS facet_tracker LABELS "data;reliability")
@@ -6,3 +16,5 @@ facet_add_test(tracker_profiler_test SOURCES test_profiler.cpp LIBS facet_tracke
 target_include_directories(tracker_profiler_test PRIVATE ${PROJECT_SOURCE_DIR}/tests/tracker/model)
 target_compile_definitions(tracker_profiler_test PRIVATE
   FACET_TEST_MODEL="${PROJECT_SOURCE_DIR}/tracker/models/face.fmodel")
+facet_add_test(tracker_fixed_tracker_test SOURCES test_fixed_tracker.cpp counting_allocator.cpp LIBS facet_tracker
+               LABELS "data")

@@ -6,6 +6,8 @@
 #include <fstream>
 #include <random>
 
+#include "facet/tracker/fixed_regressor.h"
+#include "facet/tracker/quantize.h"
 #include "facet/tracker/regressor.h"
 #include "facet/tracker/shape_space.h"
 #include "synthetic_faces.h"
@@ -203,6 +205,82 @@ TEST(ModelFile, RoundTripAndRejectsCorruption) {
   ASSERT_TRUE(loaded.has_value());
   EXPECT_EQ(serialize(*loaded), bytes);
   EXPECT_FALSE(load_regressor(dir + "/absent.model").has_value());
+}
+
+// Quantisation (quantize.h): at full rank the fixed-point cascade lands where the float one does;
+// at low rank it still improves every held-out start; thresholds and weights follow the stated rules.
+TEST(Quantize, FixedPointCascadeFollowsTheFloatOne) {
+  TinySet set = make_set(40, 6, 11);
+  const RegressorModel model = train_tiny(set);
+  QuantizeReport full_rep, low_rep;
+  auto full = quantize(model, QuantizeOptions{136}, &full_rep);
+  ASSERT_TRUE(full.has_value()) << full.error().message;
+  auto low = quantize(model, QuantizeOptions{4}, &low_rep);
+  ASSERT_TRUE(low.has_value()) << low.error().message;
+  EXPECT_GT(full_rep.energy_kept, 0.999999);
+  EXPECT_LT(low_rep.energy_kept, full_rep.energy_kept);
+  EXPECT_LT(full_rep.rms_bin_error, low_rep.rms_bin_error);
+  EXPECT_LE(full_rep.max_weight_error, 1);
+  for (size_t i = 0; i < model.test.size(); ++i) {
+    // Exact on integer differences: d > t  <=>  d > floor(t).
+    for (int d = -255; d <= 255; d += 17)
+      ASSERT_EQ(float(d) > model.test[i].threshold, d > full->test[i].threshold) << "test " << i << " d " << d;
+  }
+  for (const FixedPoint& p : full->point) EXPECT_EQ(p.weight[0] + p.weight[1] + p.weight[2], 4096);
+  EXPECT_FALSE(quantize(model, QuantizeOptions{0}).has_value());
+
+  TinySet test_set = make_set(15, 1, 99);
+  const Regressor reg(model);
+  const FixedRegressor fixed_full(std::move(*full)), fixed_low(std::move(*low));
+  RegressorWorkspace ws, wq_full, wq_low;
+  ws.prepare(reg.model());
+  wq_full.prepare(fixed_full.model());
+  wq_low.prepare(fixed_low.model());
+  LandmarkSpace space;
+  double start_err = 0, float_err = 0, full_err = 0, low_err = 0, full_vs_float = 0;
+  for (auto& s : test_set.samples) {
+    const hal::LumaView& view = test_set.views[size_t(s.image)];
+    std::vector<float> f = s.current, qf(136), ql(136);
+    std::vector<int32_t> q(136), l(136);
+    for (size_t c = 0; c < 136; ++c) q[c] = l[c] = to_q16(s.current[c]);
+    reg.run(view, space, f, ws);
+    fixed_full.run(view, q, wq_full);
+    fixed_low.run(view, l, wq_low);
+    for (size_t c = 0; c < 136; ++c) qf[c] = from_q16(q[c]), ql[c] = from_q16(l[c]);
+    for (size_t k = 0; k < kNumLandmarks; ++k) {
+      auto err = [&](const std::vector<float>& p, const std::vector<float>& t) {
+        return std::hypot(t[2 * k] - p[2 * k], t[2 * k + 1] - p[2 * k + 1]);
+      };
+      start_err += err(s.current, s.truth);
+      float_err += err(f, s.truth);
+      full_err += err(qf, s.truth);
+      low_err += err(ql, s.truth);
+      full_vs_float += err(qf, f);
+    }
+  }
+  const double n = double(test_set.samples.size() * kNumLandmarks);
+  EXPECT_LT(full_err, 1.05 * float_err);
+  EXPECT_LT(full_vs_float / n, 0.25) << "mean px between fixed (full rank) and float";
+  EXPECT_LT(low_err, 0.9 * start_err);
+}
+
+TEST(Quantize, ShippedFirmwareModelIsTheQuantisedShippedModel) {
+  // tracker/models/dde.qmodel must be `facet-train quantize` of tracker/models/dde.model (README).
+  auto shipped = load_fixed_regressor(default_fixed_regressor_path());
+  ASSERT_TRUE(shipped.has_value()) << shipped.error().message;
+  auto model = load_regressor(default_regressor_path());
+  ASSERT_TRUE(model.has_value()) << model.error().message;
+  auto q = quantize(*model, QuantizeOptions{shipped->rank});
+  ASSERT_TRUE(q.has_value()) << q.error().message;
+  // The eigensolver is float: a last-bit difference may move a coefficient by one step.
+  ASSERT_EQ(q->coef.size(), shipped->coef.size());
+  EXPECT_EQ(q->point.size(), shipped->point.size());
+  EXPECT_TRUE(std::equal(q->test.begin(), q->test.end(), shipped->test.begin(), [](const FixedTest& a, const FixedTest& b) {
+    return a.a == b.a && a.b == b.b && a.threshold == b.threshold;
+  }));
+  size_t off_by_more = 0;
+  for (size_t i = 0; i < q->coef.size(); ++i) off_by_more += std::abs(int(q->coef[i]) - int(shipped->coef[i])) > 1;
+  EXPECT_EQ(off_by_more, 0u);
 }
 
 TEST(Triangulation, DelaunayOfTemplateCoversThePointsAndBarycentricPointsReproduce) {

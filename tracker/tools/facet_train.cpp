@@ -1,5 +1,6 @@
 // facet-train: trains the cascaded fern regressor on a face folder (landmarks.tsv + images/).
 //   facet-train --data ../shared/data/faces-300w/train --out tracker/models/dde.model
+//   facet-train quantize --in tracker/models/dde.model --out tracker/models/dde.qmodel [--rank R]
 // Progress (stage, fern, ETA) on stderr; the summary last on stdout as one key=value line.
 #include <chrono>
 #include <cmath>
@@ -10,6 +11,7 @@
 
 #include "cli.h"
 #include "facet/tracker/face_detector.h"
+#include "facet/tracker/quantize.h"
 #include "facet/tracker/regressor.h"
 #include "train/face_set.h"
 #include "train/pairs.h"
@@ -21,6 +23,7 @@ using namespace facet::tracker;
 namespace {
 
 constexpr const char* kHelp = R"(usage: facet-train --data DIR --out MODEL [options]
+       facet-train quantize --in MODEL --out QMODEL [--rank R]
 Trains the cascaded fern regressor (ESR landmarks parametrisation) on DIR (landmarks.tsv + images/).
   --data DIR        training faces (e.g. ../shared/data/faces-300w/train)
   --out MODEL       model file to write
@@ -33,7 +36,40 @@ Trains the cascaded fern regressor (ESR landmarks parametrisation) on DIR (landm
   --no-mirror       do not add mirrored faces
   --help            this text
 Deterministic for a given seed and thread count.
+quantize: the float model -> the fixed-point firmware model (tracker/include/facet/tracker/quantize.h):
+  --rank R          basis vectors per stage for the bin outputs (32)
 )";
+
+int run_quantize(const tools::Args& args) {
+  const std::string in = args.get("in"), out = args.get("out");
+  if (in.empty() || out.empty()) {
+    std::cerr << "facet-train quantize: --in and --out are required (see --help)\n";
+    return 2;
+  }
+  auto model = load_regressor(in);
+  if (!model) {
+    std::cerr << "facet-train: " << model.error().to_string() << "\n";
+    return 1;
+  }
+  QuantizeOptions qo;
+  qo.rank = int(args.number("rank", 32));
+  QuantizeReport rep;
+  auto q = quantize(*model, qo, &rep);
+  if (!q) {
+    std::cerr << "facet-train: " << q.error().to_string() << "\n";
+    return 1;
+  }
+  if (auto ok = save_fixed_regressor(*q, out); !ok) {
+    std::cerr << "facet-train: " << ok.error().to_string() << "\n";
+    return 1;
+  }
+  const double in_mb = double(serialize(*model).size()) / 1e6, out_mb = double(serialize(*q).size()) / 1e6;
+  std::printf("model=%s rank=%d float_mb=%.2f fixed_mb=%.2f energy_kept=%.6f rms_bin_error=%.3g max_bin_error=%.3g "
+              "max_weight_error_lsb=%d\n",
+              out.c_str(), q->rank, in_mb, out_mb, rep.energy_kept, rep.rms_bin_error, rep.max_bin_error,
+              rep.max_weight_error);
+  return 0;
+}
 
 std::string fmt_time(double s) {
   char b[32];
@@ -49,6 +85,7 @@ int main(int argc, char** argv) try {
     std::cout << kHelp;
     return 0;
   }
+  if (!args.positional.empty() && args.positional[0] == "quantize") return run_quantize(args);
   const std::string data = args.get("data"), out = args.get("out");
   if (data.empty() || out.empty()) {
     std::cerr << "facet-train: --data and --out are required (see --help)\n";

@@ -5,68 +5,18 @@
 #include <fstream>
 
 #include "facet/tracker/regressor.h"
+#include "io_util.h"
 
 namespace facet::tracker {
 namespace {
 
-static_assert(std::endian::native == std::endian::little, "model I/O assumes a little-endian host");
+using io::Reader;
+using io::Writer;
 
 constexpr char kMagic[8] = {'F', 'A', 'C', 'E', 'T', 'R', 'E', 'G'};
 constexpr uint32_t kVersion = 1;
 constexpr uint32_t kHeaderWords = 8;  // kind, T, K, F, P, dim, landmarks, reserved
 constexpr int kMaxStages = 64, kMaxFerns = 20000, kMaxDepth = 8, kMaxDim = 4096;
-
-uint32_t crc32(const uint8_t* p, size_t n) {
-  static const auto table = [] {
-    std::array<uint32_t, 256> t{};
-    for (uint32_t i = 0; i < 256; ++i) {
-      uint32_t c = i;
-      for (int k = 0; k < 8; ++k) c = (c & 1) ? 0xEDB88320u ^ (c >> 1) : c >> 1;
-      t[i] = c;
-    }
-    return t;
-  }();
-  uint32_t c = 0xFFFFFFFFu;
-  for (size_t i = 0; i < n; ++i) c = table[(c ^ p[i]) & 0xFF] ^ (c >> 8);
-  return c ^ 0xFFFFFFFFu;
-}
-
-class Writer {
- public:
-  template <typename T>
-  void put(const T& v) {
-    const auto* p = reinterpret_cast<const uint8_t*>(&v);
-    bytes.insert(bytes.end(), p, p + sizeof(T));
-  }
-  void put_floats(const std::vector<float>& v) {
-    for (float f : v) put(f);
-  }
-  std::vector<uint8_t> bytes;
-};
-
-class Reader {
- public:
-  explicit Reader(std::span<const uint8_t> b) : b_(b) {}
-  template <typename T>
-  bool get(T& v) {
-    if (pos_ + sizeof(T) > b_.size()) return false;
-    std::memcpy(&v, b_.data() + pos_, sizeof(T));
-    pos_ += sizeof(T);
-    return true;
-  }
-  bool get_floats(std::vector<float>& v, size_t n) {
-    if (pos_ + n * sizeof(float) > b_.size()) return false;
-    v.resize(n);
-    std::memcpy(v.data(), b_.data() + pos_, n * sizeof(float));
-    pos_ += n * sizeof(float);
-    return true;
-  }
-  size_t pos() const { return pos_; }
-
- private:
-  std::span<const uint8_t> b_;
-  size_t pos_ = 0;
-};
 
 size_t table_bytes(uint64_t T, uint64_t K, uint64_t F, uint64_t P, uint64_t D) {
   return size_t(2 * kNumLandmarks * 4 + D * 4 + 6 * 4 + T * P * 18 + T * K * F * 8 +
@@ -100,10 +50,7 @@ Result<void> validate(const RegressorModel& m) {
   if (!finite_all(m.mean_shape)) return fail(EINVAL, "regressor: mean_shape not finite");
   if (!finite_all(m.output_scale)) return fail(EINVAL, "regressor: output_scale not finite");
   if (!finite_all(m.bins)) return fail(EINVAL, "regressor: bins not finite");
-  for (const BoxToShape* b : {&m.box_to_shape, &m.landmark_box_to_box}) {
-    if (!std::isfinite(b->scale) || !std::isfinite(b->dx) || !std::isfinite(b->dy) || b->scale <= 0)
-      return fail(EINVAL, "regressor: box mapping invalid");
-  }
+  if (!io::boxes_valid(m.box_to_shape, m.landmark_box_to_box)) return fail(EINVAL, "regressor: box mapping invalid");
   for (size_t i = 0; i < m.point.size(); ++i) {
     const IndexedPoint& p = m.point[i];
     float sum = 0;
@@ -140,13 +87,9 @@ std::vector<uint8_t> serialize(const RegressorModel& m) {
   w.put(uint32_t(m.dim));
   w.put(uint32_t(kNumLandmarks));
   w.put(uint32_t(0));
-  w.put_floats(m.mean_shape);
-  w.put_floats(m.output_scale);
-  for (const BoxToShape* b : {&m.box_to_shape, &m.landmark_box_to_box}) {
-    w.put(b->scale);
-    w.put(b->dx);
-    w.put(b->dy);
-  }
+  w.put_all(m.mean_shape);
+  w.put_all(m.output_scale);
+  io::put_boxes(w, m.box_to_shape, m.landmark_box_to_box);
   for (const IndexedPoint& p : m.point) {
     for (uint16_t c : p.corner) w.put(c);
     for (float f : p.weight) w.put(f);
@@ -156,9 +99,8 @@ std::vector<uint8_t> serialize(const RegressorModel& m) {
     w.put(t.b);
     w.put(t.threshold);
   }
-  w.put_floats(m.bins);
-  w.put(crc32(w.bytes.data(), w.bytes.size()));
-  return std::move(w.bytes);
+  w.put_all(m.bins);
+  return w.finish();
 }
 
 Result<RegressorModel> parse_regressor(std::span<const uint8_t> bytes, const std::string& what) {
@@ -182,9 +124,7 @@ Result<RegressorModel> parse_regressor(std::span<const uint8_t> bytes, const std
   if (bytes.size() != expect)
     return fail(EINVAL, what + ": size " + std::to_string(bytes.size()) + " != " +
                             std::to_string(expect) + " expected from the counts");
-  uint32_t stored_crc = 0;
-  std::memcpy(&stored_crc, bytes.data() + bytes.size() - 4, 4);
-  if (crc32(bytes.data(), bytes.size() - 4) != stored_crc) return fail(EINVAL, what + ": checksum mismatch");
+  if (!io::crc_ok(bytes)) return fail(EINVAL, what + ": checksum mismatch");
 
   RegressorModel m;
   m.kind = ShapeKind(h[0]);
@@ -194,13 +134,9 @@ Result<RegressorModel> parse_regressor(std::span<const uint8_t> bytes, const std
   m.points = int(h[4]);
   m.dim = int(h[5]);
   const size_t T = h[1], K = h[2], F = h[3], P = h[4], D = h[5];
-  r.get_floats(m.mean_shape, 2 * kNumLandmarks);
-  r.get_floats(m.output_scale, D);
-  for (BoxToShape* b : {&m.box_to_shape, &m.landmark_box_to_box}) {
-    r.get(b->scale);
-    r.get(b->dx);
-    r.get(b->dy);
-  }
+  r.get_all(m.mean_shape, 2 * kNumLandmarks);
+  r.get_all(m.output_scale, D);
+  io::get_boxes(r, m.box_to_shape, m.landmark_box_to_box);
   m.point.resize(T * P);
   for (IndexedPoint& p : m.point) {
     for (uint16_t& c : p.corner) r.get(c);
@@ -212,32 +148,63 @@ Result<RegressorModel> parse_regressor(std::span<const uint8_t> bytes, const std
     r.get(t.b);
     r.get(t.threshold);
   }
-  r.get_floats(m.bins, T * K * (size_t(1) << F) * D);
+  r.get_all(m.bins, T * K * (size_t(1) << F) * D);
   if (auto ok = validate(m); !ok) return fail(EINVAL, what + ": " + ok.error().message);
   return m;
 }
 
 Result<RegressorModel> load_regressor(const std::string& path) {
-  std::ifstream f(path, std::ios::binary);
-  if (!f) return fail(ENOENT, "regressor: cannot open '" + path + "'");
-  std::vector<uint8_t> bytes((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
-  if (f.bad()) return fail(EIO, "regressor: cannot read '" + path + "'");
-  return parse_regressor(bytes, "regressor '" + path + "'");
+  auto bytes = io::read_file(path, "regressor");
+  if (!bytes) return fail(bytes.error().code, bytes.error().message);
+  return parse_regressor(*bytes, "regressor '" + path + "'");
 }
 
 std::string default_regressor_path() { return std::string(FACET_TRACKER_MODEL_DIR) + "/dde.model"; }
 
 Result<void> save_regressor(const RegressorModel& model, const std::string& path) {
   if (auto ok = validate(model); !ok) return fail(EINVAL, "regressor: not saving '" + path + "': " + ok.error().message);
-  const std::vector<uint8_t> bytes = serialize(model);
+  return io::write_file(serialize(model), path, "regressor");
+}
+
+uint32_t io::crc32(const uint8_t* p, size_t n) {
+  static const auto table = [] {
+    std::array<uint32_t, 256> t{};
+    for (uint32_t i = 0; i < 256; ++i) {
+      uint32_t c = i;
+      for (int k = 0; k < 8; ++k) c = (c & 1) ? 0xEDB88320u ^ (c >> 1) : c >> 1;
+      t[i] = c;
+    }
+    return t;
+  }();
+  uint32_t c = 0xFFFFFFFFu;
+  for (size_t i = 0; i < n; ++i) c = table[(c ^ p[i]) & 0xFF] ^ (c >> 8);
+  return c ^ 0xFFFFFFFFu;
+}
+
+bool io::crc_ok(std::span<const uint8_t> bytes) {
+  if (bytes.size() < 4) return false;
+  uint32_t stored = 0;
+  std::memcpy(&stored, bytes.data() + bytes.size() - 4, 4);
+  return crc32(bytes.data(), bytes.size() - 4) == stored;
+}
+
+Result<std::vector<uint8_t>> io::read_file(const std::string& path, const std::string& what) {
+  std::ifstream f(path, std::ios::binary);
+  if (!f) return fail(ENOENT, what + ": cannot open '" + path + "'");
+  std::vector<uint8_t> bytes((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
+  if (f.bad()) return fail(EIO, what + ": cannot read '" + path + "'");
+  return bytes;
+}
+
+Result<void> io::write_file(const std::vector<uint8_t>& bytes, const std::string& path, const std::string& what) {
   const std::string tmp = path + ".tmp";
   {
     std::ofstream f(tmp, std::ios::binary | std::ios::trunc);
-    if (!f) return fail(EIO, "regressor: cannot write '" + tmp + "'");
+    if (!f) return fail(EIO, what + ": cannot write '" + tmp + "'");
     f.write(reinterpret_cast<const char*>(bytes.data()), std::streamsize(bytes.size()));
-    if (!f) return fail(EIO, "regressor: write failed '" + tmp + "'");
+    if (!f) return fail(EIO, what + ": write failed '" + tmp + "'");
   }
-  if (std::rename(tmp.c_str(), path.c_str()) != 0) return fail(errno, "regressor: cannot rename to '" + path + "'");
+  if (std::rename(tmp.c_str(), path.c_str()) != 0) return fail(errno, what + ": cannot rename to '" + path + "'");
   return {};
 }
 

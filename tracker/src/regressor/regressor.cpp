@@ -4,6 +4,8 @@
 #include <chrono>
 #include <cmath>
 
+#include "median.h"
+
 namespace facet::tracker {
 
 Similarity BoxToShape::place(float box_x, float box_y, float box_w, float box_h) const {
@@ -15,20 +17,29 @@ Similarity BoxToShape::place(float box_x, float box_y, float box_w, float box_h)
   return s;
 }
 
-void initial_landmarks(const RegressorModel& model, float box_x, float box_y, float box_w,
-                       float box_h, std::span<float> out) {
-  const Similarity s = model.box_to_shape.place(box_x, box_y, box_w, box_h);
+void initial_landmarks(const BoxToShape& placement, std::span<const float> mean_shape, float box_x,
+                       float box_y, float box_w, float box_h, std::span<float> out) {
+  const Similarity s = placement.place(box_x, box_y, box_w, box_h);
   for (size_t i = 0; i < kNumLandmarks; ++i)
-    s.apply(model.mean_shape[2 * i], model.mean_shape[2 * i + 1], out[2 * i], out[2 * i + 1]);
+    s.apply(mean_shape[2 * i], mean_shape[2 * i + 1], out[2 * i], out[2 * i + 1]);
 }
 
-void box_from_landmark_box(const RegressorModel& model, float lx, float ly, float lw, float lh,
-                           float& bx, float& by, float& bw, float& bh) {
-  const BoxToShape& r = model.landmark_box_to_box;
+void initial_landmarks(const RegressorModel& model, float box_x, float box_y, float box_w,
+                       float box_h, std::span<float> out) {
+  initial_landmarks(model.box_to_shape, model.mean_shape, box_x, box_y, box_w, box_h, out);
+}
+
+void box_from_landmark_box(const BoxToShape& r, float lx, float ly, float lw, float lh, float& bx,
+                           float& by, float& bw, float& bh) {
   bw = bh = r.scale * std::max(lw, lh);
   const float cx = lx + 0.5f * lw + r.dx * lw, cy = ly + 0.5f * lh + r.dy * lh;
   bx = cx - 0.5f * bw;
   by = cy - 0.5f * bh;
+}
+
+void box_from_landmark_box(const RegressorModel& model, float lx, float ly, float lw, float lh,
+                           float& bx, float& by, float& bw, float& bh) {
+  box_from_landmark_box(model.landmark_box_to_box, lx, ly, lw, lh, bx, by, bw, bh);
 }
 
 void place_points(const IndexedPoint* pts, int n, std::span<const float> landmarks, float* xy) {
@@ -90,39 +101,34 @@ void Regressor::run(const hal::LumaView& image, const ShapeSpace& space, std::sp
   }
 }
 
-void Regressor::run_median(const hal::LumaView& image, const LandmarkSpace& space,
-                           std::span<const float> start, int inits, std::span<float> out,
-                           RegressorWorkspace& ws) const {
-  constexpr size_t kS = 2 * kNumLandmarks;
-  inits = std::clamp(inits, 1, int(ws.runs.size() / kS));
+void median_start(std::span<const float> start, int r, std::span<float> out) {
   float cx = 0, cy = 0;
   for (size_t i = 0; i < kNumLandmarks; ++i) cx += start[2 * i] / kNumLandmarks, cy += start[2 * i + 1] / kNumLandmarks;
   float size = 0;
   for (size_t i = 0; i < kNumLandmarks; ++i) size = std::max(size, std::fabs(start[2 * i] - cx));
   size *= 2;
+  const float k = r == 0 ? 1.f : 1.f + 0.04f * float((r % 3) - 1);
+  const float sx = r == 0 ? 0.f : 0.04f * float(((r / 3) % 3) - 1) * size;
+  const float sy = r == 0 ? 0.f : 0.04f * float(((r + 1) % 3) - 1) * size;
+  for (size_t i = 0; i < kNumLandmarks; ++i) {
+    out[2 * i] = cx + k * (start[2 * i] - cx) + sx;
+    out[2 * i + 1] = cy + k * (start[2 * i + 1] - cy) + sy;
+  }
+}
+
+void Regressor::run_median(const hal::LumaView& image, const LandmarkSpace& space,
+                           std::span<const float> start, int inits, std::span<float> out,
+                           RegressorWorkspace& ws) const {
+  constexpr size_t kS = 2 * kNumLandmarks;
+  inits = std::clamp(inits, 1, int(ws.runs.size() / kS));
   for (int r = 0; r < inits; ++r) {
-    const float k = r == 0 ? 1.f : 1.f + 0.04f * float((r % 3) - 1);
-    const float sx = r == 0 ? 0.f : 0.04f * float(((r / 3) % 3) - 1) * size;
-    const float sy = r == 0 ? 0.f : 0.04f * float(((r + 1) % 3) - 1) * size;
     std::span<float> st(ws.runs.data() + size_t(r) * kS, kS);
-    for (size_t i = 0; i < kNumLandmarks; ++i) {
-      st[2 * i] = cx + k * (start[2 * i] - cx) + sx;
-      st[2 * i + 1] = cy + k * (start[2 * i + 1] - cy) + sy;
-    }
+    median_start(start, r, st);
     run(image, space, st, ws);
   }
-  // Median per coordinate (insertion sort of at most max_inits values, no allocation).
-  std::array<float, 64> v{};
-  const int n = std::min(inits, 64);
-  for (size_t c = 0; c < kS; ++c) {
-    for (int r = 0; r < n; ++r) {
-      float x = ws.runs[size_t(r) * kS + c];
-      int j = r;
-      while (j > 0 && v[size_t(j - 1)] > x) v[size_t(j)] = v[size_t(j - 1)], --j;
-      v[size_t(j)] = x;
-    }
-    out[c] = n % 2 ? v[size_t(n / 2)] : 0.5f * (v[size_t(n / 2 - 1)] + v[size_t(n / 2)]);
-  }
+  column_medians(ws.runs.data(), inits, kS, [&](size_t c, float lo, float hi) {
+    out[c] = lo == hi ? lo : 0.5f * (lo + hi);
+  });
 }
 
 }  // namespace facet::tracker

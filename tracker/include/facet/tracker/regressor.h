@@ -86,11 +86,16 @@ struct RegressorModel {
 // by box_to_shape.
 void initial_landmarks(const RegressorModel& model, float box_x, float box_y, float box_w,
                        float box_h, std::span<float> out);
+// The same from the placement and the mean shape alone (shared by the fixed-point model).
+void initial_landmarks(const BoxToShape& placement, std::span<const float> mean_shape, float box_x,
+                       float box_y, float box_w, float box_h, std::span<float> out);
 
 // A detector-like box from the bounding box of ground-truth landmarks, by landmark_box_to_box:
 // square of side scale·max(w, h), centre = landmark box centre + (dx·w, dy·h). Used when the
 // detector finds nothing on an evaluation image (counted).
 void box_from_landmark_box(const RegressorModel& model, float lx, float ly, float lw, float lh,
+                           float& bx, float& by, float& bw, float& bh);
+void box_from_landmark_box(const BoxToShape& landmark_box_to_box, float lx, float ly, float lw, float lh,
                            float& bx, float& by, float& bw, float& bh);
 
 // Checks every count, size, index and value (finite, in range). Error names the field.
@@ -122,13 +127,23 @@ void place_points(const IndexedPoint* pts, int n, std::span<const float> landmar
 // Grey levels at the positions (nearest pixel, clamped to the image).
 void sample_points(const hal::LumaView& image, const float* xy, int n, uint8_t* out);
 
+struct FixedModel;  // fixed_regressor.h
+
 struct RegressorWorkspace {
   std::vector<float> landmarks, xy, delta;
   std::vector<uint8_t> values;   // the last stage's sampled grey levels
   std::vector<float> runs;       // run_median scratch
+  // Fixed-point runtime scratch (fixed_regressor.h): run_median states (Q16.16), coefficient sums
+  // (int32), stage delta (Q16.16).
+  std::vector<int32_t> fixed_runs, fixed_sums, fixed_delta;
   int64_t sample_ns = 0, regress_ns = 0;  // accumulated by run(): placing+sampling, fern sums
   void prepare(const RegressorModel& model, int max_inits = 9);
+  void prepare(const FixedModel& model, int max_inits = 9);
 };
+
+// The i-th of run_median's deterministic starts from `start` (2·68 floats) into `out`: i = 0 is
+// `start` itself, the others are scaled by 1 ± 4 % and shifted by ± 4 % of the shape's size.
+void median_start(std::span<const float> start, int i, std::span<float> out);
 
 class Regressor {
  public:
