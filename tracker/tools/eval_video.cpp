@@ -19,6 +19,7 @@ constexpr const char* kHelp = R"(usage: facet-eval video FILE [options]
 Tracks a clip with the Tracker and runs dlib's 68-point predictor (HOG detector, largest face) on
 every frame of the same clip.
   --model PATH        regressor model (default: the shipped tracker/models/dde.model)
+  --fixed             the fixed-point cascade (default model tracker/models/dde.qmodel)
   --face-model PATH   face model (default: tracker/models/face.fmodel)
   --detect-every N    detector cross-check period while tracking (default 0 = never)
   --frames N          stop after N frames (default: all)
@@ -58,7 +59,7 @@ int run_video(const Args& args) {
   TrackerOptions opt;
   opt.regressor_path = args.get("model");
   opt.face_model_path = args.get("face-model");
-  opt.fixed_point = false;
+  opt.fixed_point = args.has("fixed");
   opt.detect_every = int(args.number("detect-every", 0));
   auto tracker = Tracker::create(opt);
   if (!tracker) {

@@ -14,6 +14,8 @@
 #include "dlib_reference.h"
 #include "eval_video.h"
 #include "facet/tracker/face_detector.h"
+#include "facet/tracker/fixed_regressor.h"
+#include "facet/tracker/quantize.h"
 #include "facet/tracker/regressor.h"
 #include "train/face_set.h"
 #include "train/pairs.h"
@@ -34,7 +36,10 @@ images: single-image accuracy on a face folder (landmarks.tsv + images/).
   --predictions FILE   write facet's 68 points per face (landmarks.tsv layout)
   --per-face FILE      per-face NME table (default facet-eval-per-face.tsv in the current folder)
   --plot FILE.svg|png  CED curves of facet (and dlib)
-  --model PATH         regressor model (default: the shipped tracker/models/dde.model)
+  --model PATH         regressor model (default: the shipped tracker/models/dde.model); a fixed-point
+                       model file (facet-train quantize) runs the fixed-point cascade
+  --fixed              run the fixed-point cascade (a float --model is quantised in memory)
+  --rank R             basis rank when --fixed quantises a float model (32)
 video: see facet-eval video --help.
 Last stdout line: NME=<mean>% median=<m>% fail8=<f>% n=<n> detected=<d>; with --compare dlib the line
 before it is dlib's, prefixed by "dlib ".
@@ -75,15 +80,40 @@ int run_images(const tools::Args& args) {
   }
   const int inits = std::clamp(int(args.number("inits", 5)), 1, 64);
   const std::string model_path = args.get("model", default_regressor_path());
-  auto model = load_regressor(model_path);
-  if (!model) {
-    std::cerr << "facet-eval: " << model.error().to_string() << "\n";
-    return 1;
+  // Float or fixed-point cascade: the placement tables of the model, and one call for a face.
+  Regressor reg;
+  FixedRegressor fixed;
+  bool use_fixed = args.has("fixed");
+  {
+    std::ifstream f(model_path, std::ios::binary);
+    char magic[8] = {};
+    f.read(magic, 8);
+    use_fixed |= is_fixed_regressor(std::span<const uint8_t>(reinterpret_cast<const uint8_t*>(magic), 8));
   }
-  if (model->kind != ShapeKind::kLandmarks2d) {
-    std::cerr << "facet-eval: model kind " << uint32_t(model->kind) << " needs the face model (not supported here yet)\n";
-    return 1;
+  if (use_fixed) {
+    QuantizeOptions qo;
+    qo.rank = int(args.number("rank", 32));
+    auto q = load_fixed_model(model_path, qo);
+    if (!q) {
+      std::cerr << "facet-eval: " << q.error().to_string() << "\n";
+      return 1;
+    }
+    fixed = FixedRegressor(std::move(*q));
+  } else {
+    auto model = load_regressor(model_path);
+    if (!model) {
+      std::cerr << "facet-eval: " << model.error().to_string() << "\n";
+      return 1;
+    }
+    if (model->kind != ShapeKind::kLandmarks2d) {
+      std::cerr << "facet-eval: model kind " << uint32_t(model->kind) << " needs the face model (not supported here yet)\n";
+      return 1;
+    }
+    reg = Regressor(std::move(*model));
   }
+  const BoxToShape& box_to_shape = use_fixed ? fixed.model().box_to_shape : reg.model().box_to_shape;
+  const BoxToShape& landmark_box_to_box = use_fixed ? fixed.model().landmark_box_to_box : reg.model().landmark_box_to_box;
+  const std::vector<float>& mean_shape = use_fixed ? fixed.model().mean_shape : reg.model().mean_shape;
   auto set = train::load_face_set(dir, true);
   if (!set) {
     std::cerr << "facet-eval: " << set.error().to_string() << "\n";
@@ -107,10 +137,10 @@ int run_images(const tools::Args& args) {
       return 1;
     }
   }
-  Regressor reg(std::move(*model));
   LandmarkSpace space;
   RegressorWorkspace ws;
-  ws.prepare(reg.model(), inits);
+  if (use_fixed) ws.prepare(fixed.model(), inits);
+  else ws.prepare(reg.model(), inits);
   const size_t n = set->names.size();
   std::vector<std::vector<float>> preds(n), dlib_preds(n);
   std::vector<double> nme(n), dlib_nme(n);
@@ -131,12 +161,13 @@ int run_images(const tools::Args& args) {
       detected_flag[i] = 1;
     } else {
       const FaceBox l = train::landmark_bbox(truth);
-      box_from_landmark_box(reg.model(), l.x, l.y, l.w, l.h, box.x, box.y, box.w, box.h);
+      box_from_landmark_box(landmark_box_to_box, l.x, l.y, l.w, l.h, box.x, box.y, box.w, box.h);
     }
     const auto t0 = std::chrono::steady_clock::now();
     std::vector<float> start(2 * kNumLandmarks), out(2 * kNumLandmarks);
-    initial_landmarks(reg.model(), box.x, box.y, box.w, box.h, start);
-    reg.run_median(view, space, start, inits, out, ws);
+    initial_landmarks(box_to_shape, mean_shape, box.x, box.y, box.w, box.h, start);
+    if (use_fixed) fixed.run_median(view, start, inits, out, ws);
+    else reg.run_median(view, space, start, inits, out, ws);
     regress_us += std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0).count();
     preds[i] = out;
     nme[i] = train::nme_percent(truth, out);
@@ -150,8 +181,9 @@ int run_images(const tools::Args& args) {
     }
     if ((i + 1) % 20 == 0 || i + 1 == n) std::fprintf(stderr, "\rfacet-eval: %zu/%zu faces", i + 1, n);
   }
-  std::fprintf(stderr, "\nfacet-eval: regressor %.0f us per face (%d initialisation%s), model %s\n",
-               regress_us / double(n), inits, inits > 1 ? "s" : "", model_path.c_str());
+  std::fprintf(stderr, "\nfacet-eval: regressor %.0f us per face (%d initialisation%s), model %s (%s)\n",
+               regress_us / double(n), inits, inits > 1 ? "s" : "", model_path.c_str(),
+               use_fixed ? "fixed-point" : "float");
   if (args.has("predictions")) {
     if (auto ok = train::write_predictions(args.get("predictions"), *set, preds); !ok) {
       std::cerr << "facet-eval: " << ok.error().to_string() << "\n";
@@ -197,7 +229,7 @@ int run_images(const tools::Args& args) {
 }  // namespace
 
 int main(int argc, char** argv) try {
-  tools::Args args(argc, argv, {"help"});
+  tools::Args args(argc, argv, {"help", "fixed"});
   if (args.positional.empty() || (args.has("help") && args.positional.empty())) {
     std::cout << kHelp;
     return args.has("help") ? 0 : 2;

@@ -5,11 +5,14 @@
 #include <chrono>
 #include <cmath>
 #include <filesystem>
+#include <optional>
 
 #include "facet/hal/clock.h"
 #include "facet/tracker/face_detector.h"
 #include "facet/tracker/face_model.h"
 #include "facet/tracker/fitter.h"
+#include "facet/tracker/fixed_regressor.h"
+#include "facet/tracker/quantize.h"
 #include "facet/tracker/regressor.h"
 #include "facet/tracker/tracker.h"
 #include "refit.h"
@@ -38,6 +41,12 @@ class FloatTracker final : public Tracker {
     identity_ = Eigen::VectorXd::Zero(model_.num_identity());
     start_.resize(2 * kNumLandmarks);
     out_.resize(2 * kNumLandmarks);
+  }
+
+  // The fixed-point cascade (fixed_regressor.h) instead of the float one.
+  void use_fixed(FixedRegressor fixed) {
+    fixed_ = std::move(fixed);
+    ws_.prepare(fixed_->model(), std::max(kDetectInits, kTrackInits));
   }
 
   void reset() override {
@@ -104,7 +113,8 @@ class FloatTracker final : public Tracker {
       faces_seen_ = int(faces->size());
       if (!faces->empty()) {
         const FaceBox& b = faces->front();  // largest face wins
-        initial_landmarks(reg_.model(), b.x, b.y, b.w, b.h, start_);
+        if (fixed_) initial_landmarks(fixed_->model(), b.x, b.y, b.w, b.h, start_);
+        else initial_landmarks(reg_.model(), b.x, b.y, b.w, b.h, start_);
         refit_.reset();
         ok = regress_and_check(img, kDetectInits, r);
         if (!ok && identity_.squaredNorm() > 0) {
@@ -155,7 +165,8 @@ class FloatTracker final : public Tracker {
 
   // Regression from start_, then the failure check and the post-processing. Fills out_/shape_.
   bool regress_and_check(const hal::LumaView& img, int inits, TrackResult& r) {
-    reg_.run_median(img, space_, start_, inits, out_, ws_);
+    if (fixed_) fixed_->run_median(img, start_, inits, out_, ws_);
+    else reg_.run_median(img, space_, start_, inits, out_, ws_);
     r.times_us.sample += float(double(ws_.sample_ns) / 1000.0);
     r.times_us.regress += float(double(ws_.regress_ns) / 1000.0);
     // Appearance check: the last stage's samples of a real face have texture; a black or flat
@@ -203,6 +214,7 @@ class FloatTracker final : public Tracker {
   }
 
   Regressor reg_;
+  std::optional<FixedRegressor> fixed_;
   FaceModel model_;
   FaceDetector det_;
   TrackerOptions opt_;
@@ -222,13 +234,23 @@ class FloatTracker final : public Tracker {
 }  // namespace
 
 Result<std::unique_ptr<Tracker>> Tracker::create(const TrackerOptions& options) {
-  // The fixed-point runtime (issue 5) does not exist yet: fixed_point = true runs the float
-  // reference too.
-  const std::string reg_path = options.regressor_path.empty() ? default_regressor_path() : options.regressor_path;
-  auto reg = load_regressor(reg_path);
-  if (!reg) return fail(reg.error().code, "tracker: " + reg.error().message);
-  if (reg->kind != ShapeKind::kLandmarks2d)
-    return fail(EINVAL, "tracker: regressor '" + reg_path + "' is not a landmark (ESR) model");
+  // fixed_point: the firmware model (a fixed-point file as it is; a float file is quantised at load).
+  const std::string reg_path = !options.regressor_path.empty() ? options.regressor_path
+                               : options.fixed_point       ? default_fixed_regressor_path()
+                                                           : default_regressor_path();
+  std::optional<FixedRegressor> fixed;
+  Regressor reg;
+  if (options.fixed_point) {
+    auto q = load_fixed_model(reg_path);
+    if (!q) return fail(q.error().code, "tracker: " + q.error().message);
+    fixed.emplace(std::move(*q));
+  } else {
+    auto m = load_regressor(reg_path);
+    if (!m) return fail(m.error().code, "tracker: " + m.error().message);
+    if (m->kind != ShapeKind::kLandmarks2d)
+      return fail(EINVAL, "tracker: regressor '" + reg_path + "' is not a landmark (ESR) model");
+    reg = Regressor(std::move(*m));
+  }
   const std::string fm_path = options.face_model_path.empty()
                                   ? (std::filesystem::path(default_regressor_path()).parent_path() / "face.fmodel").string()
                                   : options.face_model_path;
@@ -236,8 +258,9 @@ Result<std::unique_ptr<Tracker>> Tracker::create(const TrackerOptions& options) 
   if (!fm) return fail(fm.error().code, "tracker: " + fm.error().message);
   auto det = FaceDetector::create();
   if (!det) return fail(det.error().code, "tracker: " + det.error().message);
-  return std::unique_ptr<Tracker>(
-      std::make_unique<FloatTracker>(Regressor(std::move(*reg)), std::move(*fm), std::move(*det), options));
+  auto t = std::make_unique<FloatTracker>(std::move(reg), std::move(*fm), std::move(*det), options);
+  if (fixed) t->use_fixed(std::move(*fixed));
+  return std::unique_ptr<Tracker>(std::move(t));
 }
 
 }  // namespace facet::tracker
