@@ -63,6 +63,29 @@ TEST(Refit, WarmStartFollowsMotionAndSurvivesAFocalChange) {
   EXPECT_LT(nme, 2.5);
 }
 
+TEST(Refit, HeldExpressionsStayZero) {
+  const FaceModel& m = committed_model();
+  const Camera cam{432, 360, 288};
+  const Eigen::VectorXd u = Eigen::VectorXd::Zero(m.num_identity());
+  DdeShape truth = posed(0, 0.3);
+  truth.expression[ict_index("eyeLookUp_L")] = 1;
+  const Landmarks2d s = project_landmarks(m, u, cam, truth);
+  RefitOptions o;
+  o.lambda_expression = 0.5;
+  ASSERT_TRUE(o.held[size_t(ict_index("eyeLookUp_L"))]);
+  ASSERT_FALSE(o.held[size_t(ict_index("jawOpen"))]);
+  Refitter r(m, o);
+  double nme = -1;
+  for (int k = 0; k < 3; ++k) {
+    const DdeShape x = r.fit(s, u, cam, &nme);
+    for (int j = 0; j < kNumIctExpressions; ++j)
+      if (o.held[size_t(j)]) {
+        EXPECT_EQ(x.expression[j], 0.0) << kIctExpressionNames[size_t(j)];
+      }
+    EXPECT_NEAR(x.expression[ict_index("jawOpen")], 0.3, 0.15);
+  }
+}
+
 TEST(Dem, FocalIsSearchedOnlyInTheFirstUpdates) {
   const FaceModel& m = committed_model();
   const Eigen::VectorXd u = Eigen::VectorXd::Zero(m.num_identity());

@@ -71,6 +71,14 @@ Vec difference(const State& x, const State& pred) {
 
 }  // namespace
 
+std::array<bool, kNumIctExpressions> default_held_expressions() {
+  std::array<bool, kNumIctExpressions> held{};
+  for (const char* n : {"eyeLookDown_L", "eyeLookDown_R", "eyeLookIn_L", "eyeLookIn_R", "eyeLookOut_L",
+                        "eyeLookOut_R", "eyeLookUp_L", "eyeLookUp_R", "jawForward"})
+    held[size_t(ict_index(n))] = true;
+  return held;
+}
+
 DdeShape Refitter::fit(const Landmarks2d& s, const Eigen::VectorXd& u, const Camera& cam, double* nme_3d) {
   const double k = 100.0 / std::max(1e-6, (s.col(36) - s.col(45)).norm());
   const double f = cam.focal_px;
@@ -134,7 +142,7 @@ DdeShape Refitter::fit(const Landmarks2d& s, const Eigen::VectorXd& u, const Cam
     std::array<bool, kNumIctExpressions> frozen{};
     for (int j = 0; j < kNumIctExpressions; ++j) {
       const double e = x.expression(j);
-      frozen[size_t(j)] = (e <= 0 && g(6 + j) > 0) || (e >= 1 && g(6 + j) < 0);
+      frozen[size_t(j)] = opt_.held[size_t(j)] || (e <= 0 && g(6 + j) > 0) || (e >= 1 && g(6 + j) < 0);
     }
     for (int j = 0; j < kNumIctExpressions; ++j) {
       if (!frozen[size_t(j)]) continue;

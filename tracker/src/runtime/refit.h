@@ -15,13 +15,25 @@
 // more from the closed-form pose after a detection.
 // Thread safety: a Refitter belongs to one tracker thread.
 
+#include <array>
+
 #include "facet/tracker/dde_shape.h"
 #include "facet/tracker/face_model.h"
 
 namespace facet::tracker {
 
+// Expressions the 68 landmarks cannot tell apart from others, held at 0: gaze (eyeLook*: no
+// pupil landmark, and in ICT they move the eyelid points 2–3 mm like eyeSquint/eyeWide do) and
+// jawForward (chin depth, confounded with the identity's chin). Left free they sat at 0.8–1.0
+// through the franck clip, explaining identity mismatch instead of motion.
+std::array<bool, kNumIctExpressions> default_held_expressions();
+
 struct RefitOptions {
-  double lambda_expression = 30;  // L1 prior on e (fitter units)
+  std::array<bool, kNumIctExpressions> held = default_held_expressions();
+  // L1 prior on e (fitter units), the fitter's value for the training labels. Measured on franck
+  // (facetd JSONL, frames 0–480 mostly neutral / 2200–2800 smiling): 30 gave a weight sum of 5.7
+  // on the neutral part and per-shape σ 0.12; 100 gives 2.5 and 0.05 with smiles 0.44 vs 0.15.
+  double lambda_expression = 100;
   double lambda_temporal = 0.3;   // 0 = no temporal term
   int iterations = 4;             // per frame when warm-started
   int initial_iterations = 20;    // from the closed-form pose
