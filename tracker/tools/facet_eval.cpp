@@ -7,13 +7,16 @@
 #include <cstdio>
 #include <fstream>
 #include <iostream>
+#include <map>
 #include <opencv2/imgproc.hpp>
 
 #include "ced_plot.h"
 #include "cli.h"
 #include "dlib_reference.h"
 #include "eval_video.h"
+#include "facet/tracker/dde_shape.h"
 #include "facet/tracker/face_detector.h"
+#include "facet/tracker/fits_file.h"
 #include "facet/tracker/fixed_regressor.h"
 #include "facet/tracker/quantize.h"
 #include "facet/tracker/regressor.h"
@@ -40,6 +43,8 @@ images: single-image accuracy on a face folder (landmarks.tsv + images/).
                        model file (facet-train quantize) runs the fixed-point cascade
   --fixed              run the fixed-point cascade (a float --model is quantised in memory)
   --rank R             basis rank when --fixed quantises a float model (32)
+  --yaw-bins FITS      also the NME per |yaw| bin (<15, 15-30, >30 deg; yaw of each face's fit in FITS,
+                       written by facet-model fit), one line "yaw_bins ..." before the summary
 video: see facet-eval video --help.
 Last stdout line: NME=<mean>% median=<m>% fail8=<f>% n=<n> detected=<d>; with --compare dlib the line
 before it is dlib's, prefixed by "dlib ".
@@ -220,6 +225,29 @@ int run_images(const tools::Args& args) {
       std::cerr << "facet-eval: " << err << "\n";
       return 1;
     }
+  }
+  if (args.has("yaw-bins")) {
+    auto fits = read_fits(args.get("yaw-bins"));
+    if (!fits) {
+      std::cerr << "facet-eval: " << fits.error().to_string() << "\n";
+      return 1;
+    }
+    std::map<std::string, double> yaw;
+    for (const FitRecord& r : *fits) yaw[r.name] = std::fabs(euler_deg_from_rotation(r.shape.rotation).x());
+    std::vector<double> bins[3];
+    size_t missing = 0;
+    for (size_t i = 0; i < n; ++i) {
+      auto it = yaw.find(set->names[i]);
+      if (it == yaw.end()) { ++missing; continue; }
+      bins[it->second < 15 ? 0 : it->second <= 30 ? 1 : 2].push_back(nme[i]);
+    }
+    const char* names[3] = {"lt15", "15to30", "gt30"};
+    std::printf("yaw_bins");
+    for (int b = 0; b < 3; ++b) {
+      const Summary s = summarise(bins[b]);
+      std::printf(" %s_NME=%.2f%% %s_n=%zu", names[b], s.mean, names[b], s.n);
+    }
+    std::printf(" missing=%zu\n", missing);
   }
   if (with_dlib) print_summary("dlib ", summarise(dlib_nme), dlib_found);
   print_summary("", summarise(nme), detected);

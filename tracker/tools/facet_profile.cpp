@@ -45,9 +45,11 @@ pitch_offset, roll_offset after y67), OUT/images/<name>_v<k>.jpg and OUT/views.f
   --max-yaw DEG    leave out views beyond this |yaw| (45)   --max-pitch DEG  ... |pitch| (25)
 View set (per face; offsets added to the fit's Euler angles): yaw -30, -15, +15, +30 (each with a
 pitch jitter U(-5,5)), pitch -15, +15; every view with a roll U(-10,10). Why: the train faces' |yaw|
-median is about 12 deg and their maximum about 40 deg, so ±30 reaches the 45 deg cap from a typical
-face without the disocclusions of larger turns; the ±15 steps fill in between; pitch ±15 and roll
-cover the annotated pitch range without inventing poses annotators never saw.
+median is 8.5 deg (fits of faces-300w/train; 34 of 1207 beyond 30, max 43), so ±30 reaches the
+45 deg cap from a typical face without the large disocclusions of bigger turns, the ±15 steps fill
+in between; pitch ±15 and roll cover the annotated range (fitted pitch -40..30) without inventing
+poses annotators never saw. On faces-300w/train: 5.4 views per face, |yaw| of the views
+<15: 2991, 15-30: 2264, >30: 1201 (the originals: 870 / 303 / 34).
 Faces whose fit did not converge, whose identity is implausible (|u|^2 > 2K) or whose 3D part
 misses the annotation by more than 8 % NME are skipped and counted.
 Deterministic for a given seed (any thread count).

@@ -33,6 +33,9 @@ Trains the cascaded fern regressor (ESR landmarks parametrisation) on DIR (landm
   --beta B          bin shrinkage (1000)         --oversample N  pairs per image (10)
   --seed S          random seed (1)              --threads N  worker threads (2)
   --limit N         use only the first N faces (quick runs)
+  --extra-data DIR  more training faces in the same format, e.g. the profiled views of facet-profile
+                    (build/profiled/train); extra columns after y67 are ignored
+  --extra-oversample N  pairs per image of --extra-data (default: --oversample)
   --no-mirror       do not add mirrored faces
   --help            this text
 Deterministic for a given seed and thread count.
@@ -113,6 +116,25 @@ int main(int argc, char** argv) try {
   if (args.has("limit")) n = std::min(n, size_t(args.number("limit", double(n))));
   const bool mirror = !args.has("no-mirror");
   std::cerr << "facet-train: " << n << " faces from " << data << (mirror ? " + mirrored copies" : "") << "\n";
+  // Extra faces (profiled views) follow the originals; they get their own pair count.
+  size_t n_extra = 0;
+  const int extra_oversample = int(args.number("extra-oversample", popt.oversample));
+  if (const std::string extra = args.get("extra-data"); !extra.empty()) {
+    auto more = train::load_face_set(extra, true);
+    if (!more) {
+      std::cerr << "facet-train: " << more.error().to_string() << "\n";
+      return 1;
+    }
+    n_extra = more->names.size();
+    set->images.resize(n);
+    set->landmarks.resize(n);
+    set->images.insert(set->images.end(), more->images.begin(), more->images.end());
+    set->landmarks.insert(set->landmarks.end(), more->landmarks.begin(), more->landmarks.end());
+    std::cerr << "facet-train: + " << n_extra << " extra faces from " << extra << " (" << extra_oversample
+              << " pairs per image)\n";
+  }
+  const size_t n_orig = n;
+  n += n_extra;
 
   // Grey images: originals, mirrors, then the blurred copy of each (index + count).
   std::vector<cv::Mat> grey;
@@ -178,6 +200,11 @@ int main(int argc, char** argv) try {
                st.box_to_shape.dy, st.sigma_log_scale, st.sigma_dx, st.sigma_dy, st.sigma_rot,
                st.landmark_box_to_box.scale, st.landmark_box_to_box.dx, st.landmark_box_to_box.dy);
 
+  if (n_extra > 0) {
+    popt.per_image_oversample.assign(images, popt.oversample);
+    for (size_t i = 0; i < images; ++i)
+      if (i % n >= n_orig) popt.per_image_oversample[i] = extra_oversample;
+  }
   std::vector<train::TrainSample> samples = train::landmark_pairs(truth, boxes, mean, st, popt);
   std::cerr << "facet-train: " << samples.size() << " " << train::describe(popt) << "\n";
   std::fprintf(stderr, "facet-train: T=%d K=%d F=%d P=%d beta=%g seed=%llu threads=%d\n", topt.stages,
@@ -224,9 +251,9 @@ int main(int argc, char** argv) try {
   }
   const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   const double mb = double(std::filesystem::file_size(out)) / 1e6;
-  std::printf("model=%s faces=%zu images=%zu pairs=%zu detected=%d stages=%d ferns=%d depth=%d points=%d "
+  std::printf("model=%s faces=%zu extra_faces=%zu images=%zu pairs=%zu detected=%d stages=%d ferns=%d depth=%d points=%d "
               "train_nme=%.2f%% seconds=%.0f model_mb=%.1f\n",
-              out.c_str(), n, images, samples.size(), detected, topt.stages, topt.ferns, topt.depth, topt.points,
+              out.c_str(), n_orig, n_extra, images, samples.size(), detected, topt.stages, topt.ferns, topt.depth, topt.points,
               nme, secs, mb);
   return 0;
 } catch (const std::exception& e) {

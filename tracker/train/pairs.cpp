@@ -88,7 +88,8 @@ std::vector<TrainSample> landmark_pairs(const std::vector<std::vector<float>>& t
   std::vector<TrainSample> out;
   out.reserve(n * size_t(o.oversample));
   for (size_t i = 0; i < n; ++i) {
-    for (int r = 0; r < o.oversample; ++r) {
+    const int pairs = i < o.per_image_oversample.size() ? o.per_image_oversample[i] : o.oversample;
+    for (int r = 0; r < pairs; ++r) {
       TrainSample s;
       s.truth = truth[i];
       s.current.resize(2 * kNumLandmarks);

@@ -35,6 +35,8 @@ BoxStats measure_boxes(const std::vector<std::vector<float>>& truth,
 
 struct PairOptions {
   int oversample = 10;          // pairs per image
+  // When not empty: pairs for image i (overrides `oversample`; e.g. fewer for profiled views).
+  std::vector<int> per_image_oversample;
   float p_other_shape = 0.5f;   // initial shape from another face (else the mean shape)
   float p_tracking = 0.2f;      // initial = truth with a small jitter (tracking case)
   float track_jitter = 0.03f;   // σ of its scale (log), translation (box units), rotation (rad)
