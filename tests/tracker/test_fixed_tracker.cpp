@@ -21,6 +21,7 @@ TEST(FixedTracker, TracksTheClipLikeTheFloatReference) {
   TrackerOptions fo, qo;
   fo.fixed_point = false;
   qo.fixed_point = true;  // loads tracker/models/dde.qmodel
+  fo.dem_async = qo.dem_async = false;  // deterministic
   auto flt = Tracker::create(fo);
   auto fix = Tracker::create(qo);
   ASSERT_TRUE(flt.has_value()) << flt.error().message;

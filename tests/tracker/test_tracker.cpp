@@ -4,6 +4,7 @@
 
 #include <cmath>
 #include <filesystem>
+#include <thread>
 
 #include "facet/hal/camera.h"
 #include "facet/tracker/regressor.h"
@@ -18,6 +19,7 @@ TEST(Tracker, RecoversAfterTwoSecondBlackGap) {
   if (!std::filesystem::exists(default_regressor_path())) GTEST_SKIP() << "no shipped model " << default_regressor_path();
   TrackerOptions opt;
   opt.fixed_point = false;
+  opt.dem_async = false;  // deterministic
   auto tracker = Tracker::create(opt);
   ASSERT_TRUE(tracker.has_value()) << tracker.error().message;
   // franck.mp4 is 24 fps: frames 60..107 (2 s) black.
@@ -53,4 +55,33 @@ TEST(Tracker, RecoversAfterTwoSecondBlackGap) {
   int held = 0;
   for (int i = first; i < 140; ++i) held += states[size_t(i)] == TrackState::kTracking;
   EXPECT_GE(held, (140 - first) * 9 / 10);
+}
+
+TEST(Tracker, BackgroundDemIsAdopted) {
+  FACET_REQUIRE_DATA("video/franck.mp4");
+  TrackerOptions opt;
+  opt.dem_async = true;  // the firmware's setting
+  auto tracker = Tracker::create(opt);
+  ASSERT_TRUE(tracker.has_value()) << tracker.error().message;
+  auto cam = hal::open_camera("replay:" + test::data_dir() + "/video/franck.mp4?pace=fast");
+  ASSERT_TRUE(cam.has_value()) << cam.error().message;
+  ASSERT_TRUE((*cam)->start().has_value());
+  float first_focal = 0;
+  int tracked = 0, frames = 0;
+  bool adopted = false;
+  // The first 120 frames must track; then run on (up to the clip's 4800 frames) until the worker's
+  // result shows: no wall-clock assumption about how fast the solve finishes.
+  for (; frames < 4800 && !(frames >= 120 && adopted); ++frames) {
+    auto f = (*cam)->next(std::chrono::milliseconds(5000));
+    ASSERT_TRUE(f.has_value()) << f.error().message;
+    auto r = (*tracker)->track(**f);
+    ASSERT_TRUE(r.has_value()) << r.error().message;
+    if (frames == 0) first_focal = r->focal_px;
+    if (frames < 120) tracked += r->state == TrackState::kTracking;
+    adopted |= r->focal_px != first_focal;
+    std::this_thread::sleep_for(std::chrono::milliseconds(2));  // a camera's pace, roughly
+  }
+  EXPECT_GE(tracked, 110);
+  const int focal_changes = adopted ? 1 : 0;
+  EXPECT_GT(focal_changes, 0) << "the background DEM result (focal length search) was never adopted";
 }

@@ -60,6 +60,7 @@ int run_video(const Args& args) {
   opt.regressor_path = args.get("model");
   opt.face_model_path = args.get("face-model");
   opt.fixed_point = args.has("fixed");
+  opt.dem_async = false;  // deterministic figures
   opt.detect_every = int(args.number("detect-every", 0));
   auto tracker = Tracker::create(opt);
   if (!tracker) {

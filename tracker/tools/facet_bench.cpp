@@ -86,6 +86,7 @@ bool run_tracker(bool fixed, const std::string& path, const std::vector<cv::Mat>
                  int reps, const Clip& clip, Stages& s, std::vector<cv::Rect2f>* clip_boxes) {
   TrackerOptions o;
   o.fixed_point = fixed;
+  o.dem_async = false;  // the DEM stage measured in line: its full cost
   o.regressor_path = path;
   auto tracker = Tracker::create(o);
   if (!tracker) {

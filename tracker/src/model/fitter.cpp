@@ -261,6 +261,12 @@ bool DemAdapter::offer(const Landmarks2d& points, const DdeShape& shape) {
   return true;
 }
 
+void DemAdapter::adopt(const DemAdapter& solved) {
+  identity_ = solved.identity_;
+  camera_.focal_px = solved.camera_.focal_px;
+  updates_ = solved.updates_;
+}
+
 Result<double> DemAdapter::update() {
   if (frames_.empty()) return fail(EINVAL, "dem: no representative frames held");
   FitOptions fo;

@@ -5,6 +5,7 @@
 #include <chrono>
 #include <cmath>
 #include <filesystem>
+#include <future>
 #include <optional>
 
 #include "facet/hal/clock.h"
@@ -53,6 +54,7 @@ class FloatTracker final : public Tracker {
     state_ = TrackState::kSearching;
     refit_.reset();
     dem_.reset();
+    ++dem_generation_;
     identity_.setZero();
     camera_.width = 0;
   }
@@ -139,7 +141,21 @@ class FloatTracker final : public Tracker {
  private:
   // f is barely observable from 68 landmarks: DEM searches it within webcam fields of view
   // (≈ 20°–80° across the long side); unbounded, it ran to 6× the image size on the franck clip.
+  void adopt_dem(const DemAdapter& solved) {
+    if (&solved != dem_.get()) dem_->adopt(solved);
+    identity_ = solved.identity();
+    camera_.focal_px = solved.focal_px();
+  }
+
+  // Takes a finished background DEM solve, unless the face was reset since it started.
+  void collect_dem() {
+    if (!dem_job_.valid() || dem_job_.wait_for(std::chrono::seconds(0)) != std::future_status::ready) return;
+    std::unique_ptr<DemAdapter> solved = dem_job_.get();
+    if (solved && dem_ && dem_job_generation_ == dem_generation_) adopt_dem(*solved);
+  }
+
   void reset_dem() {
+    ++dem_generation_;
     DemOptions o;
     const double side = std::max(camera_.width, camera_.height);
     // A strong identity prior: with 5 per frame DEM fitted regression noise into u and the
@@ -190,10 +206,15 @@ class FloatTracker final : public Tracker {
     if (!(nme3d <= kMaxFitNme)) return false;
     // DEM adaptation: representative frames refine u and f.
     const auto t1 = std::chrono::steady_clock::now();
-    if (dem_ && dem_->offer(s, shape_) && ++dem_offers_ >= 1 && frames_since_dem_ >= kDemEvery) {
-      if (auto e = dem_->update(); e) {
-        identity_ = dem_->identity();
-        camera_.focal_px = dem_->focal_px();
+    collect_dem();
+    if (dem_ && dem_->offer(s, shape_) && frames_since_dem_ >= kDemEvery && !dem_job_.valid()) {
+      if (opt_.dem_async) {
+        dem_job_ = std::async(std::launch::async, [job = std::make_unique<DemAdapter>(*dem_)]() mutable {
+          return job->update() ? std::move(job) : std::unique_ptr<DemAdapter>();
+        });
+        dem_job_generation_ = dem_generation_;
+      } else if (dem_->update()) {
+        adopt_dem(*dem_);
       }
       frames_since_dem_ = 0;
     }
@@ -227,8 +248,11 @@ class FloatTracker final : public Tracker {
   DdeShape shape_;
   std::vector<float> start_, out_;
   TrackState state_ = TrackState::kSearching;
-  int faces_seen_ = 0, since_detect_ = 0, frames_since_dem_ = 0, dem_offers_ = 0;
+  int faces_seen_ = 0, since_detect_ = 0, frames_since_dem_ = 0;
   double fit_nme_ = 0;
+  uint64_t dem_generation_ = 0, dem_job_generation_ = 0;
+  // Last member: destroyed first, waiting for a running solve that reads model_.
+  std::future<std::unique_ptr<DemAdapter>> dem_job_;
 };
 
 }  // namespace

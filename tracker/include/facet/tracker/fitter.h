@@ -88,6 +88,9 @@ class DemAdapter {
   // Re-estimates u (joint fit over the held frames, P warm-started) and, when adapt_focal, f (a
   // golden-section search on log f). Returns the new energy. Fails when no frame is held.
   Result<double> update();
+  // Takes u, f and the update count from `solved`, a copy of this adapter that ran update() (on
+  // another thread) while this one kept receiving offers.
+  void adopt(const DemAdapter& solved);
   const Eigen::VectorXd& identity() const { return identity_; }
   double focal_px() const { return camera_.focal_px; }
   int num_frames() const { return int(frames_.size()); }

@@ -21,6 +21,10 @@ struct TrackerOptions {
   std::string face_model_path;  // face.fmodel; empty = the shipped tracker/models/face.fmodel
   bool fixed_point = true;      // the firmware runtime (fixed-point); false = float reference
   int detect_every = 0;         // frames between detector cross-checks while tracking (0 = never)
+  // DEM re-estimation (tens of ms, the first one with the focal search hundreds) on a worker
+  // thread, adopted at the first frame after it finishes: no tracked frame waits for it.
+  // false = in line, so results are a deterministic function of the frames (tests, evaluation).
+  bool dem_async = true;
 };
 
 class Tracker {
