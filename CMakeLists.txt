@@ -31,6 +31,14 @@ endif()
 set(FACET_DEFAULT_DATA_DIR "${CMAKE_SOURCE_DIR}/../shared/data" CACHE PATH "Default data folder")
 get_filename_component(FACET_DEFAULT_DATA_DIR "${FACET_DEFAULT_DATA_DIR}" ABSOLUTE)
 
+if(CMAKE_CROSSCOMPILING)
+  # aarch64 preset: the fixed-point core only (cmake/cross_core.cmake).
+  find_package(Threads REQUIRED)
+  include(cmake/version.cmake)
+  include(cmake/cross_core.cmake)
+  return()
+endif()
+
 find_package(PkgConfig REQUIRED)
 find_package(Threads REQUIRED)
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)

@@ -1,5 +1,7 @@
 # One suite per module (DESIGN §8). Labels: unit, data, gl, usb, reliability, qemu, slow.
-find_package(GTest REQUIRED)
+if(NOT TARGET GTest::gtest)  # cross builds build it from source (cmake/cross_core.cmake)
+  find_package(GTest REQUIRED)
+endif()
 include(GoogleTest)
 
 add_library(facet_test_support STATIC common/test_data.cpp)
@@ -27,6 +29,10 @@ function(facet_add_test name)
   set_property(DIRECTORY APPEND PROPERTY TEST_INCLUDE_FILES ${props_file})
 endfunction()
 
+if(FACET_REGRESSOR_ONLY)
+  add_subdirectory(tracker)
+  return()
+endif()
 add_subdirectory(hal)
 add_subdirectory(tracker)
 if(NOT FACET_TRACKER_ONLY)

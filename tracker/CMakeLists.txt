@@ -1,16 +1,24 @@
 # tracker: face model, fitter, DDE regressor, detector, Tracker state machine (DESIGN §1, §3).
 
 # The regressor runtime: no OpenCV, so a cross build can take it alone (issue 5).
-add_library(facet_regressor
+set(facet_regressor_sources
   src/regressor/shape_space.cpp
   src/regressor/regressor.cpp
   src/regressor/model_io.cpp
   src/regressor/fixed_regressor.cpp
   src/regressor/fixed_model_io.cpp
 )
+add_library(facet_regressor ${facet_regressor_sources})
 target_include_directories(facet_regressor PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(facet_regressor PUBLIC facet_hal)
 target_compile_definitions(facet_regressor PRIVATE FACET_TRACKER_MODEL_DIR="${CMAKE_CURRENT_SOURCE_DIR}/models")
+# facet-cost: the callgrind harness of the fixed-point cascade (tools/facet_cost.cpp). Built from the
+# sources, not facet_regressor, so that it loads no OpenCV (valgrind cannot run libhwy's init).
+if(NOT CMAKE_CROSSCOMPILING)  # valgrind runs on the host
+  add_executable(facet-cost tools/facet_cost.cpp ${facet_regressor_sources} ${PROJECT_SOURCE_DIR}/hal/src/error.cpp)
+  target_include_directories(facet-cost PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/include ${PROJECT_SOURCE_DIR}/hal/include)
+  target_compile_definitions(facet-cost PRIVATE FACET_TRACKER_MODEL_DIR="${CMAKE_CURRENT_SOURCE_DIR}/models")
+endif()
 if(FACET_REGRESSOR_ONLY)  # cross builds: cmake/cross_core.cmake
   return()
 endif()

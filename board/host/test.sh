@@ -8,3 +8,10 @@ root=$(cd "$here/../.." && pwd)
 "$here/setup.sh"
 cd "$root"
 ctest --test-dir build --output-on-failure --parallel "$(nproc)" --timeout 900 "$@"
+# The fixed-point regressor core cross-built for aarch64 and run under qemu-aarch64-static: its
+# golden vectors must give the same bytes there (cmake/aarch64-linux-gnu.cmake; ~1 min).
+if command -v aarch64-linux-gnu-g++ >/dev/null && command -v qemu-aarch64-static >/dev/null; then
+  cmake --preset aarch64 >/dev/null
+  cmake --build build-aarch64 -j"$(nproc)" >/dev/null
+  ctest --test-dir build-aarch64 --output-on-failure --timeout 900
+fi

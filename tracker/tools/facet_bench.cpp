@@ -45,6 +45,8 @@ on 640×480 frames holding one dev face.
   --model PATH        float model (default tracker/models/dde.model)
   --qmodel PATH       fixed-point model (default tracker/models/dde.qmodel)
   --dlib-model PATH   default /usr/share/dlib/shape_predictor_68_face_landmarks.dat
+  --dump-clip FILE    write the clip's tracked frames for facet-cost (grey plane + the previous
+                      frame's landmarks as the start), then exit
   --callgrind N       only N tracked frames of the fixed-point Tracker on the first clip frames, with
                       callgrind collection toggled on around each tracked track() call; run as
                       valgrind --tool=callgrind --collect-atstart=no build/bin/facet-bench --callgrind 100
@@ -157,6 +159,45 @@ int main(int argc, char** argv) try {
   const std::string model = args.get("model", default_regressor_path());
   const std::string qmodel = args.get("qmodel", default_fixed_regressor_path());
   const int reps = std::max(1, int(args.number("reps", 20)));
+  if (args.has("dump-clip")) {
+    // "FCLIP1" w h n, then per frame: w·h grey bytes, 136 f32 start landmarks.
+    TrackerOptions o;
+    o.regressor_path = qmodel;
+    auto tracker = Tracker::create(o);
+    cv::VideoCapture cap(video);
+    std::FILE* out = std::fopen(args.get("dump-clip").c_str(), "wb");
+    if (!tracker || !cap.isOpened() || !out) {
+      std::cerr << "facet-bench: cannot create the tracker, open '" << video << "' or write the dump\n";
+      return 1;
+    }
+    cv::Mat bgr, grey;
+    std::vector<float> prev(136);
+    bool tracking = false;
+    int n = 0, seen = 0;
+    std::fwrite("FCLIP1", 1, 6, out);
+    int32_t hdr[3] = {0, 0, 0};
+    std::fwrite(hdr, 4, 3, out);
+    while (cap.read(bgr)) {
+      cv::cvtColor(bgr, grey, cv::COLOR_BGR2GRAY);
+      if (tracking) {
+        std::fwrite(grey.data, 1, size_t(grey.total()), out);
+        std::fwrite(prev.data(), 4, 136, out);
+        hdr[0] = grey.cols, hdr[1] = grey.rows, hdr[2] = ++n;
+      }
+      hal::Frame f;
+      f.luma = {grey.data, grey.cols, grey.rows, int(grey.step)};
+      f.sequence = uint64_t(seen++);
+      auto r = (*tracker)->track(f);
+      if (!r) return 1;
+      tracking = r->state == TrackState::kTracking;
+      for (size_t i = 0; i < 68; ++i) prev[2 * i] = r->landmarks[i].x, prev[2 * i + 1] = r->landmarks[i].y;
+    }
+    std::fseek(out, 6, SEEK_SET);
+    std::fwrite(hdr, 4, 3, out);
+    std::fclose(out);
+    std::printf("dumped_frames=%d clip_frames=%d\n", n, seen);
+    return 0;
+  }
   if (args.has("callgrind")) {
     // Repeatable cost figure: instructions per tracked frame (clip frames, fixed-point Tracker).
     const int want = std::max(1, int(args.number("callgrind", 100)));
