@@ -264,23 +264,30 @@ TEST(Quantize, FixedPointCascadeFollowsTheFloatOne) {
   EXPECT_LT(low_err, 0.9 * start_err);
 }
 
-TEST(Quantize, ShippedFirmwareModelIsTheQuantisedShippedModel) {
-  // tracker/models/dde.qmodel must be `facet-train quantize` of tracker/models/dde.model (README).
-  auto shipped = load_fixed_regressor(default_fixed_regressor_path());
-  ASSERT_TRUE(shipped.has_value()) << shipped.error().message;
+TEST(Quantize, IsDeterministicOnTheShippedFloatModel) {
+  // Quantising the committed float reference twice gives the same bytes (the firmware model is
+  // rebuilt by the same step from its own float source, tracker/models/README.md).
   auto model = load_regressor(default_regressor_path());
   ASSERT_TRUE(model.has_value()) << model.error().message;
-  auto q = quantize(*model, QuantizeOptions{shipped->rank});
-  ASSERT_TRUE(q.has_value()) << q.error().message;
-  // The eigensolver is float: a last-bit difference may move a coefficient by one step.
-  ASSERT_EQ(q->coef.size(), shipped->coef.size());
-  EXPECT_EQ(q->point.size(), shipped->point.size());
-  EXPECT_TRUE(std::equal(q->test.begin(), q->test.end(), shipped->test.begin(), [](const FixedTest& a, const FixedTest& b) {
-    return a.a == b.a && a.b == b.b && a.threshold == b.threshold;
-  }));
-  size_t off_by_more = 0;
-  for (size_t i = 0; i < q->coef.size(); ++i) off_by_more += std::abs(int(q->coef[i]) - int(shipped->coef[i])) > 1;
-  EXPECT_EQ(off_by_more, 0u);
+  auto a = quantize(*model, QuantizeOptions{32});
+  auto b = quantize(*model, QuantizeOptions{32});
+  ASSERT_TRUE(a.has_value() && b.has_value());
+  EXPECT_EQ(a->coef, b->coef);
+  EXPECT_EQ(a->basis, b->basis);
+  EXPECT_EQ(a->basis_shift, b->basis_shift);
+}
+
+TEST(Quantize, ShippedFirmwareModelHasTheDocumentedShape) {
+  // tracker/models/dde.qmodel: the 500-fern cascade trained with the profiled views, rank 32
+  // (tracker/models/README.md). Its float source (87 MB) is rebuilt, never committed.
+  auto shipped = load_fixed_regressor(default_fixed_regressor_path());
+  ASSERT_TRUE(shipped.has_value()) << shipped.error().message;
+  EXPECT_EQ(shipped->stages, 10);
+  EXPECT_EQ(shipped->ferns, 500);
+  EXPECT_EQ(shipped->depth, 5);
+  EXPECT_EQ(shipped->points, 400);
+  EXPECT_EQ(shipped->rank, 32);
+  EXPECT_EQ(shipped->dim, 136);
 }
 
 TEST(Triangulation, DelaunayOfTemplateCoversThePointsAndBarycentricPointsReproduce) {
