@@ -13,23 +13,7 @@ namespace {
 constexpr uint32_t kFitsVersion = 1;
 constexpr uint32_t kFitsMaxIdentity = 200;
 
-std::array<uint32_t, 256> make_crc_table() {
-  std::array<uint32_t, 256> t{};
-  for (uint32_t i = 0; i < 256; ++i) {
-    uint32_t c = i;
-    for (int k = 0; k < 8; ++k) c = (c & 1) ? 0xEDB88320u ^ (c >> 1) : c >> 1;
-    t[i] = c;
-  }
-  return t;
-}
 }  // namespace
-
-uint32_t crc32(std::span<const uint8_t> data, uint32_t crc) {
-  static const std::array<uint32_t, 256> table = make_crc_table();
-  crc = ~crc;
-  for (uint8_t b : data) crc = table[(crc ^ b) & 0xFF] ^ (crc >> 8);
-  return ~crc;
-}
 
 Result<void> write_fits(const std::string& path, const std::vector<FitRecord>& records) {
   detail::ByteWriter w;

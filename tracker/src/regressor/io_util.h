@@ -10,6 +10,7 @@
 #include <string>
 #include <vector>
 
+#include "facet/hal/crc32.h"
 #include "facet/hal/error.h"
 #include "facet/tracker/regressor.h"
 
@@ -17,7 +18,7 @@ namespace facet::tracker::io {
 
 static_assert(std::endian::native == std::endian::little, "model I/O assumes a little-endian host");
 
-uint32_t crc32(const uint8_t* p, size_t n);
+inline uint32_t crc32(const uint8_t* p, size_t n) { return hal::crc32({p, n}); }
 
 class Writer {
  public:

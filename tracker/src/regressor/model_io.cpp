@@ -166,21 +166,6 @@ Result<void> save_regressor(const RegressorModel& model, const std::string& path
   return io::write_file(serialize(model), path, "regressor");
 }
 
-uint32_t io::crc32(const uint8_t* p, size_t n) {
-  static const auto table = [] {
-    std::array<uint32_t, 256> t{};
-    for (uint32_t i = 0; i < 256; ++i) {
-      uint32_t c = i;
-      for (int k = 0; k < 8; ++k) c = (c & 1) ? 0xEDB88320u ^ (c >> 1) : c >> 1;
-      t[i] = c;
-    }
-    return t;
-  }();
-  uint32_t c = 0xFFFFFFFFu;
-  for (size_t i = 0; i < n; ++i) c = table[(c ^ p[i]) & 0xFF] ^ (c >> 8);
-  return c ^ 0xFFFFFFFFu;
-}
-
 bool io::crc_ok(std::span<const uint8_t> bytes) {
   if (bytes.size() < 4) return false;
   uint32_t stored = 0;

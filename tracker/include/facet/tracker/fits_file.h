@@ -25,6 +25,7 @@
 #include <string_view>
 #include <vector>
 
+#include "facet/hal/crc32.h"
 #include "facet/hal/error.h"
 #include "facet/tracker/dde_shape.h"
 
@@ -46,7 +47,7 @@ Result<std::vector<FitRecord>> read_fits(const std::string& path);
 // Fuzz-friendly: parses an in-memory image; `what` names it in errors.
 Result<std::vector<FitRecord>> parse_fits(std::span<const uint8_t> bytes, std::string_view what = "fits");
 
-// CRC-32 (IEEE 802.3 polynomial, as zlib's crc32()) of `data`, continuing from `crc`.
-uint32_t crc32(std::span<const uint8_t> data, uint32_t crc = 0);
+// The CRC-32 that closes the .fits and .fmodel files (facet/hal/crc32.h).
+using hal::crc32;
 
 }  // namespace facet::tracker
