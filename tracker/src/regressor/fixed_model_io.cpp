@@ -99,14 +99,8 @@ bool is_fixed_regressor(std::span<const uint8_t> bytes) {
 Result<FixedModel> parse_fixed_regressor(std::span<const uint8_t> bytes, const std::string& what) {
   io::Reader r(bytes);
   if (!is_fixed_regressor(bytes)) return fail(EINVAL, what + ": not a facet fixed-point regressor (magic)");
-  char magic[8];
-  for (char& c : magic) r.get(c);
-  uint32_t version = 0, words = 0, h[kHeaderWords];
-  if (!r.get(version) || !r.get(words)) return fail(EINVAL, what + ": truncated header");
-  if (version != kVersion) return fail(EINVAL, what + ": unsupported version " + std::to_string(version));
-  if (words != kHeaderWords) return fail(EINVAL, what + ": header word count " + std::to_string(words));
-  for (uint32_t& v : h)
-    if (!r.get(v)) return fail(EINVAL, what + ": truncated header");
+  uint32_t h[kHeaderWords];
+  if (auto ok = io::get_header(r, kMagic, "fixed-point regressor", kVersion, h, what); !ok) return unexpected(ok.error());
   if (h[7] != kNumLandmarks) return fail(EINVAL, what + ": landmark count " + std::to_string(h[7]));
   if (h[1] < 1 || h[1] > kMaxStages || h[2] < 1 || h[2] > kMaxFerns || h[3] < 1 || h[3] > kMaxDepth || h[4] < 2 ||
       h[4] > 65535 || h[5] != 2 * kNumLandmarks || h[6] < 1 || h[6] > h[5])
@@ -127,17 +121,8 @@ Result<FixedModel> parse_fixed_regressor(std::span<const uint8_t> bytes, const s
   const size_t T = h[1], K = h[2], F = h[3], P = h[4], D = h[5], R = h[6];
   r.get_all(m.mean_shape, 2 * kNumLandmarks);
   io::get_boxes(r, m.box_to_shape, m.landmark_box_to_box);
-  m.point.resize(T * P);
-  for (FixedPoint& p : m.point) {
-    for (uint16_t& c : p.corner) r.get(c);
-    for (int16_t& v : p.weight) r.get(v);
-  }
-  m.test.resize(T * K * F);
-  for (FixedTest& t : m.test) {
-    r.get(t.a);
-    r.get(t.b);
-    r.get(t.threshold);
-  }
+  io::get_points(r, m.point, T * P);
+  io::get_tests(r, m.test, T * K * F);
   r.get_all(m.coef, T * K * (size_t(1) << F) * R);
   r.get_all(m.basis, T * D * R);
   r.get_all(m.basis_shift, T);

@@ -86,6 +86,44 @@ inline bool boxes_valid(const BoxToShape& a, const BoxToShape& b) {
   return true;
 }
 
+// Magic (8 bytes, already checked by the caller or here), u32 version, u32 header word count and
+// the N header words of a model file; errors name `what`.
+template <size_t N>
+Result<void> get_header(Reader& r, const char (&magic)[8], const char* kind, uint32_t version, uint32_t (&h)[N],
+                        const std::string& what) {
+  char m[8];
+  for (char& c : m)
+    if (!r.get(c)) return fail(EINVAL, what + ": truncated header");
+  if (std::memcmp(m, magic, 8) != 0) return fail(EINVAL, what + ": not a facet " + kind + " (magic)");
+  uint32_t v = 0, words = 0;
+  if (!r.get(v) || !r.get(words)) return fail(EINVAL, what + ": truncated header");
+  if (v != version) return fail(EINVAL, what + ": unsupported version " + std::to_string(v));
+  if (words != N) return fail(EINVAL, what + ": header word count " + std::to_string(words));
+  for (uint32_t& x : h)
+    if (!r.get(x)) return fail(EINVAL, what + ": truncated header");
+  return {};
+}
+
+// The shape-indexed points (3 u16 corners + 3 weights) and fern tests (2 u16 + threshold) of a model
+// file, for the float and the fixed-point point/test types alike. Sizes were checked by the caller.
+template <typename Point>
+void get_points(Reader& r, std::vector<Point>& points, size_t n) {
+  points.resize(n);
+  for (Point& p : points) {
+    for (auto& c : p.corner) r.get(c);
+    for (auto& w : p.weight) r.get(w);
+  }
+}
+template <typename Test>
+void get_tests(Reader& r, std::vector<Test>& tests, size_t n) {
+  tests.resize(n);
+  for (Test& t : tests) {
+    r.get(t.a);
+    r.get(t.b);
+    r.get(t.threshold);
+  }
+}
+
 // True when the last 4 bytes are the CRC-32 of the rest.
 bool crc_ok(std::span<const uint8_t> bytes);
 

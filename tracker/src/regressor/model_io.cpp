@@ -105,17 +105,8 @@ std::vector<uint8_t> serialize(const RegressorModel& m) {
 
 Result<RegressorModel> parse_regressor(std::span<const uint8_t> bytes, const std::string& what) {
   Reader r(bytes);
-  char magic[8];
-  for (char& c : magic)
-    if (!r.get(c)) return fail(EINVAL, what + ": truncated header");
-  if (std::memcmp(magic, kMagic, 8) != 0) return fail(EINVAL, what + ": not a facet regressor (magic)");
-  uint32_t version = 0, words = 0, h[kHeaderWords];
-  if (!r.get(version) || !r.get(words)) return fail(EINVAL, what + ": truncated header");
-  if (version != kVersion)
-    return fail(EINVAL, what + ": unsupported version " + std::to_string(version));
-  if (words != kHeaderWords) return fail(EINVAL, what + ": header word count " + std::to_string(words));
-  for (uint32_t& v : h)
-    if (!r.get(v)) return fail(EINVAL, what + ": truncated header");
+  uint32_t h[kHeaderWords];
+  if (auto ok = io::get_header(r, kMagic, "regressor", kVersion, h, what); !ok) return unexpected(ok.error());
   if (h[6] != kNumLandmarks) return fail(EINVAL, what + ": landmark count " + std::to_string(h[6]));
   if (h[1] < 1 || h[1] > kMaxStages || h[2] < 1 || h[2] > kMaxFerns || h[3] < 1 || h[3] > kMaxDepth ||
       h[4] < 2 || h[4] > 65535 || h[5] < 1 || h[5] > kMaxDim)
@@ -137,17 +128,8 @@ Result<RegressorModel> parse_regressor(std::span<const uint8_t> bytes, const std
   r.get_all(m.mean_shape, 2 * kNumLandmarks);
   r.get_all(m.output_scale, D);
   io::get_boxes(r, m.box_to_shape, m.landmark_box_to_box);
-  m.point.resize(T * P);
-  for (IndexedPoint& p : m.point) {
-    for (uint16_t& c : p.corner) r.get(c);
-    for (float& f : p.weight) r.get(f);
-  }
-  m.test.resize(T * K * F);
-  for (FernTest& t : m.test) {
-    r.get(t.a);
-    r.get(t.b);
-    r.get(t.threshold);
-  }
+  io::get_points(r, m.point, T * P);
+  io::get_tests(r, m.test, T * K * F);
   r.get_all(m.bins, T * K * (size_t(1) << F) * D);
   if (auto ok = validate(m); !ok) return fail(EINVAL, what + ": " + ok.error().message);
   return m;
