@@ -51,12 +51,17 @@ add_executable(facet-profile tools/facet_profile.cpp)
 target_link_libraries(facet-profile PRIVATE facet_tracker_train)
 target_compile_definitions(facet-profile PRIVATE FACET_MODEL_DEFAULT="${PROJECT_SOURCE_DIR}/tracker/models/face.fmodel")
 
+# facet-eval synthetic's renderer and scoring (tools/eval_synthetic.h): a library, so the tracker
+# tests use the same code without dlib.
+add_library(facet_eval_synthetic tools/eval_synthetic.cpp)
+target_link_libraries(facet_eval_synthetic PUBLIC facet_tracker_train PRIVATE opencv_videoio opencv_imgcodecs)
+
 if(NOT FACET_TRACKER_ONLY)
   add_executable(facet-train tools/facet_train.cpp)
   target_link_libraries(facet-train PRIVATE facet_tracker_train)
   find_package(dlib REQUIRED)
   add_executable(facet-eval tools/facet_eval.cpp tools/eval_video.cpp tools/ced_plot.cpp tools/dlib_reference.cpp)
-  target_link_libraries(facet-eval PRIVATE facet_tracker_train dlib::dlib opencv_highgui opencv_videoio)
+  target_link_libraries(facet-eval PRIVATE facet_tracker_train facet_eval_synthetic dlib::dlib opencv_highgui opencv_videoio)
   # Benchmark: build it in the release preset (-O3 -march=native, see docs in the tool's --help).
   add_executable(facet-bench tools/facet_bench.cpp tools/dlib_reference.cpp)
   target_link_libraries(facet-bench PRIVATE facet_tracker_train dlib::dlib opencv_videoio)

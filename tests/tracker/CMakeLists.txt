@@ -18,3 +18,7 @@ target_compile_definitions(tracker_profiler_test PRIVATE
   FACET_TEST_MODEL="${PROJECT_SOURCE_DIR}/tracker/models/face.fmodel")
 facet_add_test(tracker_fixed_tracker_test SOURCES test_fixed_tracker.cpp counting_allocator.cpp LIBS facet_tracker
                LABELS "data")
+facet_add_test(tracker_eval_synthetic_test SOURCES test_eval_synthetic.cpp LIBS facet_eval_synthetic LABELS "data")
+target_include_directories(tracker_eval_synthetic_test PRIVATE ${PROJECT_SOURCE_DIR}/tests/tracker/model)
+target_compile_definitions(tracker_eval_synthetic_test PRIVATE
+  FACET_TEST_MODEL="${PROJECT_SOURCE_DIR}/tracker/models/face.fmodel")

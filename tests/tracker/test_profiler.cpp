@@ -27,24 +27,10 @@ const Profiler& profiler() {
   return p;
 }
 
-FitRecord record_from_fit(const std::string& name, const Camera& cam, const FitResult& r) {
-  FitRecord rec;
-  rec.name = name;
-  rec.camera = cam;
-  rec.shape = r.images[0].shape;
-  rec.identity = r.identity;
-  rec.contour = r.images[0].contour;
-  rec.nme_3d = float(r.images[0].nme_3d);
-  rec.nme_sliding = float(r.images[0].nme_sliding);
-  rec.converged = r.converged;
-  rec.iterations = uint32_t(r.iterations);
-  return rec;
-}
-
 FitRecord fit_points(const std::string& name, const Landmarks2d& pts, const Camera& cam = {}) {
   auto r = fit_image(committed_model(), FitObservation{pts, cam});
   EXPECT_TRUE(r.has_value());
-  return record_from_fit(name, cam, *r);
+  return fit_record(name, cam, *r);
 }
 
 // A model face at a known pose: identity drawn from the prior (scaled down), a mild smile, D = 0.

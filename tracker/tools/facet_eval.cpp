@@ -1,4 +1,5 @@
-// facet-eval: accuracy of the regressor on face folders (images) and tracking on clips (video).
+// facet-eval: accuracy of the regressor on face folders (images), tracking on clips (video) and
+// pose/expression accuracy on synthetic sequences with known truth (synthetic).
 //   facet-eval images DIR [--init detector|box] [--compare dlib] [--predictions FILE] [--plot F.svg|png]
 // Summary last on stdout: NME=<mean>% median=<m>% fail8=<f>% n=<n> detected=<d>
 #include <algorithm>
@@ -13,6 +14,7 @@
 #include "ced_plot.h"
 #include "cli.h"
 #include "dlib_reference.h"
+#include "eval_synthetic.h"
 #include "eval_video.h"
 #include "facet/tracker/dde_shape.h"
 #include "facet/tracker/face_detector.h"
@@ -30,6 +32,7 @@ namespace {
 
 constexpr const char* kHelp = R"(usage: facet-eval images DIR [options]
        facet-eval video FILE [options]
+       facet-eval synthetic [options]
 images: single-image accuracy on a face folder (landmarks.tsv + images/).
   --init detector|box  initial box: the face detector, falling back (counted) to a box derived from the
                        ground-truth landmark box (default detector); box = always the derived box
@@ -45,7 +48,7 @@ images: single-image accuracy on a face folder (landmarks.tsv + images/).
   --rank R             basis rank when --fixed quantises a float model (32)
   --yaw-bins FITS      also the NME per |yaw| bin (<15, 15-30, >30 deg; yaw of each face's fit in FITS,
                        written by facet-model fit), one line "yaw_bins ..." before the summary
-video: see facet-eval video --help.
+video: see facet-eval video --help.  synthetic: see facet-eval synthetic --help.
 Last stdout line: NME=<mean>% median=<m>% fail8=<f>% n=<n> detected=<d>; with --compare dlib the line
 before it is dlib's, prefixed by "dlib ".
 )";
@@ -257,7 +260,7 @@ int run_images(const tools::Args& args) {
 }  // namespace
 
 int main(int argc, char** argv) try {
-  tools::Args args(argc, argv, {"help", "fixed"});
+  tools::Args args(argc, argv, {"help", "fixed", "raw"});
   if (args.positional.empty() || (args.has("help") && args.positional.empty())) {
     std::cout << kHelp;
     return args.has("help") ? 0 : 2;
@@ -270,7 +273,8 @@ int main(int argc, char** argv) try {
     return run_images(args);
   }
   if (args.positional[0] == "video") return tools::run_video(args);
-  std::cerr << "facet-eval: unknown subcommand '" << args.positional[0] << "' (images, video)\n";
+  if (args.positional[0] == "synthetic") return tools::run_synthetic(args);
+  std::cerr << "facet-eval: unknown subcommand '" << args.positional[0] << "' (images, video, synthetic)\n";
   return 2;
 } catch (const std::exception& e) {
   std::cerr << "facet-eval: " << e.what() << "\n";

@@ -1,6 +1,7 @@
 // Face profiling: mesh bending, z-buffered warp, disocclusion fill, background sheet (profiler.h).
 #include "profiler.h"
 
+#include <Eigen/Geometry>
 #include <Eigen/LU>
 #include <algorithm>
 #include <cmath>
@@ -281,6 +282,36 @@ Result<ProfiledView> Profiler::render(const cv::Mat& image, const FitRecord& fit
 
 Result<std::vector<ProfiledView>> Profiler::render_views(const cv::Mat& image, const FitRecord& fit,
                                                          std::span<const ViewOffset> offsets) const {
+  std::vector<ViewChange> changes(offsets.size());
+  for (size_t i = 0; i < offsets.size(); ++i) changes[i].offset = offsets[i];
+  return render_changes(image, fit, changes);
+}
+
+namespace {
+
+bool mouth_interior(MeshPart p) {
+  return p == MeshPart::kMouthSocket || p == MeshPart::kGumsTongue || p == MeshPart::kTeeth;
+}
+
+// Flat colour of a mouth-interior part lit by a light at the camera (Lambert, two-sided: the socket
+// is seen from inside). `a`, `b`, `c`: the triangle in the camera frame.
+cv::Vec3b interior_colour(MeshPart part, const Eigen::Vector3d& a, const Eigen::Vector3d& b, const Eigen::Vector3d& c) {
+  const Eigen::Vector3d n = (b - a).cross(c - a);
+  const Eigen::Vector3d l = -(a + b + c).normalized();
+  const double lambert = n.norm() > 0 ? std::fabs(n.normalized().dot(l)) : 1.0;
+  const double k = 0.35 + 0.65 * lambert;
+  // Dark like a photographed mouth (the interior is in shadow): grey ≈ 20 (socket), 55 (tongue, gums).
+  const cv::Vec3d base = part == MeshPart::kTeeth        ? cv::Vec3d(175, 190, 200)
+                         : part == MeshPart::kGumsTongue ? cv::Vec3d(45, 38, 100)
+                                                         : cv::Vec3d(15, 12, 35);  // BGR
+  return cv::Vec3b(cv::saturate_cast<uint8_t>(k * base[0]), cv::saturate_cast<uint8_t>(k * base[1]),
+                   cv::saturate_cast<uint8_t>(k * base[2]));
+}
+
+}  // namespace
+
+Result<std::vector<ProfiledView>> Profiler::render_changes(const cv::Mat& image, const FitRecord& fit,
+                                                           std::span<const ViewChange> changes) const {
   if (const FitCheck c = check_fit(fit, opt_); c != FitCheck::kOk)
     return fail(EINVAL, "profile: " + fit.name + ": fit refused (" + to_string(c) + ")");
   const Camera& cam = fit.camera;
@@ -361,10 +392,22 @@ Result<std::vector<ProfiledView>> Profiler::render_views(const cv::Mat& image, c
       }
 
   std::vector<ProfiledView> views;
-  for (const ViewOffset& off : offsets) {
+  for (const ViewChange& change : changes) {
+    const ViewOffset& off = change.offset;
     ProfiledView v;
     v.offset = off;
-    v.landmarks = view_landmarks(fit, off, &v.fit);
+    // The view's mesh: the source mesh, or the one bent in the new expression (same vertices, so
+    // a pixel's source point is the same triangle and weights in `mesh`).
+    const bool new_expression = change.expression.has_value();
+    FitRecord changed;
+    std::vector<Eigen::Vector3d> changed_mesh;
+    if (new_expression) {
+      changed = fit;
+      changed.shape.expression = *change.expression;
+      changed_mesh = bent_mesh(*model_, changed, true);
+    }
+    const std::vector<Eigen::Vector3d>& view_mesh = new_expression ? changed_mesh : mesh;
+    v.landmarks = view_landmarks(new_expression ? changed : fit, off, &v.fit);
     const Pose dst{v.fit.shape.rotation, v.fit.shape.translation_mm};
 
     // Background sheet: grid points back-projected to their depth (the face's, or the membrane's
@@ -386,13 +429,14 @@ Result<std::vector<ProfiledView>> Profiler::render_views(const cv::Mat& image, c
 
     std::vector<Eigen::Vector2f> txy;
     std::vector<float> tz;
-    project_mesh(cam, dst, mesh, txy, tz);
+    project_mesh(cam, dst, view_mesh, txy, tz);
     Raster head(w, h);
     rasterize(head, txy, tz, triangles_);
 
     cv::Mat mx(h, w, CV_32F), my(h, w, CV_32F), sx(h, w, CV_32F), sy(h, w, CV_32F);
     v.filled = cv::Mat::zeros(h, w, CV_8U);
     cv::Mat hole = cv::Mat::zeros(h, w, CV_8U), covered = cv::Mat::zeros(h, w, CV_8U);
+    cv::Mat shaded = cv::Mat::zeros(h, w, CV_8UC3), is_shaded = cv::Mat::zeros(h, w, CV_8U);
     for (int y = 0; y < h; ++y)
       for (int x = 0; x < w; ++x) {
         const size_t p = size_t(y * w + x);
@@ -410,7 +454,18 @@ Result<std::vector<ProfiledView>> Profiler::render_views(const cv::Mat& image, c
           covered.at<uint8_t>(y, x) = 255;
           const Eigen::Vector3d hx = interpolate(head, p, triangles_, mesh);
           const Eigen::Vector3d q = project(cam, src, hx);
-          if (visible(q)) {
+          const size_t t = 3 * size_t(head.tri[p]);
+          const auto part = MeshPart(parts[triangles_[t]]);
+          if (new_expression && mouth_interior(part)) {
+            // A closed source mouth shows none of it (and teeth lie within the visibility
+            // tolerance of the lips), so the interior is always shaded in a changed expression.
+            auto cam_pt = [&](uint32_t i) { return Eigen::Vector3d(dst.r * view_mesh[i] + dst.t); };
+            shaded.at<cv::Vec3b>(y, x) =
+                interior_colour(part, cam_pt(triangles_[t]), cam_pt(triangles_[t + 1]), cam_pt(triangles_[t + 2]));
+            is_shaded.at<uint8_t>(y, x) = 255;
+            v.filled.at<uint8_t>(y, x) = 255;
+            s = q.head<2>();
+          } else if (visible(q)) {
             s = q.head<2>();
           } else {
             const Eigen::Vector3d qm = project(cam, src, Eigen::Vector3d(-hx.x(), hx.y(), hx.z()));
@@ -429,6 +484,7 @@ Result<std::vector<ProfiledView>> Profiler::render_views(const cv::Mat& image, c
     membrane_fill(mx, my, hole);
     cv::Mat face_img, sheet_img, dist;
     cv::remap(image, face_img, mx, my, cv::INTER_LINEAR, cv::BORDER_REPLICATE);
+    shaded.copyTo(face_img, is_shaded);
     cv::remap(image, sheet_img, sx, sy, cv::INTER_LINEAR, cv::BORDER_REPLICATE);
     // Feather the face's outline into the sheet over a few pixels: the model's face boundary is
     // not an edge of the image, and a hard cut showed as an outline on the contact sheet.

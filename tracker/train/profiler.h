@@ -48,6 +48,18 @@ struct ViewOffset {
   double yaw = 0, pitch = 0, roll = 0;
 };
 
+// A view that also changes the expression (the synthetic sequences of `facet-eval synthetic`): the
+// mesh takes `expression` (ICT weights) in the view instead of the fit's, and each covered pixel
+// takes the original pixel of the SAME mesh point (same triangle and barycentric weights) in the
+// fit's expression — the texture travels with the skin. The mouth interior (socket, gums, tongue,
+// teeth), which a closed mouth hides in the source, is shaded instead (flat colours, Lambert from
+// a light at the camera) and marked in ProfiledView::filled. The view's landmarks and fit carry the
+// new expression, so they are the exact truth of the rendered image.
+struct ViewChange {
+  ViewOffset offset;
+  std::optional<ExpressionVector> expression;  // nothing: the fit's expression (a plain view)
+};
+
 // Why a fit is not profiled.
 enum class FitCheck { kOk, kNotConverged, kImplausibleIdentity, kPoorFit, kBadCamera };
 const char* to_string(FitCheck c);
@@ -85,6 +97,11 @@ class Profiler {
   // Several views of one face (the mesh is bent onto the fit once).
   Result<std::vector<ProfiledView>> render_views(const cv::Mat& image, const FitRecord& fit,
                                                  std::span<const ViewOffset> offsets) const;
+
+  // Views with pose and expression changes (ViewChange); a change without an expression renders
+  // exactly what render_views renders for its offset.
+  Result<std::vector<ProfiledView>> render_changes(const cv::Mat& image, const FitRecord& fit,
+                                                   std::span<const ViewChange> changes) const;
 
   // The landmarks of the view only (no pixels): what render() puts in ProfiledView::landmarks.
   Landmarks2d view_landmarks(const FitRecord& fit, const ViewOffset& offset, FitRecord* view_fit = nullptr) const;

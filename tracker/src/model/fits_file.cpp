@@ -6,6 +6,7 @@
 #include <iterator>
 
 #include "byte_io.h"
+#include "facet/tracker/fitter.h"
 
 namespace facet::tracker {
 
@@ -114,6 +115,21 @@ Result<std::vector<FitRecord>> parse_fits(std::span<const uint8_t> bytes, std::s
   }
   if (r.remaining() != 0) return fail(EINVAL, w + ": trailing bytes after the records");
   return out;
+}
+
+FitRecord fit_record(const std::string& name, const Camera& camera, const FitResult& fit, size_t image) {
+  FitRecord rec;
+  rec.name = name;
+  rec.camera = camera;
+  const ImageFit& f = fit.images.at(image);
+  rec.shape = f.shape;
+  rec.identity = fit.identity;
+  rec.contour = f.contour;
+  rec.nme_3d = float(f.nme_3d);
+  rec.nme_sliding = float(f.nme_sliding);
+  rec.converged = fit.converged;
+  rec.iterations = uint32_t(fit.iterations);
+  return rec;
 }
 
 }  // namespace facet::tracker

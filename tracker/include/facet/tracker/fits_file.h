@@ -42,6 +42,10 @@ struct FitRecord {
   uint32_t iterations = 0;
 };
 
+struct FitResult;  // fitter.h
+// The record of image `image` of a fit (its P, contour and residuals, the fit's u and convergence).
+FitRecord fit_record(const std::string& name, const Camera& camera, const FitResult& fit, size_t image = 0);
+
 Result<void> write_fits(const std::string& path, const std::vector<FitRecord>& records);
 Result<std::vector<FitRecord>> read_fits(const std::string& path);
 // Fuzz-friendly: parses an in-memory image; `what` names it in errors.

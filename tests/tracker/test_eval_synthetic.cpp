@@ -1,0 +1,195 @@
+// facet-eval synthetic (tools/eval_synthetic.h): the renderer's truth is the rendered face's, and
+// the Tracker follows a rendered yaw sweep and a jaw ramp.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "facet/tracker/fitter.h"
+#include "facet/tracker/tracker.h"
+#include "model_fixture.h"
+#include "test_data.h"
+#include "tools/eval_synthetic.h"
+#include "train/face_set.h"
+
+namespace facet::tracker {
+namespace {
+
+using test::committed_model;
+using tools::SequenceStep;
+
+const train::Profiler& profiler() {
+  static const train::Profiler p(committed_model());
+  return p;
+}
+
+struct Source {
+  cv::Mat image;
+  FitRecord fit;
+  Landmarks2d annotation;
+};
+
+// A near-frontal, near-neutral dev face (the kind facet-eval synthetic picks), fitted here.
+Source dev_face(const std::string& name) {
+  const std::string dir = facet::test::data_dir() + "/faces-300w/dev";
+  auto set = train::load_face_set(dir, false);
+  EXPECT_TRUE(set.has_value());
+  Source s;
+  for (size_t i = 0; set && i < set->names.size(); ++i) {
+    if (set->names[i] != name) continue;
+    for (int k = 0; k < kNumLandmarks; ++k)
+      s.annotation.col(k) = Eigen::Vector2d(set->landmarks[i][2 * size_t(k)], set->landmarks[i][2 * size_t(k) + 1]);
+    s.image = cv::imread(dir + "/images/" + name + ".jpg");
+    const Camera cam;
+    auto r = fit_image(committed_model(), FitObservation{s.annotation, cam});
+    EXPECT_TRUE(r.has_value());
+    if (r) s.fit = fit_record(name, cam, *r);
+  }
+  return s;
+}
+
+// One of the faces facet-eval synthetic picks by default (near-frontal: yaw −7.5°, pitch 3.8°, roll 7.9°).
+constexpr const char* kFace = "helen_test_2988557119_1";
+
+double inner_mouth_grey(const cv::Mat& bgr, const Landmarks2d& p) {
+  std::vector<cv::Point> poly;
+  for (int k = 60; k < 68; ++k) poly.emplace_back(int(std::lround(p(0, k))), int(std::lround(p(1, k))));
+  cv::Mat mask = cv::Mat::zeros(bgr.size(), CV_8U), grey;
+  cv::fillPoly(mask, std::vector<std::vector<cv::Point>>{poly}, cv::Scalar(255));
+  cv::erode(mask, mask, cv::getStructuringElement(cv::MORPH_ELLIPSE, {3, 3}));
+  cv::cvtColor(bgr, grey, cv::COLOR_BGR2GRAY);
+  EXPECT_GT(cv::countNonZero(mask), 20);
+  return cv::mean(grey, mask)[0];
+}
+
+// The frame's truth: at the fit's own pose and expression the landmarks are the annotation; at a
+// new pose and expression the truth pose and weights are the script's, the landmarks are
+// project_landmarks of the truth, and the image shows the change (the mouth opens, dark inside).
+TEST(EvalSynthetic, RendererTruthIsTheRenderedFace) {
+  FACET_REQUIRE_DATA("faces-300w/dev/landmarks.tsv");
+  const Source src = dev_face(kFace);
+  ASSERT_FALSE(src.image.empty());
+  ASSERT_EQ(train::check_fit(src.fit), train::FitCheck::kOk);
+  const tools::SequenceRenderer r(profiler(), src.image, src.fit, tools::RenderMode::kRealFace);
+  const Eigen::Vector3d eu = euler_deg_from_rotation(src.fit.shape.rotation);
+
+  SequenceStep same{"same", eu.x(), eu.y(), eu.z(), src.fit.shape.expression};
+  auto f0 = r.render(same);
+  ASSERT_TRUE(f0.has_value()) << f0.error().to_string();
+  EXPECT_LT((f0->landmarks - src.annotation).colwise().norm().maxCoeff(), 0.05);
+
+  SequenceStep neutral{"neutral", 0, 0, 0, ExpressionVector::Zero()};
+  SequenceStep moved = neutral;
+  moved.yaw = 20, moved.pitch = -8, moved.roll = 5;
+  moved.expression[ict_index("jawOpen")] = 0.8;
+  auto fn = r.render(neutral);
+  auto fm = r.render(moved);
+  ASSERT_TRUE(fn.has_value() && fm.has_value());
+  const Eigen::Vector3d te = euler_deg_from_rotation(fm->truth.rotation);
+  EXPECT_NEAR(te.x(), 20, 1e-6);
+  EXPECT_NEAR(te.y(), -8, 1e-6);
+  EXPECT_NEAR(te.z(), 5, 1e-6);
+  EXPECT_EQ(fm->truth.expression, moved.expression);
+  const Landmarks2d proj = project_landmarks(committed_model(), src.fit.identity, src.fit.camera, fm->truth);
+  EXPECT_LT((proj - fm->landmarks).colwise().norm().maxCoeff(), 1e-6);
+  // The truth's mouth opens by the model's jawOpen (inner lips 62–66 apart by > 10 px at this size).
+  const double gap_n = (fn->landmarks.col(66) - fn->landmarks.col(62)).norm();
+  const double gap_m = (fm->landmarks.col(66) - fm->landmarks.col(62)).norm();
+  EXPECT_GT(gap_m - gap_n, 10.0);
+  // And the image does too: between the inner lips it is darker (the shaded mouth interior, teeth
+  // included; measured 106 -> 79 grey levels).
+  const double g_n = inner_mouth_grey(fn->image, fn->landmarks), g_m = inner_mouth_grey(fm->image, fm->landmarks);
+  EXPECT_LT(g_m, g_n - 15) << "neutral " << g_n << ", jaw open " << g_m;
+  std::printf("mouth gap %.1f -> %.1f px, inner-mouth grey %.0f -> %.0f\n", gap_n, gap_m, g_n, g_m);
+}
+
+// A short yaw sweep (±25°) and a jawOpen ramp, rendered and tracked (fixed-point firmware cascade,
+// DEM in line): the tracker tracks every frame, its yaw follows the truth and its jawOpen rises
+// with the truth's. Measured: 24/24 tracked, rotation error mean 3.9° (max 8.3°), yaw gain 0.85
+// corr 0.997, NME 4.4 %, jawOpen gain 1.07 corr 0.93, 0.98 at the peak; the bounds are generous
+// (a broken renderer truth, a mirrored yaw or a tracker that loses the face fails them).
+TEST(EvalSynthetic, TrackerFollowsYawSweepAndJawRamp) {
+  FACET_REQUIRE_DATA("faces-300w/dev/landmarks.tsv");
+  const Source src = dev_face(kFace);
+  ASSERT_FALSE(src.image.empty());
+  tools::SequenceOptions so;
+  so.segment_frames = 12;
+  so.yaw_deg = 25;
+  std::vector<SequenceStep> script;
+  for (const SequenceStep& s : tools::default_sequence(so))
+    if (s.segment == "yaw" || s.segment == "jawOpen") script.push_back(s);
+  ASSERT_EQ(script.size(), 24u);
+  TrackerOptions opt;
+  opt.dem_async = false;
+  auto tracker = Tracker::create(opt);
+  ASSERT_TRUE(tracker.has_value()) << tracker.error().to_string();
+  const tools::SequenceRenderer r(profiler(), src.image, src.fit, tools::RenderMode::kRealFace);
+  std::vector<tools::FrameEval> evals;
+  std::vector<double> yaw_t, yaw_y, jaw_t, jaw_y;
+  const int jaw = arkit_index("jawOpen");
+  for (size_t i = 0; i < script.size(); ++i) {
+    auto f = r.render(script[i]);
+    ASSERT_TRUE(f.has_value());
+    cv::Mat grey;
+    cv::cvtColor(f->image, grey, cv::COLOR_BGR2GRAY);
+    hal::Frame hf;
+    hf.luma = {grey.data, grey.cols, grey.rows, int(grey.step)};
+    hf.sequence = i;
+    auto res = (*tracker)->track(hf);
+    ASSERT_TRUE(res.has_value());
+    const tools::FrameEval e = tools::evaluate_frame(*f, *res);
+    evals.push_back(e);
+    if (!e.tracked) continue;
+    if (script[i].segment == "yaw") yaw_t.push_back(e.truth_euler.x()), yaw_y.push_back(e.tracked_euler.x());
+    else jaw_t.push_back(e.truth_arkit[size_t(jaw)]), jaw_y.push_back(e.tracked_arkit[size_t(jaw)]);
+  }
+  const tools::SyntheticSummary s = tools::summarise(evals);
+  const tools::Response yr = tools::response(yaw_t, yaw_y), jr = tools::response(jaw_t, jaw_y);
+  std::printf("tracked %d/%d, rotation error mean %.2f max %.2f deg, yaw gain %.2f corr %.3f, NME %.2f%%, "
+              "jawOpen gain %.2f corr %.3f at peak %.2f\n",
+              s.tracked, s.frames, s.rot_mean, s.rot_max, yr.gain, yr.corr, s.nme_mean, jr.gain, jr.corr,
+              jr.tracked_at_peak);
+  EXPECT_EQ(s.tracked, s.frames);
+  EXPECT_LT(s.rot_mean, 8.0);
+  EXPECT_GT(yr.corr, 0.95);
+  EXPECT_GT(yr.gain, 0.6);
+  EXPECT_LT(yr.gain, 1.4);
+  EXPECT_LT(s.nme_mean, 8.0);
+  EXPECT_GT(jr.corr, 0.8);
+  EXPECT_GT(jr.tracked_at_peak, 0.3);
+}
+
+TEST(EvalSynthetic, ScriptAndObservedOutputs) {
+  const auto steps = tools::default_sequence({});
+  EXPECT_EQ(steps.size(), 240u);
+  // Every segment starts and ends at rest (frontal, neutral): the next one starts where it ended.
+  EXPECT_EQ(steps.front().yaw, 0);
+  EXPECT_EQ(steps[24].expression.sum(), 0);
+  EXPECT_FALSE(tools::arkit_observed(arkit_index("eyeLookInLeft")));
+  EXPECT_FALSE(tools::arkit_observed(arkit_index("jawForward")));
+  EXPECT_FALSE(tools::arkit_observed(arkit_index("tongueOut")));
+  EXPECT_TRUE(tools::arkit_observed(arkit_index("jawOpen")));
+  EXPECT_TRUE(tools::arkit_observed(arkit_index("eyeBlinkLeft")));
+  const tools::Response r = tools::response({0, 0.5, 1, 0.5}, {0.1, 0.35, 0.6, 0.35});
+  EXPECT_NEAR(r.gain, 0.5, 1e-12);
+  EXPECT_NEAR(r.offset, 0.1, 1e-12);
+  EXPECT_NEAR(r.corr, 1.0, 1e-12);
+  EXPECT_DOUBLE_EQ(r.truth_peak, 1.0);
+  EXPECT_DOUBLE_EQ(r.tracked_at_peak, 0.6);
+  // A constant offset between tracked and truth rotations is removed by the relative error; a
+  // tracked turn of 10° for a true one of 20° is not.
+  std::vector<tools::FrameEval> seq(3);
+  const Eigen::Matrix3d offset = rotation_from_euler_deg(3, -7, 2);
+  for (int i = 0; i < 3; ++i) {
+    seq[size_t(i)].tracked = true;
+    seq[size_t(i)].truth_rotation = rotation_from_euler_deg(10.0 * i, 0, 0);
+    seq[size_t(i)].tracked_rotation = seq[size_t(i)].truth_rotation * offset;
+  }
+  EXPECT_LT(tools::relative_rotation_error_deg(seq), 1e-6);
+  seq[2].tracked_rotation = rotation_from_euler_deg(10, 0, 0) * offset;
+  EXPECT_GT(tools::relative_rotation_error_deg(seq), 1.0);
+}
+
+}  // namespace
+}  // namespace facet::tracker
