@@ -36,6 +36,7 @@ and a yaw sweep with the jaw half open. Each face is tracked from the searching 
   --face NAME         this face only (any pose)
   --render face|model face: the photo re-posed (default); model: the bare model mesh, procedural texture
   --segment S         frames per exercise (default 24)
+  --focal F           the camera of the fits and renders, px (default 1000, as facet-model fit)
   --yaw Y --pitch P --roll R   sweep amplitudes in degrees (default 30, 15, 10)
   --fixed             the fixed-point cascade (default: the float reference, as facet-eval video)
   --model PATH        regressor model;  --face-model PATH  face model (default tracker/models/face.fmodel)
@@ -56,7 +57,7 @@ over tracked frames; rotation error = angle of R_tracked R_truth^T; rot_rel_err_
 rotation since each face's first tracked frame (the per-face constant offset removed); expr_mae = mean |tracked - truth|
 ARKit weight over the observed outputs (not eyeLook*, jawForward, tongueOut); expr_mae_pose the same
 over the pose sweeps only (truth all 0); nme = landmark error vs the rendered truth, % of its outer-eye
-distance. The renders use the fit's camera (f = 1000 px); the Tracker estimates its own f (DEM).
+distance. The renders use the fit's camera (--focal); the Tracker estimates its own f (DEM).
 )";
 
 constexpr double kPi = std::numbers::pi;
@@ -318,7 +319,12 @@ int run_synthetic(const Args& args) {
   const std::vector<SequenceStep> steps = default_sequence(so);
 
   // Fit the faces (the annotation with the face model, as `facet-model fit`) and choose.
-  const Camera cam;  // f = 1000 px, the crops' camera of facet-model fit
+  Camera cam;  // default f = 1000 px, the crops' camera of facet-model fit
+  cam.focal_px = args.number("focal", 1000);
+  if (!(cam.focal_px > 0)) {
+    std::cerr << "facet-eval synthetic: --focal must be > 0\n";
+    return 2;
+  }
   struct Candidate {
     size_t index;
     FitRecord fit;
