@@ -15,8 +15,12 @@ target_compile_definitions(facet_regressor PRIVATE FACET_TRACKER_MODEL_DIR="${CM
 # facet-cost: the callgrind harness of the fixed-point cascade (tools/facet_cost.cpp). Built from the
 # sources, not facet_regressor, so that it loads no OpenCV (valgrind cannot run libhwy's init).
 if(NOT CMAKE_CROSSCOMPILING)  # valgrind runs on the host
-  add_executable(facet-cost tools/facet_cost.cpp ${facet_regressor_sources} ${PROJECT_SOURCE_DIR}/hal/src/error.cpp)
-  target_include_directories(facet-cost PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/include ${PROJECT_SOURCE_DIR}/hal/include)
+  add_executable(facet-cost tools/facet_cost.cpp ${facet_regressor_sources} ${PROJECT_SOURCE_DIR}/hal/src/error.cpp
+                            src/model/face_model.cpp src/model/dde_shape.cpp src/model/fitter.cpp src/model/fits_file.cpp
+                            src/runtime/refit.cpp src/track_result.cpp)
+  target_include_directories(facet-cost PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/include ${CMAKE_CURRENT_SOURCE_DIR}/src
+                                                ${PROJECT_SOURCE_DIR}/hal/include)
+  target_link_libraries(facet-cost PRIVATE Eigen3::Eigen)
   target_compile_definitions(facet-cost PRIVATE FACET_TRACKER_MODEL_DIR="${CMAKE_CURRENT_SOURCE_DIR}/models")
 endif()
 if(FACET_REGRESSOR_ONLY)  # cross builds: cmake/cross_core.cmake
@@ -28,7 +32,7 @@ add_library(facet_regressor_quantize src/regressor/quantize.cpp)
 target_link_libraries(facet_regressor_quantize PUBLIC facet_regressor PRIVATE Eigen3::Eigen)
 
 add_library(facet_tracker src/track_result.cpp src/detector/face_detector.cpp
-                          src/runtime/tracker_impl.cpp src/runtime/refit.cpp)
+                          src/runtime/tracker_impl.cpp src/runtime/refit.cpp src/track_result.cpp)
 target_include_directories(facet_tracker PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
                                          PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
 target_link_libraries(facet_tracker PUBLIC facet_hal facet_regressor facet_regressor_quantize Eigen3::Eigen

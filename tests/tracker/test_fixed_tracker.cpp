@@ -1,11 +1,12 @@
 // The Tracker with the fixed-point cascade (TrackerOptions::fixed_point, the firmware default) on the
 // franck clip: it tracks like the float reference, and its landmarks stay close to the float ones.
-// (Allocations per tracked frame are counted and printed, not asserted: the post-processing after
-// the regressor still allocates; the regressor itself is checked in test_fixed_golden.cpp.)
+// And with the firmware's settings (DEM on its worker thread), a tracked frame allocates nothing on
+// the tracking thread once warmed up.
 #include <gtest/gtest.h>
 
 #include <cmath>
 #include <filesystem>
+#include <thread>
 
 #include "counting_allocator.h"
 #include "facet/hal/camera.h"
@@ -31,15 +32,11 @@ TEST(FixedTracker, TracksTheClipLikeTheFloatReference) {
   ASSERT_TRUE((*cam)->start().has_value());
   int both = 0, fixed_only = 0, float_only = 0;
   double dist = 0, iod = 0;
-  long tracked_allocs = 0;
   for (int i = 0; i < 60; ++i) {
     auto f = (*cam)->next(std::chrono::milliseconds(5000));
     ASSERT_TRUE(f.has_value()) << f.error().message;
     auto a = (*flt)->track(**f);
-    const long before = test::allocation_count();
     auto b = (*fix)->track(**f);
-    if (i >= 20 && b && b->state == TrackState::kTracking && b->times_us.detect == 0)
-      tracked_allocs += test::allocation_count() - before;
     ASSERT_TRUE(a.has_value() && b.has_value());
     const bool ta = a->state == TrackState::kTracking, tb = b->state == TrackState::kTracking;
     both += ta && tb;
@@ -59,6 +56,52 @@ TEST(FixedTracker, TracksTheClipLikeTheFloatReference) {
   // its own previous result, so the two trajectories drift apart a little).
   EXPECT_LT(100 * dist / iod, 8.0);
   RecordProperty("fixed_vs_float_percent_iod", std::to_string(100 * dist / iod));
-  std::printf("fixed vs float: %.3f %% of the outer-eye distance over %d frames; %ld allocations in tracked frames\n",
-              100 * dist / iod, both, tracked_allocs);
+  std::printf("fixed vs float: %.3f %% of the outer-eye distance over %d frames\n", 100 * dist / iod, both);
+}
+
+TEST(FixedTracker, SteadyTrackingAllocatesNothingOnTheTrackingThread) {
+  FACET_REQUIRE_DATA("video/franck.mp4");
+  TrackerOptions o;
+  o.fixed_point = true;
+  o.dem_async = true;  // the firmware setting: DEM solves on the tracker's worker thread
+  auto tracker = Tracker::create(o);
+  ASSERT_TRUE(tracker.has_value()) << tracker.error().message;
+  auto cam = hal::open_camera("replay:" + test::data_dir() + "/video/franck.mp4?pace=fast");
+  ASSERT_TRUE(cam.has_value()) << cam.error().message;
+  ASSERT_TRUE((*cam)->start().has_value());
+  // Counted: frames in state tracking that ran no detector (a detection is a re-acquisition, and
+  // OpenCV's cascade allocates), after 20 frames of warm-up. The run goes on until DEM has been
+  // adopted (the focal length moved) and then 40 frames more, so the hand-over to the worker and
+  // the adoption of its result (a new identity for the refit) are inside the counted window.
+  long allocations = 0;
+  int counted = 0, after_dem = 0;
+  float first_focal = 0;
+  bool dem_adopted = false;
+  for (int i = 0; i < 4000 && after_dem < 40; ++i) {
+    auto f = (*cam)->next(std::chrono::milliseconds(5000));
+    ASSERT_TRUE(f.has_value()) << f.error().message;
+    // Frames a little apart, like a camera's: a solve spans a few hundred fast-paced frames
+    // when the machine is loaded, and a camera never delivers that many in one solve.
+    if (i >= 20) std::this_thread::sleep_for(std::chrono::milliseconds(1));
+    const long before = test::allocation_count();
+    auto r = (*tracker)->track(**f);
+    const long used = test::allocation_count() - before;
+    ASSERT_TRUE(r.has_value()) << r.error().message;
+    if (i == 0) first_focal = r->focal_px;
+    dem_adopted |= r->focal_px != first_focal;
+    after_dem += dem_adopted;
+    if (i >= 20 && r->state == TrackState::kTracking && r->times_us.detect == 0) {
+      allocations += used;
+      ++counted;
+      EXPECT_EQ(used, 0) << "frame " << i;
+    }
+  }
+  EXPECT_TRUE(dem_adopted) << "DEM never finished: the counted window did not include its hand-over";
+  EXPECT_GE(counted, 40);
+  EXPECT_EQ(allocations, 0);
+  // The counter does count on this thread: a vector allocates.
+  const long mid = test::allocation_count();
+  std::vector<int> probe(100);
+  EXPECT_GT(test::allocation_count(), mid);
+  EXPECT_EQ(probe.size(), 100u);
 }

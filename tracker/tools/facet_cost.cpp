@@ -5,19 +5,27 @@
 //     build/bin/facet-cost FILE [QMODEL [FRAMES]]    (one command line)
 // Links only the regressor core (no OpenCV: valgrind 3.19 cannot run libhwy's static init, which
 // OpenCV's image codecs pull in). Summary last on stdout: frames=<n> checksum=<xor of the results>.
+// With --refit before the arguments, each frame's result also goes through the DDE post-processing
+// (refit.h: R, t, e refitted with the prior and the temporal term, the mean identity, the tracker's
+// initial focal length); count it with --toggle-collect='facet::tracker::Refitter::fit*'.
+#include <algorithm>
 #include <cstdio>
+#include <optional>
 #include <cstdlib>
 #include <cstring>
 #include <vector>
 
 #include "facet/tracker/fixed_regressor.h"
+#include "runtime/refit.h"
 
 using namespace facet;
 using namespace facet::tracker;
 
 int main(int argc, char** argv) {
+  const bool refit = argc > 1 && std::strcmp(argv[1], "--refit") == 0;
+  if (refit) --argc, ++argv;
   if (argc < 2 || std::strcmp(argv[1], "--help") == 0) {
-    std::printf("usage: facet-cost CLIP_DUMP [QMODEL [FRAMES]]   (see the comment at the top of facet_cost.cpp)\n");
+    std::printf("usage: facet-cost [--refit] CLIP_DUMP [QMODEL [FRAMES]]   (see the comment at the top of facet_cost.cpp)\n");
     return argc < 2 ? 2 : 0;
   }
   auto model = load_fixed_regressor(argc > 2 && *argv[2] ? argv[2] : default_fixed_regressor_path());
@@ -34,11 +42,25 @@ int main(int argc, char** argv) {
     return 1;
   }
   const FixedRegressor reg(std::move(*model));
+  std::optional<FaceModel> face;
+  if (refit) {
+    auto fm = FaceModel::load(FACET_TRACKER_MODEL_DIR "/face.fmodel");
+    if (!fm) {
+      std::fprintf(stderr, "facet-cost: %s\n", fm.error().message.c_str());
+      return 1;
+    }
+    face.emplace(std::move(*fm));
+  }
+  std::optional<Refitter> refitter;
+  if (face) refitter.emplace(*face, RefitOptions{});
+  const Eigen::VectorXd identity = face ? Eigen::VectorXd::Zero(face->num_identity()) : Eigen::VectorXd();
+  const Camera camera{1.2 * std::max(hdr[0], hdr[1]), hdr[0], hdr[1]};
   RegressorWorkspace ws;
   ws.prepare(reg.model(), 1);
   std::vector<uint8_t> grey(size_t(hdr[0]) * size_t(hdr[1]));
   std::vector<float> start(2 * kNumLandmarks), out(2 * kNumLandmarks);
   uint32_t checksum = 0;
+  double nme_sum = 0;
   int frames = 0;
   const int limit = argc > 3 ? std::atoi(argv[3]) : hdr[2];
   for (int i = 0; i < hdr[2] && i < limit; ++i) {
@@ -47,9 +69,18 @@ int main(int argc, char** argv) {
     const hal::LumaView view{grey.data(), hdr[0], hdr[1], hdr[0]};
     reg.run_median(view, start, 1, out, ws);
     for (float v : out) checksum ^= uint32_t(to_q16(v));
+    if (refitter) {
+      Landmarks2d pts;
+      for (int k = 0; k < kNumLandmarks; ++k) pts(0, k) = out[2 * size_t(k)], pts(1, k) = out[2 * size_t(k) + 1];
+      double nme = 0;
+      const DdeShape p = refitter->fit(pts, identity, camera, &nme);
+      checksum ^= uint32_t(to_q16(float(p.translation_mm.z())));
+      nme_sum += nme;
+    }
     ++frames;
   }
   std::fclose(in);
+  if (refitter) std::printf("refit_nme_3d=%.3f ", nme_sum / std::max(frames, 1));
   std::printf("frames=%d checksum=%08x\n", frames, checksum);
   return frames > 0 ? 0 : 1;
 }

@@ -70,6 +70,27 @@ TEST(DdeShape, JacobianMatchesFiniteDifferences) {
   }
 }
 
+TEST(DdeShape, ProjectorEqualsProjectLandmarks) {
+  const FaceModel& m = committed_model();
+  std::mt19937 rng(11);
+  std::normal_distribution<double> N(0, 1);
+  LandmarkProjector proj;
+  for (int trial = 0; trial < 4; ++trial) {
+    DdeShape p = random_shape(rng);
+    for (int k = 0; k < kNumLandmarks; ++k) p.displacement.col(k) = Eigen::Vector2d(N(rng), N(rng));
+    Eigen::VectorXd u(m.num_identity());
+    for (int i = 0; i < u.size(); ++i) u[i] = trial == 0 ? 0.0 : N(rng);
+    proj.set_identity(m, u);
+    const Camera cam{700 + 200.0 * trial, 640, 480};
+    ProjectionJacobian ja, jb;
+    const Landmarks2d a = project_landmarks(m, u, cam, p, &ja);
+    const Landmarks2d b = proj.project(cam, p, &jb);
+    EXPECT_LT((a - b).cwiseAbs().maxCoeff(), 1e-9) << "trial " << trial;
+    EXPECT_LT((ja - jb).cwiseAbs().maxCoeff(), 1e-8) << "trial " << trial;
+    EXPECT_LT((proj.project(cam, p) - a).cwiseAbs().maxCoeff(), 1e-9);
+  }
+}
+
 TEST(DdeShape, EulerConventions) {
   // Looking into the camera = 180° about x.
   EXPECT_TRUE(rotation_from_euler_deg(0, 0, 0).isApprox(Eigen::Vector3d(1, -1, -1).asDiagonal().toDenseMatrix()));

@@ -128,8 +128,9 @@ std::array<std::array<double, kNumContourCandidates>, 2> arc_lengths(
 }
 }  // namespace
 
-ContourParams contour_from_pose(const FaceModel& m, const Eigen::VectorXd& u, const Camera& cam, const DdeShape& p) {
-  const auto accs = arc_lengths(project_contour(m, u, cam, p));
+// The pose rule on the projected candidates q (both sides).
+static ContourParams contour_from_projection(const FaceModel& m, const Eigen::Matrix<double, 2, 2 * kNumContourCandidates>& q) {
+  const auto accs = arc_lengths(q);
   ContourParams c;
   for (int side = 0; side < 2; ++side) {
     const auto& acc = accs[size_t(side)];
@@ -144,6 +145,10 @@ ContourParams contour_from_pose(const FaceModel& m, const Eigen::VectorXd& u, co
     }
   }
   return c;
+}
+
+ContourParams contour_from_pose(const FaceModel& m, const Eigen::VectorXd& u, const Camera& cam, const DdeShape& p) {
+  return contour_from_projection(m, project_contour(m, u, cam, p));
 }
 
 
@@ -198,6 +203,71 @@ double nme_percent(const Landmarks2d& a_truth, const Landmarks2d& b) {
   const double d = (a_truth.col(36) - a_truth.col(45)).norm();
   if (!(d > 0)) return 0;
   return 100.0 * (a_truth - b).colwise().norm().mean() / d;
+}
+
+void LandmarkProjector::set_identity(const FaceModel& m, const Eigen::VectorXd& u) {
+  if (model_ == &m && identity_.size() == u.size() && identity_ == u) return;
+  model_ = &m;
+  identity_ = u;  // same size after the first call: no allocation (DEM changes u while tracking)
+  // The neutral face of u: B(0) + U·u (+ Δ for landmarks), written in place.
+  Eigen::Map<Eigen::VectorXd> lm(neutral_.data(), 3 * kNumLandmarks);
+  Eigen::Map<Eigen::VectorXd> cand(neutral_.data() + 3 * kNumLandmarks, 6 * kNumContourCandidates);
+  const PointBasis& lb = m.landmark_basis();
+  const PointBasis& cb = m.contour_basis();
+  lm = lb.mean + m.landmark_offsets();
+  cand = cb.mean;
+  const Eigen::Index nl = std::min<Eigen::Index>(u.size(), lb.identity.cols());
+  const Eigen::Index nc = std::min<Eigen::Index>(u.size(), cb.identity.cols());
+  if (nl > 0) lm.noalias() += lb.identity.leftCols(nl) * u.head(nl);
+  if (nc > 0) cand.noalias() += cb.identity.leftCols(nc) * u.head(nc);
+  expression_.resize(3 * kPoints, kNumIctExpressions);
+  expression_.topRows(3 * kNumLandmarks) = m.landmark_basis().expression;
+  expression_.bottomRows(6 * kNumContourCandidates) = m.contour_basis().expression;
+}
+
+Landmarks2d LandmarkProjector::project(const Camera& cam, const DdeShape& p, ProjectionJacobian* jac) const {
+  // Every point of the identity with the expression, in the camera frame.
+  Eigen::Matrix<double, 3 * kPoints, 1> x;
+  x.noalias() = expression_ * p.expression;
+  Eigen::Matrix<double, 3, kPoints> y;
+  for (int i = 0; i < kPoints; ++i) y.col(i) = p.rotation * (neutral_.col(i) + x.segment<3>(3 * i)) + p.translation_mm;
+  Eigen::Matrix<double, 2, 2 * kNumContourCandidates> q;
+  for (int i = 0; i < 2 * kNumContourCandidates; ++i) {
+    const Eigen::Vector3d& c = y.col(kNumLandmarks + i);
+    q.col(i) = Eigen::Vector2d(cam.focal_px * c.x() / c.z() + cam.cx(), cam.focal_px * c.y() / c.z() + cam.cy());
+  }
+  const ContourParams contour = contour_from_projection(*model_, q);
+  const Eigen::VectorXd& offsets = model_->landmark_offsets();
+  Landmarks2d out;
+  for (int k = 0; k < kNumLandmarks; ++k) {
+    int a = k;
+    double w = 0;
+    Eigen::Vector3d yk = y.col(k);
+    if (slides(k)) {
+      contour_segment(k, contour.s[size_t(k)], &a, &w);
+      a += kNumLandmarks;
+      yk = (1 - w) * y.col(a) + w * y.col(a + 1) + p.rotation * offsets.segment<3>(3 * k);
+    }
+    const double iz = 1.0 / yk.z();
+    out.col(k) = Eigen::Vector2d(cam.focal_px * yk.x() * iz + cam.cx(), cam.focal_px * yk.y() * iz + cam.cy()) +
+                 p.displacement.col(k);
+    if (!jac) continue;
+    Eigen::Matrix<double, 2, 3> d;  // dπ/dY
+    d << cam.focal_px * iz, 0, -cam.focal_px * yk.x() * iz * iz, 0, cam.focal_px * iz, -cam.focal_px * yk.y() * iz * iz;
+    const Eigen::Vector3d rx = yk - p.translation_mm;
+    Eigen::Matrix3d drot;  // d(exp(ω×)·R·X)/dω at ω = 0 = −[R·X]×
+    for (int i = 0; i < 3; ++i) drot.col(i) = skew_apply(Eigen::Vector3d::Unit(i), rx);
+    jac->block<2, 3>(2 * k, 0) = d * drot;
+    jac->block<2, 3>(2 * k, 3) = d;
+    const Eigen::Matrix<double, 2, 3> dr = d * p.rotation;
+    if (w == 0) {
+      jac->block<2, kNumIctExpressions>(2 * k, 6).noalias() = dr * expression_.middleRows<3>(3 * a);
+    } else {
+      jac->block<2, kNumIctExpressions>(2 * k, 6).noalias() =
+          ((1 - w) * dr) * expression_.middleRows<3>(3 * a) + (w * dr) * expression_.middleRows<3>(3 * (a + 1));
+    }
+  }
+  return out;
 }
 
 }  // namespace facet::tracker

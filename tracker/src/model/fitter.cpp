@@ -240,7 +240,21 @@ Result<FitResult> fit_image(const FaceModel& m, const FitObservation& obs, const
 // ---------------------------------------------------------------------------------------------
 
 DemAdapter::DemAdapter(const FaceModel& model, const DemOptions& opt, const Camera& camera)
-    : model_(&model), opt_(opt), camera_(camera), identity_(Eigen::VectorXd::Zero(model.num_identity())) {}
+    : model_(&model), opt_(opt), camera_(camera), identity_(Eigen::VectorXd::Zero(model.num_identity())) {
+  reserve();
+}
+
+DemAdapter::DemAdapter(const DemAdapter& o)
+    : model_(o.model_), opt_(o.opt_), camera_(o.camera_), identity_(o.identity_), updates_(o.updates_) {
+  reserve();
+  frames_ = o.frames_;
+  expressions_ = o.expressions_;
+}
+
+void DemAdapter::reserve() {
+  frames_.reserve(size_t(std::max(opt_.max_frames, 1)));
+  expressions_.reserve(size_t(std::max(opt_.max_frames, 1)));
+}
 
 bool DemAdapter::offer(const Landmarks2d& points, const DdeShape& shape) {
   double nearest = 1e300;

@@ -69,6 +69,14 @@ Vec difference(const State& x, const State& pred) {
   return d;
 }
 
+// The lower triangle of JᵀJ, column pairs as dot products: at 136 × ~20, Eigen's blocked GEMM
+// and rank-update kernels spend more on packing than on arithmetic (callgrind: 7× the instructions).
+template <class Jac, class Gram>
+void gram_lower(const Jac& j, Gram& g) {
+  for (Eigen::Index c = 0; c < j.cols(); ++c)
+    for (Eigen::Index r = c; r < j.cols(); ++r) g(r, c) = j.col(r).dot(j.col(c));
+}
+
 }  // namespace
 
 std::array<bool, kNumIctExpressions> default_held_expressions() {
@@ -101,11 +109,12 @@ DdeShape Refitter::fit(const Landmarks2d& s, const Eigen::VectorXd& u, const Cam
     }
   }
 
+  proj_.set_identity(*model_, u);
   ProjectionJacobian jac;
   // Residual and Jacobian of the data term in the solver's variables.
   auto linearise = [&](const State& at, Residual& r, Eigen::Matrix<double, 2 * kNumLandmarks, kP>* J) {
     const DdeShape p = to_shape(at, f);
-    const Landmarks2d proj = project_landmarks(*model_, u, cam, p, J ? &jac : nullptr);
+    const Landmarks2d proj = proj_.project(cam, p, J ? &jac : nullptr);
     for (int i = 0; i < kNumLandmarks; ++i) {
       r(2 * i) = k * (proj(0, i) - s(0, i));
       r(2 * i + 1) = k * (proj(1, i) - s(1, i));
@@ -130,33 +139,57 @@ DdeShape Refitter::fit(const Landmarks2d& s, const Eigen::VectorXd& u, const Cam
   J0 = J;
   double E = energy(x, r);
   double mu = 1e-3;
+  // The normal equations over the free variables only: the L1 prior keeps most expressions at 0
+  // with the gradient pushing outward, so the system is ~6 + 10 wide instead of 59 (the 59-wide
+  // J^T J was most of the frame's cost). Fixed maximum sizes: nothing here allocates.
+  using Compact = Eigen::Matrix<double, 2 * kNumLandmarks, Eigen::Dynamic, Eigen::ColMajor, 2 * kNumLandmarks, kP>;
+  using Square = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::ColMajor, kP, kP>;
+  using Column = Eigen::Matrix<double, Eigen::Dynamic, 1, Eigen::ColMajor, kP, 1>;
+  std::array<int, kP> free_vars{}, ht_vars{};
+  Square Ht;  // the temporal term's J₀ᵀJ₀ over ht_vars
+  int ht_n = -1;
   for (int it = 0; it < iters; ++it) {
-    Eigen::Matrix<double, kP, kP> H = J.transpose() * J;
     Vec g = J.transpose() * r;
     g.segment<kNumIctExpressions>(6).array() += 0.5 * opt_.lambda_expression;
-    if (temporal) {
-      H += opt_.lambda_temporal * (J0.transpose() * J0);
-      g += opt_.lambda_temporal * (J0.transpose() * (J0 * difference(x, pred)));
-    }
+    if (temporal) g += opt_.lambda_temporal * (J0.transpose() * (J0 * difference(x, pred)));
     // Active set: expression at a bound with the gradient pushing outward stays there.
-    std::array<bool, kNumIctExpressions> frozen{};
-    for (int j = 0; j < kNumIctExpressions; ++j) {
-      const double e = x.expression(j);
-      frozen[size_t(j)] = opt_.held[size_t(j)] || (e <= 0 && g(6 + j) > 0) || (e >= 1 && g(6 + j) < 0);
+    int n = 0;
+    for (int v = 0; v < kP; ++v) {
+      if (v >= 6) {
+        const int j = v - 6;
+        const double e = x.expression(j);
+        if (opt_.held[size_t(j)] || (e <= 0 && g(v) > 0) || (e >= 1 && g(v) < 0)) continue;
+      }
+      free_vars[size_t(n++)] = v;
     }
-    for (int j = 0; j < kNumIctExpressions; ++j) {
-      if (!frozen[size_t(j)]) continue;
-      H.row(6 + j).setZero();
-      H.col(6 + j).setZero();
-      H(6 + j, 6 + j) = 1;
-      g(6 + j) = 0;
+    Compact Jc(2 * kNumLandmarks, n);
+    Column gc(n);
+    for (int i = 0; i < n; ++i) Jc.col(i) = J.col(free_vars[size_t(i)]), gc(i) = g(free_vars[size_t(i)]);
+    Square H(n, n);
+    gram_lower(Jc, H);
+    if (temporal) {
+      // J₀ is fixed for the frame: its Gram matrix is rebuilt only when the free set changes (at
+      // the first iteration J = J₀, so it is H itself).
+      if (it == 0) {
+        Ht = H;
+      } else if (n != ht_n || !std::equal(free_vars.begin(), free_vars.begin() + n, ht_vars.begin())) {
+        for (int i = 0; i < n; ++i) Jc.col(i) = J0.col(free_vars[size_t(i)]);
+        Ht.resize(n, n);
+        gram_lower(Jc, Ht);
+      }
+      ht_n = n;
+      ht_vars = free_vars;
+      H += opt_.lambda_temporal * Ht;
     }
+    H.triangularView<Eigen::StrictlyUpper>() = H.transpose();
     bool accepted = false;
     for (int tries = 0; tries < 6 && !accepted; ++tries) {
-      Eigen::Matrix<double, kP, kP> A = H;
+      Square A = H;
       A.diagonal().array() += mu * (H.diagonal().array() + 1e-6);
-      const Vec d = -A.ldlt().solve(g);
-      if (!d.allFinite()) break;
+      const Column dc = -A.llt().solve(gc);  // A is positive definite: H ⪰ 0 plus damping
+      if (!dc.allFinite()) break;
+      Vec d = Vec::Zero();
+      for (int i = 0; i < n; ++i) d(free_vars[size_t(i)]) = dc(i);
       const State c = step_state(x, d);
       Residual rc;
       linearise(c, rc, nullptr);
@@ -176,7 +209,7 @@ DdeShape Refitter::fit(const Landmarks2d& s, const Eigen::VectorXd& u, const Cam
     if (it + 1 < iters) linearise(x, r, &J);
   }
   DdeShape out = to_shape(x, f);
-  const Landmarks2d proj = project_landmarks(*model_, u, cam, out);
+  const Landmarks2d proj = proj_.project(cam, out);
   out.displacement = s - proj;
   if (nme_3d) *nme_3d = nme_percent(s, proj);
   prev2_ = frames_ >= 1 ? prev_ : x;

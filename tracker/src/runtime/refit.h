@@ -60,6 +60,7 @@ class Refitter {
   RefitOptions opt_;
   int frames_ = 0;
   State prev_, prev2_;
+  LandmarkProjector proj_;  // for the identity of the last fit
 };
 
 }  // namespace facet::tracker

@@ -5,8 +5,10 @@
 #include <chrono>
 #include <cmath>
 #include <filesystem>
-#include <future>
+#include <condition_variable>
+#include <mutex>
 #include <optional>
+#include <thread>
 
 #include "facet/hal/clock.h"
 #include "facet/tracker/face_detector.h"
@@ -32,6 +34,81 @@ constexpr double kStartKeepDisplacement = 0.5;  // share of D kept in the next f
 double us_since(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0).count();
 }
+
+// DEM's joint solve on a worker thread that lives as long as the tracker. The tracking thread
+// copies its adapter into the worker's own (copy assignment reuses the storage, so after the first
+// hand-over nothing is allocated on the tracking thread; a thread per solve would allocate every
+// time) and takes the result back once the solve is done. The solve itself allocates (the joint
+// fit's Eigen temporaries): on the worker, off the frame path.
+// Thread safety: submit/take from one thread (the tracker's); the worker only touches job_ while
+// the state is kQueued/kRunning, the tracker only while it is kIdle/kDone.
+class DemWorker {
+ public:
+  DemWorker() : thread_([this] { loop(); }) {}
+  DemWorker(const DemWorker&) = delete;
+  DemWorker& operator=(const DemWorker&) = delete;
+  ~DemWorker() {
+    {
+      std::lock_guard lock(mutex_);
+      quit_ = true;
+    }
+    cv_.notify_all();
+    thread_.join();
+  }
+  // True while a job is queued, running, or finished and not taken.
+  bool busy() const {
+    std::lock_guard lock(mutex_);
+    return state_ != State::kIdle;
+  }
+  void submit(const DemAdapter& adapter, uint64_t generation) {
+    {
+      std::lock_guard lock(mutex_);
+      if (state_ != State::kIdle) return;
+      if (job_) *job_ = adapter;
+      else job_.emplace(adapter);
+      generation_ = generation;
+      state_ = State::kQueued;
+    }
+    cv_.notify_all();
+  }
+  // The finished solve (nullptr while none): valid until the next submit. The caller reads it,
+  // then calls release().
+  const DemAdapter* finished(uint64_t* generation, bool* solved) const {
+    std::lock_guard lock(mutex_);
+    if (state_ != State::kDone) return nullptr;
+    *generation = generation_;
+    *solved = solved_;
+    return &*job_;
+  }
+  void release() {
+    std::lock_guard lock(mutex_);
+    if (state_ == State::kDone) state_ = State::kIdle;
+  }
+
+ private:
+  enum class State { kIdle, kQueued, kRunning, kDone };
+  void loop() {
+    std::unique_lock lock(mutex_);
+    for (;;) {
+      cv_.wait(lock, [this] { return quit_ || state_ == State::kQueued; });
+      if (quit_) return;
+      state_ = State::kRunning;
+      lock.unlock();
+      const bool ok = job_->update().has_value();
+      lock.lock();
+      solved_ = ok;
+      state_ = State::kDone;
+    }
+  }
+
+  mutable std::mutex mutex_;
+  std::condition_variable cv_;
+  State state_ = State::kIdle;
+  bool quit_ = false, solved_ = false;
+  uint64_t generation_ = 0;
+  std::optional<DemAdapter> job_;
+  std::thread thread_;  // last: started after the members it reads
+};
 
 class FloatTracker final : public Tracker {
  public:
@@ -149,9 +226,13 @@ class FloatTracker final : public Tracker {
 
   // Takes a finished background DEM solve, unless the face was reset since it started.
   void collect_dem() {
-    if (!dem_job_.valid() || dem_job_.wait_for(std::chrono::seconds(0)) != std::future_status::ready) return;
-    std::unique_ptr<DemAdapter> solved = dem_job_.get();
-    if (solved && dem_ && dem_job_generation_ == dem_generation_) adopt_dem(*solved);
+    if (!dem_worker_) return;
+    uint64_t generation = 0;
+    bool solved = false;
+    if (const DemAdapter* job = dem_worker_->finished(&generation, &solved)) {
+      if (solved && dem_ && generation == dem_generation_) adopt_dem(*job);
+      dem_worker_->release();
+    }
   }
 
   void reset_dem() {
@@ -207,12 +288,10 @@ class FloatTracker final : public Tracker {
     // DEM adaptation: representative frames refine u and f.
     const auto t1 = std::chrono::steady_clock::now();
     collect_dem();
-    if (dem_ && dem_->offer(s, shape_) && frames_since_dem_ >= kDemEvery && !dem_job_.valid()) {
+    if (dem_ && dem_->offer(s, shape_) && frames_since_dem_ >= kDemEvery && !(dem_worker_ && dem_worker_->busy())) {
       if (opt_.dem_async) {
-        dem_job_ = std::async(std::launch::async, [job = std::make_unique<DemAdapter>(*dem_)]() mutable {
-          return job->update() ? std::move(job) : std::unique_ptr<DemAdapter>();
-        });
-        dem_job_generation_ = dem_generation_;
+        if (!dem_worker_) dem_worker_ = std::make_unique<DemWorker>();
+        dem_worker_->submit(*dem_, dem_generation_);
       } else if (dem_->update()) {
         adopt_dem(*dem_);
       }
@@ -250,9 +329,9 @@ class FloatTracker final : public Tracker {
   TrackState state_ = TrackState::kSearching;
   int faces_seen_ = 0, since_detect_ = 0, frames_since_dem_ = 0;
   double fit_nme_ = 0;
-  uint64_t dem_generation_ = 0, dem_job_generation_ = 0;
-  // Last member: destroyed first, waiting for a running solve that reads model_.
-  std::future<std::unique_ptr<DemAdapter>> dem_job_;
+  uint64_t dem_generation_ = 0;
+  // Last member: destroyed first, joining a running solve that reads model_.
+  std::unique_ptr<DemWorker> dem_worker_;
 };
 
 }  // namespace

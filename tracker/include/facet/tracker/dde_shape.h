@@ -93,6 +93,26 @@ std::array<double, kNumJawLandmarks> contour_fractions_of(const FaceModel& m, co
 Landmarks2d project_landmarks(const FaceModel& m, const Eigen::VectorXd& u, const Camera& cam,
                               const DdeShape& p, ProjectionJacobian* jac = nullptr);
 
+// project_landmarks() specialised to one identity u: the identity part of every landmark and
+// contour candidate is summed once (set_identity), so a call costs the expression part only (the
+// refit calls it ~10 times per frame). Same result as project_landmarks(m, u, cam, p, jac) to
+// rounding. Owns its basis copy (≈ 130 KB); allocates in set_identity only, never in project().
+// Thread safety: project() is const and may run concurrently; set_identity() may not.
+class LandmarkProjector {
+ public:
+  // Rebuilds for `u` (a no-op when m and u are those it was built for).
+  void set_identity(const FaceModel& m, const Eigen::VectorXd& u);
+  bool ready() const { return model_ != nullptr; }
+  Landmarks2d project(const Camera& cam, const DdeShape& p, ProjectionJacobian* jac = nullptr) const;
+
+ private:
+  static constexpr int kPoints = kNumLandmarks + 2 * kNumContourCandidates;  // landmarks, then candidates
+  const FaceModel* model_ = nullptr;
+  Eigen::VectorXd identity_;
+  Eigen::Matrix<double, 3, kPoints> neutral_;  // B(u, 0) (+ Δ for landmarks), mm
+  Eigen::MatrixXd expression_;                 // 3·kPoints × 53, the expression basis rows
+};
+
 // NME in percent: mean point-to-point distance / distance of a's outer eye corners (36, 45).
 double nme_percent(const Landmarks2d& a_truth, const Landmarks2d& b);
 

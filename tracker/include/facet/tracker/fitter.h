@@ -83,6 +83,13 @@ struct DemOptions {
 class DemAdapter {
  public:
   DemAdapter(const FaceModel& model, const DemOptions& opt, const Camera& camera);
+  // Copies keep room for max_frames held frames, like the original: offering frames to it, or
+  // copy-assigning a later state of the same tracker into it, allocates nothing (the tracker hands
+  // copies to its DEM worker thread every few frames).
+  DemAdapter(const DemAdapter& o);
+  DemAdapter& operator=(const DemAdapter&) = default;
+  DemAdapter(DemAdapter&&) = default;
+  DemAdapter& operator=(DemAdapter&&) = default;
   // Offers a tracked frame: its observed landmarks and current P. Returns true when it joined.
   bool offer(const Landmarks2d& points, const DdeShape& shape);
   // Re-estimates u (joint fit over the held frames, P warm-started) and, when adapt_focal, f (a
@@ -103,6 +110,7 @@ class DemAdapter {
   std::vector<FitObservation> frames_;
   int updates_ = 0;
   std::vector<ExpressionVector> expressions_;
+  void reserve();
 };
 
 }  // namespace facet::tracker
