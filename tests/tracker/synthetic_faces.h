@@ -49,6 +49,8 @@ inline std::vector<float> template_shape() {
   return s;
 }
 
+inline void render_points(SyntheticFace& f, float scale, std::mt19937_64& rng, std::normal_distribution<float>& g);
+
 inline SyntheticFace render_face(std::mt19937_64& rng, int size = 96) {
   std::normal_distribution<float> g(0, 1);
   std::uniform_real_distribution<float> u(-1, 1);
@@ -68,6 +70,14 @@ inline SyntheticFace render_face(std::mt19937_64& rng, int size = 96) {
     f.landmarks[2 * i] = cx + scale * (c * x - s * y);
     f.landmarks[2 * i + 1] = cy + scale * (s * x + c * y);
   }
+  render_points(f, scale, rng, g);
+  return f;
+}
+
+// Renders f.landmarks as Gaussian blobs (σ = 0.045·scale px) on a dark noisy background into
+// f.pixels (f.size² pixels); the noise draws from g on rng.
+inline void render_points(SyntheticFace& f, float scale, std::mt19937_64& rng, std::normal_distribution<float>& g) {
+  const int size = f.size;
   std::vector<float> img(size_t(size) * size_t(size), 40.f);
   const float sigma = 0.045f * scale;
   for (size_t i = 0; i < tracker::kNumLandmarks; ++i) {
@@ -82,7 +92,6 @@ inline SyntheticFace render_face(std::mt19937_64& rng, int size = 96) {
   f.pixels.resize(img.size());
   for (size_t i = 0; i < img.size(); ++i)
     f.pixels[i] = uint8_t(std::clamp(img[i] + 6 * g(rng), 0.f, 255.f));
-  return f;
 }
 
 }  // namespace facet::test

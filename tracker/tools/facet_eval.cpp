@@ -6,6 +6,8 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
+#include <optional>
 #include <fstream>
 #include <iostream>
 #include <map>
@@ -17,6 +19,7 @@
 #include "eval_synthetic.h"
 #include "eval_video.h"
 #include "facet/tracker/dde_shape.h"
+#include "facet/tracker/dde_space.h"
 #include "facet/tracker/face_detector.h"
 #include "facet/tracker/fits_file.h"
 #include "facet/tracker/fixed_regressor.h"
@@ -44,6 +47,8 @@ images: single-image accuracy on a face folder (landmarks.tsv + images/).
   --plot FILE.svg|png  CED curves of facet (and dlib)
   --model PATH         regressor model (default: the shipped tracker/models/dde.model); a fixed-point
                        model file (facet-train quantize) runs the fixed-point cascade
+  --face-model F       face model for a DDE model (default: the shipped tracker/models/face.fmodel); a DDE
+                       model runs from one start (u = 0, f = 1.2 x the larger image side), --inits ignored
   --fixed              run the fixed-point cascade (a float --model is quantised in memory)
   --rank R             basis rank when --fixed quantises a float model (32)
   --yaw-bins FITS      also the NME per |yaw| bin (<15, 15-30, >30 deg; yaw of each face's fit in FITS,
@@ -113,11 +118,25 @@ int run_images(const tools::Args& args) {
       std::cerr << "facet-eval: " << model.error().to_string() << "\n";
       return 1;
     }
-    if (model->kind != ShapeKind::kLandmarks2d) {
-      std::cerr << "facet-eval: model kind " << uint32_t(model->kind) << " needs the face model (not supported here yet)\n";
+    reg = Regressor(std::move(*model));
+  }
+  // A DDE model (ShapeKind::kDde) regresses P through the face model: its state needs the per-face
+  // camera and identity, initialised as the Tracker does (u = 0, f = 1.2 × the larger image side).
+  const bool dde = !use_fixed && reg.model().kind == ShapeKind::kDde;
+  std::optional<FaceModel> face_model;
+  std::optional<DdeSpace> dde_space;
+  if (dde) {
+    auto m = FaceModel::load(args.get("face-model", default_face_model_path()));
+    if (!m) {
+      std::cerr << "facet-eval: " << m.error().to_string() << "\n";
       return 1;
     }
-    reg = Regressor(std::move(*model));
+    face_model.emplace(std::move(*m));
+    dde_space.emplace(*face_model);
+    if (dde_space->dim() != reg.model().dim) {
+      std::cerr << "facet-eval: DDE model dim " << reg.model().dim << " != " << dde_space->dim() << "\n";
+      return 1;
+    }
   }
   const BoxToShape& box_to_shape = use_fixed ? fixed.model().box_to_shape : reg.model().box_to_shape;
   const BoxToShape& landmark_box_to_box = use_fixed ? fixed.model().landmark_box_to_box : reg.model().landmark_box_to_box;
@@ -174,8 +193,20 @@ int run_images(const tools::Args& args) {
     const auto t0 = std::chrono::steady_clock::now();
     std::vector<float> start(2 * kNumLandmarks), out(2 * kNumLandmarks);
     initial_landmarks(box_to_shape, mean_shape, box.x, box.y, box.w, box.h, start);
-    if (use_fixed) fixed.run_median(view, start, inits, out, ws);
-    else reg.run_median(view, space, start, inits, out, ws);
+    if (use_fixed) {
+      fixed.run_median(view, start, inits, out, ws);
+    } else if (dde) {
+      // One start: run_median's per-coordinate median is defined for landmark states only.
+      Camera cam;
+      cam.width = grey.cols;
+      cam.height = grey.rows;
+      cam.focal_px = 1.2 * std::max(grey.cols, grey.rows);
+      std::vector<float> state = dde_space->initial_state(start, cam, Eigen::VectorXd::Zero(face_model->num_identity()));
+      reg.run(view, *dde_space, state, ws);
+      dde_space->landmarks(state, out);
+    } else {
+      reg.run_median(view, space, start, inits, out, ws);
+    }
     regress_us += std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0).count();
     preds[i] = out;
     nme[i] = train::nme_percent(truth, out);
@@ -190,8 +221,8 @@ int run_images(const tools::Args& args) {
     if ((i + 1) % 20 == 0 || i + 1 == n) std::fprintf(stderr, "\rfacet-eval: %zu/%zu faces", i + 1, n);
   }
   std::fprintf(stderr, "\nfacet-eval: regressor %.0f us per face (%d initialisation%s), model %s (%s)\n",
-               regress_us / double(n), inits, inits > 1 ? "s" : "", model_path.c_str(),
-               use_fixed ? "fixed-point" : "float");
+               regress_us / double(n), dde ? 1 : inits, !dde && inits > 1 ? "s" : "", model_path.c_str(),
+               use_fixed ? "fixed-point" : dde ? "float, DDE" : "float");
   if (args.has("predictions")) {
     if (auto ok = train::write_predictions(args.get("predictions"), *set, preds); !ok) {
       std::cerr << "facet-eval: " << ok.error().to_string() << "\n";

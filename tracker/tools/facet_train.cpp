@@ -7,10 +7,14 @@
 #include <cstdio>
 #include <filesystem>
 #include <iostream>
+#include <map>
+#include <optional>
 #include <opencv2/imgproc.hpp>
 
 #include "cli.h"
+#include "facet/tracker/dde_space.h"
 #include "facet/tracker/face_detector.h"
+#include "facet/tracker/fits_file.h"
 #include "facet/tracker/quantize.h"
 #include "facet/tracker/regressor.h"
 #include "train/face_set.h"
@@ -24,10 +28,15 @@ namespace {
 
 constexpr const char* kHelp = R"(usage: facet-train --data DIR --out MODEL [options]
        facet-train quantize --in MODEL --out QMODEL [--rank R]
-Trains the cascaded fern regressor (ESR landmarks parametrisation) on DIR (landmarks.tsv + images/).
+Trains the cascaded fern regressor on DIR (landmarks.tsv + images/).
   --data DIR        training faces (e.g. ../shared/data/faces-300w/train)
   --out MODEL       model file to write
-  --fits FILE       per-face model fits (DDE parametrisation; not used by the landmarks space yet)
+  --space S         landmarks (ESR: regress the 68 points, default) or dde (regress P = (R, t, e, D);
+                    needs --fits)
+  --fits FILE       per-face model fits of DIR (facet-model fit), the DDE ground truth
+  --face-model F    face model of the fits (default: the shipped tracker/models/face.fmodel)
+  --dde-p-box P     dde pairs: share of guesses from the detector box (0.4), the rest perturb the truth
+  --dde-p-identity P  dde pairs: share with another face's (or zero) identity (0.5)
   --stages T        cascade stages (10)          --ferns K   ferns per stage (500)
   --depth F         tests per fern (5)           --points P  shape-indexed points per stage (400)
   --beta B          bin shrinkage (1000)         --oversample N  pairs per image (10)
@@ -105,6 +114,16 @@ int main(int argc, char** argv) try {
   train::PairOptions popt;
   popt.oversample = int(args.number("oversample", 10));
   popt.seed = topt.seed * 7919 + 17;
+  const std::string space_name = args.get("space", "landmarks");
+  if (space_name != "landmarks" && space_name != "dde") {
+    std::cerr << "facet-train: --space must be landmarks or dde\n";
+    return 2;
+  }
+  const bool dde = space_name == "dde";
+  if (dde && (args.get("fits").empty() || !args.get("extra-data").empty())) {
+    std::cerr << "facet-train: --space dde needs --fits and does not take --extra-data\n";
+    return 2;
+  }
   const auto t0 = std::chrono::steady_clock::now();
 
   auto set = train::load_face_set(data, true);
@@ -156,6 +175,47 @@ int main(int argc, char** argv) try {
     }
   }
   const size_t images = grey.size();
+  // DDE: every image's fitted state (the fit of its name; mirrored images get the mirrored fit).
+  std::optional<FaceModel> face_model;
+  std::optional<DdeSpace> dde_space;
+  std::vector<std::vector<float>> states;
+  if (dde) {
+    auto m = FaceModel::load(args.get("face-model", default_face_model_path()));
+    if (!m) {
+      std::cerr << "facet-train: " << m.error().to_string() << "\n";
+      return 1;
+    }
+    face_model.emplace(std::move(*m));
+    dde_space.emplace(*face_model);
+    auto fits = read_fits(args.get("fits"));
+    if (!fits) {
+      std::cerr << "facet-train: " << fits.error().to_string() << "\n";
+      return 1;
+    }
+    std::map<std::string, const FitRecord*> by_name;
+    for (const FitRecord& r : *fits) by_name[r.name] = &r;
+    double worst = 0;
+    for (size_t i = 0; i < n; ++i) {
+      auto it = by_name.find(set->names[i]);
+      if (it == by_name.end()) {
+        std::cerr << "facet-train: no fit for face " << set->names[i] << " in " << args.get("fits") << "\n";
+        return 1;
+      }
+      Camera cam = it->second->camera;
+      cam.width = grey[i].cols;
+      cam.height = grey[i].rows;
+      std::vector<float> st = dde_space->pack(it->second->shape, cam, it->second->identity);
+      std::vector<float> lm(2 * kNumLandmarks);
+      dde_space->landmarks(st, lm);
+      worst = std::max(worst, train::nme_percent(truth[i], lm));
+      dde_space->fit_displacement(st, truth[i]);
+      states.push_back(std::move(st));
+    }
+    if (mirror)
+      for (size_t i = 0; i < n; ++i) states.push_back(mirror_state(*dde_space, states[i], truth[n + i]));
+    std::fprintf(stderr, "facet-train: %zu fitted states (%zu mirrored); worst stored-fit landmark NME %.3f%% "
+                 "(D then recomputed against the annotation)\n", states.size(), mirror ? n : size_t(0), worst);
+  }
   for (size_t i = 0; i < images; ++i) {
     cv::Mat b;
     cv::GaussianBlur(grey[i], b, cv::Size(0, 0), 1.2);
@@ -205,14 +265,43 @@ int main(int argc, char** argv) try {
     for (size_t i = 0; i < images; ++i)
       if (i % n >= n_orig) popt.per_image_oversample[i] = extra_oversample;
   }
-  std::vector<train::TrainSample> samples = train::landmark_pairs(truth, boxes, mean, st, popt);
-  std::cerr << "facet-train: " << samples.size() << " " << train::describe(popt) << "\n";
+  std::vector<train::TrainSample> samples;
+  train::DdePairOptions dopt;
+  dopt.p_box = float(args.number("dde-p-box", dopt.p_box));
+  dopt.p_identity = float(args.number("dde-p-identity", dopt.p_identity));
+  if (dde) {
+    samples = train::dde_pairs(*dde_space, states, truth, boxes, mean, st, popt, dopt);
+    std::cerr << "facet-train: " << samples.size() << " " << train::describe(dopt) << "; " << popt.oversample
+              << " per image, detector-case jitter " << popt.spread << "x the measured sigma; "
+              << train::describe_photometric(popt) << "\n";
+  } else {
+    samples = train::landmark_pairs(truth, boxes, mean, st, popt);
+    std::cerr << "facet-train: " << samples.size() << " " << train::describe(popt) << "\n";
+  }
   std::fprintf(stderr, "facet-train: T=%d K=%d F=%d P=%d beta=%g seed=%llu threads=%d\n", topt.stages,
                topt.ferns, topt.depth, topt.points, double(topt.beta), (unsigned long long)topt.seed,
                topt.threads);
 
-  LandmarkSpace space;
-  const std::vector<float> scale(size_t(space.dim()), 1.f);
+  LandmarkSpace landmark_space;
+  const ShapeSpace& space = dde ? static_cast<const ShapeSpace&>(*dde_space) : landmark_space;
+  std::vector<float> scale(size_t(space.dim()), 1.f);
+  if (dde) {
+    // Measured on every 4th fitted state (the effect varies little between faces).
+    std::vector<std::vector<float>> probe_states;
+    for (size_t i = 0; i < states.size(); i += 4) probe_states.push_back(states[i]);
+    scale = dde_output_scale(*dde_space, probe_states, mean);
+    auto range = [&](int a, int b) {
+      float lo = 1e30f, hi = 0;
+      for (int j = a; j < b; ++j) lo = std::min(lo, scale[size_t(j)]), hi = std::max(hi, scale[size_t(j)]);
+      char buf[64];
+      std::snprintf(buf, sizeof buf, "[%.4g, %.4g]", double(lo), double(hi));
+      return std::string(buf);
+    };
+    std::cerr << "facet-train: output scales (1 / landmark effect in mean-shape units, over " << probe_states.size()
+              << " fits): rotation " << range(0, 3) << " rad, translation xy " << range(3, 5) << ", depth "
+              << range(5, 6) << ", e " << range(DdeSpace::kExpression, DdeSpace::kDisplacement) << ", D "
+              << range(DdeSpace::kDisplacement, DdeSpace::kDim) << "\n";
+  }
   const auto tt = std::chrono::steady_clock::now();
   auto last = tt;
   const int total = topt.stages * topt.ferns;
@@ -235,7 +324,7 @@ int main(int argc, char** argv) try {
     std::cerr << "facet-train: " << model.error().to_string() << "\n";
     return 1;
   }
-  model->kind = ShapeKind::kLandmarks2d;
+  model->kind = dde ? ShapeKind::kDde : ShapeKind::kLandmarks2d;
   model->box_to_shape = st.box_to_shape;
   model->landmark_box_to_box = st.landmark_box_to_box;
   for (size_t t = 0; t < report.size(); ++t)
@@ -243,7 +332,14 @@ int main(int argc, char** argv) try {
                  t + 1, report[t].residual_before, report[t].residual_after);
   // Training-set error of the cascade output (pairs, in % of the outer-eye distance).
   double nme = 0;
-  for (const auto& s : samples) nme += train::nme_percent(s.truth, s.current);
+  {
+    std::vector<float> lt(2 * kNumLandmarks), lc(2 * kNumLandmarks);
+    for (const auto& s : samples) {
+      space.landmarks(s.truth, lt);
+      space.landmarks(s.current, lc);
+      nme += train::nme_percent(lt, lc);
+    }
+  }
   nme /= double(samples.size());
   if (auto ok = save_regressor(*model, out); !ok) {
     std::cerr << "facet-train: " << ok.error().to_string() << "\n";
@@ -251,9 +347,9 @@ int main(int argc, char** argv) try {
   }
   const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   const double mb = double(std::filesystem::file_size(out)) / 1e6;
-  std::printf("model=%s faces=%zu extra_faces=%zu images=%zu pairs=%zu detected=%d stages=%d ferns=%d depth=%d points=%d "
+  std::printf("model=%s space=%s faces=%zu extra_faces=%zu images=%zu pairs=%zu detected=%d stages=%d ferns=%d depth=%d points=%d "
               "train_nme=%.2f%% seconds=%.0f model_mb=%.1f\n",
-              out.c_str(), n_orig, n_extra, images, samples.size(), detected, topt.stages, topt.ferns, topt.depth, topt.points,
+              out.c_str(), space_name.c_str(), n_orig, n_extra, images, samples.size(), detected, topt.stages, topt.ferns, topt.depth, topt.points,
               nme, secs, mb);
   return 0;
 } catch (const std::exception& e) {

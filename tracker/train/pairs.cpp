@@ -22,6 +22,35 @@ float robust_sigma(const std::vector<float>& v, float med) {
 
 }  // namespace
 
+Similarity detector_case_placement(const FaceBox& b, const BoxStats& st, float spread, std::mt19937_64& rng,
+                                   std::normal_distribution<float>& g) {
+  BoxToShape m = st.box_to_shape;
+  m.scale *= std::exp(spread * st.sigma_log_scale * g(rng));
+  m.dx += spread * st.sigma_dx * g(rng);
+  m.dy += spread * st.sigma_dy * g(rng);
+  Similarity place = m.place(b.x, b.y, b.w, b.h);
+  const float rot = spread * st.sigma_rot * g(rng), c = std::cos(rot), sn = std::sin(rot);
+  const float a = place.a;
+  place.a = a * c;
+  place.b = a * sn;
+  return place;
+}
+
+void augment(TrainSample& s, size_t image, size_t n, const PairOptions& o, std::mt19937_64& rng,
+             std::uniform_real_distribution<float>& u01) {
+  if (u01(rng) < o.p_blur) s.image = int(image + n);
+  if (u01(rng) < o.p_photo) {
+    const float gain = o.gain_lo + (o.gain_hi - o.gain_lo) * u01(rng);
+    const float gamma = std::exp(o.log_gamma * (2 * u01(rng) - 1));
+    const float bias = o.bias * (2 * u01(rng) - 1);
+    for (int v = 0; v < 256; ++v) {
+      const float y = 255.f * std::pow(float(v) / 255.f, gamma) * gain + bias;
+      s.lut[size_t(v)] = uint8_t(std::clamp(std::lround(y), 0l, 255l));
+    }
+  }
+  if (u01(rng) < o.p_noise) s.noise = o.noise_max * u01(rng);
+}
+
 FaceBox landmark_bbox(std::span<const float> p) {
   float x0 = 1e30f, y0 = 1e30f, x1 = -1e30f, y1 = -1e30f;
   for (size_t i = 0; i < kNumLandmarks; ++i) {
@@ -64,8 +93,13 @@ std::string describe(const PairOptions& o) {
   std::ostringstream s;
   s << "pairs: " << o.oversample << " per image; initial shape: another face's with p=" << o.p_other_shape
     << " else the mean; tracking pairs (truth jittered, sigma " << o.track_jitter << ") p=" << o.p_tracking
-    << "; detector-case jitter " << o.spread << "x the measured sigma; blur (Gaussian sigma 1.2) p=" << o.p_blur
-    << "; gain U[" << o.gain_lo << "," << o.gain_hi << "], gamma exp(U[-" << o.log_gamma << "," << o.log_gamma
+    << "; detector-case jitter " << o.spread << "x the measured sigma; " << describe_photometric(o);
+  return s.str();
+}
+
+std::string describe_photometric(const PairOptions& o) {
+  std::ostringstream s;
+  s << "blur (Gaussian sigma 1.2) p=" << o.p_blur << "; gain U[" << o.gain_lo << "," << o.gain_hi << "], gamma exp(U[-" << o.log_gamma << "," << o.log_gamma
     << "]), bias U[-" << o.bias << "," << o.bias << "] p=" << o.p_photo << "; noise sigma U[0," << o.noise_max
     << "] p=" << o.p_noise;
   return s.str();
@@ -114,35 +148,97 @@ std::vector<TrainSample> landmark_pairs(const std::vector<std::vector<float>>& t
           if (j == i) j = (j + 1) % n;
           shape = normalised[j];
         }
-        BoxToShape m = st.box_to_shape;
-        m.scale *= std::exp(o.spread * st.sigma_log_scale * g(rng));
-        m.dx += o.spread * st.sigma_dx * g(rng);
-        m.dy += o.spread * st.sigma_dy * g(rng);
-        place = m.place(b.x, b.y, b.w, b.h);
-        const float rot = o.spread * st.sigma_rot * g(rng), c = std::cos(rot), sn = std::sin(rot);
-        const float a = place.a;
-        place.a = a * c;
-        place.b = a * sn;
+        place = detector_case_placement(b, st, o.spread, rng, g);
       }
       for (size_t k = 0; k < kNumLandmarks; ++k)
         place.apply(shape[2 * k], shape[2 * k + 1], s.current[2 * k], s.current[2 * k + 1]);
-      if (u01(rng) < o.p_blur) s.image = int(i + n);
-      if (u01(rng) < o.p_photo) {
-        const float gain = o.gain_lo + (o.gain_hi - o.gain_lo) * u01(rng);
-        const float gamma = std::exp(o.log_gamma * (2 * u01(rng) - 1));
-        const float bias = o.bias * (2 * u01(rng) - 1);
-        for (int v = 0; v < 256; ++v) {
-          const float y = 255.f * std::pow(float(v) / 255.f, gamma) * gain + bias;
-          s.lut[size_t(v)] = uint8_t(std::clamp(std::lround(y), 0l, 255l));
-        }
-      }
-      if (u01(rng) < o.p_noise) s.noise = o.noise_max * u01(rng);
+      augment(s, i, n, o, rng, u01);
       out.push_back(std::move(s));
     }
   }
   return out;
 }
 
+
+std::string describe(const DdePairOptions& d) {
+  std::ostringstream s;
+  s << "dde pairs: identity swap (another face's u, half of them u=0; D recomputed, the guess keeps the old D) p="
+    << d.p_identity << "; guess from the detector box (mean-shape pose, e=0, D=0) p=" << d.p_box
+    << ", else the truth perturbed: rotation sigma " << d.rot_sigma << " rad/axis, translation sigma " << d.trans_sigma
+    << " x face width, depth log-sigma " << d.depth_sigma << ", another face's e p=" << d.p_expression
+    << ", another face's D (size-scaled) p=" << d.p_displacement;
+  return s.str();
+}
+
+std::vector<TrainSample> dde_pairs(const DdeSpace& space, const std::vector<std::vector<float>>& states,
+                                   const std::vector<std::vector<float>>& truth, const std::vector<FaceBox>& box,
+                                   std::span<const float> mean, const BoxStats& st, const PairOptions& o,
+                                   const DdePairOptions& d) {
+  std::mt19937_64 rng(o.seed);
+  std::uniform_real_distribution<float> u01(0.f, 1.f);
+  std::normal_distribution<float> g(0.f, 1.f);
+  const size_t n = states.size();
+  constexpr size_t kE = DdeSpace::kExpression, kD = DdeSpace::kDisplacement, kU = DdeSpace::kIdentity;
+  const size_t dim = size_t(space.dim()), size = size_t(space.state_size());
+  std::vector<float> scale(n);  // px per mean-shape unit
+  for (size_t i = 0; i < n; ++i) scale[i] = fit_similarity(mean, truth[i]).scale();
+  auto other = [&](size_t i) {
+    size_t j = size_t(u01(rng) * float(n)) % n;
+    return j == i ? (j + 1) % n : j;
+  };
+  std::vector<TrainSample> out;
+  out.reserve(n * size_t(o.oversample));
+  std::vector<float> placed(2 * kNumLandmarks), delta(dim, 0.f);
+  for (size_t i = 0; i < n; ++i) {
+    const int pairs = i < o.per_image_oversample.size() ? o.per_image_oversample[i] : o.oversample;
+    for (int r = 0; r < pairs; ++r) {
+      TrainSample s;
+      s.image = int(i);
+      s.truth = states[i];
+      std::vector<float> old_d(s.truth.begin() + std::ptrdiff_t(kD), s.truth.begin() + std::ptrdiff_t(dim));
+      if (n > 1 && u01(rng) < d.p_identity) {
+        const bool zero = u01(rng) < 0.5f;
+        const size_t j = other(i);
+        for (size_t q = kU; q < size; ++q) s.truth[q] = zero ? 0.f : states[j][q];
+        space.fit_displacement(s.truth, truth[i]);
+      }
+      s.current = s.truth;
+      std::copy(old_d.begin(), old_d.end(), s.current.begin() + std::ptrdiff_t(kD));
+      if (u01(rng) < d.p_box) {
+        const Similarity place = detector_case_placement(box[i], st, o.spread, rng, g);
+        for (size_t k = 0; k < kNumLandmarks; ++k) place.apply(mean[2 * k], mean[2 * k + 1], placed[2 * k], placed[2 * k + 1]);
+        DdeShape p;
+        Camera cam;
+        Eigen::VectorXd u;
+        space.unpack(s.truth, p, cam, u);
+        s.current = space.initial_state(placed, cam, u);
+      } else {
+        std::fill(delta.begin(), delta.end(), 0.f);
+        for (size_t q = 0; q < 3; ++q) delta[DdeSpace::kRotation + q] = d.rot_sigma * g(rng);
+        // Image-plane translation in mean-shape units (face width ≈ 3 units).
+        delta[DdeSpace::kTranslation] = 3 * d.trans_sigma * g(rng);
+        delta[DdeSpace::kTranslation + 1] = 3 * d.trans_sigma * g(rng);
+        delta[DdeSpace::kTranslation + 2] = d.depth_sigma * g(rng);
+        std::vector<float> lm(2 * kNumLandmarks);
+        space.landmarks(s.current, lm);
+        space.apply(s.current, delta, fit_similarity(mean, lm));
+        if (n > 1 && u01(rng) < d.p_expression) {
+          const size_t j = other(i);
+          std::copy(states[j].begin() + std::ptrdiff_t(kE), states[j].begin() + std::ptrdiff_t(kD),
+                    s.current.begin() + std::ptrdiff_t(kE));
+        }
+        if (n > 1 && u01(rng) < d.p_displacement) {
+          const size_t j = other(i);
+          const float k = scale[i] / std::max(scale[j], 1e-6f);
+          for (size_t q = kD; q < dim; ++q) s.current[q] = k * states[j][q];
+        }
+      }
+      augment(s, i, n, o, rng, u01);
+      out.push_back(std::move(s));
+    }
+  }
+  return out;
+}
 }  // namespace facet::tracker::train
 
 namespace facet::tracker::train {

@@ -14,6 +14,7 @@
 #include <string>
 #include <vector>
 
+#include "facet/tracker/dde_space.h"
 #include "facet/tracker/face_detector.h"
 #include "facet/tracker/regressor.h"
 #include "trainer.h"
@@ -48,11 +49,45 @@ struct PairOptions {
   uint64_t seed = 1;
 };
 std::string describe(const PairOptions& o);
+// Its photometric part alone (blur, gain, gamma, bias, noise).
+std::string describe_photometric(const PairOptions& o);
+
+// The detector case's initial placement: the measured box -> shape mapping with spread × the
+// measured σ of scale, offset and rotation.
+Similarity detector_case_placement(const FaceBox& box, const BoxStats& stats, float spread, std::mt19937_64& rng,
+                                   std::normal_distribution<float>& g);
+// Photometric augmentation of a pair on image `image` of n (blurred copy, gain/gamma/bias, noise).
+void augment(TrainSample& s, size_t image, size_t n, const PairOptions& o, std::mt19937_64& rng,
+             std::uniform_real_distribution<float>& u01);
 
 // Pairs for images [0, n): image i has truth[i] and box[i]; its blurred copy is image i + n.
 std::vector<TrainSample> landmark_pairs(const std::vector<std::vector<float>>& truth,
                                         const std::vector<FaceBox>& box, std::span<const float> mean,
                                         const BoxStats& stats, const PairOptions& opt);
+
+// DDE guess-truth pairs (DdeSpace states; survey §4.2). Per pair, from the face's fitted state:
+//  - identity (p_identity): the truth takes another face's u (or, half of those, u = 0: the runtime
+//    start) and its D is recomputed so the truth still lands on the annotation; the guess keeps the
+//    old D (the survey's Figure 4 case);
+//  - then the guess is either the detector case (p_box): the pose of the mean shape placed in the
+//    face's box (detector_case_placement), e = 0, D = 0; or a perturbation of the truth: rotation
+//    (head frame, σ rot_sigma rad per axis), translation (image plane σ trans_sigma × face width,
+//    depth log-σ depth_sigma), expression (p_expression: another face's e) and displacements
+//    (p_displacement: another face's D scaled by the face-size ratio);
+//  - photometric augmentation as landmark_pairs.
+// Both states carry the face's f and (possibly swapped) u, which the regressor does not change.
+struct DdePairOptions {
+  float p_identity = 0.5f, p_box = 0.4f, p_expression = 0.5f, p_displacement = 0.3f;
+  float rot_sigma = 0.08f, trans_sigma = 0.04f, depth_sigma = 0.05f;
+};
+std::string describe(const DdePairOptions& o);
+
+// `states[i]` is image i's fitted state (landmarks(states[i]) == truth[i]); oversample, spread,
+// photometric options and seed from `opt`.
+std::vector<TrainSample> dde_pairs(const DdeSpace& space, const std::vector<std::vector<float>>& states,
+                                   const std::vector<std::vector<float>>& truth, const std::vector<FaceBox>& box,
+                                   std::span<const float> mean, const BoxStats& stats, const PairOptions& opt,
+                                   const DdePairOptions& dde);
 
 }  // namespace facet::tracker::train
 

@@ -2,6 +2,7 @@
 target_sources(facet_tracker PRIVATE
   ${CMAKE_CURRENT_SOURCE_DIR}/face_model.cpp
   ${CMAKE_CURRENT_SOURCE_DIR}/dde_shape.cpp
+  ${CMAKE_CURRENT_SOURCE_DIR}/dde_space.cpp
   ${CMAKE_CURRENT_SOURCE_DIR}/fitter.cpp
   ${CMAKE_CURRENT_SOURCE_DIR}/fits_file.cpp
   ${CMAKE_CURRENT_SOURCE_DIR}/ict_converter.cpp
