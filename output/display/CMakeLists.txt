@@ -6,6 +6,7 @@ pkg_check_modules(FACET_KMS REQUIRED IMPORTED_TARGET gbm libdrm)
 add_library(facet_display
   src/avatar_display.cpp
   src/avatar_mesh.cpp
+  src/display_mesh.cpp
   src/egl_util.cpp
   src/offscreen_backend.cpp
   src/renderer.cpp

@@ -21,6 +21,13 @@ void frame_avatar(const std::array<float, 4>& rotation, const std::array<float, 
   out.translation_mm = {rx * f.distance_mm, ry * f.distance_mm - f.lift_mm, f.distance_mm};
 }
 
+void constrain_weights(std::span<float, tracker::kNumBlendshapes> w) {
+  for (float& x : w) x = std::clamp(x, 0.0f, 1.0f);
+  static const size_t jaw_open = size_t(tracker::arkit_index("jawOpen")),
+                      mouth_close = size_t(tracker::arkit_index("mouthClose"));
+  w[mouth_close] = std::min(w[mouth_close], w[jaw_open]);
+}
+
 namespace {
 std::array<float, 4> qmul(const std::array<float, 4>& a, const std::array<float, 4>& b) {
   return {a[0] * b[0] - a[1] * b[1] - a[2] * b[2] - a[3] * b[3],

@@ -23,6 +23,7 @@ Result<void> AvatarMesh::validate() const {
   if (!lip_weight.empty() && lip_weight.size() != v)
     return fail(EINVAL, "avatar mesh: lip_weight: size != vertices");
   if (!eye_cos.empty() && eye_cos.size() != v) return fail(EINVAL, "avatar mesh: eye_cos: size != vertices");
+  if (!normals.empty() && normals.size() != 3 * v) return fail(EINVAL, "avatar mesh: normals: size != 3 × vertices");
   for (Material m : materials)
     if (int(m) >= kNumMaterials) return fail(EINVAL, "avatar mesh: materials: unknown value");
   for (size_t s = 0; s < shapes.size(); ++s) {
@@ -31,6 +32,10 @@ Result<void> AvatarMesh::validate() const {
                              std::string(tracker::kArkitNames[s]) + ")";
     if (d.offsets.size() != 3 * d.vertices.size())
       return fail(EINVAL, what + ": offsets size != 3 × vertices");
+    if (!d.normal_offsets.empty() && d.normal_offsets.size() != 3 * d.vertices.size())
+      return fail(EINVAL, what + ": normal_offsets size != 3 × vertices");
+    if (!d.normal_offsets.empty() && normals.empty())
+      return fail(EINVAL, what + ": normal_offsets without the mesh's normals");
     for (size_t i = 0; i < d.vertices.size(); ++i) {
       if (d.vertices[i] >= v) return fail(EINVAL, what + ": vertex index out of range");
       if (i > 0 && d.vertices[i] <= d.vertices[i - 1])
@@ -67,14 +72,33 @@ void compute_normals(std::span<const float> p, std::span<const uint32_t> tri,
 
 AvatarBlender::AvatarBlender(const AvatarMesh& mesh) {
   const size_t v = size_t(mesh.num_vertices());
-  std::vector<float> normals(3 * v), moved(mesh.positions), moved_normals(3 * v);
-  compute_normals(mesh.positions, mesh.triangles, normals);
+  const bool given = !mesh.normals.empty();
+  std::vector<float> normals(3 * v);
+  if (given)
+    normals = mesh.normals;
+  else
+    compute_normals(mesh.positions, mesh.triangles, normals);
   neutral_.resize(kFloatsPerVertex * v);
   for (size_t i = 0; i < v; ++i) {
     std::memcpy(&neutral_[6 * i], &mesh.positions[3 * i], 3 * sizeof(float));
     std::memcpy(&neutral_[6 * i + 3], &normals[3 * i], 3 * sizeof(float));
   }
   buffer_ = neutral_;
+  if (given) {
+    for (size_t s = 0; s < mesh.shapes.size(); ++s) {
+      const SparseDelta& d = mesh.shapes[s];
+      BlendShape& out = shapes_[s];
+      out.vertices = d.vertices;
+      out.deltas.resize(6 * d.vertices.size(), 0.0f);
+      for (size_t i = 0; i < d.vertices.size(); ++i) {
+        std::memcpy(&out.deltas[6 * i], &d.offsets[3 * i], 3 * sizeof(float));
+        if (!d.normal_offsets.empty())
+          std::memcpy(&out.deltas[6 * i + 3], &d.normal_offsets[3 * i], 3 * sizeof(float));
+      }
+    }
+    return;
+  }
+  std::vector<float> moved(mesh.positions), moved_normals(3 * v);
 
   std::vector<float> dpos(3 * v, 0.0f);
   std::vector<uint8_t> touched(v, 0);

@@ -23,7 +23,7 @@
 #include <nlohmann/json.hpp>
 
 #include "facet/output/display/avatar_display.h"
-#include "facet/output/display/face_model_avatar.h"
+#include "facet/output/display/display_mesh.h"
 #include "facet/output/pose.h"
 #include "facet/output/sink.h"
 #include "options.h"
@@ -47,7 +47,7 @@ class DisplaySink final : public Sink {
   }
 
   Result<void> open() override {
-    auto mesh = load_avatar_mesh(face_model_);
+    auto mesh = load_display_mesh(face_model_);  // the display level of detail (display_mesh.h)
     if (!mesh) return fail(mesh.error().code, "sinks.display.face_model: " + mesh.error().message);
     auto d = AvatarDisplay::open(options_, *mesh);
     if (!d) return unexpected(d.error());
@@ -64,6 +64,7 @@ class DisplaySink final : public Sink {
                    {float(hp.translation_mm.x), float(hp.translation_mm.y), float(hp.translation_mm.z)},
                    framing_, input_);
       input_.weights = hp.blendshapes;
+      constrain_weights(input_.weights);  // e.g. mouthClose ≤ jawOpen (avatar_display.h)
     } else if (r.state == tracker::TrackState::kSearching) {  // no face: neutral, facing the viewer
       frame_avatar({0, 1, 0, 0}, {0, 0, 0}, framing_, input_);
       input_.weights.fill(0);

@@ -413,7 +413,16 @@ Result<void> AvatarRenderer::draw(const AvatarInput& in, int width, int height) 
   glClear(GL_COLOR_BUFFER_BIT | GL_DEPTH_BUFFER_BIT);
   glEnable(GL_DEPTH_TEST);
   glDepthFunc(GL_LESS);
-  glDisable(GL_CULL_FACE);  // the mouth and eye sockets are seen from inside
+  // Back faces culled: half the head's triangles never reach llvmpipe's rasteriser. The ICT mesh
+  // is wound counter-clockwise seen from where it is visible, the mouth socket's and eye
+  // sockets' faces looking inward (DESIGN §6, docs/display.md).
+  if (m.options.cull_back_faces) {
+    glEnable(GL_CULL_FACE);
+    glCullFace(GL_BACK);
+    glFrontFace(GL_CCW);
+  } else {
+    glDisable(GL_CULL_FACE);
+  }
   glDisable(GL_BLEND);
 
   glUseProgram(m.avatar.id);

@@ -27,8 +27,11 @@ void main() {
   float fill = max((dot(n, u_fill_dir) + wrap) / (1.0 + wrap), 0.0);
   float terminator = key - max(ndl, 0.0);
   vec3 h = normalize(u_key_dir + v);
-  float spec = pow(max(dot(n, h), 0.0), 28.0) * v_material.a;
-  float rim = pow(1.0 - max(dot(n, v), 0.0), 3.0);
+  // x^28 and x^3 by multiplications: pow() is exp2(log2()) in llvmpipe, two polynomials a pixel.
+  float s1 = max(dot(n, h), 0.0), s2 = s1 * s1, s4 = s2 * s2, s8 = s4 * s4, s16 = s8 * s8;
+  float spec = s16 * s8 * s4 * v_material.a;
+  float r1 = 1.0 - max(dot(n, v), 0.0);
+  float rim = r1 * r1 * r1;
   vec3 albedo = v_material.rgb;
   if (v_eye > -1.0) {  // eyeball shell: iris (≈ 29° around the gaze axis) with a darker limbus, pupil
     float iris = smoothstep(0.862, 0.878, v_eye);

@@ -24,6 +24,7 @@
 #include "facet/hal/clock.h"
 #include "facet/output/display/avatar_display.h"
 #include "facet/output/display/backend.h"
+#include "facet/output/display/display_mesh.h"
 #include "facet/output/display/face_model_avatar.h"
 #include "facet/output/display/kms_select.h"
 #include "facet/output/display/renderer.h"
@@ -46,9 +47,16 @@ constexpr const char* kHelp = R"(facet-avatar: the facet avatar renderer (GLES 2
       --blend cpu|gpu    default cpu
       --pip              add the picture-in-picture test pattern
       --face-model PATH  default: the shipped tracker/models/face.fmodel
+      --mesh display|full  the display level of detail (default) or the full ICT mesh
+      --cull on|off      back-face culling (default on)
   facet-avatar bench [options]
       Frame time offscreen (set LP_NUM_THREADS for llvmpipe's thread count).
       --size WxH (1280x720)  --frames N (200)  --active N (16 shapes moving)  --blend cpu|gpu
+      --mesh display|full  --cull on|off
+      Prints wall-clock frame times (mean, median, p95) and the CPU time per frame of the
+      process (cpu_ms: all llvmpipe threads), of the calling thread (main_cpu_ms: blending,
+      upload, llvmpipe's vertex stage, triangle set-up and binning) and the rest (raster_cpu_ms:
+      llvmpipe's rasteriser threads) — CPU times are not inflated by other jobs on the machine.
   facet-avatar kms-dump [--device /dev/dri/card0] [--out kms.json]
       Records the DRM resources as JSON in the layout of tests/output/display/fixtures/.
   The golden images of tests/output/display/golden/ are made by `render` (docs/display.md).
@@ -76,6 +84,22 @@ int fail_exit(const std::string& msg) {
   return 1;
 }
 
+// The display mesh (display_mesh.h) unless --mesh full.
+facet::Result<AvatarMesh> load_mesh(const Args& a) {
+  const std::string which = a.get("mesh", "display");
+  if (which == "full") return load_avatar_mesh(a.get("face-model"));
+  if (which != "display") return facet::fail(EINVAL, "--mesh: expected full or display, not '" + which + "'");
+  DisplayMeshStats st;
+  const int64_t t0 = facet::hal::monotonic_ns();
+  auto m = load_display_mesh(a.get("face-model"), {}, &st);
+  if (m)
+    std::cerr << "display mesh: " << st.vertices_in << " -> " << st.vertices << " vertices, "
+              << st.triangles_in << " -> " << st.triangles << " triangles (" << st.dropped_triangles
+              << " never visible, " << st.collapses << " collapses) in "
+              << double(facet::hal::monotonic_ns() - t0) / 1e6 << " ms\n";
+  return m;
+}
+
 int cmd_render(const Args& a) {
   int w = 480, h = 360;
   if (!parse_size(a.get("size", "480x360"), w, h)) return fail_exit("--size: expected WxH");
@@ -99,12 +123,13 @@ int cmd_render(const Args& a) {
   framing.distance_mm = std::stof(a.get("distance", "650"));
   frame_avatar(in.rotation, {0, 0, 0}, framing, in);  // centred
 
-  auto mesh = load_avatar_mesh(a.get("face-model"));
+  auto mesh = load_mesh(a);
   if (!mesh) return fail_exit(mesh.error().to_string());
   auto be = OffscreenBackend::create(w, h);
   if (!be) return fail_exit(be.error().to_string());
   RendererOptions ro;
   ro.blend = a.get("blend", "cpu") == "gpu" ? BlendMode::kGpu : BlendMode::kCpu;
+  ro.cull_back_faces = a.get("cull", "on") != "off";
   auto r = AvatarRenderer::create(*mesh, ro);
   if (!r) return fail_exit(r.error().to_string());
 
@@ -132,23 +157,32 @@ int cmd_render(const Args& a) {
   return 0;
 }
 
+// CPU time of the process (all of llvmpipe's threads) or of the calling thread: unlike the wall
+// clock, not inflated by other jobs on a shared machine.
+int64_t cpu_ns(clockid_t clock) {
+  timespec ts{};
+  clock_gettime(clock, &ts);
+  return int64_t(ts.tv_sec) * 1000000000 + ts.tv_nsec;
+}
+
 int cmd_bench(const Args& a) {
   int w = 1280, h = 720;
   if (!parse_size(a.get("size", "1280x720"), w, h)) return fail_exit("--size: expected WxH");
   const int frames = std::max(10, std::atoi(a.get("frames", "200").c_str()));
   const int active = std::clamp(std::atoi(a.get("active", "16").c_str()), 0, tr::kNumBlendshapes - 1);
   const bool gpu = a.get("blend", "cpu") == "gpu";
-  auto mesh = load_avatar_mesh(a.get("face-model"));
+  auto mesh = load_mesh(a);
   if (!mesh) return fail_exit(mesh.error().to_string());
   auto be = OffscreenBackend::create(w, h);
   if (!be) return fail_exit(be.error().to_string());
   RendererOptions ro;
   ro.blend = gpu ? BlendMode::kGpu : BlendMode::kCpu;
+  ro.cull_back_faces = a.get("cull", "on") != "off";
   auto r = AvatarRenderer::create(*mesh, ro);
   if (!r) return fail_exit(r.error().to_string());
 
   // `active` shapes in motion (the tracked ones first: skip tongueOut, index 51).
-  std::vector<double> frame_ms, blend_us, upload_us, submit_us, finish_us;
+  std::vector<double> frame_ms, blend_us, upload_us, submit_us, finish_us, cpu_ms, main_cpu_ms;
   AvatarInput in;
   for (int f = -10; f < frames; ++f) {  // 10 warm-up frames
     for (int s = 0; s < active; ++s)
@@ -156,12 +190,16 @@ int cmd_bench(const Args& a) {
     in.rotation = head_rotation_deg(20 * std::sin(0.05f * float(f)), 8 * std::sin(0.07f * float(f)), 0);
     frame_avatar(in.rotation, {0, 0, 0}, {}, in);
     const int64_t t0 = facet::hal::monotonic_ns();
+    const int64_t c0 = cpu_ns(CLOCK_PROCESS_CPUTIME_ID), m0 = cpu_ns(CLOCK_THREAD_CPUTIME_ID);
     if (auto ok = (*be)->begin_frame(); !ok) return fail_exit(ok.error().to_string());
     if (auto ok = (*r)->draw(in, w, h); !ok) return fail_exit(ok.error().to_string());
     const int64_t t1 = facet::hal::monotonic_ns();
     if (auto ok = (*be)->end_frame(); !ok) return fail_exit(ok.error().to_string());  // glFinish
     const int64_t t2 = facet::hal::monotonic_ns();
+    const int64_t c1 = cpu_ns(CLOCK_PROCESS_CPUTIME_ID), m1 = cpu_ns(CLOCK_THREAD_CPUTIME_ID);
     if (f < 0) continue;
+    cpu_ms.push_back(double(c1 - c0) / 1e6);
+    main_cpu_ms.push_back(double(m1 - m0) / 1e6);
     const auto& t = (*r)->last_times();
     frame_ms.push_back(double(t2 - t0) / 1e6);
     blend_us.push_back(t.blend_us);
@@ -179,14 +217,18 @@ int cmd_bench(const Args& a) {
     std::sort(v.begin(), v.end());
     return v[size_t(p * double(v.size() - 1))];
   };
+  const double cpu = mean(cpu_ms), main_cpu = mean(main_cpu_ms);
   const char* threads = std::getenv("LP_NUM_THREADS");
-  char line[512];
+  char line[640];
   std::snprintf(line, sizeof line,
-                "size=%dx%d blend=%s active=%d lp_threads=%s frames=%d frame_ms=%.2f p95_ms=%.2f fps=%.1f "
-                "blend_us=%.0f upload_us=%.0f submit_us=%.0f gpu_finish_us=%.0f",
-                w, h, gpu ? "gpu" : "cpu", active, threads ? threads : "default", frames, mean(frame_ms),
-                pct(frame_ms, 0.95), 1000.0 / mean(frame_ms), mean(blend_us), mean(upload_us),
-                mean(submit_us), mean(finish_us));
+                "size=%dx%d mesh=%s triangles=%d cull=%s blend=%s active=%d lp_threads=%s frames=%d "
+                "frame_ms=%.2f p95_ms=%.2f fps=%.1f "
+                "median_ms=%.2f blend_us=%.0f upload_us=%.0f submit_us=%.0f gpu_finish_us=%.0f cpu_ms=%.2f "
+                "main_cpu_ms=%.2f raster_cpu_ms=%.2f",
+                w, h, a.get("mesh", "display").c_str(), mesh->num_triangles(), ro.cull_back_faces ? "on" : "off",
+                gpu ? "gpu" : "cpu", active, threads ? threads : "default", frames, mean(frame_ms),
+                pct(frame_ms, 0.95), 1000.0 / mean(frame_ms), pct(frame_ms, 0.5), mean(blend_us),
+                mean(upload_us), mean(submit_us), mean(finish_us), cpu, main_cpu, cpu - main_cpu);
   std::cout << line << "\n";
   return 0;
 }

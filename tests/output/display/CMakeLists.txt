@@ -18,6 +18,7 @@ facet_add_test(display_kms_backend_test SOURCES test_kms_backend.cpp LIBS facet_
 
 # The ICT head from the shipped tracker/models/face.fmodel.
 facet_add_test(display_face_avatar_test SOURCES test_face_avatar.cpp LIBS facet_display LABELS unit)
+facet_add_test(display_mesh_lod_test SOURCES test_display_mesh.cpp LIBS facet_display LABELS unit)
 facet_add_test(display_golden_test SOURCES test_golden.cpp
   LIBS facet_display opencv_core opencv_imgcodecs LABELS gl
   ENVIRONMENT ASAN_OPTIONS=detect_leaks=0)

@@ -1,10 +1,15 @@
 // The ICT head as an avatar (shipped tracker/models/face.fmodel): each ARKit blendshape moves the
-// mesh in its own region only, on the correct side (DESIGN §3: Left = the subject's left = +x).
+// mesh in its own region only, on the correct side (DESIGN §3: Left = the subject's left = +x) —
+// on the full mesh and on the display mesh the renderer draws (display_mesh.h), which must also
+// deform like the full one.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <string>
 
+#include "facet/output/display/avatar_display.h"
+#include "facet/output/display/display_mesh.h"
 #include "facet/output/display/face_model_avatar.h"
 
 namespace facet::output::display {
@@ -18,6 +23,9 @@ class FaceAvatar : public ::testing::Test {
     auto mesh = avatar_mesh_from_model(*model);
     ASSERT_TRUE(mesh) << mesh.error().to_string();
     mesh_ = new AvatarMesh(std::move(*mesh));
+    auto display = make_display_mesh(*mesh_, {}, &stats_);
+    ASSERT_TRUE(display) << display.error().to_string();
+    display_ = new AvatarMesh(std::move(*display));
     const auto pos = model->positions();
     auto centre = [&](int first, int last) {
       std::array<float, 3> c{0, 0, 0};
@@ -29,12 +37,20 @@ class FaceAvatar : public ::testing::Test {
     eye_right_ = centre(36, 41), eye_left_ = centre(42, 47);
     nose_tip_ = centre(30, 30), mouth_ = centre(48, 67), chin_ = centre(8, 8);
   }
-  static void TearDownTestSuite() { delete mesh_; }
+  static void TearDownTestSuite() {
+    delete mesh_;
+    delete display_;
+  }
+  static void expect_shapes_in_their_regions(const AvatarMesh& mesh);
 
   static AvatarMesh* mesh_;
+  static AvatarMesh* display_;
+  static DisplayMeshStats stats_;
   static std::array<float, 3> eye_left_, eye_right_, nose_tip_, mouth_, chin_;
 };
 AvatarMesh* FaceAvatar::mesh_ = nullptr;
+AvatarMesh* FaceAvatar::display_ = nullptr;
+DisplayMeshStats FaceAvatar::stats_;
 std::array<float, 3> FaceAvatar::eye_left_, FaceAvatar::eye_right_, FaceAvatar::nose_tip_,
     FaceAvatar::mouth_, FaceAvatar::chin_;
 
@@ -58,12 +74,11 @@ TEST_F(FaceAvatar, MeshHasTheHeadPartsAndMaterials) {
   EXPECT_GT(eyes, 20);
 }
 
-TEST_F(FaceAvatar, EveryTrackedShapeMovesOnlyItsRegionAndSide) {
-  ASSERT_NE(mesh_, nullptr);
+void FaceAvatar::expect_shapes_in_their_regions(const AvatarMesh& mesh) {
   const float eye_y = (eye_left_[1] + eye_right_[1]) / 2;
   for (int s = 0; s < tracker::kNumBlendshapes; ++s) {
     const std::string name(tracker::kArkitNames[size_t(s)]);
-    const SparseDelta& d = mesh_->shapes[size_t(s)];
+    const SparseDelta& d = mesh.shapes[size_t(s)];
     if (name == "tongueOut") {
       EXPECT_TRUE(d.vertices.empty()) << "not tracked, no ICT source";
       continue;
@@ -84,7 +99,7 @@ TEST_F(FaceAvatar, EveryTrackedShapeMovesOnlyItsRegionAndSide) {
     double wx = 0, w = 0, dx = 0;
     for (size_t i = 0; i < d.vertices.size(); ++i) {
       const float len = std::hypot(d.offsets[3 * i], d.offsets[3 * i + 1], d.offsets[3 * i + 2]);
-      const float* p = &mesh_->positions[3 * size_t(d.vertices[i])];
+      const float* p = &mesh.positions[3 * size_t(d.vertices[i])];
       wx += double(len) * p[0], w += len, dx += d.offsets[3 * i];
       if (len < 0.25f * max_len) continue;
       ++n;
@@ -123,6 +138,16 @@ TEST_F(FaceAvatar, EveryTrackedShapeMovesOnlyItsRegionAndSide) {
   }
 }
 
+TEST_F(FaceAvatar, EveryTrackedShapeMovesOnlyItsRegionAndSide) {
+  ASSERT_NE(mesh_, nullptr);
+  expect_shapes_in_their_regions(*mesh_);
+}
+
+TEST_F(FaceAvatar, OnTheDisplayMeshToo) {
+  ASSERT_NE(display_, nullptr);
+  expect_shapes_in_their_regions(*display_);
+}
+
 TEST_F(FaceAvatar, MergedArkitShapesAreTheSumOfBothSides) {
   ASSERT_NE(mesh_, nullptr);
   auto model = tracker::FaceModel::load(shipped_face_model_path());
@@ -146,6 +171,44 @@ TEST_F(FaceAvatar, MergedArkitShapesAreTheSumOfBothSides) {
     ++checked;
   }
   EXPECT_GT(checked, 0u);
+}
+
+// ICT's mouthClose closes the lips of an open jaw: with more mouthClose than jawOpen the lips
+// pass through each other (the distortion of out/avatar.mp4); constrain_weights() prevents it.
+TEST_F(FaceAvatar, MouthCloseBeyondJawOpenCrossesTheLipsUnlessConstrained) {
+  ASSERT_NE(mesh_, nullptr);
+  auto model = tracker::FaceModel::load(shipped_face_model_path());
+  ASSERT_TRUE(model);
+  const auto lm = model->landmark_vertices();
+  // Inner lip midpoints: landmark 62 (upper) and 66 (lower); y up, mm.
+  auto lip_gap = [&](const std::array<float, tracker::kNumBlendshapes>& w) {
+    float y[2] = {0, 0};
+    const uint32_t v[2] = {lm[62], lm[66]};
+    for (int k = 0; k < 2; ++k) {
+      y[k] = mesh_->positions[3 * size_t(v[k]) + 1];
+      for (int s = 0; s < tracker::kNumBlendshapes; ++s) {
+        const SparseDelta& d = mesh_->shapes[size_t(s)];
+        const auto it = std::lower_bound(d.vertices.begin(), d.vertices.end(), v[k]);
+        if (it != d.vertices.end() && *it == v[k]) y[k] += w[size_t(s)] * d.offsets[3 * size_t(it - d.vertices.begin()) + 1];
+      }
+    }
+    return y[0] - y[1];
+  };
+  std::array<float, tracker::kNumBlendshapes> w{};
+  const size_t jaw = size_t(tracker::arkit_index("jawOpen")), close = size_t(tracker::arkit_index("mouthClose"));
+  // Measured: gap ≈ 0.8 + 32.8·jawOpen − 38.9·mouthClose mm (linear in both).
+  EXPECT_NEAR(lip_gap(w), 0.0f, 1.5f) << "closed at rest";
+  w[jaw] = 0.3f;
+  EXPECT_GT(lip_gap(w), 8.0f) << "jawOpen opens the lips";
+  w[close] = 1;
+  EXPECT_LT(lip_gap(w), -20.0f) << "the upper lip ends far below the lower one";
+  constrain_weights(w);
+  EXPECT_FLOAT_EQ(w[close], 0.3f);
+  EXPECT_GT(lip_gap(w), -2.0f);
+  w[jaw] = 1.7f, w[close] = -0.2f;
+  constrain_weights(w);
+  EXPECT_EQ(w[jaw], 1.0f);
+  EXPECT_EQ(w[close], 0.0f);
 }
 
 }  // namespace

@@ -10,7 +10,7 @@
 
 #include "facet/output/display/avatar_display.h"
 #include "facet/output/display/backend.h"
-#include "facet/output/display/face_model_avatar.h"
+#include "facet/output/display/display_mesh.h"
 #include "image_compare.h"
 
 namespace facet::output::display {
@@ -23,7 +23,7 @@ constexpr double kMaxDifferingShare = 0.01;  // ... and at most 1 % of the pixel
 class Golden : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
-    auto mesh = load_avatar_mesh("");
+    auto mesh = load_display_mesh("");  // what facetd draws
     ASSERT_TRUE(mesh) << mesh.error().to_string();
     auto be = OffscreenBackend::create(kW, kH);
     if (!be) GTEST_SKIP() << "no EGL surfaceless platform: " << be.error().to_string();
@@ -89,10 +89,13 @@ TEST_F(Golden, TheGoldensAreDistinguishable) {
 }
 
 // eyeBlinkLeft closes the subject's left eye, which faces the viewer on the image's right.
+// ICT's eyeBlinkLeft also moves the far side of the head by up to 0.2 mm (measured on the full
+// mesh: 1064 vertices at x < -20 mm), which may flip an isolated silhouette pixel there; a closing
+// eye changes ≥ 0.2 % of the half image.
 TEST_F(Golden, BlinkLeftClosesTheEyeOnTheImageRightOnly) {
   const cv::Mat n = render(nullptr, 0), b = render("eyeBlinkLeft", 0);
   const cv::Rect image_left(0, 0, kW / 2, kH / 2), image_right(kW / 2, 0, kW / 2, kH / 2);
-  EXPECT_EQ(test::compare_images(n(image_left), b(image_left), kChannelThreshold).differing_share, 0.0);
+  EXPECT_LT(test::compare_images(n(image_left), b(image_left), kChannelThreshold).differing_share, 0.0003);
   EXPECT_GT(test::compare_images(n(image_right), b(image_right), kChannelThreshold).differing_share, 0.002);
 }
 

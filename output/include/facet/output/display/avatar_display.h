@@ -15,6 +15,7 @@
 // after the first frame (buffers are sized at open()).
 
 #include <memory>
+#include <span>
 #include <string>
 
 #include "facet/hal/error.h"
@@ -38,6 +39,13 @@ void frame_avatar(const std::array<float, 4>& rotation, const std::array<float, 
 // to the subject's left, pitch + = chin up, roll + = toward the left shoulder) from looking into
 // the camera: Rx(180°) · Ry(yaw) · Rx(−pitch) · Rz(−roll), the decomposition of output/pose.h.
 std::array<float, 4> head_rotation_deg(float yaw, float pitch, float roll);
+
+// The tracker's ARKit weights as the ICT head can show them, in place: each clamped to 0..1, and
+// mouthClose at most jawOpen. ICT's mouthClose (like ARKit's) closes the lips of an OPEN jaw: its
+// delta brings the lips together from the jawOpen pose, so mouthClose > jawOpen drives the upper
+// lip up into the nose and the lower one over it (seen in out/avatar.mp4 whenever the tracker
+// reported mouthClose ≈ 1 with jawOpen ≈ 0.3; docs/display.md).
+void constrain_weights(std::span<float, tracker::kNumBlendshapes> weights);
 
 struct AvatarDisplayOptions {
   enum class Backend { kOffscreen, kKms } backend = Backend::kOffscreen;

@@ -43,6 +43,9 @@ inline constexpr int kNumMaterials = 10;
 struct SparseDelta {
   std::vector<uint32_t> vertices;  // ascending vertex indices
   std::vector<float> offsets;      // x y z per entry of `vertices`, mm
+  // Optional (empty or x y z per entry of `vertices`): the change of the vertex normal at weight
+  // 1, used when the mesh carries `normals` (a decimated mesh keeps its source's shading).
+  std::vector<float> normal_offsets;
 };
 
 struct AvatarMesh {
@@ -56,6 +59,9 @@ struct AvatarMesh {
   // between the vertex's direction from the eyeball centre and the gaze axis; the fragment shader
   // paints iris and pupil from it (crisp circles on a coarse sphere). < -1 for other vertices.
   std::vector<float> eye_cos;
+  // Optional (empty or V × 3): neutral unit vertex normals. Empty: AvatarBlender computes them and
+  // their per-shape changes from the triangles; set: it uses these and the shapes' normal_offsets.
+  std::vector<float> normals;
   std::array<SparseDelta, tracker::kNumBlendshapes> shapes;  // ARKit order
 
   int num_vertices() const { return int(positions.size() / 3); }
@@ -82,7 +88,8 @@ class AvatarBlender {
 
   // Precomputes the neutral normals and, per shape, the normal change at weight 1 (the normals of
   // neutral + delta minus the neutral ones, kept where they change by more than 1e-4), so that
-  // blend() is linear in the weights. Requires mesh.validate().
+  // blend() is linear in the weights — or takes them from mesh.normals and the shapes'
+  // normal_offsets when the mesh carries normals. Requires mesh.validate().
   explicit AvatarBlender(const AvatarMesh& mesh);
 
   // buffer() = neutral + Σ w_s · delta_s over the shapes with |w_s| > 1e-4 (weights as given; the

@@ -42,6 +42,9 @@ struct RendererOptions {
   float vertical_fov_deg = 24;                    // render camera
   std::array<float, 3> background{0.10f, 0.11f, 0.14f};  // linear-ish RGB, 0..1
   float pip_fraction = 0.28f;                     // PiP width as a share of the target's width
+  // Skip triangles facing away from the camera. Needs a mesh wound counter-clockwise seen from
+  // the side that is visible (the ICT head is: its mouth and eye sockets face inward).
+  bool cull_back_faces = true;
 };
 
 // Everything one frame needs. Pointers are borrowed for the draw() call only.
