@@ -42,9 +42,8 @@ struct Quadric {
   }
 };
 
-bool interior(Material m) {
-  return m == Material::kMouthInterior || m == Material::kGumsTongue || m == Material::kTeeth;
-}
+// Seen only through the lips, no small features: the looser bounds (the teeth have their own).
+bool interior(Material m) { return m == Material::kMouthInterior || m == Material::kGumsTongue; }
 
 // 4√3 · area / Σ edge² : 1 for an equilateral triangle, → 0 for a sliver.
 double quality(const Vec3& a, const Vec3& b, const Vec3& c) {
@@ -264,7 +263,9 @@ class Decimator {
     Quadric q = quadric_[u];
     q.add(quadric_[v]);
     const double cost = std::max(0.0, q.eval(pos_[v]));
-    const double limit = in ? o_.max_interior_error_mm : o_.max_error_mm;
+    const double limit = m_.materials[u] == Material::kTeeth ? o_.max_teeth_error_mm
+                         : in                                 ? o_.max_interior_error_mm
+                                                              : o_.max_error_mm;
     if (cost > limit * limit) return;
     if (delta_diff(u, v) > (in ? o_.max_interior_delta_diff_mm : o_.max_delta_diff_mm)) return;
     heap_.push({cost, u, v, stamp_[u], stamp_[v]});

@@ -101,7 +101,7 @@ TEST_F(DisplayMesh, IsLighterAndDropsOnlyTheEnclosedEyeSpheres) {
   EXPECT_EQ(stats_.triangles_in, 48836);
   EXPECT_EQ(stats_.dropped_triangles, 2 * 1596);  // ICT's two inner eyeball spheres
   EXPECT_EQ(stats_.triangles, display_->num_triangles());
-  EXPECT_LT(display_->num_triangles(), full_->num_triangles() / 2);
+  EXPECT_LT(display_->num_triangles(), full_->num_triangles() * 6 / 10);
   int count_full[kNumMaterials] = {}, count_display[kNumMaterials] = {};
   for (size_t t = 0; t < full_->triangles.size(); t += 3) ++count_full[int(full_->materials[full_->triangles[t]])];
   for (size_t t = 0; t < display_->triangles.size(); t += 3)

@@ -15,7 +15,7 @@
 //  - orders the triangles for vertex locality (llvmpipe shades vertices in batches, with a small
 //    cache) and renumbers the vertices in order of first use; the deltas are re-indexed.
 //
-// Thread safety: pure function. Cost: ≈ 0.5 s for the ICT head (once, at start-up).
+// Thread safety: pure function. Cost: ≈ 0.5 s CPU for the ICT head here (once, at start-up).
 
 #include <string>
 
@@ -30,11 +30,14 @@ struct DisplayMeshOptions {
   // Quadric error bound of one collapse (root of the summed squared distances to the original
   // planes around it), mm: skin and eyes ...
   float max_error_mm = 1.0f;
-  // ... and the mouth interior, gums, tongue and teeth (seen only through the lips, small).
+  // ... the mouth socket, gums and tongue (seen only through the lips) ...
   float max_interior_error_mm = 1.5f;
+  // ... and the teeth: millimetre features whose edges show in every smile (at 1 mm the gaps
+  // between the upper incisors turned into dark notches at 1280×720).
+  float max_teeth_error_mm = 0.15f;
   // Animation: the largest difference, over all blendshapes, between the delta of the removed
-  // vertex and the delta the surface left in its place interpolates there, mm (skin and eyes /
-  // mouth interior) ...
+  // vertex and the delta the surface left in its place interpolates there, mm (skin, eyes, teeth /
+  // mouth socket, gums, tongue) ...
   float max_motion_error_mm = 0.2f;
   float max_interior_motion_error_mm = 0.4f;
   // ... and a looser bound on the difference to the delta of the vertex it merges into.
