@@ -15,6 +15,7 @@ facet_add_test(tracker_dde_space_test SOURCES test_dde_space.cpp LIBS facet_trac
 target_include_directories(tracker_dde_space_test PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_compile_definitions(tracker_dde_space_test PRIVATE
   FACET_TEST_MODEL="${PROJECT_SOURCE_DIR}/tracker/models/face.fmodel")
+facet_add_test(tracker_face_detector_test SOURCES test_face_detector.cpp LIBS facet_tracker_train LABELS data)
 facet_add_test(tracker_runtime_test SOURCES test_tracker.cpp LIBS facet_tracker LABELS "data;reliability")
 facet_add_test(tracker_profiler_test SOURCES test_profiler.cpp LIBS facet_tracker_train LABELS "unit;data")
 target_include_directories(tracker_profiler_test PRIVATE ${PROJECT_SOURCE_DIR}/tests/tracker/model)

@@ -36,7 +36,8 @@ Times the Tracker per stage (detect, sample, regress, post-process, DEM) with th
 float cascade on the dev faces (each face tracked for --reps frames after its detection) and on the
 first --video-frames frames of the franck clip, dlib's 68-point shape_predictor on the same boxes (the
 facet detector's box of each dev face, the facet tracker's landmark box on the clip), and re-detection
-on 640×480 frames holding one dev face.
+on 640×480 frames holding one dev face: the whole-frame search (detect, a first detection) and the
+search near a last box (detect_near, the face moved by 10 %/5 % of its size), found = IoU ≥ 0.25.
   --dev DIR           face folder (default <data>/faces-300w/dev)
   --video FILE        clip (default <data>/video/franck.mp4; "none" to skip)
   --faces N           dev faces used (default: all)
@@ -45,6 +46,11 @@ on 640×480 frames holding one dev face.
   --model PATH        float model (default tracker/models/dde.model)
   --qmodel PATH       fixed-point model (default tracker/models/dde.qmodel)
   --dlib-model PATH   default /usr/share/dlib/shape_predictor_68_face_landmarks.dat
+  --detect-only       only the re-detection on the 640×480 frames (summary: detect_ms, detect_near_ms)
+  --det-width W       detector options for the re-detection part (defaults: DetectorOptions's):
+  --det-neighbors N   max_width, min_neighbors, min_face_px and near_face_px
+  --det-min-face N
+  --det-near-face N
   --dump-clip FILE    write the clip's tracked frames for facet-cost (grey plane + the previous
                       frame's landmarks as the start), then exit
   --callgrind N       only N tracked frames of the fixed-point Tracker on the first clip frames, with
@@ -53,6 +59,7 @@ on 640×480 frames holding one dev face.
                       and divide the Ir total by N (printed: callgrind_frames=N)
 Last stdout line: fixed_frame_ms=<median> float_frame_ms=<median> dlib_ms=<median>
 speedup_vs_dlib=<dlib_ms/fixed_frame_ms> detect_ms=<median> model_mb=<fixed model file, 10^6 bytes>
+detect_near_ms=<median>; detect_ms is the whole-frame search.
 frame = one track() call in state tracking (sample + regress + post-process + DEM), wall clock.
 )";
 
@@ -145,10 +152,62 @@ void print_row(const char* name, const Stages& s) {
               median(s.detect));
 }
 
+struct Redetection {
+  std::vector<double> full_ms, near_ms;
+  int full_found = 0, near_found = 0, faces = 0;
+};
+
+// See the call in main. Three timed calls per face and path; found counted on the first.
+bool time_redetection(FaceDetector& det, const std::vector<cv::Mat>& greys,
+                      const std::vector<std::vector<float>>& landmarks, Redetection& out) {
+  cv::Mat canvas(480, 640, CV_8UC1), small;
+  std::vector<float> placed(136);
+  for (size_t i = 0; i < greys.size(); ++i) {
+    canvas.setTo(cv::Scalar(96));
+    const double k = 200.0 / greys[i].rows;
+    cv::resize(greys[i], small, cv::Size(), k, k, cv::INTER_AREA);
+    small = small(cv::Rect(0, 0, std::min(small.cols, 640), std::min(small.rows, 480)));
+    const int ox = int((i * 97) % size_t(640 - small.cols + 1)), oy = int((i * 53) % size_t(480 - small.rows + 1));
+    small.copyTo(canvas(cv::Rect(ox, oy, small.cols, small.rows)));
+    for (size_t j = 0; j < 68; ++j)
+      placed[2 * j] = float(landmarks[i][2 * j] * k + ox), placed[2 * j + 1] = float(landmarks[i][2 * j + 1] * k + oy);
+    const FaceBox truth = train::landmark_bbox(placed);
+    const FaceBox last{truth.x + 0.10f * truth.w, truth.y + 0.05f * truth.h, truth.w, truth.h};
+    const hal::LumaView view{canvas.data, canvas.cols, canvas.rows, int(canvas.step)};
+    auto hit = [&](const std::vector<FaceBox>& faces) {
+      for (const FaceBox& b : faces)
+        if (box_iou(b, truth) >= 0.25f) return true;
+      return false;
+    };
+    for (int r = 0; r < 3; ++r) {
+      auto t0 = std::chrono::steady_clock::now();
+      auto full = det.detect(view);
+      out.full_ms.push_back(ms_since(t0));
+      t0 = std::chrono::steady_clock::now();
+      auto near = det.detect_near(view, last);
+      out.near_ms.push_back(ms_since(t0));
+      if (!full || !near) {
+        std::cerr << "facet-bench: " << (full ? near.error() : full.error()).to_string() << "\n";
+        return false;
+      }
+      if (r == 0) out.full_found += hit(*full), out.near_found += hit(*near);
+    }
+    ++out.faces;
+  }
+  return true;
+}
+
+void print_redetection(const Redetection& d) {
+  std::printf("detect_full frames=%zu found=%d/%d detect_full_640x480_ms=%.3f opencv_threads=%d\n", d.full_ms.size(),
+              d.full_found, d.faces, median(d.full_ms), cv::getNumThreads());
+  std::printf("detect_near frames=%zu found=%d/%d detect_near_640x480_ms=%.3f\n", d.near_ms.size(), d.near_found,
+              d.faces, median(d.near_ms));
+}
+
 }  // namespace
 
 int main(int argc, char** argv) try {
-  tools::Args args(argc, argv, {"help"});
+  tools::Args args(argc, argv, {"help", "detect-only"});
   if (args.has("help")) {
     std::cout << kHelp;
     return 0;
@@ -243,6 +302,23 @@ int main(int argc, char** argv) try {
   const size_t n = std::min(set->names.size(), size_t(args.number("faces", double(set->names.size()))));
   std::vector<cv::Mat> greys(n);
   for (size_t i = 0; i < n; ++i) cv::cvtColor(set->images[i], greys[i], cv::COLOR_BGR2GRAY);
+  Redetection redetect;
+  DetectorOptions det_options;
+  det_options.max_width = int(args.number("det-width", det_options.max_width));
+  det_options.min_neighbors = int(args.number("det-neighbors", det_options.min_neighbors));
+  det_options.min_face_px = int(args.number("det-min-face", det_options.min_face_px));
+  det_options.near_face_px = int(args.number("det-near-face", det_options.near_face_px));
+  if (args.has("detect-only")) {
+    auto det = FaceDetector::create(det_options);
+    if (!det) {
+      std::cerr << "facet-bench: " << det.error().to_string() << "\n";
+      return 1;
+    }
+    if (!time_redetection(*det, greys, set->landmarks, redetect)) return 1;
+    print_redetection(redetect);
+    std::printf("detect_ms=%.3f detect_near_ms=%.3f\n", median(redetect.full_ms), median(redetect.near_ms));
+    return 0;
+  }
   Clip clip;
   if (video != "none") {
     cv::VideoCapture cap(video);
@@ -296,34 +372,26 @@ int main(int argc, char** argv) try {
     if (clip_boxes[i].width > 8) time_dlib(clip.bgr[i], clip_boxes[i], 1);
   std::fprintf(stderr, "facet-bench: dlib %zu predictions\n", dlib_ms.size());
 
-  // Re-detection: each dev face (shrunk to 200 px high) placed in a 640×480 grey frame.
-  std::vector<double> detect_ms;
-  int found = 0;
-  cv::Mat canvas(480, 640, CV_8UC1);
-  for (size_t i = 0; i < n; ++i) {
-    canvas.setTo(cv::Scalar(96));
-    cv::Mat small;
-    const double k = 200.0 / greys[i].rows;
-    cv::resize(greys[i], small, cv::Size(), k, k, cv::INTER_AREA);
-    small = small(cv::Rect(0, 0, std::min(small.cols, 640), std::min(small.rows, 480)));
-    const int ox = int((i * 97) % size_t(640 - small.cols + 1)), oy = int((i * 53) % size_t(480 - small.rows + 1));
-    small.copyTo(canvas(cv::Rect(ox, oy, small.cols, small.rows)));
-    const hal::LumaView view{canvas.data, canvas.cols, canvas.rows, int(canvas.step)};
-    for (int r = 0; r < 3; ++r) {
-      const auto t0 = std::chrono::steady_clock::now();
-      auto faces = det->detect(view);
-      detect_ms.push_back(ms_since(t0));
-      if (r == 0 && faces && !faces->empty()) ++found;
-    }
+  // Re-detection: each dev face (its crop shrunk to 200 px high) placed in a 640×480 grey frame.
+  // Full frame: the first detection (detect). Near: a search around the face's landmark box moved
+  // by (10 %, 5 %) of its size, as the tracker's last box of a face that moved after the loss
+  // (detect_near). Found = a box with IoU ≥ 0.25 with the placed face's landmark box.
+  auto redet = FaceDetector::create(det_options);
+  if (!redet) {
+    std::cerr << "facet-bench: " << redet.error().to_string() << "\n";
+    return 1;
   }
+  if (!time_redetection(*redet, greys, set->landmarks, redetect)) return 1;
   const double model_mb = double(std::filesystem::file_size(qmodel)) / 1e6;
   print_row("fixed", fixed);
   print_row("float", flt);
   std::printf("dlib   predictions=%zu predict_ms=%.4f\n", dlib_ms.size(), median(dlib_ms));
-  std::printf("detect frames=%zu found=%d/%zu detect_640x480_ms=%.3f\n", detect_ms.size(), found, n, median(detect_ms));
+  print_redetection(redetect);
   const double fx = median(fixed.frame), dl = median(dlib_ms);
-  std::printf("fixed_frame_ms=%.4f float_frame_ms=%.4f dlib_ms=%.4f speedup_vs_dlib=%.2f detect_ms=%.3f model_mb=%.2f\n", fx,
-              median(flt.frame), dl, fx > 0 ? dl / fx : 0.0, median(detect_ms), model_mb);
+  std::printf("fixed_frame_ms=%.4f float_frame_ms=%.4f dlib_ms=%.4f speedup_vs_dlib=%.2f detect_ms=%.3f model_mb=%.2f "
+              "detect_near_ms=%.3f\n",
+              fx, median(flt.frame), dl, fx > 0 ? dl / fx : 0.0, median(redetect.full_ms), model_mb,
+              median(redetect.near_ms));
   return 0;
 } catch (const std::exception& e) {
   std::cerr << "facet-bench: " << e.what() << "\n";
