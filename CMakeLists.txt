@@ -19,6 +19,13 @@ option(FACET_TRACKER_ONLY "Build only hal + tracker and their tests (cross build
 option(FACET_NATIVE "Tune for the build machine (-march=native); off for portable binaries" OFF)
 
 add_compile_options(-Wall -Wextra -Werror)
+if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND CMAKE_CXX_COMPILER_VERSION VERSION_GREATER_EQUAL 12
+   AND CMAKE_CXX_COMPILER_VERSION VERSION_LESS 13)
+  # GCC 12's false positives located in libstdc++, the AVX-512 intrinsics and Eigen, silenced for
+  # the text of those headers only (the header says which and why). They appear at -O3: Release
+  # (the release and aarch64 presets); the -O2 and -O0 builds do without.
+  add_compile_options("$<$<AND:$<COMPILE_LANGUAGE:CXX>,$<CONFIG:Release>>:SHELL:-include ${CMAKE_SOURCE_DIR}/cmake/gcc12_header_warnings.h>")
+endif()
 if(FACET_NATIVE)
   add_compile_options(-march=native)
 endif()
