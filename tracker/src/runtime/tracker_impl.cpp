@@ -134,6 +134,7 @@ class FloatTracker final : public Tracker {
     ++dem_generation_;
     identity_.setZero();
     camera_.width = 0;
+    last_box_.reset();
   }
 
   Result<TrackResult> track(const hal::Frame& frame) override {
@@ -149,6 +150,7 @@ class FloatTracker final : public Tracker {
       camera_ = Camera{1.2 * std::max(img.width, img.height), img.width, img.height};
       reset_dem();
       state_ = state_ == TrackState::kTracking ? TrackState::kLost : state_;
+      last_box_.reset();
     }
     ws_.sample_ns = ws_.regress_ns = 0;
     bool ok = false;
@@ -182,11 +184,16 @@ class FloatTracker final : public Tracker {
       if (!ok) {
         state_ = TrackState::kLost;
         refit_.reset();
+        last_box_ = landmark_box(out_);  // re-detection searches here first
       }
     }
     if (state_ != TrackState::kTracking) {
       const auto t0 = std::chrono::steady_clock::now();
-      auto faces = det_.detect(img);
+      // Just lost: the face is most likely near where it was (a cheap search, ~2 ms at 640×480
+      // vs ~5 ms for the whole frame); one near try per loss, then the whole frame.
+      auto faces = last_box_ ? det_.detect_near(img, *last_box_) : det_.detect(img);
+      if (last_box_ && faces && faces->empty()) faces = det_.detect(img);
+      last_box_.reset();
       r.times_us.detect += float(us_since(t0));
       if (!faces) return fail(faces.error().code, "tracker: " + faces.error().message);
       faces_seen_ = int(faces->size());
@@ -326,6 +333,7 @@ class FloatTracker final : public Tracker {
   Camera camera_{1000, 0, 0};
   DdeShape shape_;
   std::vector<float> start_, out_;
+  std::optional<FaceBox> last_box_;  // the lost face's box, until the next detection
   TrackState state_ = TrackState::kSearching;
   int faces_seen_ = 0, since_detect_ = 0, frames_since_dem_ = 0;
   double fit_nme_ = 0;
