@@ -38,6 +38,17 @@ Eigen::Matrix<double, 2, 2 * kNumContourCandidates> project_contour(const FaceMo
 
 }  // namespace
 
+Eigen::Matrix3d exp_so3(const Eigen::Vector3d& w) {
+  const double a = w.norm();
+  if (a < 1e-12) return Eigen::Matrix3d::Identity();
+  return Eigen::AngleAxisd(a, w / a).toRotationMatrix();
+}
+
+Eigen::Vector3d log_so3(const Eigen::Matrix3d& r) {
+  const Eigen::AngleAxisd aa(r);
+  return aa.angle() * aa.axis();
+}
+
 Eigen::Matrix3d rotation_from_euler_deg(double yaw, double pitch, double roll) {
   using Eigen::AngleAxisd;
   const Eigen::Matrix3d head = (AngleAxisd(yaw * kDeg, Eigen::Vector3d::UnitY()) *

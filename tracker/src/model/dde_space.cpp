@@ -12,17 +12,6 @@
 namespace facet::tracker {
 namespace {
 
-Eigen::Matrix3d rotation_of(const Eigen::Vector3d& w) {
-  const double a = w.norm();
-  if (a < 1e-12) return Eigen::Matrix3d::Identity();
-  return Eigen::AngleAxisd(a, w / a).toRotationMatrix();
-}
-
-Eigen::Vector3d log_of(const Eigen::Matrix3d& r) {
-  const Eigen::AngleAxisd aa(r);
-  return aa.angle() * aa.axis();
-}
-
 // Landmarks of a state, as an Eigen matrix (column k = landmark k, px).
 Landmarks2d project_state(const DdeSpace& s, std::span<const float> state) {
   DdeShape p;
@@ -36,7 +25,7 @@ Landmarks2d project_state(const DdeSpace& s, std::span<const float> state) {
 
 std::vector<float> DdeSpace::pack(const DdeShape& p, const Camera& cam, const Eigen::VectorXd& u) const {
   std::vector<float> s(size_t(state_size()), 0.f);
-  const Eigen::Vector3d w = log_of(p.rotation);
+  const Eigen::Vector3d w = log_so3(p.rotation);
   for (int i = 0; i < 3; ++i) s[size_t(kRotation + i)] = float(w[i]);
   for (int i = 0; i < 3; ++i) s[size_t(kTranslation + i)] = float(p.translation_mm[i]);
   for (int j = 0; j < kNumIctExpressions; ++j) s[size_t(kExpression + j)] = float(p.expression[j]);
@@ -52,7 +41,7 @@ std::vector<float> DdeSpace::pack(const DdeShape& p, const Camera& cam, const Ei
 }
 
 void DdeSpace::unpack(std::span<const float> s, DdeShape& p, Camera& cam, Eigen::VectorXd& u) const {
-  p.rotation = rotation_of(Eigen::Vector3d(s[kRotation], s[kRotation + 1], s[kRotation + 2]));
+  p.rotation = exp_so3(Eigen::Vector3d(s[kRotation], s[kRotation + 1], s[kRotation + 2]));
   p.translation_mm = Eigen::Vector3d(s[kTranslation], s[kTranslation + 1], s[kTranslation + 2]);
   for (int j = 0; j < kNumIctExpressions; ++j) p.expression[j] = s[size_t(kExpression + j)];
   for (int k = 0; k < kNumLandmarks; ++k) {
@@ -77,9 +66,9 @@ void DdeSpace::landmarks(std::span<const float> state, std::span<float> out) con
 void DdeSpace::residual(std::span<const float> truth, std::span<const float> cur, const Similarity& frame,
                         std::span<float> out) const {
   const Similarity inv = frame.inverse();
-  const Eigen::Matrix3d rt = rotation_of(Eigen::Vector3d(truth[0], truth[1], truth[2]));
-  const Eigen::Matrix3d rc = rotation_of(Eigen::Vector3d(cur[0], cur[1], cur[2]));
-  const Eigen::Vector3d w = log_of(rc.transpose() * rt);
+  const Eigen::Matrix3d rt = exp_so3(Eigen::Vector3d(truth[0], truth[1], truth[2]));
+  const Eigen::Matrix3d rc = exp_so3(Eigen::Vector3d(cur[0], cur[1], cur[2]));
+  const Eigen::Vector3d w = log_so3(rc.transpose() * rt);
   for (int i = 0; i < 3; ++i) out[size_t(kRotation + i)] = float(w[i]);
   const double f = cur[kFocal], z = cur[kTranslation + 2];
   const float dx = float(f * (double(truth[kTranslation]) - cur[kTranslation]) / z);
@@ -94,9 +83,9 @@ void DdeSpace::residual(std::span<const float> truth, std::span<const float> cur
 }
 
 void DdeSpace::apply(std::span<float> s, std::span<const float> d, const Similarity& frame) const {
-  const Eigen::Matrix3d r = rotation_of(Eigen::Vector3d(s[0], s[1], s[2])) *
-                            rotation_of(Eigen::Vector3d(d[kRotation], d[kRotation + 1], d[kRotation + 2]));
-  const Eigen::Vector3d w = log_of(r);
+  const Eigen::Matrix3d r = exp_so3(Eigen::Vector3d(s[0], s[1], s[2])) *
+                            exp_so3(Eigen::Vector3d(d[kRotation], d[kRotation + 1], d[kRotation + 2]));
+  const Eigen::Vector3d w = log_so3(r);
   for (int i = 0; i < 3; ++i) s[size_t(kRotation + i)] = float(w[i]);
   const double f = s[kFocal], z = s[kTranslation + 2];
   float dx, dy;

@@ -16,17 +16,6 @@ constexpr int kP = kPoseExprParams;
 using Vec = Eigen::Matrix<double, kP, 1>;
 using Residual = Eigen::Matrix<double, 2 * kNumLandmarks, 1>;
 
-Eigen::Matrix3d exp_so3(const Eigen::Vector3d& w) {
-  const double a = w.norm();
-  if (a < 1e-12) return Eigen::Matrix3d::Identity();
-  return Eigen::AngleAxisd(a, w / a).toRotationMatrix();
-}
-
-Eigen::Vector3d log_so3(const Eigen::Matrix3d& r) {
-  const Eigen::AngleAxisd aa(r);
-  return aa.angle() * aa.axis();
-}
-
 DdeShape to_shape(const State& x, double f) {
   DdeShape p;
   p.rotation = x.rotation;

@@ -45,6 +45,11 @@ struct DdeShape {
   Landmarks2d displacement = Landmarks2d::Zero();          // D, px
 };
 
+// Rotation vector ↔ matrix (axis × angle in radians): the increment parametrisation of the
+// fitter, the refit and the DDE regressor.
+Eigen::Matrix3d exp_so3(const Eigen::Vector3d& w);
+Eigen::Vector3d log_so3(const Eigen::Matrix3d& r);
+
 // A head-frame rotation that faces the camera: 180° about x (camera y down, head y up), then
 // yaw (+ = subject turns to their left), pitch (+ = chin up), roll, in degrees (DESIGN §2).
 Eigen::Matrix3d rotation_from_euler_deg(double yaw, double pitch, double roll);
