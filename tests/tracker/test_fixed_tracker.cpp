@@ -59,11 +59,15 @@ TEST(FixedTracker, TracksTheClipLikeTheFloatReference) {
   std::printf("fixed vs float: %.3f %% of the outer-eye distance over %d frames\n", 100 * dist / iod, both);
 }
 
-TEST(FixedTracker, SteadyTrackingAllocatesNothingOnTheTrackingThread) {
+// Plain, and with test-time mirroring in every tracked frame (its mirror band is reused).
+class SteadyTracking : public ::testing::TestWithParam<bool> {};
+
+TEST_P(SteadyTracking, AllocatesNothingOnTheTrackingThread) {
   FACET_REQUIRE_DATA("video/franck.mp4");
   TrackerOptions o;
   o.fixed_point = true;
   o.dem_async = true;  // the firmware setting: DEM solves on the tracker's worker thread
+  o.mirror_tracking = GetParam();
   auto tracker = Tracker::create(o);
   ASSERT_TRUE(tracker.has_value()) << tracker.error().message;
   auto cam = hal::open_camera("replay:" + test::data_dir() + "/video/franck.mp4?pace=fast");
@@ -105,3 +109,6 @@ TEST(FixedTracker, SteadyTrackingAllocatesNothingOnTheTrackingThread) {
   EXPECT_GT(test::allocation_count(), mid);
   EXPECT_EQ(probe.size(), 100u);
 }
+
+INSTANTIATE_TEST_SUITE_P(FixedTracker, SteadyTracking, ::testing::Values(false, true),
+                         [](const ::testing::TestParamInfo<bool>& p) { return p.param ? "Mirrored" : "Plain"; });

@@ -59,7 +59,8 @@ search near a last box (detect_near, the face moved by 10 %/5 % of its size), fo
                       and divide the Ir total by N (printed: callgrind_frames=N)
 Last stdout line: fixed_frame_ms=<median> float_frame_ms=<median> dlib_ms=<median>
 speedup_vs_dlib=<dlib_ms/fixed_frame_ms> detect_ms=<median> model_mb=<fixed model file, 10^6 bytes>
-detect_near_ms=<median>; detect_ms is the whole-frame search.
+detect_near_ms=<median> fixed_mirror_frame_ms=<median>; detect_ms is the whole-frame search;
+fixed_mirror_frame_ms is the fixed frame with TrackerOptions::mirror_tracking.
 frame = one track() call in state tracking (sample + regress + post-process + DEM), wall clock.
 )";
 
@@ -91,10 +92,11 @@ struct Clip {
 // One tracker over the dev faces (reset, detect, then `reps` tracked frames each) and the clip.
 // Tracked-frame stage times go to `s`; detection-frame detect times to s.detect. The boxes the
 // tracker used (landmark boxes on the clip) go to `clip_boxes` when given.
-bool run_tracker(bool fixed, const std::string& path, const std::vector<cv::Mat>& greys,
+bool run_tracker(bool fixed, bool mirror, const std::string& path, const std::vector<cv::Mat>& greys,
                  int reps, const Clip& clip, Stages& s, std::vector<cv::Rect2f>* clip_boxes) {
   TrackerOptions o;
   o.fixed_point = fixed;
+  o.mirror_tracking = mirror;
   o.dem_async = false;  // the DEM stage measured in line: its full cost
   o.regressor_path = path;
   auto tracker = Tracker::create(o);
@@ -336,10 +338,11 @@ int main(int argc, char** argv) try {
   }
   std::fprintf(stderr, "facet-bench: %zu dev faces × %d tracked frames, %zu clip frames\n", n, reps, clip.grey.size());
 
-  Stages fixed, flt;
+  Stages fixed, fixed_mirror, flt;
   std::vector<cv::Rect2f> clip_boxes;
-  if (!run_tracker(true, qmodel, greys, reps, clip, fixed, &clip_boxes)) return 1;
-  if (!run_tracker(false, model, greys, reps, clip, flt, nullptr)) return 1;
+  if (!run_tracker(true, false, qmodel, greys, reps, clip, fixed, &clip_boxes)) return 1;
+  if (!run_tracker(true, true, qmodel, greys, reps, clip, fixed_mirror, nullptr)) return 1;
+  if (!run_tracker(false, false, model, greys, reps, clip, flt, nullptr)) return 1;
 
   // dlib on the same boxes: the facet detector's box per dev face, the fixed tracker's boxes on the clip.
   tools::DlibReference dlib;
@@ -384,14 +387,15 @@ int main(int argc, char** argv) try {
   if (!time_redetection(*redet, greys, set->landmarks, redetect)) return 1;
   const double model_mb = double(std::filesystem::file_size(qmodel)) / 1e6;
   print_row("fixed", fixed);
+  print_row("fixed+mirror", fixed_mirror);
   print_row("float", flt);
   std::printf("dlib   predictions=%zu predict_ms=%.4f\n", dlib_ms.size(), median(dlib_ms));
   print_redetection(redetect);
   const double fx = median(fixed.frame), dl = median(dlib_ms);
   std::printf("fixed_frame_ms=%.4f float_frame_ms=%.4f dlib_ms=%.4f speedup_vs_dlib=%.2f detect_ms=%.3f model_mb=%.2f "
-              "detect_near_ms=%.3f\n",
+              "detect_near_ms=%.3f fixed_mirror_frame_ms=%.4f\n",
               fx, median(flt.frame), dl, fx > 0 ? dl / fx : 0.0, median(redetect.full_ms), model_mb,
-              median(redetect.near_ms));
+              median(redetect.near_ms), median(fixed_mirror.frame));
   return 0;
 } catch (const std::exception& e) {
   std::cerr << "facet-bench: " << e.what() << "\n";

@@ -39,7 +39,11 @@ constexpr const char* kHelp = R"(usage: facet-eval images DIR [options]
 images: single-image accuracy on a face folder (landmarks.tsv + images/).
   --init detector|box  initial box: the face detector, falling back (counted) to a box derived from the
                        ground-truth landmark box (default detector); box = always the derived box
-  --inits N            initial placements per face, median of the results (default 5)
+  --inits N            initial placements per face, median of the results (default 9, as the
+                       Tracker after a detection)
+  --no-mirror          no test-time mirroring (default: the cascade also runs on the mirror image
+                       and the two results are averaged, as the Tracker after a detection;
+                       regressor.h run_mirror_averaged; landmark models only)
   --compare dlib       also run Debian's dlib 68-point predictor (its HOG detector, GT-box fallback)
   --dlib-model PATH    default /usr/share/dlib/shape_predictor_68_face_landmarks.dat
   --predictions FILE   write facet's 68 points per face (landmarks.tsv layout)
@@ -91,7 +95,8 @@ int run_images(const tools::Args& args) {
     std::cerr << "facet-eval: --init must be detector or box\n";
     return 2;
   }
-  const int inits = std::clamp(int(args.number("inits", 5)), 1, 64);
+  const int inits = std::clamp(int(args.number("inits", 9)), 1, 64);
+  const bool mirror = !args.has("no-mirror");
   const std::string model_path = args.get("model", default_regressor_path());
   // Float or fixed-point cascade: the placement tables of the model, and one call for a face.
   Regressor reg;
@@ -193,9 +198,11 @@ int run_images(const tools::Args& args) {
     const auto t0 = std::chrono::steady_clock::now();
     std::vector<float> start(2 * kNumLandmarks), out(2 * kNumLandmarks);
     initial_landmarks(box_to_shape, mean_shape, box.x, box.y, box.w, box.h, start);
-    if (use_fixed) {
-      fixed.run_median(view, start, inits, out, ws);
-    } else if (dde) {
+    auto cascade = [&](const hal::LumaView& v, std::span<const float> st, std::span<float> o) {
+      if (use_fixed) fixed.run_median(v, st, inits, o, ws);
+      else reg.run_median(v, space, st, inits, o, ws);
+    };
+    if (dde) {
       // One start: run_median's per-coordinate median is defined for landmark states only.
       Camera cam;
       cam.width = grey.cols;
@@ -204,8 +211,10 @@ int run_images(const tools::Args& args) {
       std::vector<float> state = dde_space->initial_state(start, cam, Eigen::VectorXd::Zero(face_model->num_identity()));
       reg.run(view, *dde_space, state, ws);
       dde_space->landmarks(state, out);
+    } else if (mirror) {
+      run_mirror_averaged(view, start, out, ws, cascade);
     } else {
-      reg.run_median(view, space, start, inits, out, ws);
+      cascade(view, start, out);
     }
     regress_us += std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0).count();
     preds[i] = out;
@@ -220,8 +229,9 @@ int run_images(const tools::Args& args) {
     }
     if ((i + 1) % 20 == 0 || i + 1 == n) std::fprintf(stderr, "\rfacet-eval: %zu/%zu faces", i + 1, n);
   }
-  std::fprintf(stderr, "\nfacet-eval: regressor %.0f us per face (%d initialisation%s), model %s (%s)\n",
-               regress_us / double(n), dde ? 1 : inits, !dde && inits > 1 ? "s" : "", model_path.c_str(),
+  std::fprintf(stderr, "\nfacet-eval: regressor %.0f us per face (%d initialisation%s%s), model %s (%s)\n",
+               regress_us / double(n), dde ? 1 : inits, !dde && inits > 1 ? "s" : "", !dde && mirror ? ", mirrored" : "",
+               model_path.c_str(),
                use_fixed ? "fixed-point" : dde ? "float, DDE" : "float");
   if (args.has("predictions")) {
     if (auto ok = train::write_predictions(args.get("predictions"), *set, preds); !ok) {
@@ -291,7 +301,7 @@ int run_images(const tools::Args& args) {
 }  // namespace
 
 int main(int argc, char** argv) try {
-  tools::Args args(argc, argv, {"help", "fixed", "raw"});
+  tools::Args args(argc, argv, {"help", "fixed", "raw", "no-mirror", "mirror-tracking"});
   if (args.positional.empty() || (args.has("help") && args.positional.empty())) {
     std::cout << kHelp;
     return args.has("help") ? 0 : 2;

@@ -86,6 +86,33 @@ TEST(Refit, HeldExpressionsStayZero) {
   }
 }
 
+// mouthClose ≤ jawOpen: lips pressed together over a barely open jaw (mouthClose 0.6 over
+// jawOpen 0.15, what franck's refit reported before the constraint) are fitted within it, while
+// lips closing over an open jaw (0.35 over 0.6) are still found.
+TEST(Refit, MouthCloseStaysWithinJawOpen) {
+  const FaceModel& m = committed_model();
+  const Camera cam{432, 360, 288};
+  const Eigen::VectorXd u = Eigen::VectorXd::Zero(m.num_identity());
+  const int jaw = ict_index("jawOpen"), close = ict_index("mouthClose");
+  RefitOptions o;
+  o.lambda_expression = 0.5;
+  for (const auto& [j, c] : {std::pair{0.15, 0.6}, std::pair{0.6, 0.35}}) {
+    DdeShape truth = posed(10, j);
+    truth.expression[close] = c;
+    const Landmarks2d s = project_landmarks(m, u, cam, truth);
+    Refitter r(m, o);
+    double nme = -1;
+    for (int k = 0; k < 4; ++k) {
+      const DdeShape x = r.fit(s, u, cam, &nme);
+      EXPECT_LE(x.expression[close], x.expression[jaw] + 1e-9) << "jaw " << j << " close " << c << " frame " << k;
+      if (c < j) {
+        EXPECT_NEAR(x.expression[close], c, 0.15) << "frame " << k;
+      }
+    }
+    EXPECT_LT(nme, 3.0) << "jaw " << j << " close " << c;
+  }
+}
+
 TEST(Dem, FocalIsSearchedOnlyInTheFirstUpdates) {
   const FaceModel& m = committed_model();
   const Eigen::VectorXd u = Eigen::VectorXd::Zero(m.num_identity());

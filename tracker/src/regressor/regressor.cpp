@@ -101,6 +101,17 @@ void Regressor::run(const hal::LumaView& image, const ShapeSpace& space, std::sp
   }
 }
 
+hal::LumaView mirror_rows(const hal::LumaView& image, int row0, int row1, std::vector<uint8_t>& pixels) {
+  const size_t w = size_t(image.width), h = size_t(row1 - row0);
+  // Room for the whole image: the band's height changes from frame to frame.
+  if (pixels.size() < w * size_t(image.height)) pixels.resize(w * size_t(image.height));
+  for (size_t y = 0; y < h; ++y) {
+    const uint8_t* src = image.data + (size_t(row0) + y) * size_t(image.stride);
+    std::reverse_copy(src, src + w, pixels.data() + y * w);
+  }
+  return {pixels.data(), image.width, row1 - row0, image.width};
+}
+
 void median_start(std::span<const float> start, int r, std::span<float> out) {
   float cx = 0, cy = 0;
   for (size_t i = 0; i < kNumLandmarks; ++i) cx += start[2 * i] / kNumLandmarks, cy += start[2 * i + 1] / kNumLandmarks;

@@ -40,12 +40,22 @@ Eigen::Matrix3d orthonormal(const Eigen::Matrix3d& r) {
   return Eigen::Quaterniond(r).normalized().toRotationMatrix();
 }
 
+// ICT's (and ARKit's) mouthClose closes the lips of an OPEN jaw: its delta brings the lips
+// together from the jawOpen pose, so mouthClose > jawOpen pushes the upper lip through the lower
+// on any face rig (the franck clip reported mouthClose ≈ 1 with jawOpen ≈ 0.3). The constraint
+// mouthClose ≤ jawOpen, by Euclidean projection (both to their mean) after each step.
+void project_expression(ExpressionVector& e) {
+  static const int jaw = ict_index("jawOpen"), close = ict_index("mouthClose");
+  if (e(close) > e(jaw)) e(close) = e(jaw) = 0.5 * (e(close) + e(jaw));
+}
+
 State step_state(const State& x, const Vec& d) {
   State y;
   y.rotation = orthonormal(exp_so3(d.segment<3>(0)) * x.rotation);
   y.image_pose = x.image_pose + d.segment<3>(3);
   y.image_pose.z() = x.image_pose.z() + std::clamp(d(5), -1.0, 1.0);
   y.expression = (x.expression + d.segment<kNumIctExpressions>(6)).cwiseMax(0.0).cwiseMin(1.0);
+  project_expression(y.expression);
   return y;
 }
 
@@ -94,6 +104,7 @@ DdeShape Refitter::fit(const Landmarks2d& s, const Eigen::VectorXd& u, const Cam
       pred.rotation = orthonormal((prev_.rotation * prev2_.rotation.transpose()) * prev_.rotation);
       pred.image_pose = 2 * prev_.image_pose - prev2_.image_pose;
       pred.expression = (2 * prev_.expression - prev2_.expression).cwiseMax(0.0).cwiseMin(1.0);
+      project_expression(pred.expression);
       x = pred;
     }
   }

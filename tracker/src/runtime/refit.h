@@ -11,7 +11,7 @@
 // t = (a_x/s, a_y/s, f/s), and e. The image offset and scale are well conditioned at any focal
 // length and survive a change of f by DEM unchanged (the head stays where it is in the image);
 // a raw t_z step is not (it diverged after DEM moved f, measured on the franck clip).
-// Levenberg–Marquardt with an active set on e's bounds; a few iterations warm-started per frame,
+// Levenberg–Marquardt with an active set on e's bounds and mouthClose ≤ jawOpen (projected); a few iterations warm-started per frame,
 // more from the closed-form pose after a detection.
 // Thread safety: a Refitter belongs to one tracker thread.
 

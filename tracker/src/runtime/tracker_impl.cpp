@@ -26,7 +26,7 @@ namespace {
 // Failure check thresholds (measured choices, see tracker/models/README.md):
 constexpr double kMaxFitNme = 12.0;   // % NME of the 3D part vs the regressed landmarks
 constexpr double kMinContrast = 4.0;  // grey-level σ of the last stage's samples (flat = no face)
-constexpr int kDetectInits = 5;       // starts (median) after a detection
+constexpr int kDetectInits = 9;       // starts (median) after a detection, each also mirrored
 constexpr int kTrackInits = 1;        // starts while tracking (from the previous frame)
 constexpr int kDemEvery = 15;         // frames between DEM re-estimations (when a frame joined)
 constexpr double kStartKeepDisplacement = 0.5;  // share of D kept in the next frame's start shape
@@ -179,7 +179,7 @@ class FloatTracker final : public Tracker {
           for (int c = 0; c < 2; ++c)
             start_[2 * size_t(i) + size_t(c)] =
                 out_[2 * size_t(i) + size_t(c)] - float((1.0 - kStartKeepDisplacement) * shape_.displacement(c, i));
-        ok = regress_and_check(img, kTrackInits, r);
+        ok = regress_and_check(img, kTrackInits, opt_.mirror_tracking, r);
       }
       if (!ok) {
         state_ = TrackState::kLost;
@@ -202,13 +202,13 @@ class FloatTracker final : public Tracker {
         if (fixed_) initial_landmarks(fixed_->model(), b.x, b.y, b.w, b.h, start_);
         else initial_landmarks(reg_.model(), b.x, b.y, b.w, b.h, start_);
         refit_.reset();
-        ok = regress_and_check(img, kDetectInits, r);
+        ok = regress_and_check(img, kDetectInits, true, r);
         if (!ok && identity_.squaredNorm() > 0) {
           // The adapted identity or focal length may be what fails (another person, a bad
           // adaptation): retry once from the mean face.
           reset_dem();
           refit_.reset();
-          ok = regress_and_check(img, kDetectInits, r);
+          ok = regress_and_check(img, kDetectInits, true, r);
         }
         since_detect_ = 0;
       }
@@ -268,9 +268,13 @@ class FloatTracker final : public Tracker {
   }
 
   // Regression from start_, then the failure check and the post-processing. Fills out_/shape_.
-  bool regress_and_check(const hal::LumaView& img, int inits, TrackResult& r) {
-    if (fixed_) fixed_->run_median(img, start_, inits, out_, ws_);
-    else reg_.run_median(img, space_, start_, inits, out_, ws_);
+  bool regress_and_check(const hal::LumaView& img, int inits, bool mirror, TrackResult& r) {
+    auto cascade = [&](const hal::LumaView& v, std::span<const float> st, std::span<float> o) {
+      if (fixed_) fixed_->run_median(v, st, inits, o, ws_);
+      else reg_.run_median(v, space_, st, inits, o, ws_);
+    };
+    if (mirror) run_mirror_averaged(img, start_, out_, ws_, cascade);
+    else cascade(img, start_, out_);
     r.times_us.sample += float(double(ws_.sample_ns) / 1000.0);
     r.times_us.regress += float(double(ws_.regress_ns) / 1000.0);
     // Appearance check: the last stage's samples of a real face have texture; a black or flat

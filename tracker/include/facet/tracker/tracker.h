@@ -25,6 +25,9 @@ struct TrackerOptions {
   // thread, adopted at the first frame after it finishes: no tracked frame waits for it.
   // false = in line, so results are a deterministic function of the frames (tests, evaluation).
   bool dem_async = true;
+  // Test-time mirroring (regressor.h run_mirror_averaged) in tracked frames too, not only in the
+  // frame after a detection: twice the regression cost per frame.
+  bool mirror_tracking = false;
 };
 
 class Tracker {
