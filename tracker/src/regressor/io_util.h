@@ -27,8 +27,8 @@ class Writer {
     const auto* p = reinterpret_cast<const uint8_t*>(&v);
     bytes.insert(bytes.end(), p, p + sizeof(T));
   }
-  template <typename T>
-  void put_all(const std::vector<T>& v) {
+  template <typename T, typename A>
+  void put_all(const std::vector<T, A>& v) {
     const auto* p = reinterpret_cast<const uint8_t*>(v.data());
     bytes.insert(bytes.end(), p, p + v.size() * sizeof(T));
   }
@@ -50,8 +50,8 @@ class Reader {
     pos_ += sizeof(T);
     return true;
   }
-  template <typename T>
-  bool get_all(std::vector<T>& v, size_t n) {
+  template <typename T, typename A>
+  bool get_all(std::vector<T, A>& v, size_t n) {
     if (pos_ + n * sizeof(T) > b_.size()) return false;
     v.resize(n);
     std::memcpy(v.data(), b_.data() + pos_, n * sizeof(T));

@@ -26,6 +26,7 @@
 
 #include <array>
 #include <cstdint>
+#include <new>
 #include <span>
 #include <string>
 #include <vector>
@@ -52,6 +53,22 @@ struct FixedTest {
   int16_t threshold = 0;  // grey levels, −256..255
 };
 
+// Storage starting on a cache line (64 bytes). malloc returns 16-byte aligned blocks, so the
+// coefficient table started 16 bytes into a line and every 64-byte bin (R = 32 int16) straddled
+// two lines: twice the lines, and on the board twice the DRAM reads, per lookup.
+template <class T>
+struct CacheLineAllocator {
+  using value_type = T;
+  static constexpr std::align_val_t kAlign{64};
+  CacheLineAllocator() = default;
+  template <class U>
+  CacheLineAllocator(const CacheLineAllocator<U>&) {}
+  T* allocate(size_t n) { return static_cast<T*>(::operator new(n * sizeof(T), kAlign)); }
+  void deallocate(T* p, size_t) { ::operator delete(p, kAlign); }
+  template <class U>
+  bool operator==(const CacheLineAllocator<U>&) const { return true; }
+};
+
 struct FixedModel {
   ShapeKind kind = ShapeKind::kLandmarks2d;  // only the landmark space runs fixed-point
   int stages = 0, ferns = 0, depth = 0, points = 0, dim = 0;  // as RegressorModel
@@ -62,7 +79,8 @@ struct FixedModel {
   std::vector<FixedTest> test;                 // stages·ferns·depth
   // stages·ferns·2^depth·rank: the R coefficients of one bin contiguous, the bins of one fern
   // contiguous (one fern = 2^F·R·2 bytes, 2 KB at F = 5, R = 32). Unit: the stage's basis column.
-  std::vector<int16_t> coef;
+  // Cache-line aligned: at R = 32 each bin is exactly one line.
+  std::vector<int16_t, CacheLineAllocator<int16_t>> coef;
   // stages·dim·rank, row-major per stage (the R weights of one output component contiguous).
   // delta[d] (Q16.16) = (Σ_r basis[d][r]·Σ_k coef[k][bin_k][r]) >> (basis_shift[t] − 16), rounded.
   std::vector<int16_t> basis;
