@@ -43,6 +43,8 @@ pitch_offset, roll_offset after y67), OUT/images/<name>_v<k>.jpg and OUT/views.f
                    --sheet-columns 0,1,.. only these columns (0 = original, 1.. = views),
                    --sheet-mask tints the disoccluded (mirrored or filled) pixels magenta
   --max-yaw DEG    leave out views beyond this |yaw| (45)   --max-pitch DEG  ... |pitch| (25)
+  --views Y:P:R,.. the nominal views instead of the set below (degrees; each still jittered: roll
+                   U(-10,10), pitch U(-5,5) for views with a yaw), e.g. -8:0:0,8:0:0,0:-8:0,0:8:0
 View set (per face; offsets added to the fit's Euler angles): yaw -30, -15, +15, +30 (each with a
 pitch jitter U(-5,5)), pitch -15, +15; every view with a roll U(-10,10). Why: the train faces' |yaw|
 median is 8.5 deg (fits of faces-300w/train; 34 of 1207 beyond 30, max 43), so ±30 reaches the
@@ -99,6 +101,26 @@ int main(int argc, char** argv) try {
   train::ViewSetOptions vopt;
   vopt.max_abs_yaw = args.number("max-yaw", 45);
   vopt.max_abs_pitch = args.number("max-pitch", 25);
+  if (args.has("views")) {
+    // "yaw:pitch:roll,yaw:pitch:roll,..." in degrees.
+    vopt.nominal.clear();
+    std::stringstream list(args.get("views"));
+    std::string item;
+    while (std::getline(list, item, ',')) {
+      train::ViewOffset v;
+      char c1 = 0, c2 = 0;
+      std::stringstream one(item);
+      if (!(one >> v.yaw >> c1 >> v.pitch >> c2 >> v.roll) || c1 != ':' || c2 != ':' || !one.eof()) {
+        std::cerr << "facet-profile: --views: '" << item << "' is not yaw:pitch:roll (degrees)\n";
+        return 2;
+      }
+      vopt.nominal.push_back(v);
+    }
+    if (vopt.nominal.empty() || vopt.nominal.size() > 32) {
+      std::cerr << "facet-profile: --views needs 1 to 32 views\n";
+      return 2;
+    }
+  }
   const auto t0 = std::chrono::steady_clock::now();
 
   auto model = FaceModel::load(args.get("model", FACET_MODEL_DEFAULT));
@@ -144,7 +166,7 @@ int main(int argc, char** argv) try {
 
   std::filesystem::create_directories(out + "/images");
   const train::Profiler profiler(*model);
-  const auto nominal = train::nominal_views();
+  const auto& nominal = vopt.nominal;
   std::vector<FaceResult> results(n);
   std::atomic<size_t> next{0}, done{0};
   std::mutex mu;
@@ -268,10 +290,22 @@ int main(int argc, char** argv) try {
       for (int c = 0; c <= int(nominal.size()); ++c) columns.push_back(c);
     const int cols = int(columns.size());
     cv::Mat sheet(tile * int(sheet_idx.size()) + 24, tile * cols, CV_8UC3, cv::Scalar(40, 40, 40));
-    const char* heads[] = {"original", "yaw-30", "yaw-15", "yaw+15", "yaw+30", "pitch-15", "pitch+15"};
+    // Column titles from the nominal offsets: "yaw-30", "pitch+15", "yaw+10 pitch-5", ...
+    auto head = [&](int column) -> std::string {
+      if (column == 0) return "original";
+      const train::ViewOffset& v = nominal[size_t(column - 1)];
+      std::string h;
+      char part[32];
+      for (const auto& [name, deg] : {std::pair{"yaw", v.yaw}, {"pitch", v.pitch}, {"roll", v.roll}}) {
+        if (deg == 0) continue;
+        std::snprintf(part, sizeof part, "%s%s%+.0f", h.empty() ? "" : " ", name, deg);
+        h += part;
+      }
+      return h.empty() ? "jitter only" : h;
+    };
     for (int c = 0; c < cols; ++c)
       if (columns[size_t(c)] >= 0 && columns[size_t(c)] <= int(nominal.size()))
-        cv::putText(sheet, heads[columns[size_t(c)]], cv::Point(c * tile + 6, 17), cv::FONT_HERSHEY_SIMPLEX, 0.55,
+        cv::putText(sheet, head(columns[size_t(c)]), cv::Point(c * tile + 6, 17), cv::FONT_HERSHEY_SIMPLEX, 0.55,
                     cv::Scalar(255, 255, 255), 1, cv::LINE_AA);
     for (size_t r = 0; r < sheet_idx.size(); ++r) {
       const auto& tiles = results[sheet_idx[r]].sheet_tiles;

@@ -543,7 +543,7 @@ std::vector<std::optional<ViewOffset>> choose_views(const FitRecord& fit, const 
   std::uniform_real_distribution<double> u(-1, 1);
   const Eigen::Vector3d eu = euler_deg_from_rotation(fit.shape.rotation);
   std::vector<std::optional<ViewOffset>> out;
-  for (ViewOffset v : nominal_views()) {
+  for (ViewOffset v : opt.nominal) {
     // Draw the jitter for every nominal view, kept or not, so a view's jitter does not depend on
     // whether an earlier one was left out.
     const double roll = opt.roll_jitter * u(rng), pitch = opt.pitch_jitter * u(rng);

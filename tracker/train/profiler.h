@@ -125,12 +125,13 @@ class Profiler {
 // The view set (see facet_profile.cpp --help for the why): yaw offsets ±15°, ±30°, pitch ±15°,
 // each with a roll of U(−10°, 10°) and, for the yaw views, a pitch jitter of U(−5°, 5°); a view
 // whose resulting |yaw| exceeds max_abs_yaw or |pitch| exceeds max_abs_pitch is left out.
+// The nominal offsets of the default set, in the order of the contact sheet's columns.
+std::vector<ViewOffset> nominal_views();
 struct ViewSetOptions {
   double max_abs_yaw = 45, max_abs_pitch = 25;
   double roll_jitter = 10, pitch_jitter = 5;
+  std::vector<ViewOffset> nominal = nominal_views();  // the views (facet-profile --views)
 };
-// The nominal offsets, in the order of the contact sheet's columns.
-std::vector<ViewOffset> nominal_views();
 // Per face: for each nominal view, its jittered offset, or nothing when it is left out.
 std::vector<std::optional<ViewOffset>> choose_views(const FitRecord& fit, const ViewSetOptions& opt,
                                                     std::mt19937_64& rng);
