@@ -26,7 +26,10 @@ class Args {
       if (is_flag) {
         values_[a] = "1";
       } else {
-        if (i + 1 >= argc) throw std::runtime_error("--" + a + " needs a value");
+        // A value that is itself an option means a mistyped or unknown flag ("--mirror --out x"
+        // would otherwise take "--out" as the value and x as a stray argument).
+        if (i + 1 >= argc || std::string(argv[i + 1]).rfind("--", 0) == 0)
+          throw std::runtime_error("--" + a + " needs a value (or is not an option of this tool; see --help)");
         values_[a] = argv[++i];
       }
     }
