@@ -15,6 +15,7 @@ Result<std::unique_ptr<tracker::Tracker>> make_tracker(const TrackerConfig& c) {
   o.face_model_path = c.face_model;
   o.fixed_point = c.fixed_point;
   o.detect_every = c.detect_every;
+  o.mirror_tracking = c.mirror;
   auto t = tracker::Tracker::create(o);
   if (!t) return fail(t.error().code, "tracker: " + t.error().message);
   return std::move(*t);

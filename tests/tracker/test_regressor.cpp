@@ -264,6 +264,57 @@ TEST(Quantize, FixedPointCascadeFollowsTheFloatOne) {
   EXPECT_LT(low_err, 0.9 * start_err);
 }
 
+// Test-time mirroring samples the frame at x -> width - 1 - x instead of building the mirror
+// image: both cascades must give exactly what they give on the flipped frame, and the averaged
+// result must be the mean of the two runs.
+TEST(Mirror, MirroredSamplingEqualsTheFlippedImage) {
+  TinySet set = make_set(20, 4, 5);
+  const RegressorModel model = train_tiny(set);
+  auto q = quantize(model, QuantizeOptions{32});
+  ASSERT_TRUE(q.has_value()) << q.error().message;
+  const Regressor reg(model);
+  const FixedRegressor fixed(std::move(*q));
+  LandmarkSpace space;
+  RegressorWorkspace ws;
+  ws.prepare(reg.model(), 3);
+  RegressorWorkspace wq;
+  wq.prepare(fixed.model(), 3);
+  int differing_runs = 0;
+  for (size_t i = 0; i < 6; ++i) {
+    const hal::LumaView img = set.views[i];
+    std::vector<uint8_t> flipped(size_t(img.width) * size_t(img.height));
+    for (int y = 0; y < img.height; ++y)
+      for (int x = 0; x < img.width; ++x) flipped[size_t(y) * size_t(img.width) + size_t(x)] = img.at(img.width - 1 - x, y);
+    const hal::LumaView flip{flipped.data(), img.width, img.height, img.width};
+    const std::vector<float>& start = set.samples[i * 4].current;
+    std::vector<float> mstart(start.size()), a(start.size()), b(start.size()), plain(start.size()), avg(start.size());
+    mirror_landmarks(start, img.width, mstart);
+    // Float.
+    reg.run_median(flip, space, mstart, 3, a, ws);
+    ws.mirrored = true;
+    reg.run_median(img, space, mstart, 3, b, ws);
+    ws.mirrored = false;
+    EXPECT_EQ(a, b) << "float, face " << i;
+    // Fixed point.
+    fixed.run_median(flip, mstart, 3, a, wq);
+    wq.mirrored = true;
+    fixed.run_median(img, mstart, 3, b, wq);
+    wq.mirrored = false;
+    EXPECT_EQ(a, b) << "fixed, face " << i;
+    // The average: (plain + mirrored-back) / 2, and the workspace left unmirrored.
+    fixed.run_median(img, start, 3, plain, wq);
+    run_mirror_averaged(img, start, avg, wq, [&](std::span<const float> st, std::span<float> o) {
+      fixed.run_median(img, st, 3, o, wq);
+    });
+    EXPECT_FALSE(wq.mirrored);
+    std::vector<float> back(start.size());
+    mirror_landmarks(b, img.width, back);
+    for (size_t k = 0; k < avg.size(); ++k) ASSERT_FLOAT_EQ(avg[k], 0.5f * (plain[k] + back[k])) << "face " << i << " coord " << k;
+    differing_runs += back != plain;
+  }
+  EXPECT_GT(differing_runs, 0);  // the mirrored run is a second estimate, not a copy
+}
+
 TEST(Quantize, IsDeterministicOnTheShippedFloatModel) {
   // Quantising the committed float reference twice gives the same bytes (the firmware model is
   // rebuilt by the same step from its own float source, tracker/models/README.md).
@@ -278,12 +329,12 @@ TEST(Quantize, IsDeterministicOnTheShippedFloatModel) {
 }
 
 TEST(Quantize, ShippedFirmwareModelHasTheDocumentedShape) {
-  // tracker/models/dde.qmodel: the 500-fern cascade trained with the profiled views, rank 32
-  // (tracker/models/README.md). Its float source (87 MB) is rebuilt, never committed.
+  // tracker/models/dde.qmodel: the 250-fern cascade trained with the small-angle profiled views,
+  // rank 32 (tracker/models/README.md). Its float source (44 MB) is rebuilt, never committed.
   auto shipped = load_fixed_regressor(default_fixed_regressor_path());
   ASSERT_TRUE(shipped.has_value()) << shipped.error().message;
   EXPECT_EQ(shipped->stages, 10);
-  EXPECT_EQ(shipped->ferns, 500);
+  EXPECT_EQ(shipped->ferns, 250);
   EXPECT_EQ(shipped->depth, 5);
   EXPECT_EQ(shipped->points, 400);
   EXPECT_EQ(shipped->rank, 32);

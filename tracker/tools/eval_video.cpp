@@ -23,7 +23,8 @@ every frame of the same clip.
   --face-model PATH   face model (default: tracker/models/face.fmodel)
   --detect-every N    detector cross-check period while tracking (default 0 = never)
   --frames N          stop after N frames (default: all)
-  --mirror-tracking   test-time mirroring in every tracked frame (TrackerOptions::mirror_tracking)
+  --no-mirror-tracking  one regression per tracked frame (default: mirrored too, as the firmware;
+                      TrackerOptions::mirror_tracking)
   --overlay FILE      overlay video (default facet-eval-overlay.avi): facet green, dlib red
   --dlib-model PATH   default /usr/share/dlib/shape_predictor_68_face_landmarks.dat
 Last stdout line: tracked=<p>% redetections=<n> agreement_dlib=<a>% jitter=<j>% ms_per_frame=<t>
@@ -63,7 +64,7 @@ int run_video(const Args& args) {
   opt.fixed_point = args.has("fixed");
   opt.dem_async = false;  // deterministic figures
   opt.detect_every = int(args.number("detect-every", 0));
-  opt.mirror_tracking = args.has("mirror-tracking");
+  opt.mirror_tracking = !args.has("no-mirror-tracking");
   auto tracker = Tracker::create(opt);
   if (!tracker) {
     std::cerr << "facet-eval video: " << tracker.error().to_string() << "\n";

@@ -59,8 +59,9 @@ search near a last box (detect_near, the face moved by 10 %/5 % of its size), fo
                       and divide the Ir total by N (printed: callgrind_frames=N)
 Last stdout line: fixed_frame_ms=<median> float_frame_ms=<median> dlib_ms=<median>
 speedup_vs_dlib=<dlib_ms/fixed_frame_ms> detect_ms=<median> model_mb=<fixed model file, 10^6 bytes>
-detect_near_ms=<median> fixed_mirror_frame_ms=<median>; detect_ms is the whole-frame search;
-fixed_mirror_frame_ms is the fixed frame with TrackerOptions::mirror_tracking.
+detect_near_ms=<median> fixed_plain_frame_ms=<median>; detect_ms is the whole-frame search;
+fixed and float frames are the Tracker's defaults (test-time mirroring in every tracked frame);
+fixed_plain_frame_ms is the fixed frame with TrackerOptions::mirror_tracking = false.
 frame = one track() call in state tracking (sample + regress + post-process + DEM), wall clock.
 )";
 
@@ -338,11 +339,11 @@ int main(int argc, char** argv) try {
   }
   std::fprintf(stderr, "facet-bench: %zu dev faces × %d tracked frames, %zu clip frames\n", n, reps, clip.grey.size());
 
-  Stages fixed, fixed_mirror, flt;
+  Stages fixed, fixed_plain, flt;
   std::vector<cv::Rect2f> clip_boxes;
-  if (!run_tracker(true, false, qmodel, greys, reps, clip, fixed, &clip_boxes)) return 1;
-  if (!run_tracker(true, true, qmodel, greys, reps, clip, fixed_mirror, nullptr)) return 1;
-  if (!run_tracker(false, false, model, greys, reps, clip, flt, nullptr)) return 1;
+  if (!run_tracker(true, true, qmodel, greys, reps, clip, fixed, &clip_boxes)) return 1;
+  if (!run_tracker(true, false, qmodel, greys, reps, clip, fixed_plain, nullptr)) return 1;
+  if (!run_tracker(false, true, model, greys, reps, clip, flt, nullptr)) return 1;
 
   // dlib on the same boxes: the facet detector's box per dev face, the fixed tracker's boxes on the clip.
   tools::DlibReference dlib;
@@ -387,15 +388,15 @@ int main(int argc, char** argv) try {
   if (!time_redetection(*redet, greys, set->landmarks, redetect)) return 1;
   const double model_mb = double(std::filesystem::file_size(qmodel)) / 1e6;
   print_row("fixed", fixed);
-  print_row("fixed+mirror", fixed_mirror);
+  print_row("fixed-plain", fixed_plain);
   print_row("float", flt);
   std::printf("dlib   predictions=%zu predict_ms=%.4f\n", dlib_ms.size(), median(dlib_ms));
   print_redetection(redetect);
   const double fx = median(fixed.frame), dl = median(dlib_ms);
   std::printf("fixed_frame_ms=%.4f float_frame_ms=%.4f dlib_ms=%.4f speedup_vs_dlib=%.2f detect_ms=%.3f model_mb=%.2f "
-              "detect_near_ms=%.3f fixed_mirror_frame_ms=%.4f\n",
+              "detect_near_ms=%.3f fixed_plain_frame_ms=%.4f\n",
               fx, median(flt.frame), dl, fx > 0 ? dl / fx : 0.0, median(redetect.full_ms), model_mb,
-              median(redetect.near_ms), median(fixed_mirror.frame));
+              median(redetect.near_ms), median(fixed_plain.frame));
   return 0;
 } catch (const std::exception& e) {
   std::cerr << "facet-bench: " << e.what() << "\n";

@@ -8,6 +8,9 @@
 // With --refit before the arguments, each frame's result also goes through the DDE post-processing
 // (refit.h: R, t, e refitted with the prior and the temporal term, the mean identity, the tracker's
 // initial focal length); count it with --toggle-collect='facet::tracker::Refitter::fit*'.
+// With --mirror, each frame runs as the Tracker's default tracked frame: the cascade on the frame
+// and as on its mirror image, averaged (regressor.h run_mirror_averaged); both runs are counted by
+// the run_median toggle.
 #include <algorithm>
 #include <cstdio>
 #include <optional>
@@ -22,10 +25,13 @@ using namespace facet;
 using namespace facet::tracker;
 
 int main(int argc, char** argv) {
-  const bool refit = argc > 1 && std::strcmp(argv[1], "--refit") == 0;
-  if (refit) --argc, ++argv;
+  bool refit = false, mirror = false;
+  while (argc > 1 && (std::strcmp(argv[1], "--refit") == 0 || std::strcmp(argv[1], "--mirror") == 0)) {
+    (argv[1][2] == 'r' ? refit : mirror) = true;
+    --argc, ++argv;
+  }
   if (argc < 2 || std::strcmp(argv[1], "--help") == 0) {
-    std::printf("usage: facet-cost [--refit] CLIP_DUMP [QMODEL [FRAMES]]   (see the comment at the top of facet_cost.cpp)\n");
+    std::printf("usage: facet-cost [--refit] [--mirror] CLIP_DUMP [QMODEL [FRAMES]]   (see the comment at the top of facet_cost.cpp)\n");
     return argc < 2 ? 2 : 0;
   }
   auto model = load_fixed_regressor(argc > 2 && *argv[2] ? argv[2] : default_fixed_regressor_path());
@@ -67,7 +73,12 @@ int main(int argc, char** argv) {
     if (std::fread(grey.data(), 1, grey.size(), in) != grey.size() || std::fread(start.data(), 4, start.size(), in) != start.size())
       break;
     const hal::LumaView view{grey.data(), hdr[0], hdr[1], hdr[0]};
-    reg.run_median(view, start, 1, out, ws);
+    if (mirror) {
+      run_mirror_averaged(view, start, out, ws,
+                          [&](std::span<const float> st, std::span<float> o) { reg.run_median(view, st, 1, o, ws); });
+    } else {
+      reg.run_median(view, start, 1, out, ws);
+    }
     for (float v : out) checksum ^= uint32_t(to_q16(v));
     if (refitter) {
       Landmarks2d pts;

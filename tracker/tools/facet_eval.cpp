@@ -198,9 +198,9 @@ int run_images(const tools::Args& args) {
     const auto t0 = std::chrono::steady_clock::now();
     std::vector<float> start(2 * kNumLandmarks), out(2 * kNumLandmarks);
     initial_landmarks(box_to_shape, mean_shape, box.x, box.y, box.w, box.h, start);
-    auto cascade = [&](const hal::LumaView& v, std::span<const float> st, std::span<float> o) {
-      if (use_fixed) fixed.run_median(v, st, inits, o, ws);
-      else reg.run_median(v, space, st, inits, o, ws);
+    auto cascade = [&](std::span<const float> st, std::span<float> o) {
+      if (use_fixed) fixed.run_median(view, st, inits, o, ws);
+      else reg.run_median(view, space, st, inits, o, ws);
     };
     if (dde) {
       // One start: run_median's per-coordinate median is defined for landmark states only.
@@ -214,7 +214,7 @@ int run_images(const tools::Args& args) {
     } else if (mirror) {
       run_mirror_averaged(view, start, out, ws, cascade);
     } else {
-      cascade(view, start, out);
+      cascade(start, out);
     }
     regress_us += std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0).count();
     preds[i] = out;
@@ -301,7 +301,7 @@ int run_images(const tools::Args& args) {
 }  // namespace
 
 int main(int argc, char** argv) try {
-  tools::Args args(argc, argv, {"help", "fixed", "raw", "no-mirror", "mirror-tracking"});
+  tools::Args args(argc, argv, {"help", "fixed", "raw", "no-mirror", "no-mirror-tracking"});
   if (args.positional.empty() || (args.has("help") && args.positional.empty())) {
     std::cout << kHelp;
     return args.has("help") ? 0 : 2;

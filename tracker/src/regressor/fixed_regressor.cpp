@@ -87,6 +87,7 @@ void FixedRegressor::run(const hal::LumaView& image, std::span<int32_t> state, R
   int32_t* sums = ws.fixed_sums.data();
   int32_t* delta = ws.fixed_delta.data();
   uint8_t* values = ws.values.data();
+  const bool mirrored = ws.mirrored;  // sample the mirror image: x -> width - 1 - x
   for (int t = std::max(first, 0); t < last; ++t) {
     const auto t0 = std::chrono::steady_clock::now();
     // 1. Frame: linear part of the least-squares similarity mean shape -> state.
@@ -116,7 +117,7 @@ void FixedRegressor::run(const hal::LumaView& image, std::span<int32_t> state, R
       constexpr int kS = kWeightFrac + kStateFrac;
       const int64_t px = std::clamp<int64_t>(shift_round(x, kS), 0, max_x);
       const int64_t py = std::clamp<int64_t>(shift_round(y, kS), 0, max_y);
-      values[i] = image.at(int(px), int(py));
+      values[i] = image.at(int(mirrored ? max_x - px : px), int(py));
     }
     const auto t1 = std::chrono::steady_clock::now();
 

@@ -55,13 +55,14 @@ void place_points(const IndexedPoint* pts, int n, std::span<const float> landmar
   }
 }
 
-void sample_points(const hal::LumaView& image, const float* xy, int n, uint8_t* out) {
+void sample_points(const hal::LumaView& image, const float* xy, int n, uint8_t* out, bool mirrored) {
   const float max_x = float(image.width - 1), max_y = float(image.height - 1);
   for (int i = 0; i < n; ++i) {
     // Nearest pixel; NaN or far-off positions clamp to the border.
     const float fx = std::clamp(xy[2 * i] + 0.5f, 0.f, max_x);
     const float fy = std::clamp(xy[2 * i + 1] + 0.5f, 0.f, max_y);
-    out[i] = image.at(int(fx), int(fy));
+    const int x = int(fx);
+    out[i] = image.at(mirrored ? image.width - 1 - x : x, int(fy));
   }
 }
 
@@ -84,7 +85,7 @@ void Regressor::run(const hal::LumaView& image, const ShapeSpace& space, std::sp
     space.landmarks(state, ws.landmarks);
     const Similarity frame = fit_similarity(m.mean_shape, ws.landmarks);
     place_points(m.stage_points(t), m.points, ws.landmarks, ws.xy.data());
-    sample_points(image, ws.xy.data(), m.points, ws.values.data());
+    sample_points(image, ws.xy.data(), m.points, ws.values.data(), ws.mirrored);
     const auto t1 = std::chrono::steady_clock::now();
     std::fill(ws.delta.begin(), ws.delta.end(), 0.f);
     for (int k = 0; k < m.ferns; ++k) {
@@ -99,17 +100,6 @@ void Regressor::run(const hal::LumaView& image, const ShapeSpace& space, std::sp
     ws.sample_ns += std::chrono::duration_cast<std::chrono::nanoseconds>(t1 - t0).count();
     ws.regress_ns += std::chrono::duration_cast<std::chrono::nanoseconds>(t2 - t1).count();
   }
-}
-
-hal::LumaView mirror_rows(const hal::LumaView& image, int row0, int row1, std::vector<uint8_t>& pixels) {
-  const size_t w = size_t(image.width), h = size_t(row1 - row0);
-  // Room for the whole image: the band's height changes from frame to frame.
-  if (pixels.size() < w * size_t(image.height)) pixels.resize(w * size_t(image.height));
-  for (size_t y = 0; y < h; ++y) {
-    const uint8_t* src = image.data + (size_t(row0) + y) * size_t(image.stride);
-    std::reverse_copy(src, src + w, pixels.data() + y * w);
-  }
-  return {pixels.data(), image.width, row1 - row0, image.width};
 }
 
 void median_start(std::span<const float> start, int r, std::span<float> out) {

@@ -269,12 +269,12 @@ class FloatTracker final : public Tracker {
 
   // Regression from start_, then the failure check and the post-processing. Fills out_/shape_.
   bool regress_and_check(const hal::LumaView& img, int inits, bool mirror, TrackResult& r) {
-    auto cascade = [&](const hal::LumaView& v, std::span<const float> st, std::span<float> o) {
-      if (fixed_) fixed_->run_median(v, st, inits, o, ws_);
-      else reg_.run_median(v, space_, st, inits, o, ws_);
+    auto cascade = [&](std::span<const float> st, std::span<float> o) {
+      if (fixed_) fixed_->run_median(img, st, inits, o, ws_);
+      else reg_.run_median(img, space_, st, inits, o, ws_);
     };
     if (mirror) run_mirror_averaged(img, start_, out_, ws_, cascade);
-    else cascade(img, start_, out_);
+    else cascade(start_, out_);
     r.times_us.sample += float(double(ws_.sample_ns) / 1000.0);
     r.times_us.regress += float(double(ws_.regress_ns) / 1000.0);
     // Appearance check: the last stage's samples of a real face have texture; a black or flat

@@ -46,6 +46,7 @@ struct TrackerConfig {
   std::string face_model;  // face.fmodel; "" = the shipped one
   bool fixed_point = true;
   int detect_every = 0;
+  bool mirror = true;  // TrackerOptions::mirror_tracking
 };
 
 struct SinkConfig {

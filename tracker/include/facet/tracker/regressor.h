@@ -19,9 +19,7 @@
 // Thread safety: a const Regressor may be used from several threads, each with its own workspace.
 // Real time: run() allocates nothing once the workspace is prepared for the model.
 
-#include <algorithm>
 #include <array>
-#include <chrono>
 #include <cstdint>
 #include <span>
 #include <string>
@@ -126,8 +124,9 @@ inline int fern_bin(const FernTest* tests, int depth, const uint8_t* values) {
 
 // Image positions of `n` shape-indexed points on `landmarks` (2·68 floats), x/y interleaved.
 void place_points(const IndexedPoint* pts, int n, std::span<const float> landmarks, float* xy);
-// Grey levels at the positions (nearest pixel, clamped to the image).
-void sample_points(const hal::LumaView& image, const float* xy, int n, uint8_t* out);
+// Grey levels at the positions (nearest pixel, clamped to the image); `mirrored`: of the image
+// flipped left-right (read at x → width − 1 − x).
+void sample_points(const hal::LumaView& image, const float* xy, int n, uint8_t* out, bool mirrored = false);
 
 struct FixedModel;  // fixed_regressor.h
 
@@ -138,10 +137,10 @@ struct RegressorWorkspace {
   // Fixed-point runtime scratch (fixed_regressor.h): run_median states (Q16.16), coefficient sums
   // (int32), stage delta (Q16.16).
   std::vector<int32_t> fixed_runs, fixed_sums, fixed_delta;
-  // run_mirror_averaged scratch: the mirror image (grows to the largest frame seen, then reused)
-  // and the mirrored start / result.
-  std::vector<uint8_t> mirror_pixels;
-  std::vector<float> mirror_start, mirror_out;
+  // Sample the image mirrored left-right (x → width − 1 − x), i.e. run on the mirror image
+  // without building it; set by run_mirror_averaged around its second run.
+  bool mirrored = false;
+  std::vector<float> mirror_start, mirror_out;  // run_mirror_averaged: mirrored start / result
   int64_t sample_ns = 0, regress_ns = 0;  // accumulated by run(): placing+sampling, fern sums
   void prepare(const RegressorModel& model, int max_inits = 9);
   void prepare(const FixedModel& model, int max_inits = 9);
@@ -151,37 +150,23 @@ struct RegressorWorkspace {
 // `start` itself, the others are scaled by 1 ± 4 % and shifted by ± 4 % of the shape's size.
 void median_start(std::span<const float> start, int i, std::span<float> out);
 
-// Rows [row0, row1) of `image` flipped left-right into `pixels` (resized to the whole image's size
-// when smaller);
-// the view (row1 − row0 rows, row 0 = image row row0) is valid while `pixels` is.
-hal::LumaView mirror_rows(const hal::LumaView& image, int row0, int row1, std::vector<uint8_t>& pixels);
-
 // Test-time mirroring: the cascade once on `image` from `start` and once on the mirror image from
 // the mirrored start; the second result, mirrored back, is averaged with the first into `out`. The
 // two runs see different pixel pairs and err partly independently, so the mean is closer (dev
-// faces and the franck clip: docs/fixed_point.md). Only the rows within one face height of the
-// start are mirrored (a point sampled farther off clamps to that band instead of the image).
-// `run(view, start, out)` is the cascade call (Regressor::run_median or FixedRegressor::run_median
-// bound to its model and inits). The mirroring is timed into ws.sample_ns. Allocates nothing once
-// ws has mirrored an image of this size.
+// faces and the franck clip: docs/fixed_point.md). The mirror image is never built: the second run
+// samples `image` at x → width − 1 − x (ws.mirrored), which is exactly the flipped image's pixel.
+// `run(start, out)` is the cascade call on `image` (Regressor::run_median or
+// FixedRegressor::run_median bound to its image, model and inits). Allocates nothing.
 template <class Run>
 void run_mirror_averaged(const hal::LumaView& image, std::span<const float> start, std::span<float> out,
                          RegressorWorkspace& ws, Run&& run) {
-  run(image, start, out);
-  const auto t0 = std::chrono::steady_clock::now();
-  float y_min = start[1], y_max = start[1];
-  for (size_t k = 1; k < kNumLandmarks; ++k) y_min = std::min(y_min, start[2 * k + 1]), y_max = std::max(y_max, start[2 * k + 1]);
-  const float margin = std::max(y_max - y_min, 8.f);
-  const int row0 = std::clamp(int(y_min - margin), 0, image.height - 1);
-  const int row1 = std::clamp(int(y_max + margin) + 2, row0 + 1, image.height);
-  const hal::LumaView band = mirror_rows(image, row0, row1, ws.mirror_pixels);
+  run(start, out);
   ws.mirror_start.resize(2 * kNumLandmarks);
   ws.mirror_out.resize(2 * kNumLandmarks);
   mirror_landmarks(start, image.width, ws.mirror_start);
-  for (size_t k = 0; k < kNumLandmarks; ++k) ws.mirror_start[2 * k + 1] -= float(row0);
-  ws.sample_ns += std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::steady_clock::now() - t0).count();
-  run(band, std::span<const float>(ws.mirror_start), std::span<float>(ws.mirror_out));
-  for (size_t k = 0; k < kNumLandmarks; ++k) ws.mirror_out[2 * k + 1] += float(row0);
+  ws.mirrored = true;
+  run(std::span<const float>(ws.mirror_start), std::span<float>(ws.mirror_out));
+  ws.mirrored = false;
   mirror_landmarks(ws.mirror_out, image.width, ws.mirror_start);
   for (size_t k = 0; k < 2 * kNumLandmarks; ++k) out[k] = 0.5f * (out[k] + ws.mirror_start[k]);
 }

@@ -26,8 +26,9 @@ struct TrackerOptions {
   // false = in line, so results are a deterministic function of the frames (tests, evaluation).
   bool dem_async = true;
   // Test-time mirroring (regressor.h run_mirror_averaged) in tracked frames too, not only in the
-  // frame after a detection: twice the regression cost per frame.
-  bool mirror_tracking = false;
+  // frame after a detection: twice the regression cost per frame, for steadier and closer
+  // landmarks (franck clip and frame times in docs/fixed_point.md). false = one run per frame.
+  bool mirror_tracking = true;
 };
 
 class Tracker {
