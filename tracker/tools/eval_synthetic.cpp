@@ -39,6 +39,7 @@ and a yaw sweep with the jaw half open. Each face is tracked from the searching 
   --focal F           the camera of the fits and renders, px (default 1000, as facet-model fit)
   --yaw Y --pitch P --roll R   sweep amplitudes in degrees (default 30, 15, 10)
   --fixed             the fixed-point cascade (default: the float reference, as facet-eval video)
+  --no-mirror-tracking  one regression per tracked frame (default: mirrored too, as the firmware)
   --model PATH        regressor model;  --face-model PATH  face model (default tracker/models/face.fmodel)
   --frames-dir DIR    write every frame with overlays as PNG (truth red, tracked green)
   --raw               with --frames-dir, also each frame as rendered (NAME_NNN_raw.png)
@@ -363,6 +364,7 @@ int run_synthetic(const Args& args) {
   opt.face_model_path = args.get("face-model");
   opt.fixed_point = args.has("fixed");
   opt.dem_async = false;  // results a deterministic function of the frames
+  opt.mirror_tracking = !args.has("no-mirror-tracking");
   auto tracker = Tracker::create(opt);
   if (!tracker) {
     std::cerr << "facet-eval synthetic: " << tracker.error().to_string() << "\n";

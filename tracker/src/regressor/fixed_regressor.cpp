@@ -76,6 +76,8 @@ void RegressorWorkspace::prepare(const FixedModel& model, int max_inits) {
   values.assign(size_t(model.points), 0);
   landmarks.assign(2 * kNumLandmarks, 0.f);
   runs.assign(2 * kNumLandmarks, 0.f);
+  mirror_start.assign(2 * kNumLandmarks, 0.f);
+  mirror_out.assign(2 * kNumLandmarks, 0.f);
 }
 
 void FixedRegressor::run(const hal::LumaView& image, std::span<int32_t> state, RegressorWorkspace& ws, int first,

@@ -72,6 +72,8 @@ void RegressorWorkspace::prepare(const RegressorModel& model, int max_inits) {
   xy.assign(2 * size_t(model.points), 0.f);
   values.assign(size_t(model.points), 0);
   delta.assign(size_t(model.dim), 0.f);
+  mirror_start.assign(2 * kNumLandmarks, 0.f);
+  mirror_out.assign(2 * kNumLandmarks, 0.f);
 }
 
 void Regressor::run(const hal::LumaView& image, const ShapeSpace& space, std::span<float> state,

@@ -156,13 +156,12 @@ void median_start(std::span<const float> start, int i, std::span<float> out);
 // faces and the franck clip: docs/fixed_point.md). The mirror image is never built: the second run
 // samples `image` at x → width − 1 − x (ws.mirrored), which is exactly the flipped image's pixel.
 // `run(start, out)` is the cascade call on `image` (Regressor::run_median or
-// FixedRegressor::run_median bound to its image, model and inits). Allocates nothing.
+// FixedRegressor::run_median bound to its image, model and inits). Requires a prepared workspace;
+// allocates nothing.
 template <class Run>
 void run_mirror_averaged(const hal::LumaView& image, std::span<const float> start, std::span<float> out,
                          RegressorWorkspace& ws, Run&& run) {
   run(start, out);
-  ws.mirror_start.resize(2 * kNumLandmarks);
-  ws.mirror_out.resize(2 * kNumLandmarks);
   mirror_landmarks(start, image.width, ws.mirror_start);
   ws.mirrored = true;
   run(std::span<const float>(ws.mirror_start), std::span<float>(ws.mirror_out));
