@@ -8,6 +8,7 @@
 #include "facet/tracker/dde_space.h"
 #include "model/model_fixture.h"
 #include "synthetic_faces.h"
+#include "tiny_training.h"
 #include "train/trainer.h"
 
 using namespace facet;
@@ -208,14 +209,7 @@ TEST(DdeRegressorTraining, ReducesErrorEveryStage) {
     return e / double(samples.size() * kNumLandmarks);
   };
   const double before = point_error();
-  train::TrainOptions o;
-  o.stages = 4;
-  o.ferns = 30;
-  o.depth = 4;
-  o.points = 80;
-  o.beta = 20;
-  o.threads = 2;
-  o.seed = 5;
+  const train::TrainOptions o = facet::test::tiny_train_options();
   std::vector<train::StageReport> report;
   auto m = train::train_regressor(views, samples, space, mean, scale, o, &report);
   ASSERT_TRUE(m.has_value()) << m.error().message;

@@ -12,6 +12,7 @@
 #include "facet/tracker/shape_space.h"
 #include "synthetic_faces.h"
 #include "test_data.h"
+#include "tiny_training.h"
 #include "train/trainer.h"
 
 using namespace facet;
@@ -61,22 +62,10 @@ double mean_point_error(const std::vector<train::TrainSample>& samples) {
   return e / double(samples.size() * kNumLandmarks);
 }
 
-train::TrainOptions tiny_options() {
-  train::TrainOptions o;
-  o.stages = 4;
-  o.ferns = 30;
-  o.depth = 4;
-  o.points = 80;
-  o.beta = 20;
-  o.threads = 2;
-  o.seed = 5;
-  return o;
-}
-
 RegressorModel train_tiny(TinySet& set, std::vector<train::StageReport>* report = nullptr) {
   LandmarkSpace space;
   const std::vector<float> scale(136, 1.f);
-  auto m = train::train_regressor(set.views, set.samples, space, set.mean, scale, tiny_options(), report);
+  auto m = train::train_regressor(set.views, set.samples, space, set.mean, scale, facet::test::tiny_train_options(), report);
   EXPECT_TRUE(m.has_value()) << (m ? "" : m.error().message);
   return m ? std::move(*m) : RegressorModel{};
 }

@@ -7,6 +7,8 @@
 #include <string>
 #include <vector>
 
+#include "facet/tracker/tracker.h"
+
 namespace facet::tracker::tools {
 
 class Args {
@@ -52,5 +54,17 @@ class Args {
  private:
   std::map<std::string, std::string> values_;
 };
+
+// The Tracker of the evaluation subcommands (facet-eval video, synthetic): --model, --face-model,
+// --fixed, --no-mirror-tracking; DEM in line, so the figures are a function of the frames.
+inline TrackerOptions evaluation_tracker_options(const Args& args) {
+  TrackerOptions opt;
+  opt.regressor_path = args.get("model");
+  opt.face_model_path = args.get("face-model");
+  opt.fixed_point = args.has("fixed");
+  opt.dem_async = false;
+  opt.mirror_tracking = !args.has("no-mirror-tracking");
+  return opt;
+}
 
 }  // namespace facet::tracker::tools

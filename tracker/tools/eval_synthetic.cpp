@@ -359,12 +359,7 @@ int run_synthetic(const Args& args) {
     return 1;
   }
 
-  TrackerOptions opt;
-  opt.regressor_path = args.get("model");
-  opt.face_model_path = args.get("face-model");
-  opt.fixed_point = args.has("fixed");
-  opt.dem_async = false;  // results a deterministic function of the frames
-  opt.mirror_tracking = !args.has("no-mirror-tracking");
+  const TrackerOptions opt = evaluation_tracker_options(args);
   auto tracker = Tracker::create(opt);
   if (!tracker) {
     std::cerr << "facet-eval synthetic: " << tracker.error().to_string() << "\n";

@@ -58,13 +58,8 @@ int run_video(const Args& args) {
     std::cerr << "facet-eval video: cannot open '" << file << "'\n";
     return 1;
   }
-  TrackerOptions opt;
-  opt.regressor_path = args.get("model");
-  opt.face_model_path = args.get("face-model");
-  opt.fixed_point = args.has("fixed");
-  opt.dem_async = false;  // deterministic figures
+  TrackerOptions opt = evaluation_tracker_options(args);
   opt.detect_every = int(args.number("detect-every", 0));
-  opt.mirror_tracking = !args.has("no-mirror-tracking");
   auto tracker = Tracker::create(opt);
   if (!tracker) {
     std::cerr << "facet-eval video: " << tracker.error().to_string() << "\n";
