@@ -27,8 +27,9 @@ if(FACET_REGRESSOR_ONLY)  # cross builds: cmake/cross_core.cmake
   return()
 endif()
 
-# Float model -> fixed-point model (Eigen eigensolver): facet-train quantize and Tracker::create.
-add_library(facet_regressor_quantize src/regressor/quantize.cpp)
+# Float model -> fixed-point model (Eigen eigensolver): facet-train quantize, and Cascade::load
+# (Tracker::create, facet-eval).
+add_library(facet_regressor_quantize src/regressor/quantize.cpp src/regressor/cascade.cpp)
 target_link_libraries(facet_regressor_quantize PUBLIC facet_regressor PRIVATE Eigen3::Eigen)
 
 add_library(facet_tracker src/track_result.cpp src/detector/face_detector.cpp

@@ -1,7 +1,7 @@
 // The Tracker with the fixed-point cascade (TrackerOptions::fixed_point, the firmware default) on the
 // franck clip: it tracks like the float reference, and its landmarks stay close to the float ones.
 // And with the firmware's settings (DEM on its worker thread), a tracked frame allocates nothing on
-// the tracking thread once warmed up.
+// the tracking thread once warmed up. Tracked frames run the tracking cascade.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -112,3 +112,46 @@ TEST_P(SteadyTracking, AllocatesNothingOnTheTrackingThread) {
 
 INSTANTIATE_TEST_SUITE_P(FixedTracker, SteadyTracking, ::testing::Values(false, true),
                          [](const ::testing::TestParamInfo<bool>& p) { return p.param ? "Mirrored" : "Plain"; });
+
+// Two cascades (docs/regressor.md): a detection's frame runs the detection cascade only, the tracked
+// frames after it the tracking cascade (TrackerOptions::tracking_regressor_path). Against a
+// tracker whose detection cascade does both ("none"): the same landmarks in the detection's frame,
+// other landmarks in the tracked frames.
+TEST(FixedTracker, TrackedFramesRunTheTrackingCascade) {
+  FACET_REQUIRE_DATA("video/franck.mp4");
+  auto make = [](const std::string& track_model) {
+    TrackerOptions o;
+    o.fixed_point = true;
+    o.dem_async = false;
+    o.tracking_regressor_path = track_model;
+    return Tracker::create(o);
+  };
+  auto two = make(""), one = make("none");
+  ASSERT_TRUE(two.has_value()) << two.error().message;
+  ASSERT_TRUE(one.has_value()) << one.error().message;
+  auto cam = hal::open_camera("replay:" + test::data_dir() + "/video/franck.mp4?pace=fast");
+  ASSERT_TRUE(cam.has_value()) << cam.error().message;
+  ASSERT_TRUE((*cam)->start().has_value());
+  for (int i = 0; i < 6; ++i) {
+    auto f = (*cam)->next(std::chrono::milliseconds(5000));
+    ASSERT_TRUE(f.has_value()) << f.error().message;
+    auto a = (*two)->track(**f), b = (*one)->track(**f);
+    ASSERT_TRUE(a.has_value() && b.has_value());
+    ASSERT_EQ(a->state, TrackState::kTracking) << "frame " << i;
+    ASSERT_EQ(b->state, TrackState::kTracking) << "frame " << i;
+    double d = 0;
+    for (size_t k = 0; k < kNumLandmarks; ++k)
+      d += std::hypot(a->landmarks[k].x - b->landmarks[k].x, a->landmarks[k].y - b->landmarks[k].y);
+    if (i == 0) EXPECT_EQ(d, 0.0) << "the detection's frame";
+    else EXPECT_GT(d / kNumLandmarks, 0.05) << "tracked frame " << i << ": mean px between the two trackers";
+  }
+}
+
+TEST(FixedTracker, MissingTrackingCascadeNamesTheFile) {
+  TrackerOptions o;
+  o.fixed_point = true;
+  o.tracking_regressor_path = "/nonexistent/track.qmodel";
+  auto tracker = Tracker::create(o);
+  ASSERT_FALSE(tracker.has_value());
+  EXPECT_NE(tracker.error().message.find("/nonexistent/track.qmodel"), std::string::npos) << tracker.error().message;
+}

@@ -304,6 +304,43 @@ TEST(Mirror, MirroredSamplingEqualsTheFlippedImage) {
   EXPECT_GT(differing_runs, 0);  // the mirrored run is a second estimate, not a copy
 }
 
+// Tracked frames run only the later stages (TrackerOptions::track_first_stage): run_median's
+// `first` must reach both cascades, as running stages [first, T) by hand from the same start.
+TEST(Regressor, RunMedianFromAStageRunsOnlyTheLaterStages) {
+  TinySet set = make_set(20, 4, 5);
+  const RegressorModel model = train_tiny(set);
+  ASSERT_GE(model.stages, 3);
+  auto q = quantize(model, QuantizeOptions{32});
+  ASSERT_TRUE(q.has_value()) << q.error().message;
+  const Regressor reg(model);
+  const FixedRegressor fixed(std::move(*q));
+  LandmarkSpace space;
+  RegressorWorkspace ws, wq;
+  ws.prepare(reg.model(), 1);
+  wq.prepare(fixed.model(), 1);
+  const int first = model.stages - 2;
+  int moved_less = 0;
+  for (size_t i = 0; i < 6; ++i) {
+    const hal::LumaView img = set.views[i];
+    const std::vector<float>& start = set.samples[i * 4].current;
+    std::vector<float> by_hand = start, out(start.size()), all(start.size());
+    reg.run(img, space, by_hand, ws, first);
+    reg.run_median(img, space, start, 1, out, ws, first);
+    EXPECT_EQ(out, by_hand) << "float, face " << i;
+    std::vector<int32_t> q16(start.size());
+    for (size_t c = 0; c < start.size(); ++c) q16[c] = to_q16(start[c]);
+    fixed.run(img, q16, wq, first);
+    fixed.run_median(img, start, 1, out, wq, first);
+    for (size_t c = 0; c < start.size(); ++c) ASSERT_EQ(out[c], from_q16(q16[c])) << "fixed, face " << i << " coord " << c;
+    // Fewer stages from a box-like start: less of the way to the truth than the whole cascade.
+    fixed.run_median(img, start, 1, all, wq);
+    double d_first = 0, d_all = 0;
+    for (size_t c = 0; c < start.size(); ++c) d_first += std::fabs(out[c] - start[c]), d_all += std::fabs(all[c] - start[c]);
+    moved_less += d_first < d_all;
+  }
+  EXPECT_GE(moved_less, 5);
+}
+
 TEST(Quantize, IsDeterministicOnTheShippedFloatModel) {
   // Quantising the committed float reference twice gives the same bytes (the firmware model is
   // rebuilt by the same step from its own float source, tracker/models/README.md).

@@ -56,7 +56,8 @@ class Args {
 };
 
 // The Tracker of the evaluation subcommands (facet-eval video, synthetic): --model, --face-model,
-// --fixed, --no-mirror-tracking; DEM in line, so the figures are a function of the frames.
+// --fixed, --track-model, --no-mirror-tracking, --track-first-stage; DEM in line, so the figures are a function of
+// the frames.
 inline TrackerOptions evaluation_tracker_options(const Args& args) {
   TrackerOptions opt;
   opt.regressor_path = args.get("model");
@@ -64,6 +65,8 @@ inline TrackerOptions evaluation_tracker_options(const Args& args) {
   opt.fixed_point = args.has("fixed");
   opt.dem_async = false;
   opt.mirror_tracking = !args.has("no-mirror-tracking");
+  opt.track_first_stage = int(args.number("track-first-stage", opt.track_first_stage));
+  opt.tracking_regressor_path = args.get("track-model");
   return opt;
 }
 

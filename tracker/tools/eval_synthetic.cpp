@@ -40,6 +40,9 @@ and a yaw sweep with the jaw half open. Each face is tracked from the searching 
   --yaw Y --pitch P --roll R   sweep amplitudes in degrees (default 30, 15, 10)
   --fixed             the fixed-point cascade (default: the float reference, as facet-eval video)
   --no-mirror-tracking  one regression per tracked frame (default: mirrored too, as the firmware)
+  --track-first-stage K  tracked frames run the cascade from stage K (TrackerOptions::track_first_stage)
+  --track-model PATH  the tracking cascade (TrackerOptions::tracking_regressor_path; default with --fixed:
+                      tracker/models/dde_track.qmodel); none = the detection cascade also tracks
   --model PATH        regressor model;  --face-model PATH  face model (default tracker/models/face.fmodel)
   --frames-dir DIR    write every frame with overlays as PNG (truth red, tracked green)
   --raw               with --frames-dir, also each frame as rendered (NAME_NNN_raw.png)

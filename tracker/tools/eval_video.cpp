@@ -25,6 +25,9 @@ every frame of the same clip.
   --frames N          stop after N frames (default: all)
   --no-mirror-tracking  one regression per tracked frame (default: mirrored too, as the firmware;
                       TrackerOptions::mirror_tracking)
+  --track-first-stage K  tracked frames run the cascade from stage K (TrackerOptions::track_first_stage)
+  --track-model PATH  the tracking cascade (TrackerOptions::tracking_regressor_path; default with --fixed:
+                      tracker/models/dde_track.qmodel); none = the detection cascade also tracks
   --overlay FILE      overlay video (default facet-eval-overlay.avi): facet green, dlib red
   --dlib-model PATH   default /usr/share/dlib/shape_predictor_68_face_landmarks.dat
 Last stdout line: tracked=<p>% redetections=<n> agreement_dlib=<a>% jitter=<j>% ms_per_frame=<t>

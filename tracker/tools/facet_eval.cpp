@@ -18,6 +18,7 @@
 #include "dlib_reference.h"
 #include "eval_synthetic.h"
 #include "eval_video.h"
+#include "facet/tracker/cascade.h"
 #include "facet/tracker/dde_shape.h"
 #include "facet/tracker/dde_space.h"
 #include "facet/tracker/face_detector.h"
@@ -44,6 +45,13 @@ images: single-image accuracy on a face folder (landmarks.tsv + images/).
   --no-mirror          no test-time mirroring (default: the cascade also runs on the mirror image
                        and the two results are averaged, as the Tracker after a detection;
                        regressor.h run_mirror_averaged; landmark models only)
+  --track-model M      the tracking cascade (e.g. tracker/models/dde_track.qmodel): the passes after
+                       the first run it instead of --model, as the Tracker's next frames on a still
+                       face (the Tracker itself runs only --model on a detection's frame)
+  --passes N           runs of a cascade per face (default 1; 2 with --track-model): each pass after
+                       the first starts from the previous result with one start (mirrored unless
+                       --no-mirror), as the Tracker's next frame on a still face; landmark models only
+  --pass-first-stage K  the passes after the first run stages [K, T) only
   --compare dlib       also run Debian's dlib 68-point predictor (its HOG detector, GT-box fallback)
   --dlib-model PATH    default /usr/share/dlib/shape_predictor_68_face_landmarks.dat
   --predictions FILE   write facet's 68 points per face (landmarks.tsv layout)
@@ -97,6 +105,7 @@ int run_images(const tools::Args& args) {
   }
   const int inits = std::clamp(int(args.number("inits", 9)), 1, 64);
   const bool mirror = !args.has("no-mirror");
+  const int pass_first = int(args.number("pass-first-stage", 0));
   const std::string model_path = args.get("model", default_regressor_path());
   // Float or fixed-point cascade: the placement tables of the model, and one call for a face.
   Regressor reg;
@@ -143,6 +152,21 @@ int run_images(const tools::Args& args) {
       return 1;
     }
   }
+  // The tracking cascade for the passes after the first (as the Tracker's tracked frames).
+  std::optional<Cascade> track;
+  if (args.has("track-model")) {
+    auto t = Cascade::load(args.get("track-model"), use_fixed, int(args.number("rank", 32)));
+    if (!t) {
+      std::cerr << "facet-eval: --track-model: " << t.error().to_string() << "\n";
+      return 1;
+    }
+    track.emplace(std::move(*t));
+  }
+  const int passes = int(args.number("passes", track ? 2 : 1));
+  if (passes < 1 || passes > 10) {
+    std::cerr << "facet-eval: --passes must be 1..10\n";
+    return 2;
+  }
   const BoxToShape& box_to_shape = use_fixed ? fixed.model().box_to_shape : reg.model().box_to_shape;
   const BoxToShape& landmark_box_to_box = use_fixed ? fixed.model().landmark_box_to_box : reg.model().landmark_box_to_box;
   const std::vector<float>& mean_shape = use_fixed ? fixed.model().mean_shape : reg.model().mean_shape;
@@ -173,6 +197,8 @@ int run_images(const tools::Args& args) {
   RegressorWorkspace ws;
   if (use_fixed) ws.prepare(fixed.model(), inits);
   else ws.prepare(reg.model(), inits);
+  RegressorWorkspace track_ws;
+  if (track) track->prepare(track_ws, 1);
   const size_t n = set->names.size();
   std::vector<std::vector<float>> preds(n), dlib_preds(n);
   std::vector<double> nme(n), dlib_nme(n);
@@ -198,9 +224,11 @@ int run_images(const tools::Args& args) {
     const auto t0 = std::chrono::steady_clock::now();
     std::vector<float> start(2 * kNumLandmarks), out(2 * kNumLandmarks);
     initial_landmarks(box_to_shape, mean_shape, box.x, box.y, box.w, box.h, start);
+    int starts = inits, first = 0, pass_now = 0;
     auto cascade = [&](std::span<const float> st, std::span<float> o) {
-      if (use_fixed) fixed.run_median(view, st, inits, o, ws);
-      else reg.run_median(view, space, st, inits, o, ws);
+      if (track && pass_now > 0) track->run_median(view, st, starts, o, track_ws, first);
+      else if (use_fixed) fixed.run_median(view, st, starts, o, ws, first);
+      else reg.run_median(view, space, st, starts, o, ws, first);
     };
     if (dde) {
       // One start: run_median's per-coordinate median is defined for landmark states only.
@@ -211,10 +239,13 @@ int run_images(const tools::Args& args) {
       std::vector<float> state = dde_space->initial_state(start, cam, Eigen::VectorXd::Zero(face_model->num_identity()));
       reg.run(view, *dde_space, state, ws);
       dde_space->landmarks(state, out);
-    } else if (mirror) {
-      run_mirror_averaged(view, start, out, ws, cascade);
     } else {
-      cascade(start, out);
+      for (int pass = 0; pass < passes; ++pass) {
+        if (pass > 0) start = out, starts = 1, first = pass_first;
+        pass_now = pass;
+        if (mirror) run_mirror_averaged(view, start, out, track && pass > 0 ? track_ws : ws, cascade);
+        else cascade(start, out);
+      }
     }
     regress_us += std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0).count();
     preds[i] = out;

@@ -41,6 +41,11 @@ Trains the cascaded fern regressor on DIR (landmarks.tsv + images/).
   --depth F         tests per fern (5)           --points P  shape-indexed points per stage (400)
   --beta B          bin shrinkage (1000)         --oversample N  pairs per image (10)
   --seed S          random seed (1)              --threads N  worker threads (2)
+  --p-tracking P     share of tracking pairs (start = the truth, jittered) (0.2)
+  --track-shape-mix M  tracking pairs start at the truth moved towards another face's shape by
+                    U[0, M] (0)
+  --locality L      pixel-pair locality prior: correlation x exp(-distance/L), distance in mean-shape
+                    units (face ~3 wide); 0 = none (0)
   --limit N         use only the first N faces (quick runs)
   --extra-data DIR  more training faces in the same format, e.g. the profiled views of facet-profile
                     (build/profiled/train); extra columns after y67 are ignored
@@ -109,10 +114,21 @@ int main(int argc, char** argv) try {
   topt.depth = int(args.number("depth", 5));
   topt.points = int(args.number("points", 400));
   topt.beta = float(args.number("beta", 1000));
+  topt.locality = float(args.number("locality", 0));
+  if (topt.locality < 0) {
+    std::cerr << "facet-train: --locality must be >= 0\n";
+    return 2;
+  }
   topt.seed = uint64_t(args.number("seed", 1));
   topt.threads = int(args.number("threads", 2));
   train::PairOptions popt;
   popt.oversample = int(args.number("oversample", 10));
+  popt.p_tracking = float(args.number("p-tracking", 0.2));
+  popt.track_shape_mix = float(args.number("track-shape-mix", 0));
+  if (popt.p_tracking < 0 || popt.p_tracking > 1 || popt.track_shape_mix < 0 || popt.track_shape_mix > 1) {
+    std::cerr << "facet-train: --p-tracking and --track-shape-mix must be in [0, 1]\n";
+    return 2;
+  }
   popt.seed = topt.seed * 7919 + 17;
   const std::string space_name = args.get("space", "landmarks");
   if (space_name != "landmarks" && space_name != "dde") {
@@ -278,9 +294,9 @@ int main(int argc, char** argv) try {
     samples = train::landmark_pairs(truth, boxes, mean, st, popt);
     std::cerr << "facet-train: " << samples.size() << " " << train::describe(popt) << "\n";
   }
-  std::fprintf(stderr, "facet-train: T=%d K=%d F=%d P=%d beta=%g seed=%llu threads=%d\n", topt.stages,
-               topt.ferns, topt.depth, topt.points, double(topt.beta), (unsigned long long)topt.seed,
-               topt.threads);
+  std::fprintf(stderr, "facet-train: T=%d K=%d F=%d P=%d beta=%g locality=%g seed=%llu threads=%d\n",
+               topt.stages, topt.ferns, topt.depth, topt.points, double(topt.beta), double(topt.locality),
+               (unsigned long long)topt.seed, topt.threads);
 
   LandmarkSpace landmark_space;
   const ShapeSpace& space = dde ? static_cast<const ShapeSpace&>(*dde_space) : landmark_space;

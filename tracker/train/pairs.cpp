@@ -92,7 +92,8 @@ BoxStats measure_boxes(const std::vector<std::vector<float>>& truth,
 std::string describe(const PairOptions& o) {
   std::ostringstream s;
   s << "pairs: " << o.oversample << " per image; initial shape: another face's with p=" << o.p_other_shape
-    << " else the mean; tracking pairs (truth jittered, sigma " << o.track_jitter << ") p=" << o.p_tracking
+    << " else the mean; tracking pairs (truth jittered, sigma " << o.track_jitter
+    << ", shape moved towards another face's by U[0," << o.track_shape_mix << "]) p=" << o.p_tracking
     << "; detector-case jitter " << o.spread << "x the measured sigma; " << describe_photometric(o);
   return s.str();
 }
@@ -121,6 +122,7 @@ std::vector<TrainSample> landmark_pairs(const std::vector<std::vector<float>>& t
   }
   std::vector<TrainSample> out;
   out.reserve(n * size_t(o.oversample));
+  std::vector<float> mixed;  // a tracking pair's start shape
   for (size_t i = 0; i < n; ++i) {
     const int pairs = i < o.per_image_oversample.size() ? o.per_image_oversample[i] : o.oversample;
     for (int r = 0; r < pairs; ++r) {
@@ -133,6 +135,15 @@ std::vector<TrainSample> landmark_pairs(const std::vector<std::vector<float>>& t
       if (u01(rng) < o.p_tracking) {
         place = fit_similarity(mean, truth[i]);
         shape = normalised[i];
+        if (o.track_shape_mix > 0 && n > 1) {
+          size_t j = size_t(u01(rng) * float(n)) % n;
+          if (j == i) j = (j + 1) % n;
+          const float mix = o.track_shape_mix * u01(rng);
+          mixed.resize(2 * kNumLandmarks);
+          for (size_t k = 0; k < 2 * kNumLandmarks; ++k)
+            mixed[k] = normalised[i][k] + mix * (normalised[j][k] - normalised[i][k]);
+          shape = mixed;
+        }
         const float ls = o.track_jitter * g(rng), rot = o.track_jitter * g(rng);
         const float k = std::exp(ls), c = std::cos(rot), sn = std::sin(rot);
         const float a = place.a * k, b = place.b * k, face = 3 * place.scale();  // ≈ face width

@@ -41,6 +41,10 @@ struct PairOptions {
   float p_other_shape = 0.5f;   // initial shape from another face (else the mean shape)
   float p_tracking = 0.2f;      // initial = truth with a small jitter (tracking case)
   float track_jitter = 0.03f;   // σ of its scale (log), translation (box units), rotation (rad)
+  // Tracking pairs' shape error: the start is the truth moved towards another face's shape by
+  // m ~ U(0, track_shape_mix) (normalised shapes), so the cascade also learns to stay put, or
+  // move a little, from a start that is nearly right in a face-like way. 0 = the truth's own shape.
+  float track_shape_mix = 0;
   float spread = 1.0f;          // detector-case jitter = spread × the measured σ
   float p_blur = 0.25f;         // use the blurred copy of the image
   float p_photo = 0.7f;         // apply gain/gamma/bias

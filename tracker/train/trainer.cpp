@@ -203,6 +203,16 @@ Result<RegressorModel> train_regressor(std::span<const hal::LumaView> images,
   for (int t = 0; t < opt.stages; ++t) {
     auto pts = random_points(mean_shape, triangles, opt.points, opt.padding, rng);
     m.point.insert(m.point.end(), pts.begin(), pts.end());
+    MatF prior;  // locality weight of every pair, when the prior is on
+    if (opt.locality > 0) {
+      std::vector<float> at(2 * P);  // the points placed on the mean shape
+      place_points(pts.data(), int(P), mean_shape, at.data());
+      prior.resize(Eigen::Index(P), Eigen::Index(P));
+      for (size_t a = 0; a < P; ++a)
+        for (size_t b = 0; b < P; ++b)
+          prior(Eigen::Index(a), Eigen::Index(b)) =
+              std::exp(-std::hypot(at[2 * a] - at[2 * b], at[2 * a + 1] - at[2 * b + 1]) / opt.locality);
+    }
     // Sample every point on every sample, and the normalised residual.
     parallel_blocks(N, T, [&](size_t b, size_t e, int) {
       std::vector<float> lm(2 * kNumLandmarks), xy(2 * P), r(D);
@@ -273,7 +283,8 @@ Result<RegressorModel> train_regressor(std::span<const hal::LumaView> images,
             const float den = cov(Eigen::Index(a), Eigen::Index(a)) + cov(Eigen::Index(b2), Eigen::Index(b2)) -
                               2 * cov(Eigen::Index(a), Eigen::Index(b2));
             if (den <= 1e-3f) continue;
-            const float corr = num / std::sqrt(den);
+            float corr = num / std::sqrt(den);
+            if (opt.locality > 0) corr *= prior(Eigen::Index(a), Eigen::Index(b2));
             if (corr <= best) continue;
             bool used = false;
             for (int q = 0; q < f; ++q) {

@@ -43,6 +43,10 @@ struct TrainOptions {
   int stages = 10, ferns = 500, depth = 5, points = 400;
   float beta = 1000;     // shrinkage of bin outputs
   float padding = 0.1f;  // point box = mean shape's box grown by this fraction per side
+  // Locality prior on the pixel pairs (ERT's exponential prior, here on ESR's exhaustive choice): a
+  // pair's correlation is weighted by exp(-distance / locality), the distance of its two points in
+  // the mean shape (RMS radius 1; the face is ~3 units wide). 0 = no prior (ESR).
+  float locality = 0;
   uint64_t seed = 1;
   int threads = 2;
 };

@@ -143,5 +143,6 @@ Result<void> save_fixed_regressor(const FixedModel& model, const std::string& pa
 }
 
 std::string default_fixed_regressor_path() { return std::string(FACET_TRACKER_MODEL_DIR) + "/dde.qmodel"; }
+std::string default_fixed_tracking_regressor_path() { return std::string(FACET_TRACKER_MODEL_DIR) + "/dde_track.qmodel"; }
 
 }  // namespace facet::tracker

@@ -125,6 +125,7 @@ void FixedRegressor::run(const hal::LumaView& image, std::span<int32_t> state, R
 
     // 3.-4. Fern compares and coefficient sums (int32; |sum| ≤ K·2^15 < 2^30).
     if (R == 32) sum_coefficients<32>(m, t, values, sums);
+    else if (R == 64) sum_coefficients<64>(m, t, values, sums);  // the tracking cascade's rank
     else sum_coefficients<0>(m, t, values, sums);
     // 5. Stage end: δ = basis·sums (Q(shift) in int64, |·| < 136·2^15·2^30 = 2^52.1) -> Q16.16.
     const int16_t* basis = m.stage_basis(t);
@@ -149,14 +150,14 @@ void FixedRegressor::run(const hal::LumaView& image, std::span<int32_t> state, R
 }
 
 void FixedRegressor::run_median(const hal::LumaView& image, std::span<const float> start, int inits,
-                                std::span<float> out, RegressorWorkspace& ws) const {
+                                std::span<float> out, RegressorWorkspace& ws, int first) const {
   constexpr size_t kS = 2 * kNumLandmarks;
   inits = std::clamp(inits, 1, int(ws.fixed_runs.size() / kS));
   for (int r = 0; r < inits; ++r) {
     median_start(start, r, ws.landmarks);
     std::span<int32_t> st(ws.fixed_runs.data() + size_t(r) * kS, kS);
     for (size_t c = 0; c < kS; ++c) st[c] = to_q16(ws.landmarks[c]);
-    run(image, st, ws);
+    run(image, st, ws, first);
   }
   column_medians(ws.fixed_runs.data(), inits, kS, [&](size_t c, int32_t lo, int32_t hi) {
     out[c] = from_q16(int32_t((int64_t(lo) + hi) >> 1));

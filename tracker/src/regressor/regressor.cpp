@@ -121,13 +121,13 @@ void median_start(std::span<const float> start, int r, std::span<float> out) {
 
 void Regressor::run_median(const hal::LumaView& image, const LandmarkSpace& space,
                            std::span<const float> start, int inits, std::span<float> out,
-                           RegressorWorkspace& ws) const {
+                           RegressorWorkspace& ws, int first) const {
   constexpr size_t kS = 2 * kNumLandmarks;
   inits = std::clamp(inits, 1, int(ws.runs.size() / kS));
   for (int r = 0; r < inits; ++r) {
     std::span<float> st(ws.runs.data() + size_t(r) * kS, kS);
     median_start(start, r, st);
-    run(image, space, st, ws);
+    run(image, space, st, ws, first);
   }
   column_medians(ws.runs.data(), inits, kS, [&](size_t c, float lo, float hi) {
     out[c] = lo == hi ? lo : 0.5f * (lo + hi);

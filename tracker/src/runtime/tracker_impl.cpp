@@ -11,6 +11,7 @@
 #include <thread>
 
 #include "facet/hal/clock.h"
+#include "facet/tracker/cascade.h"
 #include "facet/tracker/face_detector.h"
 #include "facet/tracker/face_model.h"
 #include "facet/tracker/fitter.h"
@@ -36,10 +37,10 @@ double us_since(std::chrono::steady_clock::time_point t0) {
 }
 
 // DEM's joint solve on a worker thread that lives as long as the tracker. The tracking thread
-// copies its adapter into the worker's own (copy assignment reuses the storage, so after the first
-// hand-over nothing is allocated on the tracking thread; a thread per solve would allocate every
-// time) and takes the result back once the solve is done. The solve itself allocates (the joint
-// fit's Eigen temporaries): on the worker, off the frame path.
+// copies its adapter into the worker's own (primed with a fresh adapter's copy when the face's DEM
+// starts, so copy assignment reuses the storage and no hand-over allocates on the tracking thread;
+// a thread per solve would allocate every time) and takes the result back once the solve is done.
+// The solve itself allocates (the joint fit's Eigen temporaries): on the worker, off the frame path.
 // Thread safety: submit/take from one thread (the tracker's); the worker only touches job_ while
 // the state is kQueued/kRunning, the tracker only while it is kIdle/kDone.
 class DemWorker {
@@ -59,6 +60,12 @@ class DemWorker {
   bool busy() const {
     std::lock_guard lock(mutex_);
     return state_ != State::kIdle;
+  }
+  // Gives the worker its own adapter storage up front (a copy of a fresh adapter keeps room for
+  // its frames), so that even the first hand-over allocates nothing on the tracking thread.
+  void prime(const DemAdapter& adapter) {
+    std::lock_guard lock(mutex_);
+    if (state_ == State::kIdle && !job_) job_.emplace(adapter);
   }
   void submit(const DemAdapter& adapter, uint64_t generation) {
     {
@@ -112,19 +119,14 @@ class DemWorker {
 
 class FloatTracker final : public Tracker {
  public:
-  FloatTracker(Regressor reg, FaceModel model, FaceDetector det, const TrackerOptions& o)
-      : reg_(std::move(reg)), model_(std::move(model)), det_(std::move(det)), opt_(o),
+  FloatTracker(Cascade detect, std::optional<Cascade> track, FaceModel model, FaceDetector det, const TrackerOptions& o)
+      : detect_(std::move(detect)), track_(std::move(track)), model_(std::move(model)), det_(std::move(det)), opt_(o),
         refit_(model_, RefitOptions{}) {
-    ws_.prepare(reg_.model(), std::max(kDetectInits, kTrackInits));
+    detect_.prepare(ws_, std::max(kDetectInits, kTrackInits));
+    if (track_) track_->prepare(ws_track_, kTrackInits);
     identity_ = Eigen::VectorXd::Zero(model_.num_identity());
     start_.resize(2 * kNumLandmarks);
     out_.resize(2 * kNumLandmarks);
-  }
-
-  // The fixed-point cascade (fixed_regressor.h) instead of the float one.
-  void use_fixed(FixedRegressor fixed) {
-    fixed_ = std::move(fixed);
-    ws_.prepare(fixed_->model(), std::max(kDetectInits, kTrackInits));
   }
 
   void reset() override {
@@ -152,7 +154,7 @@ class FloatTracker final : public Tracker {
       state_ = state_ == TrackState::kTracking ? TrackState::kLost : state_;
       last_box_.reset();
     }
-    ws_.sample_ns = ws_.regress_ns = 0;
+    ws_.sample_ns = ws_.regress_ns = ws_track_.sample_ns = ws_track_.regress_ns = 0;
     bool ok = false;
     if (state_ == TrackState::kTracking) {
       ++since_detect_;
@@ -179,7 +181,9 @@ class FloatTracker final : public Tracker {
           for (int c = 0; c < 2; ++c)
             start_[2 * size_t(i) + size_t(c)] =
                 out_[2 * size_t(i) + size_t(c)] - float((1.0 - kStartKeepDisplacement) * shape_.displacement(c, i));
-        ok = regress_and_check(img, kTrackInits, opt_.mirror_tracking, r);
+        const Cascade& c = track_ ? *track_ : detect_;
+        regress(img, c, track_ ? ws_track_ : ws_, kTrackInits, opt_.mirror_tracking, opt_.track_first_stage);
+        ok = check_and_refit(img, track_ ? ws_track_ : ws_, r);
       }
       if (!ok) {
         state_ = TrackState::kLost;
@@ -199,21 +203,22 @@ class FloatTracker final : public Tracker {
       faces_seen_ = int(faces->size());
       if (!faces->empty()) {
         const FaceBox& b = faces->front();  // largest face wins
-        if (fixed_) initial_landmarks(fixed_->model(), b.x, b.y, b.w, b.h, start_);
-        else initial_landmarks(reg_.model(), b.x, b.y, b.w, b.h, start_);
+        initial_landmarks(detect_.box_to_shape(), detect_.mean_shape(), b.x, b.y, b.w, b.h, start_);
         refit_.reset();
-        ok = regress_and_check(img, kDetectInits, true, r);
+        ok = detect_and_check(img, r);
         if (!ok && identity_.squaredNorm() > 0) {
           // The adapted identity or focal length may be what fails (another person, a bad
           // adaptation): retry once from the mean face.
           reset_dem();
           refit_.reset();
-          ok = regress_and_check(img, kDetectInits, true, r);
+          ok = detect_and_check(img, r);
         }
         since_detect_ = 0;
       }
       if (ok) state_ = TrackState::kTracking;
     }
+    r.times_us.sample = float(double(ws_.sample_ns + ws_track_.sample_ns) / 1000.0);
+    r.times_us.regress = float(double(ws_.regress_ns + ws_track_.regress_ns) / 1000.0);
     r.state = state_;
     r.faces_seen = faces_seen_;
     if (ok) fill(r);
@@ -256,6 +261,10 @@ class FloatTracker final : public Tracker {
     identity_.setZero();
     dem_ = std::make_unique<DemAdapter>(model_, o, camera_);
     frames_since_dem_ = 0;
+    if (opt_.dem_async) {
+      if (!dem_worker_) dem_worker_ = std::make_unique<DemWorker>();
+      dem_worker_->prime(*dem_);
+    }
   }
 
   static FaceBox landmark_box(const std::vector<float>& p) {
@@ -267,23 +276,33 @@ class FloatTracker final : public Tracker {
     return {x0, y0, x1 - x0, y1 - y0};
   }
 
-  // Regression from start_, then the failure check and the post-processing. Fills out_/shape_.
-  bool regress_and_check(const hal::LumaView& img, int inits, bool mirror, TrackResult& r) {
-    auto cascade = [&](std::span<const float> st, std::span<float> o) {
-      if (fixed_) fixed_->run_median(img, st, inits, o, ws_);
-      else reg_.run_median(img, space_, st, inits, o, ws_);
-    };
-    if (mirror) run_mirror_averaged(img, start_, out_, ws_, cascade);
+  // Cascade `c` from start_ into out_ (stages [first, T), `inits` starts, mirrored or not).
+  void regress(const hal::LumaView& img, const Cascade& c, RegressorWorkspace& ws, int inits, bool mirror,
+               int first = 0) {
+    first = std::clamp(first, 0, c.stages() - 1);
+    auto cascade = [&](std::span<const float> st, std::span<float> o) { c.run_median(img, st, inits, o, ws, first); };
+    if (mirror) run_mirror_averaged(img, start_, out_, ws, cascade);
     else cascade(start_, out_);
-    r.times_us.sample += float(double(ws_.sample_ns) / 1000.0);
-    r.times_us.regress += float(double(ws_.regress_ns) / 1000.0);
+  }
+
+  // After a detection: the detection cascade from the box (several starts, mirrored), then the
+  // checks. (A run of the tracking cascade after it measured worse on the dev faces: 4.00 % against
+  // 3.89 %, docs/regressor.md.)
+  bool detect_and_check(const hal::LumaView& img, TrackResult& r) {
+    regress(img, detect_, ws_, kDetectInits, true);
+    return check_and_refit(img, ws_, r);
+  }
+
+  // The failure check and the post-processing of out_ (ws: the workspace of the cascade that
+  // made it). Fills shape_.
+  bool check_and_refit(const hal::LumaView& img, const RegressorWorkspace& ws, TrackResult& r) {
     // Appearance check: the last stage's samples of a real face have texture; a black or flat
     // frame gives (nearly) constant samples.
     double mean = 0, var = 0;
-    for (uint8_t v : ws_.values) mean += v;
-    mean /= double(ws_.values.size());
-    for (uint8_t v : ws_.values) var += (v - mean) * (v - mean);
-    const double contrast = std::sqrt(var / double(ws_.values.size()));
+    for (uint8_t v : ws.values) mean += v;
+    mean /= double(ws.values.size());
+    for (uint8_t v : ws.values) var += (v - mean) * (v - mean);
+    const double contrast = std::sqrt(var / double(ws.values.size()));
     if (!(contrast >= kMinContrast)) return false;
     const FaceBox b = landmark_box(out_);
     if (!(b.w > 8 && b.h > 8) || b.x + b.w < 0 || b.y + b.h < 0 || b.x > float(img.width) || b.y > float(img.height))
@@ -301,7 +320,6 @@ class FloatTracker final : public Tracker {
     collect_dem();
     if (dem_ && dem_->offer(s, shape_) && frames_since_dem_ >= kDemEvery && !(dem_worker_ && dem_worker_->busy())) {
       if (opt_.dem_async) {
-        if (!dem_worker_) dem_worker_ = std::make_unique<DemWorker>();
         dem_worker_->submit(*dem_, dem_generation_);
       } else if (dem_->update()) {
         adopt_dem(*dem_);
@@ -324,13 +342,13 @@ class FloatTracker final : public Tracker {
     r.confidence = float(std::clamp(1.0 - (fit_nme_ - 3.0) / (kMaxFitNme - 3.0), 0.0, 1.0));
   }
 
-  Regressor reg_;
-  std::optional<FixedRegressor> fixed_;
+  Cascade detect_;                // from a detector box
+  std::optional<Cascade> track_;  // from the previous frame (TrackerOptions::tracking_regressor_path)
   FaceModel model_;
   FaceDetector det_;
   TrackerOptions opt_;
   LandmarkSpace space_;
-  RegressorWorkspace ws_;
+  RegressorWorkspace ws_, ws_track_;
   Refitter refit_;
   std::unique_ptr<DemAdapter> dem_;
   Eigen::VectorXd identity_;
@@ -349,22 +367,20 @@ class FloatTracker final : public Tracker {
 }  // namespace
 
 Result<std::unique_ptr<Tracker>> Tracker::create(const TrackerOptions& options) {
-  // fixed_point: the firmware model (a fixed-point file as it is; a float file is quantised at load).
+  // fixed_point: the firmware models (a fixed-point file as it is; a float file is quantised at load).
   const std::string reg_path = !options.regressor_path.empty() ? options.regressor_path
                                : options.fixed_point       ? default_fixed_regressor_path()
                                                            : default_regressor_path();
-  std::optional<FixedRegressor> fixed;
-  Regressor reg;
-  if (options.fixed_point) {
-    auto q = load_fixed_model(reg_path);
-    if (!q) return fail(q.error().code, "tracker: " + q.error().message);
-    fixed.emplace(std::move(*q));
-  } else {
-    auto m = load_regressor(reg_path);
-    if (!m) return fail(m.error().code, "tracker: " + m.error().message);
-    if (m->kind != ShapeKind::kLandmarks2d)
-      return fail(EINVAL, "tracker: regressor '" + reg_path + "' is not a landmark (ESR) model");
-    reg = Regressor(std::move(*m));
+  auto detect = Cascade::load(reg_path, options.fixed_point);
+  if (!detect) return fail(detect.error().code, "tracker: " + detect.error().message);
+  std::optional<Cascade> track;
+  const std::string track_path = options.tracking_regressor_path.empty() && options.fixed_point
+                                     ? default_fixed_tracking_regressor_path()
+                                     : options.tracking_regressor_path;
+  if (!track_path.empty() && track_path != "none") {
+    auto t = Cascade::load(track_path, options.fixed_point);
+    if (!t) return fail(t.error().code, "tracker: tracking cascade: " + t.error().message);
+    track.emplace(std::move(*t));
   }
   const std::string fm_path = options.face_model_path.empty()
                                   ? (std::filesystem::path(default_regressor_path()).parent_path() / "face.fmodel").string()
@@ -373,8 +389,7 @@ Result<std::unique_ptr<Tracker>> Tracker::create(const TrackerOptions& options) 
   if (!fm) return fail(fm.error().code, "tracker: " + fm.error().message);
   auto det = FaceDetector::create();
   if (!det) return fail(det.error().code, "tracker: " + det.error().message);
-  auto t = std::make_unique<FloatTracker>(std::move(reg), std::move(*fm), std::move(*det), options);
-  if (fixed) t->use_fixed(std::move(*fixed));
+  auto t = std::make_unique<FloatTracker>(std::move(*detect), std::move(track), std::move(*fm), std::move(*det), options);
   return std::unique_ptr<Tracker>(std::move(t));
 }
 

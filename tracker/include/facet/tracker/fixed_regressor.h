@@ -116,6 +116,9 @@ bool is_fixed_regressor(std::span<const uint8_t> bytes);
 // The shipped firmware model: <source tree>/tracker/models/dde.qmodel (facet-train quantize of
 // dde.model, command in tracker/models/README.md).
 std::string default_fixed_regressor_path();
+// The shipped fixed-point tracking cascade (tracker/models/dde_track.qmodel): trained on starts
+// near the truth, run from the previous frame's face (TrackerOptions::tracking_regressor_path).
+std::string default_fixed_tracking_regressor_path();
 
 inline int fixed_fern_bin(const FixedTest* tests, int depth, const uint8_t* values) {
   int bin = 0;
@@ -141,9 +144,10 @@ class FixedRegressor {
   void run(const hal::LumaView& image, std::span<int32_t> state, RegressorWorkspace& ws, int first = 0,
            int last = -1) const;
 
-  // As Regressor::run_median (same starts), with the integer cascade; float in and out.
+  // As Regressor::run_median (same starts, stages [first, end)), with the integer cascade; float
+  // in and out.
   void run_median(const hal::LumaView& image, std::span<const float> start, int inits, std::span<float> out,
-                  RegressorWorkspace& ws) const;
+                  RegressorWorkspace& ws, int first = 0) const;
 
  private:
   FixedModel model_;

@@ -185,9 +185,12 @@ class Regressor {
   // deterministic placements of `start` (itself, then scaled by 1 ± 4 % and shifted by ± 4 % of
   // the shape's size about its centroid) and writes the per-coordinate median to `out`. The
   // median over several starts is the 2013 runtime's device against error accumulation.
-  // Requires inits <= the max_inits the workspace was prepared with.
+  // Requires inits <= the max_inits the workspace was prepared with. `first` > 0 skips the first
+  // stages: a start that is already nearly right (the previous frame's face) needs only the later,
+  // finer stages, and the coarse early ones, trained on detector-box errors, move it off (dev
+  // faces re-run from their own result: docs/fixed_point.md).
   void run_median(const hal::LumaView& image, const LandmarkSpace& space, std::span<const float> start,
-                  int inits, std::span<float> out, RegressorWorkspace& ws) const;
+                  int inits, std::span<float> out, RegressorWorkspace& ws, int first = 0) const;
 
  private:
   RegressorModel model_;

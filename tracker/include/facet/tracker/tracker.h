@@ -18,6 +18,12 @@ namespace facet::tracker {
 
 struct TrackerOptions {
   std::string regressor_path;   // DDE model file; empty = the shipped tracker/models/dde.model
+  // The tracking cascade, run from the previous frame's face: trained on starts near the truth
+  // (moved towards other faces' shapes), it follows the face where the detection cascade, trained
+  // on box starts, walks off a face it has found (docs/regressor.md). Empty = the shipped
+  // tracker/models/dde_track.qmodel when fixed_point, none otherwise; "none" = the detection
+  // cascade does both.
+  std::string tracking_regressor_path;
   std::string face_model_path;  // face.fmodel; empty = the shipped tracker/models/face.fmodel
   bool fixed_point = true;      // the firmware runtime (fixed-point); false = float reference
   int detect_every = 0;         // frames between detector cross-checks while tracking (0 = never)
@@ -29,6 +35,10 @@ struct TrackerOptions {
   // frame after a detection: twice the regression cost per frame, for steadier and closer
   // landmarks (franck clip and frame times in docs/fixed_point.md). false = one run per frame.
   bool mirror_tracking = true;
+  // Tracked frames run the cascade's stages [track_first_stage, T) from the previous frame's face:
+  // the early stages correct detector-box errors and move a nearly right start off (measured in
+  // docs/fixed_point.md). Clamped to the model's stage count; 0 = every stage.
+  int track_first_stage = 0;
 };
 
 class Tracker {
