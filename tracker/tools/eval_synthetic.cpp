@@ -51,7 +51,9 @@ ARKit output ramped: truth peak, mean tracked value at the peak frames, gain, of
 ramp, the other observed output that moved most, and lm_slope_truth / lm_slope_tracked: the change of the
 exercise's landmark distance per unit truth weight, % of the outer-eye distance, in the truth landmarks
 and in the tracked ones: did the regressor see it?), "neutral_truth_outputs" (the 5 largest mean outputs
-during the pose sweeps, where the truth is neutral), then the summary line, last:
+during the pose sweeps, where the truth is neutral, and mean_observed: the mean over the observed
+outputs), "rest_truth_outputs" (the same over the rests between the later exercises: truth weights all
+below 0.02), then the summary line, last:
 rot_err_deg=<mean> rot_err_median_deg=<m> rot_err_max_deg=<x> rot_rel_err_deg=<> yaw_err_deg=<>
 pitch_err_deg=<> roll_err_deg=<> pitch_bias_deg=<> expr_mae=<> expr_mae_pose=<> nme=<%> tracked=<%> frames=<n>
 over tracked frames; rotation error = angle of R_tracked R_truth^T; rot_rel_err_deg: the same for the
@@ -532,24 +534,34 @@ int run_synthetic(const Args& args) {
       for (int k = 0; k < kNumBlendshapes; ++k)
         if (arkit_observed(k))
           pose_expr += std::fabs(double(all[i].tracked_arkit[size_t(k)]) - double(all[i].truth_arkit[size_t(k)])), ++pose_n;
-  // Which outputs the tracker reports while the truth is neutral (the pose sweeps): its biases.
-  {
+  // Which outputs the tracker reports while the truth is neutral: its biases. During the pose
+  // sweeps (the first frames of each face), and at the rests between the later exercises (truth
+  // weights all below 0.02: the ends of each ramp), where the tracker has seen the face longer.
+  auto print_neutral = [&](const char* label, auto&& chosen_frame) {
     std::array<double, kNumBlendshapes> mean{};
     int n = 0;
     for (size_t i = 0; i < all.size(); ++i)
-      if (all[i].tracked && is_pose_segment(all_segments[i])) {
+      if (all[i].tracked && chosen_frame(i)) {
         for (int k = 0; k < kNumBlendshapes; ++k) mean[size_t(k)] += all[i].tracked_arkit[size_t(k)];
         ++n;
       }
     std::vector<int> order;
+    double observed_mean = 0;
     for (int k = 0; k < kNumBlendshapes; ++k)
-      if (arkit_observed(k)) order.push_back(k);
+      if (arkit_observed(k)) order.push_back(k), observed_mean += mean[size_t(k)];
     std::stable_sort(order.begin(), order.end(), [&](int a, int b) { return mean[size_t(a)] > mean[size_t(b)]; });
-    std::printf("neutral_truth_outputs");
+    std::printf("%s", label);
     for (size_t j = 0; j < std::min<size_t>(5, order.size()); ++j)
       std::printf(" %s=%.3f", std::string(kArkitNames[size_t(order[j])]).c_str(), n ? mean[size_t(order[j])] / n : 0.0);
-    std::printf(" frames=%d\n", n);
-  }
+    std::printf(" mean_observed=%.4f frames=%d\n", n ? observed_mean / double(n) / double(order.size()) : 0.0, n);
+  };
+  print_neutral("neutral_truth_outputs", [&](size_t i) { return is_pose_segment(all_segments[i]); });
+  print_neutral("rest_truth_outputs", [&](size_t i) {
+    if (is_pose_segment(all_segments[i])) return false;
+    for (float v : all[i].truth_arkit)
+      if (v >= 0.02f) return false;
+    return true;
+  });
   std::fprintf(stderr, "facet-eval synthetic: %zu faces, %s render, %s cascade\n", chosen.size(), mode_name.c_str(),
                opt.fixed_point ? "fixed-point" : "float");
   if (s.tracked == 0) {

@@ -1,8 +1,10 @@
 #include "eval_video.h"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <fstream>
 #include <iostream>
 #include <opencv2/imgproc.hpp>
 #include <opencv2/videoio.hpp>
@@ -25,6 +27,7 @@ every frame of the same clip.
   --frames N          stop after N frames (default: all)
   --no-mirror-tracking  one regression per tracked frame (default: mirrored too, as the firmware;
                       TrackerOptions::mirror_tracking)
+  --weights FILE      per-frame table: frame, state, the 52 ARKit weights (ARKit order, header row)
   --overlay FILE      overlay video (default facet-eval-overlay.avi): facet green, dlib red
   --dlib-model PATH   default /usr/share/dlib/shape_predictor_68_face_landmarks.dat
 Last stdout line: tracked=<p>% redetections=<n> agreement_dlib=<a>% jitter=<j>% ms_per_frame=<t>
@@ -39,6 +42,23 @@ double nme_vs(const std::vector<float>& ref, const std::vector<float>& p) {
   double s = 0;
   for (size_t i = 0; i < 68; ++i) s += std::hypot(ref[2 * i] - p[2 * i], ref[2 * i + 1] - p[2 * i + 1]);
   return 100.0 * s / 68.0 / std::max(iod, 1e-6);
+}
+
+// Per-weight distribution over the tracked frames, on stderr: mean and the 10/50/90 % quantiles.
+void print_weight_summary(std::vector<std::vector<float>>& per_weight) {
+  std::fprintf(stderr, "facet-eval video: ARKit weights over %zu tracked frames (mean p10 p50 p90):\n",
+               per_weight.empty() ? size_t(0) : per_weight[0].size());
+  for (size_t k = 0; k < per_weight.size(); ++k) {
+    std::vector<float>& v = per_weight[k];
+    if (v.empty()) continue;
+    double mean = 0;
+    for (float x : v) mean += x;
+    mean /= double(v.size());
+    std::sort(v.begin(), v.end());
+    auto q = [&](double p) { return double(v[std::min(v.size() - 1, size_t(p * double(v.size() - 1) + 0.5))]); };
+    std::fprintf(stderr, "weight %-20s mean=%.3f p10=%.3f p50=%.3f p90=%.3f\n", std::string(kArkitNames[k]).c_str(), mean,
+                 q(0.1), q(0.5), q(0.9));
+  }
 }
 
 }  // namespace
@@ -75,6 +95,18 @@ int run_video(const Args& args) {
   const std::string overlay_path = args.get("overlay", "facet-eval-overlay.avi");
   const double fps = cap.get(cv::CAP_PROP_FPS) > 0 ? cap.get(cv::CAP_PROP_FPS) : 25;
   cv::VideoWriter overlay;
+  std::ofstream weights_out;
+  if (args.has("weights")) {
+    weights_out.open(args.get("weights"));
+    if (!weights_out) {
+      std::cerr << "facet-eval video: cannot write '" << args.get("weights") << "'\n";
+      return 1;
+    }
+    weights_out << "frame\tstate";
+    for (std::string_view n : kArkitNames) weights_out << '\t' << n;
+    weights_out << '\n';
+  }
+  std::vector<std::vector<float>> per_weight(kNumBlendshapes);
   const double total_frames = cap.get(cv::CAP_PROP_FRAME_COUNT);
 
   long frames = 0, dlib_frames = 0, tracked_agree = 0, redetections = 0, agree_n = 0, jitter_n = 0;
@@ -102,6 +134,13 @@ int run_video(const Args& args) {
     stage_us[3] += st.post_process, stage_us[4] += st.dem;
     dem_max_us = std::max(dem_max_us, double(st.dem));
     for (int i = 0; i < 68; ++i) pts[2 * size_t(i)] = r->landmarks[size_t(i)].x, pts[2 * size_t(i) + 1] = r->landmarks[size_t(i)].y;
+    if (tracking)
+      for (int k = 0; k < kNumBlendshapes; ++k) per_weight[size_t(k)].push_back(r->blendshapes[size_t(k)]);
+    if (weights_out.is_open()) {
+      weights_out << frames << '\t' << to_string(r->state);
+      for (float w : r->blendshapes) weights_out << '\t' << w;
+      weights_out << '\n';
+    }
     if (tracking && !prev_tracking) {
       if (ever_tracked) ++redetections;
       ever_tracked = true;
@@ -168,6 +207,7 @@ int run_video(const Args& args) {
                  "dem %.3f (dem max %.1f)\n", stage_us[0] / n, stage_us[1] / n, stage_us[2] / n, stage_us[3] / n,
                  stage_us[4] / n, dem_max_us / 1000.0);
   }
+  print_weight_summary(per_weight);
   if (frames == 0) {
     std::cerr << "facet-eval video: no frames in '" << file << "'\n";
     return 1;
