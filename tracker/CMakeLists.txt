@@ -32,7 +32,8 @@ add_library(facet_regressor_quantize src/regressor/quantize.cpp)
 target_link_libraries(facet_regressor_quantize PUBLIC facet_regressor PRIVATE Eigen3::Eigen)
 
 add_library(facet_tracker src/track_result.cpp src/detector/face_detector.cpp
-                          src/runtime/tracker_impl.cpp src/runtime/refit.cpp src/track_result.cpp)
+                          src/runtime/tracker_impl.cpp src/runtime/refit.cpp src/runtime/rest_offset.cpp
+                          src/track_result.cpp)
 target_include_directories(facet_tracker PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
                                          PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
 target_link_libraries(facet_tracker PUBLIC facet_hal facet_regressor facet_regressor_quantize Eigen3::Eigen

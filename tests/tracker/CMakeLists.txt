@@ -17,6 +17,7 @@ target_compile_definitions(tracker_dde_space_test PRIVATE
   FACET_TEST_MODEL="${PROJECT_SOURCE_DIR}/tracker/models/face.fmodel")
 facet_add_test(tracker_face_detector_test SOURCES test_face_detector.cpp LIBS facet_tracker_train LABELS data)
 facet_add_test(tracker_runtime_test SOURCES test_tracker.cpp LIBS facet_tracker LABELS "data;reliability")
+facet_add_test(tracker_rest_offset_test SOURCES test_rest_offset.cpp LIBS facet_tracker LABELS unit)
 facet_add_test(tracker_profiler_test SOURCES test_profiler.cpp LIBS facet_tracker_train LABELS "unit;data")
 target_include_directories(tracker_profiler_test PRIVATE ${PROJECT_SOURCE_DIR}/tests/tracker/model)
 target_compile_definitions(tracker_profiler_test PRIVATE

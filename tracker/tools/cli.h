@@ -56,7 +56,7 @@ class Args {
 };
 
 // The Tracker of the evaluation subcommands (facet-eval video, synthetic): --model, --face-model,
-// --fixed, --no-mirror-tracking; DEM in line, so the figures are a function of the frames.
+// --fixed, --no-mirror-tracking, --no-relative-to-rest; DEM in line, so the figures are a function of the frames.
 inline TrackerOptions evaluation_tracker_options(const Args& args) {
   TrackerOptions opt;
   opt.regressor_path = args.get("model");
@@ -64,6 +64,7 @@ inline TrackerOptions evaluation_tracker_options(const Args& args) {
   opt.fixed_point = args.has("fixed");
   opt.dem_async = false;
   opt.mirror_tracking = !args.has("no-mirror-tracking");
+  opt.relative_to_rest = !args.has("no-relative-to-rest");
   return opt;
 }
 

@@ -40,6 +40,8 @@ and a yaw sweep with the jaw half open. Each face is tracked from the searching 
   --yaw Y --pitch P --roll R   sweep amplitudes in degrees (default 30, 15, 10)
   --fixed             the fixed-point cascade (default: the float reference, as facet-eval video)
   --no-mirror-tracking  one regression per tracked frame (default: mirrored too, as the firmware)
+  --no-relative-to-rest the refit's weights as they are (default: relative to the person's rest face,
+                      as the firmware; TrackerOptions::relative_to_rest)
   --model PATH        regressor model;  --face-model PATH  face model (default tracker/models/face.fmodel)
   --frames-dir DIR    write every frame with overlays as PNG (truth red, tracked green)
   --raw               with --frames-dir, also each frame as rendered (NAME_NNN_raw.png)

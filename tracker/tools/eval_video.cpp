@@ -27,6 +27,8 @@ every frame of the same clip.
   --frames N          stop after N frames (default: all)
   --no-mirror-tracking  one regression per tracked frame (default: mirrored too, as the firmware;
                       TrackerOptions::mirror_tracking)
+  --no-relative-to-rest the refit's weights as they are (default: relative to the person's rest face,
+                      as the firmware; TrackerOptions::relative_to_rest)
   --weights FILE      per-frame table: frame, state, the 52 ARKit weights (ARKit order, header row)
   --overlay FILE      overlay video (default facet-eval-overlay.avi): facet green, dlib red
   --dlib-model PATH   default /usr/share/dlib/shape_predictor_68_face_landmarks.dat

@@ -301,7 +301,7 @@ int run_images(const tools::Args& args) {
 }  // namespace
 
 int main(int argc, char** argv) try {
-  tools::Args args(argc, argv, {"help", "fixed", "raw", "no-mirror", "no-mirror-tracking"});
+  tools::Args args(argc, argv, {"help", "fixed", "raw", "no-mirror", "no-mirror-tracking", "no-relative-to-rest"});
   if (args.positional.empty() || (args.has("help") && args.positional.empty())) {
     std::cout << kHelp;
     return args.has("help") ? 0 : 2;

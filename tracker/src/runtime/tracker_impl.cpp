@@ -17,6 +17,7 @@
 #include "facet/tracker/fixed_regressor.h"
 #include "facet/tracker/quantize.h"
 #include "facet/tracker/regressor.h"
+#include "facet/tracker/rest_offset.h"
 #include "facet/tracker/tracker.h"
 #include "refit.h"
 
@@ -135,6 +136,7 @@ class FloatTracker final : public Tracker {
     identity_.setZero();
     camera_.width = 0;
     last_box_.reset();
+    rest_.reset();
   }
 
   Result<TrackResult> track(const hal::Frame& frame) override {
@@ -255,6 +257,7 @@ class FloatTracker final : public Tracker {
     camera_.focal_px = 1.2 * side;
     identity_.setZero();
     dem_ = std::make_unique<DemAdapter>(model_, o, camera_);
+    rest_.reset();  // a new identity: the rest face is another person's too
     frames_since_dem_ = 0;
   }
 
@@ -296,6 +299,7 @@ class FloatTracker final : public Tracker {
     r.times_us.post_process += float(us_since(t0));
     fit_nme_ = nme3d;
     if (!(nme3d <= kMaxFitNme)) return false;
+    if (opt_.relative_to_rest) rest_.observe(shape_.expression);  // the person's rest expression
     // DEM adaptation: representative frames refine u and f.
     const auto t1 = std::chrono::steady_clock::now();
     collect_dem();
@@ -318,8 +322,9 @@ class FloatTracker final : public Tracker {
     const Eigen::Quaterniond q(shape_.rotation);
     r.rotation = {float(q.w()), float(q.x()), float(q.y()), float(q.z())};
     for (int i = 0; i < 3; ++i) r.translation_mm[size_t(i)] = float(shape_.translation_mm(i));
+    const ExpressionVector rel = opt_.relative_to_rest ? rest_.relative(shape_.expression) : shape_.expression;
     std::array<double, kNumIctExpressions> e{};
-    for (int j = 0; j < kNumIctExpressions; ++j) e[size_t(j)] = shape_.expression(j);
+    for (int j = 0; j < kNumIctExpressions; ++j) e[size_t(j)] = rel(j);
     r.blendshapes = ict_to_arkit(e);
     r.confidence = float(std::clamp(1.0 - (fit_nme_ - 3.0) / (kMaxFitNme - 3.0), 0.0, 1.0));
   }
@@ -332,6 +337,7 @@ class FloatTracker final : public Tracker {
   LandmarkSpace space_;
   RegressorWorkspace ws_;
   Refitter refit_;
+  RestOffset rest_;  // the person's rest expression (opt_.relative_to_rest)
   std::unique_ptr<DemAdapter> dem_;
   Eigen::VectorXd identity_;
   Camera camera_{1000, 0, 0};

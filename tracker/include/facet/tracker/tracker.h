@@ -29,6 +29,13 @@ struct TrackerOptions {
   // frame after a detection: twice the regression cost per frame, for steadier and closer
   // landmarks (franck clip and frame times in docs/fixed_point.md). false = one run per frame.
   bool mirror_tracking = true;
+  // Weights relative to the person's own rest face (rest_offset.h): per ICT weight, a low quantile
+  // of its values over the last ~60 s of tracked frames (10 % for jawOpen, mouthClose and the
+  // blinks, 30 % for the others) is the rest level n and the output is clamp((w − n)/(1 − n), 0, 1),
+  // so the rest face reads less and a full expression still 1. Landmarks and pose are unchanged.
+  // Forgotten with the face (reset(), a re-detection that restarts the identity). false = the
+  // refit's weights as they are.
+  bool relative_to_rest = true;
 };
 
 class Tracker {
