@@ -16,6 +16,7 @@ Result<std::unique_ptr<tracker::Tracker>> make_tracker(const TrackerConfig& c) {
   o.fixed_point = c.fixed_point;
   o.detect_every = c.detect_every;
   o.mirror_tracking = c.mirror;
+  o.relative_to_rest = c.relative_to_rest;
   auto t = tracker::Tracker::create(o);
   if (!t) return fail(t.error().code, "tracker: " + t.error().message);
   return std::move(*t);

@@ -47,6 +47,7 @@ struct TrackerConfig {
   bool fixed_point = true;
   int detect_every = 0;
   bool mirror = true;  // TrackerOptions::mirror_tracking
+  bool relative_to_rest = true;  // TrackerOptions::relative_to_rest
 };
 
 struct SinkConfig {
