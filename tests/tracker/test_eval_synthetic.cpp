@@ -160,6 +160,103 @@ TEST(EvalSynthetic, TrackerFollowsYawSweepAndJawRamp) {
   EXPECT_GT(jr.tracked_at_peak, 0.3);
 }
 
+// The dev face with the largest rest-shape bias of those facet-eval synthetic picks (its expr_mae
+// is the worst of the 8: 0.096).
+constexpr const char* kBiasedFace = "helen_test_3160850636_1";
+
+// The rest-shape bias (TrackerOptions::relative_to_rest, rest_offset.h). The default script
+// (12 frames per exercise) and 24 frames of neutral frontal rest at the end, tracked by the
+// firmware cascade with DEM in line, once with the weights relative to the person's rest and once
+// as the refit gives them. At the final rest the refit reports the face's rest shape as
+// expressions (measured: mouthLeft 0.60, mouthSmileRight 0.38, browDownRight 0.67, mean over the
+// observed outputs 0.101); relative to the rest: 0.155, 0.095, 0.35, mean 0.061, while the jawOpen
+// and blink ramps keep their peaks (1.00, 0.12 both ways). And reset() forgets the rest: the
+// frames after it are those of a fresh tracker.
+TEST(EvalSynthetic, NeutralFaceReadsZeroRelativeToRest) {
+  FACET_REQUIRE_DATA("faces-300w/dev/landmarks.tsv");
+  const Source src = dev_face(kBiasedFace);
+  ASSERT_FALSE(src.image.empty());
+  tools::SequenceOptions so;
+  so.segment_frames = 12;
+  std::vector<SequenceStep> script = tools::default_sequence(so);
+  for (int i = 0; i < 24; ++i) script.push_back({"rest", 0, 0, 0, ExpressionVector::Zero()});
+  const tools::SequenceRenderer r(profiler(), src.image, src.fit, tools::RenderMode::kRealFace);
+  std::vector<cv::Mat> frames;
+  for (const SequenceStep& st : script) {
+    auto f = r.render(st);
+    ASSERT_TRUE(f.has_value());
+    cv::Mat grey;
+    cv::cvtColor(f->image, grey, cv::COLOR_BGR2GRAY);
+    frames.push_back(grey);
+  }
+  auto run = [&](Tracker& t, size_t count) {
+    std::vector<TrackResult> out;
+    for (size_t i = 0; i < count; ++i) {
+      hal::Frame hf;
+      hf.luma = {frames[i].data, frames[i].cols, frames[i].rows, int(frames[i].step)};
+      hf.sequence = i;
+      auto res = t.track(hf);
+      EXPECT_TRUE(res.has_value());
+      out.push_back(res ? *res : TrackResult{});
+    }
+    return out;
+  };
+  TrackerOptions on, off;
+  on.dem_async = off.dem_async = false;
+  off.relative_to_rest = false;
+  auto t_on = Tracker::create(on), t_off = Tracker::create(off);
+  ASSERT_TRUE(t_on.has_value() && t_off.has_value());
+  const std::vector<TrackResult> a = run(**t_on, frames.size()), b = run(**t_off, frames.size());
+  for (size_t i = 0; i < frames.size(); ++i) EXPECT_EQ(a[i].state, TrackState::kTracking) << "frame " << i;
+  // The final rest: mean tracked output per weight (truth 0).
+  auto rest_means = [&](const std::vector<TrackResult>& res) {
+    std::array<double, kNumBlendshapes> m{};
+    int n = 0;
+    for (size_t i = frames.size() - 24; i < frames.size(); ++i) {
+      if (res[i].state != TrackState::kTracking) continue;
+      for (int k = 0; k < kNumBlendshapes; ++k) m[size_t(k)] += res[i].blendshapes[size_t(k)];
+      ++n;
+    }
+    EXPECT_GT(n, 20);
+    for (double& v : m) v /= std::max(n, 1);
+    return m;
+  };
+  const auto rest_on = rest_means(a), rest_off = rest_means(b);
+  double max_on = 0, max_off = 0, mean_on = 0, mean_off = 0;
+  int observed = 0;
+  for (int k = 0; k < kNumBlendshapes; ++k) {
+    if (!tools::arkit_observed(k)) continue;
+    max_on = std::max(max_on, rest_on[size_t(k)]), max_off = std::max(max_off, rest_off[size_t(k)]);
+    mean_on += rest_on[size_t(k)], mean_off += rest_off[size_t(k)], ++observed;
+  }
+  mean_on /= observed, mean_off /= observed;
+  // The peaks of the jawOpen and both-eye blink ramps (the segments' middle frames).
+  auto peak = [&](const std::vector<TrackResult>& res, const char* segment, const char* output) {
+    double p = 0;
+    for (size_t i = 0; i < script.size(); ++i)
+      if (script[i].segment == segment) p = std::max(p, double(res[i].blendshapes[size_t(arkit_index(output))]));
+    return p;
+  };
+  const double jaw_on = peak(a, "jawOpen", "jawOpen"), jaw_off = peak(b, "jawOpen", "jawOpen");
+  const double blink_on = peak(a, "eyeBlink", "eyeBlinkRight"), blink_off = peak(b, "eyeBlink", "eyeBlinkRight");
+  std::printf("final rest: max output %.3f -> %.3f, mean observed %.4f -> %.4f; peaks jawOpen %.2f -> %.2f, "
+              "eyeBlinkRight %.2f -> %.2f\n", max_off, max_on, mean_off, mean_on, jaw_off, jaw_on, blink_off, blink_on);
+  const int mouth_left = arkit_index("mouthLeft");
+  std::printf("mouthLeft at the final rest %.3f -> %.3f\n", rest_off[size_t(mouth_left)], rest_on[size_t(mouth_left)]);
+  EXPECT_GT(max_off, 0.3);  // the bias this is about
+  EXPECT_LT(mean_on, 0.75 * mean_off);
+  EXPECT_LT(rest_on[size_t(mouth_left)], 0.5 * rest_off[size_t(mouth_left)]);
+  EXPECT_GT(jaw_on, jaw_off - 0.05);
+  EXPECT_GT(blink_on, blink_off - 0.05);
+
+  // reset(): the next frames are a fresh tracker's (the rest estimate starts again).
+  (*t_on)->reset();
+  auto t_fresh = Tracker::create(on);
+  ASSERT_TRUE(t_fresh.has_value());
+  const std::vector<TrackResult> again = run(**t_on, 20), fresh = run(**t_fresh, 20);
+  for (size_t i = 0; i < 20; ++i) EXPECT_EQ(again[i].blendshapes, fresh[i].blendshapes) << "frame " << i;
+}
+
 TEST(EvalSynthetic, ScriptAndObservedOutputs) {
   const auto steps = tools::default_sequence({});
   EXPECT_EQ(steps.size(), 240u);
