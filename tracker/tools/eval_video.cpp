@@ -37,6 +37,7 @@ Last stdout line: tracked=<p>% redetections=<n> agreement_dlib=<a>% jitter=<j>% 
   where dlib finds the face; agreement_dlib: mean NME facet vs dlib (dlib's outer-eye distance);
   jitter: RMS frame-to-frame landmark motion after removing the best similarity (rigid head motion),
   over consecutive tracked frames, in % of the outer-eye distance; ms_per_frame: mean Tracker time.
+Stderr ends with one "weight NAME mean= p10= p50= p90=" line per ARKit output, over the tracked frames.
 )";
 
 double nme_vs(const std::vector<float>& ref, const std::vector<float>& p) {
