@@ -1,8 +1,9 @@
 #pragma once
 // RestOffset: the tracked person's rest expression n, so that the reported weights are relative
 // to the person's own neutral face (TrackerOptions::relative_to_rest): w' = clamp((w − n)/(1 − n),
-// 0, 1), computed from the refit's ICT weights before the ARKit mapping. The rest face reads ≈ 0
-// and a full expression still 1 (its range is stretched, not cut).
+// 0, 1), computed from the refit's ICT weights before the ARKit mapping. A steady rest offset
+// reads ≈ 0 and a full expression still 1 (its range is stretched, not cut); a weight at its bound
+// 1 stays 1, and frame-to-frame noise of the refit around the rest is not removed.
 //
 // The refit explains a person's neutral face partly with expressions (identity the strong DEM
 // prior does not absorb): at neutral truth the tracker reads browDown ≈ 0.2, mouthShrugLower
@@ -15,9 +16,9 @@
 //  - the 30 % quantile for the others: measured on the synthetic renders and franck
 //    (docs/tracker_eval.md), the refit's rest-shape weights are not a constant per weight but
 //    drop to 0 whenever another expression takes over the same landmarks (a smile zeroes
-//    mouthShrugLower), so in ≥ 10 % of the frames nearly every weight is 0 and a 10 % quantile
-//    removes almost nothing. An expression held for longer than ~1.2 time constants (70 s) without a
-//    break becomes the rest.
+//    mouthShrugLower), so most weights are 0 in more than 10 % of the frames and a 10 % quantile
+//    removes almost nothing. An expression held for longer than ~1.2 time constants (72 s)
+//    without a break becomes the rest.
 // Measured and not taken: centring the refit's L1 prior on n (the rest costs nothing, lowering a
 // shape below it costs as much as raising another) with n from the refit's own output. With the
 // 10 % quantile everywhere it gave what subtracting gives (synthetic expr_mae 0.057 -> 0.055 both
