@@ -56,8 +56,8 @@ class Args {
 };
 
 // The Tracker of the evaluation subcommands (facet-eval video, synthetic): --model, --face-model,
-// --fixed, --track-model, --no-mirror-tracking, --track-first-stage; DEM in line, so the figures are a function of
-// the frames.
+// --fixed, --track-model, --no-mirror-tracking, --track-first-stage, --no-relative-to-rest; DEM in
+// line, so the figures are a function of the frames.
 inline TrackerOptions evaluation_tracker_options(const Args& args) {
   TrackerOptions opt;
   opt.regressor_path = args.get("model");
@@ -67,6 +67,7 @@ inline TrackerOptions evaluation_tracker_options(const Args& args) {
   opt.mirror_tracking = !args.has("no-mirror-tracking");
   opt.track_first_stage = int(args.number("track-first-stage", opt.track_first_stage));
   opt.tracking_regressor_path = args.get("track-model");
+  opt.relative_to_rest = !args.has("no-relative-to-rest");
   return opt;
 }
 

@@ -39,6 +39,13 @@ struct TrackerOptions {
   // the early stages correct detector-box errors and move a nearly right start off (measured in
   // docs/fixed_point.md). Clamped to the model's stage count; 0 = every stage.
   int track_first_stage = 0;
+  // Weights relative to the person's own rest face (rest_offset.h): per ICT weight, a low quantile
+  // of its values over the last ~60 s of tracked frames (10 % for jawOpen, mouthClose and the
+  // blinks, 30 % for the others) is the rest level n and the output is clamp((w − n)/(1 − n), 0, 1),
+  // so the rest face reads less and a full expression still 1. Landmarks and pose are unchanged.
+  // Forgotten with the face (reset(), a re-detection that restarts the identity). false = the
+  // refit's weights as they are.
+  bool relative_to_rest = true;
 };
 
 class Tracker {
