@@ -44,6 +44,8 @@ Trains the cascaded fern regressor on DIR (landmarks.tsv + images/).
   --p-tracking P     share of tracking pairs (start = the truth, jittered) (0.2)
   --track-shape-mix M  tracking pairs start at the truth moved towards another face's shape by
                     U[0, M] (0)
+  --track-jitter S  tracking pairs' similarity jitter: sigma of log scale, rotation (rad) and
+                    translation (face widths) (0.03)
   --locality L      pixel-pair locality prior: correlation x exp(-distance/L), distance in mean-shape
                     units (face ~3 wide); 0 = none (0)
   --limit N         use only the first N faces (quick runs)
@@ -125,6 +127,11 @@ int main(int argc, char** argv) try {
   popt.oversample = int(args.number("oversample", 10));
   popt.p_tracking = float(args.number("p-tracking", 0.2));
   popt.track_shape_mix = float(args.number("track-shape-mix", 0));
+  popt.track_jitter = float(args.number("track-jitter", 0.03));
+  if (popt.track_jitter < 0 || popt.track_jitter > 0.5) {
+    std::cerr << "facet-train: --track-jitter must be in [0, 0.5]\n";
+    return 2;
+  }
   if (popt.p_tracking < 0 || popt.p_tracking > 1 || popt.track_shape_mix < 0 || popt.track_shape_mix > 1) {
     std::cerr << "facet-train: --p-tracking and --track-shape-mix must be in [0, 1]\n";
     return 2;
