@@ -12,6 +12,7 @@ Result<std::unique_ptr<tracker::Tracker>> make_tracker(const TrackerConfig& c) {
 #if FACET_HAVE_TRACKER
   tracker::TrackerOptions o;
   o.regressor_path = c.model;
+  o.tracking_regressor_path = c.tracking_model;
   o.face_model_path = c.face_model;
   o.fixed_point = c.fixed_point;
   o.detect_every = c.detect_every;

@@ -47,8 +47,9 @@ void read_camera(Checker& ck, const json& j, CameraConfig& c) {
 
 void read_tracker(Checker& ck, const json& j, TrackerConfig& t) {
   const std::string p = "tracker";
-  if (!ck.object(j, p, {"model", "face_model", "fixed_point", "detect_every", "mirror", "relative_to_rest"})) return;
+  if (!ck.object(j, p, {"model", "tracking_model", "face_model", "fixed_point", "detect_every", "mirror", "relative_to_rest"})) return;
   t.model = ck.get_string(j, p, "model", t.model);
+  t.tracking_model = ck.get_string(j, p, "tracking_model", t.tracking_model);
   t.face_model = ck.get_string(j, p, "face_model", t.face_model);
   t.fixed_point = ck.get_bool(j, p, "fixed_point", t.fixed_point);
   t.detect_every = int(ck.get_int(j, p, "detect_every", t.detect_every, 0, 10000));

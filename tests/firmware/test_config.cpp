@@ -44,6 +44,8 @@ const BadCase kBad[] = {
      "expected true or false"},
     {"tracker_rest_bool", R"({"schema_version": 1, "tracker": {"relative_to_rest": 0}})", "tracker.relative_to_rest",
      "expected true or false"},
+    {"tracker_tracking_model_string", R"({"schema_version": 1, "tracker": {"tracking_model": false}})",
+     "tracker.tracking_model", "expected a string"},
     {"sinks_array", R"({"schema_version": 1, "sinks": ["file"]})", "sinks", "expected an object"},
     {"sink_bad_name", R"({"schema_version": 1, "sinks": {"File Sink": {}}})", "sinks.File Sink", "sink name"},
     {"sink_not_object", R"({"schema_version": 1, "sinks": {"file": true}})", "sinks.file", "expected an object"},
@@ -124,7 +126,7 @@ TEST(Config, GoodFileGivesValuesAndDefaults) {
     "controls": {"recenter": "first_tracked", "gain": {"jawOpen": 1.5},
                  "smoothing": {"min_cutoff_hz": 2.0, "beta": 0.1}},
     "realtime": {"sched_fifo": true, "priority": 20, "tracker_cpu": 1},
-    "tracker": {"mirror": false, "relative_to_rest": false},
+    "tracker": {"mirror": false, "relative_to_rest": false, "tracking_model": "none"},
     "log_level": "debug"
   })";
   Issues issues;
@@ -152,6 +154,8 @@ TEST(Config, GoodFileGivesValuesAndDefaults) {
   EXPECT_EQ(cfg->log_level, LogLevel::kDebug);
   EXPECT_FALSE(cfg->tracker.mirror);
   EXPECT_FALSE(cfg->tracker.relative_to_rest);
+  EXPECT_EQ(cfg->tracker.tracking_model, "none");
+  EXPECT_EQ(cfg->tracker.model, "");  // default
   EXPECT_TRUE(cfg->tracker.fixed_point);  // default
 }
 

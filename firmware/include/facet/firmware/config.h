@@ -43,6 +43,7 @@ struct CameraConfig {
 
 struct TrackerConfig {
   std::string model;       // DDE regressor file; "" = the shipped one
+  std::string tracking_model;  // tracking cascade; "" = the shipped one (fixed point), "none" = none
   std::string face_model;  // face.fmodel; "" = the shipped one
   bool fixed_point = true;
   int detect_every = 0;
