@@ -168,10 +168,10 @@ constexpr const char* kBiasedFace = "helen_test_3160850636_1";
 // (12 frames per exercise) and 24 frames of neutral frontal rest at the end, tracked by the
 // firmware cascades with DEM in line, once with the weights relative to the person's rest and once
 // as the refit gives them. At the final rest the refit reports the face's rest shape as
-// expressions (measured with the tracking cascade: largest output 0.478, mean over the observed
-// outputs 0.0487; with the detection cascade alone, before it: mouthLeft 0.60, mean 0.101);
-// relative to the rest: 0.397, mean 0.0408 (before: mouthLeft 0.155, mean 0.061), while the jawOpen
-// and blink ramps keep their peaks (0.97 and 0.00 both ways; before: 1.00, 0.12). And reset()
+// expressions (measured with the tracking cascade: largest output 0.760, mouthLeft 0.158, mean over
+// the observed outputs 0.0699; with the detection cascade alone, before it: mouthLeft 0.60, mean
+// 0.101); relative to the rest: 0.422, 0.061, mean 0.0508 (before: mouthLeft 0.155, mean 0.061),
+// while the jawOpen and blink ramps keep their peaks (0.98 and 0.14 both ways). And reset()
 // forgets the rest: the frames after it are those of a fresh tracker.
 TEST(EvalSynthetic, NeutralFaceReadsZeroRelativeToRest) {
   FACET_REQUIRE_DATA("faces-300w/dev/landmarks.tsv");

@@ -45,6 +45,8 @@ search near a last box (detect_near, the face moved by 10 %/5 % of its size), fo
   --video-frames N    clip frames (default 300)
   --model PATH        float model (default tracker/models/dde.model)
   --qmodel PATH       fixed-point model (default tracker/models/dde.qmodel)
+  --track-model PATH  the fixed-point tracking cascade (default tracker/models/dde_track.qmodel);
+                      none = the detection cascade also tracks (TrackerOptions::tracking_regressor_path)
   --dlib-model PATH   default /usr/share/dlib/shape_predictor_68_face_landmarks.dat
   --detect-only       only the re-detection on the 640×480 frames (summary: detect_ms, detect_near_ms)
   --det-width W       detector options for the re-detection part (defaults: DetectorOptions's):
@@ -93,13 +95,15 @@ struct Clip {
 // One tracker over the dev faces (reset, detect, then `reps` tracked frames each) and the clip.
 // Tracked-frame stage times go to `s`; detection-frame detect times to s.detect. The boxes the
 // tracker used (landmark boxes on the clip) go to `clip_boxes` when given.
-bool run_tracker(bool fixed, bool mirror, const std::string& path, const std::vector<cv::Mat>& greys,
+bool run_tracker(bool fixed, bool mirror, const std::string& path, const std::string& track_path,
+                 const std::vector<cv::Mat>& greys,
                  int reps, const Clip& clip, Stages& s, std::vector<cv::Rect2f>* clip_boxes) {
   TrackerOptions o;
   o.fixed_point = fixed;
   o.mirror_tracking = mirror;
   o.dem_async = false;  // the DEM stage measured in line: its full cost
   o.regressor_path = path;
+  o.tracking_regressor_path = track_path;
   auto tracker = Tracker::create(o);
   if (!tracker) {
     std::cerr << "facet-bench: " << tracker.error().to_string() << "\n";
@@ -341,9 +345,10 @@ int main(int argc, char** argv) try {
 
   Stages fixed, fixed_plain, flt;
   std::vector<cv::Rect2f> clip_boxes;
-  if (!run_tracker(true, true, qmodel, greys, reps, clip, fixed, &clip_boxes)) return 1;
-  if (!run_tracker(true, false, qmodel, greys, reps, clip, fixed_plain, nullptr)) return 1;
-  if (!run_tracker(false, true, model, greys, reps, clip, flt, nullptr)) return 1;
+  const std::string track_model = args.get("track-model");
+  if (!run_tracker(true, true, qmodel, track_model, greys, reps, clip, fixed, &clip_boxes)) return 1;
+  if (!run_tracker(true, false, qmodel, track_model, greys, reps, clip, fixed_plain, nullptr)) return 1;
+  if (!run_tracker(false, true, model, "", greys, reps, clip, flt, nullptr)) return 1;
 
   // dlib on the same boxes: the facet detector's box per dev face, the fixed tracker's boxes on the clip.
   tools::DlibReference dlib;
