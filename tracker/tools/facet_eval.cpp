@@ -224,12 +224,6 @@ int run_images(const tools::Args& args) {
     const auto t0 = std::chrono::steady_clock::now();
     std::vector<float> start(2 * kNumLandmarks), out(2 * kNumLandmarks);
     initial_landmarks(box_to_shape, mean_shape, box.x, box.y, box.w, box.h, start);
-    int starts = inits, first = 0, pass_now = 0;
-    auto cascade = [&](std::span<const float> st, std::span<float> o) {
-      if (track && pass_now > 0) track->run_median(view, st, starts, o, track_ws, first);
-      else if (use_fixed) fixed.run_median(view, st, starts, o, ws, first);
-      else reg.run_median(view, space, st, starts, o, ws, first);
-    };
     if (dde) {
       // One start: run_median's per-coordinate median is defined for landmark states only.
       Camera cam;
@@ -241,9 +235,18 @@ int run_images(const tools::Args& args) {
       dde_space->landmarks(state, out);
     } else {
       for (int pass = 0; pass < passes; ++pass) {
-        if (pass > 0) start = out, starts = 1, first = pass_first;
-        pass_now = pass;
-        if (mirror) run_mirror_averaged(view, start, out, track && pass > 0 ? track_ws : ws, cascade);
+        // Later passes: one start from the previous result, stages [pass_first, T), the tracking
+        // cascade when given.
+        const bool later = pass > 0;
+        if (later) start = out;
+        const int starts = later ? 1 : inits, first = later ? pass_first : 0;
+        RegressorWorkspace& w = track && later ? track_ws : ws;
+        auto cascade = [&](std::span<const float> st, std::span<float> o) {
+          if (track && later) track->run_median(view, st, starts, o, w, first);
+          else if (use_fixed) fixed.run_median(view, st, starts, o, w, first);
+          else reg.run_median(view, space, st, starts, o, w, first);
+        };
+        if (mirror) run_mirror_averaged(view, start, out, w, cascade);
         else cascade(start, out);
       }
     }
