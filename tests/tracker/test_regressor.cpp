@@ -104,6 +104,57 @@ TEST(RegressorTraining, ReducesErrorEveryStageAndGeneralises) {
   for (int t = 1; t <= 4; ++t) EXPECT_LT(err[size_t(t)], err[size_t(t - 1)]) << "held-out stage " << t;
 }
 
+TEST(RegressorTraining, BestThresholdAndLearningRateStillLowerTheErrorEveryStage) {
+  std::vector<double> first_stage_after;
+  for (const float rate : {1.f, 0.5f}) {
+    TinySet set = make_set(40, 6, 11);
+    auto opt = facet::test::tiny_train_options();
+    opt.best_threshold = true;
+    opt.learning_rate = rate;
+    LandmarkSpace space;
+    std::vector<train::StageReport> report;
+    auto m = train::train_regressor(set.views, set.samples, space, set.mean, std::vector<float>(136, 1.f), opt, &report);
+    ASSERT_TRUE(m.has_value());
+    for (size_t t = 0; t < report.size(); ++t)
+      EXPECT_LT(report[t].residual_after, report[t].residual_before) << "rate " << rate << " stage " << t;
+    first_stage_after.push_back(report[0].residual_after);
+  }
+  // The shrunk ferns move less per stage.
+  EXPECT_GT(first_stage_after[1], first_stage_after[0]);
+}
+
+TEST(BestSplit, MatchesBruteForceAndFindsAPlantedStep) {
+  std::mt19937_64 rng(7);
+  std::uniform_int_distribution<int> ud(-60, 60);
+  std::normal_distribution<float> g(0, 1);
+  const size_t n = 500;
+  std::vector<int> d(n);
+  Eigen::VectorXf target(n);
+  for (size_t i = 0; i < n; ++i) {
+    d[i] = ud(rng);
+    target(Eigen::Index(i)) = (d[i] > 17 ? 2.f : -1.f) + 0.3f * g(rng);
+  }
+  EXPECT_EQ(train::best_split(d, target, 0.1f), 17.5f);
+
+  // Pure noise: the brute-force least-squares cut among those with >= 10 % on each side.
+  for (size_t i = 0; i < n; ++i) target(Eigen::Index(i)) = g(rng);
+  double best = -1;
+  float want = 0;
+  for (int c = -61; c <= 60; ++c) {
+    double sl = 0, sr = 0;
+    int nl = 0;
+    for (size_t i = 0; i < n; ++i) (d[i] <= c ? (sl += target(Eigen::Index(i)), ++nl) : (sr += target(Eigen::Index(i)), 0));
+    if (nl < 50 || nl > 450) continue;
+    const double r = sl * sl / nl + sr * sr / double(int(n) - nl);
+    if (r > best) best = r, want = float(c) + 0.5f;
+  }
+  EXPECT_EQ(train::best_split(d, target, 0.1f), want);
+
+  // All values equal: no admissible cut, the median's.
+  std::vector<int> same(n, 4);
+  EXPECT_EQ(train::best_split(same, target, 0.1f), 4.5f);
+}
+
 TEST(RegressorTraining, DeterministicForSeedAndThreads) {
   TinySet a = make_set(20, 3, 3), b = make_set(20, 3, 3);
   const auto ma = serialize(train_tiny(a)), mb = serialize(train_tiny(b));

@@ -48,6 +48,10 @@ Trains the cascaded fern regressor on DIR (landmarks.tsv + images/).
                     translation (face widths) (0.03)
   --locality L      pixel-pair locality prior: correlation x exp(-distance/L), distance in mean-shape
                     units (face ~3 wide); 0 = none (0)
+  --learning-rate V  each fern's bin outputs are scaled by V in (0, 1] (boosting shrinkage; 1)
+  --best-threshold  each test's threshold is the least-squares best split of the fern's residual
+                    projection (default: a random quantile in [0.2, 0.8], as ESR)
+  --split-margin M  with --best-threshold, at least this share of samples on each side (0.1)
   --limit N         use only the first N faces (quick runs)
   --extra-data DIR  more training faces in the same format, e.g. the profiled views of facet-profile
                     (build/profiled/train); extra columns after y67 are ignored
@@ -99,7 +103,7 @@ std::string fmt_time(double s) {
 }  // namespace
 
 int main(int argc, char** argv) try {
-  tools::Args args(argc, argv, {"help", "no-mirror"});
+  tools::Args args(argc, argv, {"help", "no-mirror", "best-threshold"});
   if (args.has("help")) {
     std::cout << kHelp;
     return 0;
@@ -119,6 +123,17 @@ int main(int argc, char** argv) try {
   topt.locality = float(args.number("locality", 0));
   if (topt.locality < 0) {
     std::cerr << "facet-train: --locality must be >= 0\n";
+    return 2;
+  }
+  topt.learning_rate = float(args.number("learning-rate", 1));
+  if (!(topt.learning_rate > 0 && topt.learning_rate <= 1)) {
+    std::cerr << "facet-train: --learning-rate must be in (0, 1]\n";
+    return 2;
+  }
+  topt.best_threshold = args.has("best-threshold");
+  topt.split_margin = float(args.number("split-margin", 0.1));
+  if (!(topt.split_margin >= 0 && topt.split_margin < 0.5f)) {
+    std::cerr << "facet-train: --split-margin must be in [0, 0.5)\n";
     return 2;
   }
   topt.seed = uint64_t(args.number("seed", 1));
@@ -301,8 +316,13 @@ int main(int argc, char** argv) try {
     samples = train::landmark_pairs(truth, boxes, mean, st, popt);
     std::cerr << "facet-train: " << samples.size() << " " << train::describe(popt) << "\n";
   }
-  std::fprintf(stderr, "facet-train: T=%d K=%d F=%d P=%d beta=%g locality=%g seed=%llu threads=%d\n",
+  std::fprintf(stderr,
+               "facet-train: T=%d K=%d F=%d P=%d beta=%g locality=%g learning_rate=%g thresholds=%s seed=%llu "
+               "threads=%d\n",
                topt.stages, topt.ferns, topt.depth, topt.points, double(topt.beta), double(topt.locality),
+               double(topt.learning_rate),
+               topt.best_threshold ? ("best split, margin " + std::to_string(topt.split_margin)).c_str()
+                                   : "random quantile",
                (unsigned long long)topt.seed, topt.threads);
 
   LandmarkSpace landmark_space;

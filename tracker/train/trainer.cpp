@@ -143,6 +143,39 @@ void normalise_shape(std::vector<float>& s) {
 
 }  // namespace
 
+float best_split(std::span<const int> d, const Eigen::Ref<const Eigen::VectorXf>& target, float margin) {
+  // d are integer grey-level differences in [-255, 255]: one histogram pass, then every cut.
+  constexpr int kLo = -255, kBins = 511;
+  std::vector<double> sum(kBins, 0.0);
+  std::vector<int64_t> count(kBins, 0);
+  double total = 0;
+  for (size_t i = 0; i < d.size(); ++i) {
+    const int b = std::clamp(d[i], kLo, -kLo) - kLo;
+    sum[size_t(b)] += target(Eigen::Index(i));
+    ++count[size_t(b)];
+    total += target(Eigen::Index(i));
+  }
+  const double n = double(d.size()), lo = margin * n, hi = (1 - margin) * n;
+  double best = -1, s = 0;
+  int64_t k = 0;
+  int cut = 0;
+  bool found = false;
+  for (int b = 0; b + 1 < kBins; ++b) {
+    s += sum[size_t(b)];
+    k += count[size_t(b)];
+    if (double(k) < lo || double(k) > hi || k == 0 || double(k) == n) continue;
+    // Reduction of the squared error when each side is replaced by its mean.
+    const double r = s * s / double(k) + (total - s) * (total - s) / (n - double(k));
+    if (r > best) best = r, cut = b, found = true;
+  }
+  if (!found) {  // every value in one cut's reach: fall back to the median
+    std::vector<int> m(d.begin(), d.end());
+    std::nth_element(m.begin(), m.begin() + std::ptrdiff_t(m.size() / 2), m.end());
+    return float(m[m.size() / 2]) + 0.5f;
+  }
+  return float(cut + kLo) + 0.5f;
+}
+
 std::vector<float> procrustes_mean(const std::vector<std::vector<float>>& shapes) {
   std::vector<float> mean = shapes.at(0);
   normalise_shape(mean);
@@ -301,8 +334,14 @@ Result<RegressorModel> train_regressor(std::span<const hal::LumaView> images,
           d[i] = int(raw(Eigen::Index(i), bm)) - int(raw(Eigen::Index(i), bn));
         std::uniform_real_distribution<double> uq(0.2, 0.8);
         const size_t q = std::min(N - 1, size_t(uq(rng) * double(N)));
-        std::nth_element(d.begin(), d.begin() + std::ptrdiff_t(q), d.end());
-        tests[size_t(f)] = {uint16_t(bm), uint16_t(bn), float(d[q]) + 0.5f};
+        float threshold;
+        if (opt.best_threshold) {
+          threshold = best_split(d, c.col(f), opt.split_margin);
+        } else {
+          std::nth_element(d.begin(), d.begin() + std::ptrdiff_t(q), d.end());
+          threshold = float(d[q]) + 0.5f;
+        }
+        tests[size_t(f)] = {uint16_t(bm), uint16_t(bn), threshold};
       }
       // Bins: shrunk means of the residuals that fall in them.
       std::vector<MatF> sums(size_t(std::max(T, 1)), MatF::Zero(D, B));
@@ -326,7 +365,7 @@ Result<RegressorModel> train_regressor(std::span<const hal::LumaView> images,
       for (int bin = 0; bin < B; ++bin) {
         int cnt = 0;
         for (size_t q = 0; q < counts.size(); ++q) cnt += counts[q][size_t(bin)];
-        out.col(bin) /= (float(cnt) + opt.beta);
+        out.col(bin) *= opt.learning_rate / (float(cnt) + opt.beta);
       }
       parallel_blocks(N, T, [&](size_t b, size_t e, int) {
         for (size_t i = b; i < e; ++i) resid.row(Eigen::Index(i)) -= out.col(bin_of[i]).transpose();

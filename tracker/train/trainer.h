@@ -16,6 +16,7 @@
 // Threads: `threads` std::threads split the samples in fixed contiguous blocks and partial sums are
 // combined in block order, so a given seed and thread count give identical models.
 
+#include <Eigen/Core>
 #include <array>
 #include <cstdint>
 #include <functional>
@@ -47,6 +48,13 @@ struct TrainOptions {
   // pair's correlation is weighted by exp(-distance / locality), the distance of its two points in
   // the mean shape (RMS radius 1; the face is ~3 units wide). 0 = no prior (ESR).
   float locality = 0;
+  // Each fern's bin outputs are scaled by this (gradient boosting's shrinkage, ERT's nu); 1 = ESR.
+  float learning_rate = 1;
+  // Thresholds: false = a random quantile in [0.2, 0.8] of the pair's values (ESR); true = the cut
+  // that best splits the fern's projection of the residual (least squares), keeping at least
+  // split_margin of the samples on each side.
+  bool best_threshold = false;
+  float split_margin = 0.1f;
   uint64_t seed = 1;
   int threads = 2;
 };
@@ -68,6 +76,11 @@ Result<RegressorModel> train_regressor(std::span<const hal::LumaView> images,
                                        const TrainOptions& options,
                                        std::vector<StageReport>* report = nullptr,
                                        const TrainProgress& progress = {});
+
+// The threshold on integer differences `d` that best splits `target` (one value per sample) into
+// two sides by least squares, each side holding at least `margin` of the samples; x > threshold is
+// the upper side.
+float best_split(std::span<const int> d, const Eigen::Ref<const Eigen::VectorXf>& target, float margin);
 
 // Delaunay triangulation (Bowyer–Watson) of n points, x/y interleaved; counter-clockwise triples.
 std::vector<std::array<int, 3>> delaunay(std::span<const float> xy);
