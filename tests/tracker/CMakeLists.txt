@@ -11,6 +11,7 @@ if(FACET_REGRESSOR_ONLY)
 endif()
 add_subdirectory(model)  # face model + fitter (issue 3)
 facet_add_test(tracker_regressor_test SOURCES test_regressor.cpp LIBS facet_tracker_train LABELS unit)
+facet_add_test(tracker_cli_test SOURCES test_cli.cpp LIBS facet_tracker_train LABELS unit)
 facet_add_test(tracker_dde_space_test SOURCES test_dde_space.cpp LIBS facet_tracker_train LABELS unit)
 target_include_directories(tracker_dde_space_test PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_compile_definitions(tracker_dde_space_test PRIVATE

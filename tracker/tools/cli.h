@@ -13,9 +13,10 @@ namespace facet::tracker::tools {
 
 class Args {
  public:
-  // `flags` are the options that take no value. Throws std::runtime_error on a malformed line
-  // (tools catch it in main).
-  Args(int argc, char** argv, const std::vector<std::string>& flags) {
+  // `flags` are the options that take no value. `options`, when given, are all the options that
+  // take one: any other `--name` is refused by name (a typo would otherwise be ignored silently).
+  // Throws std::runtime_error on a malformed line (tools catch it in main).
+  Args(int argc, char** argv, const std::vector<std::string>& flags, const std::vector<std::string>& options = {}) {
     for (int i = 1; i < argc; ++i) {
       std::string a = argv[i];
       if (a.rfind("--", 0) != 0) {
@@ -25,6 +26,9 @@ class Args {
       a = a.substr(2);
       bool is_flag = false;
       for (const auto& f : flags) is_flag |= (f == a);
+      bool is_option = options.empty();
+      for (const auto& o : options) is_option |= (o == a);
+      if (!is_flag && !is_option) throw std::runtime_error("unknown option --" + a + " (see --help)");
       if (is_flag) {
         values_[a] = "1";
       } else {

@@ -103,7 +103,11 @@ std::string fmt_time(double s) {
 }  // namespace
 
 int main(int argc, char** argv) try {
-  tools::Args args(argc, argv, {"help", "no-mirror", "best-threshold"});
+  tools::Args args(argc, argv, {"help", "no-mirror", "best-threshold"},
+                   {"beta", "data", "dde-p-box", "dde-p-identity", "depth", "extra-data", "extra-oversample",
+                    "face-model", "ferns", "fits", "in", "learning-rate", "limit", "locality", "out", "oversample",
+                    "p-tracking", "points", "rank", "seed", "space", "split-margin", "stages", "threads",
+                    "track-jitter", "track-shape-mix"});
   if (args.has("help")) {
     std::cout << kHelp;
     return 0;
