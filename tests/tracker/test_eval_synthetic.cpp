@@ -224,10 +224,11 @@ TEST(EvalSynthetic, NeutralFaceReadsZeroRelativeToRest) {
   };
   const auto rest_on = rest_means(a), rest_off = rest_means(b);
   double max_on = 0, max_off = 0, mean_on = 0, mean_off = 0;
-  int observed = 0;
+  int observed = 0, argmax_on = 0, argmax_off = 0;
   for (int k = 0; k < kNumBlendshapes; ++k) {
     if (!tools::arkit_observed(k)) continue;
-    max_on = std::max(max_on, rest_on[size_t(k)]), max_off = std::max(max_off, rest_off[size_t(k)]);
+    if (rest_on[size_t(k)] > max_on) max_on = rest_on[size_t(k)], argmax_on = k;
+    if (rest_off[size_t(k)] > max_off) max_off = rest_off[size_t(k)], argmax_off = k;
     mean_on += rest_on[size_t(k)], mean_off += rest_off[size_t(k)], ++observed;
   }
   mean_on /= observed, mean_off /= observed;
@@ -240,6 +241,8 @@ TEST(EvalSynthetic, NeutralFaceReadsZeroRelativeToRest) {
   };
   const double jaw_on = peak(a, "jawOpen", "jawOpen"), jaw_off = peak(b, "jawOpen", "jawOpen");
   const double blink_on = peak(a, "eyeBlink", "eyeBlinkRight"), blink_off = peak(b, "eyeBlink", "eyeBlinkRight");
+  std::printf("final rest: max output %s %.3f -> %s %.3f\n", std::string(kArkitNames[size_t(argmax_off)]).c_str(), max_off,
+              std::string(kArkitNames[size_t(argmax_on)]).c_str(), max_on);
   std::printf("final rest: max output %.3f -> %.3f, mean observed %.4f -> %.4f; peaks jawOpen %.2f -> %.2f, "
               "eyeBlinkRight %.2f -> %.2f\n", max_off, max_on, mean_off, mean_on, jaw_off, jaw_on, blink_off, blink_on);
   const int mouth_left = arkit_index("mouthLeft");
