@@ -156,19 +156,18 @@ float best_split(std::span<const int> d, const Eigen::Ref<const Eigen::VectorXf>
     total += target(Eigen::Index(i));
   }
   const double n = double(d.size()), lo = margin * n, hi = (1 - margin) * n;
-  double best = -1, s = 0;
+  double best = -1, s = 0;  // every reduction is >= 0, so best < 0 = no admissible cut
   int64_t k = 0;
   int cut = 0;
-  bool found = false;
   for (int b = 0; b + 1 < kBins; ++b) {
     s += sum[size_t(b)];
     k += count[size_t(b)];
     if (double(k) < lo || double(k) > hi || k == 0 || double(k) == n) continue;
     // Reduction of the squared error when each side is replaced by its mean.
     const double r = s * s / double(k) + (total - s) * (total - s) / (n - double(k));
-    if (r > best) best = r, cut = b, found = true;
+    if (r > best) best = r, cut = b;
   }
-  if (!found) {  // every value in one cut's reach: fall back to the median
+  if (best < 0) {  // every value in one cut's reach: fall back to the median
     std::vector<int> m(d.begin(), d.end());
     std::nth_element(m.begin(), m.begin() + std::ptrdiff_t(m.size() / 2), m.end());
     return float(m[m.size() / 2]) + 0.5f;
@@ -332,6 +331,7 @@ Result<RegressorModel> train_regressor(std::span<const hal::LumaView> images,
         std::vector<int> d(N);
         for (size_t i = 0; i < N; ++i)
           d[i] = int(raw(Eigen::Index(i), bm)) - int(raw(Eigen::Index(i), bn));
+        // Drawn in both modes, so the random stream (and the shipped models' rebuild) stays the same.
         std::uniform_real_distribution<double> uq(0.2, 0.8);
         const size_t q = std::min(N - 1, size_t(uq(rng) * double(N)));
         float threshold;

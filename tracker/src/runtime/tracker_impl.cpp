@@ -183,9 +183,7 @@ class FloatTracker final : public Tracker {
           for (int c = 0; c < 2; ++c)
             start_[2 * size_t(i) + size_t(c)] =
                 out_[2 * size_t(i) + size_t(c)] - float((1.0 - kStartKeepDisplacement) * shape_.displacement(c, i));
-        const Cascade& c = track_ ? *track_ : detect_;
-        regress(img, c, track_ ? ws_track_ : ws_, kTrackInits, opt_.mirror_tracking, opt_.track_first_stage);
-        ok = check_and_refit(img, track_ ? ws_track_ : ws_, r);
+        ok = track_and_check(img, r);
       }
       if (!ok) {
         state_ = TrackState::kLost;
@@ -296,6 +294,15 @@ class FloatTracker final : public Tracker {
     return check_and_refit(img, ws_, r);
   }
 
+  // A tracked frame: the tracking cascade (the detection cascade when there is none) from the
+  // previous frame's face, then the checks.
+  bool track_and_check(const hal::LumaView& img, TrackResult& r) {
+    const Cascade& c = track_ ? *track_ : detect_;
+    RegressorWorkspace& ws = track_ ? ws_track_ : ws_;
+    regress(img, c, ws, kTrackInits, opt_.mirror_tracking, opt_.track_first_stage);
+    return check_and_refit(img, ws, r);
+  }
+
   // The failure check and the post-processing of out_ (ws: the workspace of the cascade that
   // made it). Fills shape_.
   bool check_and_refit(const hal::LumaView& img, const RegressorWorkspace& ws, TrackResult& r) {
@@ -352,7 +359,6 @@ class FloatTracker final : public Tracker {
   FaceModel model_;
   FaceDetector det_;
   TrackerOptions opt_;
-  LandmarkSpace space_;
   RegressorWorkspace ws_, ws_track_;
   Refitter refit_;
   RestOffset rest_;  // the person's rest expression (opt_.relative_to_rest)
