@@ -55,6 +55,7 @@ images: single-image accuracy on a face folder (landmarks.tsv + images/).
   --compare dlib       also run Debian's dlib 68-point predictor (its HOG detector, GT-box fallback)
   --dlib-model PATH    default /usr/share/dlib/shape_predictor_68_face_landmarks.dat
   --predictions FILE   write facet's 68 points per face (landmarks.tsv layout)
+  --dlib-predictions FILE  with --compare dlib: dlib's 68 points per face, the same layout
   --per-face FILE      per-face NME table (default facet-eval-per-face.tsv in the current folder)
   --plot FILE.svg|png  CED curves of facet (and dlib)
   --model PATH         regressor model (default: the shipped tracker/models/dde.model); a fixed-point
@@ -185,6 +186,10 @@ int run_images(const tools::Args& args) {
     std::cerr << "facet-eval: --compare takes only 'dlib'\n";
     return 2;
   }
+  if (args.has("dlib-predictions") && !with_dlib) {
+    std::cerr << "facet-eval: --dlib-predictions needs --compare dlib\n";
+    return 2;
+  }
   tools::DlibReference dlib;
   if (with_dlib) {
     std::string err;
@@ -267,8 +272,9 @@ int run_images(const tools::Args& args) {
                regress_us / double(n), dde ? 1 : inits, !dde && inits > 1 ? "s" : "", !dde && mirror ? ", mirrored" : "",
                model_path.c_str(),
                use_fixed ? "fixed-point" : dde ? "float, DDE" : "float");
-  if (args.has("predictions")) {
-    if (auto ok = train::write_predictions(args.get("predictions"), *set, preds); !ok) {
+  for (const auto& [option, points] : {std::pair{"predictions", &preds}, std::pair{"dlib-predictions", &dlib_preds}}) {
+    if (!args.has(option)) continue;
+    if (auto ok = train::write_predictions(args.get(option), *set, *points); !ok) {
       std::cerr << "facet-eval: " << ok.error().to_string() << "\n";
       return 1;
     }
