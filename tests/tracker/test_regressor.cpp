@@ -2,8 +2,10 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cmath>
 #include <cstring>
 #include <fstream>
+#include <numeric>
 #include <random>
 
 #include "facet/tracker/fixed_regressor.h"
@@ -440,5 +442,42 @@ TEST(Triangulation, DelaunayOfTemplateCoversThePointsAndBarycentricPointsReprodu
     s.apply(xy0[2 * i], xy0[2 * i + 1], x, y);
     EXPECT_NEAR(x, xy1[2 * i], 1e-3);
     EXPECT_NEAR(y, xy1[2 * i + 1], 1e-3);
+  }
+}
+
+TEST(Triangulation, LandmarkPointsLieWithinTheirRadiusOfALandmarkAndCoverTheFace) {
+  const auto tpl = test::template_shape();
+  const auto tris = train::delaunay(tpl);
+  const float eye = std::hypot(tpl[2 * 36] - tpl[2 * 45], tpl[2 * 36 + 1] - tpl[2 * 45 + 1]);
+  for (const float radius : {0.1f, 0.5f}) {
+    std::mt19937_64 rng(3);
+    const auto pts = train::landmark_points(tpl, tris, 400, radius, rng);
+    std::vector<float> xy(800);
+    place_points(pts.data(), 400, tpl, xy.data());
+    std::vector<int> nearest_count(68, 0);
+    float farthest = 0;
+    for (size_t i = 0; i < 400; ++i) {
+      float best = 1e30f;
+      size_t at = 0;
+      for (size_t k = 0; k < 68; ++k) {
+        const float d = std::hypot(xy[2 * i] - tpl[2 * k], xy[2 * i + 1] - tpl[2 * k + 1]);
+        if (d < best) best = d, at = k;
+      }
+      farthest = std::max(farthest, best);
+      ++nearest_count[at];
+    }
+    EXPECT_LE(farthest, radius * eye * 1.001f) << "radius " << radius;
+    EXPECT_GT(farthest, 0.5f * radius * eye) << "radius " << radius;  // not all on the landmarks
+    // Drawn around every part of the face: the jaw, brows, nose, eyes and mouth each get points.
+    for (const auto& [first, last] : {std::pair{0, 17}, {17, 27}, {27, 36}, {36, 48}, {48, 68}})
+      EXPECT_GT(std::accumulate(nearest_count.begin() + first, nearest_count.begin() + last, 0), 20)
+          << "radius " << radius << ", landmarks " << first << ".." << last - 1;
+  }
+  // Deterministic for a seed.
+  std::mt19937_64 a(9), b(9);
+  const auto pa = train::landmark_points(tpl, tris, 50, 0.3f, a), pb = train::landmark_points(tpl, tris, 50, 0.3f, b);
+  for (size_t i = 0; i < 50; ++i) {
+    EXPECT_EQ(pa[i].corner, pb[i].corner);
+    EXPECT_EQ(pa[i].weight, pb[i].weight);
   }
 }

@@ -5,6 +5,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <iostream>
 #include <map>
@@ -48,6 +49,9 @@ Trains the cascaded fern regressor on DIR (landmarks.tsv + images/).
                     translation (face widths) (0.03)
   --locality L      pixel-pair locality prior: correlation x exp(-distance/L), distance in mean-shape
                     units (face ~3 wide); 0 = none (0)
+  --point-radius R[:R2]  draw each stage's points around the landmarks, within R times the mean
+                    shape's outer-eye-corner distance at the first stage, going linearly to R2 at the
+                    last (coarse to fine); default: uniform in the mean shape's padded box
   --learning-rate V  each fern's bin outputs are scaled by V in (0, 1] (boosting shrinkage; 1)
   --best-threshold  each test's threshold is the least-squares best split of the fern's residual
                     projection (default: a random quantile in [0.2, 0.8], as ESR)
@@ -106,7 +110,7 @@ int main(int argc, char** argv) try {
   tools::Args args(argc, argv, {"help", "no-mirror", "best-threshold"},
                    {"beta", "data", "dde-p-box", "dde-p-identity", "depth", "extra-data", "extra-oversample",
                     "face-model", "ferns", "fits", "in", "learning-rate", "limit", "locality", "out", "oversample",
-                    "p-tracking", "points", "rank", "seed", "space", "split-margin", "stages", "threads",
+                    "p-tracking", "point-radius", "points", "rank", "seed", "space", "split-margin", "stages", "threads",
                     "track-jitter", "track-shape-mix"});
   if (args.has("help")) {
     std::cout << kHelp;
@@ -128,6 +132,17 @@ int main(int argc, char** argv) try {
   if (topt.locality < 0) {
     std::cerr << "facet-train: --locality must be >= 0\n";
     return 2;
+  }
+  if (args.has("point-radius")) {
+    const std::string v = args.get("point-radius");
+    char* end = nullptr;
+    topt.point_radius_first = std::strtof(v.c_str(), &end);
+    topt.point_radius_last = *end == ':' ? std::strtof(end + 1, &end) : topt.point_radius_first;
+    if (*end != '\0' || !(topt.point_radius_first > 0 && topt.point_radius_first <= 2) ||
+        !(topt.point_radius_last > 0 && topt.point_radius_last <= 2)) {
+      std::cerr << "facet-train: --point-radius '" << v << "': want R or R:R2, each in (0, 2]\n";
+      return 2;
+    }
   }
   topt.learning_rate = float(args.number("learning-rate", 1));
   if (!(topt.learning_rate > 0 && topt.learning_rate <= 1)) {
@@ -321,9 +336,14 @@ int main(int argc, char** argv) try {
     std::cerr << "facet-train: " << samples.size() << " " << train::describe(popt) << "\n";
   }
   std::fprintf(stderr,
-               "facet-train: T=%d K=%d F=%d P=%d beta=%g locality=%g learning_rate=%g thresholds=%s seed=%llu "
-               "threads=%d\n",
-               topt.stages, topt.ferns, topt.depth, topt.points, double(topt.beta), double(topt.locality),
+               "facet-train: T=%d K=%d F=%d P=%d points=%s beta=%g locality=%g learning_rate=%g thresholds=%s "
+               "seed=%llu threads=%d\n",
+               topt.stages, topt.ferns, topt.depth, topt.points,
+               topt.point_radius_first > 0 ? ("around the landmarks, radius " + std::to_string(topt.point_radius_first) +
+                                              " to " + std::to_string(topt.point_radius_last) + " eye distances")
+                                                 .c_str()
+                                           : "uniform in the padded box",
+               double(topt.beta), double(topt.locality),
                double(topt.learning_rate),
                topt.best_threshold ? ("best split, margin " + std::to_string(topt.split_margin)).c_str()
                                    : "random quantile",

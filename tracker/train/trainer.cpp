@@ -84,6 +84,37 @@ std::vector<std::array<int, 3>> delaunay(std::span<const float> xy) {
   return out;
 }
 
+namespace {
+
+// (x, y) in mean-shape units bound to the triangle with the nearest centroid; false when its
+// barycentric coordinates would extrapolate far (|w| > 3).
+bool attach_to_triangle(std::span<const float> mean, const std::vector<std::array<int, 3>>& triangles, float x,
+                        float y, IndexedPoint& p) {
+  size_t best = 0;
+  float best_d = 1e30f;
+  for (size_t t = 0; t < triangles.size(); ++t) {
+    float cx = 0, cy = 0;
+    for (int c : triangles[t]) {
+      cx += mean[2 * size_t(c)] / 3;
+      cy += mean[2 * size_t(c) + 1] / 3;
+    }
+    const float d = (cx - x) * (cx - x) + (cy - y) * (cy - y);
+    if (d < best_d) best_d = d, best = t;
+  }
+  const auto& t = triangles[best];
+  const float x0 = mean[2 * size_t(t[0])], y0 = mean[2 * size_t(t[0]) + 1];
+  const float x1 = mean[2 * size_t(t[1])], y1 = mean[2 * size_t(t[1]) + 1];
+  const float x2 = mean[2 * size_t(t[2])], y2 = mean[2 * size_t(t[2]) + 1];
+  const float det = (x1 - x0) * (y2 - y0) - (x2 - x0) * (y1 - y0);
+  const float w1 = ((x - x0) * (y2 - y0) - (x2 - x0) * (y - y0)) / det;
+  const float w2 = ((x1 - x0) * (y - y0) - (x - x0) * (y1 - y0)) / det;
+  for (int j = 0; j < 3; ++j) p.corner[size_t(j)] = uint16_t(t[size_t(j)]);
+  p.weight = {1 - w1 - w2, w1, w2};
+  return std::max({std::fabs(p.weight[0]), std::fabs(w1), std::fabs(w2)}) <= 3.f;
+}
+
+}  // namespace
+
 std::vector<IndexedPoint> random_points(std::span<const float> mean,
                                         const std::vector<std::array<int, 3>>& triangles, int n,
                                         float padding, std::mt19937_64& rng) {
@@ -97,32 +128,28 @@ std::vector<IndexedPoint> random_points(std::span<const float> mean,
   const float pw = (maxx - minx) * padding, ph = (maxy - miny) * padding;
   std::uniform_real_distribution<float> ux(minx - pw, maxx + pw), uy(miny - ph, maxy + ph);
   std::vector<IndexedPoint> pts(static_cast<size_t>(n));
-  for (auto& p : pts) {
-   for (;;) {  // resample points whose nearest triangle would extrapolate far (|w| > 3)
-    const float x = ux(rng), y = uy(rng);
-    size_t best = 0;
-    float best_d = 1e30f;
-    for (size_t t = 0; t < triangles.size(); ++t) {
-      float cx = 0, cy = 0;
-      for (int c : triangles[t]) {
-        cx += mean[2 * size_t(c)] / 3;
-        cy += mean[2 * size_t(c) + 1] / 3;
-      }
-      const float d = (cx - x) * (cx - x) + (cy - y) * (cy - y);
-      if (d < best_d) best_d = d, best = t;
+  for (auto& p : pts)
+    for (;;) {
+      const float x = ux(rng), y = uy(rng);
+      if (attach_to_triangle(mean, triangles, x, y, p)) break;
     }
-    const auto& t = triangles[best];
-    const float x0 = mean[2 * size_t(t[0])], y0 = mean[2 * size_t(t[0]) + 1];
-    const float x1 = mean[2 * size_t(t[1])], y1 = mean[2 * size_t(t[1]) + 1];
-    const float x2 = mean[2 * size_t(t[2])], y2 = mean[2 * size_t(t[2]) + 1];
-    const float det = (x1 - x0) * (y2 - y0) - (x2 - x0) * (y1 - y0);
-    const float w1 = ((x - x0) * (y2 - y0) - (x2 - x0) * (y - y0)) / det;
-    const float w2 = ((x1 - x0) * (y - y0) - (x - x0) * (y1 - y0)) / det;
-    for (int j = 0; j < 3; ++j) p.corner[size_t(j)] = uint16_t(t[size_t(j)]);
-    p.weight = {1 - w1 - w2, w1, w2};
-    if (std::max({std::fabs(p.weight[0]), std::fabs(w1), std::fabs(w2)}) <= 3.f) break;
-   }
-  }
+  return pts;
+}
+
+std::vector<IndexedPoint> landmark_points(std::span<const float> mean,
+                                          const std::vector<std::array<int, 3>>& triangles, int n, float radius,
+                                          std::mt19937_64& rng) {
+  const float eye = std::hypot(mean[2 * 36] - mean[2 * 45], mean[2 * 36 + 1] - mean[2 * 45 + 1]);
+  std::uniform_int_distribution<int> landmark(0, int(kNumLandmarks) - 1);
+  std::uniform_real_distribution<float> u01(0, 1);
+  std::vector<IndexedPoint> pts(static_cast<size_t>(n));
+  for (auto& p : pts)
+    for (;;) {
+      const size_t l = size_t(landmark(rng));
+      const float r = radius * eye * std::sqrt(u01(rng)), a = 2 * float(M_PI) * u01(rng);
+      if (attach_to_triangle(mean, triangles, mean[2 * l] + r * std::cos(a), mean[2 * l + 1] + r * std::sin(a), p))
+        break;
+    }
   return pts;
 }
 
@@ -233,7 +260,14 @@ Result<RegressorModel> train_regressor(std::span<const hal::LumaView> images,
   std::vector<int> bin_of(N);
 
   for (int t = 0; t < opt.stages; ++t) {
-    auto pts = random_points(mean_shape, triangles, opt.points, opt.padding, rng);
+    std::vector<IndexedPoint> pts;
+    if (opt.point_radius_first > 0) {
+      const float f = opt.stages > 1 ? float(t) / float(opt.stages - 1) : 0.f;
+      const float last = opt.point_radius_last > 0 ? opt.point_radius_last : opt.point_radius_first;
+      pts = landmark_points(mean_shape, triangles, opt.points, opt.point_radius_first + f * (last - opt.point_radius_first), rng);
+    } else {
+      pts = random_points(mean_shape, triangles, opt.points, opt.padding, rng);
+    }
     m.point.insert(m.point.end(), pts.begin(), pts.end());
     MatF prior;  // locality weight of every pair, when the prior is on
     if (opt.locality > 0) {

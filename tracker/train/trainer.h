@@ -44,6 +44,10 @@ struct TrainOptions {
   int stages = 10, ferns = 500, depth = 5, points = 400;
   float beta = 1000;     // shrinkage of bin outputs
   float padding = 0.1f;  // point box = mean shape's box grown by this fraction per side
+  // > 0: the points are drawn around the landmarks instead (landmark_points), within this radius
+  // (a fraction of the mean shape's outer-eye-corner distance) at the first stage, going linearly
+  // to point_radius_last (0 = the same) at the last: coarse to fine, as LBF's local regions.
+  float point_radius_first = 0, point_radius_last = 0;
   // Locality prior on the pixel pairs (ERT's exponential prior, here on ESR's exhaustive choice): a
   // pair's correlation is weighted by exp(-distance / locality), the distance of its two points in
   // the mean shape (RMS radius 1; the face is ~3 units wide). 0 = no prior (ESR).
@@ -89,6 +93,12 @@ std::vector<std::array<int, 3>> delaunay(std::span<const float> xy);
 std::vector<IndexedPoint> random_points(std::span<const float> mean,
                                         const std::vector<std::array<int, 3>>& triangles, int n,
                                         float padding, std::mt19937_64& rng);
+
+// n random points each within `radius` (a fraction of the mean shape's outer-eye-corner distance)
+// of a random landmark, uniform in the disc, attached as random_points does.
+std::vector<IndexedPoint> landmark_points(std::span<const float> mean,
+                                          const std::vector<std::array<int, 3>>& triangles, int n, float radius,
+                                          std::mt19937_64& rng);
 
 // Generalised Procrustes mean of 68-point shapes (each 136 floats), normalised: centroid 0, RMS
 // radius 1, rotation of the first shape.
