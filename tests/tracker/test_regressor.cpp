@@ -409,15 +409,15 @@ TEST(Quantize, IsDeterministicOnTheShippedFloatModel) {
 
 TEST(Quantize, ShippedFirmwareModelHasTheDocumentedShape) {
   // tracker/models/dde.qmodel: the 12-stage, 500-fern detection cascade trained with the small-angle
-  // profiled views, rank 32 (tracker/models/README.md). Its float source (105 MB) is rebuilt, never
-  // committed.
+  // profiled views and points drawn around the landmarks, rank 40 (tracker/models/README.md). Its
+  // float source (105 MB) is rebuilt, never committed.
   auto shipped = load_fixed_regressor(default_fixed_regressor_path());
   ASSERT_TRUE(shipped.has_value()) << shipped.error().message;
   EXPECT_EQ(shipped->stages, 12);
   EXPECT_EQ(shipped->ferns, 500);
   EXPECT_EQ(shipped->depth, 5);
-  EXPECT_EQ(shipped->points, 400);
-  EXPECT_EQ(shipped->rank, 32);
+  EXPECT_EQ(shipped->points, 600);
+  EXPECT_EQ(shipped->rank, 40);
   EXPECT_EQ(shipped->dim, 136);
 }
 

@@ -124,8 +124,10 @@ void FixedRegressor::run(const hal::LumaView& image, std::span<int32_t> state, R
     const auto t1 = std::chrono::steady_clock::now();
 
     // 3.-4. Fern compares and coefficient sums (int32; |sum| ≤ K·2^15 < 2^30).
+    // The shipped ranks (tracking 32, detection 40) and those measured (48, 64) have their own loop.
     if (R == 32) sum_coefficients<32>(m, t, values, sums);
-    else if (R == 48) sum_coefficients<48>(m, t, values, sums);  // the tracking cascade's rank
+    else if (R == 40) sum_coefficients<40>(m, t, values, sums);
+    else if (R == 48) sum_coefficients<48>(m, t, values, sums);
     else if (R == 64) sum_coefficients<64>(m, t, values, sums);
     else sum_coefficients<0>(m, t, values, sums);
     // 5. Stage end: δ = basis·sums (Q(shift) in int64, |·| < 136·2^15·2^30 = 2^52.1) -> Q16.16.
