@@ -137,9 +137,10 @@ int main(int argc, char** argv) try {
     const std::string v = args.get("point-radius");
     char* end = nullptr;
     topt.point_radius_first = std::strtof(v.c_str(), &end);
-    topt.point_radius_last = *end == ':' ? std::strtof(end + 1, &end) : topt.point_radius_first;
+    const bool two = *end == ':';
+    if (two) topt.point_radius_last = std::strtof(end + 1, &end);  // else 0: the same at every stage
     if (*end != '\0' || !(topt.point_radius_first > 0 && topt.point_radius_first <= 2) ||
-        !(topt.point_radius_last > 0 && topt.point_radius_last <= 2)) {
+        (two && !(topt.point_radius_last > 0 && topt.point_radius_last <= 2))) {
       std::cerr << "facet-train: --point-radius '" << v << "': want R or R:R2, each in (0, 2]\n";
       return 2;
     }
@@ -340,7 +341,9 @@ int main(int argc, char** argv) try {
                "seed=%llu threads=%d\n",
                topt.stages, topt.ferns, topt.depth, topt.points,
                topt.point_radius_first > 0 ? ("around the landmarks, radius " + std::to_string(topt.point_radius_first) +
-                                              " to " + std::to_string(topt.point_radius_last) + " eye distances")
+                                              " to " + std::to_string(topt.point_radius_last > 0 ? topt.point_radius_last
+                                                                                                 : topt.point_radius_first) +
+                                              " eye distances")
                                                  .c_str()
                                            : "uniform in the padded box",
                double(topt.beta), double(topt.locality),
