@@ -204,6 +204,94 @@ TEST(Profiler, MirrorSymmetry) {
   std::printf("mirror: NME %.3f%%, mean abs grey error %.2f over %d px\n", nme_percent(back, mv->landmarks), err, n);
 }
 
+// Another face shape (ViewChange::identity): the jaw moves to the new identity's landmarks, and
+// what lies just outside the jaw moves with it instead of the old outline staying behind; a round
+// trip back to the own identity returns the landmarks and the face's pixels. The ring 4 and 8 px
+// outside the jaw (points 2-14, along their outward normals): the view's grey levels on its new
+// ring against the source's on the old one, summed over the faces, < 0.7 x the difference a
+// background left in place would show (the source at the new ring); measured 0.58, and 0.90 with
+// the sheet left in place. Round trip: landmarks < 0.05 px, face pixels within a mean of 4 grey
+// levels away from filled regions.
+TEST(Profiler, IdentityViewsMoveTheJawAndItsSurroundings) {
+  FACET_REQUIRE_DATA("faces-300w/train/landmarks.tsv");
+  auto set = train::load_face_set(facet::test::data_dir() + "/faces-300w/train", false);
+  ASSERT_TRUE(set.has_value());
+  auto load = [&](size_t i, Landmarks2d& pts) {
+    for (int k = 0; k < kNumLandmarks; ++k) pts.col(k) = Eigen::Vector2d(set->landmarks[i][2 * k], set->landmarks[i][2 * k + 1]);
+    return cv::imread(facet::test::data_dir() + "/faces-300w/train/images/" + set->names[i] + ".jpg");
+  };
+  // The 3×3 mean grey level around a point.
+  auto grey_at = [](const cv::Mat& g, const Eigen::Vector2d& p) {
+    double s = 0;
+    for (int dy = -1; dy <= 1; ++dy)
+      for (int dx = -1; dx <= 1; ++dx) {
+        const int x = std::clamp(int(std::lround(p.x())) + dx, 0, g.cols - 1);
+        const int y = std::clamp(int(std::lround(p.y())) + dy, 0, g.rows - 1);
+        s += g.at<uint8_t>(y, x);
+      }
+    return s / 9;
+  };
+  // Points 4 and 8 px outside the jaw: along the normal of the jaw polyline, away from the nose tip.
+  auto ring = [](const Landmarks2d& p) {
+    std::vector<Eigen::Vector2d> r;
+    for (int k = 2; k <= 14; ++k) {
+      const Eigen::Vector2d t = (p.col(k + 1) - p.col(k - 1)).normalized();
+      Eigen::Vector2d nrm(-t.y(), t.x());
+      if (nrm.dot(p.col(k) - p.col(30)) < 0) nrm = -nrm;
+      for (double d : {4.0, 8.0}) r.push_back(p.col(k) + d * nrm);
+    }
+    return r;
+  };
+  Landmarks2d donor_pts;
+  load(300, donor_pts);
+  const FitRecord donor = fit_points("donor", donor_pts);
+  ASSERT_EQ(train::check_fit(donor), FitCheck::kOk);
+  int tested = 0;
+  double carried_all = 0, left_behind_all = 0;
+  for (size_t i : {size_t(42), size_t(101), size_t(555)}) {  // jaws in view (face 0 eats from a bag)
+    Landmarks2d pts;
+    const cv::Mat img = load(i, pts);
+    ASSERT_FALSE(img.empty());
+    const FitRecord fit = fit_points(set->names[i], pts);
+    if (train::check_fit(fit) != FitCheck::kOk) continue;
+    train::ViewChange c;
+    c.identity = fit.identity + 0.8 * (donor.identity - fit.identity);
+    auto v = profiler().render_changes(img, fit, {&c, 1});
+    ASSERT_TRUE(v.has_value()) << v.error().to_string();
+    const train::ProfiledView& view = v->front();
+    EXPECT_LT(mean_point_error_px(view.landmarks, profiler().view_landmarks(view.fit, {})), 0.01);
+    const double jaw_move = mean_point_error_px(view.landmarks.leftCols<17>(), pts.leftCols<17>());
+    EXPECT_GT(jaw_move, 2.0) << set->names[i] << ": the identity change must move the jaw";
+    cv::Mat g_src, g_view;
+    cv::cvtColor(img, g_src, cv::COLOR_BGR2GRAY);
+    cv::cvtColor(view.image, g_view, cv::COLOR_BGR2GRAY);
+    const auto old_ring = ring(pts), new_ring = ring(view.landmarks);
+    double carried = 0, left_behind = 0;
+    for (size_t k = 0; k < old_ring.size(); ++k) {
+      carried += std::fabs(grey_at(g_view, new_ring[k]) - grey_at(g_src, old_ring[k])) / double(old_ring.size());
+      left_behind += std::fabs(grey_at(g_src, new_ring[k]) - grey_at(g_src, old_ring[k])) / double(old_ring.size());
+    }
+    carried_all += carried, left_behind_all += left_behind;
+    // And back to the own identity.
+    train::ViewChange back;
+    back.identity = fit.identity;
+    auto b = profiler().render_changes(view.image, view.fit, {&back, 1});
+    ASSERT_TRUE(b.has_value());
+    EXPECT_LT((b->front().landmarks - pts).colwise().norm().maxCoeff(), 0.05) << set->names[i];
+    int n = 0;
+    const double err = mean_abs_diff(b->front().image, img, face_mask(pts, view.filled | b->front().filled, img.cols, img.rows), &n);
+    EXPECT_GT(n, 3000) << set->names[i];
+    EXPECT_LT(err, 4.0) << set->names[i];
+    std::printf("identity %s: jaw moved %.2f px; ring grey difference carried %.1f, left behind %.1f; "
+                "round trip %.3f px, mean abs grey error %.2f over %d px\n",
+                set->names[i].c_str(), jaw_move, carried, left_behind, (b->front().landmarks - pts).colwise().norm().maxCoeff(),
+                err, n);
+    ++tested;
+  }
+  EXPECT_GE(tested, 2);
+  EXPECT_LT(carried_all, 0.7 * left_behind_all);
+}
+
 TEST(Profiler, BadFitsAreRefused) {
   FitRecord ok = synthetic_truth(0, 0, 0);
   EXPECT_EQ(train::check_fit(ok), FitCheck::kOk);

@@ -31,7 +31,8 @@ constexpr const char* kHelp = R"(usage: facet-profile --data DIR --fits FILE --o
 Renders new views of every face of DIR (landmarks.tsv + images/) from its model fit (FILE, written by
 `facet-model fit`): the head rotated about its own centre, the original pixels warped with the
 model's mesh (profiler.h). Writes OUT/landmarks.tsv (the input's columns plus yaw_offset,
-pitch_offset, roll_offset after y67), OUT/images/<name>_v<k>.jpg and OUT/views.fits (each view's fit).
+pitch_offset, roll_offset after y67), OUT/images/<name>_v<k>.jpg (and _i<k>.jpg, the identity views)
+and OUT/views.fits (each view's fit).
   --data DIR       the faces (e.g. ../shared/data/faces-300w/train)
   --fits FILE      their fits (e.g. build/fits/train.fits)
   --out DIR        output folder (e.g. build/profiled/train)
@@ -45,6 +46,10 @@ pitch_offset, roll_offset after y67), OUT/images/<name>_v<k>.jpg and OUT/views.f
   --max-yaw DEG    leave out views beyond this |yaw| (45)   --max-pitch DEG  ... |pitch| (25)
   --views Y:P:R,.. the nominal views instead of the set below (degrees; each still jittered: roll
                    U(-10,10), pitch U(-5,5) for views with a yaw), e.g. -8:0:0,8:0:0,0:-8:0,0:8:0
+  --identity-views N  also N views per face at its own pose with another face shape: identity
+                   u + A (u_j - u), u_j the fit of a random other face, A = --identity-mix (0.5);
+                   the face's own D and expression are kept, the texture and the background move
+                   with the bend (profiler.h ViewChange). Columns after the pose views on the sheet.
 View set (per face; offsets added to the fit's Euler angles): yaw -30, -15, +15, +30 (each with a
 pitch jitter U(-5,5)), pitch -15, +15; every view with a roll U(-10,10). Why: the train faces' |yaw|
 median is 8.5 deg (fits of faces-300w/train; 34 of 1207 beyond 30, max 43), so ±30 reaches the
@@ -121,6 +126,16 @@ int main(int argc, char** argv) try {
       return 2;
     }
   }
+  const int identity_views = int(args.number("identity-views", 0));
+  const double identity_mix = args.number("identity-mix", 0.5);
+  if (identity_views < 0 || identity_views > 16) {
+    std::cerr << "facet-profile: --identity-views must be 0 to 16\n";
+    return 2;
+  }
+  if (!(identity_mix > 0 && identity_mix <= 1)) {
+    std::cerr << "facet-profile: --identity-mix must be in (0, 1]\n";
+    return 2;
+  }
   const auto t0 = std::chrono::steady_clock::now();
 
   auto model = FaceModel::load(args.get("model", FACET_MODEL_DEFAULT));
@@ -142,6 +157,16 @@ int main(int argc, char** argv) try {
   for (size_t i = 0; i < fits->size(); ++i) fit_of[(*fits)[i].name] = i;
   size_t n = set->names.size();
   if (args.has("limit")) n = std::min(n, size_t(args.number("limit", double(n))));
+
+  // Identity donors: every face whose fit the profiler accepts.
+  std::vector<size_t> donors;
+  for (size_t i = 0; i < n; ++i)
+    if (auto it = fit_of.find(set->names[i]); it != fit_of.end() && train::check_fit((*fits)[it->second]) == train::FitCheck::kOk)
+      donors.push_back(it->second);
+  if (identity_views > 0 && donors.size() < 2) {
+    std::cerr << "facet-profile: --identity-views needs at least 2 faces with accepted fits\n";
+    return 1;
+  }
 
   // Contact-sheet faces: spread over the source |yaw| (quantiles of the fitted faces).
   std::vector<size_t> sheet_idx;
@@ -196,27 +221,36 @@ int main(int argc, char** argv) try {
         // A generator per face, seeded from (seed, face index): independent of the thread count.
         std::mt19937_64 rng(seed * 0x9E3779B97F4A7C15ull + i);
         const auto chosen = train::choose_views(fit, vopt, rng);
-        std::vector<train::ViewOffset> offs;
+        std::vector<train::ViewChange> changes;
         std::vector<int> col;
         for (size_t v = 0; v < chosen.size(); ++v)
-          if (chosen[v]) offs.push_back(*chosen[v]), col.push_back(int(v));
-        r.dropped_views = int(chosen.size() - offs.size());
+          if (chosen[v]) changes.emplace_back().offset = *chosen[v], col.push_back(int(v));
+        r.dropped_views = int(chosen.size() - changes.size());
+        // Drawn after the pose views' jitter, so those stay what they are without identity views.
+        for (int k = 0; k < identity_views; ++k) {
+          size_t j = it->second;
+          while (j == it->second) j = donors[size_t(rng() % donors.size())];
+          changes.emplace_back().identity = fit.identity + identity_mix * ((*fits)[j].identity - fit.identity);
+          col.push_back(int(nominal.size()) + k);
+        }
         const cv::Mat img = cv::imread(data + "/images/" + name + ".jpg", cv::IMREAD_COLOR);
         auto views = img.empty() ? Result<std::vector<train::ProfiledView>>(fail(ENOENT, "cannot read image of " + name))
-                                 : profiler.render_views(img, fit, offs);
+                                 : profiler.render_changes(img, fit, changes);
         if (!views) {
           r.error = views.error().to_string();
         } else {
           const bool on_sheet = std::find(sheet_idx.begin(), sheet_idx.end(), i) != sheet_idx.end();
           if (on_sheet) {
-            r.sheet_tiles.assign(nominal.size() + 1, cv::Mat());
+            r.sheet_tiles.assign(nominal.size() + size_t(identity_views) + 1, cv::Mat());
             r.sheet_tiles[0] = img.clone();
             draw_landmarks(r.sheet_tiles[0], fit.shape.displacement +
                                                  project_3d(*model, fit.identity, fit.camera, fit.shape, fit.contour));
           }
           for (size_t v = 0; v < views->size(); ++v) {
             const train::ProfiledView& pv = (*views)[v];
-            const std::string vname = name + "_v" + std::to_string(col[v]);
+            const bool identity_view = col[v] >= int(nominal.size());
+            const std::string vname = identity_view ? name + "_i" + std::to_string(col[v] - int(nominal.size()))
+                                                    : name + "_v" + std::to_string(col[v]);
             cv::imwrite(out + "/images/" + vname + ".jpg", pv.image, {cv::IMWRITE_JPEG_QUALITY, quality});
             std::string row = vname;
             if (!set->meta[i].empty()) row += "\t" + set->meta[i];
@@ -286,13 +320,15 @@ int main(int argc, char** argv) try {
     std::vector<int> columns;
     std::stringstream cs(args.get("sheet-columns"));
     for (std::string c; std::getline(cs, c, ',');) columns.push_back(std::atoi(c.c_str()));
+    const int last_column = int(nominal.size()) + identity_views;
     if (columns.empty())
-      for (int c = 0; c <= int(nominal.size()); ++c) columns.push_back(c);
+      for (int c = 0; c <= last_column; ++c) columns.push_back(c);
     const int cols = int(columns.size());
     cv::Mat sheet(tile * int(sheet_idx.size()) + 24, tile * cols, CV_8UC3, cv::Scalar(40, 40, 40));
     // Column titles from the nominal offsets: "yaw-30", "pitch+15", "yaw+10 pitch-5", ...
     auto head = [&](int column) -> std::string {
       if (column == 0) return "original";
+      if (column > int(nominal.size())) return "identity " + std::to_string(column - int(nominal.size()));
       const train::ViewOffset& v = nominal[size_t(column - 1)];
       std::string h;
       char part[32];
@@ -304,7 +340,7 @@ int main(int argc, char** argv) try {
       return h.empty() ? "jitter only" : h;
     };
     for (int c = 0; c < cols; ++c)
-      if (columns[size_t(c)] >= 0 && columns[size_t(c)] <= int(nominal.size()))
+      if (columns[size_t(c)] >= 0 && columns[size_t(c)] <= last_column)
         cv::putText(sheet, head(columns[size_t(c)]), cv::Point(c * tile + 6, 17), cv::FONT_HERSHEY_SIMPLEX, 0.55,
                     cv::Scalar(255, 255, 255), 1, cv::LINE_AA);
     for (size_t r = 0; r < sheet_idx.size(); ++r) {

@@ -173,16 +173,40 @@ Landmarks2d Profiler::view_landmarks(const FitRecord& fit, const ViewOffset& off
 
 namespace {
 
-// The render mesh of one face in its head frame: deformed by e, then bent onto the fitted
-// landmark points (with u, Δ and lifted D) by f(x) = x + Σ w_i·|x − p_i| + A·[x; 1], the
-// polyharmonic (biharmonic in 3D) interpolant: exact at the landmarks, smooth, affine far away.
-std::vector<Eigen::Vector3d> bent_mesh(const FaceModel& m, const FitRecord& fit, bool with_displacement) {
-  std::vector<float> v;
-  m.deform(std::span<const double, kNumIctExpressions>(fit.shape.expression.data(), kNumIctExpressions), v);
+// The bend of one face's render mesh in its head frame: the mesh deformed by e (`rest`), then bent
+// onto the fitted landmark points (with u, Δ and lifted D) by f(x) = x + Σ w_i·|x − p_i| + A·[x; 1],
+// the polyharmonic (biharmonic in 3D) interpolant: exact at the landmarks, smooth, affine far away.
+// The field is defined in all of space, so a change of the targets (another identity) also says
+// how the surroundings of the face move with it.
+struct Bend {
+  std::vector<float> rest;           // deformed vertices, x/y/z interleaved
+  std::vector<Eigen::Vector3d> loc;  // interpolation points (rest positions of the landmarks)
+  Eigen::MatrixXd w;                 // (n + 4) × 3: kernel weights, then constant and linear terms
+
+  Eigen::Vector3d offset(const Eigen::Vector3d& p) const {
+    const Eigen::Index n = Eigen::Index(loc.size());
+    Eigen::Vector3d o = w.row(n).transpose();
+    for (int c = 0; c < 3; ++c) o += w.row(n + 1 + c).transpose() * p[c];
+    for (Eigen::Index j = 0; j < n; ++j) o += w.row(j).transpose() * (p - loc[size_t(j)]).norm();
+    return o;
+  }
+  std::vector<Eigen::Vector3d> mesh() const {
+    std::vector<Eigen::Vector3d> out(rest.size() / 3);
+    for (size_t i = 0; i < out.size(); ++i) {
+      const Eigen::Vector3d p(rest[3 * i], rest[3 * i + 1], rest[3 * i + 2]);
+      out[i] = p + offset(p);
+    }
+    return out;
+  }
+};
+
+Bend bend(const FaceModel& m, const FitRecord& fit, bool with_displacement) {
+  Bend b;
+  m.deform(std::span<const double, kNumIctExpressions>(fit.shape.expression.data(), kNumIctExpressions), b.rest);
   const Eigen::VectorXd x = landmarks_3d(m, fit.identity, fit.shape.expression, fit.contour);
   const Eigen::VectorXd d = with_displacement ? lifted_displacement(m, fit) : Eigen::VectorXd::Zero(3 * kNumLandmarks);
-  auto vert = [&](uint32_t i) { return Eigen::Vector3d(v[3 * i], v[3 * i + 1], v[3 * i + 2]); };
-  std::vector<Eigen::Vector3d> loc, target;
+  auto vert = [&](uint32_t i) { return Eigen::Vector3d(b.rest[3 * i], b.rest[3 * i + 1], b.rest[3 * i + 2]); };
+  std::vector<Eigen::Vector3d> target;
   const auto lv = m.landmark_vertices();
   const auto cv = m.contour_vertices();
   for (int k = 0; k < kNumLandmarks; ++k) {
@@ -198,31 +222,27 @@ std::vector<Eigen::Vector3d> bent_mesh(const FaceModel& m, const FitRecord& fit,
     }
     // Landmarks sharing a mesh point (inner and outer mouth corners) keep the first target.
     bool dup = false;
-    for (const auto& q : loc) dup |= (q - p).squaredNorm() < 1e-6;
+    for (const auto& q : b.loc) dup |= (q - p).squaredNorm() < 1e-6;
     if (dup) continue;
-    loc.push_back(p);
+    b.loc.push_back(p);
     target.push_back(x.segment<3>(3 * k) + d.segment<3>(3 * k));
   }
-  const int n = int(loc.size());
+  const int n = int(b.loc.size());
   Eigen::MatrixXd a = Eigen::MatrixXd::Zero(n + 4, n + 4);
   Eigen::MatrixXd rhs = Eigen::MatrixXd::Zero(n + 4, 3);
   for (int i = 0; i < n; ++i) {
-    for (int j = 0; j < n; ++j) a(i, j) = (loc[size_t(i)] - loc[size_t(j)]).norm();
+    for (int j = 0; j < n; ++j) a(i, j) = (b.loc[size_t(i)] - b.loc[size_t(j)]).norm();
     a(i, i) += 0.5;  // mm: a little smoothing against annotation jitter
     a(i, n) = a(n, i) = 1;
-    for (int c = 0; c < 3; ++c) a(i, n + 1 + c) = a(n + 1 + c, i) = loc[size_t(i)][c];
-    rhs.row(i) = (target[size_t(i)] - loc[size_t(i)]).transpose();
+    for (int c = 0; c < 3; ++c) a(i, n + 1 + c) = a(n + 1 + c, i) = b.loc[size_t(i)][c];
+    rhs.row(i) = (target[size_t(i)] - b.loc[size_t(i)]).transpose();
   }
-  const Eigen::MatrixXd w = a.partialPivLu().solve(rhs);
-  std::vector<Eigen::Vector3d> out(v.size() / 3);
-  for (size_t i = 0; i < out.size(); ++i) {
-    const Eigen::Vector3d p = vert(uint32_t(i));
-    Eigen::Vector3d o = w.row(n).transpose();
-    for (int c = 0; c < 3; ++c) o += w.row(n + 1 + c).transpose() * p[c];
-    for (int j = 0; j < n; ++j) o += w.row(j).transpose() * (p - loc[size_t(j)]).norm();
-    out[i] = p + o;
-  }
-  return out;
+  b.w = a.partialPivLu().solve(rhs);
+  return b;
+}
+
+std::vector<Eigen::Vector3d> bent_mesh(const FaceModel& m, const FitRecord& fit, bool with_displacement) {
+  return bend(m, fit, with_displacement).mesh();
 }
 
 void project_mesh(const Camera& cam, const Pose& p, const std::vector<Eigen::Vector3d>& mesh,
@@ -319,7 +339,8 @@ Result<std::vector<ProfiledView>> Profiler::render_changes(const cv::Mat& image,
     return fail(EINVAL, "profile: " + fit.name + ": image is not " + std::to_string(cam.width) + "x" +
                             std::to_string(cam.height) + " BGR");
   const int w = cam.width, h = cam.height;
-  const std::vector<Eigen::Vector3d> mesh = bent_mesh(*model_, fit, true);
+  const Bend source_bend = bend(*model_, fit, true);
+  const std::vector<Eigen::Vector3d> mesh = source_bend.mesh();
   const Pose src{fit.shape.rotation, fit.shape.translation_mm};
 
   // Source z-buffer: what of the mesh the original image shows.
@@ -396,19 +417,27 @@ Result<std::vector<ProfiledView>> Profiler::render_changes(const cv::Mat& image,
     const ViewOffset& off = change.offset;
     ProfiledView v;
     v.offset = off;
-    // The view's mesh: the source mesh, or the one bent in the new expression (same vertices, so
-    // a pixel's source point is the same triangle and weights in `mesh`).
+    // The view's mesh: the source mesh, or the one bent in the new expression or identity (same
+    // vertices, so a pixel's source point is the same triangle and weights in `mesh`).
     const bool new_expression = change.expression.has_value();
+    const bool new_identity = change.identity.has_value();
     FitRecord changed;
     std::vector<Eigen::Vector3d> changed_mesh;
-    if (new_expression) {
+    std::optional<Bend> changed_bend;
+    if (new_expression || new_identity) {
       changed = fit;
-      changed.shape.expression = *change.expression;
-      changed_mesh = bent_mesh(*model_, changed, true);
+      if (new_expression) changed.shape.expression = *change.expression;
+      if (new_identity) changed.identity = *change.identity;
+      changed_bend = bend(*model_, changed, true);
+      changed_mesh = changed_bend->mesh();
     }
-    const std::vector<Eigen::Vector3d>& view_mesh = new_expression ? changed_mesh : mesh;
-    v.landmarks = view_landmarks(new_expression ? changed : fit, off, &v.fit);
+    const std::vector<Eigen::Vector3d>& view_mesh = changed_bend ? changed_mesh : mesh;
+    v.landmarks = view_landmarks(changed_bend ? changed : fit, off, &v.fit);
     const Pose dst{v.fit.shape.rotation, v.fit.shape.translation_mm};
+    // Another identity with the same expression keeps the rest mesh, so the difference of the two
+    // bends is the motion of space around the face: the sheet takes it, and the background and
+    // the old outline move with the new jaw instead of staying behind as a ghost edge.
+    const bool sheet_follows = new_identity && !new_expression;
 
     // Background sheet: grid points back-projected to their depth (the face's, or the membrane's
     // off the face), moved with the head, blended to rest at the border; depth-tested, so where
@@ -419,7 +448,8 @@ Result<std::vector<ProfiledView>> Profiler::render_changes(const cv::Mat& image,
       const Eigen::Vector2d p = grid_src[i].cast<double>();
       const double zc = grid_depth[i];
       const Eigen::Vector3d cam_pt((p.x() - cam.cx()) * zc / cam.focal_px, (p.y() - cam.cy()) * zc / cam.focal_px, zc);
-      const Eigen::Vector3d head_pt = src.r.transpose() * (cam_pt - src.t);
+      Eigen::Vector3d head_pt = src.r.transpose() * (cam_pt - src.t);
+      if (sheet_follows) head_pt += changed_bend->offset(head_pt) - source_bend.offset(head_pt);
       const Eigen::Vector3d q = project(cam, dst, head_pt);
       grid_dst[i] = (p + grid_weight[i] * (q.head<2>() - p)).cast<float>();
       grid_z[i] = float(q.z());

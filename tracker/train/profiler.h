@@ -55,9 +55,15 @@ struct ViewOffset {
 // teeth), which a closed mouth hides in the source, is shaded instead (flat colours, Lambert from
 // a light at the camera) and marked in ProfiledView::filled. The view's landmarks and fit carry the
 // new expression, so they are the exact truth of the rendered image.
+//
+// A view may also take another identity u (face-shape augmentation: a wider jaw, a longer face):
+// the mesh is bent onto the landmarks of the new u with the fit's own Δ and D, the texture again
+// travels with the skin, and the background sheet moves with the bend's change around the face
+// (with the expression unchanged), so the old outline does not stay behind.
 struct ViewChange {
   ViewOffset offset;
   std::optional<ExpressionVector> expression;  // nothing: the fit's expression (a plain view)
+  std::optional<Eigen::VectorXd> identity;     // nothing: the fit's identity
 };
 
 // Why a fit is not profiled.
