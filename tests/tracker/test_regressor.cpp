@@ -15,6 +15,7 @@
 #include "synthetic_faces.h"
 #include "test_data.h"
 #include "tiny_training.h"
+#include "train/face_set.h"
 #include "train/trainer.h"
 
 using namespace facet;
@@ -480,4 +481,52 @@ TEST(Triangulation, LandmarkPointsLieWithinTheirRadiusOfALandmarkAndCoverTheFace
     EXPECT_EQ(pa[i].corner, pb[i].corner);
     EXPECT_EQ(pa[i].weight, pb[i].weight);
   }
+}
+
+// The error breakdown of facet-eval --groups: a shift of the whole face shows in every group and
+// as the signed offset (rotated into the face's frame); a jaw point moved along its contour shows
+// along, not across, and in no other group.
+TEST(GroupErrors, ShiftsAndContourSlidesLandWhereTheyBelong) {
+  // An upright face, eye corners 36 / 45 100 px apart; the jaw on a half circle below the eyes.
+  std::vector<float> truth(136);
+  for (int k = 0; k < 68; ++k) truth[2 * size_t(k)] = float(10 * (k % 11)), truth[2 * size_t(k) + 1] = float(20 + 5 * (k / 11));
+  for (int k = 0; k <= 16; ++k) {
+    const double a = M_PI * k / 16;  // from the face's right (image left) under the chin to its left
+    truth[2 * size_t(k)] = float(50 - 60 * std::cos(a));
+    truth[2 * size_t(k) + 1] = float(60 + 60 * std::sin(a));
+  }
+  truth[2 * 36] = 0, truth[2 * 36 + 1] = 0, truth[2 * 45] = 100, truth[2 * 45 + 1] = 0;
+  std::vector<float> shifted = truth;
+  for (int k = 0; k < 68; ++k) shifted[2 * size_t(k)] += 2, shifted[2 * size_t(k) + 1] -= 1;  // 2 % right, 1 % up
+  const train::GroupErrors g = train::group_errors({truth}, {shifted});
+  ASSERT_EQ(g.faces, 1u);
+  const double d = std::hypot(2.0, 1.0);
+  for (double v : {g.jaw, g.brows, g.nose, g.eyes, g.mouth_outer, g.mouth_inner}) EXPECT_NEAR(v, d, 1e-4);
+  EXPECT_NEAR(g.offset_x, 2, 1e-4);
+  EXPECT_NEAR(g.offset_y, -1, 1e-4);
+  EXPECT_GT(g.jaw_along, 0.5);
+  EXPECT_GT(g.jaw_across, 0.5);
+
+  // Point 8 (the chin, tangent horizontal) slid 17 px along the contour.
+  std::vector<float> slid = truth;
+  slid[2 * 8] += 17;
+  const train::GroupErrors s8 = train::group_errors({truth}, {slid});
+  EXPECT_NEAR(s8.jaw, 1.0, 1e-4);  // 17 % on one of 17 points
+  EXPECT_NEAR(s8.jaw_along, 1.0, 1e-4);
+  EXPECT_NEAR(s8.jaw_across, 0.0, 1e-4);
+  EXPECT_EQ(s8.brows + s8.nose + s8.eyes + s8.mouth_outer + s8.mouth_inner, 0.0);
+
+  // The same face rotated 90 degrees reads the same offsets in its own frame.
+  auto rotate = [](std::vector<float> p) {
+    for (size_t k = 0; k < 68; ++k) {
+      const float x = p[2 * k], y = p[2 * k + 1];
+      p[2 * k] = -y, p[2 * k + 1] = x;
+    }
+    return p;
+  };
+  const train::GroupErrors r = train::group_errors({rotate(truth)}, {rotate(shifted)});
+  EXPECT_NEAR(r.offset_x, 2, 1e-4);
+  EXPECT_NEAR(r.offset_y, -1, 1e-4);
+  // Faces without a prediction are left out.
+  EXPECT_EQ(train::group_errors({truth, truth}, {shifted, {}}).faces, 1u);
 }

@@ -64,6 +64,11 @@ images: single-image accuracy on a face folder (landmarks.tsv + images/).
                        model runs from one start (u = 0, f = 1.2 x the larger image side), --inits ignored
   --fixed              run the fixed-point cascade (a float --model is quantised in memory)
   --rank R             basis rank when --fixed quantises a float model (32)
+  --groups             also where the error is: per landmark group (jaw, brows, nose, eyes, outer and
+                       inner mouth), the jaw's error along / across its contour, and the mean signed
+                       offset in the face's frame (x along the eye line, y down the face), all in % of
+                       the eye-corner distance; one line "groups ..." (and "dlib_groups ...") before
+                       the yaw bins
   --yaw-bins FITS      also the NME per |yaw| bin (<15, 15-30, >30 deg; yaw of each face's fit in FITS,
                        written by facet-model fit), one line "yaw_bins ..." before the summary
 video: see facet-eval video --help.  synthetic: see facet-eval synthetic --help.
@@ -310,6 +315,10 @@ int run_images(const tools::Args& args) {
       return 1;
     }
   }
+  if (args.has("groups")) {
+    std::printf("groups %s\n", train::describe(train::group_errors(set->landmarks, preds)).c_str());
+    if (with_dlib) std::printf("dlib_groups %s\n", train::describe(train::group_errors(set->landmarks, dlib_preds)).c_str());
+  }
   if (args.has("yaw-bins")) {
     auto fits = read_fits(args.get("yaw-bins"));
     if (!fits) {
@@ -341,7 +350,7 @@ int run_images(const tools::Args& args) {
 }  // namespace
 
 int main(int argc, char** argv) try {
-  tools::Args args(argc, argv, {"help", "fixed", "raw", "no-mirror", "no-mirror-tracking", "no-relative-to-rest"});
+  tools::Args args(argc, argv, {"help", "fixed", "raw", "no-mirror", "no-mirror-tracking", "no-relative-to-rest", "groups"});
   if (args.positional.empty() || (args.has("help") && args.positional.empty())) {
     std::cout << kHelp;
     return args.has("help") ? 0 : 2;

@@ -1,6 +1,7 @@
 #include "face_set.h"
 
 #include <cmath>
+#include <cstdio>
 #include <fstream>
 #include <opencv2/imgcodecs.hpp>
 #include <sstream>
@@ -81,6 +82,76 @@ double nme_percent(const std::vector<float>& g, const std::vector<float>& p) {
   double s = 0;
   for (size_t i = 0; i < 68; ++i) s += std::hypot(g[2 * i] - p[2 * i], g[2 * i + 1] - p[2 * i + 1]);
   return 100.0 * s / 68.0 / iod;
+}
+
+GroupErrors group_errors(const std::vector<std::vector<float>>& truth, const std::vector<std::vector<float>>& pred) {
+  struct Range {
+    int first, last;
+    double GroupErrors::*field;
+  };
+  static constexpr Range kGroups[] = {{0, 16, &GroupErrors::jaw},        {17, 26, &GroupErrors::brows},
+                                      {27, 35, &GroupErrors::nose},      {36, 47, &GroupErrors::eyes},
+                                      {48, 59, &GroupErrors::mouth_outer}, {60, 67, &GroupErrors::mouth_inner}};
+  GroupErrors g;
+  for (size_t f = 0; f < truth.size() && f < pred.size(); ++f) {
+    const auto& t = truth[f];
+    const auto& p = pred[f];
+    if (p.size() != 136 || t.size() != 136) continue;
+    const double ex = t[2 * 45] - t[2 * 36], ey = t[2 * 45 + 1] - t[2 * 36 + 1], eye = std::hypot(ex, ey);
+    if (!(eye > 0)) continue;
+    const double ux = ex / eye, uy = ey / eye;  // eye line; (−uy, ux) points down an upright face
+    auto err = [&](int k, double& dx, double& dy) {
+      dx = (double(p[2 * size_t(k)]) - t[2 * size_t(k)]) / eye * 100;
+      dy = (double(p[2 * size_t(k) + 1]) - t[2 * size_t(k) + 1]) / eye * 100;
+    };
+    for (const Range& r : kGroups) {
+      double s = 0;
+      for (int k = r.first; k <= r.last; ++k) {
+        double dx, dy;
+        err(k, dx, dy);
+        s += std::hypot(dx, dy);
+      }
+      g.*(r.field) += s / double(r.last - r.first + 1);
+    }
+    double along = 0, across = 0;
+    for (int k = 0; k <= 16; ++k) {
+      const int a = std::max(k - 1, 0), b = std::min(k + 1, 16);
+      double tx = t[2 * size_t(b)] - t[2 * size_t(a)], ty = t[2 * size_t(b) + 1] - t[2 * size_t(a) + 1];
+      const double tl = std::hypot(tx, ty);
+      if (tl > 0) tx /= tl, ty /= tl;
+      double dx, dy;
+      err(k, dx, dy);
+      along += std::fabs(dx * tx + dy * ty) / 17;
+      across += std::fabs(-dx * ty + dy * tx) / 17;
+    }
+    g.jaw_along += along, g.jaw_across += across;
+    double ox = 0, oy = 0;
+    for (int k = 0; k < 68; ++k) {
+      double dx, dy;
+      err(k, dx, dy);
+      ox += (dx * ux + dy * uy) / 68;
+      oy += (-dx * uy + dy * ux) / 68;
+    }
+    g.offset_x += ox, g.offset_y += oy;
+    ++g.faces;
+  }
+  if (g.faces) {
+    const double n = double(g.faces);
+    for (double* v : {&g.jaw, &g.brows, &g.nose, &g.eyes, &g.mouth_outer, &g.mouth_inner, &g.jaw_along,
+                      &g.jaw_across, &g.offset_x, &g.offset_y})
+      *v /= n;
+  }
+  return g;
+}
+
+std::string describe(const GroupErrors& g) {
+  char b[320];
+  std::snprintf(b, sizeof b,
+                "jaw=%.2f%% brows=%.2f%% nose=%.2f%% eyes=%.2f%% mouth_outer=%.2f%% mouth_inner=%.2f%% "
+                "jaw_along=%.2f%% jaw_across=%.2f%% offset_x=%+.2f%% offset_y=%+.2f%% n=%zu",
+                g.jaw, g.brows, g.nose, g.eyes, g.mouth_outer, g.mouth_inner, g.jaw_along, g.jaw_across, g.offset_x,
+                g.offset_y, g.faces);
+  return b;
 }
 
 }  // namespace facet::tracker::train
