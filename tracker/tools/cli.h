@@ -60,7 +60,8 @@ class Args {
 };
 
 // The Tracker of the evaluation subcommands (facet-eval video, synthetic): --model, --face-model,
-// --fixed, --track-model, --no-mirror-tracking, --track-first-stage, --no-relative-to-rest; DEM in
+// --fixed, --track-model, --no-mirror-tracking, --track-first-stage, --no-relative-to-rest,
+// --brow-prior-floor, --brow-prior-yaw; DEM in
 // line, so the figures are a function of the frames.
 inline TrackerOptions evaluation_tracker_options(const Args& args) {
   TrackerOptions opt;
@@ -72,6 +73,8 @@ inline TrackerOptions evaluation_tracker_options(const Args& args) {
   opt.track_first_stage = int(args.number("track-first-stage", opt.track_first_stage));
   opt.tracking_regressor_path = args.get("track-model");
   opt.relative_to_rest = !args.has("no-relative-to-rest");
+  opt.brow_prior_floor = args.number("brow-prior-floor", opt.brow_prior_floor);
+  opt.brow_prior_yaw_deg = args.number("brow-prior-yaw", opt.brow_prior_yaw_deg);
   return opt;
 }
 

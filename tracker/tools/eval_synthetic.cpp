@@ -41,6 +41,9 @@ and a yaw sweep with the jaw half open. Each face is tracked from the searching 
   --fixed             the fixed-point cascade (default: the float reference, as facet-eval video)
   --no-mirror-tracking  one regression per tracked frame (default: mirrored too, as the firmware)
   --track-first-stage K  tracked frames run the cascade from stage K (TrackerOptions::track_first_stage)
+  --brow-prior-floor F  the brows' expression prior scaled by their landmark motion, at least F of it
+                      (TrackerOptions::brow_prior_floor; default 1 = not scaled)
+  --brow-prior-yaw DEG  ... fading back to the full prior as |yaw| reaches DEG (0 = at every yaw)
   --track-model PATH  the tracking cascade (TrackerOptions::tracking_regressor_path; default with --fixed:
                       tracker/models/dde_track.qmodel); none = the detection cascade also tracks
   --no-relative-to-rest the refit's weights as they are (default: relative to the person's rest face,

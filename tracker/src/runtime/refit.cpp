@@ -86,6 +86,16 @@ std::array<bool, kNumIctExpressions> default_held_expressions() {
   return held;
 }
 
+const std::array<bool, kNumIctExpressions>& motion_scaled_prior_shapes() {
+  static const std::array<bool, kNumIctExpressions> shapes = [] {
+    std::array<bool, kNumIctExpressions> m{};
+    for (const char* n : {"browDown_L", "browDown_R", "browInnerUp_L", "browInnerUp_R", "browOuterUp_L", "browOuterUp_R"})
+      m[size_t(ict_index(n))] = true;
+    return m;
+  }();
+  return shapes;
+}
+
 DdeShape Refitter::fit(const Landmarks2d& s, const Eigen::VectorXd& u, const Camera& cam, double* nme_3d) {
   const double k = 100.0 / std::max(1e-6, (s.col(36) - s.col(45)).norm());
   const double f = cam.focal_px;
@@ -130,13 +140,35 @@ DdeShape Refitter::fit(const Landmarks2d& s, const Eigen::VectorXd& u, const Cam
   };
   Eigen::Matrix<double, 2 * kNumLandmarks, kP> J, J0;
   Residual r;
+  ExpressionVector lambda = ExpressionVector::Constant(opt_.lambda_expression);
   auto energy = [&](const State& at, const Residual& res) {
-    double e = res.squaredNorm() + opt_.lambda_expression * at.expression.sum();
+    double e = res.squaredNorm() + lambda.dot(at.expression);
     if (temporal) e += opt_.lambda_temporal * (J0 * difference(at, pred)).squaredNorm();
     return e;
   };
   linearise(x, r, &J);
   J0 = J;
+  if (opt_.motion_prior_floor < 1) {
+    // The L1 prior shrinks e_j by λ / (2 a_j²), a_j² = |J_j|² the data term's curvature along e_j:
+    // the brows, which move few landmarks a little, were crushed (gain 0.07). Their λ is scaled by
+    // a_j² / median a² (at least the floor), fading back to the full λ as the head turns, where a
+    // turned brow's 2D motion is not the model's and the low prior read it as a frown.
+    std::array<double, kNumIctExpressions> a2{};
+    std::vector<double> free_a2;
+    for (int j = 0; j < kNumIctExpressions; ++j) {
+      a2[size_t(j)] = J0.col(6 + j).squaredNorm();
+      if (!opt_.held[size_t(j)]) free_a2.push_back(a2[size_t(j)]);
+    }
+    std::nth_element(free_a2.begin(), free_a2.begin() + std::ptrdiff_t(free_a2.size() / 2), free_a2.end());
+    const double med = std::max(1e-12, free_a2[free_a2.size() / 2]);
+    const double yaw = std::fabs(euler_deg_from_rotation(x.rotation).x());
+    const double w = opt_.motion_prior_yaw_deg > 0 ? std::clamp(1 - yaw / opt_.motion_prior_yaw_deg, 0.0, 1.0) : 1.0;
+    for (int j = 0; j < kNumIctExpressions; ++j) {
+      if (!motion_scaled_prior_shapes()[size_t(j)]) continue;
+      const double sc = std::clamp(a2[size_t(j)] / med, opt_.motion_prior_floor, 1.0);
+      lambda(j) = opt_.lambda_expression * (1 - (1 - sc) * w);
+    }
+  }
   double E = energy(x, r);
   double mu = 1e-3;
   // The normal equations over the free variables only: the L1 prior keeps most expressions at 0
@@ -150,7 +182,7 @@ DdeShape Refitter::fit(const Landmarks2d& s, const Eigen::VectorXd& u, const Cam
   int ht_n = -1;
   for (int it = 0; it < iters; ++it) {
     Vec g = J.transpose() * r;
-    g.segment<kNumIctExpressions>(6).array() += 0.5 * opt_.lambda_expression;
+    g.segment<kNumIctExpressions>(6) += 0.5 * lambda;
     if (temporal) g += opt_.lambda_temporal * (J0.transpose() * (J0 * difference(x, pred)));
     // Active set: expression at a bound with the gradient pushing outward stays there.
     int n = 0;

@@ -28,12 +28,20 @@ namespace facet::tracker {
 // through the franck clip, explaining identity mismatch instead of motion.
 std::array<bool, kNumIctExpressions> default_held_expressions();
 
+// The shapes whose prior RefitOptions::motion_prior_floor scales: the brows.
+const std::array<bool, kNumIctExpressions>& motion_scaled_prior_shapes();
+
 struct RefitOptions {
   std::array<bool, kNumIctExpressions> held = default_held_expressions();
   // L1 prior on e (fitter units), the fitter's value for the training labels. Measured on franck
   // (facetd JSONL, frames 0–480 mostly neutral / 2200–2800 smiling): 30 gave a weight sum of 5.7
   // on the neutral part and per-shape σ 0.12; 100 gives 2.5 and 0.05 with smiles 0.44 vs 0.15.
   double lambda_expression = 100;
+  // The brows' prior scaled by their landmark motion (refit.cpp): λ_j = λ · clamp(a_j² / median
+  // a², floor, 1), blended back to λ linearly as |yaw| goes from 0 to motion_prior_yaw_deg
+  // (0 = at every yaw). floor 1 = off: the same λ for every shape.
+  double motion_prior_floor = 1;
+  double motion_prior_yaw_deg = 0;
   double lambda_temporal = 0.3;   // 0 = no temporal term
   int iterations = 4;             // per frame when warm-started
   int initial_iterations = 20;    // from the closed-form pose

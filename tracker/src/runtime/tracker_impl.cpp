@@ -118,11 +118,18 @@ class DemWorker {
   std::thread thread_;  // last: started after the members it reads
 };
 
+RefitOptions refit_options(const TrackerOptions& o) {
+  RefitOptions r;
+  r.motion_prior_floor = o.brow_prior_floor;
+  r.motion_prior_yaw_deg = o.brow_prior_yaw_deg;
+  return r;
+}
+
 class FloatTracker final : public Tracker {
  public:
   FloatTracker(Cascade detect, std::optional<Cascade> track, FaceModel model, FaceDetector det, const TrackerOptions& o)
       : detect_(std::move(detect)), track_(std::move(track)), model_(std::move(model)), det_(std::move(det)), opt_(o),
-        refit_(model_, RefitOptions{}) {
+        refit_(model_, refit_options(o)) {
     detect_.prepare(ws_, std::max(kDetectInits, kTrackInits));
     if (track_) track_->prepare(ws_track_, kTrackInits);
     identity_ = Eigen::VectorXd::Zero(model_.num_identity());

@@ -46,6 +46,12 @@ struct TrackerOptions {
   // Forgotten with the face (reset(), a re-detection that restarts the identity). false = the
   // refit's weights as they are.
   bool relative_to_rest = true;
+  // The brows' expression prior scaled by how little they move the landmarks (refit.h
+  // RefitOptions::motion_prior_floor / _yaw_deg): at least this share of the prior, back to the
+  // full prior as |yaw| reaches brow_prior_yaw_deg (0 = at every yaw). 1 = the same prior as every
+  // shape.
+  double brow_prior_floor = 1;
+  double brow_prior_yaw_deg = 0;
 };
 
 class Tracker {
