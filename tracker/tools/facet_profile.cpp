@@ -360,9 +360,9 @@ int main(int argc, char** argv) try {
   }
   const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   const int accepted = int(n) - errors - [&] { int s = 0; for (auto& [k, v] : skipped) s += v; return s; }();
-  std::printf("out=%s faces=%zu profiled=%d views=%zu views_per_face=%.2f dropped_views=%d skipped_not_converged=%d "
-              "skipped_identity=%d skipped_poor_fit=%d skipped_bad_camera=%d errors=%d seconds=%.0f\n",
-              out.c_str(), n, accepted, views, accepted ? double(views) / accepted : 0.0, dropped,
+  std::printf("out=%s faces=%zu profiled=%d views=%zu identity_views=%d views_per_face=%.2f dropped_views=%d "
+              "skipped_not_converged=%d skipped_identity=%d skipped_poor_fit=%d skipped_bad_camera=%d errors=%d seconds=%.0f\n",
+              out.c_str(), n, accepted, views, accepted * identity_views, accepted ? double(views) / accepted : 0.0, dropped,
               skipped[train::FitCheck::kNotConverged], skipped[train::FitCheck::kImplausibleIdentity],
               skipped[train::FitCheck::kPoorFit], skipped[train::FitCheck::kBadCamera], errors, secs);
   return errors ? 1 : 0;
