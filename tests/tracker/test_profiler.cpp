@@ -90,6 +90,12 @@ cv::Mat face_mask(const Landmarks2d& pts, const cv::Mat& filled, int w, int h) {
   return m;
 }
 
+// Training face i of faces-300w/train: its annotated points into `pts`, its image returned.
+cv::Mat load_train_face(const train::FaceSet& set, size_t i, Landmarks2d& pts) {
+  for (int k = 0; k < kNumLandmarks; ++k) pts.col(k) = Eigen::Vector2d(set.landmarks[i][2 * k], set.landmarks[i][2 * k + 1]);
+  return cv::imread(facet::test::data_dir() + "/faces-300w/train/images/" + set.names[i] + ".jpg");
+}
+
 // A model face at yaw 10° profiled to yaw 35°, pitch −8°, roll 6° gives that pose's landmarks
 // (NME < 1.5 %, measured 0.94 %: the fit re-estimates u and e from 68 points; exact with the true
 // u and e), and its pixels match the model rendered directly at that pose (mean < 3 grey levels,
@@ -135,8 +141,7 @@ TEST(Profiler, RoundTripReturnsTheOriginal) {
   ASSERT_TRUE(set.has_value());
   for (size_t i : {size_t(0), size_t(101), size_t(555)}) {
     Landmarks2d pts;
-    for (int k = 0; k < kNumLandmarks; ++k) pts.col(k) = Eigen::Vector2d(set->landmarks[i][2 * k], set->landmarks[i][2 * k + 1]);
-    const cv::Mat img = cv::imread(facet::test::data_dir() + "/faces-300w/train/images/" + set->names[i] + ".jpg");
+    const cv::Mat img = load_train_face(*set, i, pts);
     ASSERT_FALSE(img.empty());
     const FitRecord fit = fit_points(set->names[i], pts);
     if (train::check_fit(fit) != FitCheck::kOk) continue;
@@ -173,10 +178,9 @@ TEST(Profiler, MirrorSymmetry) {
   auto set = train::load_face_set(facet::test::data_dir() + "/faces-300w/train", false);
   ASSERT_TRUE(set.has_value());
   const size_t i = 42;
-  const cv::Mat img = cv::imread(facet::test::data_dir() + "/faces-300w/train/images/" + set->names[i] + ".jpg");
-  ASSERT_FALSE(img.empty());
   Landmarks2d pts, mpts;
-  for (int k = 0; k < kNumLandmarks; ++k) pts.col(k) = Eigen::Vector2d(set->landmarks[i][2 * k], set->landmarks[i][2 * k + 1]);
+  const cv::Mat img = load_train_face(*set, i, pts);
+  ASSERT_FALSE(img.empty());
   std::vector<float> mp(2 * kNumLandmarks);
   mirror_landmarks(set->landmarks[i], img.cols, mp);
   for (int k = 0; k < kNumLandmarks; ++k) mpts.col(k) = Eigen::Vector2d(mp[2 * k], mp[2 * k + 1]);
@@ -216,10 +220,6 @@ TEST(Profiler, IdentityViewsMoveTheJawAndItsSurroundings) {
   FACET_REQUIRE_DATA("faces-300w/train/landmarks.tsv");
   auto set = train::load_face_set(facet::test::data_dir() + "/faces-300w/train", false);
   ASSERT_TRUE(set.has_value());
-  auto load = [&](size_t i, Landmarks2d& pts) {
-    for (int k = 0; k < kNumLandmarks; ++k) pts.col(k) = Eigen::Vector2d(set->landmarks[i][2 * k], set->landmarks[i][2 * k + 1]);
-    return cv::imread(facet::test::data_dir() + "/faces-300w/train/images/" + set->names[i] + ".jpg");
-  };
   // The 3×3 mean grey level around a point.
   auto grey_at = [](const cv::Mat& g, const Eigen::Vector2d& p) {
     double s = 0;
@@ -243,14 +243,14 @@ TEST(Profiler, IdentityViewsMoveTheJawAndItsSurroundings) {
     return r;
   };
   Landmarks2d donor_pts;
-  load(300, donor_pts);
+  load_train_face(*set, 300, donor_pts);
   const FitRecord donor = fit_points("donor", donor_pts);
   ASSERT_EQ(train::check_fit(donor), FitCheck::kOk);
   int tested = 0;
   double carried_all = 0, left_behind_all = 0;
   for (size_t i : {size_t(42), size_t(101), size_t(555)}) {  // jaws in view (face 0 eats from a bag)
     Landmarks2d pts;
-    const cv::Mat img = load(i, pts);
+    const cv::Mat img = load_train_face(*set, i, pts);
     ASSERT_FALSE(img.empty());
     const FitRecord fit = fit_points(set->names[i], pts);
     if (train::check_fit(fit) != FitCheck::kOk) continue;

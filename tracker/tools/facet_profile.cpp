@@ -158,11 +158,14 @@ int main(int argc, char** argv) try {
   size_t n = set->names.size();
   if (args.has("limit")) n = std::min(n, size_t(args.number("limit", double(n))));
 
-  // Identity donors: every face whose fit the profiler accepts.
-  std::vector<size_t> donors;
+  // The faces whose fit the profiler accepts (face index, fit index): the identity donors and the
+  // contact sheet's candidates.
+  std::vector<std::pair<size_t, size_t>> accepted_fits;
   for (size_t i = 0; i < n; ++i)
     if (auto it = fit_of.find(set->names[i]); it != fit_of.end() && train::check_fit((*fits)[it->second]) == train::FitCheck::kOk)
-      donors.push_back(it->second);
+      accepted_fits.emplace_back(i, it->second);
+  std::vector<size_t> donors;  // fit indices
+  for (const auto& [i, f] : accepted_fits) donors.push_back(f);
   if (identity_views > 0 && donors.size() < 2) {
     std::cerr << "facet-profile: --identity-views needs at least 2 faces with accepted fits\n";
     return 1;
@@ -172,11 +175,8 @@ int main(int argc, char** argv) try {
   std::vector<size_t> sheet_idx;
   if (!sheet_path.empty()) {
     std::vector<std::pair<double, size_t>> by_yaw;
-    for (size_t i = 0; i < n; ++i) {
-      auto it = fit_of.find(set->names[i]);
-      if (it == fit_of.end() || train::check_fit((*fits)[it->second]) != train::FitCheck::kOk) continue;
-      by_yaw.emplace_back(std::fabs(euler_deg_from_rotation((*fits)[it->second].shape.rotation).x()), i);
-    }
+    for (const auto& [i, f] : accepted_fits)
+      by_yaw.emplace_back(std::fabs(euler_deg_from_rotation((*fits)[f].shape.rotation).x()), i);
     std::sort(by_yaw.begin(), by_yaw.end());
     std::stringstream names(args.get("sheet-names"));
     for (std::string nm; std::getline(names, nm, ',');)

@@ -1,5 +1,6 @@
 #include "face_set.h"
 
+#include <array>
 #include <cmath>
 #include <cstdio>
 #include <fstream>
@@ -100,17 +101,11 @@ GroupErrors group_errors(const std::vector<std::vector<float>>& truth, const std
     const double ex = t[2 * 45] - t[2 * 36], ey = t[2 * 45 + 1] - t[2 * 36 + 1], eye = std::hypot(ex, ey);
     if (!(eye > 0)) continue;
     const double ux = ex / eye, uy = ey / eye;  // eye line; (−uy, ux) points down an upright face
-    auto err = [&](int k, double& dx, double& dy) {
-      dx = (double(p[2 * size_t(k)]) - t[2 * size_t(k)]) / eye * 100;
-      dy = (double(p[2 * size_t(k) + 1]) - t[2 * size_t(k) + 1]) / eye * 100;
-    };
+    std::array<double, 2 * 68> e{};  // per point (dx, dy) in % of the eye distance
+    for (size_t i = 0; i < e.size(); ++i) e[i] = (double(p[i]) - t[i]) / eye * 100;
     for (const Range& r : kGroups) {
       double s = 0;
-      for (int k = r.first; k <= r.last; ++k) {
-        double dx, dy;
-        err(k, dx, dy);
-        s += std::hypot(dx, dy);
-      }
+      for (int k = r.first; k <= r.last; ++k) s += std::hypot(e[2 * size_t(k)], e[2 * size_t(k) + 1]);
       g.*(r.field) += s / double(r.last - r.first + 1);
     }
     double along = 0, across = 0;
@@ -119,18 +114,15 @@ GroupErrors group_errors(const std::vector<std::vector<float>>& truth, const std
       double tx = t[2 * size_t(b)] - t[2 * size_t(a)], ty = t[2 * size_t(b) + 1] - t[2 * size_t(a) + 1];
       const double tl = std::hypot(tx, ty);
       if (tl > 0) tx /= tl, ty /= tl;
-      double dx, dy;
-      err(k, dx, dy);
+      const double dx = e[2 * size_t(k)], dy = e[2 * size_t(k) + 1];
       along += std::fabs(dx * tx + dy * ty) / 17;
       across += std::fabs(-dx * ty + dy * tx) / 17;
     }
     g.jaw_along += along, g.jaw_across += across;
     double ox = 0, oy = 0;
-    for (int k = 0; k < 68; ++k) {
-      double dx, dy;
-      err(k, dx, dy);
-      ox += (dx * ux + dy * uy) / 68;
-      oy += (-dx * uy + dy * ux) / 68;
+    for (size_t k = 0; k < 68; ++k) {
+      ox += (e[2 * k] * ux + e[2 * k + 1] * uy) / 68;
+      oy += (-e[2 * k] * uy + e[2 * k + 1] * ux) / 68;
     }
     g.offset_x += ox, g.offset_y += oy;
     ++g.faces;

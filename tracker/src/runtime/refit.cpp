@@ -153,14 +153,14 @@ DdeShape Refitter::fit(const Landmarks2d& s, const Eigen::VectorXd& u, const Cam
     // the brows, which move few landmarks a little, were crushed (gain 0.07). Their λ is scaled by
     // a_j² / median a² (at least the floor), fading back to the full λ as the head turns, where a
     // turned brow's 2D motion is not the model's and the low prior read it as a frown.
-    std::array<double, kNumIctExpressions> a2{};
-    std::vector<double> free_a2;
+    std::array<double, kNumIctExpressions> a2{}, free_a2{};  // fixed size: nothing allocates per frame
+    int n_free = 0;
     for (int j = 0; j < kNumIctExpressions; ++j) {
       a2[size_t(j)] = J0.col(6 + j).squaredNorm();
-      if (!opt_.held[size_t(j)]) free_a2.push_back(a2[size_t(j)]);
+      if (!opt_.held[size_t(j)]) free_a2[size_t(n_free++)] = a2[size_t(j)];
     }
-    std::nth_element(free_a2.begin(), free_a2.begin() + std::ptrdiff_t(free_a2.size() / 2), free_a2.end());
-    const double med = std::max(1e-12, free_a2[free_a2.size() / 2]);
+    std::nth_element(free_a2.begin(), free_a2.begin() + n_free / 2, free_a2.begin() + n_free);
+    const double med = std::max(1e-12, free_a2[size_t(n_free / 2)]);
     const double yaw = std::fabs(euler_deg_from_rotation(x.rotation).x());
     const double w = opt_.motion_prior_yaw_deg > 0 ? std::clamp(1 - yaw / opt_.motion_prior_yaw_deg, 0.0, 1.0) : 1.0;
     for (int j = 0; j < kNumIctExpressions; ++j) {
