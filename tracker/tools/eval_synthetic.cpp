@@ -53,6 +53,8 @@ and a yaw sweep with the jaw half open. Each face is tracked from the searching 
   --raw               with --frames-dir, also each frame as rendered (NAME_NNN_raw.png)
   --video FILE        the same frames as a video (.mp4: mp4v, else MJPG)
   --per-frame FILE    per-frame table: truth and tracked pose, NME, truth/tracked ARKit weights
+  --landmarks FILE    per-frame table: the truth and the tracked 68 points (tx0 ty0 .. x0 y0 ..; tracked
+                      empty when not tracking), for scripts that look at where the points went
 Stdout: one "face" line per sequence, "axis" lines (per Euler angle: mean abs error, bias = mean
 tracked - truth, max, and gain/corr of tracked vs truth within that angle's sweep), "shape" lines (per
 ARKit output ramped: truth peak, mean tracked value at the peak frames, gain, offset, corr, mean abs error in the
@@ -387,6 +389,22 @@ int run_synthetic(const Args& args) {
     for (int k = 0; k < kNumBlendshapes; ++k) per_frame << "\ttruth_" << kArkitNames[size_t(k)];
     for (int k = 0; k < kNumBlendshapes; ++k) per_frame << '\t' << kArkitNames[size_t(k)];
     per_frame << '\n';
+    if (!per_frame) {
+      std::cerr << "facet-eval synthetic: cannot write --per-frame '" << args.get("per-frame") << "'\n";
+      return 1;
+    }
+  }
+  std::ofstream landmark_table;
+  if (args.has("landmarks")) {
+    landmark_table.open(args.get("landmarks"));
+    landmark_table << "face\tframe\tsegment\ttracked";
+    for (int k = 0; k < kNumLandmarks; ++k) landmark_table << "\ttx" << k << "\tty" << k;
+    for (int k = 0; k < kNumLandmarks; ++k) landmark_table << "\tx" << k << "\ty" << k;
+    landmark_table << '\n';
+    if (!landmark_table) {
+      std::cerr << "facet-eval synthetic: cannot write --landmarks '" << args.get("landmarks") << "'\n";
+      return 1;
+    }
   }
 
   std::vector<FrameEval> all;
@@ -427,6 +445,14 @@ int run_synthetic(const Args& args) {
         for (float v : e.truth_arkit) per_frame << '\t' << v;
         for (float v : e.tracked_arkit) per_frame << '\t' << v;
         per_frame << '\n';
+      }
+      if (landmark_table.is_open()) {
+        landmark_table << c.fit.name << '\t' << i << '\t' << steps[i].segment << '\t' << int(e.tracked);
+        for (int k = 0; k < kNumLandmarks; ++k) landmark_table << '\t' << e.truth_landmarks(0, k) << '\t' << e.truth_landmarks(1, k);
+        for (int k = 0; k < kNumLandmarks; ++k)
+          if (e.tracked) landmark_table << '\t' << e.tracked_landmarks(0, k) << '\t' << e.tracked_landmarks(1, k);
+          else landmark_table << "\t\t";
+        landmark_table << '\n';
       }
       if (!frames_dir.empty() || !video_path.empty()) {
         cv::Mat o = frame->image.clone();
