@@ -121,6 +121,40 @@ TEST(Refit, BrowPriorScaledByMotionReadsMoreFrontallyOnly) {
 // mouthClose ≤ jawOpen: lips pressed together over a barely open jaw (mouthClose 0.6 over
 // jawOpen 0.15, what franck's refit reported before the constraint) are fitted within it, while
 // lips closing over an open jaw (0.35 over 0.6) are still found.
+// In head turns the regressed jaw follows the inner points instead of the silhouette (the
+// synthetic yaw sweep: jaw points 5–11 % of the eye distance towards the turn, the others 1–2 %).
+// Exact landmarks at 25° of yaw with the jaw moved 8 % of the eye distance that way: at the
+// default weight the refit turns the head back and explains the rest with expressions; with the
+// jaw at a quarter of the weight of the other points the yaw is closer and the expressions stay
+// near 0.
+TEST(Refit, DownWeightedJawKeepsPoseAgainstAShiftedJaw) {
+  const FaceModel& m = committed_model();
+  const Camera cam{432, 360, 288};
+  const Eigen::VectorXd u = Eigen::VectorXd::Zero(m.num_identity());
+  const DdeShape truth = posed(25, 0.0);
+  Landmarks2d s = project_landmarks(m, u, cam, truth);
+  const double iod = (s.col(36) - s.col(45)).norm();
+  const double towards_turn = s(0, 30) > 0.5 * (s(0, 36) + s(0, 45)) ? 1 : -1;  // the nose leads the turn
+  for (int k = 0; k < kNumJawLandmarks; ++k) s(0, k) += towards_turn * 0.08 * iod;
+  auto fit = [&](double jaw_weight, double* yaw_err, double* expr_sum) {
+    RefitOptions o;
+    o.jaw_weight = jaw_weight;
+    Refitter r(m, o);
+    DdeShape x;
+    for (int f = 0; f < 3; ++f) x = r.fit(s, u, cam, nullptr);
+    *yaw_err = std::fabs(euler_deg_from_rotation(x.rotation).x() - 25);
+    *expr_sum = x.expression.sum();
+  };
+  double yaw1, sum1, yaw4, sum4;
+  fit(1.0, &yaw1, &sum1);
+  fit(0.25, &yaw4, &sum4);
+  std::printf("jaw shifted 8 %%: yaw error %.2f deg, expression sum %.3f at weight 1; %.2f deg, %.3f at 0.25\n",
+              yaw1, sum1, yaw4, sum4);
+  // Measured: 3.60° and 0.42 at weight 1, 2.84° and 0.06 at 0.25.
+  EXPECT_LT(yaw4, 0.85 * yaw1);
+  EXPECT_LT(sum4, 0.3 * sum1);
+}
+
 TEST(Refit, MouthCloseStaysWithinJawOpen) {
   const FaceModel& m = committed_model();
   const Camera cam{432, 360, 288};

@@ -120,18 +120,23 @@ DdeShape Refitter::fit(const Landmarks2d& s, const Eigen::VectorXd& u, const Cam
   }
 
   proj_.set_identity(*model_, u);
+  std::array<double, kNumLandmarks> w;  // square roots of the landmark weights
+  w.fill(1.0);
+  for (int i = 0; i < kNumJawLandmarks; ++i) w[size_t(i)] = std::sqrt(std::max(0.0, opt_.jaw_weight));
   ProjectionJacobian jac;
   // Residual and Jacobian of the data term in the solver's variables.
   auto linearise = [&](const State& at, Residual& r, Eigen::Matrix<double, 2 * kNumLandmarks, kP>* J) {
     const DdeShape p = to_shape(at, f);
     const Landmarks2d proj = proj_.project(cam, p, J ? &jac : nullptr);
     for (int i = 0; i < kNumLandmarks; ++i) {
-      r(2 * i) = k * (proj(0, i) - s(0, i));
-      r(2 * i + 1) = k * (proj(1, i) - s(1, i));
+      r(2 * i) = k * w[size_t(i)] * (proj(0, i) - s(0, i));
+      r(2 * i + 1) = k * w[size_t(i)] * (proj(1, i) - s(1, i));
     }
     if (J) {
       const double scale = f / p.translation_mm.z();
       *J = k * jac;
+      if (opt_.jaw_weight != 1)
+        for (int i = 0; i < kNumLandmarks; ++i) J->middleRows<2>(2 * i) *= w[size_t(i)];
       const Eigen::Matrix<double, 2 * kNumLandmarks, 3> jt = J->middleCols<3>(3);
       J->col(3) = jt.col(0) / scale;
       J->col(4) = jt.col(1) / scale;

@@ -2,8 +2,8 @@
 // Post-processing of DDE (Cao et al. 2014, survey §4): the 3D part of P = (R, t, e) refitted to the
 // regressed 2D landmarks s with the expression prior and a second-order temporal term, then
 // D = s − Π(R·B(u, e) + t):
-//   E(x) = |r(x)|² + λe·Σ_j e_j + λt·|J₀·(x − x̂)|²,  e ∈ [0, 1]
-// r in percent of the outer-eye distance of s (the fitter's units), x̂ = 2·x₋₁ − x₋₂ the
+//   E(x) = |W·r(x)|² + λe·Σ_j e_j + λt·|J₀·(x − x̂)|²,  e ∈ [0, 1]
+// r in percent of the outer-eye distance of s (the fitter's units), W the landmark weights (jaw_weight), x̂ = 2·x₋₁ − x₋₂ the
 // constant-velocity prediction, J₀ the projection Jacobian at the frame's starting point: the
 // temporal term penalises predicted landmark motion, so it is unit-free across rotation,
 // translation and expression.
@@ -42,6 +42,10 @@ struct RefitOptions {
   // (0 = at every yaw). floor 1 = off: the same λ for every shape.
   double motion_prior_floor = 1;
   double motion_prior_yaw_deg = 0;
+  // Weight of the jaw landmarks' (0–16) squared residuals against the other points' 1. The
+  // regressed jaw is the least reliable group (dev NME 6 % against 2–4 %) and, in head turns, it
+  // follows the inner points instead of the silhouette.
+  double jaw_weight = 1;
   double lambda_temporal = 0.3;   // 0 = no temporal term
   int iterations = 4;             // per frame when warm-started
   int initial_iterations = 20;    // from the closed-form pose

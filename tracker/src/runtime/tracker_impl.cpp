@@ -122,6 +122,7 @@ RefitOptions refit_options(const TrackerOptions& o) {
   RefitOptions r;
   r.motion_prior_floor = o.brow_prior_floor;
   r.motion_prior_yaw_deg = o.brow_prior_yaw_deg;
+  r.jaw_weight = o.refit_jaw_weight;
   return r;
 }
 

@@ -52,6 +52,9 @@ struct TrackerOptions {
   // shape.
   double brow_prior_floor = 1;
   double brow_prior_yaw_deg = 0;
+  // Weight of the jaw landmarks in the refit of pose and expression (refit.h
+  // RefitOptions::jaw_weight); the other landmarks weigh 1.
+  double refit_jaw_weight = 1;
 };
 
 class Tracker {
