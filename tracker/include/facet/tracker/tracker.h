@@ -53,8 +53,10 @@ struct TrackerOptions {
   double brow_prior_floor = 1;
   double brow_prior_yaw_deg = 0;
   // Weight of the jaw landmarks in the refit of pose and expression (refit.h
-  // RefitOptions::jaw_weight); the other landmarks weigh 1.
-  double refit_jaw_weight = 1;
+  // RefitOptions::jaw_weight); the other landmarks weigh 1. The regressed jaw follows the inner
+  // points in head turns, and at weight 1 the refit turned the head back and explained the rest
+  // with expressions (docs/tracker_eval.md, session 9): 0.5 halves that; lower weights cost blinks.
+  double refit_jaw_weight = 0.5;
 };
 
 class Tracker {
