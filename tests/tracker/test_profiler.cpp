@@ -330,5 +330,40 @@ TEST(Profiler, ViewChoiceIsDeterministicAndCapped) {
   EXPECT_EQ(kept, 5);  // +30 from a 30° face would reach 60°: left out
 }
 
+// Expression views: deterministic for a seed; the donor's expression in about half the draws, the
+// eyes closed (to 0.4–1) in about 60 %, both eyes in 60 % of those and each side alone in 20 %.
+TEST(Profiler, ExpressionViewsCloseTheEyesAsStated) {
+  ExpressionVector own = ExpressionVector::Zero(), donor = ExpressionVector::Zero();
+  own(ict_index("mouthSmile_L")) = 0.3;
+  donor(ict_index("jawOpen")) = 0.7;
+  const int l = ict_index("eyeBlink_L"), r = ict_index("eyeBlink_R");
+  std::mt19937_64 g1(9), g2(9);
+  const int n = 4000;
+  int donors = 0, closed = 0, both = 0, left_only = 0, right_only = 0;
+  for (int i = 0; i < n; ++i) {
+    const ExpressionVector e = train::expression_view(own, donor, g1);
+    ASSERT_EQ(e, train::expression_view(own, donor, g2)) << "draw " << i;
+    ASSERT_GE(e.minCoeff(), 0.0);
+    ASSERT_LE(e.maxCoeff(), 1.0);
+    const bool from_donor = e(ict_index("jawOpen")) == 0.7;
+    EXPECT_NE(from_donor, e(ict_index("mouthSmile_L")) == 0.3) << "one source, not both";
+    donors += from_donor;
+    for (int k : {l, r}) {
+      if (e(k) > 0) {
+        EXPECT_GE(e(k), 0.4);
+      }
+    }
+    closed += e(l) > 0 || e(r) > 0;
+    both += e(l) > 0 && e(r) > 0;
+    left_only += e(l) > 0 && e(r) == 0;
+    right_only += e(r) > 0 && e(l) == 0;
+  }
+  EXPECT_NEAR(double(donors) / n, 0.5, 0.03);
+  EXPECT_NEAR(double(closed) / n, 0.6, 0.03);
+  EXPECT_NEAR(double(both) / closed, 0.6, 0.03);
+  EXPECT_NEAR(double(left_only) / closed, 0.2, 0.03);
+  EXPECT_NEAR(double(right_only) / closed, 0.2, 0.03);
+}
+
 }  // namespace
 }  // namespace facet::tracker

@@ -50,6 +50,10 @@ and OUT/views.fits (each view's fit).
                    u + A (u_j - u), u_j the fit of a random other face, A = --identity-mix (0.5);
                    the face's own D and expression are kept, the texture and the background move
                    with the bend (profiler.h ViewChange). Columns after the pose views on the sheet.
+  --expression-views N  also N views per face at its own pose and identity with another expression:
+                   half of them another face's fitted expression, 60 % with the eyes closed to
+                   U(0.4, 1), both or one (profiler.h expression_view); the mouth interior is
+                   shaded. Named <name>_e<k>; columns after the identity views on the sheet.
 View set (per face; offsets added to the fit's Euler angles): yaw -30, -15, +15, +30 (each with a
 pitch jitter U(-5,5)), pitch -15, +15; every view with a roll U(-10,10). Why: the train faces' |yaw|
 median is 8.5 deg (fits of faces-300w/train; 34 of 1207 beyond 30, max 43), so ±30 reaches the
@@ -132,6 +136,11 @@ int main(int argc, char** argv) try {
     std::cerr << "facet-profile: --identity-views must be 0 to 16\n";
     return 2;
   }
+  const int expression_views = int(args.number("expression-views", 0));
+  if (expression_views < 0 || expression_views > 16) {
+    std::cerr << "facet-profile: --expression-views must be 0 to 16\n";
+    return 2;
+  }
   if (!(identity_mix > 0 && identity_mix <= 1)) {
     std::cerr << "facet-profile: --identity-mix must be in (0, 1]\n";
     return 2;
@@ -166,8 +175,8 @@ int main(int argc, char** argv) try {
       accepted_fits.emplace_back(i, it->second);
   std::vector<size_t> donors;  // fit indices
   for (const auto& [i, f] : accepted_fits) donors.push_back(f);
-  if (identity_views > 0 && donors.size() < 2) {
-    std::cerr << "facet-profile: --identity-views needs at least 2 faces with accepted fits\n";
+  if ((identity_views > 0 || expression_views > 0) && donors.size() < 2) {
+    std::cerr << "facet-profile: --identity-views and --expression-views need at least 2 faces with accepted fits\n";
     return 1;
   }
 
@@ -233,6 +242,13 @@ int main(int argc, char** argv) try {
           changes.emplace_back().identity = fit.identity + identity_mix * ((*fits)[j].identity - fit.identity);
           col.push_back(int(nominal.size()) + k);
         }
+        // Then the expression views (after the identity views' draws, which stay what they were).
+        for (int k = 0; k < expression_views; ++k) {
+          size_t j = it->second;
+          while (j == it->second) j = donors[size_t(rng() % donors.size())];
+          changes.emplace_back().expression = train::expression_view(fit.shape.expression, (*fits)[j].shape.expression, rng);
+          col.push_back(int(nominal.size()) + identity_views + k);
+        }
         const cv::Mat img = cv::imread(data + "/images/" + name + ".jpg", cv::IMREAD_COLOR);
         auto views = img.empty() ? Result<std::vector<train::ProfiledView>>(fail(ENOENT, "cannot read image of " + name))
                                  : profiler.render_changes(img, fit, changes);
@@ -241,16 +257,17 @@ int main(int argc, char** argv) try {
         } else {
           const bool on_sheet = std::find(sheet_idx.begin(), sheet_idx.end(), i) != sheet_idx.end();
           if (on_sheet) {
-            r.sheet_tiles.assign(nominal.size() + size_t(identity_views) + 1, cv::Mat());
+            r.sheet_tiles.assign(nominal.size() + size_t(identity_views + expression_views) + 1, cv::Mat());
             r.sheet_tiles[0] = img.clone();
             draw_landmarks(r.sheet_tiles[0], fit.shape.displacement +
                                                  project_3d(*model, fit.identity, fit.camera, fit.shape, fit.contour));
           }
           for (size_t v = 0; v < views->size(); ++v) {
             const train::ProfiledView& pv = (*views)[v];
-            const bool identity_view = col[v] >= int(nominal.size());
-            const std::string vname = identity_view ? name + "_i" + std::to_string(col[v] - int(nominal.size()))
-                                                    : name + "_v" + std::to_string(col[v]);
+            const int extra = col[v] - int(nominal.size());  // >= 0: an identity or expression view
+            const std::string vname = extra >= identity_views ? name + "_e" + std::to_string(extra - identity_views)
+                                      : extra >= 0            ? name + "_i" + std::to_string(extra)
+                                                              : name + "_v" + std::to_string(col[v]);
             cv::imwrite(out + "/images/" + vname + ".jpg", pv.image, {cv::IMWRITE_JPEG_QUALITY, quality});
             std::string row = vname;
             if (!set->meta[i].empty()) row += "\t" + set->meta[i];
@@ -320,7 +337,7 @@ int main(int argc, char** argv) try {
     std::vector<int> columns;
     std::stringstream cs(args.get("sheet-columns"));
     for (std::string c; std::getline(cs, c, ',');) columns.push_back(std::atoi(c.c_str()));
-    const int last_column = int(nominal.size()) + identity_views;
+    const int last_column = int(nominal.size()) + identity_views + expression_views;
     if (columns.empty())
       for (int c = 0; c <= last_column; ++c) columns.push_back(c);
     const int cols = int(columns.size());
@@ -328,7 +345,10 @@ int main(int argc, char** argv) try {
     // Column titles from the nominal offsets: "yaw-30", "pitch+15", "yaw+10 pitch-5", ...
     auto head = [&](int column) -> std::string {
       if (column == 0) return "original";
-      if (column > int(nominal.size())) return "identity " + std::to_string(column - int(nominal.size()));
+      if (const int extra = column - int(nominal.size()); extra > identity_views)
+        return "expression " + std::to_string(extra - identity_views);
+      else if (extra > 0)
+        return "identity " + std::to_string(extra);
       const train::ViewOffset& v = nominal[size_t(column - 1)];
       std::string h;
       char part[32];
@@ -360,9 +380,9 @@ int main(int argc, char** argv) try {
   }
   const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   const int accepted = int(n) - errors - [&] { int s = 0; for (auto& [k, v] : skipped) s += v; return s; }();
-  std::printf("out=%s faces=%zu profiled=%d views=%zu identity_views=%d views_per_face=%.2f dropped_views=%d "
+  std::printf("out=%s faces=%zu profiled=%d views=%zu identity_views=%d expression_views=%d views_per_face=%.2f dropped_views=%d "
               "skipped_not_converged=%d skipped_identity=%d skipped_poor_fit=%d skipped_bad_camera=%d errors=%d seconds=%.0f\n",
-              out.c_str(), n, accepted, views, accepted * identity_views, accepted ? double(views) / accepted : 0.0, dropped,
+              out.c_str(), n, accepted, views, accepted * identity_views, accepted * expression_views, accepted ? double(views) / accepted : 0.0, dropped,
               skipped[train::FitCheck::kNotConverged], skipped[train::FitCheck::kImplausibleIdentity],
               skipped[train::FitCheck::kPoorFit], skipped[train::FitCheck::kBadCamera], errors, secs);
   return errors ? 1 : 0;

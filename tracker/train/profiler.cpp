@@ -588,4 +588,18 @@ std::vector<std::optional<ViewOffset>> choose_views(const FitRecord& fit, const 
   return out;
 }
 
+ExpressionVector expression_view(const ExpressionVector& own, const ExpressionVector& donor, std::mt19937_64& rng) {
+  std::uniform_real_distribution<double> u(0, 1);
+  static const int left = ict_index("eyeBlink_L"), right = ict_index("eyeBlink_R");
+  // Every draw is made whatever the branch, so one view's choices do not shift the next one's.
+  const double pick_donor = u(rng), close = u(rng), both = u(rng), side = u(rng), level = 0.4 + 0.6 * u(rng);
+  ExpressionVector e = pick_donor < 0.5 ? donor : own;
+  if (close < 0.6) {
+    const bool l = both < 0.6 || side < 0.5, r = both < 0.6 || side >= 0.5;
+    if (l) e(left) = std::max(e(left), level);
+    if (r) e(right) = std::max(e(right), level);
+  }
+  return e;
+}
+
 }  // namespace facet::tracker::train

@@ -142,4 +142,12 @@ struct ViewSetOptions {
 std::vector<std::optional<ViewOffset>> choose_views(const FitRecord& fit, const ViewSetOptions& opt,
                                                     std::mt19937_64& rng);
 
+// An expression view's ICT weights (facet-profile --expression-views): with probability 1/2 another
+// face's fitted expression instead of the face's own (DDE's expression perturbation), then, with
+// probability 0.6, eyes closed to a level U(0.4, 1): both eyes (0.6 of those) or one (either side).
+// Why the eyes: the training faces' fits read eyeBlink above 0.3 on few faces, and a
+// webcam user blinks every few seconds; the tracking cascade closed the tracked eyes by 61 % of a
+// rendered blink and by 24 % of a wink (docs/profiling.md, session 9).
+ExpressionVector expression_view(const ExpressionVector& own, const ExpressionVector& donor, std::mt19937_64& rng);
+
 }  // namespace facet::tracker::train
