@@ -155,6 +155,34 @@ TEST(Refit, DownWeightedJawKeepsPoseAgainstAShiftedJaw) {
   EXPECT_LT(sum4, 0.3 * sum1);
 }
 
+// The eyes' weight: exact landmarks of a 0.6 blink of both eyes. The L1 prior (λ 100) holds a
+// blink back by λ / (2·w·a²), so at three times the eyes' weight it reads closer to the truth,
+// and the pose stays where it is.
+TEST(Refit, HeavierEyesReadMoreOfABlink) {
+  const FaceModel& m = committed_model();
+  const Camera cam{432, 360, 288};
+  const Eigen::VectorXd u = Eigen::VectorXd::Zero(m.num_identity());
+  DdeShape truth = posed(10, 0.0);
+  truth.expression[ict_index("eyeBlink_L")] = truth.expression[ict_index("eyeBlink_R")] = 0.6;
+  const Landmarks2d s = project_landmarks(m, u, cam, truth);
+  auto fit = [&](double eye_weight, double* blink, double* rot_err) {
+    RefitOptions o;
+    o.eye_weight = eye_weight;
+    Refitter r(m, o);
+    DdeShape x;
+    for (int f = 0; f < 3; ++f) x = r.fit(s, u, cam, nullptr);
+    *blink = 0.5 * (x.expression[ict_index("eyeBlink_L")] + x.expression[ict_index("eyeBlink_R")]);
+    *rot_err = Eigen::AngleAxisd(x.rotation.transpose() * truth.rotation).angle() * 180 / M_PI;
+  };
+  double blink1, rot1, blink3, rot3;
+  fit(1.0, &blink1, &rot1);
+  fit(3.0, &blink3, &rot3);
+  std::printf("blink 0.6 read %.3f at eye weight 1, %.3f at 3; rotation error %.2f / %.2f deg\n", blink1, blink3, rot1, rot3);
+  EXPECT_GT(blink3, blink1 + 0.05);
+  EXPECT_LT(std::fabs(blink3 - 0.6), std::fabs(blink1 - 0.6));
+  EXPECT_LT(rot3, 1.0);
+}
+
 TEST(Refit, MouthCloseStaysWithinJawOpen) {
   const FaceModel& m = committed_model();
   const Camera cam{432, 360, 288};

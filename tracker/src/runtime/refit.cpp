@@ -15,6 +15,7 @@ using State = Refitter::State;
 constexpr int kP = kPoseExprParams;
 using Vec = Eigen::Matrix<double, kP, 1>;
 using Residual = Eigen::Matrix<double, 2 * kNumLandmarks, 1>;
+constexpr int kFirstEyeLandmark = 36;  // iBUG 68: right eye 36–41, left eye 42–47
 
 DdeShape to_shape(const State& x, double f) {
   DdeShape p;
@@ -123,6 +124,7 @@ DdeShape Refitter::fit(const Landmarks2d& s, const Eigen::VectorXd& u, const Cam
   std::array<double, kNumLandmarks> w;  // square roots of the landmark weights
   w.fill(1.0);
   for (int i = 0; i < kNumJawLandmarks; ++i) w[size_t(i)] = std::sqrt(std::max(0.0, opt_.jaw_weight));
+  for (int i = kFirstEyeLandmark; i < kFirstEyeLandmark + 12; ++i) w[size_t(i)] = std::sqrt(std::max(0.0, opt_.eye_weight));
   ProjectionJacobian jac;
   // Residual and Jacobian of the data term in the solver's variables.
   auto linearise = [&](const State& at, Residual& r, Eigen::Matrix<double, 2 * kNumLandmarks, kP>* J) {
@@ -135,7 +137,7 @@ DdeShape Refitter::fit(const Landmarks2d& s, const Eigen::VectorXd& u, const Cam
     if (J) {
       const double scale = f / p.translation_mm.z();
       *J = k * jac;
-      if (opt_.jaw_weight != 1)
+      if (opt_.jaw_weight != 1 || opt_.eye_weight != 1)
         for (int i = 0; i < kNumLandmarks; ++i) J->middleRows<2>(2 * i) *= w[size_t(i)];
       const Eigen::Matrix<double, 2 * kNumLandmarks, 3> jt = J->middleCols<3>(3);
       J->col(3) = jt.col(0) / scale;

@@ -3,8 +3,9 @@
 // regressed 2D landmarks s with the expression prior and a second-order temporal term, then
 // D = s − Π(R·B(u, e) + t):
 //   E(x) = |W·r(x)|² + λe·Σ_j e_j + λt·|J₀·(x − x̂)|²,  e ∈ [0, 1]
-// r in percent of the outer-eye distance of s (the fitter's units), W the landmark weights (jaw_weight), x̂ = 2·x₋₁ − x₋₂ the
-// constant-velocity prediction, J₀ the projection Jacobian at the frame's starting point: the
+// r in percent of the outer-eye distance of s (the fitter's units), W the landmark weights
+// (jaw_weight, eye_weight), x̂ = 2·x₋₁ − x₋₂ the constant-velocity prediction, J₀ the projection
+// Jacobian at the frame's starting point: the
 // temporal term penalises predicted landmark motion, so it is unit-free across rotation,
 // translation and expression.
 // Variables as in the fitter (fitter.cpp): ω (rotation increment), (a_x, a_y, log s) with
@@ -46,6 +47,9 @@ struct RefitOptions {
   // regressed jaw is the least reliable group (dev NME 6 % against 2–4 %) and, in head turns, it
   // follows the inner points instead of the silhouette.
   double jaw_weight = 1;
+  // The same for the eye landmarks (36–47), the most reliable group (dev NME 1.75 %): a heavier
+  // weight lets the eyelids' motion through the L1 prior (blinks) and anchors the pose.
+  double eye_weight = 1;
   double lambda_temporal = 0.3;   // 0 = no temporal term
   int iterations = 4;             // per frame when warm-started
   int initial_iterations = 20;    // from the closed-form pose

@@ -123,6 +123,7 @@ RefitOptions refit_options(const TrackerOptions& o) {
   r.motion_prior_floor = o.brow_prior_floor;
   r.motion_prior_yaw_deg = o.brow_prior_yaw_deg;
   r.jaw_weight = o.refit_jaw_weight;
+  r.eye_weight = o.refit_eye_weight;
   return r;
 }
 

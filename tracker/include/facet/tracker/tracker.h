@@ -57,6 +57,8 @@ struct TrackerOptions {
   // points in head turns, and at weight 1 the refit turned the head back and explained the rest
   // with expressions (docs/tracker_eval.md, session 9): 0.5 halves that; lower weights cost blinks.
   double refit_jaw_weight = 0.5;
+  // The same for the eye landmarks (RefitOptions::eye_weight).
+  double refit_eye_weight = 1;
 };
 
 class Tracker {
