@@ -22,6 +22,15 @@ DdeShape posed(double yaw, double jaw) {
   return p;
 }
 
+// Three frames of the same landmarks from a fresh Refitter (mean identity): the warm-started state.
+DdeShape refit_still(const Landmarks2d& s, const RefitOptions& o, const Camera& cam) {
+  const FaceModel& m = committed_model();
+  Refitter r(m, o);
+  DdeShape x;
+  for (int f = 0; f < 3; ++f) x = r.fit(s, Eigen::VectorXd::Zero(m.num_identity()), cam, nullptr);
+  return x;
+}
+
 TEST(Refit, ClosedFormStartFitsExactLandmarks) {
   const FaceModel& m = committed_model();
   const Camera cam{432, 360, 288};
@@ -139,9 +148,7 @@ TEST(Refit, DownWeightedJawKeepsPoseAgainstAShiftedJaw) {
   auto fit = [&](double jaw_weight, double* yaw_err, double* expr_sum) {
     RefitOptions o;
     o.jaw_weight = jaw_weight;
-    Refitter r(m, o);
-    DdeShape x;
-    for (int f = 0; f < 3; ++f) x = r.fit(s, u, cam, nullptr);
+    const DdeShape x = refit_still(s, o, cam);
     *yaw_err = std::fabs(euler_deg_from_rotation(x.rotation).x() - 25);
     *expr_sum = x.expression.sum();
   };
@@ -168,9 +175,7 @@ TEST(Refit, HeavierEyesReadMoreOfABlink) {
   auto fit = [&](double eye_weight, double* blink, double* rot_err) {
     RefitOptions o;
     o.eye_weight = eye_weight;
-    Refitter r(m, o);
-    DdeShape x;
-    for (int f = 0; f < 3; ++f) x = r.fit(s, u, cam, nullptr);
+    const DdeShape x = refit_still(s, o, cam);
     *blink = 0.5 * (x.expression[ict_index("eyeBlink_L")] + x.expression[ict_index("eyeBlink_R")]);
     *rot_err = Eigen::AngleAxisd(x.rotation.transpose() * truth.rotation).angle() * 180 / M_PI;
   };
