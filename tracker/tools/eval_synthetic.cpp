@@ -46,7 +46,7 @@ and a yaw sweep with the jaw half open. Each face is tracked from the searching 
   --brow-prior-yaw DEG  ... fading back to the full prior as |yaw| reaches DEG (0 = at every yaw)
   --jaw-weight W      weight of the jaw landmarks in the refit of pose and expression, the other
                       points 1 (TrackerOptions::refit_jaw_weight; default 0.5)
-  --eye-weight W      the same for the eye landmarks 36-47 (TrackerOptions::refit_eye_weight; default 1)
+  --eye-weight W      the same for the eye landmarks 36-47 (TrackerOptions::refit_eye_weight; default 2)
   --track-model PATH  the tracking cascade (TrackerOptions::tracking_regressor_path; default with --fixed:
                       tracker/models/dde_track.qmodel); none = the detection cascade also tracks
   --no-relative-to-rest the refit's weights as they are (default: relative to the person's rest face,

@@ -57,8 +57,10 @@ struct TrackerOptions {
   // points in head turns, and at weight 1 the refit turned the head back and explained the rest
   // with expressions (docs/tracker_eval.md, session 9): 0.5 halves that; lower weights cost blinks.
   double refit_jaw_weight = 0.5;
-  // The same for the eye landmarks (RefitOptions::eye_weight).
-  double refit_eye_weight = 1;
+  // The same for the eye landmarks (RefitOptions::eye_weight): at 2 the blinks of the synthetic
+  // set read 0.32 / 0.49 instead of 0.19 / 0.34 and the pose is closer; at 3 franck's left eye
+  // read eyeWide at rest (docs/tracker_eval.md, session 9).
+  double refit_eye_weight = 2;
 };
 
 class Tracker {
