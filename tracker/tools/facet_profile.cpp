@@ -236,16 +236,19 @@ int main(int argc, char** argv) try {
           if (chosen[v]) changes.emplace_back().offset = *chosen[v], col.push_back(int(v));
         r.dropped_views = int(chosen.size() - changes.size());
         // Drawn after the pose views' jitter, so those stay what they are without identity views.
-        for (int k = 0; k < identity_views; ++k) {
+        auto other_fit = [&] {  // a random accepted fit of another face
           size_t j = it->second;
           while (j == it->second) j = donors[size_t(rng() % donors.size())];
+          return j;
+        };
+        for (int k = 0; k < identity_views; ++k) {
+          const size_t j = other_fit();
           changes.emplace_back().identity = fit.identity + identity_mix * ((*fits)[j].identity - fit.identity);
           col.push_back(int(nominal.size()) + k);
         }
         // Then the expression views (after the identity views' draws, which stay what they were).
         for (int k = 0; k < expression_views; ++k) {
-          size_t j = it->second;
-          while (j == it->second) j = donors[size_t(rng() % donors.size())];
+          const size_t j = other_fit();
           changes.emplace_back().expression = train::expression_view(fit.shape.expression, (*fits)[j].shape.expression, rng);
           col.push_back(int(nominal.size()) + identity_views + k);
         }

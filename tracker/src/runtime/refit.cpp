@@ -97,6 +97,14 @@ const std::array<bool, kNumIctExpressions>& motion_scaled_prior_shapes() {
   return shapes;
 }
 
+Refitter::Refitter(const FaceModel& model, const RefitOptions& options) : model_(&model), opt_(options) {
+  root_weight_.fill(1.0);
+  for (int i = 0; i < kNumJawLandmarks; ++i) root_weight_[size_t(i)] = std::sqrt(std::max(0.0, opt_.jaw_weight));
+  for (int i = kFirstEyeLandmark; i < kFirstEyeLandmark + 12; ++i)
+    root_weight_[size_t(i)] = std::sqrt(std::max(0.0, opt_.eye_weight));
+  weighted_ = opt_.jaw_weight != 1 || opt_.eye_weight != 1;
+}
+
 DdeShape Refitter::fit(const Landmarks2d& s, const Eigen::VectorXd& u, const Camera& cam, double* nme_3d) {
   const double k = 100.0 / std::max(1e-6, (s.col(36) - s.col(45)).norm());
   const double f = cam.focal_px;
@@ -121,10 +129,7 @@ DdeShape Refitter::fit(const Landmarks2d& s, const Eigen::VectorXd& u, const Cam
   }
 
   proj_.set_identity(*model_, u);
-  std::array<double, kNumLandmarks> w;  // square roots of the landmark weights
-  w.fill(1.0);
-  for (int i = 0; i < kNumJawLandmarks; ++i) w[size_t(i)] = std::sqrt(std::max(0.0, opt_.jaw_weight));
-  for (int i = kFirstEyeLandmark; i < kFirstEyeLandmark + 12; ++i) w[size_t(i)] = std::sqrt(std::max(0.0, opt_.eye_weight));
+  const std::array<double, kNumLandmarks>& w = root_weight_;
   ProjectionJacobian jac;
   // Residual and Jacobian of the data term in the solver's variables.
   auto linearise = [&](const State& at, Residual& r, Eigen::Matrix<double, 2 * kNumLandmarks, kP>* J) {
@@ -137,7 +142,7 @@ DdeShape Refitter::fit(const Landmarks2d& s, const Eigen::VectorXd& u, const Cam
     if (J) {
       const double scale = f / p.translation_mm.z();
       *J = k * jac;
-      if (opt_.jaw_weight != 1 || opt_.eye_weight != 1)
+      if (weighted_)
         for (int i = 0; i < kNumLandmarks; ++i) J->middleRows<2>(2 * i) *= w[size_t(i)];
       const Eigen::Matrix<double, 2 * kNumLandmarks, 3> jt = J->middleCols<3>(3);
       J->col(3) = jt.col(0) / scale;

@@ -57,7 +57,7 @@ struct RefitOptions {
 
 class Refitter {
  public:
-  Refitter(const FaceModel& model, const RefitOptions& options) : model_(&model), opt_(options) {}
+  Refitter(const FaceModel& model, const RefitOptions& options);
   // Forgets the history (new face): the next fit starts from the closed-form pose.
   void reset() { frames_ = 0; }
   // Refits to `observed`; returns the shape with D filled and the % NME of the 3D part.
@@ -74,6 +74,8 @@ class Refitter {
  private:
   const FaceModel* model_;
   RefitOptions opt_;
+  std::array<double, kNumLandmarks> root_weight_;  // square roots of the landmark weights (jaw, eyes)
+  bool weighted_ = false;                          // any of them is not 1
   int frames_ = 0;
   State prev_, prev2_;
   LandmarkProjector proj_;  // for the identity of the last fit
