@@ -16,6 +16,7 @@
 #include "test_data.h"
 #include "tiny_training.h"
 #include "train/face_set.h"
+#include "train/pairs.h"
 #include "train/trainer.h"
 
 using namespace facet;
@@ -529,4 +530,65 @@ TEST(GroupErrors, ShiftsAndContourSlidesLandWhereTheyBelong) {
   EXPECT_NEAR(r.offset_y, -1, 1e-4);
   // Faces without a prediction are left out.
   EXPECT_EQ(train::group_errors({truth, truth}, {shifted, {}}).faces, 1u);
+}
+
+// Given starts (facet-train --starts: another cascade's out-of-fold predictions) are where the
+// stated share of a face's pairs start; faces without one, and runs without any, are unchanged.
+TEST(Pairs, AShareOfPairsStartsAtTheGivenStart) {
+  std::mt19937_64 rng(11);
+  std::vector<std::vector<float>> truth;
+  std::vector<FaceBox> boxes;
+  for (int i = 0; i < 6; ++i) {
+    truth.push_back(test::render_face(rng).landmarks);
+    boxes.push_back(train::landmark_bbox(truth.back()));
+  }
+  const std::vector<float> mean = train::procrustes_mean(truth);
+  train::BoxStats st;
+  train::PairOptions o;
+  o.oversample = 40;
+  const auto plain = train::landmark_pairs(truth, boxes, mean, st, o);
+  o.given_start.assign(6, {});
+  const auto none_given = train::landmark_pairs(truth, boxes, mean, st, o);
+  ASSERT_EQ(none_given.size(), plain.size());
+  for (size_t i = 0; i < plain.size(); ++i) ASSERT_EQ(none_given[i].current, plain[i].current) << "pair " << i;
+  for (int i = 0; i < 3; ++i) {
+    o.given_start[size_t(i)] = truth[size_t(i)];
+    for (size_t k = 0; k < kNumLandmarks; ++k) {
+      o.given_start[size_t(i)][2 * k] += 3.f;
+      o.given_start[size_t(i)][2 * k + 1] -= 2.f;
+    }
+  }
+  auto at_given = [&](const train::TrainSample& s) {
+    const auto& g = o.given_start[size_t(s.image % 6)];  // image + 6: its blurred copy
+    if (g.empty()) return false;
+    float worst = 0;
+    for (size_t k = 0; k < g.size(); ++k) worst = std::max(worst, std::abs(g[k] - s.current[k]));
+    return worst < 1e-3f;
+  };
+  o.p_given = 1;
+  o.given_jitter = 0;
+  int given = 0, others = 0;
+  for (const auto& s : train::landmark_pairs(truth, boxes, mean, st, o)) (s.image % 6 < 3 ? given : others) += at_given(s);
+  EXPECT_EQ(given, 3 * 40);
+  EXPECT_EQ(others, 0);
+  o.p_given = 0.5f;
+  given = 0;
+  for (const auto& s : train::landmark_pairs(truth, boxes, mean, st, o)) given += at_given(s);
+  EXPECT_GT(given, 35);
+  EXPECT_LT(given, 85);
+  // Jittered, they spread about the given start by about the stated sigma.
+  o.p_given = 1;
+  o.given_jitter = 0.02f;
+  double moved = 0;
+  int counted = 0;
+  for (const auto& s : train::landmark_pairs(truth, boxes, mean, st, o)) {
+    if (s.image % 6 >= 3) continue;
+    EXPECT_FALSE(at_given(s));
+    const auto& g = o.given_start[size_t(s.image % 6)];
+    moved += std::hypot(s.current[60] - g[60], s.current[61] - g[61]);  // nose tip
+    ++counted;
+  }
+  const double face = std::hypot(truth[0][0] - truth[0][32], truth[0][1] - truth[0][33]);
+  EXPECT_GT(moved / counted, 0.005 * face);
+  EXPECT_LT(moved / counted, 0.15 * face);
 }

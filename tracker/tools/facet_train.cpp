@@ -60,6 +60,11 @@ Trains the cascaded fern regressor on DIR (landmarks.tsv + images/).
   --extra-data DIR  more training faces in the same format, e.g. the profiled views of facet-profile
                     (build/profiled/train); extra columns after y67 are ignored
   --extra-oversample N  pairs per image of --extra-data (default: --oversample)
+  --starts FILE     given starts for the --data faces: 68 points per face in the landmarks.tsv
+                    layout (e.g. the out-of-fold predictions of another cascade, facet-eval images
+                    --predictions); every face needs one, mirrored copies get the mirrored start
+  --p-start P       with --starts: share of each face's pairs that start at its given start (1)
+  --start-jitter S  with --starts: similarity jitter of those starts, as --track-jitter (0.02)
   --no-mirror       do not add mirrored faces
   --help            this text
 Deterministic for a given seed and thread count.
@@ -110,8 +115,8 @@ int main(int argc, char** argv) try {
   tools::Args args(argc, argv, {"help", "no-mirror", "best-threshold"},
                    {"beta", "data", "dde-p-box", "dde-p-identity", "depth", "extra-data", "extra-oversample",
                     "face-model", "ferns", "fits", "in", "learning-rate", "limit", "locality", "out", "oversample",
-                    "p-tracking", "point-radius", "points", "rank", "seed", "space", "split-margin", "stages", "threads",
-                    "track-jitter", "track-shape-mix"});
+                    "p-start", "p-tracking", "point-radius", "points", "rank", "seed", "space", "split-margin",
+                    "stages", "start-jitter", "starts", "threads", "track-jitter", "track-shape-mix"});
   if (args.has("help")) {
     std::cout << kHelp;
     return 0;
@@ -318,6 +323,38 @@ int main(int argc, char** argv) try {
                st.box_to_shape.dy, st.sigma_log_scale, st.sigma_dx, st.sigma_dy, st.sigma_rot,
                st.landmark_box_to_box.scale, st.landmark_box_to_box.dx, st.landmark_box_to_box.dy);
 
+  if (const std::string starts = args.get("starts"); !starts.empty()) {
+    if (dde) {
+      std::cerr << "facet-train: --starts is for the landmark space only\n";
+      return 2;
+    }
+    auto given = train::read_landmarks_file(starts);
+    if (!given) {
+      std::cerr << "facet-train: --starts: " << given.error().to_string() << "\n";
+      return 1;
+    }
+    std::map<std::string, const std::vector<float>*> by_name;
+    for (size_t i = 0; i < given->names.size(); ++i) by_name[given->names[i]] = &given->landmarks[i];
+    popt.given_start.assign(images, {});
+    for (size_t i = 0; i < n_orig; ++i) {
+      auto it = by_name.find(set->names[i]);
+      if (it == by_name.end()) {
+        std::cerr << "facet-train: --starts: no start for face " << set->names[i] << " in " << starts << "\n";
+        return 1;
+      }
+      popt.given_start[i] = *it->second;
+      if (mirror) {
+        popt.given_start[n + i].resize(2 * kNumLandmarks);
+        mirror_landmarks(popt.given_start[i], grey[i].cols, popt.given_start[n + i]);
+      }
+    }
+    popt.p_given = float(args.number("p-start", 1));
+    popt.given_jitter = float(args.number("start-jitter", 0.02));
+    if (popt.p_given < 0 || popt.p_given > 1 || popt.given_jitter < 0 || popt.given_jitter > 0.5) {
+      std::cerr << "facet-train: --p-start must be in [0, 1] and --start-jitter in [0, 0.5]\n";
+      return 2;
+    }
+  }
   if (n_extra > 0) {
     popt.per_image_oversample.assign(images, popt.oversample);
     for (size_t i = 0; i < images; ++i)

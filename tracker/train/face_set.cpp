@@ -9,8 +9,10 @@
 
 namespace facet::tracker::train {
 
-Result<FaceSet> load_face_set(const std::string& dir, bool load_images) {
-  const std::string tsv = dir + "/landmarks.tsv";
+namespace {
+
+// Parses `tsv`; with `image_dir` non-empty also reads image_dir/<name>.jpg per face.
+Result<FaceSet> read_set(const std::string& tsv, const std::string& image_dir) {
   std::ifstream f(tsv);
   if (!f) return fail(ENOENT, "face set: cannot open '" + tsv + "'");
   FaceSet set;
@@ -47,8 +49,8 @@ Result<FaceSet> load_face_set(const std::string& dir, bool load_images) {
     set.names.push_back(c[0]);
     set.meta.push_back(meta);
     set.landmarks.push_back(std::move(pts));
-    if (load_images) {
-      const std::string img = dir + "/images/" + c[0] + ".jpg";
+    if (!image_dir.empty()) {
+      const std::string img = image_dir + "/" + c[0] + ".jpg";
       cv::Mat m = cv::imread(img, cv::IMREAD_COLOR);
       if (m.empty()) return fail(ENOENT, "face set: cannot read image '" + img + "'");
       set.images.push_back(m);
@@ -57,6 +59,14 @@ Result<FaceSet> load_face_set(const std::string& dir, bool load_images) {
   if (set.names.empty()) return fail(EINVAL, "face set: no faces in '" + tsv + "'");
   return set;
 }
+
+}  // namespace
+
+Result<FaceSet> load_face_set(const std::string& dir, bool load_images) {
+  return read_set(dir + "/landmarks.tsv", load_images ? dir + "/images" : std::string());
+}
+
+Result<FaceSet> read_landmarks_file(const std::string& tsv) { return read_set(tsv, {}); }
 
 Result<void> write_predictions(const std::string& path, const FaceSet& set,
                                const std::vector<std::vector<float>>& points) {

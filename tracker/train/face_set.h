@@ -21,6 +21,8 @@ struct FaceSet {
 
 // Reads DIR/landmarks.tsv and, when `load_images`, DIR/images/<name>.jpg (colour).
 Result<FaceSet> load_face_set(const std::string& dir, bool load_images);
+// Reads one file in the landmarks.tsv layout (e.g. a predictions file), without images.
+Result<FaceSet> read_landmarks_file(const std::string& tsv);
 
 // Writes one line per face with `points` (136 floats each; a face with an empty vector is skipped).
 Result<void> write_predictions(const std::string& path, const FaceSet& set,

@@ -94,7 +94,9 @@ std::string describe(const PairOptions& o) {
   s << "pairs: " << o.oversample << " per image; initial shape: another face's with p=" << o.p_other_shape
     << " else the mean; tracking pairs (truth jittered, sigma " << o.track_jitter
     << ", shape moved towards another face's by U[0," << o.track_shape_mix << "]) p=" << o.p_tracking
-    << "; detector-case jitter " << o.spread << "x the measured sigma; " << describe_photometric(o);
+    << "; detector-case jitter " << o.spread << "x the measured sigma; ";
+  if (o.p_given > 0) s << "given starts (jittered, sigma " << o.given_jitter << ") p=" << o.p_given << "; ";
+  s << describe_photometric(o);
   return s.str();
 }
 
@@ -120,6 +122,17 @@ std::vector<TrainSample> landmark_pairs(const std::vector<std::vector<float>>& t
     for (size_t k = 0; k < kNumLandmarks; ++k)
       s.apply(truth[i][2 * k], truth[i][2 * k + 1], normalised[i][2 * k], normalised[i][2 * k + 1]);
   }
+  std::vector<std::vector<float>> given_normalised(n);
+  std::vector<Similarity> given_place(n);  // mean frame -> the given start, exactly
+  for (size_t i = 0; i < n && i < o.given_start.size(); ++i) {
+    if (o.given_start[i].empty()) continue;
+    given_normalised[i].resize(2 * kNumLandmarks);
+    const Similarity s = fit_similarity(o.given_start[i], mean);
+    given_place[i] = s.inverse();
+    for (size_t k = 0; k < kNumLandmarks; ++k)
+      s.apply(o.given_start[i][2 * k], o.given_start[i][2 * k + 1], given_normalised[i][2 * k],
+              given_normalised[i][2 * k + 1]);
+  }
   std::vector<TrainSample> out;
   out.reserve(n * size_t(o.oversample));
   std::vector<float> mixed;  // a tracking pair's start shape
@@ -132,10 +145,12 @@ std::vector<TrainSample> landmark_pairs(const std::vector<std::vector<float>>& t
       s.image = int(i);
       Similarity place;
       std::span<const float> shape = mean;
-      if (u01(rng) < o.p_tracking) {
-        place = fit_similarity(mean, truth[i]);
-        shape = normalised[i];
-        if (o.track_shape_mix > 0 && n > 1) {
+      // Drawn only where a start is given, so models without given starts rebuild identically.
+      const bool given = !given_normalised[i].empty() && u01(rng) < o.p_given;
+      if (given || u01(rng) < o.p_tracking) {
+        place = given ? given_place[i] : fit_similarity(mean, truth[i]);
+        shape = given ? given_normalised[i] : normalised[i];
+        if (!given && o.track_shape_mix > 0 && n > 1) {
           size_t j = size_t(u01(rng) * float(n)) % n;
           if (j == i) j = (j + 1) % n;
           const float mix = o.track_shape_mix * u01(rng);
@@ -144,14 +159,15 @@ std::vector<TrainSample> landmark_pairs(const std::vector<std::vector<float>>& t
             mixed[k] = normalised[i][k] + mix * (normalised[j][k] - normalised[i][k]);
           shape = mixed;
         }
-        const float ls = o.track_jitter * g(rng), rot = o.track_jitter * g(rng);
+        const float jitter = given ? o.given_jitter : o.track_jitter;
+        const float ls = jitter * g(rng), rot = jitter * g(rng);
         const float k = std::exp(ls), c = std::cos(rot), sn = std::sin(rot);
         const float a = place.a * k, b = place.b * k, face = 3 * place.scale();  // ≈ face width
         place.a = a * c - b * sn;
         place.b = a * sn + b * c;
         const float cx = place.tx, cy = place.ty;
-        place.tx = cx + o.track_jitter * g(rng) * face;
-        place.ty = cy + o.track_jitter * g(rng) * face;
+        place.tx = cx + jitter * g(rng) * face;
+        place.ty = cy + jitter * g(rng) * face;
       } else {
         const FaceBox& b = box[i];
         if (u01(rng) < o.p_other_shape) {

@@ -45,6 +45,12 @@ struct PairOptions {
   // m ~ U(0, track_shape_mix) (normalised shapes), so the cascade also learns to stay put, or
   // move a little, from a start that is nearly right in a face-like way. 0 = the truth's own shape.
   float track_shape_mix = 0;
+  // When image i has a given start (e.g. another cascade's out-of-fold prediction for it), a
+  // share p_given of its pairs start there, jittered by given_jitter as the tracking pairs are: a
+  // refinement cascade then learns the errors that cascade really makes on unseen faces.
+  std::vector<std::vector<float>> given_start;
+  float p_given = 0;
+  float given_jitter = 0.02f;
   float spread = 1.0f;          // detector-case jitter = spread × the measured σ
   float p_blur = 0.25f;         // use the blurred copy of the image
   float p_photo = 0.7f;         // apply gain/gamma/bias
