@@ -61,7 +61,7 @@ class Args {
 
 // The Tracker of the evaluation subcommands (facet-eval video, synthetic): --model, --face-model,
 // --fixed, --track-model, --no-mirror-tracking, --track-first-stage, --no-relative-to-rest,
-// --brow-prior-floor, --brow-prior-yaw, --jaw-weight, --eye-weight; DEM in
+// --brow-prior-floor, --brow-prior-yaw, --jaw-weight, --eye-weight, --turn-prior; DEM in
 // line, so the figures are a function of the frames.
 inline TrackerOptions evaluation_tracker_options(const Args& args) {
   TrackerOptions opt;
@@ -77,6 +77,7 @@ inline TrackerOptions evaluation_tracker_options(const Args& args) {
   opt.brow_prior_yaw_deg = args.number("brow-prior-yaw", opt.brow_prior_yaw_deg);
   opt.refit_jaw_weight = args.number("jaw-weight", opt.refit_jaw_weight);
   opt.refit_eye_weight = args.number("eye-weight", opt.refit_eye_weight);
+  opt.refit_turn_prior = args.number("turn-prior", opt.refit_turn_prior);
   return opt;
 }
 

@@ -237,3 +237,49 @@ TEST(Dem, FocalIsSearchedOnlyInTheFirstUpdates) {
 
 }  // namespace
 }  // namespace facet::tracker
+
+namespace facet::tracker {
+namespace {
+
+// The turn prior: in a head turned 25°, brow points that say "frown" (those of a 0.6 browDown, the
+// rest of the face neutral: the cascade's turned brows disagree with the rest like this) read as a
+// frown at the same prior everywhere, and much less with the prior grown in turns. Measured:
+// 0.24 and 0.00 (browDown L + R). That is also the cost: a real frown this small, in a turn, is
+// held back too; jawOpen, which moves the landmarks far more, still reads in turns (gain 0.98 in
+// the synthetic yaw + jaw sweep). Below 10° of yaw the prior is unchanged, to the last bit.
+TEST(Refit, TurnPriorKeepsTurnedBrowsFromReadingAsAFrown) {
+  const FaceModel& m = committed_model();
+  const Camera cam{432, 360, 288};
+  const Eigen::VectorXd u = Eigen::VectorXd::Zero(m.num_identity());
+  auto squeezed = [&](double yaw) {
+    Landmarks2d s = project_landmarks(m, u, cam, posed(yaw, 0.0));
+    DdeShape frowning = posed(yaw, 0.0);
+    frowning.expression[ict_index("browDown_L")] = frowning.expression[ict_index("browDown_R")] = 0.6;
+    const Landmarks2d f = project_landmarks(m, u, cam, frowning);
+    for (int k = 17; k < 27; ++k) s.col(k) = f.col(k);
+    return s;
+  };
+  const int down_l = ict_index("browDown_L"), down_r = ict_index("browDown_R");
+  auto frown = [&](const Landmarks2d& s, double gain, DdeShape* out = nullptr) {
+    RefitOptions o;
+    o.turn_prior_gain = gain;
+    const DdeShape x = refit_still(s, o, cam);
+    if (out) *out = x;
+    return x.expression[down_l] + x.expression[down_r];
+  };
+  const Landmarks2d turned = squeezed(25);
+  const double off = frown(turned, 0), on = frown(turned, 3);
+  std::printf("frowning brows at 25 deg yaw: browDown L+R %.3f without the turn prior, %.3f with gain 3\n", off, on);
+  EXPECT_GT(off, 0.05);
+  EXPECT_LT(on, 0.5 * off);
+  // Below turn_prior_from_deg (10°) the prior is the same: the same fit to the last bit.
+  DdeShape a, b;
+  const Landmarks2d frontal = squeezed(5);
+  frown(frontal, 0, &a);
+  frown(frontal, 3, &b);
+  EXPECT_EQ(a.expression, b.expression);
+  EXPECT_TRUE(a.rotation.isApprox(b.rotation, 0));
+}
+
+}  // namespace
+}  // namespace facet::tracker

@@ -181,6 +181,11 @@ DdeShape Refitter::fit(const Landmarks2d& s, const Eigen::VectorXd& u, const Cam
       lambda(j) = opt_.lambda_expression * (1 - (1 - sc) * w);
     }
   }
+  if (opt_.turn_prior_gain > 0) {
+    const double yaw = std::fabs(euler_deg_from_rotation(x.rotation).x());
+    const double span = std::max(1e-6, opt_.turn_prior_full_deg - opt_.turn_prior_from_deg);
+    lambda *= 1 + opt_.turn_prior_gain * std::clamp((yaw - opt_.turn_prior_from_deg) / span, 0.0, 1.0);
+  }
   double E = energy(x, r);
   double mu = 1e-3;
   // The normal equations over the free variables only: the L1 prior keeps most expressions at 0

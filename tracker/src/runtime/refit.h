@@ -50,6 +50,13 @@ struct RefitOptions {
   // The same for the eye landmarks (36–47), the most reliable group (dev NME 1.75 %): a heavier
   // weight lets the eyelids' motion through the L1 prior (blinks) and anchors the pose.
   double eye_weight = 1;
+  // The prior on every expression grows with the head's turn: λ·(1 + turn_prior_gain·ramp), ramp
+  // going 0 → 1 as |yaw| goes from turn_prior_from_deg to turn_prior_full_deg. A turned face's
+  // landmarks are the least reliable (dev NME 4.2 % at 15–30° against 3.2 % frontal), and at the
+  // same prior the refit read them as a frown (browDown 0.50 beyond +15° on the synthetic set).
+  // 0 = the same prior at every pose.
+  double turn_prior_gain = 0;
+  double turn_prior_from_deg = 10, turn_prior_full_deg = 25;
   double lambda_temporal = 0.3;   // 0 = no temporal term
   int iterations = 4;             // per frame when warm-started
   int initial_iterations = 20;    // from the closed-form pose

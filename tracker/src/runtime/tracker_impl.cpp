@@ -124,6 +124,7 @@ RefitOptions refit_options(const TrackerOptions& o) {
   r.motion_prior_yaw_deg = o.brow_prior_yaw_deg;
   r.jaw_weight = o.refit_jaw_weight;
   r.eye_weight = o.refit_eye_weight;
+  r.turn_prior_gain = o.refit_turn_prior;
   return r;
 }
 

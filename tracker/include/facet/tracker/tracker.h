@@ -61,6 +61,12 @@ struct TrackerOptions {
   // set read 0.32 / 0.49 instead of 0.19 / 0.34 and the pose is closer; at 3 franck's left eye
   // read eyeWide at rest (docs/tracker_eval.md, session 9).
   double refit_eye_weight = 2;
+  // The expression prior grows with the head's turn, to 1 + this times itself beyond 25° of yaw
+  // (from 10°; refit.h RefitOptions::turn_prior_gain): the refit reads the less reliable landmarks
+  // of a turned face as a frown. At 3 the synthetic set's frown in turns goes (0.50 → 0.05), but
+  // on franck the outputs rise a little (eyeWideLeft 0.030 → 0.044; docs/tracker_eval.md,
+  // session 10), so it is off by default. 0 = the same prior at any pose.
+  double refit_turn_prior = 0;
 };
 
 class Tracker {
