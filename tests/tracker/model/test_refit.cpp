@@ -251,7 +251,7 @@ TEST(Refit, TurnPriorKeepsTurnedBrowsFromReadingAsAFrown) {
   const FaceModel& m = committed_model();
   const Camera cam{432, 360, 288};
   const Eigen::VectorXd u = Eigen::VectorXd::Zero(m.num_identity());
-  auto squeezed = [&](double yaw) {
+  auto with_frowning_brows = [&](double yaw) {
     Landmarks2d s = project_landmarks(m, u, cam, posed(yaw, 0.0));
     DdeShape frowning = posed(yaw, 0.0);
     frowning.expression[ict_index("browDown_L")] = frowning.expression[ict_index("browDown_R")] = 0.6;
@@ -267,14 +267,14 @@ TEST(Refit, TurnPriorKeepsTurnedBrowsFromReadingAsAFrown) {
     if (out) *out = x;
     return x.expression[down_l] + x.expression[down_r];
   };
-  const Landmarks2d turned = squeezed(25);
+  const Landmarks2d turned = with_frowning_brows(25);
   const double off = frown(turned, 0), on = frown(turned, 3);
   std::printf("frowning brows at 25 deg yaw: browDown L+R %.3f without the turn prior, %.3f with gain 3\n", off, on);
   EXPECT_GT(off, 0.05);
   EXPECT_LT(on, 0.5 * off);
   // Below turn_prior_from_deg (10°) the prior is the same: the same fit to the last bit.
   DdeShape a, b;
-  const Landmarks2d frontal = squeezed(5);
+  const Landmarks2d frontal = with_frowning_brows(5);
   frown(frontal, 0, &a);
   frown(frontal, 3, &b);
   EXPECT_EQ(a.expression, b.expression);
