@@ -115,24 +115,20 @@ std::vector<TrainSample> landmark_pairs(const std::vector<std::vector<float>>& t
   std::uniform_real_distribution<float> u01(0.f, 1.f);
   std::normal_distribution<float> g(0.f, 1.f);
   const size_t n = truth.size();
+  // A shape moved into the mean frame by its least-squares similarity; returns that similarity.
+  auto to_mean_frame = [&](const std::vector<float>& shape, std::vector<float>& out) {
+    const Similarity s = fit_similarity(shape, mean);
+    out.resize(2 * kNumLandmarks);
+    for (size_t k = 0; k < kNumLandmarks; ++k) s.apply(shape[2 * k], shape[2 * k + 1], out[2 * k], out[2 * k + 1]);
+    return s;
+  };
   // Every face's shape in the mean frame, for "another face's shape" initialisations.
-  std::vector<std::vector<float>> normalised(n, std::vector<float>(2 * kNumLandmarks));
-  for (size_t i = 0; i < n; ++i) {
-    const Similarity s = fit_similarity(truth[i], mean);
-    for (size_t k = 0; k < kNumLandmarks; ++k)
-      s.apply(truth[i][2 * k], truth[i][2 * k + 1], normalised[i][2 * k], normalised[i][2 * k + 1]);
-  }
+  std::vector<std::vector<float>> normalised(n);
+  for (size_t i = 0; i < n; ++i) to_mean_frame(truth[i], normalised[i]);
   std::vector<std::vector<float>> given_normalised(n);
   std::vector<Similarity> given_place(n);  // mean frame -> the given start, exactly
-  for (size_t i = 0; i < n && i < o.given_start.size(); ++i) {
-    if (o.given_start[i].empty()) continue;
-    given_normalised[i].resize(2 * kNumLandmarks);
-    const Similarity s = fit_similarity(o.given_start[i], mean);
-    given_place[i] = s.inverse();
-    for (size_t k = 0; k < kNumLandmarks; ++k)
-      s.apply(o.given_start[i][2 * k], o.given_start[i][2 * k + 1], given_normalised[i][2 * k],
-              given_normalised[i][2 * k + 1]);
-  }
+  for (size_t i = 0; i < n && i < o.given_start.size(); ++i)
+    if (!o.given_start[i].empty()) given_place[i] = to_mean_frame(o.given_start[i], given_normalised[i]).inverse();
   std::vector<TrainSample> out;
   out.reserve(n * size_t(o.oversample));
   std::vector<float> mixed;  // a tracking pair's start shape

@@ -31,6 +31,13 @@ DdeShape refit_still(const Landmarks2d& s, const RefitOptions& o, const Camera& 
   return x;
 }
 
+// The same, with one option of the defaults changed (the tests that compare two values of it).
+DdeShape refit_still(const Landmarks2d& s, double RefitOptions::*option, double value, const Camera& cam) {
+  RefitOptions o;
+  o.*option = value;
+  return refit_still(s, o, cam);
+}
+
 TEST(Refit, ClosedFormStartFitsExactLandmarks) {
   const FaceModel& m = committed_model();
   const Camera cam{432, 360, 288};
@@ -146,9 +153,7 @@ TEST(Refit, DownWeightedJawKeepsPoseAgainstAShiftedJaw) {
   const double towards_turn = s(0, 30) > 0.5 * (s(0, 36) + s(0, 45)) ? 1 : -1;  // the nose leads the turn
   for (int k = 0; k < kNumJawLandmarks; ++k) s(0, k) += towards_turn * 0.08 * iod;
   auto fit = [&](double jaw_weight, double* yaw_err, double* expr_sum) {
-    RefitOptions o;
-    o.jaw_weight = jaw_weight;
-    const DdeShape x = refit_still(s, o, cam);
+    const DdeShape x = refit_still(s, &RefitOptions::jaw_weight, jaw_weight, cam);
     *yaw_err = std::fabs(euler_deg_from_rotation(x.rotation).x() - 25);
     *expr_sum = x.expression.sum();
   };
@@ -173,9 +178,7 @@ TEST(Refit, HeavierEyesReadMoreOfABlink) {
   truth.expression[ict_index("eyeBlink_L")] = truth.expression[ict_index("eyeBlink_R")] = 0.6;
   const Landmarks2d s = project_landmarks(m, u, cam, truth);
   auto fit = [&](double eye_weight, double* blink, double* rot_err) {
-    RefitOptions o;
-    o.eye_weight = eye_weight;
-    const DdeShape x = refit_still(s, o, cam);
+    const DdeShape x = refit_still(s, &RefitOptions::eye_weight, eye_weight, cam);
     *blink = 0.5 * (x.expression[ict_index("eyeBlink_L")] + x.expression[ict_index("eyeBlink_R")]);
     *rot_err = Eigen::AngleAxisd(x.rotation.transpose() * truth.rotation).angle() * 180 / M_PI;
   };
@@ -261,9 +264,7 @@ TEST(Refit, TurnPriorKeepsTurnedBrowsFromReadingAsAFrown) {
   };
   const int down_l = ict_index("browDown_L"), down_r = ict_index("browDown_R");
   auto frown = [&](const Landmarks2d& s, double gain, DdeShape* out = nullptr) {
-    RefitOptions o;
-    o.turn_prior_gain = gain;
-    const DdeShape x = refit_still(s, o, cam);
+    const DdeShape x = refit_still(s, &RefitOptions::turn_prior_gain, gain, cam);
     if (out) *out = x;
     return x.expression[down_l] + x.expression[down_r];
   };

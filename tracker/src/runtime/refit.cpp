@@ -160,6 +160,10 @@ DdeShape Refitter::fit(const Landmarks2d& s, const Eigen::VectorXd& u, const Cam
   };
   linearise(x, r, &J);
   J0 = J;
+  // |yaw| at the frame's start, for the pose-dependent priors below (only when one is on).
+  const double yaw = opt_.motion_prior_floor < 1 || opt_.turn_prior_gain > 0
+                         ? std::fabs(euler_deg_from_rotation(x.rotation).x())
+                         : 0.0;
   if (opt_.motion_prior_floor < 1) {
     // The L1 prior shrinks e_j by λ / (2 a_j²), a_j² = |J_j|² the data term's curvature along e_j:
     // the brows, which move few landmarks a little, were crushed (gain 0.07). Their λ is scaled by
@@ -173,7 +177,6 @@ DdeShape Refitter::fit(const Landmarks2d& s, const Eigen::VectorXd& u, const Cam
     }
     std::nth_element(free_a2.begin(), free_a2.begin() + n_free / 2, free_a2.begin() + n_free);
     const double med = std::max(1e-12, free_a2[size_t(n_free / 2)]);
-    const double yaw = std::fabs(euler_deg_from_rotation(x.rotation).x());
     const double w = opt_.motion_prior_yaw_deg > 0 ? std::clamp(1 - yaw / opt_.motion_prior_yaw_deg, 0.0, 1.0) : 1.0;
     for (int j = 0; j < kNumIctExpressions; ++j) {
       if (!motion_scaled_prior_shapes()[size_t(j)]) continue;
@@ -182,7 +185,6 @@ DdeShape Refitter::fit(const Landmarks2d& s, const Eigen::VectorXd& u, const Cam
     }
   }
   if (opt_.turn_prior_gain > 0) {
-    const double yaw = std::fabs(euler_deg_from_rotation(x.rotation).x());
     const double span = std::max(1e-6, opt_.turn_prior_full_deg - opt_.turn_prior_from_deg);
     lambda *= 1 + opt_.turn_prior_gain * std::clamp((yaw - opt_.turn_prior_from_deg) / span, 0.0, 1.0);
   }
