@@ -52,6 +52,14 @@ find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs videoio objdetect)
 
 include(cmake/version.cmake)
+include(GNUInstallDirs)
+
+# The build tree mirrors the install tree's share/facet (models, board profiles) with links into
+# the source tree, so that binaries in build/bin and build/tests find them as installed ones do
+# (hal/data.h share_dir()).
+file(MAKE_DIRECTORY ${CMAKE_BINARY_DIR}/share/facet)
+file(CREATE_LINK ${CMAKE_SOURCE_DIR}/tracker/models ${CMAKE_BINARY_DIR}/share/facet/models SYMBOLIC)
+file(CREATE_LINK ${CMAKE_SOURCE_DIR}/board ${CMAKE_BINARY_DIR}/share/facet/boards SYMBOLIC)
 
 enable_testing()
 

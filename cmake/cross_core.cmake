@@ -1,4 +1,4 @@
-# Cross builds (cmake/aarch64-linux-gnu.cmake): the fixed-point regressor core and the suites that
+# Cross builds (cmake/aarch64-linux-gnu.cmake): the landmark cascade core and the suites that
 # need nothing else, built from the same sources as the host build. hal contributes only its
 # header-level pieces (Error, clocks, data folder); googletest is built from Debian's sources in
 # /usr/src/googletest (libgtest-dev), since no arm64 libraries are installed.
@@ -16,5 +16,7 @@ if(NOT TARGET GTest::gtest)  # googletest >= 1.11 defines these itself
   add_library(GTest::gtest ALIAS gtest)
   add_library(GTest::gtest_main ALIAS gtest_main)
 endif()
+file(MAKE_DIRECTORY ${CMAKE_BINARY_DIR}/share/facet)
+file(CREATE_LINK ${CMAKE_SOURCE_DIR}/tracker/models ${CMAKE_BINARY_DIR}/share/facet/models SYMBOLIC)
 add_subdirectory(tracker)
 add_subdirectory(tests)

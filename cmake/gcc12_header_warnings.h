@@ -13,7 +13,7 @@
 // text of these headers only: they are included here before any of our code, and a later
 // #include of them is a no-op. Our own code keeps every warning as an error (checked: an
 // uninitialised local or an overlapping memcpy in our source still fails the build).
-// docs/fixed_point.md "Release build".
+// docs/experiments/2026-12-13-fixed_point.md "Release build".
 #pragma once
 #if defined(__GNUC__) && !defined(__clang__) && __GNUC__ == 12
 #pragma GCC diagnostic push

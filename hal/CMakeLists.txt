@@ -21,3 +21,4 @@ target_link_libraries(facet_hal PUBLIC Threads::Threads
 
 add_executable(facet-hal-probe tools/facet_hal_probe.cpp)
 target_link_libraries(facet-hal-probe PRIVATE facet_hal)
+install(TARGETS facet-hal-probe RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR} COMPONENT runtime)

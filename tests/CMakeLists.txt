@@ -38,4 +38,10 @@ add_subdirectory(tracker)
 if(NOT FACET_TRACKER_ONLY)
   add_subdirectory(output)
   add_subdirectory(firmware)
+  # The installed firmware finds its own models and tracks the sample clip (cmake --install into a
+  # temporary prefix; README "Installing").
+  add_test(NAME install.TracksTheClipFromAPrefix
+           COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/install/install_tracks_clip.sh ${CMAKE_BINARY_DIR} ${CMAKE_SOURCE_DIR}
+                   ${CMAKE_BINARY_DIR}/samples/franck.mp4)
+  set_tests_properties(install.TracksTheClipFromAPrefix PROPERTIES LABELS "unit" SKIP_RETURN_CODE 77)
 endif()

@@ -78,7 +78,7 @@ void usage(FILE* to) {
 int main(int argc, char** argv) {
   init_logging("facetd-bench");
   set_log_level(LogLevel::kWarn);
-  std::string clip, tracker_spec = have_tracker() ? "real" : "load:5", mode = "both";
+  std::string clip, tracker_spec = "real", mode = "both";
   int64_t frames = 300;
   for (int i = 1; i < argc; ++i) {
     std::string s = argv[i];

@@ -45,7 +45,7 @@ void usage(FILE* to) {
                "  --log-level LEVEL    error, warn, info, debug (default: the config's log_level)\n"
                "  --check-config FILE  validate FILE, print every invalid field, exit 1 if any\n"
                "  --install-config NEW validate NEW and save it atomically as --config FILE (keeps FILE.bak)\n"
-               "  --version            firmware version, git hash, model\n"
+               "  --version            firmware version, git hash, the model files the tracker loads\n"
                "Signals: SIGTERM/SIGINT stop cleanly (a second one exits at once), SIGUSR1 recenters the sinks.\n"
                "Output: a live status line on stderr (TTY) or periodic status log lines; at the end a summary\n"
                "on stdout whose last line is key=value (end=... frames=... capture_to_published_p50_ms=...).\n");
@@ -59,8 +59,7 @@ std::optional<std::string> read_text(const std::string& path) {
   return ss.str();
 }
 
-int check_config(const std::string& file, const std::string& board_name, const std::string& board_dir,
-                 const char* exe) {
+int check_config(const std::string& file, const std::string& board_name, const std::string& board_dir) {
   auto text = read_text(file);
   if (!text) {
     std::printf("%s: cannot read\ncheck_config=unreadable issues=1 file=%s\n", file.c_str(), file.c_str());
@@ -70,7 +69,7 @@ int check_config(const std::string& file, const std::string& board_name, const s
   auto validator = sink_validator();
   auto cfg = config_from_text(*text, issues, validator);
   if (cfg && !board_name.empty()) {
-    auto dir = find_board_dir(board_name, board_dir, exe);
+    auto dir = find_board_dir(board_name, board_dir);
     if (!dir) {
       issues.push_back({"", dir.error().message});
     } else if (auto b = load_board(*dir); !b) {
@@ -108,15 +107,13 @@ int install_config(const std::string& src, const std::string& dest) {
 }
 
 int print_version() {
-  TrackerConfig defaults;
   std::printf("facetd %s (git %s)\n", FACET_VERSION, FACET_GIT_HASH);
-  std::printf("tracker: %s; sink registry: %s\n", have_tracker() ? "built in" : "NOT in this build",
-              have_sink_registry() ? "built in" : "NOT in this build");
-  std::string model = model_identity(defaults);
-  std::printf("model: %s\n", model.c_str());
-  for (auto& c : model) c = c == ' ' ? '_' : c;
-  std::printf("version=%s git=%s config_schema=%d tracker=%d sinks=%d model=%s\n", FACET_VERSION, FACET_GIT_HASH,
-              kConfigSchemaVersion, int(have_tracker()), int(have_sink_registry()), model.c_str());
+  std::string kv;
+  for (const ModelIdentity& m : model_identities(TrackerConfig())) {
+    std::printf("model %-8s %s %s\n", m.role.c_str(), m.path.c_str(), m.hash.c_str());
+    kv += " " + m.role + "_model=" + m.path + " " + m.role + "_model_" + (m.hash == "absent" ? "absent=1" : m.hash);
+  }
+  std::printf("version=%s git=%s config_schema=%d%s\n", FACET_VERSION, FACET_GIT_HASH, kConfigSchemaVersion, kv.c_str());
   return 0;
 }
 
@@ -182,7 +179,7 @@ int main(int argc, char** argv) {
       return 2;
     }
   }
-  if (!a.check.empty()) return check_config(a.check, board_given ? a.board : "", a.board_dir, argv[0]);
+  if (!a.check.empty()) return check_config(a.check, board_given ? a.board : "", a.board_dir);
   if (!a.install.empty()) {
     if (a.config.empty()) {
       std::fprintf(stderr, "facetd: --install-config needs --config FILE (the destination)\n");
@@ -192,7 +189,7 @@ int main(int argc, char** argv) {
   }
 
   // Board and config.
-  auto dir = find_board_dir(a.board, a.board_dir, argv[0]);
+  auto dir = find_board_dir(a.board, a.board_dir);
   if (!dir) {
     FACET_LOG_ERROR("%s", dir.error().message.c_str());
     return 1;

@@ -7,14 +7,12 @@
 
 #include "facet/facet_version.h"
 #include "facet/output/sink.h"
+#include "facet/tracker/tracker.h"
 
 namespace facet::firmware {
 
 namespace fs = std::filesystem;
 
-bool have_sink_registry() { return FACET_HAVE_SINKS != 0; }
-
-#if FACET_HAVE_SINKS
 namespace {
 void ensure_registry() {
   static const bool once = [] {
@@ -24,44 +22,34 @@ void ensure_registry() {
   (void)once;
 }
 }  // namespace
-#endif
 
 SinkValidator sink_validator() {
-#if FACET_HAVE_SINKS
   ensure_registry();
   return [](const std::string& name, const nlohmann::json& options) -> Result<void> {
     auto s = output::create_sink(name, options);
     if (!s) return unexpected<Error>(s.error());
     return {};
   };
-#else
-  return nullptr;
-#endif
 }
 
 Result<std::vector<SinkSlot>> make_sinks(const std::vector<SinkConfig>& sinks) {
   std::vector<SinkSlot> out;
   for (const auto& s : sinks) {
     if (!s.enabled) continue;
-#if FACET_HAVE_SINKS
     ensure_registry();
     auto made = output::create_sink(s.name, s.options);
     if (!made) return fail(made.error().code, "sinks." + s.name + ": " + made.error().message);
     out.push_back({std::move(*made), s.queue_depth});
-#else
-    return fail(ENOSYS, "sinks." + s.name +
-                            ": this build has no sink registry (facet_output does not define create_sink yet); "
-                            "disable the sink or rebuild when the output issue has landed");
-#endif
   }
   return out;
 }
 
-std::string model_identity(const TrackerConfig& c) {
-  std::string path = c.model.empty() ? std::string(FACET_SOURCE_DIR) + "/tracker/models/dde.model" : c.model;
+namespace {
+// "sha256=12hex" of a file's first bytes' hash, or "absent".
+std::string file_identity(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
-  if (!in) return path + " absent";
-  if (sodium_init() < 0) return path + " (sha256 unavailable)";
+  if (!in) return "absent";
+  if (sodium_init() < 0) return "sha256-unavailable";
   crypto_hash_sha256_state st;
   crypto_hash_sha256_init(&st);
   char buf[65536];
@@ -72,7 +60,18 @@ std::string model_identity(const TrackerConfig& c) {
   crypto_hash_sha256_final(&st, h);
   char hex[13];
   for (int i = 0; i < 6; ++i) std::snprintf(hex + 2 * i, 3, "%02x", h[i]);
-  return path + " sha256=" + hex;
+  return std::string("sha256=") + hex;
+}
+}  // namespace
+
+std::vector<ModelIdentity> model_identities(const TrackerConfig& c) {
+  const tracker::TrackerModelPaths p = tracker::tracker_model_paths(c);
+  std::vector<ModelIdentity> out;
+  for (auto [role, path] : {std::pair{"detect", &p.detect}, {"tracking", &p.tracking}, {"face", &p.face_model}}) {
+    if (path->empty()) continue;
+    out.push_back({role, *path, file_identity(*path)});
+  }
+  return out;
 }
 
 namespace {

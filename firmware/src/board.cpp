@@ -1,5 +1,7 @@
 #include "facet/firmware/board.h"
 
+#include "facet/hal/data.h"
+
 #include <unistd.h>
 
 #include <cstdlib>
@@ -254,7 +256,7 @@ Result<BoardProfile> load_board(const std::string& dir) {
   return std::move(*b);
 }
 
-Result<std::string> find_board_dir(const std::string& name, const std::string& board_dir, const std::string& exe) {
+Result<std::string> find_board_dir(const std::string& name, const std::string& board_dir) {
   if (name.empty() || name.find('/') != std::string::npos || name[0] == '.') {
     return fail(EINVAL, "board name '" + name + "' is not a plain folder name");
   }
@@ -263,7 +265,9 @@ Result<std::string> find_board_dir(const std::string& name, const std::string& b
     fs::path d = (base / name).lexically_normal();
     tried.push_back(d.string());
     std::error_code ec;
-    if (fs::exists(d / "board.json", ec)) return fs::absolute(d).string();
+    // Canonical: the build tree's share/facet/boards is a link into the source tree, and {root}
+    // (board.cpp expand_root) is the folder above the profile's real folder.
+    if (fs::exists(d / "board.json", ec)) return fs::canonical(d, ec).string();
     return std::nullopt;
   };
   if (!board_dir.empty()) {
@@ -273,14 +277,9 @@ Result<std::string> find_board_dir(const std::string& name, const std::string& b
   if (const char* env = std::getenv("FACET_BOARD_DIR"); env && *env) {
     if (auto d = probe(env)) return *d;
   }
-  if (!exe.empty()) {
-    std::error_code ec;
-    fs::path self = fs::canonical(exe, ec);
-    if (!ec) {
-      if (auto d = probe(self.parent_path().parent_path().parent_path() / "board")) return *d;
-    }
+  if (const std::string share = hal::share_dir(); !share.empty()) {
+    if (auto d = probe(fs::path(share) / "boards")) return *d;
   }
-  if (auto d = probe(fs::path(FACET_SOURCE_DIR) / "board")) return *d;
   std::string list;
   for (const auto& t : tried) list += (list.empty() ? "" : ", ") + t;
   return fail(ENOENT, "no board.json for board '" + name + "' (tried " + list + "; use --board-dir)");

@@ -47,13 +47,15 @@ void read_camera(Checker& ck, const json& j, CameraConfig& c) {
 
 void read_tracker(Checker& ck, const json& j, TrackerConfig& t) {
   const std::string p = "tracker";
-  if (!ck.object(j, p, {"model", "tracking_model", "face_model", "fixed_point", "detect_every", "mirror", "relative_to_rest"})) return;
-  t.model = ck.get_string(j, p, "model", t.model);
-  t.tracking_model = ck.get_string(j, p, "tracking_model", t.tracking_model);
-  t.face_model = ck.get_string(j, p, "face_model", t.face_model);
+  if (!ck.object(j, p, {"model", "tracking_model", "face_model", "fixed_point", "detect_every", "mirror_tracking",
+                        "relative_to_rest"}))
+    return;
+  t.regressor_path = ck.get_string(j, p, "model", t.regressor_path);
+  t.tracking_regressor_path = ck.get_string(j, p, "tracking_model", t.tracking_regressor_path);
+  t.face_model_path = ck.get_string(j, p, "face_model", t.face_model_path);
   t.fixed_point = ck.get_bool(j, p, "fixed_point", t.fixed_point);
   t.detect_every = int(ck.get_int(j, p, "detect_every", t.detect_every, 0, 10000));
-  t.mirror = ck.get_bool(j, p, "mirror", t.mirror);
+  t.mirror_tracking = ck.get_bool(j, p, "mirror_tracking", t.mirror_tracking);
   t.relative_to_rest = ck.get_bool(j, p, "relative_to_rest", t.relative_to_rest);
 }
 

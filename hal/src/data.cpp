@@ -18,4 +18,16 @@ std::string data_dir() {
   return {};
 }
 
+std::string share_dir() {
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  if (const char* env = std::getenv("FACET_SHARE_DIR"); env && *env) {
+    return fs::is_directory(env, ec) ? std::string(env) : std::string();
+  }
+  const fs::path exe = fs::read_symlink("/proc/self/exe", ec);
+  if (ec) return {};
+  const fs::path share = exe.parent_path().parent_path() / "share" / "facet";
+  return fs::is_directory(share, ec) ? share.string() : std::string();
+}
+
 }  // namespace facet::hal

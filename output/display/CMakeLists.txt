@@ -19,12 +19,11 @@ target_link_libraries(facet_display PUBLIC facet_tracker facet_hal
   PRIVATE PkgConfig::FACET_GL PkgConfig::FACET_KMS nlohmann_json::nlohmann_json
           opencv_core opencv_imgcodecs opencv_videoio)
 target_sources(facet_display PRIVATE src/face_model_avatar.cpp)
-target_compile_definitions(facet_display PRIVATE
-  FACET_SHIPPED_FACE_MODEL="${PROJECT_SOURCE_DIR}/tracker/models/face.fmodel")
 
 add_executable(facet-avatar tools/facet_avatar.cpp)
 target_link_libraries(facet-avatar PRIVATE facet_display nlohmann_json::nlohmann_json
                                            opencv_core opencv_imgcodecs)
+install(TARGETS facet-avatar RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR} COMPONENT runtime)
 
 # The "display" sink joins facet_output (output/CMakeLists.txt: target_sources + the
 # FACET_HAS_DISPLAY_SINK define, registered by register_builtin_sinks()).

@@ -1,13 +1,11 @@
 // Test fixture: facetd's tracker factory replaced by the loop tests' FakeTracker, so that the process
-// tests can run a real facetd main (signals, sd_notify, summary) before the real Tracker lands. This
-// file is linked only into tests/facetd-with-fake-tracker, never into build/bin/facetd.
+// tests can run a real facetd main (signals, sd_notify, summary) with a tracker whose timing they
+// control. This file is linked only into tests/facetd-with-fake-tracker, never into build/bin/facetd.
 
 #include "loop_fixtures.h"
 #include "wiring.h"
 
 namespace facet::firmware {
-
-bool have_tracker() { return true; }
 
 Result<std::unique_ptr<tracker::Tracker>> make_tracker(const TrackerConfig&) {
   static test::FakeTracker::Shared shared;  // the process's one tracker

@@ -5,6 +5,9 @@
 
 #include <chrono>
 #include <fstream>
+#include <pthread.h>
+#include <sched.h>
+
 #include <mutex>
 #include <string>
 #include <thread>
@@ -35,6 +38,9 @@ class FakeTracker final : public tracker::Tracker {
     std::mutex mu;
     std::vector<uint64_t> seqs;  // frames tracked, in order
     int resets = 0;
+    // The tracking thread's scheduling as the first track() saw it (the loop's realtime options).
+    int policy = -1, priority = -1;
+    cpu_set_t affinity{};
   };
   FakeTracker(Shared* shared, std::chrono::milliseconds cost) : shared_(shared), cost_(cost) {}
 
@@ -60,6 +66,12 @@ class FakeTracker final : public tracker::Tracker {
     r.blendshapes[24] = float(mean / 255.0);  // jawOpen follows the grey level
     was_tracking_ = face || (was_tracking_ && r.state == tracker::TrackState::kLost);
     std::lock_guard<std::mutex> lock(shared_->mu);
+    if (shared_->seqs.empty()) {
+      sched_param sp{};
+      pthread_getschedparam(pthread_self(), &shared_->policy, &sp);
+      shared_->priority = sp.sched_priority;
+      pthread_getaffinity_np(pthread_self(), sizeof shared_->affinity, &shared_->affinity);
+    }
     shared_->seqs.push_back(frame.sequence);
     return r;
   }

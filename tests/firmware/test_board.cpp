@@ -119,22 +119,30 @@ INSTANTIATE_TEST_SUITE_P(Table, BadBoardTable, ::testing::ValuesIn(kBadBoards),
                          [](const auto& info) { return std::string(info.param.name); });
 
 TEST(Board, FindsBoardFolders) {
-  auto d = find_board_dir("host", kBoards, "");
+  auto d = find_board_dir("host", kBoards);
   ASSERT_TRUE(d) << d.error().message;
   EXPECT_TRUE(fs::exists(*d + "/board.json"));
-  // From an executable in build/bin of a source tree.
-  std::string fake_root = test::scratch_dir("boardfind");
-  fs::create_directories(fake_root + "/board/x");
-  fs::create_directories(fake_root + "/build/bin");
-  std::ofstream(fake_root + "/board/x/board.json") << "{}";
-  std::ofstream(fake_root + "/build/bin/facetd") << "";
-  auto x = find_board_dir("x", "", fake_root + "/build/bin/facetd");
+  // Without --board-dir: the boards of the share folder, here this test's build tree's mirror of
+  // the install tree, whose boards/ is a link into the source tree: the real folder comes back.
+  auto host = find_board_dir("host", "");
+  ASSERT_TRUE(host) << host.error().message;
+  EXPECT_EQ(*host, fs::canonical(kBoards + "/host").string());
+  // An installed share folder ($FACET_SHARE_DIR stands for <prefix>/share/facet).
+  std::string share = test::scratch_dir("boardfind");
+  fs::create_directories(share + "/boards/x");
+  std::ofstream(share + "/boards/x/board.json") << "{}";
+  setenv("FACET_SHARE_DIR", share.c_str(), 1);
+  auto x = find_board_dir("x", "");
+  auto gone = find_board_dir("host", "");
+  unsetenv("FACET_SHARE_DIR");
   ASSERT_TRUE(x) << x.error().message;
-  EXPECT_EQ(fs::canonical(*x), fs::canonical(fake_root + "/board/x"));
-  auto none = find_board_dir("nosuch", kBoards, "");
+  EXPECT_EQ(*x, fs::canonical(share + "/boards/x").string());
+  ASSERT_FALSE(gone);
+  EXPECT_NE(gone.error().message.find(share + "/boards/host"), std::string::npos) << gone.error().message;
+  auto none = find_board_dir("nosuch", kBoards);
   ASSERT_FALSE(none);
   EXPECT_EQ(none.error().code, ENOENT);
-  EXPECT_FALSE(find_board_dir("../etc", "", ""));
+  EXPECT_FALSE(find_board_dir("../etc", ""));
 }
 
 TEST(Board, PicksTheFirstPresentCamera) {

@@ -40,8 +40,11 @@ const BadCase kBad[] = {
      "camera.reopen.max_attempts", "out of range"},
     {"tracker_bool", R"({"schema_version": 1, "tracker": {"fixed_point": "yes"}})", "tracker.fixed_point",
      "expected true or false"},
-    {"tracker_mirror_bool", R"({"schema_version": 1, "tracker": {"mirror": "on"}})", "tracker.mirror",
+    {"tracker_mirror_bool", R"({"schema_version": 1, "tracker": {"mirror_tracking": "on"}})", "tracker.mirror_tracking",
      "expected true or false"},
+    // Test-time mirroring is tracker.mirror_tracking; the user's left/right swap is each sink's mirror.
+    {"tracker_mirror_renamed", R"({"schema_version": 1, "tracker": {"mirror": false}})", "tracker.mirror",
+     "unknown field"},
     {"tracker_rest_bool", R"({"schema_version": 1, "tracker": {"relative_to_rest": 0}})", "tracker.relative_to_rest",
      "expected true or false"},
     {"tracker_tracking_model_string", R"({"schema_version": 1, "tracker": {"tracking_model": false}})",
@@ -126,7 +129,7 @@ TEST(Config, GoodFileGivesValuesAndDefaults) {
     "controls": {"recenter": "first_tracked", "gain": {"jawOpen": 1.5},
                  "smoothing": {"min_cutoff_hz": 2.0, "beta": 0.1}},
     "realtime": {"sched_fifo": true, "priority": 20, "tracker_cpu": 1},
-    "tracker": {"mirror": false, "relative_to_rest": false, "tracking_model": "none"},
+    "tracker": {"mirror_tracking": false, "relative_to_rest": false, "tracking_model": "none"},
     "log_level": "debug"
   })";
   Issues issues;
@@ -152,10 +155,10 @@ TEST(Config, GoodFileGivesValuesAndDefaults) {
   EXPECT_EQ(cfg->realtime.tracker_cpu, 1);
   EXPECT_EQ(cfg->realtime.capture_cpu, -1);
   EXPECT_EQ(cfg->log_level, LogLevel::kDebug);
-  EXPECT_FALSE(cfg->tracker.mirror);
+  EXPECT_FALSE(cfg->tracker.mirror_tracking);
   EXPECT_FALSE(cfg->tracker.relative_to_rest);
-  EXPECT_EQ(cfg->tracker.tracking_model, "none");
-  EXPECT_EQ(cfg->tracker.model, "");  // default
+  EXPECT_EQ(cfg->tracker.tracking_regressor_path, "none");
+  EXPECT_EQ(cfg->tracker.regressor_path, "");  // default
   EXPECT_TRUE(cfg->tracker.fixed_point);  // default
 }
 

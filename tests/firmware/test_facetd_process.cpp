@@ -86,27 +86,40 @@ int run(const std::vector<std::string>& args, const std::string& dir, std::strin
   return rc;
 }
 
-bool facetd_has_tracker(const std::string& dir) {
-  std::string out;
-  run({"--version"}, dir, &out);
-  return last_line(out).find(" tracker=1 ") != std::string::npos;
+// The facetd mains to run the loop with: facetd's main with the FakeTracker, and build/bin/facetd.
+std::vector<std::string> facetds_that_track() { return {FACET_FAKE_FACETD_PATH, FACET_FACETD_PATH}; }
+
+// The value of `key=` in a key=value line ("" when absent).
+std::string value_of(const std::string& line, const std::string& key) {
+  const std::string k = " " + key + "=";
+  const size_t p = line.find(k);
+  if (p == std::string::npos) return "";
+  const size_t b = p + k.size();
+  return line.substr(b, line.find(' ', b) - b);
 }
 
-// The facetd mains to run the loop with: facetd's main with the FakeTracker always, and
-// build/bin/facetd itself once this build has the real Tracker.
-std::vector<std::string> facetds_that_track(const std::string& dir) {
-  std::vector<std::string> v{FACET_FAKE_FACETD_PATH};
-  if (facetd_has_tracker(dir)) v.push_back(FACET_FACETD_PATH);
-  return v;
-}
-
-TEST(Facetd, VersionEndsWithAKeyValueLine) {
+TEST(Facetd, VersionNamesTheModelsTheTrackerLoads) {
   std::string dir = facet::test::scratch_dir("facetd");
   std::string out;
   ASSERT_EQ(run({"--version"}, dir, &out), 0);
   std::string last = last_line(out);
   EXPECT_EQ(last.rfind("version=" FACET_VERSION " git=" FACET_GIT_HASH " config_schema=1 ", 0), 0u) << last;
-  EXPECT_NE(last.find(" model="), std::string::npos);
+  // The fixed-point cascades and the face model, found beside the executable (share/facet/models),
+  // each with the hash of its bytes; the float reference model is not among them.
+  const std::string models = std::string(FACET_SOURCE_DIR) + "/tracker/models/";
+  for (const char* role : {"detect", "tracking", "face"}) {
+    SCOPED_TRACE(role);
+    const std::string path = value_of(last, std::string(role) + "_model");
+    ASSERT_FALSE(path.empty()) << last;
+    EXPECT_TRUE(std::filesystem::exists(path)) << path;
+    EXPECT_EQ(value_of(last, std::string(role) + "_model_sha256").size(), 12u) << last;
+  }
+  EXPECT_EQ(std::filesystem::canonical(value_of(last, "detect_model")), std::filesystem::canonical(models + "landmarks_detect.qmodel"));
+  EXPECT_EQ(std::filesystem::canonical(value_of(last, "tracking_model")), std::filesystem::canonical(models + "landmarks_track.qmodel"));
+  EXPECT_EQ(std::filesystem::canonical(value_of(last, "face_model")), std::filesystem::canonical(models + "face.fmodel"));
+  EXPECT_EQ(last.find("landmarks_reference"), std::string::npos) << last;
+  // Different files, different hashes (a hash of nothing, or of one file, would repeat).
+  EXPECT_NE(value_of(last, "detect_model_sha256"), value_of(last, "tracking_model_sha256"));
 }
 
 TEST(Facetd, CheckConfigNamesEveryInvalidFieldAndFails) {
@@ -146,22 +159,12 @@ TEST(Facetd, InstallConfigIsAtomicAndRefusesBadFiles) {
   EXPECT_NE(slurp(dest + ".bak").find("\"warn\""), std::string::npos);  // the previous good one
 }
 
-TEST(Facetd, SaysWhatIsMissingInsteadOfRunningWithoutATracker) {
-  std::string dir = facet::test::scratch_dir("facetd");
-  if (facetd_has_tracker(dir)) GTEST_SKIP() << "this build has the tracker";
-  std::string clip = facet::test::write_clip(dir, 5);
-  std::ofstream(dir + "/cfg.json") << R"({"schema_version": 1, "sinks": {}, "camera": {"uri": "replay:)" + clip + R"("}})";
-  std::string out, err;
-  EXPECT_EQ(run({"--board", "host", "--config", dir + "/cfg.json"}, dir, &out, &err), 1);
-  EXPECT_NE(err.find("no tracker implementation"), std::string::npos) << err;
-}
-
 TEST(Facetd, SigtermStopsTheLoopCleanly) {
   std::string dir = facet::test::scratch_dir("facetd");
   std::string clip = facet::test::write_clip(dir, 60);
   std::ofstream(dir + "/cfg.json") << R"({"schema_version": 1, "board": "host", "sinks": {},
       "camera": {"uri": "replay:)" + clip + R"(?loop=1&fps=30"}})";
-  for (const auto& exe : facetds_that_track(dir)) {
+  for (const auto& exe : facetds_that_track()) {
     SCOPED_TRACE(exe);
     Proc p = spawn(exe, {"--board", "host", "--config", dir + "/cfg.json"}, dir);
     // Let it start (its log names the camera), then ask it to stop.
@@ -185,7 +188,7 @@ TEST(Facetd, EndOfAFiniteClipEndsTheRun) {
   std::string clip = facet::test::write_clip(dir, 20);
   std::ofstream(dir + "/cfg.json") << R"({"schema_version": 1, "sinks": {},
       "camera": {"uri": "replay:)" + clip + R"(?pace=fast"}})";
-  for (const auto& exe : facetds_that_track(dir)) {
+  for (const auto& exe : facetds_that_track()) {
     SCOPED_TRACE(exe);
     std::string out, err;
     EXPECT_EQ(run({"--board", "host", "--config", dir + "/cfg.json"}, dir, &out, &err, exe), 0) << err;

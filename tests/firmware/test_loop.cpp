@@ -15,6 +15,18 @@ namespace {
 
 using namespace std::chrono_literals;
 
+// Polls `pred` until it holds or `limit` passes; false on timeout, so that a test stops its loop
+// and fails instead of waiting forever.
+template <class Pred>
+bool eventually(Pred pred, std::chrono::milliseconds limit = 20s) {
+  const auto end = std::chrono::steady_clock::now() + limit;
+  while (!pred()) {
+    if (std::chrono::steady_clock::now() > end) return false;
+    std::this_thread::sleep_for(2ms);
+  }
+  return true;
+}
+
 struct Rig {
   test::FakeTracker::Shared tracker;
   test::RecordingSink::Shared fast, slow;
@@ -182,8 +194,9 @@ TEST(Loop, StopEndsAnEndlessSourcePromptly) {
   Rig rig;
   auto loop = rig.make("loop=1&fps=100");
   auto fut = std::async(std::launch::async, [&] { return loop->run(); });
-  while (loop->stats().frames_tracked < 5) std::this_thread::sleep_for(5ms);
+  const bool tracked = eventually([&] { return loop->stats().frames_tracked >= 5; });
   loop->stop();
+  EXPECT_TRUE(tracked) << "the loop tracked " << loop->stats().frames_tracked << " frames in 20 s";
   // Generous bound that only catches a hang.
   ASSERT_EQ(fut.wait_for(20s), std::future_status::ready);
   auto r = fut.get();
@@ -214,6 +227,28 @@ TEST(Loop, RealtimeRequestsThatAreRefusedOnlyWarn) {
   auto r = loop->run();
   ASSERT_TRUE(r) << r.error().message;
   EXPECT_EQ(loop->stats().frames_captured, 10u);
+  // What was granted is applied to the tracking thread: pinned to CPU 0 (always there), and
+  // SCHED_FIFO at the configured priority where this process may have it.
+  std::lock_guard<std::mutex> lock(rig.tracker.mu);
+  cpu_set_t all;
+  ASSERT_EQ(sched_getaffinity(0, sizeof all, &all), 0);
+  if (CPU_COUNT(&all) > 1) {
+    EXPECT_EQ(CPU_COUNT(&rig.tracker.affinity), 1);
+    EXPECT_TRUE(CPU_ISSET(0, &rig.tracker.affinity));
+  }
+  sched_param probe{};
+  probe.sched_priority = 5;
+  const bool fifo_allowed = [&] {
+    bool ok = false;
+    std::thread([&] { ok = pthread_setschedparam(pthread_self(), SCHED_FIFO, &probe) == 0; }).join();
+    return ok;
+  }();
+  if (fifo_allowed) {
+    EXPECT_EQ(rig.tracker.policy, SCHED_FIFO);
+    EXPECT_EQ(rig.tracker.priority, 5);
+  } else {
+    EXPECT_EQ(rig.tracker.policy, SCHED_OTHER);  // refused: a warning, and the loop runs
+  }
 }
 
 TEST(Loop, RecenterReachesEverySinkBeforeItsNextPublish) {
@@ -229,7 +264,10 @@ TEST(Loop, RecenterReachesEverySinkBeforeItsNextPublish) {
   Rig rig2;
   auto loop2 = rig2.make("loop=1&fps=200");
   auto fut = std::async(std::launch::async, [&] { return loop2->run(); });
-  while (loop2->stats().frames_tracked < 3) std::this_thread::sleep_for(2ms);
+  if (!eventually([&] { return loop2->stats().frames_tracked >= 3; })) {
+    loop2->stop();
+    FAIL() << "the loop tracked " << loop2->stats().frames_tracked << " frames in 20 s";
+  }
   loop2->request_recenter();
   for (int i = 0; i < 5000; ++i) {  // bounded: a lost request fails below instead of hanging
     {

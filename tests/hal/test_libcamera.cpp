@@ -45,13 +45,22 @@ TEST(Libcamera, UnknownIdNamesTheId) {
 }
 
 // The manager is shared: listing while a camera object is alive must not start a second
-// CameraManager (libcamera aborts on that), and repeated opens must not leak or crash.
+// CameraManager (libcamera aborts on that), and repeated opens must not leak or crash: each round
+// gives the same answer, an opened camera exactly when one is listed. (With a camera attached, as
+// vimc in the emulated board, the open path runs; here the no-camera path does.)
 TEST(Libcamera, RepeatedListAndOpen) {
+  const bool present = has_libcamera_camera();
+  std::string first;
   for (int i = 0; i < 3; ++i) {
+    SCOPED_TRACE("round " + std::to_string(i));
     auto a = list_cameras();
     auto cam = open_camera("libcamera:");
     auto b = list_cameras();
     EXPECT_EQ(a.size(), b.size());
+    EXPECT_EQ(bool(cam), present) << (cam ? std::string("opened") : cam.error().message);
+    const std::string outcome = cam ? "opened" : cam.error().message;
+    if (i == 0) first = outcome;
+    EXPECT_EQ(outcome, first);
   }
 }
 

@@ -1,31 +1,25 @@
 # Tracker suites (face model, fitter, regressor, runtime).
-# Fixed-point core: also cross-built and run under qemu (cmake/cross_core.cmake).
+# The landmark cascade core: also cross-built and run under qemu (cmake/cross_core.cmake).
 set(fixed_labels unit)
 if(CMAKE_CROSSCOMPILING)
   list(APPEND fixed_labels qemu)
 endif()
-facet_add_test(tracker_fixed_golden_test SOURCES test_fixed_golden.cpp counting_allocator.cpp LIBS facet_regressor
+facet_add_test(tracker_fixed_golden_test SOURCES test_fixed_golden.cpp counting_allocator.cpp LIBS facet_landmarks
                LABELS ${fixed_labels})
 if(FACET_REGRESSOR_ONLY)
   return()
 endif()
-add_subdirectory(model)  # face model + fitter (issue 3)
-facet_add_test(tracker_regressor_test SOURCES test_regressor.cpp LIBS facet_tracker_train LABELS unit)
-facet_add_test(tracker_cli_test SOURCES test_cli.cpp LIBS facet_tracker_train LABELS unit)
-facet_add_test(tracker_dde_space_test SOURCES test_dde_space.cpp LIBS facet_tracker_train LABELS unit)
+add_subdirectory(model)  # face model, fitter, refit
+facet_add_test(tracker_regressor_test SOURCES test_regressor.cpp LIBS facet_tracker_bench LABELS unit)
+facet_add_test(tracker_cli_test SOURCES test_cli.cpp LIBS facet_tracker_bench LABELS unit)
+facet_add_test(tracker_dde_space_test SOURCES test_dde_space.cpp LIBS facet_tracker_bench LABELS unit)
 target_include_directories(tracker_dde_space_test PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
-target_compile_definitions(tracker_dde_space_test PRIVATE
-  FACET_TEST_MODEL="${PROJECT_SOURCE_DIR}/tracker/models/face.fmodel")
-facet_add_test(tracker_face_detector_test SOURCES test_face_detector.cpp LIBS facet_tracker_train LABELS data)
-facet_add_test(tracker_runtime_test SOURCES test_tracker.cpp LIBS facet_tracker LABELS "data;reliability")
-facet_add_test(tracker_rest_offset_test SOURCES test_rest_offset.cpp LIBS facet_tracker LABELS unit)
-facet_add_test(tracker_profiler_test SOURCES test_profiler.cpp LIBS facet_tracker_train LABELS "unit;data")
+facet_add_test(tracker_face_detector_test SOURCES test_face_detector.cpp LIBS facet_tracker_bench LABELS data)
+facet_add_test(tracker_runtime_test SOURCES test_tracker.cpp LIBS facet_tracker_internal LABELS "data;reliability")
+facet_add_test(tracker_rest_offset_test SOURCES test_rest_offset.cpp LIBS facet_tracker_internal LABELS unit)
+facet_add_test(tracker_profiler_test SOURCES test_profiler.cpp LIBS facet_tracker_bench LABELS "unit;data")
 target_include_directories(tracker_profiler_test PRIVATE ${PROJECT_SOURCE_DIR}/tests/tracker/model)
-target_compile_definitions(tracker_profiler_test PRIVATE
-  FACET_TEST_MODEL="${PROJECT_SOURCE_DIR}/tracker/models/face.fmodel")
-facet_add_test(tracker_fixed_tracker_test SOURCES test_fixed_tracker.cpp counting_allocator.cpp LIBS facet_tracker
+facet_add_test(tracker_fixed_tracker_test SOURCES test_fixed_tracker.cpp counting_allocator.cpp LIBS facet_tracker_bench
                LABELS "data")
 facet_add_test(tracker_eval_synthetic_test SOURCES test_eval_synthetic.cpp LIBS facet_eval_synthetic LABELS "data")
 target_include_directories(tracker_eval_synthetic_test PRIVATE ${PROJECT_SOURCE_DIR}/tests/tracker/model)
-target_compile_definitions(tracker_eval_synthetic_test PRIVATE
-  FACET_TEST_MODEL="${PROJECT_SOURCE_DIR}/tracker/models/face.fmodel")

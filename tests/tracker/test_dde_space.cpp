@@ -5,7 +5,7 @@
 #include <Eigen/Geometry>
 #include <random>
 
-#include "facet/tracker/dde_space.h"
+#include "model/dde_space.h"
 #include "model/model_fixture.h"
 #include "synthetic_faces.h"
 #include "tiny_training.h"

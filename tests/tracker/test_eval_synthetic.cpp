@@ -10,7 +10,7 @@
 #include "facet/tracker/tracker.h"
 #include "model_fixture.h"
 #include "test_data.h"
-#include "tools/eval_synthetic.h"
+#include "eval/eval_synthetic.h"
 #include "train/face_set.h"
 
 namespace facet::tracker {
@@ -250,8 +250,8 @@ TEST(EvalSynthetic, NeutralFaceReadsZeroRelativeToRest) {
               rest_on[size_t(mouth_left)], std::string(kArkitNames[size_t(argmax_off)]).c_str(), max_off,
               rest_on[size_t(argmax_off)]);
   EXPECT_GT(max_off, 0.3);  // the bias this is about
-  // The weight that reads most without the rest offset reads less with it (with the refit's
-  // landmark weights of session 9 another weight can be the largest with it on).
+  // The weight that reads most without the rest offset reads less with it (with the
+  // refit's landmark weights another weight can be the largest with it on).
   EXPECT_LT(rest_on[size_t(argmax_off)], 0.9 * max_off);
   EXPECT_LT(mean_on, 0.9 * mean_off);
   EXPECT_LE(rest_on[size_t(mouth_left)], rest_off[size_t(mouth_left)]);

@@ -86,7 +86,7 @@ TEST_F(FaceDetectorTest, WholeFrameAndNearSearchFindThePlacedFace) {
       EXPECT_LE(b.x + b.w, moved.x + 1.5f * moved.w + 1);
     }
   }
-  // Measured 10/12 and 10/12 (docs/fixed_point.md: 152/165 and 153/165 over all dev faces).
+  // Measured 10/12 and 10/12 (docs/experiments/2026-12-13-fixed_point.md: 152/165 and 153/165 over all dev faces).
   EXPECT_GE(full, kFaces - 3);
   EXPECT_GE(near, kFaces - 3);
 }

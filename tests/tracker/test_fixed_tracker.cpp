@@ -21,7 +21,7 @@ TEST(FixedTracker, TracksTheClipLikeTheFloatReference) {
   FACET_REQUIRE_DATA("video/franck.mp4");
   TrackerOptions fo, qo;
   fo.fixed_point = false;
-  qo.fixed_point = true;  // loads tracker/models/dde.qmodel
+  qo.fixed_point = true;  // loads tracker/models/landmarks_detect.qmodel
   fo.dem_async = qo.dem_async = false;  // deterministic
   auto flt = Tracker::create(fo);
   auto fix = Tracker::create(qo);
@@ -113,7 +113,7 @@ TEST_P(SteadyTracking, AllocatesNothingOnTheTrackingThread) {
 INSTANTIATE_TEST_SUITE_P(FixedTracker, SteadyTracking, ::testing::Values(false, true),
                          [](const ::testing::TestParamInfo<bool>& p) { return p.param ? "Mirrored" : "Plain"; });
 
-// Two cascades (docs/regressor.md): a detection's frame runs the detection cascade only, the tracked
+// Two cascades (docs/experiments/2026-12-18-regressor.md): a detection's frame runs the detection cascade only, the tracked
 // frames after it the tracking cascade (TrackerOptions::tracking_regressor_path). Against a
 // tracker whose detection cascade does both ("none"): the same landmarks in the detection's frame,
 // other landmarks in the tracked frames.

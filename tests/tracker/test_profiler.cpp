@@ -1,4 +1,4 @@
-// Face profiling (issue 13): synthetic pose-to-pose, round trip, mirror symmetry, bad fits.
+// Face profiling: synthetic pose-to-pose, round trip, mirror symmetry, bad fits.
 #include <gtest/gtest.h>
 
 #include <cmath>

@@ -9,7 +9,7 @@
 #include <random>
 
 #include "facet/tracker/fixed_regressor.h"
-#include "facet/tracker/quantize.h"
+#include "train/quantize.h"
 #include "facet/tracker/regressor.h"
 #include "facet/tracker/shape_space.h"
 #include "synthetic_faces.h"
@@ -359,7 +359,7 @@ TEST(Mirror, MirroredSamplingEqualsTheFlippedImage) {
   EXPECT_GT(differing_runs, 0);  // the mirrored run is a second estimate, not a copy
 }
 
-// Tracked frames run only the later stages (TrackerOptions::track_first_stage): run_median's
+// A cascade run from a later stage (facet-eval images --pass-first-stage): run_median's
 // `first` must reach both cascades, as running stages [first, T) by hand from the same start.
 TEST(Regressor, RunMedianFromAStageRunsOnlyTheLaterStages) {
   TinySet set = make_set(20, 4, 5);
@@ -407,20 +407,6 @@ TEST(Quantize, IsDeterministicOnTheShippedFloatModel) {
   EXPECT_EQ(a->coef, b->coef);
   EXPECT_EQ(a->basis, b->basis);
   EXPECT_EQ(a->basis_shift, b->basis_shift);
-}
-
-TEST(Quantize, ShippedFirmwareModelHasTheDocumentedShape) {
-  // tracker/models/dde.qmodel: the 12-stage, 500-fern detection cascade trained with the small-angle
-  // profiled views and points drawn around the landmarks, rank 40 (tracker/models/README.md). Its
-  // float source (105 MB) is rebuilt, never committed.
-  auto shipped = load_fixed_regressor(default_fixed_regressor_path());
-  ASSERT_TRUE(shipped.has_value()) << shipped.error().message;
-  EXPECT_EQ(shipped->stages, 12);
-  EXPECT_EQ(shipped->ferns, 500);
-  EXPECT_EQ(shipped->depth, 5);
-  EXPECT_EQ(shipped->points, 600);
-  EXPECT_EQ(shipped->rank, 40);
-  EXPECT_EQ(shipped->dim, 136);
 }
 
 TEST(Triangulation, DelaunayOfTemplateCoversThePointsAndBarycentricPointsReproduce) {

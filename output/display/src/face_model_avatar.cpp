@@ -153,7 +153,7 @@ Result<AvatarMesh> avatar_mesh_from_model(const tracker::FaceModel& model) {
   return mesh;
 }
 
-std::string shipped_face_model_path() { return FACET_SHIPPED_FACE_MODEL; }
+std::string shipped_face_model_path() { return tracker::default_face_model_path(); }
 
 Result<AvatarMesh> load_avatar_mesh(const std::string& path) {
   const std::string p = path.empty() ? shipped_face_model_path() : path;

@@ -20,7 +20,7 @@ constexpr std::array<const char*, 21> kConnectorNames = {
 
 constexpr uint32_t kWriteback = 18;
 
-// Lower is better; HDMI first (issue 7: the appliance drives a TV or monitor over HDMI).
+// Lower is better; HDMI first (the appliance drives a TV or monitor over HDMI).
 int connector_rank(uint32_t type) {
   constexpr std::array<uint32_t, 15> order = {11, 12, 10, 14, 7, 3, 2, 4, 1, 16, 17, 5, 13, 6, 15};
   for (size_t i = 0; i < order.size(); ++i)

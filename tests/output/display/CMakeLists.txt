@@ -5,7 +5,7 @@ target_link_libraries(facet_display_test_mesh PUBLIC facet_display)
 facet_add_test(display_mesh_test SOURCES test_avatar_mesh.cpp
   LIBS facet_display facet_display_test_mesh LABELS unit)
 
-# Mesa's llvmpipe leaks at unload: GL suites run without LeakSanitizer (issue 7).
+# Mesa's llvmpipe leaks at unload: GL suites run without LeakSanitizer.
 facet_add_test(display_render_test SOURCES test_renderer.cpp
   LIBS facet_display facet_display_test_mesh opencv_core opencv_imgcodecs LABELS gl
   ENVIRONMENT ASAN_OPTIONS=detect_leaks=0)

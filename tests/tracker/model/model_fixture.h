@@ -9,7 +9,7 @@ namespace facet::tracker::test {
 
 inline const FaceModel& committed_model() {
   static const FaceModel model = [] {
-    auto m = FaceModel::load(FACET_TEST_MODEL);
+    auto m = FaceModel::load(default_face_model_path());
     if (!m) {
       ADD_FAILURE() << m.error().to_string();
       std::abort();

@@ -6,8 +6,8 @@
 #include <iterator>
 
 #include "facet/tracker/face_model.h"
-#include "facet/tracker/fits_file.h"
-#include "fmodel_format.h"
+#include "model/fits_file.h"
+#include "facet/tracker/fmodel_format.h"
 #include "model_fixture.h"
 
 namespace facet::tracker {
@@ -16,7 +16,7 @@ namespace {
 using test::committed_model;
 
 std::vector<uint8_t> committed_bytes() {
-  std::ifstream f(FACET_TEST_MODEL, std::ios::binary);
+  std::ifstream f(default_face_model_path(), std::ios::binary);
   return std::vector<uint8_t>((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
 }
 

@@ -7,7 +7,7 @@
 #include <iterator>
 #include <random>
 
-#include "facet/tracker/fits_file.h"
+#include "model/fits_file.h"
 #include "facet/tracker/fitter.h"
 #include "model_fixture.h"
 #include "test_data.h"

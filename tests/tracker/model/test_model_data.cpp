@@ -1,8 +1,8 @@
 // Tests on the shared data: the converter is deterministic and the committed model is its output.
 #include <gtest/gtest.h>
 
-#include "fmodel_format.h"
-#include "ict_converter.h"
+#include "facet/tracker/fmodel_format.h"
+#include "model/ict_converter.h"
 #include "model_fixture.h"
 #include "test_data.h"
 

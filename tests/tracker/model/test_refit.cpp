@@ -7,7 +7,7 @@
 
 #include "facet/tracker/fitter.h"
 #include "model_fixture.h"
-#include "refit.h"
+#include "facet/tracker/refit.h"
 
 namespace facet::tracker {
 namespace {
@@ -100,38 +100,6 @@ TEST(Refit, HeldExpressionsStayZero) {
       }
     EXPECT_NEAR(x.expression[ict_index("jawOpen")], 0.3, 0.15);
   }
-}
-
-// The brows' motion-scaled prior (RefitOptions::motion_prior_floor): with the shipped λ = 100 a
-// frontal brow raise of 0.8 reads a fraction of itself; scaled by its landmark motion it reads
-// more (exact landmarks: 0.00 -> 0.49 for floor 0.3), and with the yaw fade (15°) a head turned 25° keeps
-// the full prior: the same reading as unscaled.
-TEST(Refit, BrowPriorScaledByMotionReadsMoreFrontallyOnly) {
-  const FaceModel& m = committed_model();
-  const Camera cam{432, 360, 288};
-  const Eigen::VectorXd u = Eigen::VectorXd::Zero(m.num_identity());
-  const int brow_l = ict_index("browInnerUp_L"), brow_r = ict_index("browInnerUp_R");
-  auto reading = [&](double yaw, double floor) {
-    DdeShape truth = posed(yaw, 0.0);
-    truth.expression[brow_l] = truth.expression[brow_r] = 0.8;
-    const Landmarks2d s = project_landmarks(m, u, cam, truth);
-    RefitOptions o;  // λ = 100, as shipped
-    o.motion_prior_floor = floor;
-    o.motion_prior_yaw_deg = 15;
-    Refitter r(m, o);
-    double nme = -1;
-    DdeShape x;
-    for (int k = 0; k < 3; ++k) x = r.fit(s, u, cam, &nme);
-    return 0.5 * (x.expression[brow_l] + x.expression[brow_r]);
-  };
-  const double plain = reading(0, 1), scaled = reading(0, 0.3);
-  std::printf("browInnerUp 0.8 read frontally %.3f (plain prior), %.3f (scaled, floor 0.3); at yaw 25: %.3f / %.3f\n",
-              plain, scaled, reading(25, 1), reading(25, 0.3));
-  EXPECT_GT(scaled, plain + 0.05);
-  EXPECT_LT(scaled, 0.85);
-  EXPECT_NEAR(reading(25, 0.3), reading(25, 1), 1e-9);
-  EXPECT_FALSE(motion_scaled_prior_shapes()[size_t(ict_index("jawOpen"))]);
-  EXPECT_TRUE(motion_scaled_prior_shapes()[size_t(ict_index("browDown_R"))]);
 }
 
 // mouthClose ≤ jawOpen: lips pressed together over a barely open jaw (mouthClose 0.6 over

@@ -56,10 +56,9 @@ std::optional<BoardProfile> board_from_text(const std::string& text, const std::
 Result<BoardProfile> load_board(const std::string& dir);
 
 // Where board NAME's folder is: BOARD_DIR/NAME when board_dir is given, else $FACET_BOARD_DIR/NAME,
-// else <exe>/../../board/NAME (build/bin/facetd in a source tree), else the configured source tree.
-// ENOENT listing the places tried.
-Result<std::string> find_board_dir(const std::string& name, const std::string& board_dir,
-                                   const std::string& exe_path);
+// else <share>/boards/NAME (hal/data.h share_dir(): the install prefix's share/facet, or the build
+// tree's mirror of it). The real folder (links resolved); ENOENT listing the places tried.
+Result<std::string> find_board_dir(const std::string& name, const std::string& board_dir);
 
 // The first camera candidate that is present on this machine (a device node or replay file that
 // exists; libcamera: is taken as present). ENODEV listing the candidates when none is.

@@ -19,6 +19,7 @@
 #include "facet/firmware/issues.h"
 #include "facet/hal/error.h"
 #include "facet/tracker/track_result.h"
+#include "facet/tracker/tracker.h"
 
 namespace facet::firmware {
 
@@ -41,15 +42,10 @@ struct CameraConfig {
   ReopenPolicy reopen;
 };
 
-struct TrackerConfig {
-  std::string model;       // DDE regressor file; "" = the shipped one
-  std::string tracking_model;  // tracking cascade; "" = the shipped one (fixed point), "none" = none
-  std::string face_model;  // face.fmodel; "" = the shipped one
-  bool fixed_point = true;
-  int detect_every = 0;
-  bool mirror = true;  // TrackerOptions::mirror_tracking
-  bool relative_to_rest = true;  // TrackerOptions::relative_to_rest
-};
+// The `tracker` section is the Tracker's own options (tracker.h), read field by field
+// (`model` → regressor_path, `tracking_model` → tracking_regressor_path, `face_model` →
+// face_model_path, `mirror_tracking`, ...; docs/config.md).
+using TrackerConfig = tracker::TrackerOptions;
 
 struct SinkConfig {
   std::string name;         // registry name (file, hid, vmc, ...)

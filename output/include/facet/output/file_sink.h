@@ -1,5 +1,5 @@
 #pragma once
-// File sink "file" (issue 6 item 4): JSON Lines of every TrackResult and an overlay video.
+// File sink "file": JSON Lines of every TrackResult and an overlay video.
 //
 // JSON Lines: one object per published result, one line each, flushed per line. Fields:
 //   seq            integer   TrackResult::seq

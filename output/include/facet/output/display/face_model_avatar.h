@@ -1,5 +1,5 @@
 #pragma once
-// The avatar mesh of the ICT head: FaceModel (tracker/include/facet/tracker/face_model.h, the
+// The avatar mesh of the ICT head: FaceModel (tracker/runtime/include/facet/tracker/face_model.h, the
 // converted face.fmodel) → AvatarMesh (avatar_mesh.h).
 //
 //  - geometry, triangles: the model's render mesh as is (mm, head frame);

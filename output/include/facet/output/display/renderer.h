@@ -10,7 +10,7 @@
 // carries can be used as is: identity-facing is 180° about x. The avatar therefore does in its own
 // frame what the user does in theirs (user turns to their left → avatar turns to its own left,
 // which the viewer sees on the right, as through the camera); mirroring is the caller's option
-// (avatar_input.h).
+// (AvatarInput below, filled by avatar_display.h).
 //
 // Blending: kCpu blends sparse deltas on the CPU (AvatarBlender) and uploads positions+normals each
 // frame (glBufferSubData into a buffer allocated once); kGpu keeps every delta in a float texture

@@ -1,0 +1,45 @@
+#include "eval/evaluation_tracker.h"
+
+#include "facet/tracker/tracker_tuning.h"
+#include "train/quantize.h"
+
+namespace facet::tracker::tools {
+
+const std::vector<std::string> kEvaluationTrackerOptions = {
+    "model", "track-model", "face-model", "rank", "detect-every", "jaw-weight", "eye-weight", "turn-prior"};
+const std::vector<std::string> kEvaluationTrackerFlags = {"float", "fixed", "no-mirror-tracking",
+                                                          "no-relative-to-rest"};
+
+Result<std::unique_ptr<Tracker>> evaluation_tracker(const Args& args) {
+  TrackerOptions opt;
+  opt.regressor_path = args.get("model");
+  opt.tracking_regressor_path = args.get("track-model");
+  opt.face_model_path = args.get("face-model");
+  opt.fixed_point = !args.has("float");
+  opt.dem_async = false;
+  opt.mirror_tracking = !args.has("no-mirror-tracking");
+  opt.relative_to_rest = !args.has("no-relative-to-rest");
+  opt.detect_every = int(args.integer("detect-every", 0, 0, 100000));
+  TrackerTuning tuning;
+  RefitOptions& r = tuning.refit;
+  r.jaw_weight = args.number("jaw-weight", r.jaw_weight, 0, 100);
+  r.eye_weight = args.number("eye-weight", r.eye_weight, 0, 100);
+  r.turn_prior_gain = args.number("turn-prior", r.turn_prior_gain, 0, 100);
+
+  QuantizeOptions qo;
+  qo.rank = int(args.integer("rank", qo.rank, 1, 136));
+  const TrackerModelPaths paths = tracker_model_paths(opt);
+  auto detect = load_cascade(paths.detect, opt.fixed_point, qo);
+  if (!detect) return fail(detect.error().code, "--model: " + detect.error().message);
+  std::optional<Cascade> track;
+  if (!paths.tracking.empty()) {
+    auto t = load_cascade(paths.tracking, opt.fixed_point, qo);
+    if (!t) return fail(t.error().code, "--track-model: " + t.error().message);
+    track.emplace(std::move(*t));
+  }
+  auto fm = FaceModel::load(paths.face_model);
+  if (!fm) return fail(fm.error().code, "--face-model: " + fm.error().message);
+  return create_tracker(std::move(*detect), std::move(track), std::move(*fm), opt, tuning);
+}
+
+}  // namespace facet::tracker::tools

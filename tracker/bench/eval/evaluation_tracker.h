@@ -1,0 +1,44 @@
+#pragma once
+// The Tracker of the evaluation subcommands (facet-eval video, synthetic), from their options:
+//   --float               the float reference runtime (default: the firmware's fixed-point one)
+//   --model, --track-model  the cascades (default: the shipped ones); with the fixed-point runtime
+//                         a float file is quantised in memory at --rank (default 32)
+//   --face-model          the face model (default: the shipped face.fmodel)
+//   --no-mirror-tracking, --no-relative-to-rest, --detect-every N   as TrackerOptions
+//   --jaw-weight, --eye-weight, --turn-prior   the tuning (tracker_tuning.h, refit.h RefitOptions)
+// DEM runs in line, so the figures are a function of the frames. Errors name the option or file.
+
+#include <memory>
+
+#include "facet/hal/error.h"
+#include "facet/tracker/tracker.h"
+#include "tools/cli.h"
+
+// The options above as --help text, for the subcommands' usage strings.
+#define FACET_EVALUATION_TRACKER_HELP \
+  "  --float             the float reference runtime (default: the firmware's fixed-point one)\n" \
+  "  --model PATH        detection cascade (default: the shipped landmarks_detect.qmodel; with --float\n" \
+  "                      landmarks_reference.model); a float file with the fixed-point runtime is\n" \
+  "                      quantised in memory at --rank R (default 32)\n" \
+  "  --track-model PATH  the tracking cascade (default: the shipped landmarks_track.qmodel; none with\n" \
+  "                      --float); none = the detection cascade also tracks\n" \
+  "  --face-model PATH   face model (default: the shipped face.fmodel)\n" \
+  "  --no-mirror-tracking  one regression per tracked frame (default: mirrored too, as the firmware)\n" \
+  "  --no-relative-to-rest the refit's weights as they are (default: relative to the person's rest face)\n" \
+  "  --detect-every N    detector cross-check period while tracking (default 0 = never)\n" \
+  " tuning (tracker_tuning.h; the firmware runs the defaults):\n" \
+  "  --jaw-weight W      weight of the jaw landmarks in the refit, the other points 1 (default 0.5)\n" \
+  "  --eye-weight W      the same for the eye landmarks 36-47 (default 2)\n" \
+  "  --turn-prior K      the expression prior grows with the head's turn, to (1 + K) times itself beyond\n" \
+  "                      25 deg of yaw, from 10 deg (default 0 = off)\n" \
+
+
+namespace facet::tracker::tools {
+
+// The option names evaluation_tracker reads, for Args' list of known options and flags.
+extern const std::vector<std::string> kEvaluationTrackerOptions;
+extern const std::vector<std::string> kEvaluationTrackerFlags;
+
+Result<std::unique_ptr<Tracker>> evaluation_tracker(const Args& args);
+
+}  // namespace facet::tracker::tools

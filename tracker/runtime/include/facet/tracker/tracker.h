@@ -1,0 +1,65 @@
+#pragma once
+// Tracker: the per-frame face tracker (DESIGN §1): searching → tracking → lost state machine over
+// the face detector, the DDE regressor, post-processing and DEM adaptation. One TrackResult per frame.
+//
+// Ownership: the caller owns the Tracker (std::unique_ptr from create()). The Tracker reads the
+// frame's luma plane during track() only and keeps no reference to it.
+// Thread safety: one thread at a time calls track()/reset(); distinct Trackers are independent.
+// Real time: after the first frames (warm-up), track() allocates nothing.
+
+#include <memory>
+#include <string>
+
+#include "facet/hal/error.h"
+#include "facet/hal/frame.h"
+#include "facet/tracker/track_result.h"
+
+namespace facet::tracker {
+
+// What the device may set (facetd's `tracker` config section, docs/config.md). Model paths are
+// files; empty = the shipped model in shipped_models_dir().
+struct TrackerOptions {
+  // Detection cascade, run in a detection's frame: a fixed-point file (.qmodel) when fixed_point,
+  // a float one (.model) otherwise. Default: landmarks_detect.qmodel / landmarks_reference.model.
+  std::string regressor_path;
+  // Tracking cascade, run from the previous frame's face. Default: landmarks_track.qmodel when
+  // fixed_point, none otherwise; "none" = the detection cascade tracks too.
+  std::string tracking_regressor_path;
+  std::string face_model_path;  // the face model (.fmodel); default face.fmodel
+  bool fixed_point = true;      // true: the firmware's fixed-point cascades; false: the float reference
+  int detect_every = 0;         // frames between detector cross-checks while tracking, >= 0; 0 = never
+  // DEM re-estimation on a worker thread, adopted by the first frame after it finishes (no frame
+  // waits for it); false = in line, so results are a function of the frames alone (tests, bench).
+  bool dem_async = true;
+  bool mirror_tracking = true;  // tracked frames also run on the mirror image and average (2x cost)
+  // Weights relative to the person's rest face (rest_offset.h): a low quantile of each weight
+  // over the last minute of tracked frames reads as 0; false = the refit's weights as they are.
+  bool relative_to_rest = true;
+};
+
+// The folder of the shipped models: $FACET_MODEL_DIR when set, else <share>/models (hal/data.h
+// share_dir(): the install prefix's share/facet, or the build tree's mirror of it).
+std::string shipped_models_dir();
+
+// The model files `options` names, defaults filled in from shipped_models_dir(): what Tracker::create
+// loads. `tracking` is empty when no tracking cascade runs.
+struct TrackerModelPaths {
+  std::string detect, tracking, face_model;
+};
+TrackerModelPaths tracker_model_paths(const TrackerOptions& options);
+
+
+class Tracker {
+ public:
+  virtual ~Tracker() = default;
+  // Loads the models named by `options`; an error names the file that is missing or malformed.
+  static Result<std::unique_ptr<Tracker>> create(const TrackerOptions& options);
+
+  // Tracks one frame; fills every TrackResult field (DESIGN §2). Errors only for unusable input
+  // (empty or zero-size luma plane); a frame without a face is a result in state searching/lost.
+  virtual Result<TrackResult> track(const hal::Frame& frame) = 0;
+  // Forgets the face (back to searching), e.g. after a camera reopen.
+  virtual void reset() = 0;
+};
+
+}  // namespace facet::tracker

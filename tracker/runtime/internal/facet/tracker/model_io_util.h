@@ -1,0 +1,149 @@
+#pragma once
+// Byte-level helpers shared by the float (model_io.cpp) and fixed-point (fixed_model_io.cpp) model
+// files: little-endian writer/reader and the CRC-32 (IEEE) that closes every file.
+#include <array>
+#include <bit>
+#include <cmath>
+#include <cstdint>
+#include <cstring>
+#include <span>
+#include <string>
+#include <vector>
+
+#include "facet/hal/crc32.h"
+#include "facet/hal/error.h"
+#include "facet/tracker/regressor.h"
+
+namespace facet::tracker::io {
+
+static_assert(std::endian::native == std::endian::little, "model I/O assumes a little-endian host");
+
+inline uint32_t crc32(const uint8_t* p, size_t n) { return hal::crc32({p, n}); }
+
+class Writer {
+ public:
+  template <typename T>
+  void put(const T& v) {
+    const auto* p = reinterpret_cast<const uint8_t*>(&v);
+    bytes.insert(bytes.end(), p, p + sizeof(T));
+  }
+  template <typename T, typename A>
+  void put_all(const std::vector<T, A>& v) {
+    const auto* p = reinterpret_cast<const uint8_t*>(v.data());
+    bytes.insert(bytes.end(), p, p + v.size() * sizeof(T));
+  }
+  // Appends the CRC-32 of everything written so far and hands the bytes over.
+  std::vector<uint8_t> finish() {
+    put(crc32(bytes.data(), bytes.size()));
+    return std::move(bytes);
+  }
+  std::vector<uint8_t> bytes;
+};
+
+class Reader {
+ public:
+  explicit Reader(std::span<const uint8_t> b) : b_(b) {}
+  template <typename T>
+  bool get(T& v) {
+    if (pos_ + sizeof(T) > b_.size()) return false;
+    std::memcpy(&v, b_.data() + pos_, sizeof(T));
+    pos_ += sizeof(T);
+    return true;
+  }
+  template <typename T, typename A>
+  bool get_all(std::vector<T, A>& v, size_t n) {
+    if (pos_ + n * sizeof(T) > b_.size()) return false;
+    v.resize(n);
+    std::memcpy(v.data(), b_.data() + pos_, n * sizeof(T));
+    pos_ += n * sizeof(T);
+    return true;
+  }
+  size_t pos() const { return pos_; }
+
+ private:
+  std::span<const uint8_t> b_;
+  size_t pos_ = 0;
+};
+
+// The two box mappings of a model (box_to_shape, landmark_box_to_box): 3 f32 each.
+inline void put_boxes(Writer& w, const BoxToShape& a, const BoxToShape& b) {
+  for (const BoxToShape* m : {&a, &b}) {
+    w.put(m->scale);
+    w.put(m->dx);
+    w.put(m->dy);
+  }
+}
+inline void get_boxes(Reader& r, BoxToShape& a, BoxToShape& b) {
+  for (BoxToShape* m : {&a, &b}) {
+    r.get(m->scale);
+    r.get(m->dx);
+    r.get(m->dy);
+  }
+}
+inline bool boxes_valid(const BoxToShape& a, const BoxToShape& b) {
+  for (const BoxToShape* m : {&a, &b})
+    if (!std::isfinite(m->scale) || !std::isfinite(m->dx) || !std::isfinite(m->dy) || m->scale <= 0) return false;
+  return true;
+}
+
+// Magic (8 bytes, already checked by the caller or here), u32 version, u32 header word count and
+// the N header words of a model file; errors name `what`.
+template <size_t N>
+Result<void> get_header(Reader& r, const char (&magic)[8], const char* kind, uint32_t version, uint32_t (&h)[N],
+                        const std::string& what) {
+  char m[8];
+  for (char& c : m)
+    if (!r.get(c)) return fail(EINVAL, what + ": truncated header");
+  if (std::memcmp(m, magic, 8) != 0) return fail(EINVAL, what + ": not a facet " + kind + " (magic)");
+  uint32_t v = 0, words = 0;
+  if (!r.get(v) || !r.get(words)) return fail(EINVAL, what + ": truncated header");
+  if (v != version) return fail(EINVAL, what + ": unsupported version " + std::to_string(v));
+  if (words != N) return fail(EINVAL, what + ": header word count " + std::to_string(words));
+  for (uint32_t& x : h)
+    if (!r.get(x)) return fail(EINVAL, what + ": truncated header");
+  return {};
+}
+
+// The shape-indexed points (3 u16 corners + 3 weights) and fern tests (2 u16 + threshold) of a model
+// file, for the float and the fixed-point point/test types alike. Sizes were checked by the caller.
+template <typename Point>
+void put_points(Writer& w, const std::vector<Point>& points) {
+  for (const Point& p : points) {
+    for (const auto& c : p.corner) w.put(c);
+    for (const auto& v : p.weight) w.put(v);
+  }
+}
+template <typename Test>
+void put_tests(Writer& w, const std::vector<Test>& tests) {
+  for (const Test& t : tests) {
+    w.put(t.a);
+    w.put(t.b);
+    w.put(t.threshold);
+  }
+}
+template <typename Point>
+void get_points(Reader& r, std::vector<Point>& points, size_t n) {
+  points.resize(n);
+  for (Point& p : points) {
+    for (auto& c : p.corner) r.get(c);
+    for (auto& w : p.weight) r.get(w);
+  }
+}
+template <typename Test>
+void get_tests(Reader& r, std::vector<Test>& tests, size_t n) {
+  tests.resize(n);
+  for (Test& t : tests) {
+    r.get(t.a);
+    r.get(t.b);
+    r.get(t.threshold);
+  }
+}
+
+// True when the last 4 bytes are the CRC-32 of the rest.
+bool crc_ok(std::span<const uint8_t> bytes);
+
+Result<std::vector<uint8_t>> read_file(const std::string& path, const std::string& what);
+// Writes through path.tmp + rename, so a reader never sees half a file.
+Result<void> write_file(const std::vector<uint8_t>& bytes, const std::string& path, const std::string& what);
+
+}  // namespace facet::tracker::io

@@ -1,0 +1,83 @@
+#pragma once
+// Post-processing of DDE (Cao et al. 2014, survey §4): the 3D part of P = (R, t, e) refitted to the
+// regressed 2D landmarks s with the expression prior and a second-order temporal term, then
+// D = s − Π(R·B(u, e) + t):
+//   E(x) = |W·r(x)|² + λe·Σ_j e_j + λt·|J₀·(x − x̂)|²,  e ∈ [0, 1]
+// r in percent of the outer-eye distance of s (the fitter's units), W the landmark weights
+// (jaw_weight, eye_weight), x̂ = 2·x₋₁ − x₋₂ the constant-velocity prediction, J₀ the projection
+// Jacobian at the frame's starting point: the
+// temporal term penalises predicted landmark motion, so it is unit-free across rotation,
+// translation and expression.
+// Variables as in the fitter (fitter.cpp): ω (rotation increment), (a_x, a_y, log s) with
+// t = (a_x/s, a_y/s, f/s), and e. The image offset and scale are well conditioned at any focal
+// length and survive a change of f by DEM unchanged (the head stays where it is in the image);
+// a raw t_z step is not (it diverged after DEM moved f, measured on the franck clip).
+// Levenberg–Marquardt with an active set on e's bounds and mouthClose ≤ jawOpen (projected); a few iterations warm-started per frame,
+// more from the closed-form pose after a detection.
+// Thread safety: a Refitter belongs to one tracker thread.
+
+#include <array>
+
+#include "facet/tracker/dde_shape.h"
+#include "facet/tracker/face_model.h"
+
+namespace facet::tracker {
+
+// Expressions the 68 landmarks cannot tell apart from others, held at 0: gaze (eyeLook*: no
+// pupil landmark, and in ICT they move the eyelid points 2–3 mm like eyeSquint/eyeWide do) and
+// jawForward (chin depth, confounded with the identity's chin). Left free they sat at 0.8–1.0
+// through the franck clip, explaining identity mismatch instead of motion.
+std::array<bool, kNumIctExpressions> default_held_expressions();
+
+struct RefitOptions {
+  std::array<bool, kNumIctExpressions> held = default_held_expressions();
+  // L1 prior on e (fitter units), the fitter's value for the training labels. Measured on franck
+  // (facetd JSONL, frames 0–480 mostly neutral / 2200–2800 smiling): 30 gave a weight sum of 5.7
+  // on the neutral part and per-shape σ 0.12; 100 gives 2.5 and 0.05 with smiles 0.44 vs 0.15.
+  double lambda_expression = 100;
+  // Weight of the jaw landmarks' (0–16) squared residuals against the other points' 1. The
+  // regressed jaw is the least reliable group (dev NME 6 % against 2–4 %) and, in head turns, it
+  // follows the inner points instead of the silhouette.
+  double jaw_weight = 1;
+  // The same for the eye landmarks (36–47), the most reliable group (dev NME 1.75 %): a heavier
+  // weight lets the eyelids' motion through the L1 prior (blinks) and anchors the pose.
+  double eye_weight = 1;
+  // The prior on every expression grows with the head's turn: λ·(1 + turn_prior_gain·ramp), ramp
+  // going 0 → 1 as |yaw| goes from turn_prior_from_deg to turn_prior_full_deg. A turned face's
+  // landmarks are the least reliable (dev NME 4.2 % at 15–30° against 3.2 % frontal), and at the
+  // same prior the refit read them as a frown (browDown 0.50 beyond +15° on the synthetic set).
+  // 0 = the same prior at every pose.
+  double turn_prior_gain = 0;
+  double turn_prior_from_deg = 10, turn_prior_full_deg = 25;
+  double lambda_temporal = 0.3;   // 0 = no temporal term
+  int iterations = 4;             // per frame when warm-started
+  int initial_iterations = 20;    // from the closed-form pose
+};
+
+class Refitter {
+ public:
+  Refitter(const FaceModel& model, const RefitOptions& options);
+  // Forgets the history (new face): the next fit starts from the closed-form pose.
+  void reset() { frames_ = 0; }
+  // Refits to `observed`; returns the shape with D filled and the % NME of the 3D part.
+  DdeShape fit(const Landmarks2d& observed, const Eigen::VectorXd& identity, const Camera& camera,
+               double* nme_3d);
+
+  // The solver's view of the 3D part: rotation, image pose (a_x, a_y, log s) and expression.
+  struct State {
+    Eigen::Matrix3d rotation = Eigen::Matrix3d::Identity();
+    Eigen::Vector3d image_pose = Eigen::Vector3d::Zero();
+    ExpressionVector expression = ExpressionVector::Zero();
+  };
+
+ private:
+  const FaceModel* model_;
+  RefitOptions opt_;
+  std::array<double, kNumLandmarks> root_weight_;  // square roots of the landmark weights (jaw, eyes)
+  bool weighted_ = false;                          // any of them is not 1
+  int frames_ = 0;
+  State prev_, prev2_;
+  LandmarkProjector proj_;  // for the identity of the last fit
+};
+
+}  // namespace facet::tracker

@@ -1,0 +1,427 @@
+// The Tracker (tracker.h) over either runtime, fixed-point or float reference: detector → ESR
+// landmark cascade → DDE post-processing (refit of R, t, e with prior and temporal term; D = the
+// rest) → DEM adaptation of u and f.
+#include <Eigen/Geometry>
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <filesystem>
+#include <condition_variable>
+#include <mutex>
+#include <optional>
+#include <thread>
+
+#include "facet/hal/clock.h"
+#include "facet/tracker/cascade.h"
+#include "facet/tracker/face_detector.h"
+#include "facet/tracker/face_model.h"
+#include "facet/tracker/fitter.h"
+#include "facet/tracker/fixed_regressor.h"
+#include "facet/tracker/regressor.h"
+#include "facet/tracker/rest_offset.h"
+#include "facet/tracker/tracker.h"
+#include "facet/tracker/tracker_tuning.h"
+#include "facet/tracker/refit.h"
+
+namespace facet::tracker {
+namespace {
+
+// Failure check thresholds (measured choices, see tracker/models/README.md):
+constexpr double kMaxFitNme = 12.0;   // % NME of the 3D part vs the regressed landmarks
+constexpr double kMinContrast = 4.0;  // grey-level σ of the last stage's samples (flat = no face)
+constexpr int kDetectInits = 9;       // starts (median) after a detection, each also mirrored
+constexpr int kTrackInits = 1;        // starts while tracking (from the previous frame)
+constexpr int kDemEvery = 15;         // frames between DEM re-estimations (when a frame joined)
+constexpr double kStartKeepDisplacement = 0.5;  // share of D kept in the next frame's start shape
+
+double us_since(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0).count();
+}
+
+// DEM's joint solve on a worker thread that lives as long as the tracker. The tracking thread
+// copies its adapter into the worker's own (primed with a fresh adapter's copy when the face's DEM
+// starts, so copy assignment reuses the storage and no hand-over allocates on the tracking thread;
+// a thread per solve would allocate every time) and takes the result back once the solve is done.
+// The solve itself allocates (the joint fit's Eigen temporaries): on the worker, off the frame path.
+// Thread safety: submit/take from one thread (the tracker's); the worker only touches job_ while
+// the state is kQueued/kRunning, the tracker only while it is kIdle/kDone.
+class DemWorker {
+ public:
+  DemWorker() : thread_([this] { loop(); }) {}
+  DemWorker(const DemWorker&) = delete;
+  DemWorker& operator=(const DemWorker&) = delete;
+  ~DemWorker() {
+    {
+      std::lock_guard lock(mutex_);
+      quit_ = true;
+    }
+    cv_.notify_all();
+    thread_.join();
+  }
+  // True while a job is queued, running, or finished and not taken.
+  bool busy() const {
+    std::lock_guard lock(mutex_);
+    return state_ != State::kIdle;
+  }
+  // Gives the worker its own adapter storage up front (a copy of a fresh adapter keeps room for
+  // its frames), so that even the first hand-over allocates nothing on the tracking thread.
+  void prime(const DemAdapter& adapter) {
+    std::lock_guard lock(mutex_);
+    if (state_ == State::kIdle && !job_) job_.emplace(adapter);
+  }
+  void submit(const DemAdapter& adapter, uint64_t generation) {
+    {
+      std::lock_guard lock(mutex_);
+      if (state_ != State::kIdle) return;
+      if (job_) *job_ = adapter;
+      else job_.emplace(adapter);
+      generation_ = generation;
+      state_ = State::kQueued;
+    }
+    cv_.notify_all();
+  }
+  // The finished solve (nullptr while none): valid until the next submit. The caller reads it,
+  // then calls release().
+  const DemAdapter* finished(uint64_t* generation, bool* solved) const {
+    std::lock_guard lock(mutex_);
+    if (state_ != State::kDone) return nullptr;
+    *generation = generation_;
+    *solved = solved_;
+    return &*job_;
+  }
+  void release() {
+    std::lock_guard lock(mutex_);
+    if (state_ == State::kDone) state_ = State::kIdle;
+  }
+
+ private:
+  enum class State { kIdle, kQueued, kRunning, kDone };
+  void loop() {
+    std::unique_lock lock(mutex_);
+    for (;;) {
+      cv_.wait(lock, [this] { return quit_ || state_ == State::kQueued; });
+      if (quit_) return;
+      state_ = State::kRunning;
+      lock.unlock();
+      const bool ok = job_->update().has_value();
+      lock.lock();
+      solved_ = ok;
+      state_ = State::kDone;
+    }
+  }
+
+  mutable std::mutex mutex_;
+  std::condition_variable cv_;
+  State state_ = State::kIdle;
+  bool quit_ = false, solved_ = false;
+  uint64_t generation_ = 0;
+  std::optional<DemAdapter> job_;
+  std::thread thread_;  // last: started after the members it reads
+};
+
+class CascadeTracker final : public Tracker {
+ public:
+  CascadeTracker(Cascade detect, std::optional<Cascade> track, FaceModel model, FaceDetector det, const TrackerOptions& o,
+                 const TrackerTuning& tuning)
+      : detect_(std::move(detect)), track_(std::move(track)), model_(std::move(model)), det_(std::move(det)), opt_(o),
+        refit_(model_, tuning.refit) {
+    detect_.prepare(ws_, std::max(kDetectInits, kTrackInits));
+    if (track_) track_->prepare(ws_track_, kTrackInits);
+    identity_ = Eigen::VectorXd::Zero(model_.num_identity());
+    start_.resize(2 * kNumLandmarks);
+    out_.resize(2 * kNumLandmarks);
+  }
+
+  void reset() override {
+    state_ = TrackState::kSearching;
+    refit_.reset();
+    dem_.reset();
+    ++dem_generation_;
+    identity_.setZero();
+    camera_.width = 0;
+    last_box_.reset();
+    rest_.reset();
+  }
+
+  Result<TrackResult> track(const hal::Frame& frame) override {
+    const hal::LumaView& img = frame.luma;
+    if (img.empty()) return fail(EINVAL, "tracker: frame " + std::to_string(frame.sequence) + " has no luma plane");
+    TrackResult r;
+    r.seq = frame.sequence;
+    r.capture_ns = frame.capture_ns;
+    r.frame_width = img.width;
+    r.frame_height = img.height;
+    if (camera_.width != img.width || camera_.height != img.height) {
+      // A new camera geometry: the focal length guess restarts (DEM refines it).
+      camera_ = Camera{1.2 * std::max(img.width, img.height), img.width, img.height};
+      reset_dem();
+      state_ = state_ == TrackState::kTracking ? TrackState::kLost : state_;
+      last_box_.reset();
+    }
+    ws_.sample_ns = ws_.regress_ns = ws_track_.sample_ns = ws_track_.regress_ns = 0;
+    bool ok = false;
+    if (state_ == TrackState::kTracking) {
+      ++since_detect_;
+      bool cross_fail = false;
+      if (opt_.detect_every > 0 && since_detect_ >= opt_.detect_every) {
+        // Periodic cross-check: a detector face elsewhere, none on ours = we drifted.
+        since_detect_ = 0;
+        const auto t0 = std::chrono::steady_clock::now();
+        auto faces = det_.detect(img);
+        r.times_us.detect += float(us_since(t0));
+        if (faces && !faces->empty()) {
+          faces_seen_ = int(faces->size());
+          const FaceBox ours = landmark_box(out_);
+          bool overlap = false;
+          for (const FaceBox& b : *faces) overlap |= box_iou(b, ours) > 0.2f;
+          cross_fail = !overlap;
+        }
+      }
+      if (!cross_fail) {
+        // Start from the model-regularised shape: the 3D part plus a share of D. Starting from
+        // the raw regressed points lets regression noise accumulate from frame to frame (the
+        // shape frays within a few hundred frames on the franck clip).
+        for (int i = 0; i < kNumLandmarks; ++i)
+          for (int c = 0; c < 2; ++c)
+            start_[2 * size_t(i) + size_t(c)] =
+                out_[2 * size_t(i) + size_t(c)] - float((1.0 - kStartKeepDisplacement) * shape_.displacement(c, i));
+        ok = track_and_check(img, r);
+      }
+      if (!ok) {
+        state_ = TrackState::kLost;
+        refit_.reset();
+        last_box_ = landmark_box(out_);  // re-detection searches here first
+      }
+    }
+    if (state_ != TrackState::kTracking) {
+      const auto t0 = std::chrono::steady_clock::now();
+      // Just lost: the face is most likely near where it was (a cheap search, ~2 ms at 640×480
+      // vs ~5 ms for the whole frame); one near try per loss, then the whole frame.
+      auto faces = last_box_ ? det_.detect_near(img, *last_box_) : det_.detect(img);
+      if (last_box_ && faces && faces->empty()) faces = det_.detect(img);
+      last_box_.reset();
+      r.times_us.detect += float(us_since(t0));
+      if (!faces) return fail(faces.error().code, "tracker: " + faces.error().message);
+      faces_seen_ = int(faces->size());
+      if (!faces->empty()) {
+        const FaceBox& b = faces->front();  // largest face wins
+        initial_landmarks(detect_.box_to_shape(), detect_.mean_shape(), b.x, b.y, b.w, b.h, start_);
+        refit_.reset();
+        ok = detect_and_check(img, r);
+        if (!ok && identity_.squaredNorm() > 0) {
+          // The adapted identity or focal length may be what fails (another person, a bad
+          // adaptation): retry once from the mean face.
+          reset_dem();
+          refit_.reset();
+          ok = detect_and_check(img, r);
+        }
+        since_detect_ = 0;
+      }
+      if (ok) state_ = TrackState::kTracking;
+    }
+    r.times_us.sample = float(double(ws_.sample_ns + ws_track_.sample_ns) / 1000.0);
+    r.times_us.regress = float(double(ws_.regress_ns + ws_track_.regress_ns) / 1000.0);
+    r.state = state_;
+    r.faces_seen = faces_seen_;
+    if (ok) fill(r);
+    r.focal_px = float(camera_.focal_px);
+    r.done_ns = hal::monotonic_ns();
+    return r;
+  }
+
+ private:
+  // f is barely observable from 68 landmarks: DEM searches it within webcam fields of view
+  // (≈ 20°–80° across the long side); unbounded, it ran to 6× the image size on the franck clip.
+  void adopt_dem(const DemAdapter& solved) {
+    if (&solved != dem_.get()) dem_->adopt(solved);
+    identity_ = solved.identity();
+    camera_.focal_px = solved.focal_px();
+  }
+
+  // Takes a finished background DEM solve, unless the face was reset since it started.
+  void collect_dem() {
+    if (!dem_worker_) return;
+    uint64_t generation = 0;
+    bool solved = false;
+    if (const DemAdapter* job = dem_worker_->finished(&generation, &solved)) {
+      if (solved && dem_ && generation == dem_generation_) adopt_dem(*job);
+      dem_worker_->release();
+    }
+  }
+
+  void reset_dem() {
+    ++dem_generation_;
+    DemOptions o;
+    const double side = std::max(camera_.width, camera_.height);
+    // A strong identity prior: with 5 per frame DEM fitted regression noise into u and the
+    // tracking from the model-regularised start suffered (franck, 600 frames: tracked 82 % vs
+    // 100 % with 50 or without DEM; agreement with dlib 5.8 % vs 3.7 %).
+    o.lambda_identity = 50;
+    o.min_focal_px = 0.6 * side;
+    o.max_focal_px = 3.0 * side;
+    camera_.focal_px = 1.2 * side;
+    identity_.setZero();
+    dem_ = std::make_unique<DemAdapter>(model_, o, camera_);
+    rest_.reset();  // a new identity: the rest face is another person's too
+    frames_since_dem_ = 0;
+    if (opt_.dem_async) {
+      if (!dem_worker_) dem_worker_ = std::make_unique<DemWorker>();
+      dem_worker_->prime(*dem_);
+    }
+  }
+
+  static FaceBox landmark_box(const std::vector<float>& p) {
+    float x0 = 1e30f, y0 = 1e30f, x1 = -1e30f, y1 = -1e30f;
+    for (size_t i = 0; i < kNumLandmarks; ++i) {
+      x0 = std::min(x0, p[2 * i]), x1 = std::max(x1, p[2 * i]);
+      y0 = std::min(y0, p[2 * i + 1]), y1 = std::max(y1, p[2 * i + 1]);
+    }
+    return {x0, y0, x1 - x0, y1 - y0};
+  }
+
+  // Cascade `c` from start_ into out_ (`inits` starts, mirrored or not).
+  void regress(const hal::LumaView& img, const Cascade& c, RegressorWorkspace& ws, int inits, bool mirror) {
+    auto cascade = [&](std::span<const float> st, std::span<float> o) { c.run_median(img, st, inits, o, ws); };
+    if (mirror) run_mirror_averaged(img, start_, out_, ws, cascade);
+    else cascade(start_, out_);
+  }
+
+  // After a detection: the detection cascade from the box (several starts, mirrored), then the
+  // checks. (A run of the tracking cascade after it measured worse on the dev faces: 4.00 % against
+  // 3.89 %, docs/experiments/2026-12-18-regressor.md.)
+  bool detect_and_check(const hal::LumaView& img, TrackResult& r) {
+    regress(img, detect_, ws_, kDetectInits, true);
+    return check_and_refit(img, ws_, r);
+  }
+
+  // A tracked frame: the tracking cascade (the detection cascade when there is none) from the
+  // previous frame's face, then the checks.
+  bool track_and_check(const hal::LumaView& img, TrackResult& r) {
+    const Cascade& c = track_ ? *track_ : detect_;
+    RegressorWorkspace& ws = track_ ? ws_track_ : ws_;
+    regress(img, c, ws, kTrackInits, opt_.mirror_tracking);
+    return check_and_refit(img, ws, r);
+  }
+
+  // The failure check and the post-processing of out_ (ws: the workspace of the cascade that
+  // made it). Fills shape_.
+  bool check_and_refit(const hal::LumaView& img, const RegressorWorkspace& ws, TrackResult& r) {
+    // Appearance check: the last stage's samples of a real face have texture; a black or flat
+    // frame gives (nearly) constant samples.
+    double mean = 0, var = 0;
+    for (uint8_t v : ws.values) mean += v;
+    mean /= double(ws.values.size());
+    for (uint8_t v : ws.values) var += (v - mean) * (v - mean);
+    const double contrast = std::sqrt(var / double(ws.values.size()));
+    if (!(contrast >= kMinContrast)) return false;
+    const FaceBox b = landmark_box(out_);
+    if (!(b.w > 8 && b.h > 8) || b.x + b.w < 0 || b.y + b.h < 0 || b.x > float(img.width) || b.y > float(img.height))
+      return false;
+    const auto t0 = std::chrono::steady_clock::now();
+    Landmarks2d s;
+    for (int i = 0; i < kNumLandmarks; ++i) s(0, i) = out_[2 * size_t(i)], s(1, i) = out_[2 * size_t(i) + 1];
+    double nme3d = 0;
+    shape_ = refit_.fit(s, identity_, camera_, &nme3d);
+    r.times_us.post_process += float(us_since(t0));
+    fit_nme_ = nme3d;
+    if (!(nme3d <= kMaxFitNme)) return false;
+    if (opt_.relative_to_rest) rest_.observe(shape_.expression);  // the person's rest expression
+    // DEM adaptation: representative frames refine u and f.
+    const auto t1 = std::chrono::steady_clock::now();
+    collect_dem();
+    if (dem_ && dem_->offer(s, shape_) && frames_since_dem_ >= kDemEvery && !(dem_worker_ && dem_worker_->busy())) {
+      if (opt_.dem_async) {
+        dem_worker_->submit(*dem_, dem_generation_);
+      } else if (dem_->update()) {
+        adopt_dem(*dem_);
+      }
+      frames_since_dem_ = 0;
+    }
+    ++frames_since_dem_;
+    r.times_us.dem += float(us_since(t1));
+    return true;
+  }
+
+  void fill(TrackResult& r) const {
+    for (int i = 0; i < kNumLandmarks; ++i) r.landmarks[size_t(i)] = {out_[2 * size_t(i)], out_[2 * size_t(i) + 1]};
+    const Eigen::Quaterniond q(shape_.rotation);
+    r.rotation = {float(q.w()), float(q.x()), float(q.y()), float(q.z())};
+    for (int i = 0; i < 3; ++i) r.translation_mm[size_t(i)] = float(shape_.translation_mm(i));
+    const ExpressionVector rel = opt_.relative_to_rest ? rest_.relative(shape_.expression) : shape_.expression;
+    std::array<double, kNumIctExpressions> e{};
+    for (int j = 0; j < kNumIctExpressions; ++j) e[size_t(j)] = rel(j);
+    r.blendshapes = ict_to_arkit(e);
+    r.confidence = float(std::clamp(1.0 - (fit_nme_ - 3.0) / (kMaxFitNme - 3.0), 0.0, 1.0));
+  }
+
+  Cascade detect_;                // from a detector box
+  std::optional<Cascade> track_;  // from the previous frame (TrackerOptions::tracking_regressor_path)
+  FaceModel model_;
+  FaceDetector det_;
+  TrackerOptions opt_;
+  RegressorWorkspace ws_, ws_track_;
+  Refitter refit_;
+  RestOffset rest_;  // the person's rest expression (opt_.relative_to_rest)
+  std::unique_ptr<DemAdapter> dem_;
+  Eigen::VectorXd identity_;
+  Camera camera_{1000, 0, 0};
+  DdeShape shape_;
+  std::vector<float> start_, out_;
+  std::optional<FaceBox> last_box_;  // the lost face's box, until the next detection
+  TrackState state_ = TrackState::kSearching;
+  int faces_seen_ = 0, since_detect_ = 0, frames_since_dem_ = 0;
+  double fit_nme_ = 0;
+  uint64_t dem_generation_ = 0;
+  // Last member: destroyed first, joining a running solve that reads model_.
+  std::unique_ptr<DemWorker> dem_worker_;
+};
+
+}  // namespace
+
+RefitOptions shipped_refit_options() {
+  RefitOptions r;
+  r.jaw_weight = 0.5;
+  r.eye_weight = 2;
+  return r;
+}
+
+TrackerModelPaths tracker_model_paths(const TrackerOptions& options) {
+  TrackerModelPaths p;
+  p.detect = !options.regressor_path.empty() ? options.regressor_path
+             : options.fixed_point         ? default_fixed_regressor_path()
+                                           : default_regressor_path();
+  p.tracking = options.tracking_regressor_path.empty() && options.fixed_point ? default_fixed_tracking_regressor_path()
+               : options.tracking_regressor_path == "none"                    ? std::string()
+                                                                              : options.tracking_regressor_path;
+  p.face_model = options.face_model_path.empty() ? default_face_model_path() : options.face_model_path;
+  return p;
+}
+
+Result<std::unique_ptr<Tracker>> create_tracker(Cascade detect, std::optional<Cascade> track, FaceModel model,
+                                                const TrackerOptions& options, const TrackerTuning& tuning) {
+  auto det = FaceDetector::create();
+  if (!det) return fail(det.error().code, "tracker: " + det.error().message);
+  return std::unique_ptr<Tracker>(std::make_unique<CascadeTracker>(std::move(detect), std::move(track), std::move(model),
+                                                                   std::move(*det), options, tuning));
+}
+
+Result<std::unique_ptr<Tracker>> create_tracker(const TrackerOptions& options, const TrackerTuning& tuning) {
+  const TrackerModelPaths paths = tracker_model_paths(options);
+  auto detect = Cascade::load(paths.detect, options.fixed_point);
+  if (!detect) return fail(detect.error().code, "tracker: " + detect.error().message);
+  std::optional<Cascade> track;
+  if (!paths.tracking.empty()) {
+    auto t = Cascade::load(paths.tracking, options.fixed_point);
+    if (!t) return fail(t.error().code, "tracker: tracking cascade: " + t.error().message);
+    track.emplace(std::move(*t));
+  }
+  auto fm = FaceModel::load(paths.face_model);
+  if (!fm) return fail(fm.error().code, "tracker: " + fm.error().message);
+  return create_tracker(std::move(*detect), std::move(track), std::move(*fm), options, tuning);
+}
+
+Result<std::unique_ptr<Tracker>> Tracker::create(const TrackerOptions& options) {
+  return create_tracker(options, TrackerTuning{});
+}
+
+}  // namespace facet::tracker
