@@ -19,7 +19,7 @@ namespace {
 const FaceModel& model() { return facet::tracker::test::committed_model(); }
 
 // A random plausible face state seen by camera `cam`.
-std::vector<float> random_state(const DdeSpace& space, const Camera& cam, std::mt19937_64& rng, double d_px = 2) {
+std::vector<float> random_state(const DdeSpace& space, const PinholeCamera& cam, std::mt19937_64& rng, double d_px = 2) {
   std::uniform_real_distribution<double> u(-1, 1);
   std::normal_distribution<double> g(0, 1);
   DdeShape p;
@@ -52,7 +52,7 @@ std::vector<float> mean_of(const DdeSpace& space, const std::vector<std::vector<
 
 TEST(DdeSpace, ApplyOfResidualReachesTheTruth) {
   const DdeSpace space(model());
-  const Camera cam{900, 320, 240};
+  const PinholeCamera cam{900, 320, 240};
   std::mt19937_64 rng(3);
   std::vector<std::vector<float>> states;
   for (int i = 0; i < 12; ++i) states.push_back(random_state(space, cam, rng));
@@ -69,7 +69,7 @@ TEST(DdeSpace, ApplyOfResidualReachesTheTruth) {
     space.residual(truth, cur, frame, r);
     space.apply(cur, r, frame);
     DdeShape pt, pc;
-    Camera ct, cc;
+    PinholeCamera ct, cc;
     Eigen::VectorXd ut, uc;
     space.unpack(truth, pt, ct, ut);
     space.unpack(cur, pc, cc, uc);
@@ -85,7 +85,7 @@ TEST(DdeSpace, ApplyOfResidualReachesTheTruth) {
 TEST(DdeSpace, ApplyClampsExpressionAndLeavesCameraAndIdentity) {
   const DdeSpace space(model());
   std::mt19937_64 rng(4);
-  std::vector<float> s = random_state(space, Camera{900, 320, 240}, rng);
+  std::vector<float> s = random_state(space, PinholeCamera{900, 320, 240}, rng);
   const std::vector<float> before = s;
   std::vector<float> d(size_t(space.dim()), 0.f);
   d[DdeSpace::kExpression] = 5.f;
@@ -98,12 +98,12 @@ TEST(DdeSpace, ApplyClampsExpressionAndLeavesCameraAndIdentity) {
 
 TEST(DdeSpace, LandmarksAreProjectLandmarksAndFitDisplacementHitsTheTarget) {
   const DdeSpace space(model());
-  const Camera cam{800, 300, 280};
+  const PinholeCamera cam{800, 300, 280};
   std::mt19937_64 rng(5);
   for (int i = 0; i < 5; ++i) {
     std::vector<float> s = random_state(space, cam, rng);
     DdeShape p;
-    Camera c;
+    PinholeCamera c;
     Eigen::VectorXd u;
     space.unpack(s, p, c, u);
     const Landmarks2d ref = project_landmarks(model(), u, cam, p);
@@ -132,7 +132,7 @@ TEST(DdeSpace, MirrorTablesAreInvolutionsAndMirroringTwiceRestoresTheFit) {
   EXPECT_GE(moved, 40);  // most ICT shapes come in L/R pairs
 
   const DdeSpace space(model());
-  const Camera cam{900, 321, 240};
+  const PinholeCamera cam{900, 321, 240};
   std::mt19937_64 rng(6);
   const std::vector<float> s = random_state(space, cam, rng);
   std::vector<float> lm(2 * kNumLandmarks), ml(2 * kNumLandmarks);
@@ -153,7 +153,7 @@ TEST(DdeSpace, MirrorTablesAreInvolutionsAndMirroringTwiceRestoresTheFit) {
 
 TEST(DdeRegressorTraining, ReducesErrorEveryStage) {
   const DdeSpace space(model());
-  const Camera cam{200, 96, 96};
+  const PinholeCamera cam{200, 96, 96};
   std::mt19937_64 rng(11);
   std::normal_distribution<float> g(0, 1);
   std::uniform_real_distribution<double> u(-1, 1);

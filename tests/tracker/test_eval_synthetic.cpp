@@ -41,7 +41,7 @@ Source dev_face(const std::string& name) {
     for (int k = 0; k < kNumLandmarks; ++k)
       s.annotation.col(k) = Eigen::Vector2d(set->landmarks[i][2 * size_t(k)], set->landmarks[i][2 * size_t(k) + 1]);
     s.image = cv::imread(dir + "/images/" + name + ".jpg");
-    const Camera cam;
+    const PinholeCamera cam;
     auto r = fit_image(committed_model(), FitObservation{s.annotation, cam});
     EXPECT_TRUE(r.has_value());
     if (r) s.fit = fit_record(name, cam, *r);

@@ -27,7 +27,7 @@ const Profiler& profiler() {
   return p;
 }
 
-FitRecord fit_points(const std::string& name, const Landmarks2d& pts, const Camera& cam = {}) {
+FitRecord fit_points(const std::string& name, const Landmarks2d& pts, const PinholeCamera& cam = {}) {
   auto r = fit_image(committed_model(), FitObservation{pts, cam});
   EXPECT_TRUE(r.has_value());
   return fit_record(name, cam, *r);

@@ -31,7 +31,7 @@ TEST(DdeShape, JacobianMatchesFiniteDifferences) {
     for (int i = 0; i < u.size(); ++i) u[i] = N(rng);
     ContourParams c = default_contour();
     for (double& s : c.s) s += 0.37;  // interior of a segment: the interpolation is differentiable there
-    const Camera cam{800, 320, 240};
+    const PinholeCamera cam{800, 320, 240};
     ProjectionJacobian J;
     Eigen::MatrixXd Ju;
     project_3d(m, u, cam, p, c, &J, &Ju);
@@ -81,7 +81,7 @@ TEST(DdeShape, ProjectorEqualsProjectLandmarks) {
     Eigen::VectorXd u(m.num_identity());
     for (int i = 0; i < u.size(); ++i) u[i] = trial == 0 ? 0.0 : N(rng);
     proj.set_identity(m, u);
-    const Camera cam{700 + 200.0 * trial, 640, 480};
+    const PinholeCamera cam{700 + 200.0 * trial, 640, 480};
     ProjectionJacobian ja, jb;
     const Landmarks2d a = project_landmarks(m, u, cam, p, &ja);
     const Landmarks2d b = proj.project(cam, p, &jb);
@@ -111,12 +111,12 @@ TEST(DdeShape, FrontalProjectionPlacesSubjectsLeftOnImageRight) {
   DdeShape p;
   p.rotation = rotation_from_euler_deg(0, 0, 0);
   p.translation_mm = Eigen::Vector3d(0, 0, 1200);
-  const Landmarks2d s = project_landmarks(m, Eigen::VectorXd(), Camera{}, p);
+  const Landmarks2d s = project_landmarks(m, Eigen::VectorXd(), PinholeCamera{}, p);
   EXPECT_GT(s(0, 45), s(0, 36));  // left outer eye corner on the image's right
   EXPECT_GT(s(1, 8), s(1, 30));   // chin below the nose tip (image y down)
   EXPECT_NEAR((s.col(36) - s.col(45)).norm(), 1000.0 * 89.2 / 1200, 3.0);
   // The pose-rule contour is left/right symmetric on a frontal face.
-  const ContourParams c = contour_from_pose(m, Eigen::VectorXd(), Camera{}, p);
+  const ContourParams c = contour_from_pose(m, Eigen::VectorXd(), PinholeCamera{}, p);
   for (int k = 0; k < 8; ++k) EXPECT_NEAR(s(0, k) - 127.5, 127.5 - s(0, 16 - k), 1.5) << k;
   (void)c;
 }
@@ -126,9 +126,9 @@ TEST(DdeShape, DisplacementAddsAndYawCrowdsTheFarSide) {
   DdeShape p;
   p.rotation = rotation_from_euler_deg(30, 0, 0);  // subject turns to their left: left side turns away
   p.translation_mm = Eigen::Vector3d(0, 0, 1200);
-  const Landmarks2d s0 = project_landmarks(m, Eigen::VectorXd(), Camera{}, p);
+  const Landmarks2d s0 = project_landmarks(m, Eigen::VectorXd(), PinholeCamera{}, p);
   p.displacement(0, 5) = 2.5;
-  const Landmarks2d s1 = project_landmarks(m, Eigen::VectorXd(), Camera{}, p);
+  const Landmarks2d s1 = project_landmarks(m, Eigen::VectorXd(), PinholeCamera{}, p);
   EXPECT_NEAR(s1(0, 5) - s0(0, 5), 2.5, 1e-12);
   const double right_span = (s0.col(0) - s0.col(8)).norm(), left_span = (s0.col(16) - s0.col(8)).norm();
   EXPECT_LT(left_span, right_span);
@@ -138,8 +138,8 @@ TEST(DdeShape, ContourFractionsInvertThePoseRule) {
   const FaceModel& m = committed_model();
   std::mt19937 rng(3);
   const DdeShape p = random_shape(rng);
-  const ContourParams c = contour_from_pose(m, Eigen::VectorXd(), Camera{}, p);
-  const auto f = contour_fractions_of(m, Eigen::VectorXd(), Camera{}, p, c);
+  const ContourParams c = contour_from_pose(m, Eigen::VectorXd(), PinholeCamera{}, p);
+  const auto f = contour_fractions_of(m, Eigen::VectorXd(), PinholeCamera{}, p, c);
   for (int k = 0; k < kNumJawLandmarks; ++k)
     if (k != kChinLandmark) {
       EXPECT_NEAR(f[size_t(k)], m.contour_fractions()[size_t(k)], 1e-9) << k;

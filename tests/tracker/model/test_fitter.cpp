@@ -45,7 +45,7 @@ Synthetic make_face(std::mt19937& rng, double noise_px) {
   // A few clearly visible expressions.
   for (const char* n : {"jawOpen", "mouthSmile_L", "mouthSmile_R", "browDown_L", "browDown_R", "eyeBlink_L"})
     if (U(rng) > 0.2) s.shape.expression[ict_index(n)] = 0.5 + 0.4 * U(rng);
-  s.points = project_landmarks(m, s.u, Camera{}, s.shape);
+  s.points = project_landmarks(m, s.u, PinholeCamera{}, s.shape);
   for (int k = 0; k < kNumLandmarks; ++k)
     for (int c = 0; c < 2; ++c) s.points(c, k) += noise_px * N(rng);
   return s;
@@ -59,7 +59,7 @@ TEST(Fitter, SyntheticRoundTripWithoutNoise) {
   opt.lambda_expression = 0.5;
   for (int t = 0; t < 4; ++t) {
     const Synthetic s = make_face(rng, 0.0);
-    auto r = fit_image(m, FitObservation{s.points, Camera{}}, opt);
+    auto r = fit_image(m, FitObservation{s.points, PinholeCamera{}}, opt);
     ASSERT_TRUE(r) << r.error().to_string();
     EXPECT_TRUE(r->converged);
     const ImageFit& f = r->images[0];
@@ -77,7 +77,7 @@ TEST(Fitter, SyntheticRoundTripWithNoise) {
   std::mt19937 rng(12);
   for (int t = 0; t < 4; ++t) {
     const Synthetic s = make_face(rng, 1.0);  // 1 px ≈ 1.3 % of a 75 px eye distance
-    auto r = fit_image(m, FitObservation{s.points, Camera{}}, FitOptions{});
+    auto r = fit_image(m, FitObservation{s.points, PinholeCamera{}}, FitOptions{});
     ASSERT_TRUE(r);
     EXPECT_TRUE(r->converged);
     const ImageFit& f = r->images[0];
@@ -93,10 +93,10 @@ TEST(Fitter, DisplacementReproducesObservationAndIsDeterministic) {
   const FaceModel& m = committed_model();
   std::mt19937 rng(13);
   const Synthetic s = make_face(rng, 1.5);
-  auto a = fit_image(m, FitObservation{s.points, Camera{}});
-  auto b = fit_image(m, FitObservation{s.points, Camera{}});
+  auto a = fit_image(m, FitObservation{s.points, PinholeCamera{}});
+  auto b = fit_image(m, FitObservation{s.points, PinholeCamera{}});
   ASSERT_TRUE(a && b);
-  const Landmarks2d back = project_landmarks(m, a->identity, Camera{}, a->images[0].shape);
+  const Landmarks2d back = project_landmarks(m, a->identity, PinholeCamera{}, a->images[0].shape);
   EXPECT_LT((back - s.points).cwiseAbs().maxCoeff(), 1e-9);
   EXPECT_EQ(a->identity, b->identity);
   EXPECT_EQ(a->images[0].shape.expression, b->images[0].shape.expression);
@@ -111,16 +111,16 @@ TEST(Fitter, RobustToBadStartAndRejectsDegenerateInput) {
   DdeShape p = s.shape;
   p.rotation = Eigen::AngleAxisd(1.2, Eigen::Vector3d::UnitZ()).toRotationMatrix() * p.rotation;
   p.translation_mm = Eigen::Vector3d(0, 0, 1200);
-  const Landmarks2d pts = project_landmarks(m, s.u, Camera{}, p);
-  auto r = fit_image(m, FitObservation{pts, Camera{}});
+  const Landmarks2d pts = project_landmarks(m, s.u, PinholeCamera{}, p);
+  auto r = fit_image(m, FitObservation{pts, PinholeCamera{}});
   ASSERT_TRUE(r);
   EXPECT_LT(rotation_error_deg(r->images[0].shape.rotation, p.rotation), 5.0);
   EXPECT_LT(r->images[0].nme_sliding, 2.0);
   Landmarks2d bad = Landmarks2d::Zero();
-  EXPECT_FALSE(fit_image(m, FitObservation{bad, Camera{}}));
+  EXPECT_FALSE(fit_image(m, FitObservation{bad, PinholeCamera{}}));
   bad = pts;
   bad(0, 3) = std::nan("");
-  EXPECT_FALSE(fit_image(m, FitObservation{bad, Camera{}}));
+  EXPECT_FALSE(fit_image(m, FitObservation{bad, PinholeCamera{}}));
 }
 
 TEST(Fitter, SubjectFitSharesIdentity) {
@@ -133,7 +133,7 @@ TEST(Fitter, SubjectFitSharesIdentity) {
     p.rotation = rotation_from_euler_deg(-20 + 20 * i, 5 * i, 0);
     p.expression.setZero();
     p.expression[ict_index("jawOpen")] = 0.3 * i;
-    obs.push_back({project_landmarks(m, s0.u, Camera{}, p), Camera{}});
+    obs.push_back({project_landmarks(m, s0.u, PinholeCamera{}, p), PinholeCamera{}});
   }
   FitOptions opt;
   opt.lambda_identity = 0.5;
@@ -154,13 +154,13 @@ TEST(Dem, FramesJoinOnExpressionChangeAndUpdateAdapts) {
   const Synthetic s0 = make_face(rng, 0.0);
   DemOptions opt;
   opt.adapt_focal = false;
-  DemAdapter dem(m, opt, Camera{});
+  DemAdapter dem(m, opt, PinholeCamera{});
   DdeShape p = s0.shape;
   p.expression.setZero();
   auto frame = [&](double jaw, double yaw) {
     p.expression[ict_index("jawOpen")] = jaw;
     p.rotation = rotation_from_euler_deg(yaw, 0, 0);
-    return project_landmarks(m, s0.u, Camera{}, p);
+    return project_landmarks(m, s0.u, PinholeCamera{}, p);
   };
   EXPECT_TRUE(dem.offer(frame(0.0, -15), p));
   EXPECT_FALSE(dem.offer(frame(0.1, 0), p));  // too similar an expression
@@ -172,7 +172,7 @@ TEST(Dem, FramesJoinOnExpressionChangeAndUpdateAdapts) {
   const Eigen::VectorXd x_fit = landmarks_3d(m, dem.identity(), ExpressionVector::Zero(), default_contour());
   const Eigen::VectorXd x_mean = landmarks_3d(m, Eigen::VectorXd(), ExpressionVector::Zero(), default_contour());
   EXPECT_LT(shape_error(x_fit, x_true), shape_error(x_mean, x_true));
-  DemAdapter empty(m, opt, Camera{});
+  DemAdapter empty(m, opt, PinholeCamera{});
   EXPECT_FALSE(empty.update());
 }
 
@@ -180,9 +180,9 @@ TEST(Dem, FocalSearchStaysInBoundsAndLowersEnergy) {
   const FaceModel& m = committed_model();
   std::mt19937 rng(17);
   const Synthetic s0 = make_face(rng, 0.0);
-  const Camera truth{500, 256, 256};
+  const PinholeCamera truth{500, 256, 256};
   DemOptions opt;
-  DemAdapter dem(m, opt, Camera{3000, 256, 256});
+  DemAdapter dem(m, opt, PinholeCamera{3000, 256, 256});
   DdeShape p = s0.shape;
   p.translation_mm.z() = 600;
   for (int i = 0; i < 3; ++i) {
@@ -202,11 +202,11 @@ TEST(FitsFile, RoundTripAndCorruption) {
   const FaceModel& m = committed_model();
   std::mt19937 rng(18);
   const Synthetic s = make_face(rng, 1.0);
-  auto r = fit_image(m, FitObservation{s.points, Camera{}});
+  auto r = fit_image(m, FitObservation{s.points, PinholeCamera{}});
   ASSERT_TRUE(r);
   FitRecord rec;
   rec.name = "synthetic_1";
-  rec.camera = Camera{};
+  rec.camera = PinholeCamera{};
   rec.shape = r->images[0].shape;
   rec.identity = r->identity;
   rec.contour = r->images[0].contour;

@@ -23,7 +23,7 @@ DdeShape posed(double yaw, double jaw) {
 }
 
 // Three frames of the same landmarks from a fresh Refitter (mean identity): the warm-started state.
-DdeShape refit_still(const Landmarks2d& s, const RefitOptions& o, const Camera& cam) {
+DdeShape refit_still(const Landmarks2d& s, const RefitOptions& o, const PinholeCamera& cam) {
   const FaceModel& m = committed_model();
   Refitter r(m, o);
   DdeShape x;
@@ -32,7 +32,7 @@ DdeShape refit_still(const Landmarks2d& s, const RefitOptions& o, const Camera& 
 }
 
 // The same, with one option of the defaults changed (the tests that compare two values of it).
-DdeShape refit_still(const Landmarks2d& s, double RefitOptions::*option, double value, const Camera& cam) {
+DdeShape refit_still(const Landmarks2d& s, double RefitOptions::*option, double value, const PinholeCamera& cam) {
   RefitOptions o;
   o.*option = value;
   return refit_still(s, o, cam);
@@ -40,7 +40,7 @@ DdeShape refit_still(const Landmarks2d& s, double RefitOptions::*option, double 
 
 TEST(Refit, ClosedFormStartFitsExactLandmarks) {
   const FaceModel& m = committed_model();
-  const Camera cam{432, 360, 288};
+  const PinholeCamera cam{432, 360, 288};
   const Eigen::VectorXd u = Eigen::VectorXd::Zero(m.num_identity());
   const DdeShape truth = posed(20, 0.6);
   const Landmarks2d s = project_landmarks(m, u, cam, truth);
@@ -59,7 +59,7 @@ TEST(Refit, ClosedFormStartFitsExactLandmarks) {
 TEST(Refit, WarmStartFollowsMotionAndSurvivesAFocalChange) {
   const FaceModel& m = committed_model();
   const Eigen::VectorXd u = Eigen::VectorXd::Zero(m.num_identity());
-  Camera cam{432, 360, 288};
+  PinholeCamera cam{432, 360, 288};
   RefitOptions o;
   o.lambda_expression = 0.5;
   Refitter r(m, o);
@@ -81,7 +81,7 @@ TEST(Refit, WarmStartFollowsMotionAndSurvivesAFocalChange) {
 
 TEST(Refit, HeldExpressionsStayZero) {
   const FaceModel& m = committed_model();
-  const Camera cam{432, 360, 288};
+  const PinholeCamera cam{432, 360, 288};
   const Eigen::VectorXd u = Eigen::VectorXd::Zero(m.num_identity());
   DdeShape truth = posed(0, 0.3);
   truth.expression[ict_index("eyeLookUp_L")] = 1;
@@ -113,7 +113,7 @@ TEST(Refit, HeldExpressionsStayZero) {
 // near 0.
 TEST(Refit, DownWeightedJawKeepsPoseAgainstAShiftedJaw) {
   const FaceModel& m = committed_model();
-  const Camera cam{432, 360, 288};
+  const PinholeCamera cam{432, 360, 288};
   const Eigen::VectorXd u = Eigen::VectorXd::Zero(m.num_identity());
   const DdeShape truth = posed(25, 0.0);
   Landmarks2d s = project_landmarks(m, u, cam, truth);
@@ -140,7 +140,7 @@ TEST(Refit, DownWeightedJawKeepsPoseAgainstAShiftedJaw) {
 // and the pose stays where it is.
 TEST(Refit, HeavierEyesReadMoreOfABlink) {
   const FaceModel& m = committed_model();
-  const Camera cam{432, 360, 288};
+  const PinholeCamera cam{432, 360, 288};
   const Eigen::VectorXd u = Eigen::VectorXd::Zero(m.num_identity());
   DdeShape truth = posed(10, 0.0);
   truth.expression[ict_index("eyeBlink_L")] = truth.expression[ict_index("eyeBlink_R")] = 0.6;
@@ -161,7 +161,7 @@ TEST(Refit, HeavierEyesReadMoreOfABlink) {
 
 TEST(Refit, MouthCloseStaysWithinJawOpen) {
   const FaceModel& m = committed_model();
-  const Camera cam{432, 360, 288};
+  const PinholeCamera cam{432, 360, 288};
   const Eigen::VectorXd u = Eigen::VectorXd::Zero(m.num_identity());
   const int jaw = ict_index("jawOpen"), close = ict_index("mouthClose");
   RefitOptions o;
@@ -186,10 +186,10 @@ TEST(Refit, MouthCloseStaysWithinJawOpen) {
 TEST(Dem, FocalIsSearchedOnlyInTheFirstUpdates) {
   const FaceModel& m = committed_model();
   const Eigen::VectorXd u = Eigen::VectorXd::Zero(m.num_identity());
-  const Camera truth{500, 256, 256};
+  const PinholeCamera truth{500, 256, 256};
   DemOptions opt;
   opt.focal_updates = 1;
-  DemAdapter dem(m, opt, Camera{3000, 256, 256});
+  DemAdapter dem(m, opt, PinholeCamera{3000, 256, 256});
   DdeShape p = posed(-20, 0);
   for (int i = 0; i < 3; ++i) {
     p.rotation = rotation_from_euler_deg(-20 + 20 * i, 0, 0);
@@ -201,7 +201,7 @@ TEST(Dem, FocalIsSearchedOnlyInTheFirstUpdates) {
   const double f1 = dem.focal_px();
   EXPECT_LT(f1, 3000);  // searched
   p.expression[ict_index("mouthSmile_L")] = 1;
-  ASSERT_TRUE(dem.offer(project_landmarks(m, u, Camera{1500, 256, 256}, p), p));
+  ASSERT_TRUE(dem.offer(project_landmarks(m, u, PinholeCamera{1500, 256, 256}, p), p));
   ASSERT_TRUE(dem.update());
   EXPECT_EQ(dem.focal_px(), f1);  // held
 }
@@ -220,7 +220,7 @@ namespace {
 // the synthetic yaw + jaw sweep). Below 10° of yaw the prior is unchanged, to the last bit.
 TEST(Refit, TurnPriorKeepsTurnedBrowsFromReadingAsAFrown) {
   const FaceModel& m = committed_model();
-  const Camera cam{432, 360, 288};
+  const PinholeCamera cam{432, 360, 288};
   const Eigen::VectorXd u = Eigen::VectorXd::Zero(m.num_identity());
   auto with_frowning_brows = [&](double yaw) {
     Landmarks2d s = project_landmarks(m, u, cam, posed(yaw, 0.0));

@@ -323,7 +323,7 @@ int run_synthetic(const Args& args) {
   const std::vector<SequenceStep> steps = default_sequence(so);
 
   // Fit the faces (the annotation with the face model, as `facet-model fit`) and choose.
-  Camera cam;  // default f = 1000 px, the crops' camera of facet-model fit
+  PinholeCamera cam;  // default f = 1000 px, the crops' camera of facet-model fit
   cam.focal_px = args.number("focal", 1000);
   if (!(cam.focal_px > 0)) {
     std::cerr << "facet-eval synthetic: --focal must be > 0\n";

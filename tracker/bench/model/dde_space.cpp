@@ -15,7 +15,7 @@ namespace {
 // Landmarks of a state, as an Eigen matrix (column k = landmark k, px).
 Landmarks2d project_state(const DdeSpace& s, std::span<const float> state) {
   DdeShape p;
-  Camera cam;
+  PinholeCamera cam;
   Eigen::VectorXd u;
   s.unpack(state, p, cam, u);
   return project_landmarks(s.face_model(), u, cam, p);
@@ -23,7 +23,7 @@ Landmarks2d project_state(const DdeSpace& s, std::span<const float> state) {
 
 }  // namespace
 
-std::vector<float> DdeSpace::pack(const DdeShape& p, const Camera& cam, const Eigen::VectorXd& u) const {
+std::vector<float> DdeSpace::pack(const DdeShape& p, const PinholeCamera& cam, const Eigen::VectorXd& u) const {
   std::vector<float> s(size_t(state_size()), 0.f);
   const Eigen::Vector3d w = log_so3(p.rotation);
   for (int i = 0; i < 3; ++i) s[size_t(kRotation + i)] = float(w[i]);
@@ -40,7 +40,7 @@ std::vector<float> DdeSpace::pack(const DdeShape& p, const Camera& cam, const Ei
   return s;
 }
 
-void DdeSpace::unpack(std::span<const float> s, DdeShape& p, Camera& cam, Eigen::VectorXd& u) const {
+void DdeSpace::unpack(std::span<const float> s, DdeShape& p, PinholeCamera& cam, Eigen::VectorXd& u) const {
   p.rotation = exp_so3(Eigen::Vector3d(s[kRotation], s[kRotation + 1], s[kRotation + 2]));
   p.translation_mm = Eigen::Vector3d(s[kTranslation], s[kTranslation + 1], s[kTranslation + 2]);
   for (int j = 0; j < kNumIctExpressions; ++j) p.expression[j] = s[size_t(kExpression + j)];
@@ -111,7 +111,7 @@ void DdeSpace::fit_displacement(std::span<float> state, std::span<const float> t
   }
 }
 
-std::vector<float> DdeSpace::initial_state(std::span<const float> placed, const Camera& cam,
+std::vector<float> DdeSpace::initial_state(std::span<const float> placed, const PinholeCamera& cam,
                                            const Eigen::VectorXd& u) const {
   FitObservation obs;
   obs.camera = cam;
@@ -179,7 +179,7 @@ const std::array<int, kNumIctExpressions>& ict_mirror_index() {
 std::vector<float> mirror_state(const DdeSpace& space, std::span<const float> state,
                                 std::span<const float> mirrored_landmarks) {
   DdeShape p;
-  Camera cam;
+  PinholeCamera cam;
   Eigen::VectorXd u;
   space.unpack(state, p, cam, u);
   const Eigen::Matrix3d m = Eigen::Vector3d(-1, 1, 1).asDiagonal();

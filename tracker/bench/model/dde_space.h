@@ -56,13 +56,13 @@ class DdeSpace final : public ShapeSpace {
   void apply(std::span<float> state, std::span<const float> delta, const Similarity& frame) const override;
 
   // State <-> (P, camera, u). u may have fewer entries than K (the rest are 0).
-  std::vector<float> pack(const DdeShape& p, const Camera& cam, const Eigen::VectorXd& u) const;
-  void unpack(std::span<const float> state, DdeShape& p, Camera& cam, Eigen::VectorXd& u) const;
+  std::vector<float> pack(const DdeShape& p, const PinholeCamera& cam, const Eigen::VectorXd& u) const;
+  void unpack(std::span<const float> state, DdeShape& p, PinholeCamera& cam, Eigen::VectorXd& u) const;
   // Sets D so that landmarks(state) == target (2·68 px): D = target − the 3D part.
   void fit_displacement(std::span<float> state, std::span<const float> target) const;
   // The runtime start: the pose of `placed` landmarks (e.g. the mean shape placed in a detector
   // box) by the fitter's closed-form initial_pose, e = 0, D = 0, for camera `cam` and identity u.
-  std::vector<float> initial_state(std::span<const float> placed, const Camera& cam,
+  std::vector<float> initial_state(std::span<const float> placed, const PinholeCamera& cam,
                                    const Eigen::VectorXd& u) const;
 
  private:

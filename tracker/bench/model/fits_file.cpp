@@ -95,7 +95,7 @@ Result<std::vector<FitRecord>> parse_fits(std::span<const uint8_t> bytes, std::s
     double focal;
     if (!r.u16(len) || !r.str(len, rec.name) || !f32(focal) || !r.u16(width) || !r.u16(height))
       return fail(EINVAL, at + ": truncated");
-    rec.camera = Camera{focal, width, height};
+    rec.camera = PinholeCamera{focal, width, height};
     bool ok = true;
     for (int i = 0; i < 3; ++i)
       for (int j = 0; j < 3; ++j) ok = ok && f32(rec.shape.rotation(i, j));
@@ -117,7 +117,7 @@ Result<std::vector<FitRecord>> parse_fits(std::span<const uint8_t> bytes, std::s
   return out;
 }
 
-FitRecord fit_record(const std::string& name, const Camera& camera, const FitResult& fit, size_t image) {
+FitRecord fit_record(const std::string& name, const PinholeCamera& camera, const FitResult& fit, size_t image) {
   FitRecord rec;
   rec.name = name;
   rec.camera = camera;

@@ -33,7 +33,7 @@ namespace facet::tracker {
 
 struct FitRecord {
   std::string name;
-  Camera camera;
+  PinholeCamera camera;
   DdeShape shape;
   Eigen::VectorXd identity;
   ContourParams contour;
@@ -44,7 +44,7 @@ struct FitRecord {
 
 struct FitResult;  // fitter.h
 // The record of image `image` of a fit (its P, contour and residuals, the fit's u and convergence).
-FitRecord fit_record(const std::string& name, const Camera& camera, const FitResult& fit, size_t image = 0);
+FitRecord fit_record(const std::string& name, const PinholeCamera& camera, const FitResult& fit, size_t image = 0);
 
 Result<void> write_fits(const std::string& path, const std::vector<FitRecord>& records);
 Result<std::vector<FitRecord>> read_fits(const std::string& path);

@@ -60,7 +60,7 @@ int main(int argc, char** argv) try {
   std::optional<Refitter> refitter;
   if (face) refitter.emplace(*face, RefitOptions{});
   const Eigen::VectorXd identity = face ? Eigen::VectorXd::Zero(face->num_identity()) : Eigen::VectorXd();
-  const Camera camera{1.2 * std::max(hdr[0], hdr[1]), hdr[0], hdr[1]};
+  const PinholeCamera camera{1.2 * std::max(hdr[0], hdr[1]), hdr[0], hdr[1]};
   RegressorWorkspace ws;
   ws.prepare(reg.model(), 1);
   std::vector<uint8_t> grey(size_t(hdr[0]) * size_t(hdr[1]));

@@ -235,7 +235,7 @@ int run_images(const tools::Args& args) {
     initial_landmarks(box_to_shape, mean_shape, box.x, box.y, box.w, box.h, start);
     if (dde) {
       // One start: run_median's per-coordinate median is defined for landmark states only.
-      Camera cam;
+      PinholeCamera cam;
       cam.width = grey.cols;
       cam.height = grey.rows;
       cam.focal_px = 1.2 * std::max(grey.cols, grey.rows);

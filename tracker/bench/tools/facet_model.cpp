@@ -135,7 +135,7 @@ int cmd_build(const Args& a) {
   return 0;
 }
 
-std::vector<FitObservation> observations(const std::vector<Face>& faces, const Camera& cam) {
+std::vector<FitObservation> observations(const std::vector<Face>& faces, const PinholeCamera& cam) {
   std::vector<FitObservation> obs;
   for (const Face& f : faces) obs.push_back({f.points, cam});
   return obs;
@@ -158,7 +158,7 @@ int cmd_calibrate(const Args& a) {
   FmodelCodec::offsets(*m).setZero();
   CalibrationOptions opt;
   opt.threads = threads_of(a);
-  auto st = calibrate(*m, observations(subset, Camera{}), opt,
+  auto st = calibrate(*m, observations(subset, PinholeCamera{}), opt,
                       [](const std::string& s) { std::fprintf(stderr, "%s\n", s.c_str()); });
   if (!st) { std::fprintf(stderr, "calibrate: %s\n", st.error().to_string().c_str()); return 1; }
   const auto bytes = FmodelCodec::serialize(*m);
@@ -195,7 +195,7 @@ int cmd_fit(const Args& a) {
   auto faces = read_landmarks(data);
   if (!faces) { std::fprintf(stderr, "fit: %s\n", faces.error().to_string().c_str()); return 1; }
   if (a.has("limit")) faces->resize(std::min(faces->size(), size_t(a.integer("limit", 0, 1, 1000000000))));
-  Camera cam;
+  PinholeCamera cam;
   cam.focal_px = a.number("focal", 1000, 1, 1e6);
   FitOptions fo;
   fo.lambda_identity = a.number("lambda-identity", 5, 0, 1e9);

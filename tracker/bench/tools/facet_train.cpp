@@ -264,7 +264,7 @@ int main(int argc, char** argv) try {
         std::cerr << "facet-train: no fit for face " << set->names[i] << " in " << args.get("fits") << "\n";
         return 1;
       }
-      Camera cam = it->second->camera;
+      PinholeCamera cam = it->second->camera;
       cam.width = grey[i].cols;
       cam.height = grey[i].rows;
       std::vector<float> st = dde_space->pack(it->second->shape, cam, it->second->identity);

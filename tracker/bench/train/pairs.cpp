@@ -231,7 +231,7 @@ std::vector<TrainSample> dde_pairs(const DdeSpace& space, const std::vector<std:
         const Similarity place = detector_case_placement(box[i], st, o.spread, rng, g);
         for (size_t k = 0; k < kNumLandmarks; ++k) place.apply(mean[2 * k], mean[2 * k + 1], placed[2 * k], placed[2 * k + 1]);
         DdeShape p;
-        Camera cam;
+        PinholeCamera cam;
         Eigen::VectorXd u;
         space.unpack(s.truth, p, cam, u);
         s.current = space.initial_state(placed, cam, u);

@@ -69,7 +69,7 @@ struct Pose {
   Eigen::Vector3d t;
 };
 
-Eigen::Vector3d project(const Camera& cam, const Pose& p, const Eigen::Vector3d& x) {
+Eigen::Vector3d project(const PinholeCamera& cam, const Pose& p, const Eigen::Vector3d& x) {
   const Eigen::Vector3d y = p.r * x + p.t;
   return Eigen::Vector3d(cam.focal_px * y.x() / y.z() + cam.cx(), cam.focal_px * y.y() / y.z() + cam.cy(), y.z());
 }
@@ -245,7 +245,7 @@ std::vector<Eigen::Vector3d> bent_mesh(const FaceModel& m, const FitRecord& fit,
   return bend(m, fit, with_displacement).mesh();
 }
 
-void project_mesh(const Camera& cam, const Pose& p, const std::vector<Eigen::Vector3d>& mesh,
+void project_mesh(const PinholeCamera& cam, const Pose& p, const std::vector<Eigen::Vector3d>& mesh,
                   std::vector<Eigen::Vector2f>& xy, std::vector<float>& z) {
   xy.resize(mesh.size());
   z.resize(mesh.size());
@@ -334,7 +334,7 @@ Result<std::vector<ProfiledView>> Profiler::render_changes(const cv::Mat& image,
                                                            std::span<const ViewChange> changes) const {
   if (const FitCheck c = check_fit(fit, opt_); c != FitCheck::kOk)
     return fail(EINVAL, "profile: " + fit.name + ": fit refused (" + to_string(c) + ")");
-  const Camera& cam = fit.camera;
+  const PinholeCamera& cam = fit.camera;
   if (image.cols != cam.width || image.rows != cam.height || image.type() != CV_8UC3)
     return fail(EINVAL, "profile: " + fit.name + ": image is not " + std::to_string(cam.width) + "x" +
                             std::to_string(cam.height) + " BGR");
@@ -533,7 +533,7 @@ Result<std::vector<ProfiledView>> Profiler::render_changes(const cv::Mat& image,
 }
 
 cv::Mat Profiler::render_synthetic(const FitRecord& fit) const {
-  const Camera& cam = fit.camera;
+  const PinholeCamera& cam = fit.camera;
   const int w = cam.width, h = cam.height;
   const std::vector<Eigen::Vector3d> mesh = bent_mesh(*model_, fit, false);
   std::vector<Eigen::Vector2f> xy;

@@ -25,7 +25,7 @@ Eigen::Vector3d skew_apply(const Eigen::Vector3d& v, const Eigen::Vector3d& x) {
 
 // Projected contour candidates of both sides (34 points).
 Eigen::Matrix<double, 2, 2 * kNumContourCandidates> project_contour(const FaceModel& m, const Eigen::VectorXd& u,
-                                                                    const Camera& cam, const DdeShape& p) {
+                                                                    const PinholeCamera& cam, const DdeShape& p) {
   const Eigen::VectorXd e = p.expression;
   const Eigen::VectorXd pts = m.contour_basis().evaluate(u, e);
   Eigen::Matrix<double, 2, 2 * kNumContourCandidates> out;
@@ -88,7 +88,7 @@ Eigen::VectorXd landmarks_3d(const FaceModel& m, const Eigen::VectorXd& u, const
   return x;
 }
 
-Landmarks2d project_3d(const FaceModel& m, const Eigen::VectorXd& u, const Camera& cam, const DdeShape& p,
+Landmarks2d project_3d(const FaceModel& m, const Eigen::VectorXd& u, const PinholeCamera& cam, const DdeShape& p,
                        const ContourParams& c, ProjectionJacobian* jac, Eigen::MatrixXd* jac_u) {
   const Eigen::VectorXd x = landmarks_3d(m, u, p.expression, c);
   const int nu = int(std::min<Eigen::Index>(u.size(), m.num_identity()));
@@ -158,13 +158,13 @@ static ContourParams contour_from_projection(const FaceModel& m, const Eigen::Ma
   return c;
 }
 
-ContourParams contour_from_pose(const FaceModel& m, const Eigen::VectorXd& u, const Camera& cam, const DdeShape& p) {
+ContourParams contour_from_pose(const FaceModel& m, const Eigen::VectorXd& u, const PinholeCamera& cam, const DdeShape& p) {
   return contour_from_projection(m, project_contour(m, u, cam, p));
 }
 
 
 std::array<double, kNumJawLandmarks> contour_fractions_of(const FaceModel& m, const Eigen::VectorXd& u,
-                                                          const Camera& cam, const DdeShape& p,
+                                                          const PinholeCamera& cam, const DdeShape& p,
                                                           const ContourParams& c) {
   const auto acc = arc_lengths(project_contour(m, u, cam, p));
   std::array<double, kNumJawLandmarks> f{};
@@ -181,7 +181,7 @@ std::array<double, kNumJawLandmarks> contour_fractions_of(const FaceModel& m, co
   return f;
 }
 
-ContourParams contour_nearest(const FaceModel& m, const Eigen::VectorXd& u, const Camera& cam, const DdeShape& p,
+ContourParams contour_nearest(const FaceModel& m, const Eigen::VectorXd& u, const PinholeCamera& cam, const DdeShape& p,
                               const Landmarks2d& observed) {
   const auto q = project_contour(m, u, cam, p);
   ContourParams c;
@@ -204,7 +204,7 @@ ContourParams contour_nearest(const FaceModel& m, const Eigen::VectorXd& u, cons
   return c;
 }
 
-Landmarks2d project_landmarks(const FaceModel& m, const Eigen::VectorXd& u, const Camera& cam, const DdeShape& p,
+Landmarks2d project_landmarks(const FaceModel& m, const Eigen::VectorXd& u, const PinholeCamera& cam, const DdeShape& p,
                               ProjectionJacobian* jac) {
   const ContourParams c = contour_from_pose(m, u, cam, p);
   return project_3d(m, u, cam, p, c, jac) + p.displacement;
@@ -236,7 +236,7 @@ void LandmarkProjector::set_identity(const FaceModel& m, const Eigen::VectorXd& 
   expression_.bottomRows(6 * kNumContourCandidates) = m.contour_basis().expression;
 }
 
-Landmarks2d LandmarkProjector::project(const Camera& cam, const DdeShape& p, ProjectionJacobian* jac) const {
+Landmarks2d LandmarkProjector::project(const PinholeCamera& cam, const DdeShape& p, ProjectionJacobian* jac) const {
   // Every point of the identity with the expression, in the camera frame.
   Eigen::Matrix<double, 3 * kPoints, 1> x;
   x.noalias() = expression_ * p.expression;

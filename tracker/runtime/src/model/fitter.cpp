@@ -233,7 +233,7 @@ Result<FitResult> fit_image(const FaceModel& m, const FitObservation& obs, const
 
 // ---------------------------------------------------------------------------------------------
 
-DemAdapter::DemAdapter(const FaceModel& model, const DemOptions& opt, const Camera& camera)
+DemAdapter::DemAdapter(const FaceModel& model, const DemOptions& opt, const PinholeCamera& camera)
     : model_(&model), opt_(opt), camera_(camera), identity_(Eigen::VectorXd::Zero(model.num_identity())) {
   reserve();
 }

@@ -95,7 +95,7 @@ Refitter::Refitter(const FaceModel& model, const RefitOptions& options) : model_
   weighted_ = opt_.jaw_weight != 1 || opt_.eye_weight != 1;
 }
 
-DdeShape Refitter::fit(const Landmarks2d& s, const Eigen::VectorXd& u, const Camera& cam, double* nme_3d) {
+DdeShape Refitter::fit(const Landmarks2d& s, const Eigen::VectorXd& u, const PinholeCamera& cam, double* nme_3d) {
   const double k = 100.0 / std::max(1e-6, (s.col(36) - s.col(45)).norm());
   const double f = cam.focal_px;
   State x, pred;

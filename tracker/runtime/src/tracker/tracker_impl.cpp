@@ -153,7 +153,7 @@ class CascadeTracker final : public Tracker {
     r.frame_height = img.height;
     if (camera_.width != img.width || camera_.height != img.height) {
       // A new camera geometry: the focal length guess restarts (DEM refines it).
-      camera_ = Camera{1.2 * std::max(img.width, img.height), img.width, img.height};
+      camera_ = PinholeCamera{1.2 * std::max(img.width, img.height), img.width, img.height};
       reset_dem();
       state_ = state_ == TrackState::kTracking ? TrackState::kLost : state_;
       last_box_.reset();
@@ -364,7 +364,7 @@ class CascadeTracker final : public Tracker {
   RestOffset rest_;  // the person's rest expression (opt_.relative_to_rest)
   std::unique_ptr<DemAdapter> dem_;
   Eigen::VectorXd identity_;
-  Camera camera_{1000, 0, 0};
+  PinholeCamera camera_{1000, 0, 0};
   DdeShape shape_;
   std::vector<float> start_, out_;
   std::optional<FaceBox> last_box_;  // the lost face's box, until the next detection

@@ -1,6 +1,7 @@
 #pragma once
 // Tracker: the per-frame face tracker (DESIGN §1): searching → tracking → lost state machine over
-// the face detector, the DDE regressor, post-processing and DEM adaptation. One TrackResult per frame.
+// the face detector, the landmark cascades, the DDE post-processing (refit of pose and expression)
+// and DEM adaptation. One TrackResult per frame.
 //
 // Ownership: the caller owns the Tracker (std::unique_ptr from create()). The Tracker reads the
 // frame's luma plane during track() only and keeps no reference to it.

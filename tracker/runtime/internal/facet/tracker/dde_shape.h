@@ -31,7 +31,7 @@ using Landmarks2d = Eigen::Matrix<double, 2, kNumLandmarks>;  // column k = (x, 
 
 // Pinhole camera; principal point at the image centre in 0-based pixel-centre coordinates
 // ((w − 1)/2, (h − 1)/2), the convention of faces-300w/README.md.
-struct Camera {
+struct PinholeCamera {
   double focal_px = 1000;
   int width = 256, height = 256;
   double cx() const { return 0.5 * (width - 1); }
@@ -76,26 +76,26 @@ Eigen::VectorXd landmarks_3d(const FaceModel& m, const Eigen::VectorXd& u, const
 //   jac_u: columns identity u — 136 × K (resized).
 // The contour parameters are held fixed (their change with P is not differentiated; the fitter
 // re-chooses them between solver rounds).
-Landmarks2d project_3d(const FaceModel& m, const Eigen::VectorXd& u, const Camera& cam, const DdeShape& p,
+Landmarks2d project_3d(const FaceModel& m, const Eigen::VectorXd& u, const PinholeCamera& cam, const DdeShape& p,
                        const ContourParams& c, ProjectionJacobian* jac = nullptr,
                        Eigen::MatrixXd* jac_u = nullptr);
 
 // The pose rule (see above): contour parameters from P's 3D part.
-ContourParams contour_from_pose(const FaceModel& m, const Eigen::VectorXd& u, const Camera& cam,
+ContourParams contour_from_pose(const FaceModel& m, const Eigen::VectorXd& u, const PinholeCamera& cam,
                                 const DdeShape& p);
 // Polyline points nearest to `observed` jaw landmarks, for the current P's projected polylines.
-ContourParams contour_nearest(const FaceModel& m, const Eigen::VectorXd& u, const Camera& cam,
+ContourParams contour_nearest(const FaceModel& m, const Eigen::VectorXd& u, const PinholeCamera& cam,
                               const DdeShape& p, const Landmarks2d& observed);
 
 // The inverse of contour_from_pose: the fraction of its side's projected arc length at which each
 // jaw landmark of `c` sits (entry 8 is 0). Used to calibrate the model's contour_fractions().
 std::array<double, kNumJawLandmarks> contour_fractions_of(const FaceModel& m, const Eigen::VectorXd& u,
-                                                          const Camera& cam, const DdeShape& p,
+                                                          const PinholeCamera& cam, const DdeShape& p,
                                                           const ContourParams& c);
 
 // The cheap call for the regressor: S = Π_f(R·B(u, e) + t) + D with the pose rule, and optionally
 // the Jacobian of the 3D part wrt (ω, t, e) as above (d S / d D is the identity).
-Landmarks2d project_landmarks(const FaceModel& m, const Eigen::VectorXd& u, const Camera& cam,
+Landmarks2d project_landmarks(const FaceModel& m, const Eigen::VectorXd& u, const PinholeCamera& cam,
                               const DdeShape& p, ProjectionJacobian* jac = nullptr);
 
 // project_landmarks() specialised to one identity u: the identity part of every landmark and
@@ -108,7 +108,7 @@ class LandmarkProjector {
   // Rebuilds for `u` (a no-op when m and u are those it was built for).
   void set_identity(const FaceModel& m, const Eigen::VectorXd& u);
   bool ready() const { return model_ != nullptr; }
-  Landmarks2d project(const Camera& cam, const DdeShape& p, ProjectionJacobian* jac = nullptr) const;
+  Landmarks2d project(const PinholeCamera& cam, const DdeShape& p, ProjectionJacobian* jac = nullptr) const;
 
  private:
   static constexpr int kPoints = kNumLandmarks + 2 * kNumContourCandidates;  // landmarks, then candidates

@@ -37,7 +37,7 @@ struct FitOptions {
 
 struct FitObservation {
   Landmarks2d points;  // px
-  Camera camera;
+  PinholeCamera camera;
 };
 
 struct ImageFit {
@@ -82,7 +82,7 @@ struct DemOptions {
 
 class DemAdapter {
  public:
-  DemAdapter(const FaceModel& model, const DemOptions& opt, const Camera& camera);
+  DemAdapter(const FaceModel& model, const DemOptions& opt, const PinholeCamera& camera);
   // Copies keep room for max_frames held frames, like the original: offering frames to it, or
   // copy-assigning a later state of the same tracker into it, allocates nothing (the tracker hands
   // copies to its DEM worker thread every few frames).
@@ -105,7 +105,7 @@ class DemAdapter {
  private:
   const FaceModel* model_;
   DemOptions opt_;
-  Camera camera_;
+  PinholeCamera camera_;
   Eigen::VectorXd identity_;
   std::vector<FitObservation> frames_;
   int updates_ = 0;

@@ -60,7 +60,7 @@ class Refitter {
   // Forgets the history (new face): the next fit starts from the closed-form pose.
   void reset() { frames_ = 0; }
   // Refits to `observed`; returns the shape with D filled and the % NME of the 3D part.
-  DdeShape fit(const Landmarks2d& observed, const Eigen::VectorXd& identity, const Camera& camera,
+  DdeShape fit(const Landmarks2d& observed, const Eigen::VectorXd& identity, const PinholeCamera& camera,
                double* nme_3d);
 
   // The solver's view of the 3D part: rotation, image pose (a_x, a_y, log s) and expression.
