@@ -31,9 +31,8 @@ std::array<bool, kNumIctExpressions> default_held_expressions();
 
 struct RefitOptions {
   std::array<bool, kNumIctExpressions> held = default_held_expressions();
-  // L1 prior on e (fitter units), the fitter's value for the training labels. Measured on franck
-  // (facetd JSONL, frames 0–480 mostly neutral / 2200–2800 smiling): 30 gave a weight sum of 5.7
-  // on the neutral part and per-shape σ 0.12; 100 gives 2.5 and 0.05 with smiles 0.44 vs 0.15.
+  // L1 prior on e, fitter units (>= 0): the fitter's value for the training labels; lower values
+  // read the neutral face as expressions (docs/experiments/2026-12-14-tracker_eval.md).
   double lambda_expression = 100;
   // Weight of the jaw landmarks' (0–16) squared residuals against the other points' 1. The
   // regressed jaw is the least reliable group (dev NME 6 % against 2–4 %) and, in head turns, it

@@ -19,11 +19,8 @@
 //    mouthShrugLower), so most weights are 0 in more than 10 % of the frames and a 10 % quantile
 //    removes almost nothing. An expression held for longer than ~1.2 time constants (72 s)
 //    without a break becomes the rest.
-// Measured and not taken: centring the refit's L1 prior on n (the rest costs nothing, lowering a
-// shape below it costs as much as raising another) with n from the refit's own output. With the
-// 10 % quantile everywhere it gave what subtracting gives (synthetic expr_mae 0.057 -> 0.055 both
-// ways) but moved the landmarks and pose, and it feeds back: frames stick at n, so the quantile of
-// the centred fit's output can only ratchet n up.
+// (Centring the refit's prior on n instead was measured and not taken: it feeds back and ratchets
+// n up; docs/experiments/2026-12-14-tracker_eval.md.)
 // The estimate starts from a prior of `prior_frames` frames at 0, so the first frames of a face
 // pass through unchanged (n stays 0 until (1 − q)/q · prior_frames frames have been seen: 7 for
 // q = 0.3, 27 for q = 0.1) and a face that starts with a smile is not stuck with it as its rest:
