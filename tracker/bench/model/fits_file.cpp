@@ -17,74 +17,64 @@ constexpr uint32_t kFitsMaxIdentity = 200;
 }  // namespace
 
 Result<void> write_fits(const std::string& path, const std::vector<FitRecord>& records) {
-  detail::ByteWriter w;
+  io::Writer w;
   const uint32_t k = records.empty() ? 0 : uint32_t(records[0].identity.size());
-  w.bytes("FFIT");
-  w.u32(kFitsVersion);
-  w.u32(k);
-  w.u32(uint32_t(records.size()));
+  w.text("FFIT");
+  w.put<uint32_t>(kFitsVersion);
+  w.put<uint32_t>(k);
+  w.put<uint32_t>(uint32_t(records.size()));
   for (const FitRecord& r : records) {
     if (uint32_t(r.identity.size()) != k) return fail(EINVAL, "fits: " + path + ": records differ in identity size");
     if (r.name.size() > 65535) return fail(EINVAL, "fits: " + path + ": name too long");
-    w.u16(uint16_t(r.name.size()));
-    w.bytes(r.name);
-    w.f32(float(r.camera.focal_px));
-    w.u16(uint16_t(r.camera.width));
-    w.u16(uint16_t(r.camera.height));
+    w.put<uint16_t>(uint16_t(r.name.size()));
+    w.text(r.name);
+    w.put<float>(float(r.camera.focal_px));
+    w.put<uint16_t>(uint16_t(r.camera.width));
+    w.put<uint16_t>(uint16_t(r.camera.height));
     for (int i = 0; i < 3; ++i)
-      for (int j = 0; j < 3; ++j) w.f32(float(r.shape.rotation(i, j)));
-    for (int i = 0; i < 3; ++i) w.f32(float(r.shape.translation_mm[i]));
-    for (int i = 0; i < kNumIctExpressions; ++i) w.f32(float(r.shape.expression[i]));
+      for (int j = 0; j < 3; ++j) w.put<float>(float(r.shape.rotation(i, j)));
+    for (int i = 0; i < 3; ++i) w.put<float>(float(r.shape.translation_mm[i]));
+    for (int i = 0; i < kNumIctExpressions; ++i) w.put<float>(float(r.shape.expression[i]));
     for (int i = 0; i < kNumLandmarks; ++i) {
-      w.f32(float(r.shape.displacement(0, i)));
-      w.f32(float(r.shape.displacement(1, i)));
+      w.put<float>(float(r.shape.displacement(0, i)));
+      w.put<float>(float(r.shape.displacement(1, i)));
     }
-    for (Eigen::Index i = 0; i < r.identity.size(); ++i) w.f32(float(r.identity[i]));
-    for (double s : r.contour.s) w.f32(float(s));
-    w.f32(r.nme_3d);
-    w.f32(r.nme_sliding);
-    w.u8(r.converged ? 1 : 0);
-    w.u32(r.iterations);
+    for (Eigen::Index i = 0; i < r.identity.size(); ++i) w.put<float>(float(r.identity[i]));
+    for (double s : r.contour.s) w.put<float>(float(s));
+    w.put<float>(r.nme_3d);
+    w.put<float>(r.nme_sliding);
+    w.put<uint8_t>(r.converged ? 1 : 0);
+    w.put<uint32_t>(r.iterations);
   }
-  w.u32(crc32(w.buffer()));
-  const std::string tmp = path + ".tmp";
-  {
-    std::ofstream f(tmp, std::ios::binary | std::ios::trunc);
-    if (!f) return fail(EIO, "fits: cannot write '" + tmp + "'");
-    f.write(reinterpret_cast<const char*>(w.buffer().data()), std::streamsize(w.buffer().size()));
-    if (!f) return fail(EIO, "fits: write failed on '" + tmp + "'");
-  }
-  if (std::rename(tmp.c_str(), path.c_str()) != 0) return fail(errno, "fits: cannot rename to '" + path + "'");
-  return {};
+  return io::write_file(w.finish(), path, "fits");
 }
 
 Result<std::vector<FitRecord>> read_fits(const std::string& path) {
-  std::ifstream f(path, std::ios::binary);
-  if (!f) return fail(ENOENT, "fits: cannot open '" + path + "'");
-  std::vector<uint8_t> bytes((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
-  return parse_fits(bytes, path);
+  auto bytes = io::read_file(path, "fits");
+  if (!bytes) return unexpected<Error>(bytes.error());
+  return parse_fits(*bytes, path);
 }
 
 Result<std::vector<FitRecord>> parse_fits(std::span<const uint8_t> bytes, std::string_view what) {
   const std::string w(what);
   if (bytes.size() < 20) return fail(EINVAL, w + ": truncated (" + std::to_string(bytes.size()) + " bytes)");
-  detail::ByteReader crc_r(bytes.subspan(bytes.size() - 4));
+  io::Reader crc_r(bytes.subspan(bytes.size() - 4));
   uint32_t crc;
-  (void)crc_r.u32(crc);
+  (void)crc_r.get(crc);
   if (crc32(bytes.first(bytes.size() - 4)) != crc) return fail(EINVAL, w + ": checksum mismatch (corrupt or truncated)");
-  detail::ByteReader r(bytes.first(bytes.size() - 4));
+  io::Reader r(bytes.first(bytes.size() - 4));
   std::string magic;
   uint32_t version, k, count;
   if (!r.str(4, magic) || magic != "FFIT") return fail(EINVAL, w + ": not a fits file (magic)");
-  if (!r.u32(version) || version != kFitsVersion) return fail(EINVAL, w + ": unsupported version");
-  if (!r.u32(k) || k > kFitsMaxIdentity) return fail(EINVAL, w + ": identity size out of range");
-  if (!r.u32(count)) return fail(EINVAL, w + ": truncated header");
+  if (!r.get(version) || version != kFitsVersion) return fail(EINVAL, w + ": unsupported version");
+  if (!r.get(k) || k > kFitsMaxIdentity) return fail(EINVAL, w + ": identity size out of range");
+  if (!r.get(count)) return fail(EINVAL, w + ": truncated header");
   const size_t min_record = 2 + 8 + 4 * (9 + 3 + kNumIctExpressions + 2 * kNumLandmarks + k + kNumJawLandmarks + 2) + 5;
   if (count > r.remaining() / min_record) return fail(EINVAL, w + ": record count " + std::to_string(count) + " exceeds the file");
   std::vector<FitRecord> out(count);
   auto f32 = [&](double& v) {
     float x;
-    if (!r.f32(x) || !std::isfinite(x)) return false;
+    if (!r.get(x) || !std::isfinite(x)) return false;
     v = x;
     return true;
   };
@@ -93,7 +83,7 @@ Result<std::vector<FitRecord>> parse_fits(std::span<const uint8_t> bytes, std::s
     const std::string at = w + ": record " + std::to_string(n);
     uint16_t len, width, height;
     double focal;
-    if (!r.u16(len) || !r.str(len, rec.name) || !f32(focal) || !r.u16(width) || !r.u16(height))
+    if (!r.get(len) || !r.str(len, rec.name) || !f32(focal) || !r.get(width) || !r.get(height))
       return fail(EINVAL, at + ": truncated");
     rec.camera = PinholeCamera{focal, width, height};
     bool ok = true;
@@ -107,7 +97,7 @@ Result<std::vector<FitRecord>> parse_fits(std::span<const uint8_t> bytes, std::s
     for (double& s : rec.contour.s) ok = ok && f32(s);
     double a, b;
     uint8_t conv;
-    ok = ok && f32(a) && f32(b) && r.u8(conv) && r.u32(rec.iterations);
+    ok = ok && f32(a) && f32(b) && r.get(conv) && r.get(rec.iterations);
     if (!ok) return fail(EINVAL, at + ": truncated or non-finite value");
     rec.nme_3d = float(a);
     rec.nme_sliding = float(b);

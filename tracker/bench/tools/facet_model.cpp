@@ -22,6 +22,7 @@
 #include "facet/tracker/face_model.h"
 #include "model/fits_file.h"
 #include "facet/tracker/fitter.h"
+#include "facet/tracker/byte_io.h"
 #include "facet/tracker/fmodel_format.h"
 #include "facet/tracker/tracker.h"
 #include "model/ict_converter.h"
@@ -54,18 +55,6 @@ commands:
 )";
 
 using tools::Args;
-
-Result<void> write_bytes(const std::string& path, const std::vector<uint8_t>& b) {
-  const std::string tmp = path + ".tmp";
-  {
-    std::ofstream f(tmp, std::ios::binary | std::ios::trunc);
-    if (!f) return fail(EIO, "cannot write '" + tmp + "'");
-    f.write(reinterpret_cast<const char*>(b.data()), std::streamsize(b.size()));
-    if (!f) return fail(EIO, "write failed: '" + tmp + "'");
-  }
-  if (std::rename(tmp.c_str(), path.c_str()) != 0) return fail(errno, "cannot rename to '" + path + "'");
-  return {};
-}
 
 struct Face {
   std::string name;
@@ -127,7 +116,7 @@ int cmd_build(const Args& a) {
   auto m = build_from_ict(ict, opt, &stats);
   if (!m) { std::fprintf(stderr, "build: %s\n", m.error().to_string().c_str()); return 1; }
   const auto bytes = FmodelCodec::serialize(*m);
-  if (auto w = write_bytes(out, bytes); !w) { std::fprintf(stderr, "build: %s\n", w.error().to_string().c_str()); return 1; }
+  if (auto w = io::write_file(bytes, out, "facet-model"); !w) { std::fprintf(stderr, "build: %s\n", w.error().to_string().c_str()); return 1; }
   std::fprintf(stderr, "build: %d vertices, %d triangles (%d polygons of dropped parts), %zu expression deltas\n",
                stats.vertices, stats.triangles, stats.dropped_polygons, stats.expression_nonzeros);
   std::printf("build out=%s bytes=%zu crc32=%08x identity_modes=%d\n", out.c_str(), bytes.size(), crc32(bytes),
@@ -162,7 +151,7 @@ int cmd_calibrate(const Args& a) {
                       [](const std::string& s) { std::fprintf(stderr, "%s\n", s.c_str()); });
   if (!st) { std::fprintf(stderr, "calibrate: %s\n", st.error().to_string().c_str()); return 1; }
   const auto bytes = FmodelCodec::serialize(*m);
-  if (auto w = write_bytes(out, bytes); !w) { std::fprintf(stderr, "calibrate: %s\n", w.error().to_string().c_str()); return 1; }
+  if (auto w = io::write_file(bytes, out, "facet-model"); !w) { std::fprintf(stderr, "calibrate: %s\n", w.error().to_string().c_str()); return 1; }
   std::printf("calibrate faces=%zu nme_before=%.3f%% nme_after=%.3f%% offset_median_mm=%.3f offset_max_mm=%.3f bytes=%zu crc32=%08x\n",
               subset.size(), st->median_nme_before, st->median_nme_after, st->median_offset_mm, st->max_offset_mm,
               bytes.size(), crc32(bytes));

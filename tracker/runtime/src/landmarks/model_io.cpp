@@ -155,7 +155,7 @@ bool io::crc_ok(std::span<const uint8_t> bytes) {
   if (bytes.size() < 4) return false;
   uint32_t stored = 0;
   std::memcpy(&stored, bytes.data() + bytes.size() - 4, 4);
-  return crc32(bytes.data(), bytes.size() - 4) == stored;
+  return hal::crc32(bytes.first(bytes.size() - 4)) == stored;
 }
 
 Result<std::vector<uint8_t>> io::read_file(const std::string& path, const std::string& what) {

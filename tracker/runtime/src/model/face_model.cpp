@@ -164,10 +164,9 @@ void FaceModel::deform(std::span<const double, kNumIctExpressions> e, std::vecto
 }
 
 Result<FaceModel> FaceModel::load(const std::string& path) {
-  std::ifstream f(path, std::ios::binary);
-  if (!f) return fail(ENOENT, "face model: cannot open '" + path + "'");
-  std::vector<uint8_t> bytes((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
-  return parse(bytes, path);
+  auto bytes = io::read_file(path, "face model");
+  if (!bytes) return unexpected<Error>(bytes.error());
+  return parse(*bytes, path);
 }
 
 Result<FaceModel> FaceModel::parse(std::span<const uint8_t> bytes, std::string_view what) {
@@ -177,26 +176,26 @@ Result<FaceModel> FaceModel::parse(std::span<const uint8_t> bytes, std::string_v
 // ---------------------------------------------------------------------------------------------
 namespace {
 
-using detail::ByteReader;
-using detail::ByteWriter;
+using io::Reader;
+using io::Writer;
 
-void put_vec(ByteWriter& w, const Eigen::VectorXd& v) {
-  for (Eigen::Index i = 0; i < v.size(); ++i) w.f32(float(v[i]));
+void put_vec(io::Writer& w, const Eigen::VectorXd& v) {
+  for (Eigen::Index i = 0; i < v.size(); ++i) w.put<float>(float(v[i]));
 }
-void put_cols(ByteWriter& w, const Eigen::MatrixXd& m) {
+void put_cols(io::Writer& w, const Eigen::MatrixXd& m) {
   for (Eigen::Index c = 0; c < m.cols(); ++c) put_vec(w, m.col(c));
 }
 
-bool get_vec(ByteReader& r, Eigen::Ref<Eigen::VectorXd> v) {
+bool get_vec(io::Reader& r, Eigen::Ref<Eigen::VectorXd> v) {
   for (Eigen::Index i = 0; i < v.size(); ++i) {
     float x;
-    if (!r.f32(x) || !std::isfinite(x)) return false;
+    if (!r.get(x) || !std::isfinite(x)) return false;
     v[i] = x;
   }
   return true;
 }
 
-bool get_basis(ByteReader& r, PointBasis& b, int n, int k) {
+bool get_basis(io::Reader& r, PointBasis& b, int n, int k) {
   b.mean.resize(3 * n);
   b.identity.resize(3 * n, k);
   b.expression.resize(3 * n, kNumIctExpressions);
@@ -209,7 +208,7 @@ bool get_basis(ByteReader& r, PointBasis& b, int n, int k) {
 }
 
 template <typename T>
-bool get_array(ByteReader& r, std::vector<T>& v, size_t n) {
+bool get_array(io::Reader& r, std::vector<T>& v, size_t n) {
   if (n > r.remaining() / sizeof(T)) return false;
   v.resize(n);
   return r.raw(v.data(), n * sizeof(T));
@@ -218,52 +217,52 @@ bool get_array(ByteReader& r, std::vector<T>& v, size_t n) {
 }  // namespace
 
 std::vector<uint8_t> FmodelCodec::serialize(const FaceModel& m) {
-  ByteWriter p;
+  io::Writer p;
   const int k = m.num_identity();
-  p.u32(uint32_t(k));
-  p.u32(kNumIctExpressions);
-  p.u32(uint32_t(m.landmarks_.size()));
-  p.u32(uint32_t(m.contour_.size()));
-  p.u32(uint32_t(m.num_vertices()));
-  p.u32(uint32_t(m.num_triangles()));
+  p.put<uint32_t>(uint32_t(k));
+  p.put<uint32_t>(kNumIctExpressions);
+  p.put<uint32_t>(uint32_t(m.landmarks_.size()));
+  p.put<uint32_t>(uint32_t(m.contour_.size()));
+  p.put<uint32_t>(uint32_t(m.num_vertices()));
+  p.put<uint32_t>(uint32_t(m.num_triangles()));
   for (std::string_view n : kIctExpressionNames) {
-    p.u8(uint8_t(n.size()));
-    p.bytes(n);
+    p.put<uint8_t>(uint8_t(n.size()));
+    p.text(n);
   }
-  for (uint32_t v : m.landmark_vertices_) p.u32(v);
-  for (uint32_t v : m.contour_vertices_) p.u32(v);
+  for (uint32_t v : m.landmark_vertices_) p.put<uint32_t>(v);
+  for (uint32_t v : m.contour_vertices_) p.put<uint32_t>(v);
   for (const PointBasis* b : {&m.landmarks_, &m.contour_}) {
     put_vec(p, b->mean);
     put_cols(p, b->identity);
     put_cols(p, b->expression);
     if (b == &m.landmarks_) put_vec(p, m.offsets_);
   }
-  for (double f : m.contour_fractions_) p.f32(float(f));
+  for (double f : m.contour_fractions_) p.put<float>(float(f));
   p.raw(m.positions_.data(), m.positions_.size() * 4);
   p.raw(m.parts_.data(), m.parts_.size());
   p.raw(m.triangles_.data(), m.triangles_.size() * 4);
   for (int j = 0; j < kNumIctExpressions; ++j) {
     const auto idx = m.expression_vertices(j);
     const auto d = m.expression_deltas(j);
-    p.u32(uint32_t(idx.size()));
+    p.put<uint32_t>(uint32_t(idx.size()));
     p.raw(idx.data(), idx.size() * 4);
     p.raw(d.data(), d.size() * 4);
   }
-  ByteWriter out;
-  out.bytes("FMDL");
-  out.u32(kFmodelVersion);
-  out.u32(uint32_t(p.buffer().size()));
-  out.u32(hal::crc32(p.buffer()));
+  io::Writer out;
+  out.text("FMDL");
+  out.put<uint32_t>(kFmodelVersion);
+  out.put<uint32_t>(uint32_t(p.buffer().size()));
+  out.put<uint32_t>(hal::crc32(p.buffer()));
   out.raw(p.buffer().data(), p.buffer().size());
   return std::move(out.buffer());
 }
 
 Result<FaceModel> FmodelCodec::parse(std::span<const uint8_t> bytes, std::string_view what) {
   const std::string w(what);
-  ByteReader h(bytes);
+  io::Reader h(bytes);
   std::string magic;
   uint32_t version = 0, size = 0, crc = 0;
-  if (!h.str(4, magic) || !h.u32(version) || !h.u32(size) || !h.u32(crc))
+  if (!h.str(4, magic) || !h.get(version) || !h.get(size) || !h.get(crc))
     return fail(EINVAL, w + ": truncated header (" + std::to_string(bytes.size()) + " bytes)");
   if (magic != "FMDL") return fail(EINVAL, w + ": not a face model (magic is not FMDL)");
   if (version != kFmodelVersion)
@@ -272,12 +271,12 @@ Result<FaceModel> FmodelCodec::parse(std::span<const uint8_t> bytes, std::string
   if (size != h.remaining())
     return fail(EINVAL, w + ": payload size " + std::to_string(size) + " but " + std::to_string(h.remaining()) +
                             " bytes follow the header (truncated or trailing data)");
-  const auto payload = bytes.subspan(h.position());
+  const auto payload = bytes.subspan(h.pos());
   if (hal::crc32(payload) != crc) return fail(EINVAL, w + ": checksum mismatch (corrupt file)");
 
-  ByteReader r(payload);
+  io::Reader r(payload);
   uint32_t k, e, l, c, v, t;
-  if (!r.u32(k) || !r.u32(e) || !r.u32(l) || !r.u32(c) || !r.u32(v) || !r.u32(t))
+  if (!r.get(k) || !r.get(e) || !r.get(l) || !r.get(c) || !r.get(v) || !r.get(t))
     return fail(EINVAL, w + ": truncated counts");
   if (k > kFmodelMaxIdentity) return fail(EINVAL, w + ": identity mode count " + std::to_string(k) + " > 200");
   if (e != kNumIctExpressions) return fail(EINVAL, w + ": expression count " + std::to_string(e) + " != 53");
@@ -288,7 +287,7 @@ Result<FaceModel> FmodelCodec::parse(std::span<const uint8_t> bytes, std::string
   for (int j = 0; j < kNumIctExpressions; ++j) {
     uint8_t n;
     std::string name;
-    if (!r.u8(n) || !r.str(n, name)) return fail(EINVAL, w + ": truncated expression names");
+    if (!r.get(n) || !r.str(n, name)) return fail(EINVAL, w + ": truncated expression names");
     if (name != kIctExpressionNames[size_t(j)])
       return fail(EINVAL, w + ": expression " + std::to_string(j) + " is '" + name + "', expected '" +
                               std::string(kIctExpressionNames[size_t(j)]) + "'");
@@ -303,7 +302,7 @@ Result<FaceModel> FmodelCodec::parse(std::span<const uint8_t> bytes, std::string
   if (!get_basis(r, m.contour_, int(c), int(k))) return fail(EINVAL, w + ": truncated or non-finite contour basis");
   for (double& f : m.contour_fractions_) {
     float x;
-    if (!r.f32(x) || !(x >= 0 && x <= 1)) return fail(EINVAL, w + ": truncated or invalid contour fractions");
+    if (!r.get(x) || !(x >= 0 && x <= 1)) return fail(EINVAL, w + ": truncated or invalid contour fractions");
     f = x;
   }
   if (!get_array(r, m.positions_, 3 * size_t(v)) || !get_array(r, m.parts_, v) ||
@@ -318,7 +317,7 @@ Result<FaceModel> FmodelCodec::parse(std::span<const uint8_t> bytes, std::string
   m.expr_begin_.assign(1, 0);
   for (int j = 0; j < kNumIctExpressions; ++j) {
     uint32_t n;
-    if (!r.u32(n)) return fail(EINVAL, w + ": truncated expression " + std::string(kIctExpressionNames[size_t(j)]));
+    if (!r.get(n)) return fail(EINVAL, w + ": truncated expression " + std::string(kIctExpressionNames[size_t(j)]));
     if (n > v) return fail(EINVAL, w + ": expression " + std::string(kIctExpressionNames[size_t(j)]) +
                                        " delta count " + std::to_string(n) + " > vertex count");
     const size_t base = m.expr_vertices_.size();

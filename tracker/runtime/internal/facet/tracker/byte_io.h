@@ -1,7 +1,10 @@
 #pragma once
-// Little-endian byte writer and bounds-checked reader for the model's binary files (.fmodel, .fits).
-// The reader never reads past its span: every get reports failure instead (fuzz-safe).
+// Little-endian byte writer and bounds-checked reader for facet's binary files (the landmark
+// cascades .model / .qmodel, the face model .fmodel, the fits .fits), and whole-file reading and
+// atomic writing. The reader never reads past its span: every get reports failure instead
+// (fuzz-safe). The build targets are little-endian (x86-64, aarch64): values are copied as they are.
 
+#include <bit>
 #include <cstdint>
 #include <cstring>
 #include <span>
@@ -9,50 +12,77 @@
 #include <string_view>
 #include <vector>
 
-namespace facet::tracker::detail {
+#include "facet/hal/crc32.h"
+#include "facet/hal/error.h"
 
-class ByteWriter {
+namespace facet::tracker::io {
+
+static_assert(std::endian::native == std::endian::little, "facet's file formats assume a little-endian host");
+
+class Writer {
  public:
-  void u8(uint8_t v) { buf_.push_back(v); }
-  void u16(uint16_t v) { raw(&v, 2); }
-  void u32(uint32_t v) { raw(&v, 4); }
-  void f32(float v) { raw(&v, 4); }
-  void bytes(std::string_view s) { buf_.insert(buf_.end(), s.begin(), s.end()); }
-  void raw(const void* p, size_t n) {  // the build targets are little-endian (x86-64, aarch64)
-    const auto* b = static_cast<const uint8_t*>(p);
-    buf_.insert(buf_.end(), b, b + n);
+  template <typename T>
+  void put(const T& v) {
+    raw(&v, sizeof(T));
   }
-  std::vector<uint8_t>& buffer() { return buf_; }
+  template <typename T, typename A>
+  void put_all(const std::vector<T, A>& v) {
+    raw(v.data(), v.size() * sizeof(T));
+  }
+  void text(std::string_view s) { raw(s.data(), s.size()); }
+  void raw(const void* p, size_t n) {
+    const auto* b = static_cast<const uint8_t*>(p);
+    bytes_.insert(bytes_.end(), b, b + n);
+  }
+  std::vector<uint8_t>& buffer() { return bytes_; }
+  // Appends the CRC-32 of everything written so far and hands the bytes over.
+  std::vector<uint8_t> finish() {
+    put(hal::crc32(bytes_));
+    return std::move(bytes_);
+  }
 
  private:
-  std::vector<uint8_t> buf_;
+  std::vector<uint8_t> bytes_;
 };
 
-class ByteReader {
+class Reader {
  public:
-  explicit ByteReader(std::span<const uint8_t> d) : d_(d) {}
-  size_t remaining() const { return d_.size() - pos_; }
-  size_t position() const { return pos_; }
-  bool u8(uint8_t& v) { return raw(&v, 1); }
-  bool u16(uint16_t& v) { return raw(&v, 2); }
-  bool u32(uint32_t& v) { return raw(&v, 4); }
-  bool f32(float& v) { return raw(&v, 4); }
+  explicit Reader(std::span<const uint8_t> b) : b_(b) {}
+  size_t pos() const { return pos_; }
+  size_t remaining() const { return b_.size() - pos_; }
+  template <typename T>
+  bool get(T& v) {
+    return raw(&v, sizeof(T));
+  }
+  template <typename T, typename A>
+  bool get_all(std::vector<T, A>& v, size_t n) {
+    if (n > remaining() / sizeof(T)) return false;
+    v.resize(n);
+    return raw(v.data(), n * sizeof(T));
+  }
   bool str(size_t n, std::string& s) {
     if (n > remaining()) return false;
-    s.assign(reinterpret_cast<const char*>(d_.data() + pos_), n);
+    s.assign(reinterpret_cast<const char*>(b_.data() + pos_), n);
     pos_ += n;
     return true;
   }
   bool raw(void* p, size_t n) {
     if (n > remaining()) return false;
-    std::memcpy(p, d_.data() + pos_, n);
+    std::memcpy(p, b_.data() + pos_, n);
     pos_ += n;
     return true;
   }
 
  private:
-  std::span<const uint8_t> d_;
+  std::span<const uint8_t> b_;
   size_t pos_ = 0;
 };
 
-}  // namespace facet::tracker::detail
+// True when the last 4 bytes are the CRC-32 of the rest.
+bool crc_ok(std::span<const uint8_t> bytes);
+
+Result<std::vector<uint8_t>> read_file(const std::string& path, const std::string& what);
+// Writes through path.tmp + rename, so a reader never sees half a file.
+Result<void> write_file(const std::vector<uint8_t>& bytes, const std::string& path, const std::string& what);
+
+}  // namespace facet::tracker::io

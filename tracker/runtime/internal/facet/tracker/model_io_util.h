@@ -1,6 +1,6 @@
 #pragma once
-// Byte-level helpers shared by the float (model_io.cpp) and fixed-point (fixed_model_io.cpp) model
-// files: little-endian writer/reader and the CRC-32 (IEEE) that closes every file.
+// The pieces the float (model_io.cpp) and fixed-point (fixed_model_io.cpp) cascade files share:
+// box mappings, the header, the points and tests (byte_io.h does the bytes).
 #include <array>
 #include <bit>
 #include <cmath>
@@ -10,60 +10,11 @@
 #include <string>
 #include <vector>
 
-#include "facet/hal/crc32.h"
 #include "facet/hal/error.h"
+#include "facet/tracker/byte_io.h"
 #include "facet/tracker/regressor.h"
 
 namespace facet::tracker::io {
-
-static_assert(std::endian::native == std::endian::little, "model I/O assumes a little-endian host");
-
-inline uint32_t crc32(const uint8_t* p, size_t n) { return hal::crc32({p, n}); }
-
-class Writer {
- public:
-  template <typename T>
-  void put(const T& v) {
-    const auto* p = reinterpret_cast<const uint8_t*>(&v);
-    bytes.insert(bytes.end(), p, p + sizeof(T));
-  }
-  template <typename T, typename A>
-  void put_all(const std::vector<T, A>& v) {
-    const auto* p = reinterpret_cast<const uint8_t*>(v.data());
-    bytes.insert(bytes.end(), p, p + v.size() * sizeof(T));
-  }
-  // Appends the CRC-32 of everything written so far and hands the bytes over.
-  std::vector<uint8_t> finish() {
-    put(crc32(bytes.data(), bytes.size()));
-    return std::move(bytes);
-  }
-  std::vector<uint8_t> bytes;
-};
-
-class Reader {
- public:
-  explicit Reader(std::span<const uint8_t> b) : b_(b) {}
-  template <typename T>
-  bool get(T& v) {
-    if (pos_ + sizeof(T) > b_.size()) return false;
-    std::memcpy(&v, b_.data() + pos_, sizeof(T));
-    pos_ += sizeof(T);
-    return true;
-  }
-  template <typename T, typename A>
-  bool get_all(std::vector<T, A>& v, size_t n) {
-    if (pos_ + n * sizeof(T) > b_.size()) return false;
-    v.resize(n);
-    std::memcpy(v.data(), b_.data() + pos_, n * sizeof(T));
-    pos_ += n * sizeof(T);
-    return true;
-  }
-  size_t pos() const { return pos_; }
-
- private:
-  std::span<const uint8_t> b_;
-  size_t pos_ = 0;
-};
 
 // The two box mappings of a model (box_to_shape, landmark_box_to_box): 3 f32 each.
 inline void put_boxes(Writer& w, const BoxToShape& a, const BoxToShape& b) {
@@ -138,12 +89,5 @@ void get_tests(Reader& r, std::vector<Test>& tests, size_t n) {
     r.get(t.threshold);
   }
 }
-
-// True when the last 4 bytes are the CRC-32 of the rest.
-bool crc_ok(std::span<const uint8_t> bytes);
-
-Result<std::vector<uint8_t>> read_file(const std::string& path, const std::string& what);
-// Writes through path.tmp + rename, so a reader never sees half a file.
-Result<void> write_file(const std::vector<uint8_t>& bytes, const std::string& path, const std::string& what);
 
 }  // namespace facet::tracker::io
