@@ -25,6 +25,7 @@
 
 #include "backends.h"
 #include "facet/hal/clock.h"
+#include "driver_frame.h"
 #include "facet/hal/convert.h"
 
 namespace facet::hal {
@@ -260,12 +261,7 @@ class Core {
   std::atomic<bool> gone_ = false;
 };
 
-struct LibcameraStorage final : Frame::Storage {
-  LibcameraStorage(std::shared_ptr<Core> c, size_t i) : core(std::move(c)), index(i) {}
-  ~LibcameraStorage() override { core->release(index); }
-  std::shared_ptr<Core> core;
-  size_t index;
-};
+using LibcameraStorage = BufferLease<Core, size_t>;
 
 class LibcameraCamera final : public Camera {
  public:
@@ -301,14 +297,9 @@ class LibcameraCamera final : public Camera {
     size_t used = md.planes().size() > 0 ? std::min<size_t>(md.planes()[0].bytesused, s.plane0_size) : s.plane0_size;
     std::span<const uint8_t> data(s.plane0, used);
     const int w = core_->width(), h = core_->height(), stride = core_->stride();
-    auto luma = native_luma(core_->format(), data, w, h, stride, {s.luma.get(), size_t(w) * size_t(h), w}, jpeg_);
-    if (!luma) return unexpected<Error>(luma.error());
-    auto f = std::make_shared<Frame>();
-    f->luma = *luma;
-    f->native_format = core_->format();
-    f->native = data;
-    f->native_width = w;
-    f->native_height = h;
+    auto made = frame_over_buffer(core_->format(), data, w, h, stride, {s.luma.get(), size_t(w) * size_t(h), w}, jpeg_);
+    if (!made) return unexpected<Error>(made.error());
+    auto& f = *made;
     f->sequence = md.sequence;
     // libcamera's timestamps are the V4L2 buffers' (CLOCK_MONOTONIC ns).
     f->capture_ns = md.timestamp != 0 ? int64_t(md.timestamp) : monotonic_ns();

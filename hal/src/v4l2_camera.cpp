@@ -28,6 +28,7 @@
 
 #include "backends.h"
 #include "facet/hal/clock.h"
+#include "driver_frame.h"
 #include "facet/hal/convert.h"
 #include "v4l2_io.h"
 
@@ -156,13 +157,7 @@ class V4l2Stream {
   std::atomic<bool> gone_ = false;
 };
 
-// Keeps one dequeued buffer out of the driver's hands while a Frame refers to it.
-struct V4l2Storage final : Frame::Storage {
-  V4l2Storage(std::shared_ptr<V4l2Stream> s, uint32_t i) : stream(std::move(s)), index(i) {}
-  ~V4l2Storage() override { stream->release(index); }
-  std::shared_ptr<V4l2Stream> stream;
-  uint32_t index;
-};
+using V4l2Storage = BufferLease<V4l2Stream, uint32_t>;
 
 struct Negotiated {
   uint32_t fourcc = 0;
@@ -290,14 +285,9 @@ class V4l2Camera final : public Camera {
     size_t used = std::min<size_t>(b.bytesused, buf.length);
     std::span<const uint8_t> data(buf.map, used);
     const int w = n_.width, h = n_.height;
-    auto luma = native_luma(n_.format, data, w, h, n_.stride, {buf.luma.get(), size_t(w) * size_t(h), w}, jpeg_);
-    if (!luma) return unexpected<Error>(luma.error());
-    auto f = std::make_shared<Frame>();
-    f->luma = *luma;
-    f->native_format = n_.format;
-    f->native = data;
-    f->native_width = w;
-    f->native_height = h;
+    auto made = frame_over_buffer(n_.format, data, w, h, n_.stride, {buf.luma.get(), size_t(w) * size_t(h), w}, jpeg_);
+    if (!made) return unexpected<Error>(made.error());
+    auto& f = *made;
     // The driver's 32-bit sequence, widened so that a wrap does not look like a huge gap.
     if (have_seq_ && b.sequence < last_seq32_) seq_high_ += uint64_t(1) << 32;
     have_seq_ = true;
