@@ -25,8 +25,6 @@ target_link_libraries(facet-avatar PRIVATE facet_display nlohmann_json::nlohmann
                                            opencv_core opencv_imgcodecs)
 install(TARGETS facet-avatar RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR} COMPONENT runtime)
 
-# The "display" sink joins facet_output (output/CMakeLists.txt: target_sources + the
-# FACET_HAS_DISPLAY_SINK define, registered by register_builtin_sinks()).
+# The "display" sink joins facet_output (registered by register_builtin_sinks()).
 target_sources(facet_output PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src/display_sink.cpp)
-target_compile_definitions(facet_output PRIVATE FACET_HAS_DISPLAY_SINK=1)
 target_link_libraries(facet_output PRIVATE facet_display)

@@ -15,9 +15,7 @@ Result<std::unique_ptr<Sink>> make_vmc_sink(const nlohmann::json& options);
 Result<std::unique_ptr<Sink>> make_osf_sink(const nlohmann::json& options);
 Result<std::unique_ptr<Sink>> make_ifm_sink(const nlohmann::json& options);
 Result<std::unique_ptr<Sink>> make_opentrack_sink(const nlohmann::json& options);
-#ifdef FACET_HAS_DISPLAY_SINK
-// Provided by output/display/ (the avatar renderer) when it is built in.
+// output/display/src/display_sink.cpp (the avatar renderer).
 Result<std::unique_ptr<Sink>> make_display_sink(const nlohmann::json& options);
-#endif
 
 }  // namespace facet::output

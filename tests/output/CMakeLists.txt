@@ -14,9 +14,7 @@ facet_add_test(output_net_test SOURCES test_net.cpp LIBS facet_output PkgConfig:
 target_compile_definitions(output_hid_test PRIVATE FACET_GOLDEN_DIR="${FACET_GOLDEN_DIR}")
 target_compile_definitions(output_net_test PRIVATE FACET_GOLDEN_DIR="${FACET_GOLDEN_DIR}")
 
-if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/display/CMakeLists.txt)
-  add_subdirectory(display)
-endif()
+add_subdirectory(display)
 
 # Independent Python decoders of the golden packets (struct, from the documented layouts).
 find_package(Python3 COMPONENTS Interpreter REQUIRED)
