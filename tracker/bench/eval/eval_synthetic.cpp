@@ -312,10 +312,10 @@ int run_synthetic(const Args& args) {
     return 1;
   }
   SequenceOptions so;
-  so.segment_frames = int(args.number("segment", 24));
-  so.yaw_deg = args.number("yaw", 30);
-  so.pitch_deg = args.number("pitch", 15);
-  so.roll_deg = args.number("roll", 10);
+  so.segment_frames = int(args.integer("segment", 24, 2, 10000));
+  so.yaw_deg = args.number("yaw", 30, 0, 80);
+  so.pitch_deg = args.number("pitch", 15, 0, 80);
+  so.roll_deg = args.number("roll", 10, 0, 80);
   if (so.segment_frames < 4) {
     std::cerr << "facet-eval synthetic: --segment must be >= 4\n";
     return 2;

@@ -3,6 +3,7 @@
 //   facet-bench            (dev faces and the franck clip from ../shared/data, or $FACET_DATA)
 // Progress on stderr; per-stage table, then the summary last on stdout as one key=value line.
 #include <algorithm>
+#include <climits>
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
@@ -226,7 +227,7 @@ int main(int argc, char** argv) try {
   const std::string video = args.get("video", data.empty() ? "none" : data + "/video/franck.mp4");
   const std::string model = args.get("model", default_regressor_path());
   const std::string qmodel = args.get("qmodel", default_fixed_regressor_path());
-  const int reps = std::max(1, int(args.number("reps", 20)));
+  const int reps = int(args.integer("reps", 20, 1, 1000000));
   if (args.has("dump-clip")) {
     // "FCLIP1" w h n, then per frame: w·h grey bytes, 136 f32 start landmarks.
     TrackerOptions o;
@@ -268,7 +269,7 @@ int main(int argc, char** argv) try {
   }
   if (args.has("callgrind")) {
     // Repeatable cost figure: instructions per tracked frame (clip frames, fixed-point Tracker).
-    const int want = std::max(1, int(args.number("callgrind", 100)));
+    const int want = int(args.integer("callgrind", 100, 1, 1000000));
     TrackerOptions o;
     o.regressor_path = qmodel;
     auto tracker = Tracker::create(o);
@@ -308,15 +309,15 @@ int main(int argc, char** argv) try {
     std::cerr << "facet-bench: " << set.error().to_string() << "\n";
     return 1;
   }
-  const size_t n = std::min(set->names.size(), size_t(args.number("faces", double(set->names.size()))));
+  const size_t n = std::min(set->names.size(), size_t(args.integer("faces", (long long)set->names.size(), 1, LLONG_MAX)));
   std::vector<cv::Mat> greys(n);
   for (size_t i = 0; i < n; ++i) cv::cvtColor(set->images[i], greys[i], cv::COLOR_BGR2GRAY);
   Redetection redetect;
   DetectorOptions det_options;
-  det_options.max_width = int(args.number("det-width", det_options.max_width));
-  det_options.min_neighbors = int(args.number("det-neighbors", det_options.min_neighbors));
-  det_options.min_face_px = int(args.number("det-min-face", det_options.min_face_px));
-  det_options.near_face_px = int(args.number("det-near-face", det_options.near_face_px));
+  det_options.max_width = int(args.integer("det-width", det_options.max_width, 16, 100000));
+  det_options.min_neighbors = int(args.integer("det-neighbors", det_options.min_neighbors, 0, 100));
+  det_options.min_face_px = int(args.integer("det-min-face", det_options.min_face_px, 1, 100000));
+  det_options.near_face_px = int(args.integer("det-near-face", det_options.near_face_px, 1, 100000));
   if (args.has("detect-only")) {
     auto det = FaceDetector::create(det_options);
     if (!det) {
@@ -335,7 +336,7 @@ int main(int argc, char** argv) try {
       std::cerr << "facet-bench: cannot open '" << video << "'\n";
       return 1;
     }
-    const long frames = long(args.number("video-frames", 300));
+    const long frames = long(args.integer("video-frames", 300, 1, 100000000));
     cv::Mat bgr;
     while (long(clip.bgr.size()) < frames && cap.read(bgr)) {
       clip.bgr.push_back(bgr.clone());

@@ -4,6 +4,7 @@
 // Progress bar on stderr; the summary last on stdout as one key=value line.
 #include <atomic>
 #include <chrono>
+#include <climits>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -105,15 +106,15 @@ int main(int argc, char** argv) try {
     std::cerr << "facet-profile: --data, --fits and --out are required (see --help)\n";
     return 2;
   }
-  const uint64_t seed = uint64_t(args.number("seed", 1));
-  const int threads = std::max(1, int(args.number("threads", 2)));
-  const int quality = int(args.number("quality", 95));
+  const uint64_t seed = uint64_t(args.integer("seed", 1, 0, LLONG_MAX));
+  const int threads = int(args.integer("threads", 2, 1, 256));
+  const int quality = int(args.integer("quality", 95, 1, 100));
   const std::string sheet_path = args.get("sheet");
-  const int sheet_faces = int(args.number("sheet-faces", 4));
+  const int sheet_faces = int(args.integer("sheet-faces", 4, 0, 100000));
   const bool sheet_mask = args.has("sheet-mask");
   train::ViewSetOptions vopt;
-  vopt.max_abs_yaw = args.number("max-yaw", 45);
-  vopt.max_abs_pitch = args.number("max-pitch", 25);
+  vopt.max_abs_yaw = args.number("max-yaw", 45, 0, 90);
+  vopt.max_abs_pitch = args.number("max-pitch", 25, 0, 90);
   if (args.has("views")) {
     // "yaw:pitch:roll,yaw:pitch:roll,..." in degrees.
     vopt.nominal.clear();
@@ -134,13 +135,13 @@ int main(int argc, char** argv) try {
       return 2;
     }
   }
-  const int identity_views = int(args.number("identity-views", 0));
-  const double identity_mix = args.number("identity-mix", 0.5);
+  const int identity_views = int(args.integer("identity-views", 0, 0, 1000));
+  const double identity_mix = args.number("identity-mix", 0.5, 0, 1);
   if (identity_views < 0 || identity_views > 16) {
     std::cerr << "facet-profile: --identity-views must be 0 to 16\n";
     return 2;
   }
-  const int expression_views = int(args.number("expression-views", 0));
+  const int expression_views = int(args.integer("expression-views", 0, 0, 1000));
   if (expression_views < 0 || expression_views > 16) {
     std::cerr << "facet-profile: --expression-views must be 0 to 16\n";
     return 2;
@@ -169,7 +170,7 @@ int main(int argc, char** argv) try {
   std::map<std::string, size_t> fit_of;
   for (size_t i = 0; i < fits->size(); ++i) fit_of[(*fits)[i].name] = i;
   size_t n = set->names.size();
-  if (args.has("limit")) n = std::min(n, size_t(args.number("limit", double(n))));
+  if (args.has("limit")) n = std::min(n, size_t(args.integer("limit", (long long)n, 1, LLONG_MAX)));
 
   // The faces whose fit the profiler accepts (face index, fit index): the identity donors and the
   // contact sheet's candidates.
@@ -340,7 +341,7 @@ int main(int argc, char** argv) try {
     return 1;
   }
   if (!sheet_path.empty()) {
-    const int tile = int(args.number("sheet-tile", 256));
+    const int tile = int(args.integer("sheet-tile", 256, 16, 4096));
     std::vector<int> columns;
     std::stringstream cs(args.get("sheet-columns"));
     for (std::string c; std::getline(cs, c, ',');) columns.push_back(std::atoi(c.c_str()));

@@ -3,6 +3,7 @@
 //   facet-train quantize --in tracker/models/landmarks_reference.model --out tracker/models/landmarks_detect.qmodel [--rank R]
 // Progress (stage, fern, ETA) on stderr; the summary last on stdout as one key=value line.
 #include <chrono>
+#include <climits>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -84,7 +85,7 @@ int run_quantize(const tools::Args& args) {
     return 1;
   }
   QuantizeOptions qo;
-  qo.rank = int(args.number("rank", 32));
+  qo.rank = int(args.integer("rank", 32, 1, 136));
   QuantizeReport rep;
   auto q = quantize(*model, qo, &rep);
   if (!q) {
@@ -109,6 +110,38 @@ std::string fmt_time(double s) {
   return b;
 }
 
+// The training and pair options from the command line; throws std::runtime_error naming the
+// option for a malformed or out-of-range value.
+void read_train_options(const tools::Args& args, train::TrainOptions& topt, train::PairOptions& popt) {
+  topt.stages = int(args.integer("stages", 10, 1, 100));
+  topt.ferns = int(args.integer("ferns", 500, 1, 100000));
+  topt.depth = int(args.integer("depth", 5, 1, 16));
+  topt.points = int(args.integer("points", 400, 2, 65535));
+  topt.beta = float(args.number("beta", 1000, 0, 1e12));
+  topt.locality = float(args.number("locality", 0, 0, 1e6));
+  if (args.has("point-radius")) {
+    const std::string v = args.get("point-radius");
+    char* end = nullptr;
+    topt.point_radius_first = std::strtof(v.c_str(), &end);
+    const bool two = *end == ':';
+    if (two) topt.point_radius_last = std::strtof(end + 1, &end);  // else 0: the same at every stage
+    if (*end != '\0' || !(topt.point_radius_first > 0 && topt.point_radius_first <= 2) ||
+        (two && !(topt.point_radius_last > 0 && topt.point_radius_last <= 2))) {
+      throw std::runtime_error("--point-radius '" + v + "': want R or R:R2, each in (0, 2]");
+    }
+  }
+  topt.learning_rate = float(args.number("learning-rate", 1, 1e-6, 1));
+  topt.best_threshold = args.has("best-threshold");
+  topt.split_margin = float(args.number("split-margin", 0.1, 0, 0.4999));
+  topt.seed = uint64_t(args.integer("seed", 1, 0, LLONG_MAX));
+  topt.threads = int(args.integer("threads", 2, 1, 256));
+  popt.oversample = int(args.integer("oversample", 10, 1, 10000));
+  popt.p_tracking = float(args.number("p-tracking", 0.2, 0, 1));
+  popt.track_shape_mix = float(args.number("track-shape-mix", 0, 0, 1));
+  popt.track_jitter = float(args.number("track-jitter", 0.03, 0, 0.5));
+  popt.seed = topt.seed * 7919 + 17;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) try {
@@ -128,55 +161,8 @@ int main(int argc, char** argv) try {
     return 2;
   }
   train::TrainOptions topt;
-  topt.stages = int(args.number("stages", 10));
-  topt.ferns = int(args.number("ferns", 500));
-  topt.depth = int(args.number("depth", 5));
-  topt.points = int(args.number("points", 400));
-  topt.beta = float(args.number("beta", 1000));
-  topt.locality = float(args.number("locality", 0));
-  if (topt.locality < 0) {
-    std::cerr << "facet-train: --locality must be >= 0\n";
-    return 2;
-  }
-  if (args.has("point-radius")) {
-    const std::string v = args.get("point-radius");
-    char* end = nullptr;
-    topt.point_radius_first = std::strtof(v.c_str(), &end);
-    const bool two = *end == ':';
-    if (two) topt.point_radius_last = std::strtof(end + 1, &end);  // else 0: the same at every stage
-    if (*end != '\0' || !(topt.point_radius_first > 0 && topt.point_radius_first <= 2) ||
-        (two && !(topt.point_radius_last > 0 && topt.point_radius_last <= 2))) {
-      std::cerr << "facet-train: --point-radius '" << v << "': want R or R:R2, each in (0, 2]\n";
-      return 2;
-    }
-  }
-  topt.learning_rate = float(args.number("learning-rate", 1));
-  if (!(topt.learning_rate > 0 && topt.learning_rate <= 1)) {
-    std::cerr << "facet-train: --learning-rate must be in (0, 1]\n";
-    return 2;
-  }
-  topt.best_threshold = args.has("best-threshold");
-  topt.split_margin = float(args.number("split-margin", 0.1));
-  if (!(topt.split_margin >= 0 && topt.split_margin < 0.5f)) {
-    std::cerr << "facet-train: --split-margin must be in [0, 0.5)\n";
-    return 2;
-  }
-  topt.seed = uint64_t(args.number("seed", 1));
-  topt.threads = int(args.number("threads", 2));
   train::PairOptions popt;
-  popt.oversample = int(args.number("oversample", 10));
-  popt.p_tracking = float(args.number("p-tracking", 0.2));
-  popt.track_shape_mix = float(args.number("track-shape-mix", 0));
-  popt.track_jitter = float(args.number("track-jitter", 0.03));
-  if (popt.track_jitter < 0 || popt.track_jitter > 0.5) {
-    std::cerr << "facet-train: --track-jitter must be in [0, 0.5]\n";
-    return 2;
-  }
-  if (popt.p_tracking < 0 || popt.p_tracking > 1 || popt.track_shape_mix < 0 || popt.track_shape_mix > 1) {
-    std::cerr << "facet-train: --p-tracking and --track-shape-mix must be in [0, 1]\n";
-    return 2;
-  }
-  popt.seed = topt.seed * 7919 + 17;
+  read_train_options(args, topt, popt);
   const std::string space_name = args.get("space", "landmarks");
   if (space_name != "landmarks" && space_name != "dde") {
     std::cerr << "facet-train: --space must be landmarks or dde\n";
@@ -195,12 +181,12 @@ int main(int argc, char** argv) try {
     return 1;
   }
   size_t n = set->names.size();
-  if (args.has("limit")) n = std::min(n, size_t(args.number("limit", double(n))));
+  if (args.has("limit")) n = std::min(n, size_t(args.integer("limit", (long long)n, 1, LLONG_MAX)));
   const bool mirror = !args.has("no-mirror");
   std::cerr << "facet-train: " << n << " faces from " << data << (mirror ? " + mirrored copies" : "") << "\n";
   // Extra faces (profiled views) follow the originals; they get their own pair count.
   size_t n_extra = 0;
-  const int extra_oversample = int(args.number("extra-oversample", popt.oversample));
+  const int extra_oversample = int(args.integer("extra-oversample", popt.oversample, 0, 10000));
   if (const std::string extra = args.get("extra-data"); !extra.empty()) {
     auto more = train::load_face_set(extra, true);
     if (!more) {
@@ -348,12 +334,8 @@ int main(int argc, char** argv) try {
         mirror_landmarks(popt.given_start[i], grey[i].cols, popt.given_start[n + i]);
       }
     }
-    popt.p_given = float(args.number("p-start", 1));
-    popt.given_jitter = float(args.number("start-jitter", 0.02));
-    if (popt.p_given < 0 || popt.p_given > 1 || popt.given_jitter < 0 || popt.given_jitter > 0.5) {
-      std::cerr << "facet-train: --p-start must be in [0, 1] and --start-jitter in [0, 0.5]\n";
-      return 2;
-    }
+    popt.p_given = float(args.number("p-start", 1, 0, 1));
+    popt.given_jitter = float(args.number("start-jitter", 0.02, 0, 0.5));
   }
   if (n_extra > 0) {
     popt.per_image_oversample.assign(images, popt.oversample);
@@ -362,8 +344,8 @@ int main(int argc, char** argv) try {
   }
   std::vector<train::TrainSample> samples;
   train::DdePairOptions dopt;
-  dopt.p_box = float(args.number("dde-p-box", dopt.p_box));
-  dopt.p_identity = float(args.number("dde-p-identity", dopt.p_identity));
+  dopt.p_box = float(args.number("dde-p-box", dopt.p_box, 0, 1));
+  dopt.p_identity = float(args.number("dde-p-identity", dopt.p_identity, 0, 1));
   if (dde) {
     samples = train::dde_pairs(*dde_space, states, truth, boxes, mean, st, popt, dopt);
     std::cerr << "facet-train: " << samples.size() << " " << train::describe(dopt) << "; " << popt.oversample
