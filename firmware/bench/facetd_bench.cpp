@@ -17,6 +17,7 @@
 #include "facet/firmware/log.h"
 #include "facet/firmware/loop.h"
 #include "facet/hal/clock.h"
+#include "facet/hal/args.h"
 #include "facet/hal/data.h"
 #include "wiring.h"
 
@@ -78,26 +79,25 @@ void usage(FILE* to) {
 int main(int argc, char** argv) {
   init_logging("facetd-bench");
   set_log_level(LogLevel::kWarn);
-  std::string clip, tracker_spec = "real", mode = "both";
+  std::string clip, tracker_spec, mode;
   int64_t frames = 300;
-  for (int i = 1; i < argc; ++i) {
-    std::string s = argv[i];
-    if (s == "--help" || s == "-h") {
+  try {
+    const hal::Args args(argc, argv, {"help", "h"}, {"clip", "frames", "tracker", "mode"});
+    if (args.has("help") || args.has("h")) {
       usage(stdout);
       return 0;
-    } else if (s == "--clip" && i + 1 < argc) {
-      clip = argv[++i];
-    } else if (s == "--frames" && i + 1 < argc) {
-      frames = std::atoll(argv[++i]);
-    } else if (s == "--tracker" && i + 1 < argc) {
-      tracker_spec = argv[++i];
-    } else if (s == "--mode" && i + 1 < argc) {
-      mode = argv[++i];
-    } else {
-      std::fprintf(stderr, "facetd-bench: unknown argument '%s'\n", s.c_str());
-      usage(stderr);
-      return 2;
     }
+    if (!args.positional.empty()) throw std::runtime_error("unexpected argument '" + args.positional[0] + "'");
+    clip = args.get("clip");
+    frames = args.integer("frames", 300, 1, 100000000);
+    tracker_spec = args.get("tracker", "real");
+    mode = args.get("mode", "both");
+    if (mode != "both" && mode != "realtime" && mode != "fast")
+      throw std::runtime_error("--mode '" + mode + "': expected realtime, fast or both");
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "facetd-bench: %s\n", e.what());
+    usage(stderr);
+    return 2;
   }
   if (clip.empty()) {
     std::string a = std::string(FACET_SOURCE_DIR) + "/build/samples/franck.mp4";
@@ -110,7 +110,12 @@ int main(int argc, char** argv) {
   }
   double load_ms = -1;
   if (tracker_spec.rfind("load:", 0) == 0) {
-    load_ms = std::atof(tracker_spec.c_str() + 5);
+    char* end = nullptr;
+    load_ms = std::strtod(tracker_spec.c_str() + 5, &end);
+    if (end == tracker_spec.c_str() + 5 || *end || !(load_ms >= 0 && load_ms <= 10000)) {
+      std::fprintf(stderr, "facetd-bench: --tracker '%s': MS must be a number in [0, 10000]\n", tracker_spec.c_str());
+      return 2;
+    }
   } else if (tracker_spec != "real") {
     std::fprintf(stderr, "facetd-bench: --tracker '%s': expected real or load:MS\n", tracker_spec.c_str());
     return 2;

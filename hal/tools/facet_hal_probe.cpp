@@ -2,11 +2,13 @@
 // gaps, timestamp intervals and the achieved frame rate. `facet-hal-probe list` lists cameras.
 
 #include <algorithm>
+#include <climits>
 #include <cstdio>
 #include <cstring>
 #include <string>
 #include <vector>
 
+#include "facet/hal/args.h"
 #include "facet/hal/camera.h"
 #include "facet/hal/clock.h"
 
@@ -30,22 +32,20 @@ int main(int argc, char** argv) {
   long max_frames = -1;
   long timeout_ms = 2000;
   std::string uri;
-  for (int i = 1; i < argc; ++i) {
-    std::string a = argv[i];
-    if (a == "--help" || a == "-h") {
+  try {
+    const facet::hal::Args args(argc, argv, {"help", "h"}, {"max", "timeout-ms"});
+    if (args.has("help") || args.has("h")) {
       usage(stdout);
       return 0;
-    } else if (a == "--max" && i + 1 < argc) {
-      max_frames = std::atol(argv[++i]);
-    } else if (a == "--timeout-ms" && i + 1 < argc) {
-      timeout_ms = std::atol(argv[++i]);
-    } else if (uri.empty()) {
-      uri = a;
-    } else {
-      std::fprintf(stderr, "facet-hal-probe: unexpected argument '%s'\n", a.c_str());
-      usage(stderr);
-      return 2;
     }
+    if (args.positional.size() > 1) throw std::runtime_error("unexpected argument '" + args.positional[1] + "'");
+    if (!args.positional.empty()) uri = args.positional[0];
+    max_frames = long(args.integer("max", -1, -1, LONG_MAX));
+    timeout_ms = long(args.integer("timeout-ms", 2000, 1, 3600000));
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "facet-hal-probe: %s\n", e.what());
+    usage(stderr);
+    return 2;
   }
   if (uri.empty()) {
     usage(stderr);

@@ -11,7 +11,6 @@ if(FACET_REGRESSOR_ONLY)
 endif()
 add_subdirectory(model)  # face model, fitter, refit
 facet_add_test(tracker_regressor_test SOURCES test_regressor.cpp LIBS facet_tracker_bench LABELS unit)
-facet_add_test(tracker_cli_test SOURCES test_cli.cpp LIBS facet_tracker_bench LABELS unit)
 facet_add_test(tracker_dde_space_test SOURCES test_dde_space.cpp LIBS facet_tracker_bench LABELS unit)
 target_include_directories(tracker_dde_space_test PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 facet_add_test(tracker_face_detector_test SOURCES test_face_detector.cpp LIBS facet_tracker_bench LABELS data)

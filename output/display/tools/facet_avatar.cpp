@@ -22,6 +22,7 @@
 #include <vector>
 
 #include "facet/hal/clock.h"
+#include "facet/hal/args.h"
 #include "facet/output/display/avatar_display.h"
 #include "facet/output/display/backend.h"
 #include "facet/output/display/display_mesh.h"
@@ -62,14 +63,7 @@ constexpr const char* kHelp = R"(facet-avatar: the facet avatar renderer (GLES 2
   The golden images of tests/output/display/golden/ are made by `render` (docs/display.md).
 )";
 
-struct Args {
-  std::map<std::string, std::string> kv;
-  bool has(const std::string& k) const { return kv.count(k) > 0; }
-  std::string get(const std::string& k, const std::string& d = "") const {
-    auto it = kv.find(k);
-    return it == kv.end() ? d : it->second;
-  }
-};
+using facet::hal::Args;
 
 bool parse_size(const std::string& s, int& w, int& h) {
   KmsRequest r;
@@ -114,13 +108,17 @@ int cmd_render(const Args& a) {
     const size_t eq = item.find('=');
     const int idx = tr::arkit_index(item.substr(0, eq));
     if (eq == std::string::npos || idx < 0) return fail_exit("--weights: bad item '" + item + "'");
-    in.weights[size_t(idx)] = std::strtof(item.c_str() + eq + 1, nullptr);
+    char* end = nullptr;
+    const float w = std::strtof(item.c_str() + eq + 1, &end);
+    if (end == item.c_str() + eq + 1 || *end || !(w >= 0 && w <= 1))
+      return fail_exit("--weights: '" + item + "': the weight must be a number in [0, 1]");
+    in.weights[size_t(idx)] = w;
     p = comma + 1;
   }
-  in.rotation = head_rotation_deg(std::stof(a.get("yaw", "0")), std::stof(a.get("pitch", "0")),
-                          std::stof(a.get("roll", "0")));
+  in.rotation = head_rotation_deg(float(a.number("yaw", 0, -180, 180)), float(a.number("pitch", 0, -180, 180)),
+                          float(a.number("roll", 0, -180, 180)));
   AvatarFraming framing;
-  framing.distance_mm = std::stof(a.get("distance", "650"));
+  framing.distance_mm = float(a.number("distance", 650, 1, 100000));
   frame_avatar(in.rotation, {0, 0, 0}, framing, in);  // centred
 
   auto mesh = load_mesh(a);
@@ -168,8 +166,8 @@ int64_t cpu_ns(clockid_t clock) {
 int cmd_bench(const Args& a) {
   int w = 1280, h = 720;
   if (!parse_size(a.get("size", "1280x720"), w, h)) return fail_exit("--size: expected WxH");
-  const int frames = std::max(10, std::atoi(a.get("frames", "200").c_str()));
-  const int active = std::clamp(std::atoi(a.get("active", "16").c_str()), 0, tr::kNumBlendshapes - 1);
+  const int frames = int(a.integer("frames", 200, 10, 1000000));
+  const int active = int(a.integer("active", 16, 0, tr::kNumBlendshapes - 1));
   const bool gpu = a.get("blend", "cpu") == "gpu";
   auto mesh = load_mesh(a);
   if (!mesh) return fail_exit(mesh.error().to_string());
@@ -257,33 +255,21 @@ int cmd_kms_dump(const Args& a) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  if (argc < 2 || !std::strcmp(argv[1], "--help") || !std::strcmp(argv[1], "-h")) {
-    std::cout << kHelp;
-    return argc < 2 ? 1 : 0;
-  }
-  const std::string cmd = argv[1];
-  Args a;
-  for (int i = 2; i < argc; ++i) {
-    std::string k = argv[i];
-    if (k == "--help") {
+  try {
+    const Args a(argc, argv, {"help", "pip"},
+                 {"size", "out", "weights", "yaw", "pitch", "roll", "distance", "blend", "cull", "mesh", "face-model",
+                  "frames", "active", "device"});
+    if (a.has("help") || a.positional.empty()) {
       std::cout << kHelp;
-      return 0;
+      return a.has("help") ? 0 : 1;
     }
-    if (k.rfind("--", 0) != 0) return fail_exit("unexpected argument '" + k + "'");
-    k = k.substr(2);
-    if (k == "pip") {
-      a.kv[k] = "1";
-      continue;
-    }
-    if (i + 1 >= argc) return fail_exit("--" + k + " needs a value");
-    a.kv[k] = argv[++i];
-  }
-  try {  // std::stof on a bad number
+    const std::string& cmd = a.positional[0];
+    if (a.positional.size() > 1) return fail_exit("unexpected argument '" + a.positional[1] + "'");
     if (cmd == "render") return cmd_render(a);
     if (cmd == "bench") return cmd_bench(a);
     if (cmd == "kms-dump") return cmd_kms_dump(a);
-  } catch (const std::exception& e) {
-    return fail_exit(std::string("bad argument: ") + e.what());
+    return fail_exit("unknown command '" + cmd + "' (render, bench, kms-dump; --help)");
+  } catch (const std::exception& e) {  // an unknown option, a missing value, a malformed number
+    return fail_exit(e.what());
   }
-  return fail_exit("unknown command '" + cmd + "' (render, bench, kms-dump; --help)");
 }

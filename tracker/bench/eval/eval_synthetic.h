@@ -21,7 +21,7 @@
 #include <string>
 #include <vector>
 
-#include "tools/cli.h"
+#include "facet/hal/args.h"
 #include "facet/hal/error.h"
 #include "facet/tracker/dde_shape.h"
 #include "model/fits_file.h"
@@ -29,6 +29,8 @@
 #include "train/profiler.h"
 
 namespace facet::tracker::tools {
+
+using hal::Args;
 
 // One frame of the script: absolute head pose (degrees, dde_shape.h's convention) and ICT weights.
 struct SequenceStep {

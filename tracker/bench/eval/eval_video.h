@@ -1,8 +1,10 @@
 #pragma once
 // facet-eval video: tracks a clip with the Tracker and compares it with dlib run on every frame.
 
-#include "tools/cli.h"
+#include "facet/hal/args.h"
 
 namespace facet::tracker::tools {
+
+using hal::Args;
 int run_video(const Args& args);
 }  // namespace facet::tracker::tools

@@ -12,7 +12,7 @@
 
 #include "facet/hal/error.h"
 #include "facet/tracker/tracker.h"
-#include "tools/cli.h"
+#include "facet/hal/args.h"
 
 // The options above as --help text, for the subcommands' usage strings.
 #define FACET_EVALUATION_TRACKER_HELP \
@@ -34,6 +34,8 @@
 
 
 namespace facet::tracker::tools {
+
+using hal::Args;
 
 // The option names evaluation_tracker reads, for Args' list of known options and flags.
 extern const std::vector<std::string> kEvaluationTrackerOptions;

@@ -11,7 +11,7 @@
 #include <opencv2/imgproc.hpp>
 #include <opencv2/videoio.hpp>
 
-#include "tools/cli.h"
+#include "facet/hal/args.h"
 #include "eval/dlib_reference.h"
 #include "facet/hal/data.h"
 #include "facet/tracker/face_detector.h"
@@ -215,7 +215,7 @@ void print_redetection(const Redetection& d) {
 }  // namespace
 
 int main(int argc, char** argv) try {
-  tools::Args args(argc, argv, {"help", "detect-only"},
+  hal::Args args(argc, argv, {"help", "detect-only"},
                    {"dev", "video", "faces", "reps", "video-frames", "model", "qmodel", "track-model", "dlib-model",
                     "det-width", "det-neighbors", "det-min-face", "det-near-face", "dump-clip", "callgrind"});
   if (args.has("help")) {

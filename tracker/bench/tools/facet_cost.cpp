@@ -19,7 +19,7 @@
 #include <vector>
 
 #include "facet/tracker/fixed_regressor.h"
-#include "tools/cli.h"
+#include "facet/hal/args.h"
 #include "facet/tracker/refit.h"
 #include "facet/tracker/tracker.h"
 
@@ -27,7 +27,7 @@ using namespace facet;
 using namespace facet::tracker;
 
 int main(int argc, char** argv) try {
-  const tools::Args args(argc, argv, {"refit", "mirror", "help"}, {"frames"});
+  const hal::Args args(argc, argv, {"refit", "mirror", "help"}, {"frames"});
   const bool refit = args.has("refit"), mirror = args.has("mirror");
   if (args.positional.empty() || args.positional.size() > 2 || args.has("help")) {
     std::printf("usage: facet-cost [--refit] [--mirror] [--frames N] CLIP_DUMP [QMODEL]   (see the comment at the top of facet_cost.cpp)\n");

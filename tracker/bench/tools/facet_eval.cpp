@@ -14,7 +14,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "eval/ced_plot.h"
-#include "tools/cli.h"
+#include "facet/hal/args.h"
 #include "eval/dlib_reference.h"
 #include "eval/eval_synthetic.h"
 #include "eval/evaluation_tracker.h"
@@ -99,7 +99,7 @@ void print_summary(const char* prefix, const Summary& s, int detected) {
               s.n, detected);
 }
 
-int run_images(const tools::Args& args) {
+int run_images(const hal::Args& args) {
   if (args.positional.size() < 2) {
     std::cerr << "facet-eval images: DIR missing (see --help)\n";
     return 2;
@@ -365,7 +365,7 @@ int main(int argc, char** argv) try {
                                      "frames-dir", "video", "per-frame", "landmarks"});
     }
   }
-  tools::Args args(argc, argv, flags, options);
+  hal::Args args(argc, argv, flags, options);
   if (args.positional.empty()) {
     std::cout << kHelp;
     return args.has("help") ? 0 : 2;

@@ -17,7 +17,7 @@
 #include <vector>
 
 #include "model/calibration.h"
-#include "tools/cli.h"
+#include "facet/hal/args.h"
 #include "facet/hal/data.h"
 #include "facet/tracker/face_model.h"
 #include "model/fits_file.h"
@@ -54,7 +54,7 @@ commands:
 --model defaults to the shipped face.fmodel (in share/facet/models beside the tool).
 )";
 
-using tools::Args;
+using hal::Args;
 
 struct Face {
   std::string name;

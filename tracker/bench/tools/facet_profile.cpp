@@ -17,7 +17,7 @@
 #include <opencv2/imgproc.hpp>
 #include <thread>
 
-#include "tools/cli.h"
+#include "facet/hal/args.h"
 #include "facet/tracker/dde_shape.h"
 #include "facet/tracker/tracker.h"
 #include "model/fits_file.h"
@@ -93,7 +93,7 @@ struct FaceResult {
 }  // namespace
 
 int main(int argc, char** argv) try {
-  tools::Args args(argc, argv, {"help", "sheet-mask"},
+  hal::Args args(argc, argv, {"help", "sheet-mask"},
                    {"data", "fits", "out", "model", "seed", "limit", "sheet", "sheet-columns", "sheet-faces", "sheet-names",
                     "sheet-tile", "max-yaw", "max-pitch", "views", "identity-views", "identity-mix", "expression-views",
                     "quality", "threads"});

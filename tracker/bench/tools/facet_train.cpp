@@ -13,7 +13,7 @@
 #include <optional>
 #include <opencv2/imgproc.hpp>
 
-#include "tools/cli.h"
+#include "facet/hal/args.h"
 #include "model/dde_space.h"
 #include "facet/tracker/face_detector.h"
 #include "model/fits_file.h"
@@ -73,7 +73,7 @@ quantize: the float model -> the fixed-point firmware model (tracker/bench/train
   --rank R          basis vectors per stage for the bin outputs (32)
 )";
 
-int run_quantize(const tools::Args& args) {
+int run_quantize(const hal::Args& args) {
   const std::string in = args.get("in"), out = args.get("out");
   if (in.empty() || out.empty()) {
     std::cerr << "facet-train quantize: --in and --out are required (see --help)\n";
@@ -112,7 +112,7 @@ std::string fmt_time(double s) {
 
 // The training and pair options from the command line; throws std::runtime_error naming the
 // option for a malformed or out-of-range value.
-void read_train_options(const tools::Args& args, train::TrainOptions& topt, train::PairOptions& popt) {
+void read_train_options(const hal::Args& args, train::TrainOptions& topt, train::PairOptions& popt) {
   topt.stages = int(args.integer("stages", 10, 1, 100));
   topt.ferns = int(args.integer("ferns", 500, 1, 100000));
   topt.depth = int(args.integer("depth", 5, 1, 16));
@@ -145,7 +145,7 @@ void read_train_options(const tools::Args& args, train::TrainOptions& topt, trai
 }  // namespace
 
 int main(int argc, char** argv) try {
-  tools::Args args(argc, argv, {"help", "no-mirror", "best-threshold"},
+  hal::Args args(argc, argv, {"help", "no-mirror", "best-threshold"},
                    {"beta", "data", "dde-p-box", "dde-p-identity", "depth", "extra-data", "extra-oversample",
                     "face-model", "ferns", "fits", "in", "learning-rate", "limit", "locality", "out", "oversample",
                     "p-start", "p-tracking", "point-radius", "points", "rank", "seed", "space", "split-margin",

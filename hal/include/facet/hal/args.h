@@ -1,5 +1,5 @@
 #pragma once
-// Command-line reading shared by the bench tools: `--key value`, `--flag` and positionals; unknown
+// Command-line reading shared by facet's tools and facetd: `--key value`, `--flag` and positionals; unknown
 // options, missing values, non-numbers and out-of-range numbers are refused by name.
 
 #include <cerrno>
@@ -13,7 +13,7 @@
 #include <vector>
 
 
-namespace facet::tracker::tools {
+namespace facet::hal {
 
 class Args {
  public:
@@ -90,4 +90,4 @@ class Args {
   std::map<std::string, std::string> values_;
 };
 
-}  // namespace facet::tracker::tools
+}  // namespace facet::hal

@@ -1,11 +1,11 @@
-// The tools' command-line reader: values, flags, and the errors that name a bad option.
+// The command-line reader of the tools and facetd: values, flags, and the errors that name a bad option.
 #include <gtest/gtest.h>
 
 #include <vector>
 
-#include "tools/cli.h"
+#include "facet/hal/args.h"
 
-using facet::tracker::tools::Args;
+using facet::hal::Args;
 
 namespace {
 
