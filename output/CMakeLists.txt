@@ -31,3 +31,5 @@ target_link_libraries(facet_output
 # The avatar renderer (display/): its own library, plus the "display" sink's source, which joins
 # facet_output (registered by register_builtin_sinks()).
 add_subdirectory(display)
+
+add_subdirectory(usb)

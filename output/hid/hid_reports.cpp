@@ -2,6 +2,7 @@
 #include <cmath>
 #include <cstring>
 
+#include "facet/hal/crc32.h"
 #include "facet/output/hid.h"
 
 namespace facet::output::hid {
@@ -74,14 +75,27 @@ Result<HeadTrackerState> decode_head_tracker_state(std::span<const uint8_t> byte
   return s;
 }
 
-std::array<uint8_t, kHeadTrackerInfoSize> encode_head_tracker_info() {
+std::array<uint8_t, kHeadTrackerInfoSize> encode_head_tracker_info(const UniqueId& id) {
   std::array<uint8_t, kHeadTrackerInfoSize> b{};
   b[0] = kHeadTrackerInfoReportId;
   static constexpr char kDesc[] = "#AndroidHeadTracker#1.0";
   static_assert(sizeof(kDesc) - 1 == 23);
   std::memcpy(&b[1], kDesc, 23);
-  // bytes 24..39: persistent unique ID, all zero for a standalone tracker (§4.1)
+  std::memcpy(&b[24], id.data(), id.size());
   return b;
+}
+
+UniqueId head_tracker_unique_id(const std::string& serial) {
+  // Four CRC-32s of the serial under different prefixes: 128 bits that only depend on the serial.
+  UniqueId u{};
+  for (uint32_t i = 0; i < 4; ++i) {
+    std::string name = "facet-head-tracker/" + std::to_string(i) + "/" + serial;
+    uint32_t c = hal::crc32({reinterpret_cast<const uint8_t*>(name.data()), name.size()});
+    for (int k = 0; k < 4; ++k) u[size_t(4 * i + uint32_t(k))] = uint8_t(c >> (24 - 8 * k));
+  }
+  u[6] = uint8_t((u[6] & 0x0F) | 0x80);  // version 8 (custom)
+  u[8] = uint8_t((u[8] & 0x3F) | 0x80);  // variant 10xx
+  return u;
 }
 
 Vec3 to_android_axes(const Vec3& v) { return {-v.x, v.z, v.y}; }
@@ -100,6 +114,25 @@ HeadTrackerInput encode_head_tracker_input(const Vec3& rv, const Vec3& w, uint8_
   put_i16(&b[11], sym(w.z * kW));
   b[13] = reset_counter;
   return b;
+}
+
+bool HeadTrackerEncoder::encode(const tracker::TrackResult& r, const HeadPose& p, uint8_t recenter_count,
+                                HeadTrackerInput& out) {
+  if (r.state != tracker::TrackState::kTracking) return false;
+  Vec3 w{};
+  if (has_prev_ && r.capture_ns > prev_ns_) {
+    // Rotation from the previous head frame to the current one, in the current head frame.
+    Vec3 d = to_rotation_vector(conjugate(prev_rot_) * p.rotation);
+    double dt = double(r.capture_ns - prev_ns_) * 1e-9;
+    w = {d.x / dt, d.y / dt, d.z / dt};
+  }
+  if (has_prev_ && recenter_count != prev_count_) w = {};  // the reference jumped
+  has_prev_ = true;
+  prev_rot_ = p.rotation;
+  prev_ns_ = r.capture_ns;
+  prev_count_ = recenter_count;
+  out = encode_head_tracker_input(to_android_axes(to_rotation_vector(p.rotation)), to_android_axes(w), recenter_count);
+  return true;
 }
 
 }  // namespace facet::output::hid

@@ -28,21 +28,8 @@ class HidSink final : public Sink {
     HeadPose p = pose_.convert(r);
     Result<void> res;
     if (head_tracker_) {
-      if (!is_tracking(r)) return {};
-      Vec3 w{};
-      if (has_prev_ && r.capture_ns > prev_ns_) {
-        // Rotation from the previous head frame to the current one, in the current head frame.
-        Vec3 d = to_rotation_vector(conjugate(prev_rot_) * p.rotation);
-        double dt = double(r.capture_ns - prev_ns_) * 1e-9;
-        w = {d.x / dt, d.y / dt, d.z / dt};
-      }
-      if (has_prev_ && pose_.recenter_count() != prev_count_) w = {};  // reference jumped
-      has_prev_ = true;
-      prev_rot_ = p.rotation;
-      prev_ns_ = r.capture_ns;
-      prev_count_ = pose_.recenter_count();
-      auto rep = hid::encode_head_tracker_input(hid::to_android_axes(to_rotation_vector(p.rotation)),
-                                                hid::to_android_axes(w), pose_.recenter_count());
+      hid::HeadTrackerInput rep;
+      if (!head_encoder_.encode(r, p, pose_.recenter_count(), rep)) return {};
       res = writer_->write(rep);
     } else {
       auto rep = hid::encode_tracking_report(r, p);
@@ -52,16 +39,18 @@ class HidSink final : public Sink {
     return res;
   }
 
-  void close() override { writer_.reset(); }
+  // The writer's counters outlive it: facetd reads them for its summary after close().
+  void close() override {
+    if (writer_) closed_ = writer_->counters();
+    writer_.reset();
+  }
 
   SinkCounters counters() const override {
     SinkCounters c;
     c.errors = errors_;
-    if (writer_) {
-      const auto& w = writer_->counters();
-      c.published = w.written;
-      c.dropped = w.dropped_busy + w.dropped_host_gone;
-    }
+    const hid::HidWriter::Counters& w = writer_ ? writer_->counters() : closed_;
+    c.published = w.written;
+    c.dropped = w.dropped_busy + w.dropped_host_gone;
     return c;
   }
 
@@ -72,11 +61,9 @@ class HidSink final : public Sink {
   bool head_tracker_;
   PoseConverter pose_;
   std::unique_ptr<hid::HidWriter> writer_;
+  hid::HidWriter::Counters closed_;  // the last writer's counters, kept by close()
   uint64_t errors_ = 0;
-  bool has_prev_ = false;
-  Quat prev_rot_;
-  int64_t prev_ns_ = 0;
-  uint8_t prev_count_ = 0;
+  hid::HeadTrackerEncoder head_encoder_;
 };
 
 }  // namespace

@@ -21,3 +21,5 @@ find_package(Python3 COMPONENTS Interpreter REQUIRED)
 add_test(NAME output_golden_python
          COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/parse_golden.py ${FACET_GOLDEN_DIR})
 set_tests_properties(output_golden_python PROPERTIES LABELS unit)
+
+add_subdirectory(usb)

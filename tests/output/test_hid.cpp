@@ -286,4 +286,7 @@ TEST(HidSink, WritesReportsToAFile) {
   ASSERT_EQ(::stat(path.c_str(), &st), 0);
   EXPECT_EQ(st.st_size, 160);
   EXPECT_EQ((*s)->counters().errors, 0u);
+  // facetd reads the counters for its summary after close(): they must still be there.
+  EXPECT_EQ((*s)->counters().published, 2u);
+  EXPECT_EQ((*s)->counters().dropped, 0u);
 }

@@ -24,15 +24,18 @@
 //     (±32767 = ±32 rad/s), reset counter u8.
 //   feature 3 (2 bytes, r/w): ID, bit 0 reporting (1 = All Events), bit 1 power (1 = D0 Full
 //     Power), bits 2–7 report interval r (period = 10 + r·90/63 ms).
-//   feature 4 (40 bytes, read-only): ID, "#AndroidHeadTracker#1.0" (23 bytes, no NUL), 16 zero
-//     bytes of persistent unique ID.
-//   Axes: facet assumes Android's head frame is X toward the right ear, Y forward through the
-//   nose, Z up (the Android sensors HAL description of SENSOR_TYPE_HEAD_TRACKER as remembered,
-//   not re-read here: *unverified*). From facet's head frame (x left, y up, z out of the face):
-//   android = (−x, z, y), a proper rotation. The rotation vector is HeadPose::rotation (reference
-//   frame = the recentered neutral pose) expressed in those axes; angular velocity is the
-//   rotation between consecutive results divided by their capture-time difference, in the
-//   current head frame.
+//   feature 4 (40 bytes, read-only): ID, "#AndroidHeadTracker#1.0" (23 bytes, no NUL), 16 bytes
+//     of persistent unique ID (zero in the file sink's copy; the USB head tracker sends
+//     head_tracker_unique_id(serial)).
+//   Axes (read in AOSP hardware/interfaces sensors/aidl/android/hardware/sensors/SensorType.aidl,
+//   the HEAD_TRACKER entry): X crosses the ears, + out of the right ear; Y from the back of the
+//   head through the nose, + out of the nose; Z from the neck through the top of the head, + up.
+//   From facet's head frame (x toward the subject's left, y up, z out of the face):
+//   android = (−x, z, y), a proper rotation (det +1). The rotation vector is HeadPose::rotation
+//   (reference frame = the recentered neutral pose) expressed in those axes; angular velocity is
+//   the rotation between consecutive results divided by their capture-time difference, in the
+//   current head frame. The same entry says the HID Persistent Unique ID (0x0302) becomes the
+//   dynamic sensor's UUID and must be a UUID in RFC 4122 byte order: head_tracker_unique_id().
 //
 // ─── Sink "hid" options (facetd config "sinks.hid") ───
 //   path    string  "/dev/hidg0"  file or f_hid node; opened O_WRONLY|O_NONBLOCK (a regular file
@@ -87,13 +90,33 @@ struct HeadTrackerState {
 std::array<uint8_t, kHeadTrackerStateSize> encode_head_tracker_state(const HeadTrackerState& s);
 // Parses a SET_REPORT(feature 3) payload (ID first, exactly 2 bytes).
 Result<HeadTrackerState> decode_head_tracker_state(std::span<const uint8_t> bytes);
-std::array<uint8_t, kHeadTrackerInfoSize> encode_head_tracker_info();
+using UniqueId = std::array<uint8_t, 16>;
+std::array<uint8_t, kHeadTrackerInfoSize> encode_head_tracker_info(const UniqueId& id = {});
+// A name-based UUID (RFC 9562 version 8, variant 10xx) from the board serial: stable per unit,
+// different between units, never all zero.
+UniqueId head_tracker_unique_id(const std::string& serial);
 
 // facet head frame → Android head-tracker axes (see above).
 Vec3 to_android_axes(const Vec3& v);
 // Rotation vector in rad and angular velocity in rad/s, both already in Android axes.
 HeadTrackerInput encode_head_tracker_input(const Vec3& rotation_vector, const Vec3& angular_velocity,
                                            uint8_t reset_counter);
+
+// Input report 3 from consecutive results (the angular velocity needs the previous one).
+// Not thread-safe; one per sink. No allocation.
+class HeadTrackerEncoder {
+ public:
+  // False (nothing written to `out`) when `r` is not tracking. `recenter_count` is the pose
+  // converter's (it is the reset counter, and a change zeroes the angular velocity once).
+  bool encode(const tracker::TrackResult& r, const HeadPose& pose, uint8_t recenter_count, HeadTrackerInput& out);
+  void reset() { has_prev_ = false; }
+
+ private:
+  bool has_prev_ = false;
+  Quat prev_rot_;
+  int64_t prev_ns_ = 0;
+  uint8_t prev_count_ = 0;
+};
 
 // Report descriptors (HID 1.11 short items), ready for configfs report_desc or GET_DESCRIPTOR.
 std::span<const uint8_t> tracking_report_descriptor();

@@ -1,0 +1,6 @@
+# usb: the composite gadget in configfs, FunctionFS (head-tracker HID, vendor control), NCM's
+# DHCP responder (DESIGN §4, §4.1).
+add_library(facet_usb
+  gadget.cpp
+)
+target_link_libraries(facet_usb PUBLIC facet_output facet_hal)
