@@ -33,3 +33,4 @@ target_link_libraries(facet_output
 add_subdirectory(display)
 
 add_subdirectory(usb)
+add_subdirectory(host)

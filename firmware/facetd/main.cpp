@@ -4,9 +4,11 @@
 // $NOTIFY_SOCKET is set; sd_notify is a no-op otherwise.
 
 #include <signal.h>
+#include <sys/reboot.h>
 #include <systemd/sd-daemon.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
@@ -22,6 +24,7 @@
 #include "facet/firmware/log.h"
 #include "facet/firmware/loop.h"
 #include "facet/hal/clock.h"
+#include "usb_peripheral.h"
 #include "wiring.h"
 
 namespace fs = std::filesystem;
@@ -42,6 +45,7 @@ void usage(FILE* to) {
                "  --config FILE        user config (default: the board's user config if present, else its default)\n"
                "  --camera URI         override the camera (e.g. 'replay:clip.mp4?pace=fast')\n"
                "  --max-frames N       stop after N tracked frames\n"
+               "  --usb on|off         override the config's usb.enabled (the USB gadget on the board's UDC)\n"
                "  --log-level LEVEL    error, warn, info, debug (default: the config's log_level)\n"
                "  --check-config FILE  validate FILE, print every invalid field, exit 1 if any\n"
                "  --install-config NEW validate NEW and save it atomically as --config FILE (keeps FILE.bak)\n"
@@ -118,7 +122,7 @@ int print_version() {
 }
 
 struct Args {
-  std::string board = "host", board_dir, config, camera, check, install, log_level;
+  std::string board = "host", board_dir, config, camera, check, install, log_level, usb;
   int64_t max_frames = -1;
 };
 
@@ -157,6 +161,12 @@ int main(int argc, char** argv) {
       a.install = value("--install-config");
     } else if (s == "--log-level") {
       a.log_level = value("--log-level");
+    } else if (s == "--usb") {
+      a.usb = value("--usb");
+      if (a.usb != "on" && a.usb != "off") {
+        std::fprintf(stderr, "facetd: --usb '%s': expected on or off\n", a.usb.c_str());
+        return 2;
+      }
     } else if (s == "--max-frames") {
       a.max_frames = std::atoll(value("--max-frames").c_str());
     } else {
@@ -258,10 +268,30 @@ int main(int argc, char** argv) {
     if (!sc.options.contains("connector") && !board->drm_connector.empty())
       sc.options["connector"] = board->drm_connector;
   }
+  // The USB peripheral: the gadget is bound before the sinks open (/dev/hidg0 exists then).
+  UsbConfig usb_cfg = cfg.usb;
+  if (!a.usb.empty()) usb_cfg.enabled = a.usb == "on";
+  std::optional<FacetdControl> control;
+  std::unique_ptr<UsbPeripheral> usb;
+  if (usb_cfg.enabled) {
+    control.emplace(*board, loaded->document, board->user_config, validator);
+    auto started = UsbPeripheral::start(*board, usb_cfg, *control);
+    if (!started) {
+      FACET_LOG_ERROR("%s", started.error().message.c_str());
+      return 1;
+    }
+    usb = std::move(*started);
+    if (usb_cfg.ncm) default_network_hosts(sink_cfgs);
+    const bool has_hid = std::any_of(sink_cfgs.begin(), sink_cfgs.end(), [](const SinkConfig& c) { return c.name == "hid"; });
+    if (usb_cfg.hid && !has_hid) sink_cfgs.push_back({"hid", true, 2, nlohmann::json{{"path", "/dev/hidg0"}}});
+  }
   auto sinks = make_sinks(sink_cfgs);
   if (!sinks) {
     FACET_LOG_ERROR("%s", sinks.error().message.c_str());
     return 1;
+  }
+  if (usb) {
+    if (auto ht = usb->take_head_tracker_sink()) sinks->push_back({std::move(ht), 2});
   }
   if (sinks->empty()) FACET_LOG_WARN("no sink is enabled: results go nowhere");
 
@@ -272,6 +302,7 @@ int main(int argc, char** argv) {
   pthread_sigmask(SIG_BLOCK, &sigs, nullptr);
 
   Loop loop(opt, std::move(*trk), std::move(*sinks));
+  if (control) control->set_loop(&loop);
   Result<LoopEnd> result = fail(EINTR, "not run");
   std::atomic<bool> done{false};
   const int64_t t_start = hal::monotonic_ns();
@@ -303,6 +334,11 @@ int main(int argc, char** argv) {
       FACET_LOG_INFO("recenter requested");
       loop.request_recenter();
     }
+    if (control && control->requested() != AfterControl::kNothing && !stopping) {
+      stopping = true;
+      FACET_LOG_INFO("usb control: %s requested: stopping", control->requested() == AfterControl::kReboot ? "reboot" : "restart");
+      loop.stop();
+    }
     const int64_t now = hal::monotonic_ns();
     LoopStats st = loop.stats();
     if (!ready && st.state == LoopState::kRunning) {
@@ -330,6 +366,8 @@ int main(int argc, char** argv) {
   }
   runner.join();
   end_status_line();
+  if (control) control->set_loop(nullptr);
+  if (usb) usb->stop();  // unbind first, then FunctionFS, DHCP and the configfs tree
   const double seconds = double(hal::monotonic_ns() - t_start) / 1e9;
   LoopStats st = loop.stats();
   if (!result) {
@@ -339,5 +377,19 @@ int main(int argc, char** argv) {
   }
   FACET_LOG_INFO("done: %s", std::string(to_string(*result)).c_str());
   print_summary(stdout, st, std::string(to_string(*result)), seconds);
+  if (control && control->requested() == AfterControl::kRestart) {
+    // A config applied over USB: run again with the same arguments (the new file is read at start).
+    std::fflush(stdout);
+    execv("/proc/self/exe", argv);
+    FACET_LOG_ERROR("usb control: restart failed: %s", std::strerror(errno));
+    return 1;
+  }
+  if (control && control->requested() == AfterControl::kReboot) {
+    std::fflush(stdout);
+    ::sync();
+    ::reboot(RB_AUTOBOOT);
+    FACET_LOG_ERROR("usb control: reboot failed: %s", std::strerror(errno));
+    return 1;
+  }
   return 0;
 }

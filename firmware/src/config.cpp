@@ -145,6 +145,19 @@ void read_realtime(Checker& ck, const json& j, RealtimeConfig& r) {
   r.sink_cpu = int(ck.get_int(j, p, "sink_cpu", r.sink_cpu, -1, 1023));
 }
 
+void read_usb(Checker& ck, const json& j, UsbConfig& u) {
+  const std::string p = "usb";
+  if (!ck.object(j, p, {"enabled", "hid", "head_tracker", "control", "ncm", "dhcp", "max_power_ma"})) return;
+  u.enabled = ck.get_bool(j, p, "enabled", u.enabled);
+  u.hid = ck.get_bool(j, p, "hid", u.hid);
+  u.head_tracker = ck.get_bool(j, p, "head_tracker", u.head_tracker);
+  u.control = ck.get_bool(j, p, "control", u.control);
+  u.ncm = ck.get_bool(j, p, "ncm", u.ncm);
+  u.dhcp = ck.get_bool(j, p, "dhcp", u.dhcp);
+  u.max_power_ma = int(ck.get_int(j, p, "max_power_ma", u.max_power_ma, 2, 500));
+  if (u.dhcp && !u.ncm && j.contains("dhcp")) ck.add(p + ".dhcp", "true needs usb.ncm (DHCP answers on the NCM link)");
+}
+
 }  // namespace
 
 std::string_view to_string(LogLevel level) {
@@ -179,7 +192,7 @@ std::optional<Config> config_from_json(const json& doc, Issues& issues, const Si
   }
   Issues unknown;
   Checker(unknown).object(doc, "", {"schema_version", "board", "camera", "tracker", "sinks", "controls",
-                                    "realtime", "log_level", "status_interval_ms"});
+                                    "realtime", "usb", "log_level", "status_interval_ms"});
   for (auto& u : unknown) {
     if (!is_read_only_field(u.path)) issues.push_back(std::move(u));
   }
@@ -192,6 +205,7 @@ std::optional<Config> config_from_json(const json& doc, Issues& issues, const Si
   if (doc.contains("sinks")) read_sinks(ck, doc["sinks"], c.sinks, sinks);
   if (doc.contains("controls")) read_controls(ck, doc["controls"], c.controls);
   if (doc.contains("realtime")) read_realtime(ck, doc["realtime"], c.realtime);
+  if (doc.contains("usb")) read_usb(ck, doc["usb"], c.usb);
   std::string lvl = ck.get_enum(doc, "", "log_level", "info", {"error", "warn", "info", "debug"});
   c.log_level = lvl == "error" ? LogLevel::kError
                 : lvl == "warn" ? LogLevel::kWarn

@@ -74,6 +74,11 @@ const BadCase kBad[] = {
     {"rt_priority", R"({"schema_version": 1, "realtime": {"priority": 100}})", "realtime.priority",
      "100 is out of range [1, 99]"},
     {"rt_cpu", R"({"schema_version": 1, "realtime": {"tracker_cpu": -2}})", "realtime.tracker_cpu", "out of range"},
+    {"usb_power", R"({"schema_version": 1, "usb": {"max_power_ma": 900}})", "usb.max_power_ma",
+     "900 is out of range [2, 500]"},
+    {"usb_unknown", R"({"schema_version": 1, "usb": {"uvc": true}})", "usb.uvc", "unknown field"},
+    {"usb_dhcp_needs_ncm", R"({"schema_version": 1, "usb": {"ncm": false, "dhcp": true}})", "usb.dhcp",
+     "needs usb.ncm"},
     {"log_level", R"({"schema_version": 1, "log_level": "verbose"})", "log_level", "not one of error, warn"},
     {"status_interval", R"({"schema_version": 1, "status_interval_ms": 10})", "status_interval_ms", "out of range"},
     {"read_only_field", R"({"schema_version": 1, "device": {"serial": "X"}})", "device", "read-only board/device"},
@@ -130,6 +135,7 @@ TEST(Config, GoodFileGivesValuesAndDefaults) {
                  "smoothing": {"min_cutoff_hz": 2.0, "beta": 0.1}},
     "realtime": {"sched_fifo": true, "priority": 20, "tracker_cpu": 1},
     "tracker": {"mirror_tracking": false, "relative_to_rest": false, "tracking_model": "none"},
+    "usb": {"enabled": true, "ncm": false, "dhcp": false},
     "log_level": "debug"
   })";
   Issues issues;
@@ -160,6 +166,10 @@ TEST(Config, GoodFileGivesValuesAndDefaults) {
   EXPECT_EQ(cfg->tracker.tracking_regressor_path, "none");
   EXPECT_EQ(cfg->tracker.regressor_path, "");  // default
   EXPECT_TRUE(cfg->tracker.fixed_point);  // default
+  EXPECT_TRUE(cfg->usb.enabled);
+  EXPECT_FALSE(cfg->usb.ncm);
+  EXPECT_TRUE(cfg->usb.hid);  // default
+  EXPECT_EQ(cfg->usb.max_power_ma, 250);
 }
 
 TEST(ConfigRequest, MergesAPatchAndValidatesTheResult) {

@@ -78,6 +78,17 @@ struct RealtimeConfig {
   int sink_cpu = -1;
 };
 
+// The USB peripheral (DESIGN §4): the composite gadget facetd builds on the board's UDC.
+struct UsbConfig {
+  bool enabled = false;      // build and bind the gadget (the board must name usb.udc)
+  bool hid = true;           // report 1 on f_hid (/dev/hidg0; sinks.hid writes it)
+  bool head_tracker = true;  // the Android head tracker, a FunctionFS HID interface
+  bool control = true;       // the vendor control channel (FunctionFS bulk pair, facetctl)
+  bool ncm = true;           // USB network: the device is 169.254.77.1/16
+  bool dhcp = true;          // answer the PC's DHCP on NCM with 169.254.77.2
+  int max_power_ma = 250;    // 2..500
+};
+
 struct Config {
   int schema_version = kConfigSchemaVersion;
   std::string board;  // the board this file is for; "" = any
@@ -86,6 +97,7 @@ struct Config {
   std::vector<SinkConfig> sinks;  // in the file's key order
   ControlsConfig controls;
   RealtimeConfig realtime;
+  UsbConfig usb;
   LogLevel log_level = LogLevel::kInfo;
   int status_interval_ms = 1000;
 };

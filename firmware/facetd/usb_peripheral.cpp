@@ -1,0 +1,191 @@
+#include "usb_peripheral.h"
+
+#include <fstream>
+
+#include "facet/facet_version.h"
+#include "facet/firmware/config_store.h"
+#include "facet/firmware/log.h"
+#include "facet/hal/clock.h"
+
+namespace facet::firmware {
+
+using nlohmann::json;
+namespace usb = output::usb;
+
+FacetdControl::FacetdControl(BoardProfile board, json document, std::string save_path, SinkValidator validator)
+    : board_(std::move(board)),
+      save_path_(std::move(save_path)),
+      validator_(std::move(validator)),
+      document_(std::move(document)),
+      start_ns_(hal::monotonic_ns()) {}
+
+void FacetdControl::set_loop(Loop* loop) {
+  std::lock_guard lock(mu_);
+  loop_ = loop;
+}
+
+Result<json> FacetdControl::status() {
+  std::lock_guard lock(mu_);
+  return json{{"protocol", usb::kControlVersion},
+              {"firmware", FACET_VERSION},
+              {"git", FACET_GIT_HASH},
+              {"board", board_.name},
+              {"serial", board_.device.serial},
+              {"state", loop_ ? std::string(to_string(loop_->stats().state)) : std::string("starting")},
+              {"uptime_s", double(hal::monotonic_ns() - start_ns_) / 1e9}};
+}
+
+Result<json> FacetdControl::config_get() {
+  std::lock_guard lock(mu_);
+  return json{{"config", document_}, {"staged", staged_.has_value()}, {"file", save_path_}};
+}
+
+Result<json> FacetdControl::config_set(const json& patch) {
+  std::lock_guard lock(mu_);
+  auto next = apply_config_request(staged_ ? *staged_ : document_, patch, validator_);
+  if (!next) return unexpected<Error>(next.error());
+  staged_ = *next;
+  return json{{"config", *staged_}};
+}
+
+Result<json> FacetdControl::config_apply(const json* document) {
+  std::lock_guard lock(mu_);
+  if (!document && !staged_) return fail(ENOENT, "config-apply: nothing staged (send config-set first)");
+  if (save_path_.empty())
+    return fail(EROFS, "config-apply: board '" + board_.name + "' has no writable user config (board.json config.user)");
+  json doc = document ? *document : *staged_;
+  if (document) {
+    for (auto it = doc.begin(); it != doc.end(); ++it) {
+      if (is_read_only_field(it.key()))
+        return fail(EPERM, it.key() + ": read-only (board/device layer); a config request cannot change it");
+    }
+  }
+  if (auto r = save_config(save_path_, doc, validator_); !r) return unexpected<Error>(r.error());
+  document_ = doc;
+  document_["schema_version"] = kConfigSchemaVersion;
+  staged_.reset();
+  after_ = AfterControl::kRestart;
+  return json{{"saved", save_path_}, {"restart", true}};
+}
+
+Result<json> FacetdControl::stats() {
+  std::lock_guard lock(mu_);
+  if (!loop_) return fail(EAGAIN, "stats: the loop is not running yet");
+  LoopStats st = loop_->stats();
+  json sinks = json::array();
+  for (const auto& s : st.sinks) {
+    sinks.push_back({{"name", s.name},
+                     {"published", s.counters.published},
+                     {"dropped", s.counters.dropped + s.queue_drops},
+                     {"errors", s.counters.errors + s.publish_errors},
+                     {"p50_ms", s.capture_to_published.p50_ms}});
+  }
+  return json{{"state", std::string(to_string(st.state))},
+              {"frames_captured", st.frames_captured},
+              {"frames_tracked", st.frames_tracked},
+              {"stale_drops", st.stale_drops},
+              {"camera_losses", st.camera_losses},
+              {"tracker_ms", st.last_tracker_ms},
+              {"capture_to_published_p50_ms", st.capture_to_published.p50_ms},
+              {"capture_to_published_p99_ms", st.capture_to_published.p99_ms},
+              {"sinks", sinks}};
+}
+
+Result<void> FacetdControl::recenter() {
+  std::lock_guard lock(mu_);
+  if (!loop_) return fail(EAGAIN, "recenter: the loop is not running yet");
+  loop_->request_recenter();
+  return {};
+}
+
+Result<void> FacetdControl::reboot() {
+  if (!board_.update)
+    return fail(EPERM, "reboot: board '" + board_.name + "' is not a device facet reboots (it has no update slots)");
+  after_ = AfterControl::kReboot;
+  return {};
+}
+
+usb::GadgetSpec gadget_spec(const BoardProfile& board, const UsbConfig& u) {
+  usb::GadgetSpec s;
+  s.vid = board.device.usb_vid;
+  s.pid = board.device.usb_pid;
+  s.serial = board.device.serial;
+  s.udc = board.udc;
+  s.max_power_ma = u.max_power_ma;
+  s.hid = u.hid;
+  s.ncm = u.ncm;
+  auto mac = usb::mac_addresses_for(s.serial);
+  s.ncm_dev_addr = mac.device;
+  s.ncm_host_addr = mac.host;
+  s.ffs_name = (u.head_tracker || u.control) ? "facet" : "";
+  return s;
+}
+
+void default_network_hosts(std::vector<SinkConfig>& sinks) {
+  for (SinkConfig& sc : sinks) {
+    const bool net = sc.name == "vmc" || sc.name == "osf" || sc.name == "ifm" || sc.name == "opentrack";
+    if (net && sc.options.is_object() && !sc.options.contains("host")) sc.options["host"] = usb::kHostIpText;
+  }
+}
+
+Result<std::unique_ptr<UsbPeripheral>> UsbPeripheral::start(const BoardProfile& board, const UsbConfig& u,
+                                                            FacetdControl& control, usb::GadgetPaths paths) {
+  if (board.udc.empty())
+    return fail(ENODEV, "usb: board '" + board.name + "' has no USB device controller (board.json usb.udc)");
+  std::unique_ptr<UsbPeripheral> p(new UsbPeripheral(std::move(paths)));
+  usb::GadgetSpec spec = gadget_spec(board, u);
+  if (auto r = p->gadget_.build(spec); !r) return unexpected<Error>(r.error());
+  auto undo = [&](Error e) -> Result<std::unique_ptr<UsbPeripheral>> {
+    p->stop();
+    return unexpected<Error>(std::move(e));
+  };
+  if (!spec.ffs_name.empty()) {
+    if (auto r = p->gadget_.mount_ffs(); !r) return undo(r.error());
+    usb::FfsLayout layout;
+    layout.head_tracker = u.head_tracker;
+    layout.control = u.control;
+    if (u.head_tracker) p->head_tracker_ = std::make_unique<usb::HeadTracker>(output::hid::head_tracker_unique_id(spec.serial));
+    p->ffs_ = std::make_unique<usb::FfsFunction>(p->gadget_.paths().ffs_mount, layout, p->head_tracker_.get(),
+                                                 u.control ? &control : nullptr);
+    if (auto r = p->ffs_->start(); !r) return undo(r.error());
+  }
+  if (auto r = p->gadget_.bind(); !r) return undo(r.error());
+  FACET_LOG_INFO("usb: gadget %s bound to %s (%04x:%04x serial %s)", p->gadget_.dir().c_str(), spec.udc.c_str(),
+                 spec.vid, spec.pid, spec.serial.c_str());
+  if (u.ncm) {
+    std::ifstream in(p->gadget_.dir() + "/functions/ncm.usb0/ifname");
+    std::getline(in, p->ncm_ifname_);
+    if (p->ncm_ifname_.empty() || p->ncm_ifname_ == "(unnamed net_device)") {
+      FACET_LOG_WARN("usb ncm: no interface name in %s/functions/ncm.usb0/ifname; address not set",
+                     p->gadget_.dir().c_str());
+    } else if (auto r = usb::configure_interface(p->ncm_ifname_, usb::kDeviceIp, usb::kPrefixLength); !r) {
+      FACET_LOG_WARN("%s", r.error().message.c_str());  // the PC can still set its address statically
+    } else if (u.dhcp) {
+      p->dhcp_ = std::make_unique<usb::DhcpServer>();
+      if (auto d = p->dhcp_->start(p->ncm_ifname_); !d) {
+        FACET_LOG_WARN("%s", d.error().message.c_str());
+        p->dhcp_.reset();
+      }
+    }
+  }
+  return p;
+}
+
+UsbPeripheral::~UsbPeripheral() { stop(); }
+
+void UsbPeripheral::stop() {
+  if (stopped_) return;
+  stopped_ = true;
+  if (auto r = gadget_.unbind(); !r) FACET_LOG_WARN("%s", r.error().message.c_str());
+  if (dhcp_) dhcp_->stop();
+  if (ffs_) ffs_->stop();
+  if (auto r = gadget_.teardown(); !r) FACET_LOG_WARN("%s", r.error().message.c_str());
+}
+
+std::unique_ptr<output::Sink> UsbPeripheral::take_head_tracker_sink() {
+  if (!head_tracker_ || head_tracker_taken_) return nullptr;
+  head_tracker_taken_ = true;
+  return usb::make_head_tracker_sink(*head_tracker_);
+}
+
+}  // namespace facet::firmware

@@ -1,0 +1,92 @@
+#pragma once
+// Private to facetd: the USB peripheral (DESIGN §4) — the configfs gadget, the FunctionFS function
+// (Android head tracker + vendor control channel), NCM's address and DHCP — and the control
+// channel's requests answered from facetd's config, board and loop.
+//
+// Start-up order (UsbPeripheral::start): build the gadget (tearing down a leftover tree) → mount
+// FunctionFS → write its descriptors (FfsFunction::start) → bind the UDC last → configure the NCM
+// interface and start DHCP. stop(): unbind first, then stop the FunctionFS threads and DHCP, then
+// tear the tree down. Every error names the file, device or module (usb/gadget.h).
+// Thread safety: start/stop/set_loop on facetd's main thread; FacetdControl's methods run on the
+// control thread and reach the loop only through its thread-safe calls (stats, request_recenter).
+
+#include <atomic>
+#include <functional>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <string>
+
+#include "facet/firmware/board.h"
+#include "facet/firmware/config.h"
+#include "facet/firmware/loop.h"
+#include "facet/output/usb/control.h"
+#include "facet/output/usb/dhcp.h"
+#include "facet/output/usb/ffs_function.h"
+#include "facet/output/usb/gadget.h"
+
+namespace facet::firmware {
+
+// What a control request may ask facetd to do once its response is sent.
+enum class AfterControl { kNothing, kRestart, kReboot };
+
+class FacetdControl final : public output::usb::ControlHandler {
+ public:
+  // `document` is the running config (LoadedConfig::document); saved configs go to `save_path`
+  // ("" = the board has no writable user config: apply is refused with EROFS).
+  FacetdControl(BoardProfile board, nlohmann::json document, std::string save_path, SinkValidator validator);
+
+  void set_loop(Loop* loop);  // nullptr while there is none (start-up, shutdown)
+  // Set by config-apply / reboot; facetd's main loop polls it and stops the loop.
+  AfterControl requested() const { return after_.load(); }
+
+  Result<nlohmann::json> status() override;
+  Result<nlohmann::json> config_get() override;
+  Result<nlohmann::json> config_set(const nlohmann::json& patch) override;
+  Result<nlohmann::json> config_apply(const nlohmann::json* document) override;
+  Result<nlohmann::json> stats() override;
+  Result<void> recenter() override;
+  Result<void> reboot() override;
+
+ private:
+  BoardProfile board_;
+  std::string save_path_;
+  SinkValidator validator_;
+  std::mutex mu_;
+  nlohmann::json document_;
+  std::optional<nlohmann::json> staged_;
+  Loop* loop_ = nullptr;
+  int64_t start_ns_;
+  std::atomic<AfterControl> after_{AfterControl::kNothing};
+};
+
+// The gadget spec for this board and config (IDs and serial from the board's device layer).
+output::usb::GadgetSpec gadget_spec(const BoardProfile& board, const UsbConfig& usb);
+
+// Network sinks without a "host" send to the PC on the NCM link (169.254.77.2).
+void default_network_hosts(std::vector<SinkConfig>& sinks);
+
+class UsbPeripheral {
+ public:
+  // Borrows `control` (must outlive stop()).
+  static Result<std::unique_ptr<UsbPeripheral>> start(const BoardProfile& board, const UsbConfig& usb,
+                                                      FacetdControl& control,
+                                                      output::usb::GadgetPaths paths = {});
+  ~UsbPeripheral();  // stop()
+  void stop();
+  // The head tracker's sink (once; nullptr when usb.head_tracker is off).
+  std::unique_ptr<output::Sink> take_head_tracker_sink();
+  std::string ncm_interface() const { return ncm_ifname_; }
+
+ private:
+  UsbPeripheral(output::usb::GadgetPaths paths) : gadget_(output::usb::system_configfs_ops(), std::move(paths)) {}
+  output::usb::Gadget gadget_;
+  std::unique_ptr<output::usb::HeadTracker> head_tracker_;
+  std::unique_ptr<output::usb::FfsFunction> ffs_;
+  std::unique_ptr<output::usb::DhcpServer> dhcp_;
+  std::string ncm_ifname_;
+  bool head_tracker_taken_ = false;
+  bool stopped_ = false;
+};
+
+}  // namespace facet::firmware

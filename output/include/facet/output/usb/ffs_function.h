@@ -1,0 +1,69 @@
+#pragma once
+// FfsFunction: facet's FunctionFS function at run time, on a mounted FunctionFS instance
+// (Gadget::mount_ffs). start() opens DIR/ep0 and writes the descriptor and string blobs (after
+// which the kernel creates ep1…; the UDC may be bound only then), and runs:
+//   ep0 thread          Ep0Handler over ep0 (events, head-tracker class requests, stalls)
+//   head-tracker thread writes input report 3 to its interrupt endpoint when HeadTracker says one
+//                       is due (reporting and power on, at the requested period)
+//   control thread      reads the bulk OUT endpoint into ControlServer and writes its responses
+//                       to bulk IN
+// FunctionFS endpoint I/O blocks until the host transfers (FunctionFS has no poll() on endpoint
+// files), so these threads never touch the tracker's path; stop() wakes them with SIGUSR2 (a
+// no-op handler installed without SA_RESTART) and joins them. Call Gadget::unbind() before
+// stop() on shutdown: DISABLE ends any transfer in flight.
+//
+// Ownership: borrows the HeadTracker and the ControlHandler (both must outlive stop()); owns the
+// fds and threads. Thread safety: start()/stop() from one thread; the head-tracker sink only
+// touches HeadTracker (which locks).
+
+#include <atomic>
+#include <condition_variable>
+#include <mutex>
+#include <string>
+#include <thread>
+
+#include "facet/hal/error.h"
+#include "facet/output/usb/control.h"
+#include "facet/output/usb/ffs.h"
+
+namespace facet::output::usb {
+
+class FfsFunction {
+ public:
+  struct Counters {
+    uint64_t ep0_events = 0, stalls = 0, head_tracker_reports = 0, control_requests = 0, io_errors = 0;
+  };
+
+  FfsFunction(std::string mount_dir, FfsLayout layout, HeadTracker* head_tracker, ControlHandler* control);
+  ~FfsFunction();  // stop()
+  FfsFunction(const FfsFunction&) = delete;
+  FfsFunction& operator=(const FfsFunction&) = delete;
+
+  // Opens ep0, writes the blobs (EINVAL from the kernel names the blob), starts the ep0 thread;
+  // the endpoint threads start once ENABLE arrives. Errors name the file.
+  Result<void> start();
+  void stop();
+  Counters counters() const;
+
+ private:
+  void ep0_main();
+  void head_tracker_main();
+  void control_main();
+  bool wait_enabled();  // false when stopping
+  std::string ep_path(int index) const;
+
+  std::string dir_;
+  FfsLayout layout_;
+  HeadTracker* ht_;
+  ControlHandler* control_;
+  int ep0_ = -1;
+  std::atomic<bool> stop_{false};
+  std::atomic<bool> ep0_exited_{false}, ht_exited_{false}, ctl_exited_{false};
+  std::mutex mu_;
+  std::condition_variable cv_;
+  bool enabled_ = false;
+  std::thread ep0_thread_, ht_thread_, ctl_thread_;
+  std::atomic<uint64_t> ep0_events_{0}, stalls_{0}, reports_{0}, requests_{0}, io_errors_{0};
+};
+
+}  // namespace facet::output::usb

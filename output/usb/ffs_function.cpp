@@ -1,0 +1,213 @@
+#include "facet/output/usb/ffs_function.h"
+
+#include <fcntl.h>
+#include <poll.h>
+#include <pthread.h>
+#include <signal.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <chrono>
+#include <cstring>
+#include <vector>
+
+#include "facet/hal/clock.h"
+
+namespace facet::output::usb {
+namespace {
+
+class FdEp0 final : public Ep0Io {
+ public:
+  explicit FdEp0(int fd) : fd_(fd) {}
+  ssize_t read(void* b, size_t n) override { return ::read(fd_, b, n); }
+  ssize_t write(const void* b, size_t n) override { return ::write(fd_, b, n); }
+
+ private:
+  int fd_;
+};
+
+void wake_handler(int) {}
+
+// Sets its flag when the thread function returns, however it returns.
+struct ExitFlag {
+  std::atomic<bool>& flag;
+  ~ExitFlag() { flag = true; }
+};
+
+void install_wake_signal() {
+  struct sigaction sa {};
+  sa.sa_handler = wake_handler;
+  sigemptyset(&sa.sa_mask);
+  sa.sa_flags = 0;  // no SA_RESTART: a blocked endpoint read/write returns EINTR
+  sigaction(SIGUSR2, &sa, nullptr);
+}
+
+Result<void> write_blob(int fd, const std::vector<uint8_t>& b, const std::string& what, const std::string& path) {
+  ssize_t n = ::write(fd, b.data(), b.size());
+  if (n == ssize_t(b.size())) return {};
+  int e = n < 0 ? errno : EIO;
+  return fail(e, "ffs: writing the " + what + " to '" + path + "': " + std::strerror(e) +
+                     (e == EINVAL ? " (the kernel refused the blob)" : ""));
+}
+
+}  // namespace
+
+FfsFunction::FfsFunction(std::string dir, FfsLayout layout, HeadTracker* ht, ControlHandler* control)
+    : dir_(std::move(dir)), layout_(layout), ht_(ht), control_(control) {}
+
+FfsFunction::~FfsFunction() { stop(); }
+
+std::string FfsFunction::ep_path(int index) const { return dir_ + "/ep" + std::to_string(index); }
+
+Result<void> FfsFunction::start() {
+  if (layout_.head_tracker && !ht_) return fail(EINVAL, "ffs: the head-tracker interface needs a HeadTracker");
+  if (layout_.control && !control_) return fail(EINVAL, "ffs: the control interface needs a ControlHandler");
+  const std::string p = dir_ + "/ep0";
+  ep0_ = ::open(p.c_str(), O_RDWR | O_CLOEXEC);
+  if (ep0_ < 0) {
+    int e = errno;
+    return fail(e, "ffs: cannot open '" + p + "': " + std::strerror(e) + " (is FunctionFS mounted there?)");
+  }
+  if (auto r = write_blob(ep0_, ffs_descriptors(layout_), "descriptors", p); !r) return r;
+  if (auto r = write_blob(ep0_, ffs_strings(layout_), "strings", p); !r) return r;
+  install_wake_signal();
+  stop_ = false;
+  ep0_exited_ = ht_exited_ = ctl_exited_ = false;
+  ep0_thread_ = std::thread([this] { ep0_main(); });
+  if (layout_.head_tracker) ht_thread_ = std::thread([this] { head_tracker_main(); });
+  if (layout_.control) ctl_thread_ = std::thread([this] { control_main(); });
+  return {};
+}
+
+void FfsFunction::stop() {
+  stop_ = true;
+  cv_.notify_all();
+  std::thread* threads[] = {&ep0_thread_, &ht_thread_, &ctl_thread_};
+  std::atomic<bool>* exited[] = {&ep0_exited_, &ht_exited_, &ctl_exited_};
+  for (int i = 0; i < 3; ++i) {
+    if (!threads[i]->joinable()) continue;
+    // A thread blocked in an endpoint read/write leaves it with EINTR; re-send until it is out
+    // (the signal could land just before it enters the call).
+    while (!exited[i]->load()) {
+      pthread_kill(threads[i]->native_handle(), SIGUSR2);
+      std::this_thread::sleep_for(std::chrono::milliseconds(5));
+    }
+    threads[i]->join();
+  }
+  if (ep0_ >= 0) ::close(ep0_);  // closing ep0 removes the function's descriptors
+  ep0_ = -1;
+}
+
+FfsFunction::Counters FfsFunction::counters() const {
+  Counters c;
+  c.ep0_events = ep0_events_;
+  c.stalls = stalls_;
+  c.head_tracker_reports = reports_;
+  c.control_requests = requests_;
+  c.io_errors = io_errors_;
+  return c;
+}
+
+bool FfsFunction::wait_enabled() {
+  std::unique_lock lock(mu_);
+  cv_.wait_for(lock, std::chrono::milliseconds(100), [this] { return enabled_ || stop_; });
+  return !stop_;
+}
+
+void FfsFunction::ep0_main() {
+  ExitFlag exit{ep0_exited_};
+  FdEp0 io(ep0_);
+  Ep0Handler h(io, layout_, ht_);
+  while (!stop_) {
+    pollfd p{ep0_, POLLIN, 0};
+    int r = ::poll(&p, 1, 100);
+    if (r <= 0) continue;  // timeout or EINTR: look at stop_
+    auto res = h.handle_once();
+    if (!res) {
+      ++io_errors_;
+      std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    }
+    ep0_events_ = h.counters().events;
+    stalls_ = h.counters().stalled;
+    {
+      std::lock_guard lock(mu_);
+      enabled_ = h.enabled();
+    }
+    cv_.notify_all();
+  }
+}
+
+void FfsFunction::head_tracker_main() {
+  ExitFlag exit{ht_exited_};
+  int fd = -1;
+  while (!stop_) {
+    if (!wait_enabled()) break;
+    {
+      std::lock_guard lock(mu_);
+      if (!enabled_) continue;
+    }
+    if (fd < 0) {
+      fd = ::open(ep_path(layout_.ep_index_head_tracker()).c_str(), O_WRONLY | O_CLOEXEC);
+      if (fd < 0) {
+        ++io_errors_;
+        std::this_thread::sleep_for(std::chrono::milliseconds(100));
+        continue;
+      }
+    }
+    hid::HeadTrackerInput rep;
+    int64_t wait_ns = 0;
+    if (ht_->next_report(hal::monotonic_ns(), rep, wait_ns)) {
+      ssize_t n = ::write(fd, rep.data(), rep.size());  // blocks until the host polls (≤ 1 ms)
+      if (n == ssize_t(rep.size())) {
+        ++reports_;
+      } else if (n < 0 && errno != EINTR) {
+        ++io_errors_;  // ESHUTDOWN: disabled meanwhile; the loop waits for ENABLE again
+      }
+      continue;
+    }
+    std::unique_lock lock(mu_);
+    cv_.wait_for(lock, std::chrono::nanoseconds(std::min<int64_t>(wait_ns, 100'000'000)), [this] { return stop_.load(); });
+  }
+  if (fd >= 0) ::close(fd);
+}
+
+void FfsFunction::control_main() {
+  ExitFlag exit{ctl_exited_};
+  int out_fd = -1, in_fd = -1;
+  ControlServer server(*control_);
+  std::vector<uint8_t> buf(16 * 1024);
+  while (!stop_) {
+    if (!wait_enabled()) break;
+    {
+      std::lock_guard lock(mu_);
+      if (!enabled_) continue;
+    }
+    if (out_fd < 0) out_fd = ::open(ep_path(layout_.ep_index_control_out()).c_str(), O_RDONLY | O_CLOEXEC);
+    if (in_fd < 0) in_fd = ::open(ep_path(layout_.ep_index_control_in()).c_str(), O_WRONLY | O_CLOEXEC);
+    if (out_fd < 0 || in_fd < 0) {
+      ++io_errors_;
+      std::this_thread::sleep_for(std::chrono::milliseconds(100));
+      continue;
+    }
+    ssize_t n = ::read(out_fd, buf.data(), buf.size());
+    if (n < 0) {
+      if (errno != EINTR) {
+        ++io_errors_;
+        server.reset();  // ESHUTDOWN: the host deconfigured; start clean when it returns
+        std::this_thread::sleep_for(std::chrono::milliseconds(20));
+      }
+      continue;
+    }
+    for (const auto& resp : server.feed({buf.data(), size_t(n)}, hal::monotonic_ns())) {
+      ssize_t w = ::write(in_fd, resp.data(), resp.size());
+      if (w != ssize_t(resp.size())) ++io_errors_;
+      // A response that is a multiple of the packet size needs a zero-length packet to end it.
+      if (w > 0 && resp.size() % kBulkPacketHs == 0) (void)::write(in_fd, resp.data(), 0);
+    }
+    requests_ = server.counters().requests;
+  }
+  if (out_fd >= 0) ::close(out_fd);
+  if (in_fd >= 0) ::close(in_fd);
+}
+
+}  // namespace facet::output::usb
