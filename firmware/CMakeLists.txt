@@ -31,8 +31,12 @@ target_link_libraries(facetd PRIVATE facet_facetd_tracker facet_facetd_wiring)
 add_executable(facetd-bench bench/facetd_bench.cpp)
 target_link_libraries(facetd-bench PRIVATE facet_facetd_tracker facet_facetd_wiring)
 
+# facet-gadget: the USB peripheral alone (gadget, FunctionFS, NCM/DHCP), for scripts and bring-up.
+add_executable(facet-gadget facetd/gadget_main.cpp)
+target_link_libraries(facet-gadget PRIVATE facet_facetd_wiring)
+
 # Install: facetd and the board profiles (share/facet/boards/<name>/{board.json,config.json}).
-install(TARGETS facetd RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR} COMPONENT runtime)
+install(TARGETS facetd facet-gadget RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR} COMPONENT runtime)
 install(TARGETS facetd-bench RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR} COMPONENT bench)
 install(DIRECTORY ${PROJECT_SOURCE_DIR}/board/ DESTINATION ${CMAKE_INSTALL_DATADIR}/facet/boards COMPONENT runtime
         FILES_MATCHING PATTERN "board.json" PATTERN "config.json")

@@ -199,12 +199,7 @@ int main(int argc, char** argv) {
   }
 
   // Board and config.
-  auto dir = find_board_dir(a.board, a.board_dir);
-  if (!dir) {
-    FACET_LOG_ERROR("%s", dir.error().message.c_str());
-    return 1;
-  }
-  auto board = load_board(*dir);
+  auto board = find_and_load_board(a.board, a.board_dir);
   if (!board) {
     FACET_LOG_ERROR("%s", board.error().message.c_str());
     return 1;

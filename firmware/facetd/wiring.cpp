@@ -44,6 +44,12 @@ Result<std::vector<SinkSlot>> make_sinks(const std::vector<SinkConfig>& sinks) {
   return out;
 }
 
+Result<BoardProfile> find_and_load_board(const std::string& name, const std::string& board_dir) {
+  auto dir = find_board_dir(name, board_dir);
+  if (!dir) return unexpected<Error>(dir.error());
+  return load_board(*dir);
+}
+
 namespace {
 // "sha256=12hex" of a file's first bytes' hash, or "absent".
 std::string file_identity(const std::string& path) {

@@ -7,6 +7,7 @@
 #include <string>
 #include <vector>
 
+#include "facet/firmware/board.h"
 #include "facet/firmware/config.h"
 #include "facet/firmware/loop.h"
 
@@ -21,6 +22,9 @@ Result<std::unique_ptr<tracker::Tracker>> make_tracker(const TrackerConfig& conf
 
 // The enabled sinks, created through the registry. Errors name the sink.
 Result<std::vector<SinkSlot>> make_sinks(const std::vector<SinkConfig>& sinks);
+
+// find_board_dir then load_board: the profile of board NAME, errors naming where it was looked for.
+Result<BoardProfile> find_and_load_board(const std::string& name, const std::string& board_dir);
 
 // The model files the Tracker loads for `config` (tracker.h tracker_model_paths): role ("detect",
 // "tracking", "face"), path, and "sha256=<first 12 hex digits>" or "absent".

@@ -14,6 +14,14 @@ std::string data_dir();
 // A fresh empty folder under the system temp dir, removed at process exit.
 std::string scratch_dir(const std::string& tag);
 
+// Runs `command` through the shell with stderr joined to stdout; the exit status (−1 if it did not
+// exit normally) and everything it printed.
+struct CommandResult {
+  int status = -1;
+  std::string out;
+};
+CommandResult run_command(const std::string& command);
+
 }  // namespace facet::test
 
 // Skips the current test with a message when the shared data (or `rel` inside it) is absent.

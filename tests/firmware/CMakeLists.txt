@@ -14,3 +14,5 @@ set_target_properties(facetd-with-fake-tracker PROPERTIES RUNTIME_OUTPUT_DIRECTO
 target_compile_definitions(firmware_facetd_test PRIVATE FACET_FAKE_FACETD_PATH="$<TARGET_FILE:facetd-with-fake-tracker>")
 add_dependencies(firmware_facetd_test facetd-with-fake-tracker)
 facet_add_test(firmware_usb_test SOURCES test_usb_control.cpp LIBS facet_facetd_wiring LABELS "usb;unit")
+target_compile_definitions(firmware_usb_test PRIVATE FACET_GADGET_PATH="$<TARGET_FILE:facet-gadget>")
+add_dependencies(firmware_usb_test facet-gadget)

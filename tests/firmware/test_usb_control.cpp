@@ -152,3 +152,34 @@ TEST(UsbWiring, StartWithoutUdcNamesTheBoardField) {
   EXPECT_EQ(p.error().code, ENODEV);
   EXPECT_NE(p.error().message.find("usb.udc"), std::string::npos);
 }
+
+namespace {
+
+test::CommandResult run_gadget_tool(const std::string& args) {
+  return test::run_command(std::string(FACET_GADGET_PATH) + " " + args);
+}
+
+}  // namespace
+
+TEST(FacetGadgetTool, UsageAndErrorsNameWhatIsWrong) {
+  auto help = run_gadget_tool("--help");
+  EXPECT_EQ(help.status, 0);
+  EXPECT_NE(help.out.find("facet-gadget up"), std::string::npos);
+  EXPECT_EQ(run_gadget_tool("sideways").status, 2);
+  EXPECT_EQ(run_gadget_tool("up --frobnicate").status, 2);
+  const std::string dir = test::scratch_dir("facet_gadget_tool");
+  std::filesystem::remove_all(dir + "/absent");
+  auto absent = run_gadget_tool("up --board qemu --configfs " + dir + "/absent");
+  EXPECT_EQ(absent.status, 1);
+  EXPECT_NE(absent.out.find("configfs is not mounted"), std::string::npos) << absent.out;
+  // A plain folder is not configfs: the kernel's attribute files are not there, and the error says
+  // which one (the real system calls, not the tests' model).
+  std::filesystem::remove_all(dir + "/plain");
+  std::filesystem::create_directories(dir + "/plain");
+  auto plain = run_gadget_tool("up --board qemu --configfs " + dir + "/plain");
+  EXPECT_EQ(plain.status, 1);
+  EXPECT_NE(plain.out.find("write '" + dir + "/plain/facet/idVendor'"), std::string::npos) << plain.out;
+  auto down = run_gadget_tool("down --board qemu --configfs " + dir + "/plain");
+  EXPECT_EQ(down.status, 0) << down.out;
+  EXPECT_FALSE(std::filesystem::exists(dir + "/plain/facet"));
+}

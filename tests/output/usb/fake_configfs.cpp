@@ -81,8 +81,8 @@ void FakeConfigfs::kernel_dir(const std::string& path) {
 }
 
 bool FakeConfigfs::linked(const std::string& function_dir) const {
-  for (const auto& e : fs::recursive_directory_iterator(root_)) {
-    if (e.is_symlink() && fs::read_symlink(e.path()).string() == function_dir) return true;
+  for (const auto& [link, target] : links_) {
+    if (target == function_dir) return true;
   }
   return false;
 }
@@ -203,12 +203,14 @@ int FakeConfigfs::make_link(const std::string& target, const std::string& link) 
   if (!config_link && !os_desc_link) return EPERM;
   if (fs::exists(fs::symlink_status(link))) return EEXIST;
   fs::create_symlink(target, link);
+  links_[link] = target;
   return 0;
 }
 
 int FakeConfigfs::remove_link(const std::string& link) {
   if (!fs::is_symlink(fs::symlink_status(link))) return ENOENT;
   fs::remove(link);
+  links_.erase(link);
   return 0;
 }
 

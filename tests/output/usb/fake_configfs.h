@@ -63,6 +63,7 @@ class FakeConfigfs final : public output::usb::ConfigfsOps {
   std::set<std::string> kernel_made_;  // files and default groups the "kernel" created
   std::map<std::string, bool> ffs_ready_;
   std::map<std::string, std::string> mounts_;  // dir → instance
+  std::map<std::string, std::string> links_;   // link → target
   int writes_ = 0;
 };
 

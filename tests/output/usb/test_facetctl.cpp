@@ -15,6 +15,7 @@
 #include "net_test_util.h"
 #include "pose_fixtures.h"
 #include "report_decode.h"
+#include "test_data.h"
 
 using namespace facet;
 using namespace facet::facetctl;
@@ -27,21 +28,7 @@ double le_double(const std::vector<uint8_t>& b, size_t at) {
   return d;
 }
 
-struct Run {
-  int status = -1;
-  std::string out;
-};
-Run run(const std::string& args) {
-  Run r;
-  FILE* p = ::popen((std::string(FACET_FACETCTL_PATH) + " " + args + " 2>&1").c_str(), "r");
-  if (!p) return r;
-  char buf[4096];
-  size_t n;
-  while ((n = std::fread(buf, 1, sizeof buf, p)) > 0) r.out.append(buf, n);
-  int st = ::pclose(p);
-  r.status = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
-  return r;
-}
+test::CommandResult run(const std::string& args) { return test::run_command(std::string(FACET_FACETCTL_PATH) + " " + args); }
 
 }  // namespace
 

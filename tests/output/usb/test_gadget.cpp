@@ -1,6 +1,8 @@
 // The configfs gadget builder against a model of the kernel's configfs (fake_configfs.h).
 #include <gtest/gtest.h>
 
+#include <unistd.h>
+
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -18,8 +20,11 @@ namespace {
 
 class TempDir {
  public:
+  // In memory when the machine has /dev/shm (like configfs itself; a disk-backed /tmp makes the
+  // crash-at-every-step test take seconds instead of a fraction of one).
   TempDir() {
-    std::string t = (fs::temp_directory_path() / "facet-gadget-XXXXXX").string();
+    fs::path base = ::access("/dev/shm", W_OK) == 0 ? fs::path("/dev/shm") : fs::temp_directory_path();
+    std::string t = (base / "facet-gadget-XXXXXX").string();
     path_ = ::mkdtemp(t.data());
   }
   ~TempDir() { fs::remove_all(path_); }
