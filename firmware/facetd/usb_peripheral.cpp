@@ -148,6 +148,8 @@ Result<std::unique_ptr<UsbPeripheral>> UsbPeripheral::start(const BoardProfile& 
     p->ffs_ = std::make_unique<usb::FfsFunction>(p->gadget_.paths().ffs_mount, layout, p->head_tracker_.get(),
                                                  u.control ? &control : nullptr);
     if (auto r = p->ffs_->start(); !r) return undo(r.error());
+    if (p->ffs_->winusb_refused())
+      FACET_LOG_WARN("usb: the kernel refused the WINUSB OS descriptor; Windows needs WinUSB installed for facetctl");
   }
   if (auto r = p->gadget_.bind(); !r) return undo(r.error());
   FACET_LOG_INFO("usb: gadget %s bound to %s (%04x:%04x serial %s)", p->gadget_.dir().c_str(), spec.udc.c_str(),

@@ -66,17 +66,34 @@ uint32_t speed_set(std::vector<uint8_t>& b, const FfsLayout& l, bool high_speed)
 }  // namespace
 
 std::vector<uint8_t> ffs_descriptors(const FfsLayout& l) {
+  const bool os = l.winusb && l.control;
   std::vector<uint8_t> b;
   put32(b, kFfsDescriptorsMagicV2);
   put32(b, 0);  // length, set below
-  put32(b, kFfsHasFsDesc | kFfsHasHsDesc);
+  put32(b, kFfsHasFsDesc | kFfsHasHsDesc | (os ? kFfsHasMsOsDesc : 0));
   const size_t counts = b.size();
   put32(b, 0);
   put32(b, 0);
+  if (os) put32(b, 1);
   uint32_t fs = speed_set(b, l, false);
   uint32_t hs = speed_set(b, l, true);
   set32(b, counts, fs);
   set32(b, counts + 4, hs);
+  if (os) {
+    // Extended Compat ID feature descriptor for the control interface.
+    const uint8_t intf = uint8_t(l.control_interface());
+    b.push_back(intf);
+    put32(b, 11 + 24);
+    put16(b, 1);  // bcdVersion
+    put16(b, 4);  // wIndex: extended compat ID
+    b.push_back(1);  // bCount
+    b.push_back(0);
+    b.push_back(intf);  // bFirstInterfaceNumber
+    b.push_back(0);     // reserved (kernels before the ExtCompat fix insist on 0, later ones set 1)
+    const char id[8] = {'W', 'I', 'N', 'U', 'S', 'B', 0, 0};
+    b.insert(b.end(), id, id + 8);
+    b.insert(b.end(), 8 + 6, 0);  // sub-compatible ID, reserved
+  }
   set32(b, 4, uint32_t(b.size()));
   return b;
 }

@@ -68,7 +68,15 @@ Result<void> FfsFunction::start() {
     int e = errno;
     return fail(e, "ffs: cannot open '" + p + "': " + std::strerror(e) + " (is FunctionFS mounted there?)");
   }
-  if (auto r = write_blob(ep0_, ffs_descriptors(layout_), "descriptors", p); !r) return r;
+  auto r = write_blob(ep0_, ffs_descriptors(layout_), "descriptors", p);
+  if (!r && r.error().code == EINVAL && layout_.winusb && layout_.control) {
+    // A kernel that refuses the MS OS descriptor: the same function without it (ep0 is still
+    // waiting for descriptors after a refused write).
+    winusb_refused_ = true;
+    layout_.winusb = false;
+    r = write_blob(ep0_, ffs_descriptors(layout_), "descriptors", p);
+  }
+  if (!r) return r;
   if (auto r = write_blob(ep0_, ffs_strings(layout_), "strings", p); !r) return r;
   install_wake_signal();
   stop_ = false;

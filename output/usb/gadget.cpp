@@ -215,7 +215,9 @@ Result<void> Gadget::build(const GadgetSpec& spec) {
     if (e != 0 && e != EEXIST)
       return fail(e, "usb gadget: link '" + c + "/" + l + "': " + err_text(e));
   }
-  if (spec.ncm) {
+  // Microsoft OS descriptors: Windows reads the compatible IDs (WINNCM for NCM, WINUSB for the
+  // FunctionFS control interface) through them.
+  if (spec.ncm || !spec.ffs_name.empty()) {
     if (auto r = write_(g + "/os_desc/use", "1"); !r) return r;
     if (auto r = write_(g + "/os_desc/b_vendor_code", "0xcd"); !r) return r;
     if (auto r = write_(g + "/os_desc/qw_sign", "MSFT100"); !r) return r;

@@ -109,19 +109,45 @@ hid::UniqueId test_id() { return hid::head_tracker_unique_id("QEMU-0000"); }
 
 }  // namespace
 
+// The MS OS Extended Compat ID feature for the control interface (functionfs.h "OSDesc").
+std::vector<uint8_t> expected_os_desc(uint8_t intf) {
+  std::vector<uint8_t> d = {intf, 35, 0, 0, 0, 0x01, 0x00, 0x04, 0x00, 0x01, 0x00,  // header
+                            intf, 0x00, 'W', 'I', 'N', 'U', 'S', 'B', 0, 0};       // compat ID
+  d.insert(d.end(), 14, 0);  // sub-compatible ID, reserved
+  return d;
+}
+
 TEST(FfsBlobs, DescriptorsV2FullAndHighSpeed) {
   auto b = ffs_descriptors({});
-  ASSERT_GE(b.size(), 20u);
+  ASSERT_GE(b.size(), 24u);
   EXPECT_EQ(le32(b, 0), 3u);         // FUNCTIONFS_DESCRIPTORS_MAGIC_V2
   EXPECT_EQ(le32(b, 4), b.size());   // length
-  EXPECT_EQ(le32(b, 8), 3u);         // HAS_FS_DESC | HAS_HS_DESC
+  EXPECT_EQ(le32(b, 8), 1u | 2u | 8u);  // HAS_FS_DESC | HAS_HS_DESC | HAS_MS_OS_DESC
   EXPECT_EQ(le32(b, 12), 6u);        // FS descriptors
   EXPECT_EQ(le32(b, 16), 6u);        // HS descriptors
+  EXPECT_EQ(le32(b, 20), 1u);        // OS descriptors
+  std::vector<uint8_t> want;
+  auto fs = expected_speed_set(false), hs = expected_speed_set(true), os = expected_os_desc(1);
+  want.insert(want.end(), fs.begin(), fs.end());
+  want.insert(want.end(), hs.begin(), hs.end());
+  want.insert(want.end(), os.begin(), os.end());
+  EXPECT_EQ(std::vector<uint8_t>(b.begin() + 24, b.end()), want);
+}
+
+TEST(FfsBlobs, WithoutWinusbThereIsNoOsDescriptor) {
+  FfsLayout l;
+  l.winusb = false;
+  auto b = ffs_descriptors(l);
+  EXPECT_EQ(le32(b, 8), 3u);
   std::vector<uint8_t> want;
   auto fs = expected_speed_set(false), hs = expected_speed_set(true);
   want.insert(want.end(), fs.begin(), fs.end());
   want.insert(want.end(), hs.begin(), hs.end());
   EXPECT_EQ(std::vector<uint8_t>(b.begin() + 20, b.end()), want);
+  // Nor without the control interface (the OS descriptor names it).
+  l.winusb = true;
+  l.control = false;
+  EXPECT_EQ(le32(ffs_descriptors(l), 8), 3u);
 }
 
 TEST(FfsBlobs, ControlOnlyDropsTheHidInterface) {
@@ -130,12 +156,19 @@ TEST(FfsBlobs, ControlOnlyDropsTheHidInterface) {
   auto b = ffs_descriptors(l);
   EXPECT_EQ(le32(b, 12), 3u);
   EXPECT_EQ(le32(b, 16), 3u);
-  EXPECT_EQ(b[20 + 2], 0x00);   // the control interface becomes interface 0
-  EXPECT_EQ(b[20 + 8], 0x01);   // and its string is the first
+  EXPECT_EQ(b[24 + 2], 0x00);   // the control interface becomes interface 0
+  EXPECT_EQ(b[24 + 8], 0x01);   // and its string is the first
   EXPECT_EQ(l.ep_index_control_out(), 1);
   EXPECT_EQ(l.ep_index_control_in(), 2);
+  auto os = expected_os_desc(0);
+  EXPECT_EQ(std::vector<uint8_t>(b.end() - long(os.size()), b.end()), os);
   // Nothing of class 0x21 (HID) is left: 6.1's FunctionFS refuses 0x21 outside HID/CCID anyway.
-  for (size_t i = 20; i < b.size(); i += b[i]) EXPECT_NE(b[i + 1], 0x21);
+  size_t i = 24;
+  for (int n = 0; n < 6; ++n) {
+    EXPECT_NE(b[i + 1], 0x21);
+    i += b[i];
+  }
+  EXPECT_EQ(i, b.size() - os.size());
 }
 
 TEST(FfsBlobs, StringsBlob) {

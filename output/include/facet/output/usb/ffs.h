@@ -11,9 +11,14 @@
 //                 bulk OUT 0x02 then bulk IN 0x83, wMaxPacketSize FS 64 / HS 512 → ep2 (OUT), ep3 (IN)
 //   (an interface that is left out drops its endpoints; the ep files are numbered in the order
 //   the endpoints appear: ep_index_* below)
-// Descriptor blob (little-endian u32 header): magic 3 (V2), total length, flags 3 (FS + HS), FS
-// count, HS count, then the FS descriptors, then the HS ones. Strings blob: magic 2, total length,
-// string count, language count 1, then 0x0409 and each string NUL-terminated.
+// Descriptor blob (little-endian u32 header): magic 3 (V2), total length, flags (1 FS | 2 HS, and
+// 8 MS OS descriptors when `winusb`), FS count, HS count, [OS count 1], then the FS descriptors,
+// the HS ones and the OS one: an Extended Compat ID feature (functionfs.h "OSDesc"): interface =
+// the control interface, dwLength 35, bcdVersion 1, wIndex 4, bCount 1, reserved 0, then
+// bFirstInterfaceNumber, reserved 0, "WINUSB\0\0", 8 zero bytes, 6 zero bytes — Windows then binds
+// WinUSB to the control interface by itself (with the gadget's os_desc enabled). Strings blob:
+// magic 2, total length, string count, language count 1, then 0x0409 and each string
+// NUL-terminated.
 //
 // ep0 protocol (events are 12 bytes: an 8-byte usb_ctrlrequest, the type, 3 pad bytes): after a
 // SETUP, an IN request is answered by write(ep0) of at most wLength bytes and an OUT request by
@@ -39,6 +44,7 @@ namespace facet::output::usb {
 struct FfsLayout {
   bool head_tracker = true;
   bool control = true;
+  bool winusb = true;  // the MS OS WINUSB compatible ID for the control interface (needs control)
   // Function-local interface numbers and ep file numbers (epN), −1 when absent.
   int head_tracker_interface() const { return head_tracker ? 0 : -1; }
   int control_interface() const { return control ? (head_tracker ? 1 : 0) : -1; }
@@ -49,7 +55,7 @@ struct FfsLayout {
 
 inline constexpr uint32_t kFfsDescriptorsMagicV2 = 3;
 inline constexpr uint32_t kFfsStringsMagic = 2;
-inline constexpr uint32_t kFfsHasFsDesc = 1, kFfsHasHsDesc = 2;
+inline constexpr uint32_t kFfsHasFsDesc = 1, kFfsHasHsDesc = 2, kFfsHasMsOsDesc = 8;
 inline constexpr uint16_t kBulkPacketFs = 64, kBulkPacketHs = 512;
 inline constexpr uint16_t kHeadTrackerPacket = 16;
 

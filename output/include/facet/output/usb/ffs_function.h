@@ -44,6 +44,8 @@ class FfsFunction {
   Result<void> start();
   void stop();
   Counters counters() const;
+  // True when the kernel refused the MS OS (WINUSB) descriptor and the function runs without it.
+  bool winusb_refused() const { return winusb_refused_; }
 
  private:
   void ep0_main();
@@ -57,6 +59,7 @@ class FfsFunction {
   HeadTracker* ht_;
   ControlHandler* control_;
   int ep0_ = -1;
+  bool winusb_refused_ = false;
   std::atomic<bool> stop_{false};
   std::atomic<bool> ep0_exited_{false}, ht_exited_{false}, ctl_exited_{false};
   std::mutex mu_;

@@ -19,9 +19,10 @@
 //     functions/hid.usb0/{protocol=0,subclass=0,report_length=80,report_desc}  (report 1)
 //     functions/ncm.usb0/{dev_addr,host_addr}
 //     functions/ffs.<ffs_name>/                 (head tracker HID + vendor control interfaces)
-//     os_desc/{use=1,b_vendor_code=0xcd,qw_sign=MSFT100} + os_desc/c.1 → configs/c.1 and
-//       functions/ncm.usb0/os_desc/interface.ncm/compatible_id=WINNCM, when ncm (Windows binds
-//       its inbox NCM driver through that compatible ID)
+//     os_desc/{use=1,b_vendor_code=0xcd,qw_sign=MSFT100} + os_desc/c.1 → configs/c.1, when ncm or
+//       FunctionFS is on, and functions/ncm.usb0/os_desc/interface.ncm/compatible_id=WINNCM
+//       (Windows binds its inbox NCM driver through that ID, and WinUSB through the FunctionFS
+//       function's own WINUSB ID, usb/ffs.h)
 //     configs/c.1/{hid.usb0,ncm.usb0,ffs.<ffs_name>} → the functions (in that order)
 //
 // Errors (each names the path and what to do): the configfs root missing (configfs not mounted or
