@@ -195,6 +195,8 @@ Result<void> Gadget::build(const GadgetSpec& spec) {
     if (auto r = write_(f + "/subclass", "0"); !r) return r;
     if (auto r = write_(f + "/report_length", std::to_string(hid::kTrackingReportSize)); !r) return r;
     if (auto r = write_bytes_(f + "/report_desc", hid::tracking_report_descriptor()); !r) return r;
+    // Report 1 is input only: no interrupt OUT endpoint (f_hid adds one unless told otherwise).
+    if (auto r = write_(f + "/no_out_endpoint", "1"); !r) return r;
     links.push_back("hid.usb0");
   }
   if (spec.ncm) {

@@ -16,7 +16,7 @@
 //     bDeviceSubClass=0x02 bDeviceProtocol=0x01
 //     strings/0x409/{manufacturer,product,serialnumber}
 //     configs/c.1/{MaxPower,bmAttributes=0x80} configs/c.1/strings/0x409/configuration
-//     functions/hid.usb0/{protocol=0,subclass=0,report_length=80,report_desc}  (report 1)
+//     functions/hid.usb0/{protocol=0,subclass=0,report_length=80,report_desc,no_out_endpoint=1}
 //     functions/ncm.usb0/{dev_addr,host_addr}
 //     functions/ffs.<ffs_name>/                 (head tracker HID + vendor control interfaces)
 //     os_desc/{use=1,b_vendor_code=0xcd,qw_sign=MSFT100} + os_desc/c.1 → configs/c.1, when ncm or
