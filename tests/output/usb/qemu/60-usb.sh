@@ -4,9 +4,9 @@
 # facet-gadget, then facetd --usb, build the composite gadget of board qemu (f_hid report 1,
 # FunctionFS head tracker + control, NCM); the same guest's host side (usbhid, hidraw, cdc_ncm,
 # libusb through facetctl) stands for the PC. Needs the sample clip in the run folder (facetd part).
-# Run on Debian's 6.1.0-59 kernel with dummy_hcd: all 12 checks passed.
+# Run on Debian's 6.1.0-59 kernel with dummy_hcd: all 13 checks passed.
 . "$(dirname "$0")/lib.sh"
-plan usb-bind usb-enumerate usb-hid-descriptors usb-head-tracker usb-control usb-dhcp usb-teardown facetd-usb-up facetd-stream facetd-head-tracker-reports facetd-control facetd-usb-down
+plan usb-bind usb-enumerate usb-hid-descriptors usb-head-tracker usb-control usb-dhcp usb-teardown facetd-usb-up facetd-stream facetd-head-tracker-reports facetd-control facetd-replug facetd-usb-down
 for m in dummy_hcd libcomposite usb_f_hid usb_f_ncm usb_f_fs usbhid hid-generic cdc_ncm; do
   modprobe $m || die "modprobe $m failed"
 done
@@ -211,6 +211,18 @@ facetd_control() {
   "$bin/facetctl" status | grep '"state"'
 }
 
+facetd_replug() {
+  # The PC goes away and comes back (the cable): facetd keeps running, the gadget serves again.
+  echo "" > $G/UDC
+  wait_for 20 bash -c "! lsusb -d 1209:0001" || die "still on the bus after unbinding"
+  sleep 2
+  echo dummy_udc.0 > $G/UDC
+  wait_for 60 bash -c "lsusb -d 1209:0001" || die "not back on the bus after binding again"
+  wait_for 60 "$bin/facetctl" status || die "the control channel did not come back: $("$bin/facetctl" status 2>&1 | tail -n2)"
+  timeout 120 "$bin/facetctl" stream --count 5 --timeout-ms 20000 | tail -n 2 || die "report 1 did not come back"
+  kill -0 "$(cat /tmp/d.pid)" || die "facetd exited: $(tail -n 3 /tmp/d.err)"
+}
+
 facetd_down() {
   kill -TERM "$(cat /tmp/d.pid)"
   wait_for 60 bash -c "! kill -0 $(cat /tmp/d.pid) 2>/dev/null" || die "facetd did not exit"
@@ -226,5 +238,6 @@ check facetd-usb-up facetd_up
 check facetd-stream facetd_stream
 check facetd-head-tracker-reports facetd_head_tracker_reports
 check facetd-control facetd_control
+check facetd-replug facetd_replug
 check facetd-usb-down facetd_down
 done_
