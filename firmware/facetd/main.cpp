@@ -269,7 +269,9 @@ int main(int argc, char** argv) {
   std::optional<FacetdControl> control;
   std::unique_ptr<UsbPeripheral> usb;
   if (usb_cfg.enabled) {
-    control.emplace(*board, loaded->document, board->user_config, validator);
+    // config-apply saves the file facetd runs from: --config FILE, else the board's user config
+    // (never the board's read-only default); the restart reads it again.
+    control.emplace(*board, loaded->document, !a.config.empty() ? a.config : board->user_config, validator);
     auto started = UsbPeripheral::start(*board, usb_cfg, *control);
     if (!started) {
       FACET_LOG_ERROR("%s", started.error().message.c_str());

@@ -6,6 +6,7 @@
 #include "facet/firmware/config_store.h"
 #include "facet/firmware/log.h"
 #include "facet/hal/clock.h"
+#include "facet/output/usb/head_tracker_sink.h"
 
 namespace facet::firmware {
 

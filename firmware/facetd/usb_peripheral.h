@@ -32,8 +32,8 @@ enum class AfterControl { kNothing, kRestart, kReboot };
 
 class FacetdControl final : public output::usb::ControlHandler {
  public:
-  // `document` is the running config (LoadedConfig::document); saved configs go to `save_path`
-  // ("" = the board has no writable user config: apply is refused with EROFS).
+  // `document` is the running config (LoadedConfig::document); config-apply saves to `save_path`,
+  // the file facetd runs from ("" = none writable: apply is refused with EROFS).
   FacetdControl(BoardProfile board, nlohmann::json document, std::string save_path, SinkValidator validator);
 
   void set_loop(Loop* loop);  // nullptr while there is none (start-up, shutdown)

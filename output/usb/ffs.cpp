@@ -202,7 +202,7 @@ void HeadTracker::disable() {
   sent_any_ = false;
 }
 
-void HeadTracker::offer(const hid::HeadTrackerInput& report, int64_t) {
+void HeadTracker::offer(const hid::HeadTrackerInput& report) {
   std::lock_guard lock(mu_);
   latest_ = report;
   fresh_ = true;

@@ -266,8 +266,8 @@ Result<void> Gadget::check_udc() {
 
 Result<void> Gadget::bind() {
   if (auto r = check_udc(); !r) return r;
-  int e = fs_.write_attr(dir() + "/UDC",
-                         {reinterpret_cast<const uint8_t*>((spec_.udc + "\n").data()), spec_.udc.size() + 1});
+  const std::string line = spec_.udc + "\n";
+  int e = fs_.write_attr(dir() + "/UDC", {reinterpret_cast<const uint8_t*>(line.data()), line.size()});
   if (e == 0) return {};
   std::string why = err_text(e);
   if (e == EBUSY) why += ": the UDC is bound to another gadget";

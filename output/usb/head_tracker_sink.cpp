@@ -1,5 +1,5 @@
 #include "facet/output/pose.h"
-#include "facet/output/usb/ffs.h"
+#include "facet/output/usb/head_tracker_sink.h"
 
 namespace facet::output::usb {
 namespace {
@@ -13,7 +13,7 @@ class HeadTrackerSink final : public Sink {
     HeadPose p = pose_.convert(r);
     hid::HeadTrackerInput rep;
     if (!encoder_.encode(r, p, pose_.recenter_count(), rep)) return {};
-    target_.offer(rep, r.capture_ns);
+    target_.offer(rep);
     ++published_;
     return {};
   }

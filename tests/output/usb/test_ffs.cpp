@@ -298,7 +298,7 @@ TEST(HeadTrackerSchedule, ReportsOnlyWhileReportingAndPoweredAtThePeriod) {
   r[1] = 42;
   hid::HeadTrackerInput out{};
   int64_t wait = 0;
-  ht.offer(r, 0);
+  ht.offer(r);
   EXPECT_FALSE(ht.next_report(0, out, wait));  // off at plug-in
   // Reporting without power, and power without reporting: still nothing.
   for (uint8_t bits : {uint8_t(0x01), uint8_t(0x02)}) {
@@ -319,7 +319,7 @@ TEST(HeadTrackerSchedule, ReportsOnlyWhileReportingAndPoweredAtThePeriod) {
   // New results arrive every 10 ms; only one per 100 ms goes out.
   int sent = 0;
   for (int64_t t = t0 + 10'000'000; t <= t0 + 1'000'000'000; t += 10'000'000) {
-    ht.offer(r, t);
+    ht.offer(r);
     if (ht.next_report(t, out, wait)) ++sent;
   }
   EXPECT_EQ(sent, 10);

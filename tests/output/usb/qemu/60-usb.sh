@@ -4,9 +4,9 @@
 # facet-gadget, then facetd --usb, build the composite gadget of board qemu (f_hid report 1,
 # FunctionFS head tracker + control, NCM); the same guest's host side (usbhid, hidraw, cdc_ncm,
 # libusb through facetctl) stands for the PC. Needs the sample clip in the run folder (facetd part).
-# Run on Debian's 6.1.0-59 kernel with dummy_hcd: all 13 checks passed.
+# Run on Debian's 6.1.0-59 kernel with dummy_hcd: all 14 checks passed.
 . "$(dirname "$0")/lib.sh"
-plan usb-bind usb-enumerate usb-hid-descriptors usb-head-tracker usb-control usb-dhcp usb-teardown facetd-usb-up facetd-stream facetd-head-tracker-reports facetd-control facetd-replug facetd-usb-down
+plan usb-bind usb-enumerate usb-hid-descriptors usb-head-tracker usb-control usb-dhcp usb-teardown facetd-usb-up facetd-stream facetd-head-tracker-reports facetd-control facetd-replug facetd-apply facetd-usb-down
 for m in dummy_hcd libcomposite usb_f_hid usb_f_ncm usb_f_fs usbhid hid-generic cdc_ncm; do
   modprobe $m || die "modprobe $m failed"
 done
@@ -223,13 +223,26 @@ facetd_replug() {
   kill -0 "$(cat /tmp/d.pid)" || die "facetd exited: $(tail -n 3 /tmp/d.err)"
 }
 
+facetd_apply() {
+  # A config change saved over USB: facetd saves its --config file and runs again in place.
+  "$bin/facetctl" config set '{"log_level":"debug"}' | tail -n 1
+  "$bin/facetctl" config apply | tee /tmp/apply.out
+  grep -q '"saved": "/tmp/usb.json"' /tmp/apply.out || die "apply: $(tr '\n' ' ' < /tmp/apply.out)"
+  wait_for 60 bash -c "[ \$(grep -c 'facetd 0.1.0' /tmp/d.err) -ge 2 ]" || die "facetd did not start again: $(tail -n 3 /tmp/d.err)"
+  wait_for 90 "$bin/facetctl" status > /dev/null || die "the device did not come back after the restart"
+  "$bin/facetctl" config get | grep '"log_level": "debug"' || die "the running config is not the applied one"
+  grep -q '"log_level": "debug"' /tmp/usb.json || die "/tmp/usb.json: $(cat /tmp/usb.json)"
+  kill -0 "$(cat /tmp/d.pid)" || die "facetd's process is gone"
+  timeout 120 "$bin/facetctl" stream --count 3 --timeout-ms 30000 | tail -n 1 || die "no report 1 after the restart"
+}
+
 facetd_down() {
   kill -TERM "$(cat /tmp/d.pid)"
   wait_for 60 bash -c "! kill -0 $(cat /tmp/d.pid) 2>/dev/null" || die "facetd did not exit"
   grep "sink" /tmp/d.out || true
   tail -n 1 /tmp/d.out
   local published
-  published=$(sed -n 's/.*sink hid *published=\([0-9]*\).*/\1/p' /tmp/d.out)
+  published=$(sed -n 's/.*sink hid *published=\([0-9]*\).*/\1/p' /tmp/d.out | tail -n 1)  # the last run's
   [ "${published:-0}" -gt 0 ] || die "the summary says hid published=${published:-?}: $(grep 'sink hid' /tmp/d.out)"
   [ ! -e $G ] || die "the gadget folder is still there"
 }
@@ -239,5 +252,6 @@ check facetd-stream facetd_stream
 check facetd-head-tracker-reports facetd_head_tracker_reports
 check facetd-control facetd_control
 check facetd-replug facetd_replug
+check facetd-apply facetd_apply
 check facetd-usb-down facetd_down
 done_

@@ -88,8 +88,8 @@ class HeadTracker {
   // Host deconfigured the function (DISABLE, UNBIND): reporting and power go off, as at plug-in.
   void disable();
 
-  // Sink thread: the newest input report, with its capture time (ns, CLOCK_MONOTONIC).
-  void offer(const hid::HeadTrackerInput& report, int64_t capture_ns);
+  // Sink thread: the newest input report (it replaces one not sent yet).
+  void offer(const hid::HeadTrackerInput& report);
   // Writer thread: copies the report to send into `out` and returns true when one is due at
   // `now_ns`; otherwise false and `wait_ns` is how long until one could be (or a poll period).
   bool next_report(int64_t now_ns, hid::HeadTrackerInput& out, int64_t& wait_ns);
@@ -149,15 +149,3 @@ class Ep0Handler {
 
 }  // namespace facet::output::usb
 
-#include <memory>
-
-#include "facet/output/sink.h"
-
-namespace facet::output::usb {
-
-// The sink that feeds the USB head tracker: per tracked result, input report 3 (HeadTrackerEncoder,
-// with its own pose conversion and recenter) offered to `target`, which decides when it is sent.
-// Borrows `target` (must outlive the sink). Counters: published = results offered.
-std::unique_ptr<Sink> make_head_tracker_sink(HeadTracker& target, bool mirror = false);
-
-}  // namespace facet::output::usb
