@@ -10,6 +10,7 @@ add_library(facet_hal
   src/camera.cpp
   src/convert.cpp
   src/replay_camera.cpp
+  src/y4m_reader.cpp
   src/v4l2_camera.cpp
   src/libcamera_camera.cpp
 )

@@ -7,11 +7,16 @@
 //   stall_ms=M      before frame `stall_at` (default 1) the camera delivers nothing for M ms
 //   black_at=N&black_count=M   frames N..N+M-1 are delivered black (a covered lens)
 //   vanish_after=N  after N delivered frames, next() fails with ENODEV (an unplugged camera)
+// Damaged input: an undecodable frame (a cut .y4m, a bad image in a folder, a video that ends
+// before its container's frame count) is EBADMSG and uses up its sequence number; a looped source
+// that had one is not replayed (ENODATA at its end). In realtime pace a frame due later than
+// next()'s timeout gives ETIMEDOUT and stays pending, so a slow rate never delays a stop.
 
 #include <algorithm>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <optional>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <opencv2/videoio.hpp>
@@ -19,6 +24,7 @@
 #include <vector>
 
 #include "backends.h"
+#include "y4m_reader.h"
 #include "facet/hal/clock.h"
 
 namespace facet::hal {
@@ -26,14 +32,18 @@ namespace {
 
 namespace fs = std::filesystem;
 
+constexpr double kMinFps = 0.01;  // one frame per 100 s: slower is not a camera
+constexpr double kMaxFps = 1000;
+
 // A source yields decoded images one at a time; rewind() restarts it (loop=1).
 class Source {
  public:
   virtual ~Source() = default;
   // Fills `bgr` (colour sources) or `grey` (y4m); false at end of stream, Error on bad data.
+  // EBADMSG: this frame cannot be decoded; the next read moves on past it (or ends).
   virtual Result<bool> read(cv::Mat& image) = 0;
   virtual Result<void> rewind() = 0;
-  virtual double fps() const = 0;
+  virtual double fps() const = 0;  // the source's own rate; 0 when it has none
   virtual int64_t count() const = 0;
   virtual int width() const = 0;
   virtual int height() const = 0;
@@ -55,13 +65,29 @@ class VideoSource final : public Source {
     if (s->w_ <= 0 || s->h_ <= 0) return fail(EINVAL, "replay: video '" + path + "' has zero-size frames");
     return std::unique_ptr<Source>(std::move(s));
   }
-  Result<bool> read(cv::Mat& image) override { return cap_.read(image) && !image.empty(); }
+  Result<bool> read(cv::Mat& image) override {
+    if (cap_.read(image) && !image.empty()) {
+      ++read_;
+      return true;
+    }
+    // The container's frame count is exact for MP4 and an estimate from the duration elsewhere,
+    // so a shortfall beyond 1 % (at least 2 frames) is a damaged file, not a rounding.
+    const int64_t slack = std::max<int64_t>(1, count_ / 100);
+    if (!short_reported_ && count_ > 0 && read_ < count_ - slack) {
+      short_reported_ = true;
+      return fail(EBADMSG, "replay: '" + path_ + "' ended after " + std::to_string(read_) + " of its " +
+                               std::to_string(count_) + " frames (the file is damaged or truncated)");
+    }
+    return false;
+  }
   Result<void> rewind() override {
     cap_.release();
     if (!cap_.open(path_, cv::CAP_FFMPEG)) return fail(EIO, "replay: cannot reopen '" + path_ + "'");
+    read_ = 0;
+    short_reported_ = false;
     return {};
   }
-  double fps() const override { return fps_ > 0 ? fps_ : 30.0; }
+  double fps() const override { return fps_; }
   int64_t count() const override { return count_ > 0 ? count_ : -1; }
   int width() const override { return w_; }
   int height() const override { return h_; }
@@ -73,6 +99,8 @@ class VideoSource final : public Source {
   int w_ = 0, h_ = 0;
   double fps_ = 0;
   int64_t count_ = -1;
+  int64_t read_ = 0;
+  bool short_reported_ = false;
 };
 
 class FolderSource final : public Source {
@@ -101,14 +129,14 @@ class FolderSource final : public Source {
     if (next_ >= files_.size()) return false;
     const std::string& f = files_[next_++];
     image = cv::imread(f, cv::IMREAD_COLOR);
-    if (image.empty()) return fail(EIO, "replay: cannot decode image '" + f + "'");
+    if (image.empty()) return fail(EBADMSG, "replay: cannot decode image '" + f + "'");
     return true;
   }
   Result<void> rewind() override {
     next_ = 0;
     return {};
   }
-  double fps() const override { return 30.0; }
+  double fps() const override { return 0; }  // a folder has no rate: the default applies
   int64_t count() const override { return int64_t(files_.size()); }
   // Images in a folder may differ in size; these are the first image's.
   int width() const override { return w_; }
@@ -121,7 +149,6 @@ class FolderSource final : public Source {
   int w_ = 0, h_ = 0;
 };
 
-// YUV4MPEG2: "YUV4MPEG2 W360 H288 F24:1 C420jpeg ...\n" then per frame "FRAME[ params]\n" + planes.
 class Y4mSource final : public Source {
  public:
   static Result<std::unique_ptr<Source>> open(const std::string& path) {
@@ -129,87 +156,41 @@ class Y4mSource final : public Source {
     s->path_ = path;
     s->in_.open(path, std::ios::binary);
     if (!s->in_) return fail(EIO, "replay: cannot read '" + path + "'");
-    std::string header;
-    if (!std::getline(s->in_, header) || header.rfind("YUV4MPEG2", 0) != 0) {
-      return fail(EBADMSG, "replay: '" + path + "' is not a YUV4MPEG2 file (bad header)");
-    }
-    std::string chroma = "420";
-    size_t pos = 9;
-    while (pos < header.size()) {
-      while (pos < header.size() && header[pos] == ' ') ++pos;
-      size_t end = header.find(' ', pos);
-      std::string tok = header.substr(pos, end == std::string::npos ? std::string::npos : end - pos);
-      pos = end == std::string::npos ? header.size() : end;
-      if (tok.empty()) continue;
-      if (tok[0] == 'W') s->w_ = std::atoi(tok.c_str() + 1);
-      if (tok[0] == 'H') s->h_ = std::atoi(tok.c_str() + 1);
-      if (tok[0] == 'C') chroma = tok.substr(1);
-      if (tok[0] == 'F') {
-        int num = 0, den = 0;
-        if (std::sscanf(tok.c_str() + 1, "%d:%d", &num, &den) == 2 && num > 0 && den > 0) {
-          s->fps_ = double(num) / den;
-        }
-      }
-    }
-    if (s->w_ <= 0 || s->h_ <= 0) {
-      return fail(EINVAL, "replay: '" + path + "' declares a zero-size frame (W/H in the header)");
-    }
-    size_t luma = size_t(s->w_) * size_t(s->h_);
-    if (chroma.rfind("mono", 0) == 0) {
-      s->chroma_bytes_ = 0;
-    } else if (chroma.rfind("420", 0) == 0) {
-      s->chroma_bytes_ = 2 * size_t((s->w_ + 1) / 2) * size_t((s->h_ + 1) / 2);
-    } else {
-      return fail(ENOTSUP, "replay: '" + path + "' has chroma C" + chroma + " (supported: mono, 420)");
-    }
-    s->luma_bytes_ = luma;
-    s->data_start_ = s->in_.tellg();
-    // Frame count from the file size; a trailing partial frame is reported when it is reached.
     std::error_code ec;
-    auto size = fs::file_size(path, ec);
-    size_t frame_bytes = luma + s->chroma_bytes_ + 6;  // "FRAME\n" without parameters
-    if (!ec && size > size_t(s->data_start_)) s->count_ = int64_t((size - size_t(s->data_start_)) / frame_bytes);
+    uint64_t size = fs::file_size(path, ec);
+    if (ec) return fail(EIO, "replay: cannot stat '" + path + "': " + ec.message());
+    auto r = Y4mReader::open(s->in_, path, size);
+    if (!r) return unexpected<Error>(r.error());
+    s->reader_ = std::move(*r);
+    // Frame count from the file size; a trailing partial frame is reported when it is reached.
+    const Y4mHeader& h = s->reader_->header();
+    const uint64_t start = uint64_t(s->reader_->data_start());
+    const uint64_t frame_bytes = h.luma_bytes + h.chroma_bytes + 6;  // "FRAME\n" without parameters
+    if (size > start) s->count_ = int64_t((size - start) / frame_bytes);
     return std::unique_ptr<Source>(std::move(s));
   }
   Result<bool> read(cv::Mat& image) override {
-    std::string tag;
-    if (!std::getline(in_, tag)) return false;
-    if (tag.rfind("FRAME", 0) != 0) {
-      return fail(EBADMSG, "replay: '" + path_ + "' frame " + std::to_string(frame_) + ": missing FRAME tag");
-    }
-    image.create(h_, w_, CV_8UC1);
-    in_.read(reinterpret_cast<char*>(image.data), std::streamsize(luma_bytes_));
-    if (size_t(in_.gcount()) != luma_bytes_) {
-      return fail(EBADMSG, "replay: '" + path_ + "' is truncated in frame " + std::to_string(frame_));
-    }
-    in_.ignore(std::streamsize(chroma_bytes_));
-    if (size_t(in_.gcount()) != chroma_bytes_) {
-      return fail(EBADMSG, "replay: '" + path_ + "' is truncated in frame " + std::to_string(frame_));
-    }
-    ++frame_;
-    return true;
+    const Y4mHeader& h = reader_->header();
+    image.create(h.height, h.width, CV_8UC1);
+    return reader_->read_frame(in_, image.data);
   }
   Result<void> rewind() override {
     in_.clear();
-    in_.seekg(data_start_);
-    frame_ = 0;
+    in_.seekg(reader_->data_start());
+    reader_->rewound();
     return {};
   }
-  double fps() const override { return fps_ > 0 ? fps_ : 30.0; }
+  double fps() const override { return reader_->header().fps; }
   int64_t count() const override { return count_; }
-  int width() const override { return w_; }
-  int height() const override { return h_; }
+  int width() const override { return reader_->header().width; }
+  int height() const override { return reader_->header().height; }
   bool colour() const override { return false; }
 
  private:
   std::string path_;
   std::ifstream in_;
-  std::streampos data_start_;
-  int w_ = 0, h_ = 0;
-  double fps_ = 0;
-  size_t luma_bytes_ = 0, chroma_bytes_ = 0;
+  std::optional<Y4mReader> reader_;
   int64_t count_ = -1;
-  int64_t frame_ = 0;
 };
 
 // Owns the decoded pixels of one frame: the luma plane and, for colour sources, the BGR image.
@@ -232,12 +213,14 @@ class ReplayCamera final : public Camera {
     long vanish_after = -1;
   };
 
-  ReplayCamera(std::unique_ptr<Source> src, Options o, std::string uri)
-      : src_(std::move(src)), opt_(o) {
-    info_.uri = std::move(uri);
+  ReplayCamera(std::unique_ptr<Source> src, Options o, std::string path)
+      : src_(std::move(src)), opt_(o), path_(std::move(path)) {
+    info_.uri = "replay:" + path_;
     info_.width = src_->width();
     info_.height = src_->height();
-    info_.fps = opt_.fps > 0 ? opt_.fps : src_->fps();
+    // A source's own rate outside [kMinFps, kMaxFps] (absent, or nonsense in a header) means 30.
+    const double src_fps = src_->fps();
+    info_.fps = opt_.fps > 0 ? opt_.fps : (src_fps >= kMinFps && src_fps <= kMaxFps ? src_fps : 30.0);
     info_.format = src_->colour() ? PixelFormat::kBgr : PixelFormat::kGrey;
     info_.frame_count = opt_.loop ? -1 : src_->count();
     info_.description = "replay " + std::to_string(info_.width) + "x" + std::to_string(info_.height) +
@@ -257,41 +240,78 @@ class ReplayCamera final : public Camera {
     if (opt_.vanish_after >= 0 && delivered_ >= opt_.vanish_after) {
       return fail(ENODEV, "replay: camera vanished after " + std::to_string(delivered_) + " frames (vanish_after)");
     }
+    const int64_t timeout_ns = int64_t(timeout.count()) * 1000000;
+    if (!pending_) {
+      auto made = next_frame(timeout_ns);
+      if (!made) return unexpected<Error>(made.error());
+      pending_ = std::move(*made);
+    }
+    if (opt_.realtime) {
+      // A frame due later than the caller's timeout is a timeout; it stays pending for the next call.
+      const int64_t now = monotonic_ns();
+      if (pending_->capture_ns - now > timeout_ns) {
+        sleep_until_ns(now + timeout_ns);
+        return fail(ETIMEDOUT, "replay: the next frame is due in more than " + std::to_string(timeout.count()) +
+                                   " ms (" + std::to_string(info_.fps) + " fps)");
+      }
+      sleep_until_ns(pending_->capture_ns);
+    }
+    ++delivered_;
+    return FramePtr(std::move(pending_));
+  }
+
+  void stop() override { started_ = false; }
+  const CameraInfo& info() const override { return info_; }
+
+ private:
+  // Reads (and decodes) the next source frame that is not dropped: its capture time is the planned
+  // one (realtime) or now (fast). EBADMSG for an undecodable frame (its sequence number is used
+  // up); ENODATA at the end, and at the end of a looped source that had undecodable frames (a file
+  // does not heal: replaying it would repeat them forever).
+  Result<std::shared_ptr<Frame>> next_frame(int64_t timeout_ns) {
     for (;;) {
       uint64_t seq = source_index_;
       // A stall before frame `stall_at` shifts every later capture time (the sensor stopped).
       if (opt_.stall_ms > 0 && !stalled_ && int64_t(seq) == opt_.stall_at) {
         int64_t stall_ns = opt_.stall_ms * 1000000;
-        int64_t timeout_ns = int64_t(timeout.count()) * 1000000;
         if (stall_ns - stall_done_ns_ > timeout_ns) {
           // Honour the caller's timeout: wait part of the stall, report ETIMEDOUT, resume later.
           sleep_until_ns(monotonic_ns() + timeout_ns);
           stall_done_ns_ += timeout_ns;
-          return fail(ETIMEDOUT, "replay: no frame within " + std::to_string(timeout.count()) + " ms (stall_ms)");
+          return fail(ETIMEDOUT, "replay: no frame within " + std::to_string(timeout_ns / 1000000) + " ms (stall_ms)");
         }
         sleep_until_ns(monotonic_ns() + (stall_ns - stall_done_ns_));
         stall_offset_ns_ += stall_ns;
         stalled_ = true;
       }
       cv::Mat img;
-      auto got = src_->read(img);
-      if (!got) return unexpected<Error>(got.error());
+      auto got = read_source(img);
+      if (!got) {
+        ++source_index_;
+        corrupt_ = true;
+        return unexpected<Error>(got.error());
+      }
       if (!*got) {
-        if (!opt_.loop || source_index_ == 0) return fail(ENODATA, "replay: end of stream after " + std::to_string(source_index_) + " frames");
+        if (!opt_.loop || source_index_ == 0) {
+          return fail(ENODATA, "replay: end of stream after " + std::to_string(source_index_) + " frames");
+        }
+        if (corrupt_) {
+          return fail(ENODATA, "replay: end of stream after " + std::to_string(source_index_) + " frames: '" +
+                                   path_ + "' has undecodable frames, so it is not looped");
+        }
         if (auto r = src_->rewind(); !r) return unexpected<Error>(r.error());
-        got = src_->read(img);
-        if (!got) return unexpected<Error>(got.error());
+        got = read_source(img);
+        if (!got) {
+          ++source_index_;
+          corrupt_ = true;
+          return unexpected<Error>(got.error());
+        }
         if (!*got) return fail(ENODATA, "replay: source is empty after rewind");
       }
       ++source_index_;
       if (opt_.drop > 0 && (seq + 1) % uint64_t(opt_.drop) == 0) continue;  // dropped: a sequence gap
 
-      int64_t capture = t0_ns_ + int64_t(seq) * interval_ns_ + stall_offset_ns_;
-      if (opt_.realtime) {
-        sleep_until_ns(capture);
-      } else {
-        capture = monotonic_ns();
-      }
+      int64_t capture = opt_.realtime ? t0_ns_ + int64_t(seq) * interval_ns_ + stall_offset_ns_ : monotonic_ns();
       auto storage = std::make_shared<MatStorage>();
       if (img.channels() == 3) {
         storage->bgr = img;
@@ -320,17 +340,22 @@ class ReplayCamera final : public Camera {
       f->sequence = seq;
       f->capture_ns = capture;
       f->storage = std::move(storage);
-      ++delivered_;
-      return FramePtr(std::move(f));
+      return f;
     }
   }
 
-  void stop() override { started_ = false; }
-  const CameraInfo& info() const override { return info_; }
+  // The source's read; OpenCV reports some damaged inputs by throwing (a third-party boundary).
+  Result<bool> read_source(cv::Mat& img) {
+    try {
+      return src_->read(img);
+    } catch (const std::exception& e) {
+      return fail(EBADMSG, "replay: cannot decode a frame of '" + path_ + "': " + e.what());
+    }
+  }
 
- private:
   std::unique_ptr<Source> src_;
   Options opt_;
+  std::string path_;
   CameraInfo info_;
   bool started_ = false;
   int64_t t0_ns_ = 0;
@@ -340,6 +365,8 @@ class ReplayCamera final : public Camera {
   bool stalled_ = false;
   int64_t stall_done_ns_ = 0;
   int64_t stall_offset_ns_ = 0;
+  bool corrupt_ = false;              // the source gave an undecodable frame
+  std::shared_ptr<Frame> pending_;    // read, not yet due (realtime pace)
 };
 
 }  // namespace
@@ -351,7 +378,7 @@ Result<std::unique_ptr<Camera>> open_replay_camera(const Uri& uri) {
     return unexpected<Error>(r.error());
   }
   ReplayCamera::Options o;
-  auto fps = uri.get_double("fps", 0, 0, 1000);
+  auto fps = uri.get_double("fps", 0, 0, kMaxFps);
   auto loop = uri.get_int("loop", 0, 0, 1);
   auto drop = uri.get_int("drop", 0, 0, 1000000);
   auto stall = uri.get_int("stall_ms", 0, 0, 3600000);
@@ -363,6 +390,10 @@ Result<std::unique_ptr<Camera>> open_replay_camera(const Uri& uri) {
     if (!*r) return fail(r->error().code, "replay: " + r->error().message);
   }
   if (!fps) return fail(fps.error().code, "replay: " + fps.error().message);
+  if (*fps != 0 && *fps < kMinFps) {
+    return fail(ERANGE, "replay: option 'fps=" + uri.get("fps", "") + "': below " + std::to_string(kMinFps) +
+                            " (0 = the source's own rate)");
+  }
   if (*drop == 1) return fail(EINVAL, "replay: option 'drop=1' would drop every frame (use N >= 2)");
   std::string pace = uri.get("pace", "realtime");
   if (pace != "realtime" && pace != "fast") {
@@ -384,23 +415,27 @@ Result<std::unique_ptr<Camera>> open_replay_camera(const Uri& uri) {
   auto st = fs::status(path, ec);
   if (ec || !fs::exists(st)) return fail(ENOENT, "replay: '" + path + "' does not exist");
   Result<std::unique_ptr<Source>> src = fail(EINVAL, "");
-  if (fs::is_directory(st)) {
-    src = FolderSource::open(path);
-  } else {
-    std::ifstream probe(path, std::ios::binary);
-    char magic[9] = {};
-    if (!probe || !probe.read(magic, 9)) {
-      if (!probe.is_open()) return fail(EACCES, "replay: cannot read '" + path + "'");
-      return fail(EBADMSG, "replay: '" + path + "' is too short to be a video");
-    }
-    if (std::memcmp(magic, "YUV4MPEG2", 9) == 0) {
-      src = Y4mSource::open(path);
+  try {  // OpenCV may throw on a damaged file (third-party boundary)
+    if (fs::is_directory(st)) {
+      src = FolderSource::open(path);
     } else {
-      src = VideoSource::open(path);
+      std::ifstream probe(path, std::ios::binary);
+      char magic[9] = {};
+      if (!probe || !probe.read(magic, 9)) {
+        if (!probe.is_open()) return fail(EACCES, "replay: cannot read '" + path + "'");
+        return fail(EBADMSG, "replay: '" + path + "' is too short to be a video");
+      }
+      if (std::memcmp(magic, "YUV4MPEG2", 9) == 0) {
+        src = Y4mSource::open(path);
+      } else {
+        src = VideoSource::open(path);
+      }
     }
+  } catch (const std::exception& e) {
+    return fail(EBADMSG, "replay: cannot decode '" + path + "': " + e.what());
   }
   if (!src) return unexpected<Error>(src.error());
-  return std::unique_ptr<Camera>(std::make_unique<ReplayCamera>(std::move(*src), o, "replay:" + path));
+  return std::unique_ptr<Camera>(std::make_unique<ReplayCamera>(std::move(*src), o, path));
 }
 
 }  // namespace facet::hal

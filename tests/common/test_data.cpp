@@ -6,6 +6,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
+#include <fstream>
 #include <mutex>
 #include <vector>
 
@@ -53,6 +54,15 @@ CommandResult run_command(const std::string& command) {
   int st = ::pclose(p);
   r.status = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
   return r;
+}
+
+std::string write_mono_y4m(const std::string& path, int w, int h, int frames, size_t cut) {
+  std::ofstream o(path, std::ios::binary);
+  o << "YUV4MPEG2 W" << w << " H" << h << " F25:1 Cmono\n";
+  std::string plane(size_t(w) * size_t(h), char(120));
+  for (int i = 0; i < frames; ++i) o << "FRAME\n" << plane;
+  if (cut > 0) o << "FRAME\n" << plane.substr(0, cut);
+  return path;
 }
 
 }  // namespace facet::test

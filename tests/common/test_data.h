@@ -22,6 +22,10 @@ struct CommandResult {
 };
 CommandResult run_command(const std::string& command);
 
+// Writes a mono .y4m of `frames` flat grey w×h frames at 25 fps; `cut` > 0 appends one more
+// frame cut after `cut` bytes of its plane (a damaged file). Returns `path`.
+std::string write_mono_y4m(const std::string& path, int w, int h, int frames, size_t cut = 0);
+
 }  // namespace facet::test
 
 // Skips the current test with a message when the shared data (or `rel` inside it) is absent.

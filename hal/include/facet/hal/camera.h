@@ -47,7 +47,8 @@ class Camera {
 
   virtual Result<void> start() = 0;
   // The next frame, waiting at most `timeout`. Errors: ETIMEDOUT (no frame in time, try again),
-  // ENODATA (a finite source has ended), ENODEV (the device went away; reopen to recover).
+  // ENODATA (a finite source has ended), EBADMSG (this frame's data cannot be decoded; the camera
+  // is still open and the next call moves on), ENODEV (the device went away; reopen to recover).
   virtual Result<FramePtr> next(std::chrono::milliseconds timeout) = 0;
   virtual void stop() = 0;
   virtual const CameraInfo& info() const = 0;
@@ -55,6 +56,8 @@ class Camera {
 
 // Opens the camera named by `uri` (see above). Errors name the URI part that is wrong.
 Result<std::unique_ptr<Camera>> open_camera(std::string_view uri);
+// Checks a camera URI's syntax and scheme without opening anything (config validation).
+Result<void> check_camera_uri(std::string_view uri);
 
 // One line per camera this machine has: V4L2 capture nodes and libcamera cameras, as URIs.
 struct CameraListing {
