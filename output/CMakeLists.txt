@@ -3,6 +3,7 @@
 #   file/  JSON Lines + overlay video          hid/  report encoders, descriptors, /dev/hidgN writer
 #   net/   vmc (OSC), osf, ifm, opentrack over UDP
 find_package(nlohmann_json 3.10 REQUIRED)
+pkg_check_modules(LIBAV REQUIRED IMPORTED_TARGET libavformat libavcodec libswscale libavutil)
 
 add_library(facet_output
   src/registry.cpp
@@ -10,6 +11,7 @@ add_library(facet_output
   src/pose.cpp
   src/builtin.cpp
   file/file_sink.cpp
+  file/video_writer.cpp
   hid/hid_reports.cpp
   hid/hid_descriptors.cpp
   hid/hid_writer.cpp
@@ -26,7 +28,7 @@ target_include_directories(facet_output PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/inclu
                                         PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
 target_link_libraries(facet_output
   PUBLIC facet_tracker nlohmann_json::nlohmann_json
-  PRIVATE opencv_core opencv_imgproc opencv_videoio opencv_calib3d)
+  PRIVATE opencv_core opencv_imgproc opencv_videoio opencv_calib3d PkgConfig::LIBAV)
 
 # The avatar renderer (display/): its own library, plus the "display" sink's source, which joins
 # facet_output (registered by register_builtin_sinks()).

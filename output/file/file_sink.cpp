@@ -1,6 +1,9 @@
 // Sink "file": JSON Lines + overlay video (options and fields in facet/output/file_sink.h).
 #include "facet/output/file_sink.h"
 
+#include <fcntl.h>
+#include <unistd.h>
+
 #include <algorithm>
 #include <cerrno>
 #include <cstdio>
@@ -10,10 +13,10 @@
 #include <numeric>
 #include <optional>
 #include <opencv2/imgproc.hpp>
-#include <opencv2/videoio.hpp>
 
 #include "facet/output/pose.h"
 #include "facet/output/sink.h"
+#include "facet/output/video_writer.h"
 #include "options.h"
 
 namespace facet::output {
@@ -192,11 +195,6 @@ void draw_overlay(cv::Mat& img, const tracker::TrackResult& r, int top_n) {
   }
 }
 
-bool ends_with(const std::string& s, const char* suffix) {
-  size_t n = std::strlen(suffix);
-  return s.size() >= n && s.compare(s.size() - n, n, suffix) == 0;
-}
-
 Result<void> make_parent(const std::string& path, const char* field) {
   std::filesystem::path parent = std::filesystem::path(path).parent_path();
   if (parent.empty()) return {};
@@ -206,11 +204,47 @@ Result<void> make_parent(const std::string& path, const char* field) {
   return {};
 }
 
+// "dir/name.ext" → "dir/name.N.ext" (N >= 1: the Nth previous run).
+std::string numbered(const std::string& path, int n) {
+  std::filesystem::path p(path);
+  std::string stem = p.stem().string(), ext = p.extension().string();
+  return (p.parent_path() / (stem + "." + std::to_string(n) + ext)).string();
+}
+
+// Keeps the previous runs' output: a non-empty regular file at `path` becomes name.1.ext, .1 becomes
+// .2 and so on; the oldest beyond `keep` is removed. keep = 0 removes the previous file. Other file
+// types (a FIFO, a device) are left alone and written in place.
+Result<void> rotate(const std::string& path, int keep, const char* field) {
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  auto st = fs::status(path, ec);
+  if (ec || !fs::is_regular_file(st) || fs::file_size(path, ec) == 0) return {};
+  auto where = [&](const std::string& what) {
+    return fail(ec.value(), std::string("sinks.file.") + field + ": cannot " + what + ": " + ec.message());
+  };
+  if (keep == 0) {
+    if (!fs::remove(path, ec) && ec) return where("remove the previous '" + path + "'");
+    return {};
+  }
+  fs::remove(numbered(path, keep), ec);
+  if (ec) return where("remove '" + numbered(path, keep) + "'");
+  for (int n = keep - 1; n >= 1; --n) {
+    if (!fs::exists(numbered(path, n), ec)) continue;
+    fs::rename(numbered(path, n), numbered(path, n + 1), ec);
+    if (ec) return where("rename '" + numbered(path, n) + "'");
+  }
+  fs::rename(path, numbered(path, 1), ec);
+  if (ec) return where("keep the previous run's '" + path + "' as '" + numbered(path, 1) + "'");
+  return {};
+}
+
+std::string errno_text(int e) { return errno_name(e) + " (" + std::strerror(e) + ")"; }
+
 class FileSink final : public Sink {
  public:
-  FileSink(std::string jsonl, std::string video, std::optional<double> fps, int top_n)
+  FileSink(std::string jsonl, std::string video, std::optional<double> fps, int top_n, int keep_runs)
       : jsonl_path_(std::move(jsonl)), video_path_(std::move(video)), fps_given_(fps.has_value()),
-        fps_(fps.value_or(30)), top_n_(top_n) {}
+        fps_(fps.value_or(30)), top_n_(top_n), keep_runs_(keep_runs) {}
   ~FileSink() override { close(); }
 
   std::string_view name() const override { return "file"; }
@@ -222,40 +256,46 @@ class FileSink final : public Sink {
   Result<void> open() override {
     if (!jsonl_path_.empty()) {
       if (auto e = make_parent(jsonl_path_, "jsonl"); !e) return e;
-      jsonl_ = std::fopen(jsonl_path_.c_str(), "w");
-      if (!jsonl_) return fail(errno, "sinks.file.jsonl: cannot open '" + jsonl_path_ + "': " + std::strerror(errno));
+      if (auto e = rotate(jsonl_path_, keep_runs_, "jsonl"); !e) return e;
+      jsonl_fd_ = ::open(jsonl_path_.c_str(), O_WRONLY | O_CREAT | O_APPEND | O_CLOEXEC, 0644);
+      if (jsonl_fd_ < 0) {
+        return fail(errno, "sinks.file.jsonl: cannot open '" + jsonl_path_ + "': " + errno_text(errno));
+      }
+      off_t end = ::lseek(jsonl_fd_, 0, SEEK_END);
+      jsonl_size_ = end < 0 ? -1 : end;  // -1: not seekable (a FIFO)
     }
     if (!video_path_.empty()) {
       if (auto e = make_parent(video_path_, "video"); !e) return e;
+      if (auto e = rotate(video_path_, keep_runs_, "video"); !e) return e;
     }
     return {};
   }
 
   Result<void> publish(const tracker::TrackResult& r, const hal::FramePtr& frame) override {
-    if (jsonl_) {
-      std::string line = result_to_json(r).dump();
-      line += '\n';
-      if (std::fputs(line.c_str(), jsonl_) < 0 || std::fflush(jsonl_) != 0) {
+    if (jsonl_fd_ >= 0) {
+      if (auto e = write_line(r); !e) {
         ++counters_.errors;
-        return fail(errno, "sinks.file.jsonl: write to '" + jsonl_path_ + "' failed");
+        return e;
       }
     }
-    if (!video_path_.empty() && frame) {
+    if (!video_path_.empty() && frame && !video_failed_) {
       cv::Mat img = frame_to_bgr(*frame);
       if (!img.empty()) {
-        if (!writer_.isOpened()) {
+        if (!writer_.is_open()) {
           size_ = img.size();
-          const bool mp4 = ends_with(video_path_, ".mp4") || ends_with(video_path_, ".m4v") || ends_with(video_path_, ".mov");
-          int fourcc = mp4 ? cv::VideoWriter::fourcc('m', 'p', '4', 'v') : cv::VideoWriter::fourcc('M', 'J', 'P', 'G');
-          if (!writer_.open(video_path_, fourcc, fps_, size_, true)) {
+          if (auto e = writer_.open(video_path_, size_.width, size_.height, fps_); !e) {
+            video_failed_ = true;  // one error, not one per frame; the JSON Lines go on
             ++counters_.errors;
-            return fail(EIO, "sinks.file.video: OpenCV cannot write '" + video_path_ + "'");
+            return fail(e.error().code, "sinks.file.video: " + e.error().message);
           }
         }
         if (img.size() != size_) cv::resize(img, img, size_);
         draw_overlay(img, r, top_n_);
-        writer_.write(img);
-        ++video_frames_;
+        if (auto e = writer_.write(img.data, img.cols, img.rows, int(img.step[0])); !e) {
+          video_failed_ = true;
+          ++counters_.errors;
+          return fail(e.error().code, "sinks.file.video: " + e.error().message);
+        }
       }
     }
     ++counters_.published;
@@ -263,22 +303,48 @@ class FileSink final : public Sink {
   }
 
   void close() override {
-    if (jsonl_) std::fclose(jsonl_);
-    jsonl_ = nullptr;
-    if (writer_.isOpened()) writer_.release();
+    if (jsonl_fd_ >= 0) {
+      // Durable at the end of a run; a failure here is counted (facetd reports sink errors).
+      if (::fdatasync(jsonl_fd_) != 0 && errno != EINVAL && errno != EROFS) ++counters_.errors;
+      if (::close(jsonl_fd_) != 0) ++counters_.errors;
+      jsonl_fd_ = -1;
+    }
+    if (writer_.is_open() && !writer_.close()) ++counters_.errors;
   }
 
   SinkCounters counters() const override { return counters_; }
 
  private:
+  // One result as one line in ONE write(), so the file never holds part of a line: a short write
+  // (a full disk) is cut back to the last whole line.
+  Result<void> write_line(const tracker::TrackResult& r) {
+    line_ = result_to_json(r).dump();
+    line_ += '\n';
+    ssize_t n;
+    do {
+      n = ::write(jsonl_fd_, line_.data(), line_.size());
+    } while (n < 0 && errno == EINTR);
+    if (n == ssize_t(line_.size())) {
+      if (jsonl_size_ >= 0) jsonl_size_ += n;
+      return {};
+    }
+    const int e = n < 0 ? errno : ENOSPC;
+    if (n > 0 && jsonl_size_ >= 0) (void)!::ftruncate(jsonl_fd_, jsonl_size_);
+    return fail(e, "sinks.file.jsonl: write to '" + jsonl_path_ + "' failed: " + errno_text(e) +
+                       (n > 0 ? " (the partial line was removed)" : ""));
+  }
+
   std::string jsonl_path_, video_path_;
   bool fps_given_;
   double fps_;
   int top_n_;
-  std::FILE* jsonl_ = nullptr;
-  cv::VideoWriter writer_;
+  int keep_runs_;
+  int jsonl_fd_ = -1;
+  off_t jsonl_size_ = 0;
+  std::string line_;
+  VideoWriter writer_;
+  bool video_failed_ = false;
   cv::Size size_;
-  uint64_t video_frames_ = 0;
   SinkCounters counters_;
 };
 
@@ -291,9 +357,13 @@ Result<std::unique_ptr<Sink>> make_file_sink(const json& options) {
   std::optional<double> fps;
   if (options.contains("fps")) fps = r.get_double("fps", 30, 1, 240);
   int top = int(r.get_int("top_blendshapes", 3, 0, tracker::kNumBlendshapes));
+  int keep = int(r.get_int("keep_runs", 5, 0, 100));
   if (jsonl.empty() && video.empty()) r.error("jsonl", "and video are both empty: the sink would write nothing");
+  if (!video.empty() && !VideoWriter::supported(video)) {
+    r.error("video", "'" + video + "': unsupported extension (use .mp4, .m4v, .mov, .mkv or .avi)");
+  }
   if (auto e = r.finish(); !e) return unexpected<Error>(e.error());
-  return std::unique_ptr<Sink>(std::make_unique<FileSink>(jsonl, video, fps, top));
+  return std::unique_ptr<Sink>(std::make_unique<FileSink>(jsonl, video, fps, top, keep));
 }
 
 }  // namespace facet::output

@@ -22,4 +22,8 @@ add_test(NAME output_golden_python
          COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/parse_golden.py ${FACET_GOLDEN_DIR})
 set_tests_properties(output_golden_python PROPERTIES LABELS unit)
 
+# The file sink against a full disk and restarts.
+facet_add_test(output_file_robustness_test SOURCES test_file_robustness.cpp LIBS facet_output
+               LABELS "unit;reliability")
+
 add_subdirectory(usb)

@@ -1,7 +1,9 @@
 #pragma once
 // File sink "file": JSON Lines of every TrackResult and an overlay video.
 //
-// JSON Lines: one object per published result, one line each, flushed per line. Fields:
+// JSON Lines: one object per published result, one line each, written with one write() (never
+// buffered), so a crash leaves only whole lines; a short write (a full disk) is cut back to the
+// last whole line and is an error. The file is fdatasync'ed at close. Fields:
 //   seq            integer   TrackResult::seq
 //   capture_ns     integer   CLOCK_MONOTONIC capture time
 //   done_ns        integer   CLOCK_MONOTONIC time tracking finished
@@ -19,12 +21,19 @@
 //   times_us       {"detect", "sample", "regress", "post_process", "dem"}  microseconds
 // Numbers are written with round-trip precision (a float read back is bit-identical).
 //
-// Overlay video (OpenCV VideoWriter, fourcc mp4v for .mp4/.m4v/.mov, MJPG otherwise): the frame
+// Overlay video (facet/output/video_writer.h: fragmented MP4 for .mp4/.m4v/.mov, Matroska for
+// .mkv, MJPEG AVI for .avi; a killed run leaves a playable .mp4 or .mkv): the frame
 // (its native BGR buffer when the camera gives BGR, YUYV and NV12 converted to colour, else the
 // luma plane), the 68 landmarks, the head axes projected from the head origin (x red = the
 // subject's left, y green = up, z blue = out of the face, 50 mm long; pinhole with focal_px and
 // the image centre), the state and the top blendshapes as labelled bars. Results without a frame
-// add no video frame. The size is fixed by the first frame; later frames are resized to it.
+// add no video frame. The size is fixed by the first frame; later frames are resized to it. After
+// a video write error the video stops (one error, not one per frame) and the JSON Lines go on.
+// Every write or close error counts in counters().errors (facetd then exits non-zero).
+//
+// Restarts: open() keeps the previous run's output. A non-empty regular file at either path is
+// renamed name.1.ext (the one before that name.2.ext, ...; beyond keep_runs the oldest is
+// removed), so a run never truncates another's results. FIFOs and devices are written in place.
 //
 // Options ("sinks.file"):
 //   jsonl  string  "out/results.jsonl"   "" = no JSON Lines
@@ -32,6 +41,7 @@
 //   fps    number  1–240   the camera's  the video's nominal frame rate (30 when the camera
 //                          frame rate      does not say)
 //   top_blendshapes  int 0–52  3         how many of the largest weights the overlay lists
+//   keep_runs  int 0–100  5              previous runs kept per file (0: the previous is removed)
 // Parent folders are created by open(). Thread safety: single-threaded like every sink.
 
 #include <nlohmann/json_fwd.hpp>
