@@ -22,12 +22,11 @@ namespace fs = std::filesystem;
 
 namespace {
 
+// A bounded read (a board file, a device file or a serial node; a device that never ends stops).
 std::optional<std::string> slurp(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) return std::nullopt;
-  std::ostringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
+  auto text = detail::read_json_file(path);
+  if (!text) return std::nullopt;
+  return std::move(*text);
 }
 
 std::string expand_root(std::string s, const std::string& root) {

@@ -1,5 +1,6 @@
 #include "facet/firmware/config.h"
 
+#include "facet/hal/camera.h"
 #include "json_check.h"
 
 namespace facet::firmware {
@@ -24,12 +25,15 @@ bool valid_sink_name(const std::string& n) {
 
 void read_camera(Checker& ck, const json& j, CameraConfig& c) {
   const std::string p = "camera";
-  if (!ck.object(j, p, {"uri", "timeout_ms", "reopen"})) return;
+  if (!ck.object(j, p, {"uri", "timeout_ms", "reopen", "max_bad_frames"})) return;
   c.uri = ck.get_string(j, p, "uri", c.uri, /*allow_empty=*/false);
   if (c.uri != "auto" && c.uri.find(':') == std::string::npos) {
     ck.add(p + ".uri", "'" + c.uri + "' is not a camera URI (SCHEME:PATH, e.g. v4l2:/dev/video0) nor \"auto\"");
+  } else if (c.uri != "auto") {
+    if (auto r = hal::check_camera_uri(c.uri); !r) ck.add(p + ".uri", r.error().message);
   }
   c.timeout_ms = int(ck.get_int(j, p, "timeout_ms", c.timeout_ms, 10, 10000));
+  c.max_bad_frames = int(ck.get_int(j, p, "max_bad_frames", c.max_bad_frames, 1, 100000));
   if (j.contains("reopen")) {
     const json& r = j["reopen"];
     const std::string rp = p + ".reopen";
@@ -194,7 +198,7 @@ std::optional<Config> config_from_json(const json& doc, Issues& issues, const Si
   Checker(unknown).object(doc, "", {"schema_version", "board", "camera", "tracker", "sinks", "controls",
                                     "realtime", "usb", "log_level", "status_interval_ms"});
   for (auto& u : unknown) {
-    if (!is_read_only_field(u.path)) issues.push_back(std::move(u));
+    if (!is_read_only_field(u.path)) ck.add(u.path, std::move(u.message));
   }
   if (ck.require(doc, "", "schema_version")) {
     c.schema_version = int(ck.get_int(doc, "", "schema_version", kConfigSchemaVersion, 1, kConfigSchemaVersion));
@@ -214,6 +218,15 @@ std::optional<Config> config_from_json(const json& doc, Issues& issues, const Si
   c.status_interval_ms = int(ck.get_int(doc, "", "status_interval_ms", c.status_interval_ms, 100, 3600000));
   if (ck.count() != before) return std::nullopt;
   return c;
+}
+
+Result<std::string> read_config_file(const std::string& path) { return detail::read_json_file(path); }
+
+std::optional<json> parse_config_text(const std::string& text, Issues& issues) {
+  size_t before = issues.size();
+  auto doc = detail::parse_json(text, issues);
+  if (issues.size() != before) return std::nullopt;
+  return doc;
 }
 
 std::optional<Config> config_from_text(const std::string& text, Issues& issues, const SinkValidator& sinks) {

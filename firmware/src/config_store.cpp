@@ -25,13 +25,7 @@ unexpected<Error> crashed(SaveFaults::Step s) {
   return fail(EINTR, "simulated crash before step " + std::string(to_string(s)));
 }
 
-Result<std::string> read_file(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) return fail(errno ? errno : ENOENT, "cannot read '" + path + "'");
-  std::ostringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
+Result<std::string> read_file(const std::string& path) { return detail::read_json_file(path); }
 
 // Writes all of `bytes` to fd; EIO style errors name the path.
 Result<void> write_all(int fd, const std::string& path, const char* data, size_t n) {
@@ -140,7 +134,11 @@ Result<json> migrate_config(json doc) {
   return doc;
 }
 
-Result<void> save_config(const std::string& path, json doc, const SinkValidator& sinks, const SaveFaults* faults) {
+namespace {
+
+// The save's steps (see the header); `saved.backup_written` tells whether FILE.bak was replaced.
+Result<void> save_steps(const std::string& path, json doc, const SinkValidator& sinks, const SaveFaults* faults,
+                        SavedConfig& saved) {
   doc["schema_version"] = kConfigSchemaVersion;
   Issues issues;
   if (!config_from_json(doc, issues, sinks)) return unexpected<Error>(issues_error("config '" + path + "'", issues));
@@ -199,6 +197,7 @@ Result<void> save_config(const std::string& path, json doc, const SinkValidator&
   if (crash(faults, SaveFaults::Step::kBackup)) return crashed(SaveFaults::Step::kBackup);
   if (current_good) {
     if (auto r = write_synced_copy(bak + ".tmp", bak, *current_good); !r) return r;
+    saved.backup_written = true;
   }
 
   if (crash(faults, SaveFaults::Step::kRename)) return crashed(SaveFaults::Step::kRename);
@@ -208,6 +207,31 @@ Result<void> save_config(const std::string& path, json doc, const SinkValidator&
 
   if (crash(faults, SaveFaults::Step::kSyncDir)) return crashed(SaveFaults::Step::kSyncDir);
   return fsync_path(dir, O_RDONLY | O_DIRECTORY);
+}
+
+}  // namespace
+
+Result<SavedConfig> save_config(const std::string& path, json doc, const SinkValidator& sinks,
+                                const SaveFaults* faults) {
+  SavedConfig saved;
+  bool simulated = false;
+  SaveFaults watched;
+  if (faults) {
+    watched.crash_before = [&](SaveFaults::Step st) {
+      simulated = faults->crash_before && faults->crash_before(st);
+      return simulated;
+    };
+  }
+  auto r = save_steps(path, std::move(doc), sinks, faults ? &watched : nullptr, saved);
+  if (!r) {
+    // A failure (unlike a crash, which the fault hook simulates) leaves no temporary file behind.
+    if (!simulated) {
+      ::unlink((path + ".tmp").c_str());
+      ::unlink((path + ".bak.tmp").c_str());
+    }
+    return unexpected<Error>(r.error());
+  }
+  return saved;
 }
 
 Result<LoadedConfig> load_config(const std::string& path, const SinkValidator& sinks) {

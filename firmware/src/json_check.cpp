@@ -1,6 +1,10 @@
 #include "json_check.h"
 
+#include <fcntl.h>
+#include <unistd.h>
+
 #include <cmath>
+#include <cstring>
 #include <set>
 
 namespace facet::firmware {
@@ -29,12 +33,53 @@ std::string json_type_name(const json& j) {
   return "an object";
 }
 
+Result<std::string> read_json_file(const std::string& path) {
+  int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC | O_NONBLOCK);  // a FIFO or a TTY: EAGAIN, not a hang
+  if (fd < 0) return fail(errno, "cannot read '" + path + "': " + std::strerror(errno));
+  std::string text;
+  char buf[16384];
+  for (;;) {
+    ssize_t n = ::read(fd, buf, sizeof buf);
+    if (n < 0 && errno == EINTR) continue;
+    if (n < 0) {
+      int e = errno;
+      ::close(fd);
+      return fail(e, "cannot read '" + path + "': " + std::strerror(e));
+    }
+    if (n == 0) break;
+    if (text.size() + size_t(n) > kMaxJsonBytes) {
+      ::close(fd);
+      return fail(EFBIG, "'" + path + "' is larger than " + std::to_string(kMaxJsonBytes) + " bytes");
+    }
+    text.append(buf, size_t(n));
+  }
+  ::close(fd);
+  return text;
+}
+
 std::optional<json> parse_json(const std::string& text, Issues& issues) {
+  if (text.size() > kMaxJsonBytes) {
+    issues.push_back({"", "larger than " + std::to_string(kMaxJsonBytes) + " bytes"});
+    return std::nullopt;
+  }
+  if (size_t nul = text.find('\0'); nul != std::string::npos) {
+    issues.push_back({"", "not valid JSON: a NUL byte at offset " + std::to_string(nul)});
+    return std::nullopt;
+  }
+  bool too_deep = false;
   // Track the keys of each open object to report duplicates (JSON allows them; we do not).
   std::vector<std::set<std::string>> open;
   std::vector<std::string> path;  // key path of the open objects, for the message
   std::string pending_key;
-  auto cb = [&](int /*depth*/, json::parse_event_t ev, json& parsed) {
+  auto cb = [&](int depth, json::parse_event_t ev, json& parsed) {
+    if ((ev == json::parse_event_t::object_start || ev == json::parse_event_t::array_start) &&
+        depth >= kMaxJsonDepth) {
+      // Discarded, not built: nothing deeper than the bound reaches the (recursive) json copies.
+      if (!too_deep) issues.push_back({"", "nested deeper than " + std::to_string(kMaxJsonDepth) + " levels"});
+      too_deep = true;
+      return false;
+    }
+    if (too_deep) return false;
     switch (ev) {
       case json::parse_event_t::object_start:
         open.emplace_back();
@@ -59,7 +104,7 @@ std::optional<json> parse_json(const std::string& text, Issues& issues) {
           for (const auto& s : path) {
             if (!s.empty()) p = join_path(p, s);
           }
-          issues.push_back({join_path(p, k), "duplicate key"});
+          if (issues.size() < kMaxIssues) issues.push_back({join_path(p, k), "duplicate key"});
         }
         pending_key = k;
         break;
@@ -72,6 +117,7 @@ std::optional<json> parse_json(const std::string& text, Issues& issues) {
   };
   try {
     json j = json::parse(text, cb, /*allow_exceptions=*/true, /*ignore_comments=*/false);
+    if (too_deep) return std::nullopt;
     return j;
   } catch (const json::exception& e) {  // third-party boundary: nlohmann reports syntax errors by throwing
     std::string what = e.what();
@@ -79,6 +125,15 @@ std::optional<json> parse_json(const std::string& text, Issues& issues) {
     auto pos = what.find("] ");
     issues.push_back({"", "not valid JSON: " + (pos == std::string::npos ? what : what.substr(pos + 2))});
     return std::nullopt;
+  }
+}
+
+void Checker::add(const std::string& path, std::string message) {
+  if (issues_.size() < kMaxIssues) {
+    issues_.push_back({path, std::move(message)});
+  } else {
+    if (unlisted_ == 0) issues_.push_back({"", "further issues not listed"});
+    ++unlisted_;
   }
 }
 

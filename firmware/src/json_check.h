@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "facet/firmware/issues.h"
+#include "facet/hal/error.h"
 
 namespace facet::firmware::detail {
 
@@ -21,16 +22,27 @@ using nlohmann::json;
 std::string join_path(const std::string& parent, std::string_view key);
 std::string json_type_name(const json& j);
 
-// Parses JSON text. Syntax errors and duplicate object keys (which nlohmann would silently
-// collapse to the last value) become issues; returns nullopt when the text is not usable.
+// Bounds on what a config or board file may be: bytes, nesting of objects/arrays, issues listed.
+inline constexpr size_t kMaxJsonBytes = size_t(1) << 20;
+inline constexpr int kMaxJsonDepth = 32;
+inline constexpr size_t kMaxIssues = 100;
+
+// Reads a whole file of at most kMaxJsonBytes (a larger one, or a device that never ends, is
+// EFBIG; a FIFO or terminal with nothing to read is EAGAIN, never a wait); errors name the file.
+Result<std::string> read_json_file(const std::string& path);
+
+// Parses JSON text. Syntax errors, duplicate object keys (which nlohmann would silently collapse to
+// the last value), NUL bytes (where nlohmann would stop reading), nesting deeper than kMaxJsonDepth
+// and text larger than kMaxJsonBytes become issues; returns nullopt when the text is not usable.
 std::optional<json> parse_json(const std::string& text, Issues& issues);
 
 class Checker {
  public:
   explicit Checker(Issues& issues) : issues_(issues) {}
 
-  void add(const std::string& path, std::string message) { issues_.push_back({path, std::move(message)}); }
-  size_t count() const { return issues_.size(); }
+  // Records an issue; after kMaxIssues, one "not listed" line and then only the count grows.
+  void add(const std::string& path, std::string message);
+  size_t count() const { return issues_.size() + unlisted_; }
 
   // True when `j` is an object; reports every key not in `allowed` as unknown.
   bool object(const json& j, const std::string& path, std::initializer_list<std::string_view> allowed);
@@ -54,6 +66,7 @@ class Checker {
 
  private:
   Issues& issues_;
+  size_t unlisted_ = 0;
 };
 
 }  // namespace facet::firmware::detail

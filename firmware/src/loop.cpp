@@ -191,13 +191,40 @@ Result<LoopEnd> Loop::run() {
 }
 
 void Loop::capture_main() {
+  try {
+    capture_loop();
+  } catch (const std::exception& e) {
+    // A module broke its no-throw contract (e.g. an allocation failure): end the run with an error.
+    fail_run(Error(EFAULT, "camera '" + options_.camera_uri + "': capture thread: " + e.what()));
+  }
+}
+
+void Loop::fail_run(Error e) {
+  {
+    std::lock_guard<std::mutex> lock(stop_mu_);
+    if (!fatal_) fatal_ = std::move(e);
+  }
+  stop();
+}
+
+void Loop::capture_loop() {
   const auto& rt = options_.realtime;
   apply_realtime("facet-capture", rt.sched_fifo, std::min(99, rt.priority + 1), rt.capture_cpu);
   Backoff backoff(options_.reopen.initial_ms, options_.reopen.max_ms);
   bool have_seq = false;
   uint64_t last_seq = 0;
+  // Reopens since the last frame: a camera that opens but never delivers counts as a failed one.
   int failed_reopens = 0;
+  bool frame_since_open = true;
+  int bad_in_a_row = 0;
+  std::optional<Error> first_bad;
   const auto timeout = std::chrono::milliseconds(options_.timeout_ms);
+  auto give_up = [&](const Error& e) {
+    if (options_.reopen.max_attempts <= 0 || failed_reopens < options_.reopen.max_attempts) return false;
+    fail_run(Error(e.code, "camera '" + options_.camera_uri + "' did not come back after " +
+                               std::to_string(failed_reopens) + " attempts: " + e.message));
+    return true;
+  };
   while (!stop_.load()) {
     if (!camera_) {
       // Lost: wait (bounded exponential), then try to reopen.
@@ -209,16 +236,10 @@ void Loop::capture_main() {
       if (!r) {
         ++failed_reopens;
         FACET_LOG_WARN("camera reopen failed: %s", r.error().to_string().c_str());
-        if (options_.reopen.max_attempts > 0 && failed_reopens >= options_.reopen.max_attempts) {
-          fatal_ = Error(r.error().code, "camera '" + options_.camera_uri + "' did not come back after " +
-                                             std::to_string(failed_reopens) + " attempts: " + r.error().message);
-          stop();
-          break;
-        }
+        if (give_up(r.error())) break;
         continue;
       }
-      failed_reopens = 0;
-      backoff.reset();
+      frame_since_open = false;
       reopens_.fetch_add(1);
       have_seq = false;  // a reopened camera numbers its frames anew
       reset_tracker_.store(true);
@@ -232,7 +253,29 @@ void Loop::capture_main() {
         timeouts_.fetch_add(1);
         continue;
       }
+      if (e.code == EBADMSG) {
+        // Damaged data, not a lost camera: skip the frame; a source that keeps failing ends the run.
+        bad_frames_.fetch_add(1);
+        if (!first_bad) {
+          first_bad = e;
+          FACET_LOG_WARN("camera %s: %s (further undecodable frames counted)", options_.camera_uri.c_str(),
+                         e.message.c_str());
+        }
+        if (++bad_in_a_row >= options_.max_bad_frames) {
+          fail_run(Error(EBADMSG, "camera '" + options_.camera_uri + "': " + std::to_string(bad_in_a_row) +
+                                      " frames in a row could not be decoded: " + e.message));
+          break;
+        }
+        continue;
+      }
       if (e.code == ENODATA) {
+        if (first_bad) {
+          // A finite source that held damaged frames ends with an error, after everything else played.
+          fail_run(Error(EBADMSG, "camera '" + options_.camera_uri + "': the source ended after " +
+                                      std::to_string(bad_frames_.load()) +
+                                      " undecodable frame(s); the first: " + first_bad->message));
+          break;
+        }
         // Orderly end: the tracker still takes the last frame (capture_done_), the queues drain.
         FACET_LOG_INFO("camera %s: end of stream", options_.camera_uri.c_str());
         std::lock_guard<std::mutex> lock(stop_mu_);
@@ -242,6 +285,10 @@ void Loop::capture_main() {
       camera_losses_.fetch_add(1);
       state_.store(int(LoopState::kCameraLost));
       FACET_LOG_WARN("camera lost: %s", e.to_string().c_str());
+      if (!frame_since_open) {
+        ++failed_reopens;
+        if (give_up(e)) break;
+      }
       camera_->stop();
       {
         // Drop the frame not yet tracked; then wait until no queue holds this camera's frames, because
@@ -256,6 +303,12 @@ void Loop::capture_main() {
       camera_.reset();
       continue;
     }
+    if (!frame_since_open) {
+      frame_since_open = true;
+      failed_reopens = 0;
+      backoff.reset();
+    }
+    bad_in_a_row = 0;
     const hal::FramePtr& frame = *f;
     frames_captured_.fetch_add(1, std::memory_order_relaxed);
     if (have_seq && frame->sequence > last_seq + 1) sequence_gaps_.fetch_add(frame->sequence - last_seq - 1);
@@ -271,6 +324,14 @@ void Loop::capture_main() {
 }
 
 void Loop::tracker_main() {
+  try {
+    tracker_loop();
+  } catch (const std::exception& e) {
+    fail_run(Error(EFAULT, std::string("tracker thread: ") + e.what()));
+  }
+}
+
+void Loop::tracker_loop() {
   const auto& rt = options_.realtime;
   apply_realtime("facet-tracker", rt.sched_fifo, rt.priority, rt.tracker_cpu);
   tracker::TrackState prev = tracker::TrackState::kSearching;
@@ -297,7 +358,13 @@ void Loop::tracker_main() {
       prev = tracker::TrackState::kSearching;
     }
     const int64_t t0 = hal::monotonic_ns();
-    auto r = tracker_->track(*frame);
+    auto r = [&]() -> Result<tracker::TrackResult> {
+      try {
+        return tracker_->track(*frame);
+      } catch (const std::exception& e) {  // a broken no-throw contract costs this frame only
+        return fail(EFAULT, std::string("tracker threw: ") + e.what());
+      }
+    }();
     const int64_t t1 = hal::monotonic_ns();
     if (!r) {
       if (track_errors_.fetch_add(1) == 0) FACET_LOG_WARN("tracker: %s", r.error().to_string().c_str());
@@ -369,6 +436,14 @@ void Loop::tracker_main() {
 }
 
 void Loop::sink_main(SinkRunner& s) {
+  try {
+    sink_loop(s);
+  } catch (const std::exception& e) {
+    fail_run(Error(EFAULT, "sink '" + s.name + "': thread: " + e.what()));
+  }
+}
+
+void Loop::sink_loop(SinkRunner& s) {
   const auto& rt = options_.realtime;
   apply_realtime("facet-sink", false, 0, rt.sink_cpu);
   Item item;
@@ -385,8 +460,14 @@ void Loop::sink_main(SinkRunner& s) {
       --s.size;
       s.busy.store(true);
     }
-    if (s.recenter.exchange(false)) s.sink->recenter();
-    auto r = s.sink->publish(item.result, item.frame);
+    auto r = [&]() -> Result<void> {
+      try {
+        if (s.recenter.exchange(false)) s.sink->recenter();
+        return s.sink->publish(item.result, item.frame);
+      } catch (const std::exception& e) {  // a broken no-throw contract costs this item only
+        return fail(EFAULT, std::string("publish threw: ") + e.what());
+      }
+    }();
     const int64_t now = hal::monotonic_ns();
     item.frame.reset();
     {
@@ -423,6 +504,7 @@ LoopStats Loop::stats() const {
   st.reopens = reopens_.load();
   st.tracker_resets = tracker_resets_.load();
   st.track_errors = track_errors_.load();
+  st.bad_frames = bad_frames_.load();
   st.acquisitions = acquisitions_.load();
   st.redetections = redetections_.load();
   st.losses = losses_.load();

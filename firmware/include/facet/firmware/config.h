@@ -39,6 +39,7 @@ struct ReopenPolicy {
 struct CameraConfig {
   std::string uri = "auto";  // "auto" = the board profile's first camera candidate that exists
   int timeout_ms = 200;      // one wait for a frame; also bounds how fast a stop is noticed
+  int max_bad_frames = 30;   // undecodable frames in a row that end the run with an error
   ReopenPolicy reopen;
 };
 
@@ -108,7 +109,14 @@ using SinkValidator = std::function<Result<void>(const std::string& name, const 
 // Validates a parsed document into a Config. Every problem goes to `issues`; returns nullopt if any.
 std::optional<Config> config_from_json(const nlohmann::json& doc, Issues& issues, const SinkValidator& sinks);
 
-// Parses and validates JSON text (syntax errors and duplicate keys are issues too).
+// Reads a config (or board) file; EFBIG beyond 1 MiB. Errors name the file.
+Result<std::string> read_config_file(const std::string& path);
+
+// Parses config text without validating its fields: syntax errors, duplicate keys, NUL bytes,
+// nesting deeper than 32 and text beyond 1 MiB are issues (at most 100 are listed).
+std::optional<nlohmann::json> parse_config_text(const std::string& text, Issues& issues);
+
+// Parses (as parse_config_text) and validates JSON text.
 std::optional<Config> config_from_text(const std::string& text, Issues& issues, const SinkValidator& sinks);
 
 // Fields that belong to the read-only board/device layer; a config request naming one is refused.

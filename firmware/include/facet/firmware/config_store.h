@@ -26,10 +26,15 @@ struct SaveFaults {
 };
 std::string_view to_string(SaveFaults::Step step);
 
+struct SavedConfig {
+  bool backup_written = false;  // the previous FILE was good and is now FILE.bak
+};
+
 // Validates `doc` (schema_version is set to ours) and saves it atomically as `path`.
-// EINVAL listing every issue when it does not validate (nothing is touched); errno errors name the file.
-Result<void> save_config(const std::string& path, nlohmann::json doc, const SinkValidator& sinks,
-                         const SaveFaults* faults = nullptr);
+// EINVAL listing every issue when it does not validate (nothing is touched); errno errors name the
+// file, and a failed save leaves no FILE.tmp behind.
+Result<SavedConfig> save_config(const std::string& path, nlohmann::json doc, const SinkValidator& sinks,
+                                const SaveFaults* faults = nullptr);
 
 struct LoadedConfig {
   Config config;

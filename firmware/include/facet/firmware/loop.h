@@ -6,9 +6,14 @@
 // - The capture thread reads the camera. If the tracker has not taken the previous frame yet, that
 //   frame is replaced (a stale drop, counted). Sequence gaps (frames the camera itself lost) are
 //   counted. ETIMEDOUT is a stall (counted, waited again); ENODATA ends a finite source (orderly end:
-//   the last frame is tracked, every queue drains, the run returns kEndOfStream); any other error is
-//   a camera loss: the camera is closed once the pipeline has let go of its frames, then reopened
-//   with bounded exponential backoff (ReopenPolicy), and the tracker is reset.
+//   the last frame is tracked, every queue drains, the run returns kEndOfStream); EBADMSG is an
+//   undecodable frame (counted, skipped; max_bad_frames in a row end the run with an error, and so
+//   does the end of a finite source that had any); any other error is a camera loss: the camera is
+//   closed once the pipeline has let go of its frames, then reopened with bounded exponential
+//   backoff (ReopenPolicy), and the tracker is reset. A reopened camera that fails before its first
+//   frame counts as a failed reopen attempt.
+// - No exception leaves a thread: one thrown by the tracker or a sink costs that item (counted as a
+//   track or publish error); one thrown elsewhere ends the run with an error naming the thread.
 // - The tracker thread tracks the newest frame, applies the user controls, and pushes the result
 //   (with its frame) to every sink's queue; a full queue drops its OLDEST entry (counted per sink).
 // - Each sink runs on its own thread; a slow sink only fills its own queue.
@@ -48,6 +53,7 @@ struct LoopOptions {
   RealtimeConfig realtime;
   ControlsConfig controls;
   int64_t max_frames = -1;  // stop after this many tracked frames (benchmarks, tests); -1 = no limit
+  int max_bad_frames = 30;  // undecodable frames in a row that end the run with an error
 };
 
 struct SinkSlot {
@@ -81,6 +87,7 @@ struct LoopStats {
   uint64_t reopens = 0;            // successful reopens
   uint64_t tracker_resets = 0;
   uint64_t track_errors = 0;
+  uint64_t bad_frames = 0;         // frames the camera could not decode (EBADMSG), skipped
   uint64_t acquisitions = 0;       // transitions into tracking
   uint64_t redetections = 0;       // acquisitions after the first (the face was lost and found again)
   uint64_t losses = 0;             // transitions out of tracking
@@ -108,8 +115,9 @@ class Loop {
   Loop& operator=(const Loop&) = delete;
 
   // Opens the camera and the sinks, runs until stop(), the end of a finite source, or max_frames.
-  // Errors: the first camera open failing, a sink failing to open, or reopen giving up
-  // (ReopenPolicy.max_attempts), each naming the camera or sink.
+  // Errors: the first camera open failing, a sink failing to open, reopen giving up
+  // (ReopenPolicy.max_attempts), undecodable frames (see above) or a thread's exception, each
+  // naming the camera, sink or thread.
   Result<LoopEnd> run();
   void stop();
   // The user's recenter control: every sink's recenter() runs on its own thread before its next
@@ -126,8 +134,12 @@ class Loop {
   struct SinkRunner;
 
   void capture_main();
+  void capture_loop();
   void tracker_main();
+  void tracker_loop();
   void sink_main(SinkRunner& s);
+  void sink_loop(SinkRunner& s);
+  void fail_run(Error e);  // records the run's first fatal error and stops
   bool wait_stop_for(int ms);
   bool pipeline_idle();
   Result<void> open_camera_now();
@@ -159,7 +171,7 @@ class Loop {
   std::atomic<int> state_{int(LoopState::kStarting)};
   std::atomic<uint64_t> frames_captured_{0}, frames_tracked_{0}, stale_drops_{0}, sequence_gaps_{0}, timeouts_{0},
       camera_losses_{0}, reopen_attempts_{0}, reopens_{0}, tracker_resets_{0}, track_errors_{0}, acquisitions_{0},
-      redetections_{0}, losses_{0}, heartbeat_{0};
+      redetections_{0}, losses_{0}, heartbeat_{0}, bad_frames_{0};
   LatencyHistogram capture_to_tracked_, tracker_time_, capture_to_published_, tracked_to_published_, overhead_;
 
   mutable std::mutex status_mu_;
