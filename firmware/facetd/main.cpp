@@ -9,6 +9,8 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <charconv>
+#include <cstdint>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
@@ -55,18 +57,11 @@ void usage(FILE* to) {
                "on stdout whose last line is key=value (end=... frames=... capture_to_published_p50_ms=...).\n");
 }
 
-std::optional<std::string> read_text(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) return std::nullopt;
-  std::ostringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
-
 int check_config(const std::string& file, const std::string& board_name, const std::string& board_dir) {
-  auto text = read_text(file);
+  auto text = read_config_file(file);
   if (!text) {
-    std::printf("%s: cannot read\ncheck_config=unreadable issues=1 file=%s\n", file.c_str(), file.c_str());
+    std::printf("%s: %s\ncheck_config=unreadable issues=1 file=%s\n", file.c_str(), text.error().message.c_str(),
+                file.c_str());
     return 1;
   }
   Issues issues;
@@ -89,25 +84,37 @@ int check_config(const std::string& file, const std::string& board_name, const s
 }
 
 int install_config(const std::string& src, const std::string& dest) {
-  auto text = read_text(src);
+  auto text = read_config_file(src);
   if (!text) {
-    std::fprintf(stderr, "facetd: cannot read '%s'\n", src.c_str());
+    std::fprintf(stderr, "facetd: %s\n", text.error().message.c_str());
+    std::printf("install_config=failed file=%s\n", dest.c_str());
     return 1;
   }
+  // The same parse as --check-config: duplicate keys, NUL bytes and depth are refused here too.
   Issues issues;
-  auto doc = nlohmann::json::parse(*text, nullptr, /*allow_exceptions=*/false);
-  if (doc.is_discarded()) {
-    std::fprintf(stderr, "facetd: '%s' is not valid JSON (see --check-config)\n", src.c_str());
+  auto doc = parse_config_text(*text, issues);
+  if (!doc) {
+    for (const auto& i : issues) std::fprintf(stderr, "facetd: %s: %s\n", src.c_str(), i.to_string().c_str());
+    std::printf("install_config=failed file=%s\n", dest.c_str());
     return 1;
   }
-  auto r = save_config(dest, doc, sink_validator());
+  auto r = save_config(dest, std::move(*doc), sink_validator());
   if (!r) {
     std::fprintf(stderr, "facetd: %s\n", r.error().to_string().c_str());
     std::printf("install_config=failed file=%s\n", dest.c_str());
     return 1;
   }
-  std::printf("install_config=ok file=%s backup=%s.bak\n", dest.c_str(), dest.c_str());
+  const std::string backup = r->backup_written ? dest + ".bak" : "none";
+  std::printf("install_config=ok file=%s backup=%s\n", dest.c_str(), backup.c_str());
   return 0;
+}
+
+// A whole decimal integer in [lo, hi], or nullopt.
+std::optional<int64_t> parse_count(const std::string& s, int64_t lo, int64_t hi) {
+  int64_t v = 0;
+  auto [p, ec] = std::from_chars(s.data(), s.data() + s.size(), v);
+  if (s.empty() || ec != std::errc() || p != s.data() + s.size() || v < lo || v > hi) return std::nullopt;
+  return v;
 }
 
 int print_version() {
@@ -128,8 +135,7 @@ struct Args {
 
 }  // namespace
 
-int main(int argc, char** argv) {
-  init_logging("facetd");
+static int run_facetd(int argc, char** argv) {
   Args a;
   bool board_given = false;
   for (int i = 1; i < argc; ++i) {
@@ -168,7 +174,13 @@ int main(int argc, char** argv) {
         return 2;
       }
     } else if (s == "--max-frames") {
-      a.max_frames = std::atoll(value("--max-frames").c_str());
+      std::string v = value("--max-frames");
+      auto n = parse_count(v, 1, INT64_MAX);
+      if (!n) {
+        std::fprintf(stderr, "facetd: --max-frames '%s': expected a whole number >= 1\n", v.c_str());
+        return 2;
+      }
+      a.max_frames = *n;
     } else {
       std::fprintf(stderr, "facetd: unknown argument '%s'\n", s.c_str());
       usage(stderr);
@@ -243,6 +255,7 @@ int main(int argc, char** argv) {
     opt.camera_uri = *cam;
   }
   opt.timeout_ms = cfg.camera.timeout_ms;
+  opt.max_bad_frames = cfg.camera.max_bad_frames;
   opt.reopen = cfg.camera.reopen;
   opt.realtime = cfg.realtime;
   opt.controls = cfg.controls;
@@ -304,7 +317,11 @@ int main(int argc, char** argv) {
   std::atomic<bool> done{false};
   const int64_t t_start = hal::monotonic_ns();
   std::thread runner([&] {
-    result = loop.run();
+    try {
+      result = loop.run();
+    } catch (const std::exception& e) {  // the loop's own threads catch theirs; this is run() itself
+      result = fail(EFAULT, std::string("loop: ") + e.what());
+    }
     done.store(true);
     ::kill(::getpid(), SIGHUP);  // wakes sigtimedwait at once
   });
@@ -373,6 +390,14 @@ int main(int argc, char** argv) {
     return 1;
   }
   FACET_LOG_INFO("done: %s", std::string(to_string(*result)).c_str());
+  // A sink that failed to write (a full disk, a closed pipe) lost output: the run did not succeed.
+  bool lost = false;
+  for (const auto& s : st.sinks) {
+    const uint64_t n = sink_errors(s);
+    if (n == 0) continue;
+    FACET_LOG_ERROR("sink %s: %llu error(s): its output is incomplete", s.name.c_str(), (unsigned long long)n);
+    lost = true;
+  }
   print_summary(stdout, st, std::string(to_string(*result)), seconds);
   if (control && control->requested() == AfterControl::kRestart) {
     // A config applied over USB: run again with the same arguments (the new file is read at start).
@@ -388,5 +413,15 @@ int main(int argc, char** argv) {
     FACET_LOG_ERROR("usb control: reboot failed: %s", std::strerror(errno));
     return 1;
   }
-  return 0;
+  return lost ? 1 : 0;
+}
+
+int main(int argc, char** argv) {
+  init_logging("facetd");
+  try {
+    return run_facetd(argc, argv);
+  } catch (const std::exception& e) {  // no exception ends facetd without a message
+    FACET_LOG_ERROR("internal error: %s", e.what());
+    return 1;
+  }
 }

@@ -2,6 +2,7 @@
 
 #include <sodium.h>
 
+#include <algorithm>
 #include <filesystem>
 #include <fstream>
 
@@ -80,6 +81,8 @@ std::vector<ModelIdentity> model_identities(const TrackerConfig& c) {
   return out;
 }
 
+uint64_t sink_errors(const SinkStats& s) { return std::max(s.publish_errors, s.counters.errors); }
+
 namespace {
 void row(FILE* out, const char* name, const LatencyHistogram::Summary& s) {
   std::fprintf(out, "  %-22s n=%-7llu p50=%8.3f ms  p99=%8.3f ms  max=%8.3f ms  mean=%8.3f ms\n", name,
@@ -97,14 +100,16 @@ void print_summary(FILE* out, const LoopStats& st, const std::string& end, doubl
   for (const auto& s : st.sinks) {
     std::fprintf(out, "  sink %-17s published=%llu queue_drops=%llu own_drops=%llu errors=%llu p50=%.3f ms p99=%.3f ms\n",
                  s.name.c_str(), (unsigned long long)s.counters.published, (unsigned long long)s.queue_drops,
-                 (unsigned long long)s.counters.dropped, (unsigned long long)(s.publish_errors + s.counters.errors),
+                 (unsigned long long)s.counters.dropped, (unsigned long long)sink_errors(s),
                  s.capture_to_published.p50_ms, s.capture_to_published.p99_ms);
   }
   double fps = seconds > 0 ? double(st.frames_tracked) / seconds : 0;
+  uint64_t errors = 0;
+  for (const auto& s : st.sinks) errors += sink_errors(s);
   std::fprintf(out,
                "end=%s seconds=%.2f frames=%llu tracked=%llu fps=%.2f stale_drops=%llu sequence_gaps=%llu "
                "timeouts=%llu camera_losses=%llu reopens=%llu acquisitions=%llu redetections=%llu losses=%llu "
-               "track_errors=%llu sink_drops=%llu tracker_p50_ms=%.3f tracker_p99_ms=%.3f "
+               "track_errors=%llu bad_frames=%llu sink_drops=%llu sink_errors=%llu tracker_p50_ms=%.3f tracker_p99_ms=%.3f "
                "capture_to_published_p50_ms=%.3f capture_to_published_p99_ms=%.3f capture_to_published_max_ms=%.3f "
                "overhead_p50_ms=%.3f overhead_p99_ms=%.3f\n",
                end.c_str(), seconds, (unsigned long long)st.frames_captured, (unsigned long long)st.frames_tracked,
@@ -112,7 +117,8 @@ void print_summary(FILE* out, const LoopStats& st, const std::string& end, doubl
                (unsigned long long)st.timeouts, (unsigned long long)st.camera_losses, (unsigned long long)st.reopens,
                (unsigned long long)st.acquisitions, (unsigned long long)st.redetections,
                (unsigned long long)st.losses, (unsigned long long)st.track_errors,
-               (unsigned long long)st.sink_drops, st.tracker_time.p50_ms, st.tracker_time.p99_ms,
+               (unsigned long long)st.bad_frames, (unsigned long long)st.sink_drops, (unsigned long long)errors,
+               st.tracker_time.p50_ms, st.tracker_time.p99_ms,
                st.capture_to_published.p50_ms, st.capture_to_published.p99_ms, st.capture_to_published.max_ms,
                st.loop_overhead.p50_ms, st.loop_overhead.p99_ms);
   std::fflush(out);

@@ -33,6 +33,9 @@ struct ModelIdentity {
 };
 std::vector<ModelIdentity> model_identities(const TrackerConfig& config);
 
+// A sink's errors: a failed publish is counted by the loop and, by contract, by the sink itself
+// (the same error once); a sink may count more (e.g. a failed close), never fewer.
+uint64_t sink_errors(const SinkStats& s);
 // Human-readable latency table and counters, then ONE key=value line last (for scripts).
 void print_summary(FILE* out, const LoopStats& st, const std::string& end, double seconds);
 std::string status_text(const LoopStats& st, double fps);

@@ -5,7 +5,8 @@ facet_add_test(firmware_loop_test SOURCES test_loop.cpp test_controls.cpp
                LIBS facet_firmware LABELS "unit;reliability")
 facet_add_test(firmware_robustness_test SOURCES test_loop_robustness.cpp test_config_robustness.cpp
                LIBS facet_firmware LABELS "unit;reliability")
-facet_add_test(firmware_facetd_test SOURCES test_facetd_process.cpp LIBS facet_firmware LABELS "unit;reliability")
+facet_add_test(firmware_facetd_test SOURCES test_facetd_process.cpp LIBS facet_firmware opencv_core opencv_videoio
+               LABELS "unit;reliability")
 target_compile_definitions(firmware_facetd_test PRIVATE FACET_FACETD_PATH="$<TARGET_FILE:facetd>")
 add_dependencies(firmware_facetd_test facetd)
 # facetd's own main linked with the FakeTracker (tests only): the signal/shutdown path is tested on a

@@ -6,12 +6,16 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <fcntl.h>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
 #include <thread>
+
+#include <nlohmann/json.hpp>
+#include <opencv2/videoio.hpp>
 
 #include "facet/facet_version.h"
 #include "loop_fixtures.h"
@@ -196,6 +200,227 @@ TEST(Facetd, EndOfAFiniteClipEndsTheRun) {
     EXPECT_EQ(last.rfind("end=end_of_stream ", 0), 0u) << out;
     EXPECT_NE(last.find(" frames=20 "), std::string::npos) << last;
   }
+}
+
+// --- Hostile input, faults and long runs -------------------------------------------------------
+
+// The value of `key=` in a key=value line ("" when absent).
+std::string field(const std::string& line, const std::string& key) {
+  const std::string padded = " " + line;
+  size_t p = padded.find(" " + key + "=");
+  if (p == std::string::npos) return "";
+  size_t start = p + key.size() + 2;
+  return padded.substr(start, padded.find(' ', start) - start);
+}
+
+void write_config(const std::string& path, const std::string& camera, const std::string& sinks = "{}") {
+  std::ofstream(path) << R"({"schema_version": 1, "sinks": )" << sinks << R"(, "camera": {"uri": ")" << camera
+                      << R"("}})";
+}
+
+size_t count_lines(const std::string& path) {
+  std::string t = slurp(path);
+  return size_t(std::count(t.begin(), t.end(), '\n'));
+}
+
+TEST(FacetdRobustness, SourceCutMidStreamEndsWithAnError) {
+  std::string dir = facet::test::scratch_dir("facetd_cut");
+  std::string clip = facet::test::write_mono_y4m(dir + "/cut.y4m", 64, 48, 5, 1000);
+  write_config(dir + "/cfg.json", "replay:" + clip + "?pace=fast",
+               R"({"file": {"jsonl": ")" + dir + R"(/r.jsonl", "video": ""}})");
+  for (const auto& exe : facetds_that_track()) {
+    SCOPED_TRACE(exe);
+    std::string out, err;
+    int rc = run({"--board", "host", "--config", dir + "/cfg.json"}, dir, &out, &err, exe);
+    ASSERT_NE(rc, -1000) << "facetd replayed the damaged clip until killed:\n" << err.substr(0, 2000);
+    EXPECT_EQ(rc, 1) << err;
+    EXPECT_NE(err.find("truncated"), std::string::npos) << err;
+    std::string last = last_line(out);
+    EXPECT_EQ(field(last, "end"), "error") << last;
+    EXPECT_EQ(field(last, "bad_frames"), "1") << last;
+    EXPECT_EQ(field(last, "reopens"), "0") << last;
+    EXPECT_LE(count_lines(dir + "/r.jsonl"), 5u);
+  }
+}
+
+TEST(FacetdRobustness, InputsThatUsedToAbortEndWithAMessage) {
+  std::string dir = facet::test::scratch_dir("facetd_abort");
+  struct Case {
+    std::string name, clip, expect_err;  // expect_err "" = the run may succeed
+  };
+  std::vector<Case> cases = {
+      {"one row", facet::test::write_mono_y4m(dir + "/row.y4m", 64, 1, 4), ""},
+      {"one column", facet::test::write_mono_y4m(dir + "/col.y4m", 1, 48, 4), ""},
+      {"huge W", dir + "/huge.y4m", "W99999999999"},
+      {"huge frame", dir + "/big.y4m", "holds only"},
+  };
+  std::ofstream(dir + "/huge.y4m", std::ios::binary) << "YUV4MPEG2 W99999999999 H1 Cmono\nFRAME\nxxxx";
+  std::ofstream(dir + "/big.y4m", std::ios::binary) << "YUV4MPEG2 W8000 H4000 Cmono\nFRAME\nxxxx";
+  for (const auto& exe : facetds_that_track()) {
+    for (const auto& c : cases) {
+      SCOPED_TRACE(exe + ": " + c.name);
+      write_config(dir + "/cfg.json", "replay:" + c.clip + "?pace=fast");
+      std::string out, err;
+      int rc = run({"--board", "host", "--config", dir + "/cfg.json"}, dir, &out, &err, exe);
+      ASSERT_GE(rc, 0) << "killed by signal " << -rc << ":\n" << err;
+      if (c.expect_err.empty()) {
+        EXPECT_EQ(rc, 0) << err;
+        EXPECT_EQ(field(last_line(out), "end"), "end_of_stream") << out;
+      } else {
+        EXPECT_EQ(rc, 1);
+        EXPECT_NE(err.find(c.expect_err), std::string::npos) << err;
+      }
+    }
+  }
+}
+
+TEST(FacetdRobustness, ModelPathThatIsAFolderIsAnErrorNamingTheField) {
+  std::string dir = facet::test::scratch_dir("facetd_model");
+  std::string clip = facet::test::write_mono_y4m(dir + "/c.y4m", 64, 48, 3);
+  std::filesystem::create_directories(dir + "/models");
+  for (const char* field_name : {"model", "face_model"}) {
+    SCOPED_TRACE(field_name);
+    std::ofstream(dir + "/cfg.json") << R"({"schema_version": 1, "sinks": {}, "camera": {"uri": "replay:)" << clip
+                                     << R"(?pace=fast"}, "tracker": {")" << field_name << R"(": ")" << dir
+                                     << R"(/models"}})";
+    std::string out, err;
+    int rc = run({"--board", "host", "--config", dir + "/cfg.json"}, dir, &out, &err);
+    EXPECT_EQ(rc, 1) << err;
+    EXPECT_NE(err.find(std::string("tracker.") + field_name + ": '"), std::string::npos) << err;
+  }
+}
+
+TEST(FacetdRobustness, DeeplyNestedOrDuplicatedConfigIsRefusedByBothCheckAndInstall) {
+  std::string dir = facet::test::scratch_dir("facetd_nest");
+  const std::string deep = R"({"schema_version": 1, "sinks": {"file": {"jsonl": )" + std::string(100000, '[') +
+                           std::string(100000, ']') + "}}}";
+  const std::string dup = R"({"schema_version": 1, "log_level": "warn", "log_level": "debug"})";
+  const std::string nul = std::string(R"({"schema_version": 1})") + '\0' + "garbage";
+  int i = 0;
+  for (const std::string& text : {deep, dup, nul}) {
+    SCOPED_TRACE(i);
+    std::string src = dir + "/in" + std::to_string(i) + ".json", dest = dir + "/dest" + std::to_string(i++) + ".json";
+    std::ofstream(src, std::ios::binary) << text;
+    std::string out, err;
+    EXPECT_EQ(run({"--check-config", src}, dir, &out, &err), 1) << err;
+    EXPECT_EQ(run({"--install-config", src, "--config", dest}, dir, &out, &err), 1) << out << err;
+    EXPECT_EQ(last_line(out), "install_config=failed file=" + dest);
+    EXPECT_FALSE(fs::exists(dest));
+    EXPECT_FALSE(fs::exists(dest + ".tmp"));
+  }
+}
+
+TEST(FacetdRobustness, InstallConfigNamesOnlyABackupItWrote) {
+  std::string dir = facet::test::scratch_dir("facetd_bak");
+  std::string dest = dir + "/config.json";
+  std::ofstream(dir + "/a.json") << R"({"schema_version": 1, "log_level": "warn"})";
+  std::string out;
+  ASSERT_EQ(run({"--install-config", dir + "/a.json", "--config", dest}, dir, &out), 0);
+  EXPECT_EQ(last_line(out), "install_config=ok file=" + dest + " backup=none");
+  EXPECT_FALSE(fs::exists(dest + ".bak"));
+  ASSERT_EQ(run({"--install-config", dir + "/a.json", "--config", dest}, dir, &out), 0);
+  EXPECT_EQ(last_line(out), "install_config=ok file=" + dest + " backup=" + dest + ".bak");
+  // A failed install leaves no temporary file: here the destination is a folder.
+  fs::create_directories(dir + "/folder.json");
+  EXPECT_EQ(run({"--install-config", dir + "/a.json", "--config", dir + "/folder.json"}, dir, &out), 1);
+  EXPECT_FALSE(fs::exists(dir + "/folder.json.tmp"));
+}
+
+TEST(FacetdRobustness, MalformedNumbersAreRefusedByName) {
+  std::string dir = facet::test::scratch_dir("facetd_num");
+  write_config(dir + "/cfg.json", "replay:" + facet::test::write_mono_y4m(dir + "/c.y4m", 64, 48, 3) + "?pace=fast");
+  for (const char* bad : {"abc", "-5", "0", "12x", "99999999999999999999"}) {
+    SCOPED_TRACE(bad);
+    std::string out, err;
+    EXPECT_EQ(run({"--config", dir + "/cfg.json", "--max-frames", bad}, dir, &out, &err, FACET_FAKE_FACETD_PATH), 2);
+    EXPECT_NE(err.find(std::string("--max-frames '") + bad + "'"), std::string::npos) << err;
+  }
+}
+
+TEST(FacetdRobustness, UnknownCameraSchemeFailsTheCheck) {
+  std::string dir = facet::test::scratch_dir("facetd_scheme");
+  write_config(dir + "/cfg.json", "webcam:/dev/video0");
+  std::string out;
+  EXPECT_EQ(run({"--check-config", dir + "/cfg.json"}, dir, &out), 1);
+  EXPECT_NE(out.find("camera.uri: camera 'webcam:/dev/video0': unknown scheme 'webcam'"), std::string::npos) << out;
+}
+
+TEST(FacetdRobustness, SinkErrorsAreCountedOnceAndFailTheRun) {
+  std::string dir = facet::test::scratch_dir("facetd_bcast");
+  // A broadcast address without SO_BROADCAST: every send fails (EACCES).
+  write_config(dir + "/cfg.json", "replay:" + facet::test::write_mono_y4m(dir + "/c.y4m", 64, 48, 20) + "?pace=fast",
+               R"({"opentrack": {"host": "255.255.255.255", "queue_depth": 64}})");
+  std::string out, err;
+  EXPECT_EQ(run({"--config", dir + "/cfg.json"}, dir, &out, &err, FACET_FAKE_FACETD_PATH), 1) << err;
+  std::string last = last_line(out);
+  const std::string tracked = field(last, "tracked");
+  ASSERT_FALSE(tracked.empty()) << out;
+  EXPECT_EQ(field(last, "sink_errors"), tracked) << out;
+  EXPECT_NE(out.find(" errors=" + tracked + " "), std::string::npos) << out;
+  EXPECT_NE(err.find("sink opentrack"), std::string::npos) << err;
+}
+
+TEST(FacetdRobustness, WriteFailuresAreErrorsNotSilentLosses) {
+  std::string dir = facet::test::scratch_dir("facetd_full");
+  fs::create_symlink("/dev/full", dir + "/full.mp4");  // every write: ENOSPC
+  fs::create_symlink("/dev/full", dir + "/full.jsonl");
+  const std::string clip = "replay:" + facet::test::write_mono_y4m(dir + "/c.y4m", 64, 48, 10) + "?pace=fast";
+  for (const char* which : {"video", "jsonl"}) {
+    SCOPED_TRACE(which);
+    std::string sinks = std::string(which) == "video"
+                            ? R"({"file": {"jsonl": "", "video": ")" + dir + R"(/full.mp4"}})"
+                            : R"({"file": {"jsonl": ")" + dir + R"(/full.jsonl", "video": ""}})";
+    write_config(dir + "/cfg.json", clip, sinks);
+    std::string out, err;
+    EXPECT_EQ(run({"--config", dir + "/cfg.json"}, dir, &out, &err, FACET_FAKE_FACETD_PATH), 1) << err;
+    EXPECT_NE(field(last_line(out), "sink_errors"), "0") << out;
+    EXPECT_NE(err.find("ENOSPC"), std::string::npos) << err;
+  }
+}
+
+TEST(FacetdRobustness, AKilledRunLeavesPlayableVideo) {
+  std::string dir = facet::test::scratch_dir("facetd_kill");
+  write_config(dir + "/cfg.json", "replay:" + facet::test::write_mono_y4m(dir + "/c.y4m", 64, 48, 30) + "?loop=1&fps=30",
+               R"({"file": {"jsonl": ")" + dir + R"(/r.jsonl", "video": ")" + dir + R"(/o.mp4"}})");
+  Proc p = spawn(FACET_FAKE_FACETD_PATH, {"--config", dir + "/cfg.json"}, dir);
+  // About 3 s of frames (a keyframe, so an MP4 fragment, every second), then SIGKILL.
+  for (int i = 0; i < 3000 && count_lines(dir + "/r.jsonl") < 95; ++i) std::this_thread::sleep_for(10ms);
+  ASSERT_EQ(kill(p.pid, SIGKILL), 0);
+  EXPECT_EQ(wait_exit(p, 30s), -SIGKILL);
+  // Every line is whole, and the video plays up to its last complete fragment.
+  std::ifstream in(dir + "/r.jsonl");
+  std::string line;
+  size_t lines = 0;
+  while (std::getline(in, line)) {
+    ++lines;
+    EXPECT_TRUE(nlohmann::json::accept(line)) << "line " << lines;
+  }
+  EXPECT_GE(lines, 95u);
+  cv::VideoCapture cap(dir + "/o.mp4");
+  ASSERT_TRUE(cap.isOpened()) << "the killed run's mp4 does not open";
+  cv::Mat img;
+  int frames = 0;
+  while (cap.read(img)) ++frames;
+  EXPECT_GE(frames, 60);
+}
+
+TEST(FacetdRobustness, ARestartKeepsThePreviousRunsOutput) {
+  std::string dir = facet::test::scratch_dir("facetd_restart");
+  write_config(dir + "/cfg.json", "replay:" + facet::test::write_mono_y4m(dir + "/c.y4m", 64, 48, 12) + "?pace=fast",
+               R"({"file": {"jsonl": ")" + dir + R"(/r.jsonl", "video": ")" + dir + R"(/o.mp4", "keep_runs": 2}})");
+  std::vector<size_t> lines;
+  for (int run_no = 0; run_no < 4; ++run_no) {
+    std::string out, err;
+    ASSERT_EQ(run({"--config", dir + "/cfg.json"}, dir, &out, &err, FACET_FAKE_FACETD_PATH), 0) << err;
+    lines.push_back(count_lines(dir + "/r.jsonl"));
+  }
+  EXPECT_GE(lines.back(), 1u);
+  EXPECT_EQ(count_lines(dir + "/r.1.jsonl"), lines[2]);  // the run before
+  EXPECT_EQ(count_lines(dir + "/r.2.jsonl"), lines[1]);
+  EXPECT_FALSE(fs::exists(dir + "/r.3.jsonl"));  // keep_runs = 2
+  EXPECT_TRUE(fs::exists(dir + "/o.1.mp4"));
+  EXPECT_TRUE(fs::exists(dir + "/o.2.mp4"));
+  EXPECT_FALSE(fs::exists(dir + "/o.3.mp4"));
 }
 
 }  // namespace
