@@ -17,6 +17,7 @@ set(CMAKE_ARCHIVE_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/lib)
 option(FACET_SANITIZE "Build with AddressSanitizer and UBSan" OFF)
 option(FACET_TRACKER_ONLY "Build only hal + tracker and their tests (cross builds)" OFF)
 option(FACET_NATIVE "Tune for the build machine (-march=native); off for portable binaries" OFF)
+option(FACET_FUZZ "Build only the libFuzzer targets (clang; preset fuzz, tests/fuzz)" OFF)
 
 add_compile_options(-Wall -Wextra -Werror)
 if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND CMAKE_CXX_COMPILER_VERSION VERSION_GREATER_EQUAL 12
@@ -60,6 +61,16 @@ include(GNUInstallDirs)
 file(MAKE_DIRECTORY ${CMAKE_BINARY_DIR}/share/facet)
 file(CREATE_LINK ${CMAKE_SOURCE_DIR}/tracker/models ${CMAKE_BINARY_DIR}/share/facet/models SYMBOLIC)
 file(CREATE_LINK ${CMAKE_SOURCE_DIR}/board ${CMAKE_BINARY_DIR}/share/facet/boards SYMBOLIC)
+
+if(FACET_FUZZ)
+  # libFuzzer binaries only: hal and the parsers the targets need, instrumented (tests/fuzz).
+  find_package(nlohmann_json 3.10 REQUIRED)
+  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=address,undefined)
+  add_subdirectory(hal)
+  add_subdirectory(tests/fuzz)
+  return()
+endif()
 
 enable_testing()
 

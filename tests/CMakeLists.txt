@@ -38,6 +38,7 @@ add_subdirectory(tracker)
 if(NOT FACET_TRACKER_ONLY)
   add_subdirectory(output)
   add_subdirectory(firmware)
+  add_subdirectory(fuzz)
   # The installed firmware finds its own models and tracks the sample clip (cmake --install into a
   # temporary prefix; README "Installing").
   add_test(NAME install.TracksTheClipFromAPrefix

@@ -1,0 +1,53 @@
+#!/usr/bin/env bash
+# Runs the libFuzzer targets of tests/fuzz one after another (niced), each for SECONDS, after
+# building them with the fuzz preset (clang-14, ASan + UBSan, build-fuzz/). Each run starts from
+# the checked-in corpus plus what earlier runs kept (build-fuzz/corpus/NAME, not committed);
+# a crashing input is saved in build-fuzz/crashes/NAME/.
+# Usage: board/host/fuzz.sh [--seconds N] [TARGET...]    (default: 300 s each, every target)
+# Prints per target: fuzz=NAME seconds=S execs=N edges=N features=N corpus=N crashed=0|1
+# and last: fuzz_targets=N crashed=N seconds_each=S. Exits 1 if any target crashed.
+set -euo pipefail
+here=$(cd "$(dirname "$0")" && pwd)
+root=$(cd "$here/../.." && pwd)
+seconds=300
+targets=()
+while [ $# -gt 0 ]; do
+  case "$1" in
+    --seconds)
+      [ $# -ge 2 ] || { echo "fuzz.sh: --seconds needs a value" >&2; exit 2; }
+      [[ "$2" =~ ^[1-9][0-9]*$ ]] || { echo "fuzz.sh: --seconds '$2': expected a whole number >= 1" >&2; exit 2; }
+      seconds=$2; shift 2 ;;
+    -h|--help) sed -n '2,9p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
+    -*) echo "fuzz.sh: unknown option '$1'" >&2; exit 2 ;;
+    *) targets+=("$1"); shift ;;
+  esac
+done
+known=$(cd "$root/tests/fuzz" && ls fuzz_*.cpp | sed 's/^fuzz_//; s/\.cpp$//')
+[ ${#targets[@]} -gt 0 ] || read -r -a targets <<< "$(echo $known)"
+for t in "${targets[@]}"; do
+  grep -qx "$t" <<< "$known" || { echo "fuzz.sh: unknown target '$t' (known: $(echo $known))" >&2; exit 2; }
+done
+
+cd "$root"
+cmake --preset fuzz >/dev/null
+cmake --build build-fuzz -j2 $(printf -- '--target fuzz_%s ' "${targets[@]}") >/dev/null
+crashed=0
+for t in "${targets[@]}"; do
+  corpus=build-fuzz/corpus/$t crashes=build-fuzz/crashes/$t log=build-fuzz/fuzz_$t.log
+  mkdir -p "$corpus" "$crashes"
+  rc=0
+  nice -n 10 build-fuzz/bin/fuzz_"$t" -max_total_time="$seconds" -print_final_stats=1 -timeout=10 \
+    -rss_limit_mb=2048 -artifact_prefix="$crashes/" "$corpus" "tests/fuzz/corpus/$t" \
+    </dev/null >"$log" 2>&1 || rc=$?
+  execs=$(sed -n 's/^stat::number_of_executed_units: *//p' "$log" | tail -1)
+  last=$(grep -E '^#[0-9]+' "$log" | tail -1 || true)
+  edges=$(sed -n 's/.* cov: \([0-9]*\).*/\1/p' <<< "$last")
+  features=$(sed -n 's/.* ft: \([0-9]*\).*/\1/p' <<< "$last")
+  units=$(sed -n 's/.* corp: \([0-9]*\).*/\1/p' <<< "$last")
+  bad=$([ "$rc" -eq 0 ] && echo 0 || echo 1)
+  crashed=$((crashed + bad))
+  echo "fuzz=$t seconds=$seconds execs=${execs:-0} edges=${edges:-0} features=${features:-0} corpus=${units:-0} crashed=$bad"
+  [ "$bad" -eq 0 ] || { echo "fuzz.sh: $t failed (exit $rc); see $log and $crashes/" >&2; tail -20 "$log" >&2; }
+done
+echo "fuzz_targets=${#targets[@]} crashed=$crashed seconds_each=$seconds"
+[ "$crashed" -eq 0 ]

@@ -1,0 +1,44 @@
+# Fuzz targets: one per parser that takes outside bytes (DESIGN §8). Each fuzz_<name>.cpp defines
+# LLVMFuzzerTestOneInput; corpus/<name>/ holds its small checked-in corpus. Two builds:
+#  - every build: fuzz_replay_<name> replays corpus/<name> through the target as a ctest (label
+#    reliability), so each corpus runs under gcc, and under ASan/UBSan in the sanitize preset;
+#  - FACET_FUZZ (preset fuzz, clang-14 + libFuzzer): fuzz_<name> in build-fuzz/bin, which
+#    board/host/fuzz.sh runs for a given time.
+# Targets: name, then the libraries it needs in an ordinary build.
+set(facet_fuzz_targets
+  "config|facet_firmware"
+  "board|facet_firmware"
+  "uri|facet_hal"
+  "y4m|facet_hal")
+
+if(FACET_FUZZ)
+  # Only the parsers' own sources are compiled here (not the whole firmware and tracker).
+  set(fw ${PROJECT_SOURCE_DIR}/firmware)
+  add_library(facet_fuzz_firmware STATIC ${fw}/src/config.cpp ${fw}/src/json_check.cpp ${fw}/src/board.cpp
+              ${PROJECT_SOURCE_DIR}/tracker/src/track_result.cpp)
+  target_include_directories(facet_fuzz_firmware PUBLIC ${fw}/include ${fw}/src ${PROJECT_SOURCE_DIR}/tracker/include)
+  target_link_libraries(facet_fuzz_firmware PUBLIC facet_hal nlohmann_json::nlohmann_json)
+endif()
+
+foreach(entry IN LISTS facet_fuzz_targets)
+  string(REPLACE "|" ";" parts "${entry}")
+  list(GET parts 0 name)
+  list(GET parts 1 lib)
+  if(FACET_FUZZ)
+    if(lib STREQUAL "facet_firmware")
+      set(lib facet_fuzz_firmware)
+    endif()
+    add_executable(fuzz_${name} fuzz_${name}.cpp)
+    target_link_libraries(fuzz_${name} PRIVATE ${lib})
+    target_link_options(fuzz_${name} PRIVATE -fsanitize=fuzzer)
+    set(target fuzz_${name})
+  else()
+    add_executable(fuzz_replay_${name} fuzz_${name}.cpp replay_main.cpp)
+    target_link_libraries(fuzz_replay_${name} PRIVATE ${lib})
+    set_target_properties(fuzz_replay_${name} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
+    add_test(NAME fuzz_corpus_${name} COMMAND fuzz_replay_${name} ${CMAKE_CURRENT_SOURCE_DIR}/corpus/${name})
+    set_tests_properties(fuzz_corpus_${name} PROPERTIES LABELS "unit;reliability")
+    set(target fuzz_replay_${name})
+  endif()
+  target_include_directories(${target} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/hal/src)
+endforeach()
