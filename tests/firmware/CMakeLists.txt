@@ -19,3 +19,15 @@ add_dependencies(firmware_facetd_test facetd-with-fake-tracker)
 facet_add_test(firmware_usb_test SOURCES test_usb_control.cpp LIBS facet_facetd_wiring LABELS "usb;unit")
 target_compile_definitions(firmware_usb_test PRIVATE FACET_GADGET_PATH="$<TARGET_FILE:facet-gadget>")
 add_dependencies(firmware_usb_test facet-gadget)
+
+# Bounded soak (board/host/soak.py): facetd on the replay camera for 150 s with the camera
+# vanishing and stalling and the file sink stalling; RSS, fds and threads must stay flat.
+find_package(Python3 COMPONENTS Interpreter REQUIRED)
+set(soak_clip "")
+if(EXISTS ${FACET_DEFAULT_DATA_DIR}/video/franck.mp4)
+  set(soak_clip --clip ${FACET_DEFAULT_DATA_DIR}/video/franck.mp4)
+endif()
+add_test(NAME soak_bounded
+         COMMAND ${Python3_EXECUTABLE} ${PROJECT_SOURCE_DIR}/board/host/soak.py --seconds 150 --warmup-s 30
+                 --vanish-after 150 --facetd $<TARGET_FILE:facetd> ${soak_clip} --check --quiet)
+set_tests_properties(soak_bounded PROPERTIES LABELS "reliability" TIMEOUT 400)
