@@ -5,13 +5,17 @@
 find_package(nlohmann_json 3.10 REQUIRED)
 pkg_check_modules(LIBAV REQUIRED IMPORTED_TARGET libavformat libavcodec libswscale libavutil)
 
+# The checked video writer (file sink overlay, display sink avatar), on Debian's FFmpeg libraries.
+add_library(facet_video STATIC file/video_writer.cpp)
+target_include_directories(facet_video PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_link_libraries(facet_video PUBLIC facet_hal PRIVATE PkgConfig::LIBAV)
+
 add_library(facet_output
   src/registry.cpp
   src/options.cpp
   src/pose.cpp
   src/builtin.cpp
   file/file_sink.cpp
-  file/video_writer.cpp
   hid/hid_reports.cpp
   hid/hid_descriptors.cpp
   hid/hid_writer.cpp
@@ -27,8 +31,8 @@ add_library(facet_output
 target_include_directories(facet_output PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
                                         PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
 target_link_libraries(facet_output
-  PUBLIC facet_tracker nlohmann_json::nlohmann_json
-  PRIVATE opencv_core opencv_imgproc opencv_videoio opencv_calib3d PkgConfig::LIBAV)
+  PUBLIC facet_tracker facet_video nlohmann_json::nlohmann_json
+  PRIVATE opencv_core opencv_imgproc opencv_calib3d)
 
 # The avatar renderer (display/): its own library, plus the "display" sink's source, which joins
 # facet_output (registered by register_builtin_sinks()).

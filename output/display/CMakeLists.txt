@@ -16,8 +16,8 @@ add_library(facet_display
 target_include_directories(facet_display PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/../include
                                          PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
 target_link_libraries(facet_display PUBLIC facet_tracker facet_hal
-  PRIVATE PkgConfig::FACET_GL PkgConfig::FACET_KMS nlohmann_json::nlohmann_json
-          opencv_core opencv_imgcodecs opencv_videoio)
+  PRIVATE PkgConfig::FACET_GL PkgConfig::FACET_KMS nlohmann_json::nlohmann_json facet_video
+          opencv_core opencv_imgcodecs)
 target_sources(facet_display PRIVATE src/face_model_avatar.cpp)
 
 add_executable(facet-avatar tools/facet_avatar.cpp)

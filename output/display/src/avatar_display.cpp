@@ -6,7 +6,8 @@
 #include <filesystem>
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
-#include <opencv2/videoio.hpp>
+
+#include "facet/output/video_writer.h"
 
 namespace facet::output::display {
 
@@ -53,7 +54,7 @@ struct AvatarDisplay::Impl {
   OffscreenBackend* offscreen = nullptr;  // = backend when offscreen
   KmsBackend* kms = nullptr;
   std::unique_ptr<AvatarRenderer> renderer;
-  cv::VideoWriter video;
+  VideoWriter video;
   cv::Mat bgr;  // read-back frame, allocated at open()
   uint64_t png_index = 0;
   std::string png_path;  // scratch, reserved at open()
@@ -67,7 +68,7 @@ struct AvatarDisplay::Impl {
 };
 
 AvatarDisplay::AvatarDisplay(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
-AvatarDisplay::~AvatarDisplay() { close(); }
+AvatarDisplay::~AvatarDisplay() { (void)close(); }
 
 Result<std::unique_ptr<AvatarDisplay>> AvatarDisplay::open(const AvatarDisplayOptions& o,
                                                            const AvatarMesh& mesh) {
@@ -95,17 +96,9 @@ Result<std::unique_ptr<AvatarDisplay>> AvatarDisplay::open(const AvatarDisplayOp
     if (!o.mp4.empty()) {
       const auto parent = std::filesystem::path(o.mp4).parent_path();
       if (!parent.empty()) std::filesystem::create_directories(parent, ec);
-      try {  // third-party boundary
-        // H.264 when OpenCV's FFmpeg has an encoder for it, else MPEG-4 part 2.
-        for (const char* cc : {"avc1", "mp4v"}) {
-          impl->video.open(o.mp4, cv::VideoWriter::fourcc(cc[0], cc[1], cc[2], cc[3]), o.fps,
-                           cv::Size(o.width, o.height));
-          if (impl->video.isOpened()) break;
-        }
-      } catch (const cv::Exception& e) {
-        return fail(EIO, "display: mp4 '" + o.mp4 + "': " + e.what());
+      if (auto v = impl->video.open(o.mp4, o.width, o.height, o.fps); !v) {
+        return fail(v.error().code, "display: mp4: " + v.error().message);
       }
-      if (!impl->video.isOpened()) return fail(EIO, "display: mp4 '" + o.mp4 + "' cannot be opened for writing");
     }
     if (!o.png_dir.empty()) {
       std::filesystem::create_directories(o.png_dir, ec);
@@ -130,9 +123,14 @@ Result<bool> AvatarDisplay::show(const AvatarInput& input) {
   if (auto ok = m.renderer->draw(input, m.backend->width(), m.backend->height()); !ok)
     return unexpected(ok.error());
   if (auto ok = m.backend->end_frame(); !ok) return unexpected(ok.error());
-  if (m.offscreen && (m.video.isOpened() || !m.options.png_dir.empty())) {
+  if (m.offscreen && (m.video.is_open() || !m.options.png_dir.empty())) {
     if (auto ok = m.offscreen->read_bgr({m.bgr.data, m.bgr.total() * 3}); !ok) return unexpected(ok.error());
-    if (m.video.isOpened()) m.video.write(m.bgr);
+    if (m.video.is_open()) {
+      if (auto v = m.video.write(m.bgr.data, m.bgr.cols, m.bgr.rows, int(m.bgr.step[0])); !v) {
+        (void)m.video.close();  // one error, not one per frame
+        return fail(v.error().code, "display: mp4: " + v.error().message);
+      }
+    }
     if (!m.options.png_dir.empty()) {
       char name[32];
       std::snprintf(name, sizeof name, "/frame_%06llu.png", static_cast<unsigned long long>(m.png_index++));
@@ -144,8 +142,9 @@ Result<bool> AvatarDisplay::show(const AvatarInput& input) {
   return true;
 }
 
-void AvatarDisplay::close() {
-  if (impl_ && impl_->video.isOpened()) impl_->video.release();
+Result<void> AvatarDisplay::close() {
+  if (!impl_) return {};
+  return impl_->video.close();
 }
 
 const RenderTimes& AvatarDisplay::last_times() const { return impl_->renderer->last_times(); }

@@ -86,7 +86,9 @@ class DisplaySink final : public Sink {
   }
 
   void close() override {
-    if (display_) display_.reset();  // finishes the MP4, deletes GL objects, restores the console
+    if (!display_) return;
+    if (!display_->close()) ++counters_.errors;  // the MP4's trailer or close failed
+    display_.reset();  // deletes GL objects, restores the console
   }
 
   SinkCounters counters() const override { return counters_; }

@@ -1,7 +1,7 @@
 #pragma once
 // AvatarDisplay: the display sink's engine — one backend (offscreen or kms), one AvatarRenderer
-// on it, and for the offscreen backend the writers of the rendered frames (an MP4 through
-// OpenCV's VideoWriter and/or numbered PNGs). The sink (output/display/src/display_sink.cpp)
+// on it, and for the offscreen backend the writers of the rendered frames (a fragmented MP4
+// through facet/output/video_writer.h, playable after a kill, and/or numbered PNGs). The sink (output/display/src/display_sink.cpp)
 // converts TrackResults into AvatarInput and calls show().
 //
 // Framing (frame_avatar): the render camera sits where the real one is, but the head is kept at a
@@ -68,8 +68,8 @@ class AvatarDisplay {
   // Renders one frame and sends it out (writes it, or flips it to the screen). Returns false when
   // the frame was skipped because the kms backend has no connected display.
   Result<bool> show(const AvatarInput& input);
-  // Finishes the MP4 (also done by the destructor).
-  void close();
+  // Finishes the MP4 (also done by the destructor, which cannot report an error).
+  Result<void> close();
 
   uint64_t frames_shown() const { return shown_; }
   const RenderTimes& last_times() const;
