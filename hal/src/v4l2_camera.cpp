@@ -232,13 +232,13 @@ class V4l2Camera final : public Camera {
       }
       auto frame = make_frame(b);
       if (!frame) {
-        // A corrupt or short frame: skip it (the sequence gap shows it), keep the buffer cycling.
+        // A corrupt or short frame: the buffer goes back to the driver and the caller hears of it
+        // (EBADMSG: bad data, the camera is still there), so a camera that sends nothing but bad
+        // frames can be told from a stalled one.
         ++bad_frames_;
         last_bad_ = frame.error().message;
         if (auto r = s_->queue_locked(b.index); !r) return unexpected<Error>(r.error());
-        lock.unlock();
-        if (monotonic_ns() >= deadline) return timed_out(timeout);
-        continue;
+        return fail(EBADMSG, "v4l2:" + s_->dev() + ": frame " + std::to_string(b.sequence) + ": " + last_bad_);
       }
       bufs[b.index].state = V4l2Stream::State::kHeld;
       return frame;

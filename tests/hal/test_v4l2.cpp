@@ -1,6 +1,6 @@
 // The V4L2 backend's state machine against a fake driver (FakeV4l2 below): format negotiation,
 // the buffer cycle (QBUF on frame release), timeouts, unplug, frames outliving stop() and the
-// camera, MJPEG decoding and corrupt-frame skipping, sequence widening, and node listing.
+// camera, MJPEG decoding and corrupt frames (EBADMSG), sequence widening, and node listing.
 // The fake behaves like vb2 where it matters: buffers move between "queued" (driver), "done"
 // (filled, waiting for DQBUF) and "dequeued" (ours); REQBUFS(0) with buffers mapped is EBUSY.
 
@@ -571,7 +571,7 @@ TEST_F(V4l2Started, FramesOutliveStopAndCamera) {
   EXPECT_EQ(fake->closes, 1);
 }
 
-TEST(V4l2, MjpegDecodedCorruptAndErrorFramesSkipped) {
+TEST(V4l2, MjpegDecodedCorruptAndErrorFramesAreBadData) {
   auto fake = std::make_shared<FakeV4l2>();
   fake->formats = {V4L2_PIX_FMT_MJPEG};
   fake->width_align = 8;
@@ -584,9 +584,16 @@ TEST(V4l2, MjpegDecodedCorruptAndErrorFramesSkipped) {
   ASSERT_TRUE(fake->produce(truncated, 0, 1000));
   ASSERT_TRUE(fake->produce(good, 1, 2000, V4L2_BUF_FLAG_TIMESTAMP_MONOTONIC | V4L2_BUF_FLAG_ERROR));
   ASSERT_TRUE(fake->produce(good, 2, 3000));
+  // The corrupt and the error-flagged frame are bad data (EBADMSG naming the frame), then frame 2.
+  for (const char* what : {"frame 0", "frame 1: buffer"}) {
+    auto bad = (*cam)->next(milliseconds(100));
+    ASSERT_FALSE(bad);
+    EXPECT_EQ(bad.error().code, EBADMSG) << bad.error().to_string();
+    EXPECT_NE(bad.error().message.find(what), std::string::npos) << bad.error().message;
+  }
   auto f = (*cam)->next(milliseconds(100));
   ASSERT_TRUE(f) << f.error().to_string();
-  EXPECT_EQ((*f)->sequence, 2u) << "the corrupt and the error-flagged frame are skipped";
+  EXPECT_EQ((*f)->sequence, 2u);
   EXPECT_EQ((*f)->luma.at(0, 0), 40);
   EXPECT_EQ((*f)->luma.at(15, 7), 200);
   EXPECT_EQ((*f)->native.size(), good.size());
@@ -594,6 +601,7 @@ TEST(V4l2, MjpegDecodedCorruptAndErrorFramesSkipped) {
   EXPECT_EQ(fake->queued_count(), 3u) << "skipped frames' buffers went back to the driver";
   // A corrupt frame and then nothing: the timeout names what was skipped.
   ASSERT_TRUE(fake->produce(std::vector<uint8_t>(100, 0), 3, 4000));
+  EXPECT_EQ((*cam)->next(milliseconds(5)).error().code, EBADMSG);
   auto t = (*cam)->next(milliseconds(5));
   ASSERT_FALSE(t);
   EXPECT_EQ(t.error().code, ETIMEDOUT);
