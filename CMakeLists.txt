@@ -65,9 +65,11 @@ file(CREATE_LINK ${CMAKE_SOURCE_DIR}/board ${CMAKE_BINARY_DIR}/share/facet/board
 if(FACET_FUZZ)
   # libFuzzer binaries only: hal and the parsers the targets need, instrumented (tests/fuzz).
   find_package(nlohmann_json 3.10 REQUIRED)
-  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-omit-frame-pointer)
+  # -Wno-error: clang's warnings on the whole tree are not this build's business.
+  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-omit-frame-pointer -Wno-error)
   add_link_options(-fsanitize=address,undefined)
   add_subdirectory(hal)
+  add_subdirectory(tracker)
   add_subdirectory(tests/fuzz)
   return()
 endif()

@@ -9,15 +9,25 @@ set(facet_fuzz_targets
   "config|facet_firmware"
   "board|facet_firmware"
   "uri|facet_hal"
-  "y4m|facet_hal")
+  "y4m|facet_hal"
+  "model|facet_landmarks"
+  "qmodel|facet_landmarks"
+  "fmodel|facet_tracker"
+  "fits|facet_tracker_bench")
 
 if(FACET_FUZZ)
-  # Only the parsers' own sources are compiled here (not the whole firmware and tracker).
+  # Only the parsers' own firmware sources are compiled here (not the whole firmware).
   set(fw ${PROJECT_SOURCE_DIR}/firmware)
-  add_library(facet_fuzz_firmware STATIC ${fw}/src/config.cpp ${fw}/src/json_check.cpp ${fw}/src/board.cpp
-              ${PROJECT_SOURCE_DIR}/tracker/src/track_result.cpp)
-  target_include_directories(facet_fuzz_firmware PUBLIC ${fw}/include ${fw}/src ${PROJECT_SOURCE_DIR}/tracker/include)
-  target_link_libraries(facet_fuzz_firmware PUBLIC facet_hal nlohmann_json::nlohmann_json)
+  add_library(facet_fuzz_firmware STATIC ${fw}/src/config.cpp ${fw}/src/json_check.cpp ${fw}/src/board.cpp)
+  target_include_directories(facet_fuzz_firmware PUBLIC ${fw}/include ${fw}/src)
+  target_link_libraries(facet_fuzz_firmware PUBLIC facet_tracker facet_hal nlohmann_json::nlohmann_json)
+endif()
+
+if(NOT FACET_FUZZ)
+  # The model targets' seeds (tiny valid files) are this program's output (see its header).
+  add_executable(fuzz_make_model_seeds make_model_seeds.cpp)
+  target_link_libraries(fuzz_make_model_seeds PRIVATE facet_tracker_bench)
+  set_target_properties(fuzz_make_model_seeds PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
 endif()
 
 foreach(entry IN LISTS facet_fuzz_targets)
