@@ -31,7 +31,8 @@ if(FACET_NATIVE)
   add_compile_options(-march=native)
 endif()
 if(FACET_SANITIZE)
-  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+  # -O1: what ASan recommends; -O0 (Debug alone) makes the instrumented suites needlessly slow.
+  add_compile_options(-O1 -fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
   add_link_options(-fsanitize=address,undefined)
 endif()
 
