@@ -85,3 +85,36 @@ TEST(Tracker, BackgroundDemIsAdopted) {
   const int focal_changes = adopted ? 1 : 0;
   EXPECT_GT(focal_changes, 0) << "the background DEM result (focal length search) was never adopted";
 }
+
+// Hostile input to the runtime: frames one pixel high or wide are searched (no face), not thrown
+// out of track(); a model path that names a folder is an error naming it, not a thrown ios_failure.
+TEST(TrackerRobustness, OnePixelHighOrWideFramesAreSearchedNotThrown) {
+  const TrackerModelPaths paths = tracker_model_paths(TrackerOptions());
+  if (!std::filesystem::exists(paths.detect)) GTEST_SKIP() << "no shipped model " << paths.detect;
+  TrackerOptions opt;
+  opt.dem_async = false;
+  auto tracker = Tracker::create(opt);
+  ASSERT_TRUE(tracker.has_value()) << tracker.error().message;
+  std::vector<uint8_t> px(4096, 128);
+  for (auto [w, h] : {std::pair{640, 1}, std::pair{1, 480}, std::pair{1, 1}}) {
+    SCOPED_TRACE(std::to_string(w) + "x" + std::to_string(h));
+    hal::Frame f;
+    f.luma = {px.data(), w, h, w};
+    auto r = (*tracker)->track(f);
+    ASSERT_TRUE(r.has_value()) << r.error().message;
+    EXPECT_EQ(r->state, TrackState::kSearching);
+  }
+}
+
+TEST(TrackerRobustness, AModelPathThatIsAFolderIsAnErrorNamingIt) {
+  const std::string dir = test::scratch_dir("model_dir");
+  for (int which = 0; which < 2; ++which) {
+    TrackerOptions opt;
+    (which == 0 ? opt.regressor_path : opt.face_model_path) = dir;
+    if (which == 1 && !std::filesystem::exists(tracker_model_paths(opt).detect)) continue;
+    auto t = Tracker::create(opt);
+    ASSERT_FALSE(t.has_value()) << which;
+    EXPECT_EQ(t.error().code, EISDIR) << t.error().message;
+    EXPECT_NE(t.error().message.find(dir), std::string::npos) << t.error().message;
+  }
+}

@@ -53,6 +53,8 @@ Result<void> run_cascade(cv::CascadeClassifier& cascade, const cv::Mat& region, 
                          int min_px, int max_px, const DetectorOptions& o, cv::Mat& small,
                          std::vector<cv::Rect>& found, std::vector<FaceBox>& out) {
   if (k < 1) {
+    // A region that shrinks to nothing (a 1-pixel-high frame) holds no face; resize would throw.
+    if (cvRound(region.cols * k) < 1 || cvRound(region.rows * k) < 1) return {};  // resize's rounding
     cv::resize(region, small, cv::Size(), k, k, cv::INTER_AREA);
   } else {
     region.copyTo(small);

@@ -2,6 +2,7 @@
 #include <bit>
 #include <cmath>
 #include <cstring>
+#include <filesystem>
 #include <fstream>
 
 #include <cstdlib>
@@ -159,6 +160,9 @@ bool io::crc_ok(std::span<const uint8_t> bytes) {
 }
 
 Result<std::vector<uint8_t>> io::read_file(const std::string& path, const std::string& what) {
+  std::error_code ec;  // a folder opens as a stream whose first read throws
+  if (std::filesystem::exists(path, ec) && !std::filesystem::is_regular_file(path, ec))
+    return fail(EISDIR, what + ": '" + path + "' is not a regular file");
   std::ifstream f(path, std::ios::binary);
   if (!f) return fail(ENOENT, what + ": cannot open '" + path + "'");
   std::vector<uint8_t> bytes((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
