@@ -53,11 +53,22 @@ struct OscMessage {
 int collect(const char* path, const char* types, lo_arg** argv, int argc, lo_message, void* user) {
   auto* out = static_cast<std::vector<OscMessage>*>(user);
   OscMessage m{path, types, {}, {}, {}};
+  // OSC arguments are 4-byte aligned and lo_arg (a union with 64-bit members) wants 8: read the
+  // bytes, not the union's members (UBSan: misaligned member access).
   for (int k = 0; k < argc; ++k) {
+    const char* a = reinterpret_cast<const char*>(argv[k]);
+    float f = 0;
+    int32_t i = 0;
     switch (types[k]) {
-      case 's': m.s.push_back(&argv[k]->s); break;
-      case 'f': m.f.push_back(argv[k]->f); break;
-      case 'i': m.i.push_back(argv[k]->i); break;
+      case 's': m.s.push_back(a); break;
+      case 'f':
+        std::memcpy(&f, a, sizeof f);
+        m.f.push_back(f);
+        break;
+      case 'i':
+        std::memcpy(&i, a, sizeof i);
+        m.i.push_back(i);
+        break;
       default: ADD_FAILURE() << "unexpected OSC type " << types[k];
     }
   }
