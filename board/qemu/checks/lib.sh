@@ -1,0 +1,91 @@
+# Sourced by the in-guest check scripts (bash, in the chroot over the host's root).
+# Protocol on the results port ($FACET_PORT, a virtio serial port the host reads line by line):
+#   FACET-PLAN name...             the checks this script will report (one missing = failed)
+#   FACET-RESULT PASS name | FAIL name: reason | PENDING name: why
+#   FACET-HOST request args        a request to the host harness (screendump TAG); the host
+#                                  answers on the same port with FACET-REPLY ok|error ...
+#   FACET-DONE                     the script ended normally
+# Environment: FACET_RUN (the run folder: inputs the host put there, screendumps) and FACET_PORT
+# from init; FACET_ROOT (the clone) and FACET_BUILD (its build folder) from $FACET_RUN/guest.env.
+
+set -uo pipefail
+: "${FACET_RUN:?FACET_RUN is not set (set by init from facet.run=)}"
+# shellcheck disable=SC1091
+. "$FACET_RUN/guest.env"
+: "${FACET_ROOT:?}" "${FACET_BUILD:?}" "${FACET_PORT:=}"
+bin=$FACET_BUILD/bin
+export LC_ALL=C
+# The port stays open for the script's life: closing it drops what the host sent and was not read.
+[ -n "$FACET_PORT" ] && exec 7<> "$FACET_PORT"
+
+# Writes a protocol line to the results port (and the console, for the log).
+say() {
+  echo "$*"
+  [ -n "$FACET_PORT" ] && echo "$*" >&7
+  return 0
+}
+
+plan() { say "FACET-PLAN $*"; }
+
+# A failing check calls die with the reason; the runner reports it.
+die() {
+  echo "$*" > "/tmp/check.reason"
+  exit 1
+}
+
+# check NAME FUNCTION: runs FUNCTION in a subshell with `set -e` and reports PASS or FAIL. The
+# reason is what FUNCTION passed to die, else the failing command's exit status and the last line
+# of its output. The output is kept in /tmp/NAME.log (copied to /out, the host's run folder, when
+# writable) and printed on the console on failure.
+check() {
+  local name=$1 fn=$2 rc reason
+  rm -f /tmp/check.reason
+  echo "--- check $name (guest uptime $(cut -d" " -f1 /proc/uptime) s)"
+  set +e
+  (
+    set -e
+    "$fn"
+  ) > "/tmp/$name.log" 2>&1
+  rc=$?
+  [ -w /out ] && cp "/tmp/$name.log" /out/ 2>/dev/null
+  if [ $rc -eq 0 ]; then
+    say "FACET-RESULT PASS $name"
+  else
+    reason=$(cat /tmp/check.reason 2>/dev/null)
+    [ -n "$reason" ] || reason="exit status $rc: $(tail -n 1 "/tmp/$name.log")"
+    sed 's/^/  | /' "/tmp/$name.log" | tail -n 40
+    say "FACET-RESULT FAIL $name: $reason"
+  fi
+}
+
+pending() { say "FACET-RESULT PENDING $1: $2"; }
+
+done_() { say "FACET-DONE"; }
+
+# host_request REQUEST ARGS...: asks the host harness and prints its answer (after "FACET-REPLY ").
+host_request() {
+  local line
+  [ -n "$FACET_PORT" ] || { echo "error no results port"; return 0; }
+  say "FACET-HOST $*"
+  while IFS= read -r -u 7 line; do
+    case "$line" in
+      FACET-REPLY\ *) echo "${line#FACET-REPLY }"; return 0 ;;
+    esac
+  done
+  echo "error the port closed"
+}
+
+# wait_for SECONDS COMMAND...: retries COMMAND every 0.2 s until it succeeds or SECONDS pass. The
+# bound only keeps a broken guest from hanging the run; no check asserts on the time taken.
+wait_for() {
+  local limit=$1 i=0
+  shift
+  while ! "$@" 2>/dev/null; do
+    i=$((i + 1))
+    [ $i -lt $((limit * 5)) ] || return 1
+    sleep 0.2
+  done
+}
+
+# key=value from a summary line: kv KEY < text
+kv() { sed -n "s/.*\b$1=\([^ ]*\).*/\1/p" | tail -n 1; }

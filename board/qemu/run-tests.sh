@@ -1,0 +1,242 @@
+#!/usr/bin/env bash
+# The emulated board's test suite: Debian's own kernel under qemu (TCG), facet's binaries from the
+# build folder run against the kernel's real interfaces (vivid and vimc cameras, dummy_hcd USB
+# gadget and host, bochs-display and vkms). One VM per check script of board/qemu/checks/ (amd64)
+# or board/qemu/checks/arm64/ (--arch arm64). Prints each check as `PASS name`, `FAIL name: reason`
+# or `PENDING name: why` and ends with `N passed, M failed` (pending ones are not counted);
+# exits 0 when nothing failed and something passed, else 1; 2 on a set-up error.
+# Kernel, modules and initramfs are prepared by prep.sh and cached under
+# ${XDG_CACHE_HOME:-$HOME/.cache}/facet/qemu/; each run's logs stay in <cache>/run-<arch>/.
+# Usage: board/qemu/run-tests.sh [options]
+#   --arch amd64|arm64  guest architecture (default amd64; arm64: qemu-system-aarch64 -M virt)
+#   --only NAME[,NAME]  run only these check scripts (file names without NN- and .sh)
+#   --build-dir DIR     facet's build folder (default: build/ of this clone)
+#   --no-setup          skip board/host/setup.sh --no-build (packages) and the build step
+#   --timeout S         per-VM limit in seconds (default 300)
+#   --help
+# Environment: FACET_QEMU_ACCEL=kvm to try KVM (default tcg: nested KVM hung the guest at boot).
+set -euo pipefail
+source "$(dirname "$0")/lib.sh"
+
+usage() {
+  sed -n '2,/^set -euo/{/^set -euo/d;s/^# \{0,1\}//;p}' "$0"
+}
+
+arch=amd64
+only=""
+build_dir="$repo_root/build"
+setup=1
+vm_timeout=300
+while [ $# -gt 0 ]; do
+  case "$1" in
+    --help | -h) usage; exit 0 ;;
+    --arch) [ $# -ge 2 ] || die "--arch needs a value"; arch=$2; shift ;;
+    --only) [ $# -ge 2 ] || die "--only needs a value"; only=$2; shift ;;
+    --build-dir) [ $# -ge 2 ] || die "--build-dir needs a value"; build_dir=$2; shift ;;
+    --no-setup) setup=0 ;;
+    --timeout) [ $# -ge 2 ] || die "--timeout needs a value"; vm_timeout=$2; shift ;;
+    *) die "unknown option '$1' (see --help)" ;;
+  esac
+  shift
+done
+arch_check "$arch"
+build_dir=$(cd "$build_dir" 2>/dev/null && pwd || echo "$build_dir")
+
+# --- host packages and facet's binaries ---
+if [ $setup -eq 1 ]; then
+  progress "checking host packages (board/host/setup.sh --no-build)"
+  "$repo_root/board/host/setup.sh" --no-build >&2
+fi
+if [ "$arch" = amd64 ]; then
+  need_cmd qemu-system-x86_64 qemu-system-x86
+  qemu=(qemu-system-x86_64 -machine q35 -m 2048)
+  console=ttyS0
+  checks_dir="$qemu_dir/checks"
+  targets=(facetd facet-hal-probe facet-avatar facet-hid-descriptor)
+else
+  need_cmd qemu-system-aarch64 qemu-system-arm
+  qemu=(qemu-system-aarch64 -M virt -cpu cortex-a72 -m 1024)
+  console=ttyAMA0
+  checks_dir="$qemu_dir/checks/arm64"
+  targets=()
+fi
+need_cmd socat socat
+if [ $setup -eq 1 ] && [ ${#targets[@]} -gt 0 ]; then
+  if [ ! -f "$build_dir/build.ninja" ]; then
+    progress "configuring $build_dir (cmake --preset default)"
+    [ "$build_dir" = "$repo_root/build" ] || die "$build_dir is not configured (cmake -B $build_dir)"
+    (cd "$repo_root" && cmake --preset default >/dev/null)
+  fi
+  progress "building ${targets[*]}"
+  cmake --build "$build_dir" -j"${FACET_JOBS:-$(nproc)}" --target "${targets[@]}" >/dev/null ||
+    die "building ${targets[*]} failed (cmake --build $build_dir --target ${targets[*]})"
+fi
+for t in "${targets[@]}"; do
+  [ -x "$build_dir/bin/$t" ] || die "$build_dir/bin/$t missing (cmake --build $build_dir --target $t)"
+done
+
+# --- kernel, modules, initramfs ---
+progress "preparing the $arch kernel and initramfs (prep.sh)"
+prepared=$("$qemu_dir/prep.sh" --arch "$arch")
+abi=$(cat "$prepared/abi")
+
+# --- the run folder, shared read-only with the guest at the same path ---
+run="$cache_root/run-$arch"
+rm -rf "$run"
+mkdir -p "$run"
+clip="$repo_root/build/samples/franck.mp4"
+[ -s "$clip" ] || clip="$repo_root/../shared/data/video/franck.mp4"
+if [ -s "$clip" ]; then
+  cp "$clip" "$run/franck.mp4"
+else
+  progress "no sample clip (build/samples/franck.mp4 or ../shared/data/video/franck.mp4): the facetd checks fail"
+fi
+cat > "$run/guest.env" <<EOF
+FACET_ROOT=$repo_root
+FACET_BUILD=$build_dir
+EOF
+
+passed=0
+failed=0
+results=()
+
+record() {  # STATUS NAME [REASON]
+  local line
+  case "$1" in
+    PASS) line="PASS $2"; passed=$((passed + 1)) ;;
+    FAIL) line="FAIL $2: $3"; failed=$((failed + 1)) ;;
+    PENDING) line="PENDING $2: $3" ;;
+  esac
+  results+=("$line")
+  echo "$line"
+}
+
+# qmp COMMAND-JSON...: sends commands to the VM's QMP socket; prints the replies.
+qmp() {
+  local sock=$1
+  shift
+  { echo '{"execute":"qmp_capabilities"}'; printf '%s\n' "$@"; } | socat -t 5 - "UNIX-CONNECT:$sock"
+}
+
+# Answers a guest's FACET-HOST request on the port's input fd.
+host_request() {  # OUT WFD REQUEST...
+  local out=$1 wfd=$2 req=$3 reply
+  shift 3
+  case "$req" in
+    screendump)
+      local tag=${1:-shot} file="$out/${1:-shot}.ppm"
+      reply=$(qmp "$out/qmp.sock" "{\"execute\":\"screendump\",\"arguments\":{\"filename\":\"$file\"}}" 2>&1) || true
+      if [ "$(grep -c '"return"' <<< "$reply")" -ge 2 ] && [ -s "$file" ]; then
+        echo "FACET-REPLY ok $file" >&"$wfd"
+      else
+        echo "FACET-REPLY error screendump $tag: $(tr '\n' ' ' <<< "$reply" | cut -c1-200)" >&"$wfd"
+      fi
+      ;;
+    *) echo "FACET-REPLY error unknown request '$req'" >&"$wfd" ;;
+  esac
+}
+
+# run_vm SCRIPT: boots one VM running SCRIPT, records its checks.
+run_vm() {
+  local script=$1 name out planned=() reported=() line partial="" rc=0 done_seen=0 rfd wfd qpid
+  name=$(basename "$script" .sh)
+  name=${name#[0-9][0-9]-}
+  out="$run/$name"
+  mkdir -p "$out"
+  mkdir -p "$out/guest"
+  mkfifo "$out/port.in" "$out/port.out"
+  exec {rfd}<> "$out/port.out"
+  exec {wfd}<> "$out/port.in"
+  local append="console=$console panic=-1 quiet facet.test=$script facet.run=$run facet.share=$repo_root,$run"
+  [ "$build_dir" = "$repo_root/build" ] || append+=",$build_dir"
+  local extra=()
+  if [ "$arch" = amd64 ]; then
+    extra=(-vga none -device bochs-display)
+  fi
+  progress "booting $arch VM for $name"
+  timeout --kill-after=10 "$vm_timeout" "${qemu[@]}" -accel "${FACET_QEMU_ACCEL:-tcg}" -smp 2 \
+    -display none -no-reboot -nic none -monitor none \
+    -serial "file:$out/console.log" \
+    -kernel "$prepared/vmlinuz" -initrd "$prepared/initrd.gz" -append "$append" \
+    -virtfs local,path=/,mount_tag=hostroot,security_model=none,readonly=on \
+    -virtfs "local,path=$out/guest,mount_tag=facetout,security_model=none" \
+    -device virtio-serial-pci -chardev "pipe,id=port,path=$out/port" \
+    -device virtserialport,chardev=port,name=facet.results \
+    -qmp "unix:$out/qmp.sock,server=on,wait=off" "${extra[@]}" > "$out/qemu.log" 2>&1 &
+  qpid=$!
+  handle() {
+    local l=$1
+    echo "$l" >> "$out/port.log"
+    case "$l" in
+      FACET-PLAN\ *) read -r -a planned <<< "${l#FACET-PLAN }" ;;
+      FACET-RESULT\ *)
+        local rest=${l#FACET-RESULT } status n reason=""
+        status=${rest%% *}
+        rest=${rest#* }
+        n=${rest%%:*}
+        [ "$n" = "$rest" ] || reason=${rest#*: }
+        reported+=("$n")
+        case "$status" in
+          PASS | FAIL | PENDING) record "$status" "$n" "$reason" ;;
+          *) record FAIL "$n" "unknown status '$status' from the guest" ;;
+        esac
+        ;;
+      FACET-HOST\ *) host_request "$out" "$wfd" ${l#FACET-HOST } ;;
+      FACET-DONE) done_seen=1 ;;
+    esac
+  }
+  while :; do
+    if IFS= read -r -t 1 -u "$rfd" line; then
+      handle "$partial$line"
+      partial=""
+    else
+      partial+=$line
+      kill -0 "$qpid" 2>/dev/null || break
+    fi
+  done
+  wait "$qpid" || rc=$?
+  while IFS= read -r -t 0.5 -u "$rfd" line; do handle "$partial$line"; partial=""; done
+  exec {rfd}>&- {wfd}>&-
+  local why=""
+  if [ $rc -eq 124 ] || [ $rc -eq 137 ]; then
+    why="the VM did not finish within ${vm_timeout}s"
+  elif [ $rc -ne 0 ]; then
+    why="qemu exited with status $rc ($(tail -n 1 "$out/qemu.log"))"
+  elif [ $done_seen -eq 0 ]; then
+    why="the guest script ended early ($(grep -a -m1 'FACET-INIT-ERROR\|Kernel panic' "$out/console.log" || echo "see $out/console.log"))"
+  fi
+  local p r seen
+  for p in "${planned[@]}"; do
+    seen=0
+    for r in "${reported[@]}"; do [ "$r" = "$p" ] && seen=1; done
+    [ $seen -eq 1 ] || record FAIL "$p" "no result: ${why:-the script did not report it}"
+  done
+  if [ ${#planned[@]} -eq 0 ]; then
+    record FAIL "$name" "no check planned: ${why:-the script printed no FACET-PLAN}"
+  fi
+  if [ -n "$why" ] || [ ${#planned[@]} -eq 0 ]; then
+    echo "--- $name: console tail ($out/console.log)" >&2
+    tail -n 25 "$out/console.log" >&2 || true
+  fi
+}
+
+scripts=()
+for s in "$checks_dir"/[0-9][0-9]-*.sh; do
+  [ -e "$s" ] || continue
+  n=$(basename "$s" .sh)
+  n=${n#[0-9][0-9]-}
+  if [ -n "$only" ] && [[ ",$only," != *",$n,"* ]]; then continue; fi
+  scripts+=("$s")
+done
+[ ${#scripts[@]} -gt 0 ] || die "no check script selected in $checks_dir (--only '$only')"
+progress "kernel $abi-$arch; ${#scripts[@]} VM(s); logs in $run"
+for s in "${scripts[@]}"; do run_vm "$s"; done
+if [ -z "$only" ] && [ -x "$checks_dir/pending.sh" ]; then
+  while IFS= read -r line; do
+    n=${line%%:*}
+    record PENDING "$n" "${line#*: }"
+  done < <(FACET_ROOT=$repo_root "$checks_dir/pending.sh")
+fi
+progress "done"
+echo "$passed passed, $failed failed"
+[ $failed -eq 0 ] && [ $passed -gt 0 ]
