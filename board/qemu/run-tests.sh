@@ -147,7 +147,8 @@ run_vm() {
   mkfifo "$out/port.in" "$out/port.out"
   exec {rfd}<> "$out/port.out"
   exec {wfd}<> "$out/port.in"
-  local append="console=$console panic=-1 quiet facet.test=$script facet.run=$run facet.share=$repo_root,$run"
+  # No fbdev console on the DRM drivers: software-drawn console text is slow under TCG.
+  local append="console=$console panic=-1 quiet drm_kms_helper.fbdev_emulation=0 facet.test=$script facet.run=$run facet.share=$repo_root,$run"
   [ "$build_dir" = "$repo_root/build" ] || append+=",$build_dir"
   local extra=()
   if [ "$arch" = amd64 ]; then

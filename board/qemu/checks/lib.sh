@@ -33,13 +33,20 @@ die() {
   exit 1
 }
 
+# A check that finds the code it needs missing in facet (not broken) ends with skip_pending WHY:
+# reported PENDING, which does not count as passed.
+skip_pending() {
+  echo "$*" > "/tmp/check.pending"
+  exit 3
+}
+
 # check NAME FUNCTION: runs FUNCTION in a subshell with `set -e` and reports PASS or FAIL. The
 # reason is what FUNCTION passed to die, else the failing command's exit status and the last line
 # of its output. The output is kept in /tmp/NAME.log (copied to /out, the host's run folder, when
 # writable) and printed on the console on failure.
 check() {
   local name=$1 fn=$2 rc reason
-  rm -f /tmp/check.reason
+  rm -f /tmp/check.reason /tmp/check.pending
   echo "--- check $name (guest uptime $(cut -d" " -f1 /proc/uptime) s)"
   set +e
   (
@@ -50,6 +57,8 @@ check() {
   [ -w /out ] && cp "/tmp/$name.log" /out/ 2>/dev/null
   if [ $rc -eq 0 ]; then
     say "FACET-RESULT PASS $name"
+  elif [ $rc -eq 3 ] && [ -s /tmp/check.pending ]; then
+    say "FACET-RESULT PENDING $name: $(cat /tmp/check.pending)"
   else
     reason=$(cat /tmp/check.reason 2>/dev/null)
     [ -n "$reason" ] || reason="exit status $rc: $(tail -n 1 "/tmp/$name.log")"
@@ -66,7 +75,8 @@ done_() { say "FACET-DONE"; }
 host_request() {
   local line
   [ -n "$FACET_PORT" ] || { echo "error no results port"; return 0; }
-  say "FACET-HOST $*"
+  echo "FACET-HOST $*" >&2
+  echo "FACET-HOST $*" >&7
   while IFS= read -r -u 7 line; do
     case "$line" in
       FACET-REPLY\ *) echo "${line#FACET-REPLY }"; return 0 ;;
