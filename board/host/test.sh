@@ -4,7 +4,9 @@
 # Then the sanitizer stage: the sanitize preset (ASan + UBSan, -O1, build-sanitize/) builds the
 # hal, output and firmware test suites, facetd and the fuzz corpus replays, and runs their unit
 # tests (not gl: Mesa's llvmpipe is not ASan-clean) with leak checks; it prints
-# sanitize_seconds=N. FACET_SANITIZE_STAGE=0 skips it.
+# sanitize_seconds=N. FACET_SANITIZE_STAGE=0 skips it. Then the emulated board
+# (board/qemu/run-tests.sh: facet's binaries against a real kernel under qemu) on an x86-64 host;
+# it says why when it is skipped (FACET_SKIP_QEMU=1, another host architecture).
 # Usage: board/host/test.sh [extra ctest arguments for the first run, e.g. -L unit]
 set -euo pipefail
 here=$(cd "$(dirname "$0")" && pwd)
@@ -34,4 +36,15 @@ if command -v aarch64-linux-gnu-g++ >/dev/null && command -v qemu-aarch64-static
   cmake --preset aarch64 >/dev/null
   cmake --build build-aarch64 -j"$(nproc)" >/dev/null
   ctest --test-dir build-aarch64 --output-on-failure --timeout 900
+fi
+# The emulated board: needs an x86-64 host (the guest runs this build's binaries) and the qemu
+# packages of packages.txt (setup.sh installed them); ~10 min cold, a few warm (docs/emulated-board.md).
+if [ "${FACET_SKIP_QEMU:-0}" = 1 ]; then
+  echo "test: emulated board skipped: FACET_SKIP_QEMU=1"
+elif [ "$(uname -m)" != x86_64 ]; then
+  echo "test: emulated board skipped: the host is $(uname -m); the amd64 guest runs the host's x86-64 build"
+elif ! command -v qemu-system-x86_64 >/dev/null; then
+  echo "test: emulated board skipped: qemu-system-x86_64 missing (package qemu-system-x86 not installable here)"
+else
+  "$root/board/qemu/run-tests.sh" --no-setup
 fi
