@@ -58,7 +58,7 @@ else
   qemu=(qemu-system-aarch64 -M virt -cpu cortex-a72 -m 1024)
   console=ttyAMA0
   checks_dir="$qemu_dir/checks/arm64"
-  targets=()
+  targets=(facetd facet-hid-descriptor)  # run on the host: they make the guest's inputs
 fi
 need_cmd socat socat
 if [ $setup -eq 1 ] && [ ${#targets[@]} -gt 0 ]; then
@@ -90,6 +90,16 @@ if [ -s "$clip" ]; then
   cp "$clip" "$run/franck.mp4"
 else
   progress "no sample clip (build/samples/franck.mp4 or ../shared/data/video/franck.mp4): the facetd checks fail"
+fi
+if [ "$arch" = arm64 ]; then
+  # The arm64 guest cannot run this build: facet's HID descriptor and reports (facetd's hid sink
+  # writing a file, replay camera) are made here and replayed there through the gadget.
+  progress "making facet's HID descriptor and 40 reports for the arm64 guest"
+  "$build_dir/bin/facet-hid-descriptor" tracking > "$run/hid-desc.bin"
+  printf '{"schema_version":1,"board":"qemu","camera":{"uri":"replay:%s?pace=fast"},"sinks":{"hid":{"path":"%s"}},"log_level":"warn"}\n' \
+    "$run/franck.mp4" "$run/hid-reports.bin" > "$run/hid-reports.json"
+  "$build_dir/bin/facetd" --board qemu --board-dir "$repo_root/board" --config "$run/hid-reports.json" \
+    --max-frames 40 > "$run/hid-reports.log" 2>&1 || die "facetd making the HID reports failed ($run/hid-reports.log)"
 fi
 cat > "$run/guest.env" <<EOF
 FACET_ROOT=$repo_root
@@ -153,6 +163,8 @@ run_vm() {
   local extra=()
   if [ "$arch" = amd64 ]; then
     extra=(-vga none -device bochs-display)
+  else
+    append+=" facet.raw=1"  # the host's x86-64 userland cannot run: busybox in the initramfs
   fi
   progress "booting $arch VM for $name"
   timeout --kill-after=10 "$vm_timeout" "${qemu[@]}" -accel "${FACET_QEMU_ACCEL:-tcg}" -smp 2 \

@@ -40,18 +40,19 @@ skip_pending() {
   exit 3
 }
 
-# check NAME FUNCTION: runs FUNCTION in a subshell with `set -e` and reports PASS or FAIL. The
+# check NAME FUNCTION [ARGS]: runs FUNCTION ARGS in a subshell with `set -e` and reports PASS or FAIL. The
 # reason is what FUNCTION passed to die, else the failing command's exit status and the last line
 # of its output. The output is kept in /tmp/NAME.log (copied to /out, the host's run folder, when
 # writable) and printed on the console on failure.
 check() {
   local name=$1 fn=$2 rc reason
+  shift 2
   rm -f /tmp/check.reason /tmp/check.pending
   echo "--- check $name (guest uptime $(cut -d" " -f1 /proc/uptime) s)"
   set +e
   (
     set -e
-    "$fn"
+    "$fn" "$@"
   ) > "/tmp/$name.log" 2>&1
   rc=$?
   [ -w /out ] && cp "/tmp/$name.log" /out/ 2>/dev/null
