@@ -41,6 +41,13 @@ need_cmd dpkg-deb dpkg
 need_cmd depmod kmod
 need_cmd cpio cpio
 need_cmd gzip gzip
+if [ "$arch" != amd64 ] && ! dpkg --print-foreign-architectures | grep -qx "$arch"; then
+  # A lasting change to the host's apt set-up, made only for a foreign-architecture guest.
+  [ "$(id -u)" -eq 0 ] || die "apt does not know $arch packages: run dpkg --add-architecture $arch && apt-get update"
+  progress "adding the $arch architecture to dpkg (dpkg --add-architecture $arch; apt-get update)"
+  dpkg --add-architecture "$arch"
+  apt-get update -qq || die "apt-get update failed after dpkg --add-architecture $arch"
+fi
 abi=$(kernel_abi "$arch")
 kver="$abi-$arch"
 cache="$cache_root/$arch-$abi"
@@ -154,9 +161,10 @@ r="$cache/initrd.root"
 rm -rf "$r"
 mkdir -p "$r"/{bin,sbin,proc,sys,dev,tmp,mnt,lib/modules/"$kver"}
 cp "$busybox" "$r/bin/busybox"
-for a in sh mount umount mkdir ln cat readlink basename dirname sed tr modprobe insmod chroot \
-  poweroff sleep echo ls; do
-  ln -s busybox "$r/bin/$a"
+# Every applet (the host's busybox-static lists them; the same Debian version on each arch): the
+# foreign-arch checks run in the initramfs itself.
+for a in $(/bin/busybox --list); do
+  [ "$a" = busybox ] || ln -s busybox "$r/bin/$a"
 done
 ln -s ../bin/busybox "$r/sbin/modprobe"  # the kernel's request_module runs /sbin/modprobe
 cp "$qemu_dir/init" "$r/init"
