@@ -10,9 +10,12 @@ die() {
   exit 2
 }
 
-# Progress on stderr with the seconds since the script started, so that stdout stays the results.
+# Progress on stderr with the seconds since the outermost script started (prep.sh run by
+# run-tests.sh counts on from it), so that stdout stays the results.
+: "${FACET_QEMU_T0:=$(date +%s)}"
+export FACET_QEMU_T0
 progress() {
-  printf 'qemu: [%3ds] %s\n' "$SECONDS" "$*" >&2
+  printf 'qemu: [%3ds] %s\n' "$(($(date +%s) - FACET_QEMU_T0))" "$*" >&2
 }
 
 # Debian architecture name <-> kernel flavour and qemu binary.
