@@ -96,7 +96,10 @@ EOF
   # Both sinks get every result (no queue drops at this rate): each file row is one report
   # written, or dropped by the writer when f_hid is busy.
   grep -q "sink hid .*queue_drops=0 " /tmp/d.out || die "the hid sink's queue dropped results: $(grep 'sink hid' /tmp/d.out)"
-  python3 - /tmp/reports.bin /tmp/hid.jsonl << 'EOF' || die "$(tail -n1 /tmp/py.err)"
+  local published drops
+  published=$(sed -n 's/.*sink hid *published=\([0-9]*\).*/\1/p' /tmp/d.out)
+  drops=$(sed -n 's/.*sink hid .*own_drops=\([0-9]*\).*/\1/p' /tmp/d.out)
+  python3 - /tmp/reports.bin /tmp/hid.jsonl "${published:-0}" "${drops:-0}" << 'EOF' || die "$(tail -n1 /tmp/py.err)"
 import json, struct, sys
 def bad(msg):
     open("/tmp/py.err", "w").write(msg + "\n")
@@ -122,6 +125,10 @@ if len(reps) < 0.9 * len(rows):
     bad(f"only {len(reps)} reports arrived for {len(rows)} results")
 if len(reps) < len(rows):
     print(f"{len(rows) - len(reps)} reports dropped while the previous one was in flight")
+# The sink's own account: written = arrived, written + dropped = results.
+published, drops = int(sys.argv[3]), int(sys.argv[4])
+if published != len(reps) or published + drops != len(rows):
+    bad(f"the hid sink counted {published} written and {drops} dropped; {len(reps)} arrived of {len(rows)}")
 names = list(next(iter(rows.values()))["blendshapes"].keys())
 states = {"searching": 0, "tracking": 1, "lost": 2}
 seqs = []

@@ -11,9 +11,5 @@ waiting() {  # NAME PATTERN WHAT: PATTERN is a git pathspec of the code the chec
     echo "$1: waits for $3 (nothing matches $2 in the tree)"
   fi
 }
-waiting gadget-facetd 'output/usb/*' "facetd's own USB gadget set-up (the hid checks build the gadget by hand meanwhile)"
-waiting facetctl '*facetctl*' "facetctl list/status/stream/config over libusb"
-waiting head-tracker-features 'output/usb/*ffs*' "the Android head tracker's FunctionFS interface answering feature reports 3 and 4"
-waiting ncm-packets 'output/usb/*' "NCM in facetd's gadget (a VMC and an OpenSeeFace packet to the host side)"
 waiting uvc-stream '*uvc*' "facetd serving UVC (host uvcvideo streaming, STREAMOFF/ON, reconnects)"
 waiting dfu-update '*dfu*' "the DFU update path (dfu-util -l/-D, signed and tampered images)"

@@ -1,0 +1,1 @@
+../../../tests/output/usb/qemu/60-usb.sh
