@@ -38,7 +38,8 @@ if command -v aarch64-linux-gnu-g++ >/dev/null && command -v qemu-aarch64-static
   ctest --test-dir build-aarch64 --output-on-failure --timeout 900
 fi
 # The emulated board: needs an x86-64 host (the guest runs this build's binaries) and the qemu
-# packages of packages.txt (setup.sh installed them); ~10 min cold, a few warm (docs/emulated-board.md).
+# packages of packages.txt (setup.sh installed them); 11-14 min on this loaded 2-core machine,
+# cold or warm (docs/emulated-board.md).
 if [ "${FACET_SKIP_QEMU:-0}" = 1 ]; then
   echo "test: emulated board skipped: FACET_SKIP_QEMU=1"
 elif [ "$(uname -m)" != x86_64 ]; then
