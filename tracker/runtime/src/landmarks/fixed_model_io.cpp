@@ -99,18 +99,10 @@ Result<FixedModel> parse_fixed_regressor(std::span<const uint8_t> bytes, const s
   if (h[1] < 1 || h[1] > kMaxStages || h[2] < 1 || h[2] > kMaxFerns || h[3] < 1 || h[3] > kMaxDepth || h[4] < 2 ||
       h[4] > 65535 || h[5] != 2 * kNumLandmarks || h[6] < 1 || h[6] > h[5])
     return fail(EINVAL, what + ": counts out of range");
-  const size_t expect = r.pos() + table_bytes(h[1], h[2], h[3], h[4], h[5], h[6]) + 4;
-  if (bytes.size() != expect)
-    return fail(EINVAL, what + ": size " + std::to_string(bytes.size()) + " != " + std::to_string(expect) +
-                            " expected from the counts");
-  if (!io::crc_ok(bytes)) return fail(EINVAL, what + ": checksum mismatch");
+  if (auto ok = io::check_size_and_crc(bytes, r.pos(), table_bytes(h[1], h[2], h[3], h[4], h[5], h[6]), what); !ok)
+    return unexpected(ok.error());
   FixedModel m;
-  m.kind = ShapeKind(h[0]);
-  m.stages = int(h[1]);
-  m.ferns = int(h[2]);
-  m.depth = int(h[3]);
-  m.points = int(h[4]);
-  m.dim = int(h[5]);
+  io::set_counts(m, h);
   m.rank = int(h[6]);
   const size_t T = h[1], K = h[2], F = h[3], P = h[4], D = h[5], R = h[6];
   r.get_all(m.mean_shape, 2 * kNumLandmarks);

@@ -90,4 +90,27 @@ void get_tests(Reader& r, std::vector<Test>& tests, size_t n) {
   }
 }
 
+// A file must be exactly its header (`header_end` bytes), its tables and the CRC-32, and the CRC
+// must match; errors name `what`.
+inline Result<void> check_size_and_crc(std::span<const uint8_t> bytes, size_t header_end, size_t tables,
+                                       const std::string& what) {
+  const size_t expect = header_end + tables + 4;
+  if (bytes.size() != expect)
+    return fail(EINVAL, what + ": size " + std::to_string(bytes.size()) + " != " + std::to_string(expect) +
+                            " expected from the counts");
+  if (!crc_ok(bytes)) return fail(EINVAL, what + ": checksum mismatch");
+  return {};
+}
+
+// The counts both cascade headers start with: kind, stages, ferns, depth, points, dim.
+template <typename Model>
+void set_counts(Model& m, const uint32_t* h) {
+  m.kind = ShapeKind(h[0]);
+  m.stages = int(h[1]);
+  m.ferns = int(h[2]);
+  m.depth = int(h[3]);
+  m.points = int(h[4]);
+  m.dim = int(h[5]);
+}
+
 }  // namespace facet::tracker::io
