@@ -9,7 +9,6 @@
 #include <unistd.h>
 
 #include <algorithm>
-#include <charconv>
 #include <cstdint>
 #include <cstdio>
 #include <cstdlib>
@@ -25,6 +24,7 @@
 #include "facet/firmware/config_store.h"
 #include "facet/firmware/log.h"
 #include "facet/firmware/loop.h"
+#include "facet/hal/args.h"
 #include "facet/hal/clock.h"
 #include "usb_peripheral.h"
 #include "wiring.h"
@@ -109,14 +109,6 @@ int install_config(const std::string& src, const std::string& dest) {
   return 0;
 }
 
-// A whole decimal integer in [lo, hi], or nullopt.
-std::optional<int64_t> parse_count(const std::string& s, int64_t lo, int64_t hi) {
-  int64_t v = 0;
-  auto [p, ec] = std::from_chars(s.data(), s.data() + s.size(), v);
-  if (s.empty() || ec != std::errc() || p != s.data() + s.size() || v < lo || v > hi) return std::nullopt;
-  return v;
-}
-
 int print_version() {
   std::printf("facetd %s (git %s)\n", FACET_VERSION, FACET_GIT_HASH);
   std::string kv;
@@ -138,54 +130,31 @@ struct Args {
 static int run_facetd(int argc, char** argv) {
   Args a;
   bool board_given = false;
-  for (int i = 1; i < argc; ++i) {
-    std::string s = argv[i];
-    auto value = [&](const char* name) -> std::string {
-      if (i + 1 >= argc) {
-        std::fprintf(stderr, "facetd: %s needs a value\n", name);
-        std::exit(2);
-      }
-      return argv[++i];
-    };
-    if (s == "--help" || s == "-h") {
+  try {
+    const hal::Args args(argc, argv, {"help", "h", "version"},
+                         {"board", "board-dir", "config", "camera", "check-config", "install-config", "log-level",
+                          "usb", "max-frames"});
+    if (args.has("help") || args.has("h")) {
       usage(stdout);
       return 0;
-    } else if (s == "--version") {
-      return print_version();
-    } else if (s == "--board") {
-      a.board = value("--board");
-      board_given = true;
-    } else if (s == "--board-dir") {
-      a.board_dir = value("--board-dir");
-    } else if (s == "--config") {
-      a.config = value("--config");
-    } else if (s == "--camera") {
-      a.camera = value("--camera");
-    } else if (s == "--check-config") {
-      a.check = value("--check-config");
-    } else if (s == "--install-config") {
-      a.install = value("--install-config");
-    } else if (s == "--log-level") {
-      a.log_level = value("--log-level");
-    } else if (s == "--usb") {
-      a.usb = value("--usb");
-      if (a.usb != "on" && a.usb != "off") {
-        std::fprintf(stderr, "facetd: --usb '%s': expected on or off\n", a.usb.c_str());
-        return 2;
-      }
-    } else if (s == "--max-frames") {
-      std::string v = value("--max-frames");
-      auto n = parse_count(v, 1, INT64_MAX);
-      if (!n) {
-        std::fprintf(stderr, "facetd: --max-frames '%s': expected a whole number >= 1\n", v.c_str());
-        return 2;
-      }
-      a.max_frames = *n;
-    } else {
-      std::fprintf(stderr, "facetd: unknown argument '%s'\n", s.c_str());
-      usage(stderr);
-      return 2;
     }
+    if (args.has("version")) return print_version();
+    if (!args.positional.empty()) throw std::runtime_error("unexpected argument '" + args.positional[0] + "'");
+    board_given = args.has("board");
+    a.board = args.get("board", a.board);
+    a.board_dir = args.get("board-dir");
+    a.config = args.get("config");
+    a.camera = args.get("camera");
+    a.check = args.get("check-config");
+    a.install = args.get("install-config");
+    a.log_level = args.get("log-level");
+    a.usb = args.get("usb");
+    if (!a.usb.empty() && a.usb != "on" && a.usb != "off")
+      throw std::runtime_error("--usb '" + a.usb + "': expected on or off");
+    a.max_frames = args.integer("max-frames", -1, 1);
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "facetd: %s\n", e.what());
+    return 2;
   }
   if (!a.log_level.empty()) {
     const char* names[] = {"error", "warn", "info", "debug"};

@@ -333,8 +333,17 @@ TEST(FacetdRobustness, MalformedNumbersAreRefusedByName) {
     SCOPED_TRACE(bad);
     std::string out, err;
     EXPECT_EQ(run({"--config", dir + "/cfg.json", "--max-frames", bad}, dir, &out, &err, FACET_FAKE_FACETD_PATH), 2);
-    EXPECT_NE(err.find(std::string("--max-frames '") + bad + "'"), std::string::npos) << err;
+    EXPECT_NE(err.find("--max-frames"), std::string::npos) << err;
+    EXPECT_NE(err.find(bad), std::string::npos) << err;
   }
+  // An unknown option and a stray argument are refused by name, before anything opens.
+  std::string out, err;
+  EXPECT_EQ(run({"--config", dir + "/cfg.json", "--max-frame", "3"}, dir, &out, &err, FACET_FAKE_FACETD_PATH), 2);
+  EXPECT_NE(err.find("unknown option --max-frame"), std::string::npos) << err;
+  EXPECT_EQ(run({"--config", dir + "/cfg.json", "stray"}, dir, &out, &err, FACET_FAKE_FACETD_PATH), 2);
+  EXPECT_NE(err.find("unexpected argument 'stray'"), std::string::npos) << err;
+  EXPECT_EQ(run({"--config", dir + "/cfg.json", "--usb", "maybe"}, dir, &out, &err, FACET_FAKE_FACETD_PATH), 2);
+  EXPECT_NE(err.find("--usb 'maybe'"), std::string::npos) << err;
 }
 
 TEST(FacetdRobustness, UnknownCameraSchemeFailsTheCheck) {
