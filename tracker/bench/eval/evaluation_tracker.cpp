@@ -28,18 +28,11 @@ Result<std::unique_ptr<Tracker>> evaluation_tracker(const Args& args) {
 
   QuantizeOptions qo;
   qo.rank = int(args.integer("rank", qo.rank, 1, 136));
-  const TrackerModelPaths paths = tracker_model_paths(opt);
-  auto detect = load_cascade(paths.detect, opt.fixed_point, qo);
-  if (!detect) return fail(detect.error().code, "--model: " + detect.error().message);
-  std::optional<Cascade> track;
-  if (!paths.tracking.empty()) {
-    auto t = load_cascade(paths.tracking, opt.fixed_point, qo);
-    if (!t) return fail(t.error().code, "--track-model: " + t.error().message);
-    track.emplace(std::move(*t));
-  }
-  auto fm = FaceModel::load(paths.face_model);
-  if (!fm) return fail(fm.error().code, "--face-model: " + fm.error().message);
-  return create_tracker(std::move(*detect), std::move(track), std::move(*fm), opt, tuning);
+  return create_tracker(
+      opt, tuning, [&](const std::string& path, bool fixed) { return load_cascade(path, fixed, qo); },
+      [](ModelRole role) -> std::string {
+        return role == ModelRole::detect ? "--model: " : role == ModelRole::track ? "--track-model: " : "--face-model: ";
+      });
 }
 
 }  // namespace facet::tracker::tools

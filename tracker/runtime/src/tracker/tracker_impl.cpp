@@ -405,18 +405,25 @@ Result<std::unique_ptr<Tracker>> create_tracker(Cascade detect, std::optional<Ca
                                                                    std::move(*det), options, tuning));
 }
 
-Result<std::unique_ptr<Tracker>> create_tracker(const TrackerOptions& options, const TrackerTuning& tuning) {
+Result<std::unique_ptr<Tracker>> create_tracker(const TrackerOptions& options, const TrackerTuning& tuning,
+                                                const CascadeLoader& load,
+                                                const std::function<std::string(ModelRole)>& describe) {
+  const CascadeLoader read = load ? load : [](const std::string& path, bool fixed) { return Cascade::load(path, fixed); };
+  auto where = [&](ModelRole role) -> std::string {
+    if (describe) return describe(role);
+    return role == ModelRole::detect ? "detection cascade: " : role == ModelRole::track ? "tracking cascade: " : "";
+  };
   const TrackerModelPaths paths = tracker_model_paths(options);
-  auto detect = Cascade::load(paths.detect, options.fixed_point);
-  if (!detect) return fail(detect.error().code, "tracker: " + detect.error().message);
+  auto detect = read(paths.detect, options.fixed_point);
+  if (!detect) return fail(detect.error().code, where(ModelRole::detect) + detect.error().message);
   std::optional<Cascade> track;
   if (!paths.tracking.empty()) {
-    auto t = Cascade::load(paths.tracking, options.fixed_point);
-    if (!t) return fail(t.error().code, "tracker: tracking cascade: " + t.error().message);
+    auto t = read(paths.tracking, options.fixed_point);
+    if (!t) return fail(t.error().code, where(ModelRole::track) + t.error().message);
     track.emplace(std::move(*t));
   }
   auto fm = FaceModel::load(paths.face_model);
-  if (!fm) return fail(fm.error().code, "tracker: " + fm.error().message);
+  if (!fm) return fail(fm.error().code, where(ModelRole::face) + fm.error().message);
   return create_tracker(std::move(*detect), std::move(track), std::move(*fm), options, tuning);
 }
 

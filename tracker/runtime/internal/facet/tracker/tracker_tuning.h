@@ -5,7 +5,9 @@
 //
 // Ownership: create_tracker takes the cascades and the face model by value (moved in).
 
+#include <functional>
 #include <memory>
+#include <string>
 #include <optional>
 
 #include "facet/hal/error.h"
@@ -31,7 +33,18 @@ struct TrackerTuning {
 Result<std::unique_ptr<Tracker>> create_tracker(Cascade detect, std::optional<Cascade> track, FaceModel model,
                                                 const TrackerOptions& options, const TrackerTuning& tuning);
 
-// Tracker::create with `tuning` instead of the defaults.
-Result<std::unique_ptr<Tracker>> create_tracker(const TrackerOptions& options, const TrackerTuning& tuning);
+// Loads one cascade file; `fixed_point` as TrackerOptions::fixed_point. The device's loader is
+// Cascade::load; the bench passes one that quantises float files in memory.
+using CascadeLoader = std::function<Result<Cascade>(const std::string& path, bool fixed_point)>;
+
+// Where a model failed to load: the error message of create_tracker starts with the role's name.
+enum class ModelRole { detect, track, face };
+
+// Tracker::create with `tuning` instead of the defaults, the cascades read by `load`; `describe`
+// names a failed model in the message (default: "detection cascade: ", "tracking cascade: ",
+// "" for the face model, whose own errors name it).
+Result<std::unique_ptr<Tracker>> create_tracker(const TrackerOptions& options, const TrackerTuning& tuning,
+                                                const CascadeLoader& load = {},
+                                                const std::function<std::string(ModelRole)>& describe = {});
 
 }  // namespace facet::tracker
