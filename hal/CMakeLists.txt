@@ -1,4 +1,5 @@
 # hal: Frame, Error/expected, clocks, the Camera interface and its backends (DESIGN §1, §2).
+find_package(nlohmann_json 3.10 REQUIRED)
 pkg_check_modules(TURBOJPEG REQUIRED IMPORTED_TARGET libturbojpeg)
 pkg_check_modules(LIBCAMERA REQUIRED IMPORTED_TARGET libcamera)
 
@@ -6,6 +7,7 @@ add_library(facet_hal
   src/error.cpp
   src/clock.cpp
   src/data.cpp
+  src/json_fields.cpp
   src/uri.cpp
   src/camera.cpp
   src/convert.cpp
@@ -17,7 +19,7 @@ add_library(facet_hal
 target_include_directories(facet_hal
   PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include ${CMAKE_BINARY_DIR}/generated
   PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
-target_link_libraries(facet_hal PUBLIC Threads::Threads
+target_link_libraries(facet_hal PUBLIC Threads::Threads nlohmann_json::nlohmann_json
   PRIVATE opencv_core opencv_imgproc opencv_imgcodecs opencv_videoio PkgConfig::TURBOJPEG PkgConfig::LIBCAMERA)
 
 add_executable(facet-hal-probe tools/facet_hal_probe.cpp)

@@ -63,7 +63,7 @@ std::optional<uint16_t> parse_usb_id(Checker& ck, const json& obj, const std::st
 
 void read_keys(Checker& ck, const json& arr, const std::string& path, std::vector<std::array<uint8_t, 32>>& out) {
   if (!arr.is_array()) {
-    ck.add(path, "expected an array of 64-hex-digit ed25519 public keys, got " + detail::json_type_name(arr));
+    ck.add(path, "expected an array of 64-hex-digit ed25519 public keys, got " + hal::describe_json(arr));
     return;
   }
   for (size_t i = 0; i < arr.size(); ++i) {
@@ -173,7 +173,7 @@ std::optional<BoardProfile> board_from_text(const std::string& text, const std::
       for (size_t i = 0; i < c.size(); ++i) {
         const std::string cp = "camera.candidates[" + std::to_string(i) + "]";
         if (!c[i].is_string()) {
-          ck.add(cp, "expected a camera URI string, got " + detail::json_type_name(c[i]));
+          ck.add(cp, "expected a camera URI string, got " + hal::describe_json(c[i]));
           continue;
         }
         std::string uri = expand_root(c[i].get<std::string>(), b.root);
@@ -197,7 +197,7 @@ std::optional<BoardProfile> board_from_text(const std::string& text, const std::
   if (j.contains("leds")) {
     const json& l = j["leds"];
     if (!l.is_object()) {
-      ck.add("leds", "expected an object of role → sysfs LED folder, got " + detail::json_type_name(l));
+      ck.add("leds", "expected an object of role → sysfs LED folder, got " + hal::describe_json(l));
     } else {
       for (auto it = l.begin(); it != l.end(); ++it) {
         if (it.key() != "status" && it.key() != "error" && it.key() != "activity") {

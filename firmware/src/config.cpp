@@ -66,7 +66,7 @@ void read_tracker(Checker& ck, const json& j, TrackerConfig& t) {
 void read_sinks(Checker& ck, const json& j, std::vector<SinkConfig>& out, const SinkValidator& validate) {
   const std::string p = "sinks";
   if (!j.is_object()) {
-    ck.add(p, "expected an object of sink name → options, got " + detail::json_type_name(j));
+    ck.add(p, "expected an object of sink name → options, got " + hal::describe_json(j));
     return;
   }
   for (auto it = j.begin(); it != j.end(); ++it) {
@@ -79,7 +79,7 @@ void read_sinks(Checker& ck, const json& j, std::vector<SinkConfig>& out, const 
     }
     const json& e = it.value();
     if (!e.is_object()) {
-      ck.add(sp, "expected an object (the sink's options), got " + detail::json_type_name(e));
+      ck.add(sp, "expected an object (the sink's options), got " + hal::describe_json(e));
       continue;
     }
     s.enabled = ck.get_bool(e, sp, "enabled", s.enabled);
@@ -115,7 +115,7 @@ void read_controls(Checker& ck, const json& j, ControlsConfig& c) {
     const json& g = j["gain"];
     const std::string gp = p + ".gain";
     if (!g.is_object()) {
-      ck.add(gp, "expected an object of ARKit shape name → gain, got " + detail::json_type_name(g));
+      ck.add(gp, "expected an object of ARKit shape name → gain, got " + hal::describe_json(g));
     } else {
       for (auto it = g.begin(); it != g.end(); ++it) {
         int idx = tracker::arkit_index(it.key());
@@ -186,7 +186,7 @@ std::optional<Config> config_from_json(const json& doc, Issues& issues, const Si
   size_t before = ck.count();
   Config c;
   if (!doc.is_object()) {
-    ck.add("", "the config must be a JSON object, got " + detail::json_type_name(doc));
+    ck.add("", "the config must be a JSON object, got " + hal::describe_json(doc));
     return std::nullopt;
   }
   for (auto it = doc.begin(); it != doc.end(); ++it) {

@@ -3,7 +3,6 @@
 #include <fcntl.h>
 #include <unistd.h>
 
-#include <cmath>
 #include <cstring>
 #include <set>
 
@@ -18,20 +17,6 @@ Error issues_error(const std::string& what, const Issues& issues) {
 }  // namespace facet::firmware
 
 namespace facet::firmware::detail {
-
-std::string join_path(const std::string& parent, std::string_view key) {
-  return parent.empty() ? std::string(key) : parent + "." + std::string(key);
-}
-
-std::string json_type_name(const json& j) {
-  if (j.is_number_integer()) return "an integer";
-  if (j.is_number()) return "a number";
-  if (j.is_string()) return "a string";
-  if (j.is_boolean()) return "a boolean";
-  if (j.is_null()) return "null";
-  if (j.is_array()) return "an array";
-  return "an object";
-}
 
 Result<std::string> read_json_file(const std::string& path) {
   int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC | O_NONBLOCK);  // a FIFO or a TTY: EAGAIN, not a hang
@@ -137,20 +122,14 @@ void Checker::add(const std::string& path, std::string message) {
   }
 }
 
+hal::JsonFields Checker::fields() {
+  return hal::JsonFields([this](const std::string& path, std::string message) { add(path, std::move(message)); });
+}
+
 bool Checker::object(const json& j, const std::string& path, std::initializer_list<std::string_view> allowed) {
-  if (!j.is_object()) {
-    add(path, "expected an object, got " + json_type_name(j));
-    return false;
-  }
-  for (auto it = j.begin(); it != j.end(); ++it) {
-    bool ok = false;
-    for (auto a : allowed) ok = ok || a == it.key();
-    if (!ok) {
-      std::string known;
-      for (auto a : allowed) known += (known.empty() ? "" : ", ") + std::string(a);
-      add(join_path(path, it.key()), "unknown field (known here: " + known + ")");
-    }
-  }
+  hal::JsonFields f = fields();
+  if (!f.is_object(j, path)) return false;
+  f.unknown_fields(j, path, std::vector<std::string_view>(allowed));
   return true;
 }
 
@@ -160,98 +139,50 @@ bool Checker::require(const json& obj, const std::string& path, std::string_view
   return false;
 }
 
+// Absent (or `obj` not an object, reported by whoever checked it): nullptr, and the fallback applies.
+static const json* field(const json& obj, std::string_view key) {
+  if (!obj.is_object()) return nullptr;
+  auto it = obj.find(key);
+  return it == obj.end() ? nullptr : &*it;
+}
+
 bool Checker::get_bool(const json& obj, const std::string& path, std::string_view key, bool fallback) {
-  if (!obj.is_object() || !obj.contains(key)) return fallback;
-  const json& v = obj.at(std::string(key));
-  if (!v.is_boolean()) {
-    add(join_path(path, key), "expected true or false, got " + json_type_name(v));
-    return fallback;
-  }
-  return v.get<bool>();
+  const json* v = field(obj, key);
+  return v ? fields().as_bool(*v, join_path(path, key)).value_or(fallback) : fallback;
 }
 
 std::optional<int64_t> Checker::as_int(const json& v, const std::string& path, int64_t lo, int64_t hi) {
-  int64_t x = 0;
-  if (v.is_number_integer()) {
-    if (v.is_number_unsigned() && v.get<uint64_t>() > uint64_t(INT64_MAX)) {
-      add(path, v.dump() + " is out of range [" + std::to_string(lo) + ", " + std::to_string(hi) + "]");
-      return std::nullopt;
-    }
-    x = v.get<int64_t>();
-  } else if (v.is_number_float() && std::floor(v.get<double>()) == v.get<double>() &&
-             std::fabs(v.get<double>()) < 9e15) {
-    x = int64_t(v.get<double>());  // 3.0 is an integer; 3.5 is not
-  } else {
-    add(path, "expected an integer, got " + (v.is_number() ? v.dump() : json_type_name(v)));
-    return std::nullopt;
-  }
-  if (x < lo || x > hi) {
-    add(path, std::to_string(x) + " is out of range [" + std::to_string(lo) + ", " + std::to_string(hi) + "]");
-    return std::nullopt;
-  }
-  return x;
+  return fields().as_int(v, path, lo, hi);
 }
 
 int64_t Checker::get_int(const json& obj, const std::string& path, std::string_view key, int64_t fallback,
                          int64_t lo, int64_t hi) {
-  if (!obj.is_object() || !obj.contains(key)) return fallback;
-  return as_int(obj.at(std::string(key)), join_path(path, key), lo, hi).value_or(fallback);
+  const json* v = field(obj, key);
+  return v ? fields().as_int(*v, join_path(path, key), lo, hi).value_or(fallback) : fallback;
 }
 
 double Checker::get_number(const json& obj, const std::string& path, std::string_view key, double fallback,
                            double lo, double hi) {
-  if (!obj.is_object() || !obj.contains(key)) return fallback;
-  const json& v = obj.at(std::string(key));
-  if (!v.is_number()) {
-    add(join_path(path, key), "expected a number, got " + json_type_name(v));
-    return fallback;
-  }
-  double x = v.get<double>();
-  if (!std::isfinite(x) || x < lo || x > hi) {
-    char buf[128];
-    std::snprintf(buf, sizeof buf, "%g is out of range [%g, %g]", x, lo, hi);
-    add(join_path(path, key), buf);
-    return fallback;
-  }
-  return x;
+  const json* v = field(obj, key);
+  return v ? fields().as_number(*v, join_path(path, key), lo, hi).value_or(fallback) : fallback;
 }
 
 std::string Checker::get_string(const json& obj, const std::string& path, std::string_view key,
                                 std::string fallback, bool allow_empty) {
-  if (!obj.is_object() || !obj.contains(key)) return fallback;
-  const json& v = obj.at(std::string(key));
-  if (!v.is_string()) {
-    add(join_path(path, key), "expected a string, got " + json_type_name(v));
-    return fallback;
-  }
-  std::string s = v.get<std::string>();
-  if (!allow_empty && s.empty()) {
-    add(join_path(path, key), "must not be empty");
-    return fallback;
-  }
-  return s;
+  const json* v = field(obj, key);
+  return v ? fields().as_string(*v, join_path(path, key), allow_empty).value_or(fallback) : fallback;
 }
 
 std::string Checker::get_enum(const json& obj, const std::string& path, std::string_view key, std::string fallback,
                               std::initializer_list<std::string_view> choices) {
-  if (!obj.is_object() || !obj.contains(key)) return fallback;
-  const json& v = obj.at(std::string(key));
-  std::string list;
-  for (auto c : choices) list += (list.empty() ? "" : ", ") + std::string(c);
-  if (!v.is_string()) {
-    add(join_path(path, key), "expected one of " + list + ", got " + json_type_name(v));
-    return fallback;
-  }
-  std::string s = v.get<std::string>();
-  for (auto c : choices) {
-    if (c == s) return s;
-  }
-  add(join_path(path, key), "'" + s + "' is not one of " + list);
-  return fallback;
+  const json* v = field(obj, key);
+  return v ? fields().as_enum(*v, join_path(path, key), std::vector<std::string_view>(choices)).value_or(fallback)
+           : fallback;
 }
 
 std::string Checker::get_optional_string(const json& obj, const std::string& path, std::string_view key) {
-  if (obj.is_object() && obj.contains(key) && obj.at(std::string(key)).is_null()) return "";
+  const json* v = field(obj, key);
+  if (v && v->is_null()) return "";
   return get_string(obj, path, key, "");
 }
 

@@ -1,7 +1,8 @@
 #pragma once
-// Private: a small schema checker over nlohmann::json used by the config and board validators.
-// Every getter reports a problem into the Issues list (naming the field path) and returns the
-// fallback, so one pass collects ALL problems of a file instead of stopping at the first.
+// Private: the config and board validators' schema checker over nlohmann::json: hal::JsonFields
+// (the same checks and messages as the sinks' options) in its "every issue" mode. Every getter
+// reports a problem into the Issues list (naming the field path) and returns the fallback, so one
+// pass collects ALL problems of a file instead of stopping at the first.
 
 #include <nlohmann/json.hpp>
 
@@ -14,13 +15,13 @@
 
 #include "facet/firmware/issues.h"
 #include "facet/hal/error.h"
+#include "facet/hal/json_fields.h"
 
 namespace facet::firmware::detail {
 
 using nlohmann::json;
 
-std::string join_path(const std::string& parent, std::string_view key);
-std::string json_type_name(const json& j);
+using hal::join_path;
 
 // Bounds on what a config or board file may be: bytes, nesting of objects/arrays, issues listed.
 inline constexpr size_t kMaxJsonBytes = size_t(1) << 20;
@@ -65,6 +66,7 @@ class Checker {
   std::optional<int64_t> as_int(const json& j, const std::string& path, int64_t lo, int64_t hi);
 
  private:
+  hal::JsonFields fields();
   Issues& issues_;
   size_t unlisted_ = 0;
 };

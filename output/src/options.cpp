@@ -2,26 +2,27 @@
 
 #include <arpa/inet.h>
 
-#include <cmath>
 
 namespace facet::output {
 
 using nlohmann::json;
 
 OptionReader::OptionReader(const json& options, std::string prefix)
-    : options_(options), prefix_(std::move(prefix)) {
+    : options_(options),
+      prefix_(std::move(prefix)),
+      fields_([this](const std::string& path, std::string message) {
+        if (has_error_) return;
+        has_error_ = true;
+        first_ = Error(EINVAL, path + ": " + message);
+      }) {
   if (!options_.is_null() && !options_.is_object()) {
-    has_error_ = true;
-    first_ = Error(EINVAL, prefix_ + ": options must be a JSON object, not " +
-                               std::string(options_.type_name()));
+    fields_.report(prefix_, "options must be a JSON object, not " + hal::describe_json(options_));
   }
 }
 
-void OptionReader::error(const std::string& key, const std::string& what) {
-  if (has_error_) return;
-  has_error_ = true;
-  first_ = Error(EINVAL, prefix_ + "." + key + ": " + what);
-}
+void OptionReader::error(const std::string& key, const std::string& what) { fields_.report(path(key), what); }
+
+std::string OptionReader::path(const std::string& key) const { return hal::join_path(prefix_, key); }
 
 const json* OptionReader::find(const std::string& key) {
   known_.insert(key);
@@ -33,92 +34,32 @@ const json* OptionReader::find(const std::string& key) {
 
 int64_t OptionReader::get_int(const std::string& key, int64_t def, int64_t min, int64_t max) {
   const json* v = find(key);
-  if (!v) return def;
-  if (!v->is_number_integer()) {
-    // 5.0 is accepted as 5 (JSON writers do that); 5.5 is not.
-    if (v->is_number_float() && std::isfinite(v->get<double>()) &&
-        std::floor(v->get<double>()) == v->get<double>() && std::fabs(v->get<double>()) < 9e15) {
-      int64_t n = int64_t(v->get<double>());
-      if (n < min || n > max) {
-        error(key, std::to_string(n) + " is out of range [" + std::to_string(min) + ", " +
-                       std::to_string(max) + "]");
-        return def;
-      }
-      return n;
-    }
-    error(key, "must be an integer, not " + v->dump());
-    return def;
-  }
-  // Unsigned values beyond int64 range are out of every range we accept.
-  if (v->is_number_unsigned() && v->get<uint64_t>() > uint64_t(INT64_MAX)) {
-    error(key, v->dump() + " is out of range [" + std::to_string(min) + ", " +
-                   std::to_string(max) + "]");
-    return def;
-  }
-  int64_t n = v->get<int64_t>();
-  if (n < min || n > max) {
-    error(key, std::to_string(n) + " is out of range [" + std::to_string(min) + ", " +
-                   std::to_string(max) + "]");
-    return def;
-  }
-  return n;
+  return v ? fields_.as_int(*v, path(key), min, max).value_or(def) : def;
 }
 
 double OptionReader::get_double(const std::string& key, double def, double min, double max) {
   const json* v = find(key);
-  if (!v) return def;
-  if (!v->is_number()) {
-    error(key, "must be a number, not " + v->dump());
-    return def;
-  }
-  double d = v->get<double>();
-  if (!std::isfinite(d) || d < min || d > max) {
-    json lo = min, hi = max;
-    error(key, v->dump() + " is out of range [" + lo.dump() + ", " + hi.dump() + "]");
-    return def;
-  }
-  return d;
+  return v ? fields_.as_number(*v, path(key), min, max).value_or(def) : def;
 }
 
 bool OptionReader::get_bool(const std::string& key, bool def) {
   const json* v = find(key);
-  if (!v) return def;
-  if (!v->is_boolean()) {
-    error(key, "must be true or false, not " + v->dump());
-    return def;
-  }
-  return v->get<bool>();
+  return v ? fields_.as_bool(*v, path(key)).value_or(def) : def;
 }
 
-std::string OptionReader::get_string(const std::string& key, const std::string& def,
-                                     bool allow_empty) {
+std::string OptionReader::get_string(const std::string& key, const std::string& def, bool allow_empty) {
   const json* v = find(key);
-  if (!v) return def;
-  if (!v->is_string()) {
-    error(key, "must be a string, not " + v->dump());
-    return def;
-  }
-  std::string s = v->get<std::string>();
-  if (!allow_empty && s.empty()) {
-    error(key, "must not be empty");
-    return def;
-  }
-  return s;
+  return v ? fields_.as_string(*v, path(key), allow_empty).value_or(def) : def;
 }
 
 std::string OptionReader::get_enum(const std::string& key, const std::string& def,
                                    const std::vector<std::string>& choices) {
-  std::string s = get_string(key, def);
-  for (const auto& c : choices)
-    if (c == s) return s;
-  std::string list;
-  for (const auto& c : choices) list += (list.empty() ? "" : ", ") + ("\"" + c + "\"");
-  error(key, "\"" + s + "\" is not one of " + list);
-  return def;
+  const json* v = find(key);
+  return v ? fields_.as_enum(*v, path(key), std::vector<std::string_view>(choices.begin(), choices.end())).value_or(def)
+           : def;
 }
 
-std::string OptionReader::get_ipv4(const std::string& key, const std::string& def,
-                                   bool allow_empty) {
+std::string OptionReader::get_ipv4(const std::string& key, const std::string& def, bool allow_empty) {
   std::string s = get_string(key, def);
   if (s.empty() && allow_empty) return s;
   in_addr a{};
@@ -130,16 +71,10 @@ std::string OptionReader::get_ipv4(const std::string& key, const std::string& de
 }
 
 Result<void> OptionReader::finish() {
-  if (has_error_) return unexpected<Error>(first_);
-  if (options_.is_object()) {
-    for (auto it = options_.begin(); it != options_.end(); ++it) {
-      if (!known_.count(it.key())) {
-        std::string list;
-        for (const auto& k : known_) list += (list.empty() ? "" : ", ") + k;
-        return fail(EINVAL, prefix_ + "." + it.key() + ": unknown field (known: " + list + ")");
-      }
-    }
+  if (!has_error_) {
+    fields_.unknown_fields(options_, prefix_, std::vector<std::string_view>(known_.begin(), known_.end()));
   }
+  if (has_error_) return unexpected<Error>(first_);
   return {};
 }
 

@@ -1,5 +1,6 @@
 #pragma once
-// OptionReader: typed, range-checked reading of one sink's JSON options (private to output/).
+// OptionReader: typed, range-checked reading of one sink's JSON options (private to output/):
+// hal::JsonFields (the same checks and messages as the config validator) in its "first error" mode.
 //
 // Every getter records the first error it meets, naming the field with the reader's prefix
 // ("sinks.vmc.port: 70000 is out of range [1, 65535]"); finish() then rejects any field no getter
@@ -17,6 +18,7 @@
 #include <vector>
 
 #include "facet/hal/error.h"
+#include "facet/hal/json_fields.h"
 
 namespace facet::output {
 
@@ -43,12 +45,14 @@ class OptionReader {
 
  private:
   const nlohmann::json* find(const std::string& key);
+  std::string path(const std::string& key) const;
 
   const nlohmann::json& options_;
   std::string prefix_;
   std::set<std::string> known_;
   bool has_error_ = false;
   Error first_;
+  hal::JsonFields fields_;  // reports into first_; declared last (it refers to the members above)
 };
 
 }  // namespace facet::output

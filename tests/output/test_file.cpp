@@ -178,7 +178,7 @@ TEST(FileSink, BadOptionsNameTheField) {
   };
   const Case cases[] = {
       {{{"fps", 0}}, "sinks.file.fps: 0 is out of range"},
-      {{{"fps", "30"}}, "sinks.file.fps: must be a number"},
+      {{{"fps", "30"}}, "sinks.file.fps: expected a number"},
       {{{"top_blendshapes", 53}}, "sinks.file.top_blendshapes: 53 is out of range [0, 52]"},
       {{{"jsonl", ""}, {"video", ""}}, "sinks.file.jsonl: and video are both empty"},
       {{{"path", "x"}}, "sinks.file.path: unknown field"},

@@ -367,19 +367,19 @@ TEST(NetOptions, BadFieldsNameTheField) {
   };
   const Case cases[] = {
       {"vmc", {{"port", 70000}}, "sinks.vmc.port: 70000 is out of range [1, 65535]"},
-      {"vmc", {{"port", "39539"}}, "sinks.vmc.port: must be an integer"},
+      {"vmc", {{"port", "39539"}}, "sinks.vmc.port: expected an integer"},
       {"vmc", {{"host", "localhost"}}, "sinks.vmc.host: \"localhost\" is not a dotted IPv4 address"},
-      {"vmc", {{"neck_ratio", 1.5}}, "sinks.vmc.neck_ratio: 1.5 is out of range [0.0, 1.0]"},
-      {"vmc", {{"perfect_sync", 1}}, "sinks.vmc.perfect_sync: must be true or false"},
+      {"vmc", {{"neck_ratio", 1.5}}, "sinks.vmc.neck_ratio: 1.5 is out of range [0, 1]"},
+      {"vmc", {{"perfect_sync", 1}}, "sinks.vmc.perfect_sync: expected true or false"},
       {"vmc", {{"colour", "red"}}, "sinks.vmc.colour: unknown field"},
       {"osf", {{"face_id", -1}}, "sinks.osf.face_id: -1 is out of range"},
       {"osf", {{"rate_hz", -5}}, "sinks.osf.rate_hz: -5 is out of range"},
       {"osf", {{"port", 0}}, "sinks.osf.port: 0 is out of range"},
       {"ifm", {{"listen_port", 65536}}, "sinks.ifm.listen_port: 65536 is out of range [0, 65535]"},
       {"ifm", {{"bind", "::1"}}, "sinks.ifm.bind:"},
-      {"ifm", {{"host", 7}}, "sinks.ifm.host: must be a string"},
-      {"opentrack", {{"mirror", nullptr}}, "sinks.opentrack.mirror: must be true or false"},
-      {"opentrack", {{"port", 4242.5}}, "sinks.opentrack.port: must be an integer"},
+      {"ifm", {{"host", 7}}, "sinks.ifm.host: expected a string"},
+      {"opentrack", {{"mirror", nullptr}}, "sinks.opentrack.mirror: expected true or false"},
+      {"opentrack", {{"port", 4242.5}}, "sinks.opentrack.port: expected an integer"},
   };
   for (const auto& c : cases) {
     auto s = create_sink(c.sink, c.options);

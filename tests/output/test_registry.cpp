@@ -60,10 +60,10 @@ TEST(Options, HidBadFieldsNameTheField) {
     std::string expect;
   };
   const Case cases[] = {
-      {{{"path", 5}}, "sinks.hid.path: must be a string"},
+      {{{"path", 5}}, "sinks.hid.path: expected a string"},
       {{{"path", ""}}, "sinks.hid.path: must not be empty"},
-      {{{"report", "video"}}, "sinks.hid.report: \"video\" is not one of"},
-      {{{"mirror", "yes"}}, "sinks.hid.mirror: must be true or false"},
+      {{{"report", "video"}}, "sinks.hid.report: 'video' is not one of"},
+      {{{"mirror", "yes"}}, "sinks.hid.mirror: expected true or false"},
       {{{"bogus", 1}}, "sinks.hid.bogus: unknown field"},
       {json::array({1, 2}), "sinks.hid: options must be a JSON object"},
   };
