@@ -287,234 +287,184 @@ Response response(const std::vector<double>& truth, const std::vector<double>& t
   return r;
 }
 
-int run_synthetic(const Args& args) {
-  if (args.has("help")) {
-    std::cout << kHelp;
-    return 0;
-  }
-  const std::string mode_name = args.get("render", "face");
-  if (mode_name != "face" && mode_name != "model") {
-    std::cerr << "facet-eval synthetic: --render must be face or model\n";
-    return 2;
-  }
-  const RenderMode mode = mode_name == "face" ? RenderMode::kRealFace : RenderMode::kModel;
-  const std::string fm_path =
-      args.get("face-model", default_face_model_path());
-  auto model = FaceModel::load(fm_path);
-  if (!model) {
-    std::cerr << "facet-eval synthetic: " << model.error().to_string() << "\n";
-    return 1;
-  }
-  const std::string dir = args.get("data", hal::data_dir() + "/faces-300w/dev");
-  auto set = train::load_face_set(dir, true);
-  if (!set) {
-    std::cerr << "facet-eval synthetic: " << set.error().to_string() << "\n";
-    return 1;
-  }
-  SequenceOptions so;
-  so.segment_frames = int(args.integer("segment", 24, 2, 10000));
-  so.yaw_deg = args.number("yaw", 30, 0, 80);
-  so.pitch_deg = args.number("pitch", 15, 0, 80);
-  so.roll_deg = args.number("roll", 10, 0, 80);
-  if (so.segment_frames < 4) {
-    std::cerr << "facet-eval synthetic: --segment must be >= 4\n";
-    return 2;
-  }
-  const std::vector<SequenceStep> steps = default_sequence(so);
+namespace {
 
-  // Fit the faces (the annotation with the face model, as `facet-model fit`) and choose.
-  PinholeCamera cam;  // default f = 1000 px, the crops' camera of facet-model fit
-  cam.focal_px = args.number("focal", 1000);
-  if (!(cam.focal_px > 0)) {
-    std::cerr << "facet-eval synthetic: --focal must be > 0\n";
-    return 2;
-  }
-  struct Candidate {
-    size_t index;
-    FitRecord fit;
-    double esum;
-  };
-  std::vector<Candidate> chosen;
-  const std::string only = args.get("face");
-  const int want = std::max(1, int(args.number("faces", 8)));
+// A face of the folder, fitted with the face model, that the sequences re-render.
+struct Candidate {
+  size_t index;
+  FitRecord fit;
+  double esum;  // sum of the fit's ICT weights: the smallest are the most neutral
+};
+
+// The faces to render: `only` by name (any pose), else the `want` fits closest to neutral and frontal.
+std::vector<Candidate> choose_faces(const FaceModel& model, const train::FaceSet& set, const PinholeCamera& cam,
+                                    const std::string& only, int want) {
   std::vector<Candidate> cands;
-  for (size_t i = 0; i < set->names.size(); ++i) {
-    if (!only.empty() && set->names[i] != only) continue;
-    if (set->images[i].cols != cam.width || set->images[i].rows != cam.height) continue;
+  for (size_t i = 0; i < set.names.size(); ++i) {
+    if (!only.empty() && set.names[i] != only) continue;
+    if (set.images[i].cols != cam.width || set.images[i].rows != cam.height) continue;
     Landmarks2d pts;
     for (int k = 0; k < kNumLandmarks; ++k)
-      pts.col(k) = Eigen::Vector2d(set->landmarks[i][2 * size_t(k)], set->landmarks[i][2 * size_t(k) + 1]);
-    auto r = fit_image(*model, FitObservation{pts, cam});
+      pts.col(k) = Eigen::Vector2d(set.landmarks[i][2 * size_t(k)], set.landmarks[i][2 * size_t(k) + 1]);
+    auto r = fit_image(model, FitObservation{pts, cam});
     if (!r) continue;
-    FitRecord rec = fit_record(set->names[i], cam, *r);
+    FitRecord rec = fit_record(set.names[i], cam, *r);
     if (train::check_fit(rec) != train::FitCheck::kOk) continue;
     const Eigen::Vector3d eu = euler_deg_from_rotation(rec.shape.rotation);
     if (only.empty() && (eu.cwiseAbs().maxCoeff() >= 12 || rec.shape.expression[ict_index("jawOpen")] >= 0.15)) continue;
     cands.push_back({i, rec, rec.shape.expression.sum()});
-    if ((cands.size() % 10) == 0) std::fprintf(stderr, "\rfacet-eval synthetic: fitted %zu/%zu faces", i + 1, set->names.size());
+    if ((cands.size() % 10) == 0) std::fprintf(stderr, "\rfacet-eval synthetic: fitted %zu/%zu faces", i + 1, set.names.size());
   }
-  std::fprintf(stderr, "\rfacet-eval synthetic: %zu of %zu faces pass the choice\n", cands.size(), set->names.size());
+  std::fprintf(stderr, "\rfacet-eval synthetic: %zu of %zu faces pass the choice\n", cands.size(), set.names.size());
   std::stable_sort(cands.begin(), cands.end(), [](const Candidate& a, const Candidate& b) { return a.esum < b.esum; });
-  for (const Candidate& c : cands)
-    if (int(chosen.size()) < want) chosen.push_back(c);
-  if (chosen.empty()) {
-    std::cerr << "facet-eval synthetic: no usable face in " << dir << (only.empty() ? "" : " named " + only) << "\n";
-    return 1;
+  if (int(cands.size()) > want) cands.resize(size_t(want));
+  return cands;
+}
+
+// What the run writes besides stdout: the per-frame and landmark tables, overlay PNGs, the video.
+class FrameOutputs {
+ public:
+  Result<void> open(const Args& args) {
+    frames_dir_ = args.get("frames-dir");
+    video_path_ = args.get("video");
+    raw_ = args.has("raw");
+    if (!frames_dir_.empty()) std::filesystem::create_directories(frames_dir_);
+    if (args.has("per-frame")) {
+      per_frame_.open(args.get("per-frame"));
+      per_frame_ << "face\tframe\tsegment\ttracked\ttruth_yaw\ttruth_pitch\ttruth_roll\tyaw\tpitch\troll\trot_err_deg\tnme";
+      for (int k = 0; k < kNumBlendshapes; ++k) per_frame_ << "\ttruth_" << kArkitNames[size_t(k)];
+      for (int k = 0; k < kNumBlendshapes; ++k) per_frame_ << '\t' << kArkitNames[size_t(k)];
+      per_frame_ << '\n';
+      if (!per_frame_) return fail(EIO, "cannot write --per-frame '" + args.get("per-frame") + "'");
+    }
+    if (args.has("landmarks")) {
+      landmarks_.open(args.get("landmarks"));
+      landmarks_ << "face\tframe\tsegment\ttracked";
+      for (int k = 0; k < kNumLandmarks; ++k) landmarks_ << "\ttx" << k << "\tty" << k;
+      for (int k = 0; k < kNumLandmarks; ++k) landmarks_ << "\tx" << k << "\ty" << k;
+      landmarks_ << '\n';
+      if (!landmarks_) return fail(EIO, "cannot write --landmarks '" + args.get("landmarks") + "'");
+    }
+    return {};
   }
 
-  auto tracker = evaluation_tracker(args);
-  if (!tracker) {
-    std::cerr << "facet-eval synthetic: " << tracker.error().to_string() << "\n";
-    return 1;
+  // Frame i of face `name`'s sequence: its rows, and its overlay (truth red, tracked green).
+  Result<void> write(const std::string& name, size_t i, const std::vector<SequenceStep>& steps,
+                     const SyntheticFrame& frame, const TrackResult& r, const FrameEval& e) {
+    const SequenceStep& step = steps[i];
+    if (per_frame_.is_open()) {
+      per_frame_ << name << '\t' << i << '\t' << step.segment << '\t' << int(e.tracked);
+      for (int a = 0; a < 3; ++a) per_frame_ << '\t' << e.truth_euler[a];
+      for (int a = 0; a < 3; ++a) per_frame_ << '\t' << e.tracked_euler[a];
+      per_frame_ << '\t' << e.rot_err_deg << '\t' << e.nme;
+      for (float v : e.truth_arkit) per_frame_ << '\t' << v;
+      for (float v : e.tracked_arkit) per_frame_ << '\t' << v;
+      per_frame_ << '\n';
+    }
+    if (landmarks_.is_open()) {
+      landmarks_ << name << '\t' << i << '\t' << step.segment << '\t' << int(e.tracked);
+      for (int k = 0; k < kNumLandmarks; ++k) landmarks_ << '\t' << e.truth_landmarks(0, k) << '\t' << e.truth_landmarks(1, k);
+      for (int k = 0; k < kNumLandmarks; ++k)
+        if (e.tracked) landmarks_ << '\t' << e.tracked_landmarks(0, k) << '\t' << e.tracked_landmarks(1, k);
+        else landmarks_ << "\t\t";
+      landmarks_ << '\n';
+    }
+    if (frames_dir_.empty() && video_path_.empty()) return {};
+    cv::Mat o = frame.image.clone();
+    if (raw_ && !frames_dir_.empty()) cv::imwrite(frame_file(name, i, "_raw"), o);
+    draw_overlay(o, i, steps, frame, r, e);
+    if (!frames_dir_.empty()) cv::imwrite(frame_file(name, i, ""), o);
+    if (video_path_.empty()) return {};
+    if (!video_.isOpened()) {
+      const bool mp4 = video_path_.size() > 4 && video_path_.substr(video_path_.size() - 4) == ".mp4";
+      video_.open(video_path_, mp4 ? cv::VideoWriter::fourcc('m', 'p', '4', 'v') : cv::VideoWriter::fourcc('M', 'J', 'P', 'G'),
+                  15, o.size());
+      if (!video_.isOpened()) return fail(EIO, "cannot write '" + video_path_ + "'");
+    }
+    video_.write(o);
+    return {};
   }
-  const train::Profiler profiler(*model);
 
-  const std::string frames_dir = args.get("frames-dir"), video_path = args.get("video");
-  if (!frames_dir.empty()) std::filesystem::create_directories(frames_dir);
-  cv::VideoWriter video;
-  std::ofstream per_frame;
-  if (args.has("per-frame")) {
-    per_frame.open(args.get("per-frame"));
-    per_frame << "face\tframe\tsegment\ttracked\ttruth_yaw\ttruth_pitch\ttruth_roll\tyaw\tpitch\troll\trot_err_deg\tnme";
-    for (int k = 0; k < kNumBlendshapes; ++k) per_frame << "\ttruth_" << kArkitNames[size_t(k)];
-    for (int k = 0; k < kNumBlendshapes; ++k) per_frame << '\t' << kArkitNames[size_t(k)];
-    per_frame << '\n';
-    if (!per_frame) {
-      std::cerr << "facet-eval synthetic: cannot write --per-frame '" << args.get("per-frame") << "'\n";
-      return 1;
+ private:
+  std::string frame_file(const std::string& name, size_t i, const char* suffix) const {
+    char tail[64];
+    std::snprintf(tail, sizeof tail, "_%03zu%s.png", i, suffix);
+    return frames_dir_ + "/" + name + tail;
+  }
+
+  static void draw_overlay(cv::Mat& o, size_t i, const std::vector<SequenceStep>& steps, const SyntheticFrame& frame,
+                           const TrackResult& r, const FrameEval& e) {
+    draw_points(o, frame.landmarks, {0, 0, 255});
+    if (e.tracked) {
+      Landmarks2d p;
+      for (int k = 0; k < kNumLandmarks; ++k) p.col(k) = Eigen::Vector2d(r.landmarks[size_t(k)].x, r.landmarks[size_t(k)].y);
+      draw_points(o, p, {0, 255, 0});
+    }
+    char text[160];
+    std::snprintf(text, sizeof text, "%zu %s %s", i, steps[i].segment.c_str(), std::string(to_string(r.state)).c_str());
+    cv::putText(o, text, {4, 12}, cv::FONT_HERSHEY_SIMPLEX, 0.38, {255, 255, 255}, 1, cv::LINE_AA);
+    std::snprintf(text, sizeof text, "truth y%.0f p%.0f r%.0f  trk y%.0f p%.0f r%.0f", e.truth_euler.x(),
+                  e.truth_euler.y(), e.truth_euler.z(), e.tracked_euler.x(), e.tracked_euler.y(), e.tracked_euler.z());
+    cv::putText(o, text, {4, 26}, cv::FONT_HERSHEY_SIMPLEX, 0.36, {255, 255, 255}, 1, cv::LINE_AA);
+    const std::vector<int> ramped = ramped_outputs(steps, steps[i].segment);
+    if (!ramped.empty()) {
+      const size_t k = size_t(ramped.front());
+      std::snprintf(text, sizeof text, "%s truth %.2f trk %.2f", std::string(kArkitNames[k]).c_str(),
+                    double(e.truth_arkit[k]), double(e.tracked_arkit[k]));
+      cv::putText(o, text, {4, 40}, cv::FONT_HERSHEY_SIMPLEX, 0.36, {255, 255, 255}, 1, cv::LINE_AA);
     }
   }
-  std::ofstream landmark_table;
-  if (args.has("landmarks")) {
-    landmark_table.open(args.get("landmarks"));
-    landmark_table << "face\tframe\tsegment\ttracked";
-    for (int k = 0; k < kNumLandmarks; ++k) landmark_table << "\ttx" << k << "\tty" << k;
-    for (int k = 0; k < kNumLandmarks; ++k) landmark_table << "\tx" << k << "\ty" << k;
-    landmark_table << '\n';
-    if (!landmark_table) {
-      std::cerr << "facet-eval synthetic: cannot write --landmarks '" << args.get("landmarks") << "'\n";
-      return 1;
-    }
-  }
 
-  std::vector<FrameEval> all;
-  std::vector<std::string> all_segments;
-  double rel_sum = 0;
-  for (const Candidate& c : chosen) {
-    (*tracker)->reset();
-    SequenceRenderer renderer(profiler, set->images[c.index], c.fit, mode);
-    std::vector<FrameEval> evals;
-    float focal = 0;
-    for (size_t i = 0; i < steps.size(); ++i) {
-      auto frame = renderer.render(steps[i]);
-      if (!frame) {
-        std::cerr << "facet-eval synthetic: " << frame.error().to_string() << "\n";
-        return 1;
-      }
-      cv::Mat grey;
-      cv::cvtColor(frame->image, grey, cv::COLOR_BGR2GRAY);
-      hal::Frame hf;
-      hf.luma = {grey.data, grey.cols, grey.rows, int(grey.step)};
-      hf.sequence = uint64_t(i);
-      hf.capture_ns = int64_t(i) * 33'333'333;
-      auto r = (*tracker)->track(hf);
-      if (!r) {
-        std::cerr << "facet-eval synthetic: " << r.error().to_string() << "\n";
-        return 1;
-      }
-      focal = r->focal_px;
-      const FrameEval e = evaluate_frame(*frame, *r);
-      evals.push_back(e);
-      all.push_back(e);
-      all_segments.push_back(steps[i].segment);
-      if (per_frame.is_open()) {
-        per_frame << c.fit.name << '\t' << i << '\t' << steps[i].segment << '\t' << int(e.tracked);
-        for (int a = 0; a < 3; ++a) per_frame << '\t' << e.truth_euler[a];
-        for (int a = 0; a < 3; ++a) per_frame << '\t' << e.tracked_euler[a];
-        per_frame << '\t' << e.rot_err_deg << '\t' << e.nme;
-        for (float v : e.truth_arkit) per_frame << '\t' << v;
-        for (float v : e.tracked_arkit) per_frame << '\t' << v;
-        per_frame << '\n';
-      }
-      if (landmark_table.is_open()) {
-        landmark_table << c.fit.name << '\t' << i << '\t' << steps[i].segment << '\t' << int(e.tracked);
-        for (int k = 0; k < kNumLandmarks; ++k) landmark_table << '\t' << e.truth_landmarks(0, k) << '\t' << e.truth_landmarks(1, k);
-        for (int k = 0; k < kNumLandmarks; ++k)
-          if (e.tracked) landmark_table << '\t' << e.tracked_landmarks(0, k) << '\t' << e.tracked_landmarks(1, k);
-          else landmark_table << "\t\t";
-        landmark_table << '\n';
-      }
-      if (!frames_dir.empty() || !video_path.empty()) {
-        cv::Mat o = frame->image.clone();
-        if (args.has("raw")) {
-          if (!frames_dir.empty()) {
-            char name[64];
-            std::snprintf(name, sizeof name, "_%03zu_raw.png", i);
-            cv::imwrite(frames_dir + "/" + c.fit.name + name, o);
-          }
-        }
-        draw_points(o, frame->landmarks, {0, 0, 255});
-        if (e.tracked) {
-          Landmarks2d p;
-          for (int k = 0; k < kNumLandmarks; ++k) p.col(k) = Eigen::Vector2d(r->landmarks[size_t(k)].x, r->landmarks[size_t(k)].y);
-          draw_points(o, p, {0, 255, 0});
-        }
-        char text[160];
-        std::snprintf(text, sizeof text, "%zu %s %s", i, steps[i].segment.c_str(), std::string(to_string(r->state)).c_str());
-        cv::putText(o, text, {4, 12}, cv::FONT_HERSHEY_SIMPLEX, 0.38, {255, 255, 255}, 1, cv::LINE_AA);
-        std::snprintf(text, sizeof text, "truth y%.0f p%.0f r%.0f  trk y%.0f p%.0f r%.0f", e.truth_euler.x(),
-                      e.truth_euler.y(), e.truth_euler.z(), e.tracked_euler.x(), e.tracked_euler.y(), e.tracked_euler.z());
-        cv::putText(o, text, {4, 26}, cv::FONT_HERSHEY_SIMPLEX, 0.36, {255, 255, 255}, 1, cv::LINE_AA);
-        const std::vector<int> ramped = ramped_outputs(steps, steps[i].segment);
-        if (!ramped.empty()) {
-          const size_t k = size_t(ramped.front());
-          std::snprintf(text, sizeof text, "%s truth %.2f trk %.2f", std::string(kArkitNames[k]).c_str(),
-                        double(e.truth_arkit[k]), double(e.tracked_arkit[k]));
-          cv::putText(o, text, {4, 40}, cv::FONT_HERSHEY_SIMPLEX, 0.36, {255, 255, 255}, 1, cv::LINE_AA);
-        }
-        if (!frames_dir.empty()) {
-          char name[64];
-          std::snprintf(name, sizeof name, "_%03zu.png", i);
-          cv::imwrite(frames_dir + "/" + c.fit.name + name, o);
-        }
-        if (!video_path.empty()) {
-          if (!video.isOpened()) {
-            const bool mp4 = video_path.size() > 4 && video_path.substr(video_path.size() - 4) == ".mp4";
-            video.open(video_path, mp4 ? cv::VideoWriter::fourcc('m', 'p', '4', 'v') : cv::VideoWriter::fourcc('M', 'J', 'P', 'G'),
-                       15, o.size());
-            if (!video.isOpened()) {
-              std::cerr << "facet-eval synthetic: cannot write '" << video_path << "'\n";
-              return 1;
-            }
-          }
-          video.write(o);
-        }
-      }
-      if ((i + 1) % size_t(so.segment_frames) == 0)
-        std::fprintf(stderr, "\rfacet-eval synthetic: %s %zu/%zu frames", c.fit.name.c_str(), i + 1, steps.size());
-    }
-    std::fprintf(stderr, "\n");
-    const SyntheticSummary s = summarise(evals);
-    const Eigen::Vector3d eu = euler_deg_from_rotation(c.fit.shape.rotation);
-    const double rel = relative_rotation_error_deg(evals);
-    rel_sum += rel;
-    std::printf("face %s source_yaw=%.1f source_pitch=%.1f source_roll=%.1f tracked=%.1f%% rot_err_deg=%.2f "
-                "rot_rel_err_deg=%.2f pitch_bias_deg=%.2f expr_mae=%.3f nme=%.2f%% focal_px=%.0f\n",
-                c.fit.name.c_str(), eu.x(), eu.y(), eu.z(), 100.0 * s.tracked / std::max(1, s.frames), s.rot_mean,
-                rel, s.axis_bias.y(), s.expr_mae, s.nme_mean, double(focal));
-  }
+  std::string frames_dir_, video_path_;
+  bool raw_ = false;
+  std::ofstream per_frame_, landmarks_;
+  cv::VideoWriter video_;
+};
 
-  const SyntheticSummary s = summarise(all);
+// One face's sequence, tracked from the searching state: an evaluation per frame.
+Result<std::vector<FrameEval>> track_sequence(Tracker& tracker, const SequenceRenderer& renderer,
+                                              const std::vector<SequenceStep>& steps, const std::string& name,
+                                              int segment_frames, FrameOutputs& out, float* focal) {
+  tracker.reset();
+  std::vector<FrameEval> evals;
+  for (size_t i = 0; i < steps.size(); ++i) {
+    auto frame = renderer.render(steps[i]);
+    if (!frame) return unexpected<Error>(frame.error());
+    cv::Mat grey;
+    cv::cvtColor(frame->image, grey, cv::COLOR_BGR2GRAY);
+    hal::Frame hf;
+    hf.luma = {grey.data, grey.cols, grey.rows, int(grey.step)};
+    hf.sequence = uint64_t(i);
+    hf.capture_ns = int64_t(i) * 33'333'333;
+    auto r = tracker.track(hf);
+    if (!r) return unexpected<Error>(r.error());
+    *focal = r->focal_px;
+    const FrameEval e = evaluate_frame(*frame, *r);
+    evals.push_back(e);
+    if (auto w = out.write(name, i, steps, *frame, *r, e); !w) return unexpected<Error>(w.error());
+    if ((i + 1) % size_t(segment_frames) == 0)
+      std::fprintf(stderr, "\rfacet-eval synthetic: %s %zu/%zu frames", name.c_str(), i + 1, steps.size());
+  }
+  std::fprintf(stderr, "\n");
+  return evals;
+}
+
+// The "axis" lines: per Euler angle, the errors over all frames and the response within its sweep.
+void print_axes(const SyntheticSummary& s, const std::vector<FrameEval>& all, const std::vector<std::string>& segments) {
   const char* axis_names[3] = {"yaw", "pitch", "roll"};
   for (int a = 0; a < 3; ++a) {
     std::vector<double> t, y;
     for (size_t i = 0; i < all.size(); ++i)
-      if (all[i].tracked && all_segments[i] == axis_names[a]) t.push_back(all[i].truth_euler[a]), y.push_back(all[i].tracked_euler[a]);
+      if (all[i].tracked && segments[i] == axis_names[a]) t.push_back(all[i].truth_euler[a]), y.push_back(all[i].tracked_euler[a]);
     const Response r = response(t, y);
     std::printf("axis %s mae_deg=%.2f bias_deg=%.2f max_deg=%.2f sweep_gain=%.3f sweep_offset_deg=%.2f sweep_corr=%.3f\n",
                 axis_names[a], s.axis_mae[a], s.axis_bias[a], s.axis_max[a], r.gain, r.offset, r.corr);
   }
-  // Expression responses per ramp segment; and the spurious expression during the pose sweeps.
+}
+
+// The "shape" lines: the response of each ramped output within its exercise, and what else moved.
+void print_shapes(const std::vector<SequenceStep>& steps, const std::vector<FrameEval>& all,
+                  const std::vector<std::string>& all_segments) {
   std::vector<std::string> segments;
   for (const SequenceStep& st : steps)
     if (std::find(segments.begin(), segments.end(), st.segment) == segments.end()) segments.push_back(st.segment);
@@ -551,36 +501,107 @@ int run_synthetic(const Args& args) {
                   std::isnan(lm_tracked.gain) ? 0.0 : lm_tracked.gain, n);
     }
   }
-  double pose_expr = 0;
-  int pose_n = 0;
+}
+
+// Which outputs the tracker reports while the truth is neutral (its biases): the 5 largest means
+// over the frames `chosen_frame` picks.
+template <class Pick>
+void print_neutral(const char* label, const std::vector<FrameEval>& all, Pick&& chosen_frame) {
+  std::array<double, kNumBlendshapes> mean{};
+  int n = 0;
   for (size_t i = 0; i < all.size(); ++i)
-    if (all[i].tracked && is_pose_segment(all_segments[i]))
+    if (all[i].tracked && chosen_frame(i)) {
+      for (int k = 0; k < kNumBlendshapes; ++k) mean[size_t(k)] += all[i].tracked_arkit[size_t(k)];
+      ++n;
+    }
+  std::vector<int> order;
+  double observed_mean = 0;
+  for (int k = 0; k < kNumBlendshapes; ++k)
+    if (arkit_observed(k)) order.push_back(k), observed_mean += mean[size_t(k)];
+  std::stable_sort(order.begin(), order.end(), [&](int a, int b) { return mean[size_t(a)] > mean[size_t(b)]; });
+  std::printf("%s", label);
+  for (size_t j = 0; j < std::min<size_t>(5, order.size()); ++j)
+    std::printf(" %s=%.3f", std::string(kArkitNames[size_t(order[j])]).c_str(), n ? mean[size_t(order[j])] / n : 0.0);
+  std::printf(" mean_observed=%.4f frames=%d\n", n ? observed_mean / double(n) / double(order.size()) : 0.0, n);
+}
+
+// Mean |tracked − truth| of the observed outputs over the pose sweeps (truth all 0).
+double pose_expression_error(const std::vector<FrameEval>& all, const std::vector<std::string>& segments) {
+  double sum = 0;
+  int n = 0;
+  for (size_t i = 0; i < all.size(); ++i)
+    if (all[i].tracked && is_pose_segment(segments[i]))
       for (int k = 0; k < kNumBlendshapes; ++k)
-        if (arkit_observed(k))
-          pose_expr += std::fabs(double(all[i].tracked_arkit[size_t(k)]) - double(all[i].truth_arkit[size_t(k)])), ++pose_n;
-  // Which outputs the tracker reports while the truth is neutral: its biases. During the pose
-  // sweeps (the first frames of each face), and at the rests between the later exercises (truth
-  // weights all below 0.02: the ends of each ramp), where the tracker has seen the face longer.
-  auto print_neutral = [&](const char* label, auto&& chosen_frame) {
-    std::array<double, kNumBlendshapes> mean{};
-    int n = 0;
-    for (size_t i = 0; i < all.size(); ++i)
-      if (all[i].tracked && chosen_frame(i)) {
-        for (int k = 0; k < kNumBlendshapes; ++k) mean[size_t(k)] += all[i].tracked_arkit[size_t(k)];
-        ++n;
-      }
-    std::vector<int> order;
-    double observed_mean = 0;
-    for (int k = 0; k < kNumBlendshapes; ++k)
-      if (arkit_observed(k)) order.push_back(k), observed_mean += mean[size_t(k)];
-    std::stable_sort(order.begin(), order.end(), [&](int a, int b) { return mean[size_t(a)] > mean[size_t(b)]; });
-    std::printf("%s", label);
-    for (size_t j = 0; j < std::min<size_t>(5, order.size()); ++j)
-      std::printf(" %s=%.3f", std::string(kArkitNames[size_t(order[j])]).c_str(), n ? mean[size_t(order[j])] / n : 0.0);
-    std::printf(" mean_observed=%.4f frames=%d\n", n ? observed_mean / double(n) / double(order.size()) : 0.0, n);
+        if (arkit_observed(k)) sum += std::fabs(double(all[i].tracked_arkit[size_t(k)]) - double(all[i].truth_arkit[size_t(k)])), ++n;
+  return n ? sum / n : 0.0;
+}
+
+}  // namespace
+
+int run_synthetic(const Args& args) {
+  if (args.has("help")) {
+    std::cout << kHelp;
+    return 0;
+  }
+  auto error = [](const std::string& what, int code) {
+    std::cerr << "facet-eval synthetic: " << what << "\n";
+    return code;
   };
-  print_neutral("neutral_truth_outputs", [&](size_t i) { return is_pose_segment(all_segments[i]); });
-  print_neutral("rest_truth_outputs", [&](size_t i) {
+  const std::string mode_name = args.get("render", "face");
+  if (mode_name != "face" && mode_name != "model") return error("--render must be face or model", 2);
+  const RenderMode mode = mode_name == "face" ? RenderMode::kRealFace : RenderMode::kModel;
+  auto model = FaceModel::load(args.get("face-model", default_face_model_path()));
+  if (!model) return error(model.error().to_string(), 1);
+  const std::string dir = args.get("data", hal::data_dir() + "/faces-300w/dev");
+  auto set = train::load_face_set(dir, true);
+  if (!set) return error(set.error().to_string(), 1);
+  SequenceOptions so;
+  so.segment_frames = int(args.integer("segment", 24, 2, 10000));
+  so.yaw_deg = args.number("yaw", 30, 0, 80);
+  so.pitch_deg = args.number("pitch", 15, 0, 80);
+  so.roll_deg = args.number("roll", 10, 0, 80);
+  if (so.segment_frames < 4) return error("--segment must be >= 4", 2);
+  const std::vector<SequenceStep> steps = default_sequence(so);
+
+  PinholeCamera cam;  // default f = 1000 px, the crops' camera of facet-model fit
+  cam.focal_px = args.number("focal", 1000);
+  if (!(cam.focal_px > 0)) return error("--focal must be > 0", 2);
+  const std::string only = args.get("face");
+  const std::vector<Candidate> chosen = choose_faces(*model, *set, cam, only, std::max(1, int(args.number("faces", 8))));
+  if (chosen.empty()) return error("no usable face in " + dir + (only.empty() ? "" : " named " + only), 1);
+
+  auto tracker = evaluation_tracker(args);
+  if (!tracker) return error(tracker.error().to_string(), 1);
+  const train::Profiler profiler(*model);
+  FrameOutputs out;
+  if (auto o = out.open(args); !o) return error(o.error().message, 1);
+
+  std::vector<FrameEval> all;
+  std::vector<std::string> all_segments;
+  double rel_sum = 0;
+  for (const Candidate& c : chosen) {
+    SequenceRenderer renderer(profiler, set->images[c.index], c.fit, mode);
+    float focal = 0;
+    auto evals = track_sequence(**tracker, renderer, steps, c.fit.name, so.segment_frames, out, &focal);
+    if (!evals) return error(evals.error().to_string(), 1);
+    for (size_t i = 0; i < evals->size(); ++i) all.push_back((*evals)[i]), all_segments.push_back(steps[i].segment);
+    const SyntheticSummary s = summarise(*evals);
+    const Eigen::Vector3d eu = euler_deg_from_rotation(c.fit.shape.rotation);
+    const double rel = relative_rotation_error_deg(*evals);
+    rel_sum += rel;
+    std::printf("face %s source_yaw=%.1f source_pitch=%.1f source_roll=%.1f tracked=%.1f%% rot_err_deg=%.2f "
+                "rot_rel_err_deg=%.2f pitch_bias_deg=%.2f expr_mae=%.3f nme=%.2f%% focal_px=%.0f\n",
+                c.fit.name.c_str(), eu.x(), eu.y(), eu.z(), 100.0 * s.tracked / std::max(1, s.frames), s.rot_mean,
+                rel, s.axis_bias.y(), s.expr_mae, s.nme_mean, double(focal));
+  }
+
+  const SyntheticSummary s = summarise(all);
+  print_axes(s, all, all_segments);
+  print_shapes(steps, all, all_segments);
+  // During the pose sweeps (the first frames of each face), and at the rests between the later
+  // exercises (truth weights all below 0.02: the ends of each ramp), where the tracker has seen the face longer.
+  print_neutral("neutral_truth_outputs", all, [&](size_t i) { return is_pose_segment(all_segments[i]); });
+  print_neutral("rest_truth_outputs", all, [&](size_t i) {
     if (is_pose_segment(all_segments[i])) return false;
     for (float v : all[i].truth_arkit)
       if (v >= 0.02f) return false;
@@ -597,9 +618,8 @@ int run_synthetic(const Args& args) {
               "pitch_err_deg=%.2f roll_err_deg=%.2f pitch_bias_deg=%.2f expr_mae=%.3f expr_mae_pose=%.3f nme=%.2f%% "
               "tracked=%.1f%% frames=%d\n",
               s.rot_mean, s.rot_median, s.rot_max, rel_sum / double(chosen.size()), s.axis_mae.x(), s.axis_mae.y(),
-              s.axis_mae.z(), s.axis_bias.y(),
-              s.expr_mae, pose_n ? pose_expr / pose_n : 0.0, s.nme_mean, 100.0 * s.tracked / std::max(1, s.frames),
-              s.frames);
+              s.axis_mae.z(), s.axis_bias.y(), s.expr_mae, pose_expression_error(all, all_segments), s.nme_mean,
+              100.0 * s.tracked / std::max(1, s.frames), s.frames);
   return 0;
 }
 
