@@ -18,16 +18,19 @@ std::string data_dir() {
   return {};
 }
 
-std::string share_dir() {
+std::string expected_share_dir() {
   namespace fs = std::filesystem;
+  if (const char* env = std::getenv("FACET_SHARE_DIR"); env && *env) return env;
   std::error_code ec;
-  if (const char* env = std::getenv("FACET_SHARE_DIR"); env && *env) {
-    return fs::is_directory(env, ec) ? std::string(env) : std::string();
-  }
   const fs::path exe = fs::read_symlink("/proc/self/exe", ec);
-  if (ec) return {};
-  const fs::path share = exe.parent_path().parent_path() / "share" / "facet";
-  return fs::is_directory(share, ec) ? share.string() : std::string();
+  if (ec) return "share/facet";
+  return (exe.parent_path().parent_path() / "share" / "facet").string();
+}
+
+std::string share_dir() {
+  std::error_code ec;
+  const std::string share = expected_share_dir();
+  return std::filesystem::is_directory(share, ec) ? share : std::string();
 }
 
 }  // namespace facet::hal

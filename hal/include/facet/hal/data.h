@@ -13,5 +13,8 @@ std::string data_dir();
 // where <prefix>/bin or <prefix>/tests holds the running executable: the install tree, or the
 // build tree, which mirrors share/facet with links into the source tree. Empty when not found.
 std::string share_dir();
+// Where share_dir() looks: the same path whether or not it exists, for messages that name what is
+// missing ("cannot open '/opt/facet/share/facet/models/face.fmodel'").
+std::string expected_share_dir();
 
 }  // namespace facet::hal

@@ -131,8 +131,7 @@ Result<RegressorModel> load_regressor(const std::string& path) {
 
 std::string shipped_models_dir() {
   if (const char* env = std::getenv("FACET_MODEL_DIR"); env && *env) return env;
-  const std::string share = hal::share_dir();
-  return share.empty() ? std::string("share/facet/models") : share + "/models";
+  return hal::expected_share_dir() + "/models";
 }
 
 std::string default_regressor_path() { return shipped_models_dir() + "/landmarks_reference.model"; }
