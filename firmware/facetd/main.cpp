@@ -367,6 +367,15 @@ static int run_facetd(int argc, char** argv) {
     FACET_LOG_ERROR("sink %s: %llu error(s): its output is incomplete", s.name.c_str(), (unsigned long long)n);
     lost = true;
   }
+  // A sink that could not start (a port in use, an unreachable host) lost output too, even if a
+  // retry started it later; the run went on without it.
+  for (const auto& s : st.sinks) {
+    if (s.start_failures == 0) continue;
+    FACET_LOG_ERROR("sink %s: %s after %llu failed start(s) (%s)", s.name.c_str(),
+                    s.running ? "started late" : "never started", (unsigned long long)s.start_failures,
+                    s.first_start_error.c_str());
+    lost = true;
+  }
   print_summary(stdout, st, std::string(to_string(*result)), seconds);
   if (control && control->requested() == AfterControl::kRestart) {
     // A config applied over USB: run again with the same arguments (the new file is read at start).

@@ -102,14 +102,26 @@ void print_summary(FILE* out, const LoopStats& st, const std::string& end, doubl
                  s.name.c_str(), (unsigned long long)s.counters.published, (unsigned long long)s.queue_drops,
                  (unsigned long long)s.counters.dropped, (unsigned long long)sink_errors(s),
                  s.capture_to_published.p50_ms, s.capture_to_published.p99_ms);
+    if (s.start_failures > 0) {
+      std::fprintf(out, "  sink %-17s %s: %llu failed start(s), %llu result(s) lost while down; first: %s%s%s\n",
+                   s.name.c_str(), s.running ? "recovered" : "NOT RUNNING", (unsigned long long)s.start_failures,
+                   (unsigned long long)s.down_drops, s.first_start_error.c_str(),
+                   s.last_start_error != s.first_start_error ? "; last: " : "",
+                   s.last_start_error != s.first_start_error ? s.last_start_error.c_str() : "");
+    }
   }
   double fps = seconds > 0 ? double(st.frames_tracked) / seconds : 0;
-  uint64_t errors = 0;
-  for (const auto& s : st.sinks) errors += sink_errors(s);
+  uint64_t errors = 0, start_failures = 0, sinks_down = 0;
+  for (const auto& s : st.sinks) {
+    errors += sink_errors(s);
+    start_failures += s.start_failures;
+    if (!s.running) ++sinks_down;
+  }
   std::fprintf(out,
                "end=%s seconds=%.2f frames=%llu tracked=%llu fps=%.2f stale_drops=%llu sequence_gaps=%llu "
                "timeouts=%llu camera_losses=%llu reopens=%llu acquisitions=%llu redetections=%llu losses=%llu "
-               "track_errors=%llu bad_frames=%llu sink_drops=%llu sink_errors=%llu tracker_p50_ms=%.3f tracker_p99_ms=%.3f "
+               "track_errors=%llu bad_frames=%llu sink_drops=%llu sink_errors=%llu sink_start_failures=%llu sinks_down=%llu "
+               "tracker_p50_ms=%.3f tracker_p99_ms=%.3f "
                "capture_to_published_p50_ms=%.3f capture_to_published_p99_ms=%.3f capture_to_published_max_ms=%.3f "
                "overhead_p50_ms=%.3f overhead_p99_ms=%.3f\n",
                end.c_str(), seconds, (unsigned long long)st.frames_captured, (unsigned long long)st.frames_tracked,
@@ -118,6 +130,7 @@ void print_summary(FILE* out, const LoopStats& st, const std::string& end, doubl
                (unsigned long long)st.acquisitions, (unsigned long long)st.redetections,
                (unsigned long long)st.losses, (unsigned long long)st.track_errors,
                (unsigned long long)st.bad_frames, (unsigned long long)st.sink_drops, (unsigned long long)errors,
+               (unsigned long long)start_failures, (unsigned long long)sinks_down,
                st.tracker_time.p50_ms, st.tracker_time.p99_ms,
                st.capture_to_published.p50_ms, st.capture_to_published.p99_ms, st.capture_to_published.max_ms,
                st.loop_overhead.p50_ms, st.loop_overhead.p99_ms);

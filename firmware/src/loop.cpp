@@ -75,6 +75,13 @@ struct Loop::SinkRunner {
   std::atomic<bool> busy{false};
   std::atomic<bool> recenter{false};
   std::atomic<uint64_t> queue_drops{0}, publish_errors{0};
+  // Start state (written by run() before the thread starts, then by the sink's thread; read by
+  // stats() under mu).
+  bool open = false;
+  uint64_t start_failures = 0, down_drops = 0;
+  std::string first_start_error, last_start_error;
+  std::chrono::steady_clock::time_point next_retry{};
+  std::unique_ptr<Backoff> retry;
   LatencyHistogram capture_to_published;
   output::SinkCounters counters;  // copied after each publish, under mu
   std::thread thread;
@@ -93,6 +100,7 @@ Loop::Loop(LoopOptions options, std::unique_ptr<tracker::Tracker> tracker, std::
     r->sink = std::move(s.sink);
     r->ring.resize(size_t(std::max(1, s.queue_depth)));
     r->recenter = options_.controls.recenter == RecenterMode::kFirstTracked;
+    r->retry = std::make_unique<Backoff>(options_.sink_retry.initial_ms, options_.sink_retry.max_ms);
     sinks_.push_back(std::move(r));
   }
 }
@@ -148,13 +156,9 @@ bool Loop::pipeline_idle() {
 Result<LoopEnd> Loop::run() {
   if (auto r = open_camera_now(); !r) return unexpected<Error>(r.error());
   FACET_LOG_INFO("camera %s: %s", options_.camera_uri.c_str(), camera_->info().description.c_str());
-  for (size_t i = 0; i < sinks_.size(); ++i) {
-    sinks_[i]->sink->set_source(camera_->info());
-    if (auto r = sinks_[i]->sink->open(); !r) {
-      for (size_t j = 0; j < i; ++j) sinks_[j]->sink->close();
-      camera_->stop();
-      return fail(r.error().code, "sink '" + sinks_[i]->name + "': " + r.error().message);
-    }
+  for (auto& s : sinks_) {
+    s->sink->set_source(camera_->info());
+    (void)try_open(*s);  // a sink that cannot start is retried by its own thread
   }
   state_.store(int(LoopState::kRunning));
   for (auto& s : sinks_) s->thread = std::thread([this, &s] { sink_main(*s); });
@@ -177,8 +181,8 @@ Result<LoopEnd> Loop::run() {
   }
   for (auto& s : sinks_) {
     s->thread.join();
-    s->sink->close();
     std::lock_guard<std::mutex> lock(s->mu);
+    if (s->open) s->sink->close();
     s->counters = s->sink->counters();
   }
   if (camera_) {
@@ -435,6 +439,37 @@ void Loop::tracker_loop() {
   }
 }
 
+bool Loop::try_open(SinkRunner& s) {
+  auto r = [&]() -> Result<void> {
+    try {
+      return s.sink->open();
+    } catch (const std::exception& e) {
+      return fail(EFAULT, std::string("open threw: ") + e.what());
+    }
+  }();
+  std::lock_guard<std::mutex> lock(s.mu);
+  if (r) {
+    if (s.start_failures > 0)
+      FACET_LOG_INFO("sink %s: started after %llu failed attempt(s)", s.name.c_str(),
+                     (unsigned long long)s.start_failures);
+    s.open = true;
+    s.retry->reset();
+    return true;
+  }
+  const std::string msg = r.error().to_string();
+  const int wait = s.retry->next_ms();
+  s.next_retry = std::chrono::steady_clock::now() + std::chrono::milliseconds(wait);
+  if (s.start_failures++ == 0) {
+    s.first_start_error = msg;
+    FACET_LOG_WARN("sink %s: cannot start: %s; retrying (first in %d ms, backing off to %d ms); the other sinks run",
+                   s.name.c_str(), msg.c_str(), wait, options_.sink_retry.max_ms);
+  } else if (msg != s.last_start_error) {
+    FACET_LOG_WARN("sink %s: still cannot start: %s", s.name.c_str(), msg.c_str());
+  }
+  s.last_start_error = msg;
+  return false;
+}
+
 void Loop::sink_main(SinkRunner& s) {
   try {
     sink_loop(s);
@@ -448,10 +483,32 @@ void Loop::sink_loop(SinkRunner& s) {
   apply_realtime("facet-sink", false, 0, rt.sink_cpu);
   Item item;
   for (;;) {
+    bool down = false;
     {
       std::unique_lock<std::mutex> lock(s.mu);
-      s.cv.wait(lock, [&] { return s.size > 0 || s.done; });
+      if (!s.open) {
+        // Not started: wake for the retry time, an item (dropped below) or the end of the run.
+        s.cv.wait_until(lock, s.next_retry, [&] { return s.size > 0 || s.done; });
+        if (s.done && s.size == 0) break;
+        if (std::chrono::steady_clock::now() >= s.next_retry) {
+          lock.unlock();
+          const bool started = try_open(s);
+          lock.lock();
+          if (!started && s.size == 0) continue;
+        }
+        down = !s.open;
+        if (s.size == 0) continue;
+      } else {
+        s.cv.wait(lock, [&] { return s.size > 0 || s.done; });
+      }
       if (s.size == 0) break;  // done and drained
+      if (down) {  // the result cannot be published: drop it, counted
+        s.ring[s.head].frame.reset();
+        s.head = (s.head + 1) % s.ring.size();
+        --s.size;
+        ++s.down_drops;
+        continue;
+      }
       Item& slot = s.ring[s.head];
       item.result = slot.result;
       item.frame = std::move(slot.frame);
@@ -522,9 +579,14 @@ LoopStats Loop::stats() const {
     {
       std::lock_guard<std::mutex> lock(s->mu);
       ss.counters = s->counters;
+      ss.running = s->open;
+      ss.start_failures = s->start_failures;
+      ss.down_drops = s->down_drops;
+      ss.first_start_error = s->first_start_error;
+      ss.last_start_error = s->last_start_error;
     }
     ss.capture_to_published = s->capture_to_published.summary();
-    st.sink_drops += ss.queue_drops + ss.counters.dropped;
+    st.sink_drops += ss.queue_drops + ss.counters.dropped + ss.down_drops;
     st.sinks.push_back(std::move(ss));
   }
   {

@@ -34,6 +34,11 @@ std::string errno_name(int code) {
     case EOVERFLOW: return "EOVERFLOW";
     case ESHUTDOWN: return "ESHUTDOWN";
     case ECANCELED: return "ECANCELED";
+    case EADDRINUSE: return "EADDRINUSE";
+    case EADDRNOTAVAIL: return "EADDRNOTAVAIL";
+    case ENETUNREACH: return "ENETUNREACH";
+    case EHOSTUNREACH: return "EHOSTUNREACH";
+    case ECONNREFUSED: return "ECONNREFUSED";
     default: return "E" + std::to_string(code);
   }
 }

@@ -205,6 +205,75 @@ TEST(Loop, StopEndsAnEndlessSourcePromptly) {
   EXPECT_TRUE(rig.fast.closed);
 }
 
+// A sink whose open() fails until `allowed` is set (a port held by another program), then works.
+class FlakyOpenSink final : public output::Sink {
+ public:
+  explicit FlakyOpenSink(std::atomic<bool>* allowed) : allowed_(allowed) {}
+  std::string_view name() const override { return "flaky"; }
+  Result<void> open() override {
+    ++attempts;
+    if (!allowed_->load()) return fail(EADDRINUSE, "cannot bind 127.0.0.1:49983: Address already in use");
+    return {};
+  }
+  Result<void> publish(const tracker::TrackResult&, const hal::FramePtr&) override {
+    ++counters_.published;
+    published.store(counters_.published);
+    return {};
+  }
+  void close() override { closed = true; }
+  output::SinkCounters counters() const override { return counters_; }
+  std::atomic<int> attempts{0};
+  std::atomic<uint64_t> published{0};
+  std::atomic<bool> closed{false};
+
+ private:
+  std::atomic<bool>* allowed_;
+  output::SinkCounters counters_;
+};
+
+TEST(Loop, ASinkThatCannotStartIsRetriedAndNeverStopsTheOthers) {
+  Rig rig;
+  std::atomic<bool> allowed{false};
+  LoopOptions o;
+  o.camera_uri = "replay:" + rig.clip + "?loop=1&fps=100";
+  o.timeout_ms = 50;
+  o.sink_retry = {5, 40, 0};
+  o.controls.smoothing.enabled = false;
+  std::vector<SinkSlot> sinks;
+  auto flaky = std::make_unique<FlakyOpenSink>(&allowed);
+  FlakyOpenSink* f = flaky.get();
+  sinks.push_back({std::move(flaky), 2});
+  sinks.push_back({std::make_unique<test::RecordingSink>("fast", &rig.fast, 0ms), 64});
+  Loop loop(o, std::make_unique<test::FakeTracker>(&rig.tracker, 0ms), std::move(sinks));
+  auto fut = std::async(std::launch::async, [&] { return loop.run(); });
+  // The other sink publishes and the failing one is retried while it stays down.
+  EXPECT_TRUE(eventually([&] {
+    std::lock_guard<std::mutex> lock(rig.fast.mu);
+    return rig.fast.seqs.size() >= 20 && f->attempts.load() >= 3;
+  }));
+  LoopStats down = loop.stats();
+  EXPECT_FALSE(down.sinks[0].running);
+  EXPECT_GE(down.sinks[0].start_failures, 2u);
+  EXPECT_GT(down.sinks[0].down_drops, 0u);
+  EXPECT_NE(down.sinks[0].first_start_error.find("EADDRINUSE"), std::string::npos) << down.sinks[0].first_start_error;
+  EXPECT_TRUE(down.sinks[1].running);
+  EXPECT_EQ(down.sinks[1].start_failures, 0u);
+  EXPECT_EQ(down.sinks[0].counters.published, 0u);
+  // The port frees: a retry starts the sink and it publishes.
+  allowed.store(true);
+  EXPECT_TRUE(eventually([&] { return f->published.load() >= 5; }));
+  loop.stop();
+  ASSERT_EQ(fut.wait_for(20s), std::future_status::ready);
+  auto r = fut.get();
+  ASSERT_TRUE(r) << r.error().message;  // not an error of the run
+  LoopStats st = loop.stats();
+  EXPECT_TRUE(st.sinks[0].running);
+  EXPECT_EQ(st.sinks[0].start_failures, uint64_t(f->attempts.load() - 1));
+  EXPECT_GE(st.sinks[0].counters.published, 5u);
+  EXPECT_TRUE(f->closed.load());
+  EXPECT_GE(st.sink_drops, st.sinks[0].down_drops);
+}
+
 TEST(Loop, FirstCameraOpenFailureIsAnErrorNamingIt) {
   Rig rig;
   LoopOptions o;

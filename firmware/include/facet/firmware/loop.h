@@ -17,6 +17,11 @@
 // - The tracker thread tracks the newest frame, applies the user controls, and pushes the result
 //   (with its frame) to every sink's queue; a full queue drops its OLDEST entry (counted per sink).
 // - Each sink runs on its own thread; a slow sink only fills its own queue.
+// - A sink that cannot start (open() fails: a port in use, an unreachable address) does not stop
+//   the run: it is logged, its thread retries open() with bounded exponential backoff
+//   (LoopOptions::sink_retry) while the tracker and the other sinks run, and the results that reach
+//   it meanwhile are dropped and counted (SinkStats::down_drops). SinkStats says how often it
+//   failed to start, the first and the last error, and whether it is running now.
 // Latency histograms: capture → tracked, tracker time, capture → published and tracked → published
 // (over all sinks), and the loop overhead per publish (capture → published minus the tracker time).
 //
@@ -54,6 +59,9 @@ struct LoopOptions {
   ControlsConfig controls;
   int64_t max_frames = -1;  // stop after this many tracked frames (benchmarks, tests); -1 = no limit
   int max_bad_frames = 30;  // undecodable frames in a row that end the run with an error
+  // A sink whose open() failed is retried after initial_ms, doubling up to max_ms (max_attempts is
+  // not used: a sink is retried until the run ends).
+  ReopenPolicy sink_retry{500, 10000, 0};
 };
 
 struct SinkSlot {
@@ -71,6 +79,12 @@ struct SinkStats {
   std::string name;
   uint64_t queue_drops = 0;   // oldest entries dropped because the queue was full
   uint64_t publish_errors = 0;
+  // Start-up: open() failures (each attempt), whether the sink is running now, the results it lost
+  // while down, and the first and latest open() errors ("" when it never failed).
+  uint64_t start_failures = 0;
+  bool running = false;
+  uint64_t down_drops = 0;
+  std::string first_start_error, last_start_error;
   output::SinkCounters counters;  // the sink's own
   LatencyHistogram::Summary capture_to_published;
 };
@@ -115,7 +129,8 @@ class Loop {
   Loop& operator=(const Loop&) = delete;
 
   // Opens the camera and the sinks, runs until stop(), the end of a finite source, or max_frames.
-  // Errors: the first camera open failing, a sink failing to open, reopen giving up
+  // A sink that fails to open is retried (see above), not an error of the run.
+  // Errors: the first camera open failing, reopen giving up
   // (ReopenPolicy.max_attempts), undecodable frames (see above) or a thread's exception, each
   // naming the camera, sink or thread.
   Result<LoopEnd> run();
@@ -141,6 +156,7 @@ class Loop {
   void sink_loop(SinkRunner& s);
   void fail_run(Error e);  // records the run's first fatal error and stops
   bool wait_stop_for(int ms);
+  bool try_open(SinkRunner& s);  // one open() attempt; logs and records the outcome
   bool pipeline_idle();
   Result<void> open_camera_now();
   void finish(LoopEnd end);
