@@ -31,11 +31,17 @@ json result_to_json(const tracker::TrackResult& r) {
   j["state"] = std::string(tracker::to_string(r.state));
   j["faces_seen"] = r.faces_seen;
   j["confidence"] = r.confidence;
-  j["rotation"] = {r.rotation[0], r.rotation[1], r.rotation[2], r.rotation[3]};
-  j["translation_mm"] = {r.translation_mm[0], r.translation_mm[1], r.translation_mm[2]};
-  PoseConverter pc;
-  HeadPose p = pc.convert(r);
-  j["pose"] = {{"yaw", p.euler.yaw}, {"pitch", p.euler.pitch}, {"roll", p.euler.roll}};
+  if (r.state == tracker::TrackState::kTracking) {
+    j["rotation"] = {r.rotation[0], r.rotation[1], r.rotation[2], r.rotation[3]};
+    j["translation_mm"] = {r.translation_mm[0], r.translation_mm[1], r.translation_mm[2]};
+    PoseConverter pc;
+    HeadPose p = pc.convert(r);
+    j["pose"] = {{"yaw", p.euler.yaw}, {"pitch", p.euler.pitch}, {"roll", p.euler.roll}};
+  } else {  // no face, no pose: not the identity rotation read as a head turned away
+    j["rotation"] = nullptr;
+    j["translation_mm"] = nullptr;
+    j["pose"] = nullptr;
+  }
   json b = json::object();
   for (int i = 0; i < tracker::kNumBlendshapes; ++i)
     b[std::string(tracker::kArkitNames[size_t(i)])] = r.blendshapes[size_t(i)];
@@ -82,6 +88,14 @@ bool read_floats(const json& j, const char* key, std::array<float, N>& out, std:
   return true;
 }
 
+// A pose field: the numbers, or null (a result without a pose keeps the defaults).
+template <size_t N>
+bool read_pose_floats(const json& j, const char* key, std::array<float, N>& out, std::string& err) {
+  auto it = j.find(key);
+  if (it != j.end() && it->is_null()) return true;
+  return read_floats(j, key, out, err);
+}
+
 }  // namespace
 
 Result<tracker::TrackResult> result_from_json(const json& j) {
@@ -92,8 +106,8 @@ Result<tracker::TrackResult> result_from_json(const json& j) {
             read_number(j, "done_ns", r.done_ns, err) &&
             read_number(j, "faces_seen", r.faces_seen, err) &&
             read_number(j, "confidence", r.confidence, err) &&
-            read_floats(j, "rotation", r.rotation, err) &&
-            read_floats(j, "translation_mm", r.translation_mm, err) &&
+            read_pose_floats(j, "rotation", r.rotation, err) &&
+            read_pose_floats(j, "translation_mm", r.translation_mm, err) &&
             read_number(j, "focal_px", r.focal_px, err) &&
             read_number(j, "frame_width", r.frame_width, err) &&
             read_number(j, "frame_height", r.frame_height, err);

@@ -77,19 +77,27 @@ namespace {
 
 class IfmSink final : public NetSink {
  public:
-  IfmSink(NetOptions n, std::string bind, int listen_port)
-      : NetSink("ifm", std::move(n)), bind_(std::move(bind)), listen_port_(listen_port) {}
+  IfmSink(NetOptions n, std::string bind, int listen_port, bool v2)
+      : NetSink("ifm", std::move(n)), bind_(std::move(bind)), listen_port_(listen_port), fixed_v2_(v2) {}
 
   Result<void> open() override {
-    auto s = socket_.open(bind_, uint16_t(listen_port_));
-    if (!s) return fail(s.error().code, "sinks.ifm: " + s.error().message);
     has_dest_ = false;
+    v2_ = fixed_v2_;
     if (!opt_.host.empty()) {
+      // A fixed destination needs no handshake and so no listener: a receiver on the same PC can
+      // hold port 49983 itself.
       auto a = UdpSocket::address(opt_.host, uint16_t(opt_.port));
       if (!a) return unexpected<Error>(a.error());
+      if (auto s = socket_.open(); !s) return fail(s.error().code, "sinks.ifm: " + s.error().message);
       dest_ = *a;
       has_dest_ = true;
+      return {};
     }
+    auto s = socket_.open(bind_, uint16_t(listen_port_));
+    if (!s)
+      return fail(s.error().code, "sinks.ifm: the handshake listener: " + s.error().message +
+                                      " (another iFacialMocap sender or receiver on this machine? set sinks.ifm.host "
+                                      "to stream to a fixed address without listening)");
     return {};
   }
 
@@ -98,6 +106,7 @@ class IfmSink final : public NetSink {
 
  protected:
   void poll_incoming() override {
+    if (!opt_.host.empty()) return;  // fixed destination: no listener
     uint8_t buf[512];
     for (int i = 0; i < 16; ++i) {  // bounded: at most 16 pending datagrams per publish
       sockaddr_in from{};
@@ -128,6 +137,7 @@ class IfmSink final : public NetSink {
  private:
   std::string bind_;
   int listen_port_;
+  bool fixed_v2_;
   bool has_dest_ = false;
   bool v2_ = false;
 };
@@ -139,8 +149,9 @@ Result<std::unique_ptr<Sink>> make_ifm_sink(const nlohmann::json& options) {
   NetOptions n = read_net_options(r, ifm::kDefaultPort, true, 60);
   std::string bind = r.get_ipv4("bind", "0.0.0.0");
   int listen_port = int(r.get_int("listen_port", ifm::kDefaultPort, 0, 65535));
+  bool v2 = r.get_bool("v2", false);
   if (auto e = r.finish(); !e) return unexpected<Error>(e.error());
-  return std::unique_ptr<Sink>(std::make_unique<IfmSink>(n, bind, listen_port));
+  return std::unique_ptr<Sink>(std::make_unique<IfmSink>(n, bind, listen_port, v2));
 }
 
 }  // namespace facet::output

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <optional>
 #include <opencv2/calib3d.hpp>
 #include <opencv2/core.hpp>
 
@@ -100,7 +101,48 @@ double clamp1(double v) { return std::clamp(v, -1.0, 1.0); }
 
 }  // namespace
 
-Record encode(const tracker::TrackResult& r, const HeadPose& pose, double unix_time, int face_id) {
+Vec3 mm_per_unit(const ModelLandmarks& n) {
+  // normalize_pts3d's scales: the mean ratio of the sent spans to the base model's.
+  const int a[3] = {0, 36, 42}, b[3] = {16, 39, 45};
+  double sx = 0, sy = 0;
+  for (int i = 0; i < 3; ++i) {
+    sx += std::fabs(n[size_t(a[i])].x - n[size_t(b[i])].x) / kBaseWidths[i] / 3;
+    sy += (n[size_t(27 + i)].y - n[size_t(28 + i)].y) / kBaseNoseSteps[i] / 3;
+  }
+  return {sx, sy, (sx + sy) / 2};
+}
+
+Points3D points_3d(const ModelLandmarks& lm, const Vec3& k,
+                   const std::array<float, tracker::kNumBlendshapes>& bs) {
+  auto w = [&](const char* n) { return double(bs[size_t(tracker::arkit_index(n))]); };
+  const Vec3& nose = lm[30];
+  // OSF model frame (x = subject's right, y up, z out of the face, nose tip at 0, OSF units),
+  // then packed as facetracker.py does: (x, −y, −z).
+  auto sent = [&](const Vec3& p) {
+    return Vec3{-(p.x - nose.x) / k.x, -(p.y - nose.y) / k.y, -(p.z - nose.z) / k.z};
+  };
+  Points3D pts{};
+  for (int i = 0; i < 66; ++i) pts[size_t(i)] = sent(lm[size_t(kOsfToIbug[size_t(i)])]);
+  // Eyes: 66/68 right (iBUG 36–39), 67/69 left (42–45).
+  auto eye = [&](int c0, int c1, double down, double up, double toward_left, double toward_right, Vec3* pupil,
+                 Vec3* centre) {
+    const Vec3 a = sent(lm[size_t(c0)]), b = sent(lm[size_t(c1)]);
+    const double d = std::sqrt((a.x - b.x) * (a.x - b.x) + (a.y - b.y) * (a.y - b.y) + (a.z - b.z) * (a.z - b.z));
+    const double r = 0.385 * d;
+    *centre = {(a.x + b.x) / 2, (a.y + b.y) / 2, (a.z + b.z) / 2 + r};  // sent +z = into the face
+    // Gaze (the iFacialMocap eye formula): pitch + = down, yaw + = toward the subject's left,
+    // which is sent −x.
+    const double pitch = 25.0 * (down - up) * M_PI / 180, yaw = 30.0 * (toward_left - toward_right) * M_PI / 180;
+    *pupil = {centre->x - r * std::cos(pitch) * std::sin(yaw), centre->y + r * std::sin(pitch),
+              centre->z - r * std::cos(pitch) * std::cos(yaw)};
+  };
+  eye(36, 39, w("eyeLookDownRight"), w("eyeLookUpRight"), w("eyeLookInRight"), w("eyeLookOutRight"), &pts[66], &pts[68]);
+  eye(42, 45, w("eyeLookDownLeft"), w("eyeLookUpLeft"), w("eyeLookOutLeft"), w("eyeLookInLeft"), &pts[67], &pts[69]);
+  return pts;
+}
+
+Record encode(const tracker::TrackResult& r, const HeadPose& pose, double unix_time, int face_id,
+              const Points3D& points) {
   Record rec{};
   Writer w(rec);
   w.f64(unix_time);
@@ -137,30 +179,7 @@ Record encode(const tracker::TrackResult& r, const HeadPose& pose, double unix_t
     w.f32(p.y);
   }
 
-  // 3D points: back-projection to the head origin's depth, into OSF's sent axes and units.
-  const double f = r.focal_px > 0 ? r.focal_px : std::max(1, r.frame_width);
-  const double cx = r.frame_width / 2.0, cy = r.frame_height / 2.0, depth = std::max(1.0, t.z);
-  const Quat inv = conjugate(pose.camera_rotation);
-  std::array<Vec3, 70> pts{};
-  for (int i = 0; i < 68; ++i) {
-    tracker::Point2f p = point(r, i);
-    Vec3 cam{(p.x - cx) / f * depth - t.x, (p.y - cy) / f * depth - t.y, depth - t.z};
-    Vec3 h = rotate(inv, cam);  // head frame, mm, origin at the eye-corner midpoint
-    // OSF model: x = subject's right, y up, z out of the face, origin at the nose tip; sent as
-    // (x, −y, −z).
-    pts[size_t(i)] = {-h.x / kMmPerUnit, -(h.y - o.y) / kMmPerUnit, -(h.z - o.z) / kMmPerUnit};
-  }
-  auto eyeball = [&](int pupil, int c0, int c1) {
-    const Vec3& a = pts[size_t(c0)];
-    const Vec3& b = pts[size_t(c1)];
-    double width = std::sqrt((a.x - b.x) * (a.x - b.x) + (a.y - b.y) * (a.y - b.y) + (a.z - b.z) * (a.z - b.z));
-    Vec3 e = pts[size_t(pupil)];
-    e.z += 0.385 * width;  // behind the pupil: +z in the sent axes (into the face)
-    return e;
-  };
-  pts[68] = eyeball(66, 36, 39);
-  pts[69] = eyeball(67, 42, 45);
-  for (const Vec3& p : pts) {
+  for (const Vec3& p : points) {
     w.f32(p.x);
     w.f32(p.y);
     w.f32(p.z);
@@ -191,11 +210,46 @@ Record encode(const tracker::TrackResult& r, const HeadPose& pose, double unix_t
 
 }  // namespace osf
 
+namespace osf {
+
+Result<FaceShape> FaceShape::load(const std::string& path) {
+  auto m = tracker::FaceModel::load(path.empty() ? tracker::default_face_model_path() : path);
+  if (!m) return unexpected<Error>(m.error());
+  FaceShape f(std::move(*m));
+  f.scale_ = osf::mm_per_unit(f.landmarks({}));
+  return f;
+}
+
+ModelLandmarks FaceShape::landmarks(const std::array<float, tracker::kNumBlendshapes>& arkit) const {
+  Eigen::VectorXd e = Eigen::VectorXd::Zero(tracker::kNumIctExpressions);
+  for (int k = 0; k < tracker::kNumBlendshapes; ++k) {
+    const tracker::ArkitSource src = tracker::kArkitFromIct[size_t(k)];
+    if (src.a >= 0) e[src.a] = arkit[size_t(k)];
+    if (src.b >= 0) e[src.b] = arkit[size_t(k)];
+  }
+  const Eigen::VectorXd v = model_.landmarks(Eigen::VectorXd(), e);
+  ModelLandmarks out{};
+  for (int i = 0; i < tracker::kNumLandmarks; ++i) out[size_t(i)] = {v[3 * i], v[3 * i + 1], v[3 * i + 2]};
+  return out;
+}
+
+}  // namespace osf
+
 namespace {
 
 class OsfSink final : public NetSink {
  public:
-  OsfSink(NetOptions o, int face_id) : NetSink("osf", std::move(o)), face_id_(face_id) {}
+  OsfSink(NetOptions o, int face_id, std::string face_model)
+      : NetSink("osf", std::move(o)), face_id_(face_id), face_model_path_(std::move(face_model)) {}
+
+  Result<void> open() override {
+    if (!shape_) {
+      auto m = osf::FaceShape::load(face_model_path_);
+      if (!m) return fail(m.error().code, "sinks.osf.face_model: " + m.error().message);
+      shape_.emplace(std::move(*m));
+    }
+    return NetSink::open();
+  }
 
  protected:
   std::vector<std::vector<uint8_t>> encode(const tracker::TrackResult& r,
@@ -206,12 +260,15 @@ class OsfSink final : public NetSink {
     clock_gettime(CLOCK_REALTIME, &rt);
     double now_unix = double(rt.tv_sec) + rt.tv_nsec * 1e-9;
     double unix_time = now_unix - double(hal::monotonic_ns() - r.capture_ns) * 1e-9;
-    auto rec = osf::encode(r, pose, unix_time, face_id_);
+    const osf::Points3D pts = shape_->points(pose.blendshapes);
+    auto rec = osf::encode(r, pose, unix_time, face_id_, pts);
     return {std::vector<uint8_t>(rec.begin(), rec.end())};
   }
 
  private:
   int face_id_;
+  std::string face_model_path_;
+  std::optional<osf::FaceShape> shape_;
 };
 
 }  // namespace
@@ -220,8 +277,9 @@ Result<std::unique_ptr<Sink>> make_osf_sink(const nlohmann::json& options) {
   OptionReader r(options, "sinks.osf");
   NetOptions o = read_net_options(r, osf::kDefaultPort);
   int face_id = int(r.get_int("face_id", 0, 0, 1000000));
+  std::string face_model = r.get_string("face_model", "");
   if (auto e = r.finish(); !e) return unexpected<Error>(e.error());
-  return std::unique_ptr<Sink>(std::make_unique<OsfSink>(o, face_id));
+  return std::unique_ptr<Sink>(std::make_unique<OsfSink>(o, face_id, face_model));
 }
 
 }  // namespace facet::output

@@ -35,8 +35,8 @@ Result<void> UdpSocket::open(const std::string& bind_ip, uint16_t bind_port) {
       close();
       return unexpected<Error>(a.error());
     }
-    int one = 1;
-    (void)::setsockopt(fd_, SOL_SOCKET, SO_REUSEADDR, &one, sizeof one);
+    // No SO_REUSEADDR: UDP needs none to rebind after a restart, and with it two programs on one
+    // machine could share the port and take each other's datagrams; a port in use is an error.
     if (::bind(fd_, reinterpret_cast<const sockaddr*>(&*a), sizeof *a) != 0) {
       int e = errno;
       close();

@@ -54,12 +54,17 @@ int main(int argc, char** argv) {
     HeadPose p = c.convert(r);
     auto o = opentrack::encode(p);
     if (!write_file(dir + "/opentrack.bin", o.data(), o.size())) return 1;
-    auto f = osf::encode(r, p, test::kGoldenUnixTime, 0);
+    auto shape = osf::FaceShape::load("");
+    if (!shape) {
+      std::fprintf(stderr, "%s\n", shape.error().message.c_str());
+      return 1;
+    }
+    auto f = osf::encode(r, p, test::kGoldenUnixTime, 0, shape->points(p.blendshapes));
     if (!write_file(dir + "/osf.bin", f.data(), f.size())) return 1;
     std::string i1 = ifm::encode(p, false), i2 = ifm::encode(p, true);
     if (!write_file(dir + "/ifm.txt", i1.data(), i1.size())) return 1;
     if (!write_file(dir + "/ifm_v2.txt", i2.data(), i2.size())) return 1;
-    auto bundles = vmc::encode(r, p, vmc::Options{});
+    auto bundles = vmc::encode(r, p, vmc::Options{}, vmc::relative_time_s(r.capture_ns));
     for (size_t k = 0; k < bundles.size(); ++k)
       if (!write_file(dir + "/vmc_" + std::to_string(k) + ".bin", bundles[k].data(), bundles[k].size()))
         return 1;

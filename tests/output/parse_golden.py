@@ -185,6 +185,16 @@ def osf(data):
     check(all(math.isfinite(v) for v in p3), "3D points finite")
     # The eye outer corners sit on either side: x (subject's right +) of iBUG 36 > 0 > iBUG 45.
     check(p3[3 * 36] > 0 > p3[3 * 45], "3D points: x toward the subject's right")
+    # OSF's model frame as facetracker.py packs it (x, -y, -z): the nose tip (30) at the origin,
+    # the eyes above it (sent y < 0) and behind it (sent z > 0), the jaw corner further behind:
+    # the face has depth, not one plane. OSF's own model: eye corner 36 at (0.316, -0.298, 0.285).
+    for a in range(3):
+        near(p3[3 * 30 + a], 0.0, 1e-6, f"nose tip axis {a}")
+    check(p3[3 * 36 + 1] < -0.15 and p3[3 * 36 + 2] > 0.15, "eye corner above and behind the nose tip")
+    check(p3[3 * 0 + 2] > p3[3 * 36 + 2] + 0.2, "jaw corner behind the eyes")
+    near(p3[3 * 36], 0.316, 0.05, "eye corner x vs OSF's model")
+    # Eyeball centres (68, 69) behind the pupils (66, 67).
+    check(p3[3 * 68 + 2] > p3[3 * 66 + 2] and p3[3 * 69 + 2] > p3[3 * 67 + 2], "eyeballs behind the pupils")
     feats = struct.unpack_from("<14f", data, 1729)
     check(all(-1 <= v <= 1 for v in feats), "features in [-1, 1]")
     near(feats[12], 24 / 51, 1e-6, "mouth_open = jawOpen")

@@ -62,7 +62,13 @@ TEST(FileSink, JsonLinesRoundTrip) {
   while (std::getline(in, line)) {
     json j = json::parse(line);
     EXPECT_EQ(j["state"], back.empty() ? "tracking" : "lost");
-    EXPECT_NEAR(j["pose"]["yaw"].get<double>(), 20, 1e-3);
+    if (back.empty()) {
+      EXPECT_NEAR(j["pose"]["yaw"].get<double>(), 20, 1e-3);
+    } else {  // not tracking: no pose at all (not yaw 180° from an identity rotation)
+      EXPECT_TRUE(j["pose"].is_null()) << j["pose"].dump();
+      EXPECT_TRUE(j["rotation"].is_null());
+      EXPECT_TRUE(j["translation_mm"].is_null());
+    }
     auto r = result_from_json(j);
     ASSERT_TRUE(r) << r.error().message;
     back.push_back(*r);
@@ -78,8 +84,13 @@ TEST(FileSink, JsonLinesRoundTrip) {
     EXPECT_EQ(g.state, w.state);
     EXPECT_EQ(g.faces_seen, w.faces_seen);
     EXPECT_EQ(std::memcmp(&g.confidence, &w.confidence, 4), 0);
-    expect_same(g.rotation, w.rotation, "rotation");
-    expect_same(g.translation_mm, w.translation_mm, "translation");
+    if (w.state == tracker::TrackState::kTracking) {
+      expect_same(g.rotation, w.rotation, "rotation");
+      expect_same(g.translation_mm, w.translation_mm, "translation");
+    } else {  // read back as "no pose": the defaults
+      EXPECT_EQ(g.rotation, (std::array<float, 4>{1, 0, 0, 0}));
+      EXPECT_EQ(g.translation_mm, (std::array<float, 3>{0, 0, 0}));
+    }
     expect_same(g.blendshapes, w.blendshapes, "blendshapes");
     for (int i = 0; i < tracker::kNumLandmarks; ++i) {
       EXPECT_EQ(g.landmarks[size_t(i)].x, w.landmarks[size_t(i)].x);

@@ -17,6 +17,7 @@
 #include "golden.h"
 #include "net_test_util.h"
 #include "pose_fixtures.h"
+#include "receiver_decoders.h"
 #include "test_data.h"
 
 using namespace facet;
@@ -27,6 +28,19 @@ namespace {
 
 // The built-in sinks, registered before any test runs.
 const bool kRegistered = (register_builtin_sinks(), true);
+
+// The shipped face model's shape (build/share/facet/models), loaded once.
+const osf::FaceShape& face_shape() {
+  static const osf::FaceShape s = [] {
+    auto r = osf::FaceShape::load("");
+    if (!r) {
+      ADD_FAILURE() << r.error().message;
+      std::abort();
+    }
+    return std::move(*r);
+  }();
+  return s;
+}
 
 HeadPose golden_pose() {
   PoseConverter c;
@@ -41,57 +55,12 @@ double le_double(const std::vector<uint8_t>& b, size_t off) {
 
 std::vector<uint8_t> as_vec(const auto& a) { return std::vector<uint8_t>(a.begin(), a.end()); }
 
-// ─── liblo: the independent OSC parser ───
+// The golden VMC bundles' /VMC/Ext/T: golden_result's capture time as if the sink opened at 0.
+const float kGoldenVmcTime = vmc::relative_time_s(test::golden_result().capture_ns);
 
-struct OscMessage {
-  std::string path, types;
-  std::vector<std::string> s;
-  std::vector<float> f;
-  std::vector<int> i;
-};
-
-int collect(const char* path, const char* types, lo_arg** argv, int argc, lo_message, void* user) {
-  auto* out = static_cast<std::vector<OscMessage>*>(user);
-  OscMessage m{path, types, {}, {}, {}};
-  // OSC arguments are 4-byte aligned and lo_arg (a union with 64-bit members) wants 8: read the
-  // bytes, not the union's members (UBSan: misaligned member access).
-  for (int k = 0; k < argc; ++k) {
-    const char* a = reinterpret_cast<const char*>(argv[k]);
-    float f = 0;
-    int32_t i = 0;
-    switch (types[k]) {
-      case 's': m.s.push_back(a); break;
-      case 'f':
-        std::memcpy(&f, a, sizeof f);
-        m.f.push_back(f);
-        break;
-      case 'i':
-        std::memcpy(&i, a, sizeof i);
-        m.i.push_back(i);
-        break;
-      default: ADD_FAILURE() << "unexpected OSC type " << types[k];
-    }
-  }
-  out->push_back(m);
-  return 0;
-}
-
-// Feeds datagrams to a liblo server (a UNIX-socket server: no network port is opened) and
-// returns the messages its dispatcher delivered, in order.
-std::vector<OscMessage> liblo_parse(const std::vector<std::vector<uint8_t>>& datagrams) {
-  std::string sock = test::scratch_dir("liblo") + "/s";
-  lo_server s = lo_server_new_with_proto(sock.c_str(), LO_UNIX, nullptr);
-  EXPECT_NE(s, nullptr);
-  std::vector<OscMessage> out;
-  if (!s) return out;
-  lo_server_add_method(s, nullptr, nullptr, collect, &out);
-  for (auto d : datagrams) {
-    int n = lo_server_dispatch_data(s, d.data(), d.size());
-    EXPECT_GT(n, 0) << "liblo refused a bundle of " << d.size() << " bytes";
-  }
-  lo_server_free(s);
-  return out;
-}
+using test::receivers::OscMessage;
+using test::receivers::liblo_parse;
+namespace recv = test::receivers;
 
 }  // namespace
 
@@ -162,7 +131,8 @@ TEST(Opentrack, RateLimitDropsByCaptureTime) {
 // ─── OpenSeeFace ───
 
 TEST(Osf, GoldenRecord) {
-  auto rec = osf::encode(test::golden_result(), golden_pose(), test::kGoldenUnixTime, 0);
+  auto rec = osf::encode(test::golden_result(), golden_pose(), test::kGoldenUnixTime, 0,
+                         face_shape().points(golden_pose().blendshapes));
   EXPECT_EQ(as_vec(rec), test::read_golden("osf.bin"));
 }
 
@@ -186,7 +156,7 @@ TEST(Osf, NeutralPoseMatchesTheReferenceFrame) {
   tracker::TrackResult r = test::result_with(kLookingIntoCamera);
   r.frame_width = 640;
   r.frame_height = 480;
-  auto rec = osf::encode(r, c.convert(r), 0, 0);
+  auto rec = osf::encode(r, c.convert(r), 0, 0, face_shape().points(r.blendshapes));
   float q[4];
   std::memcpy(q, &rec[33], 16);
   // M is 180° about (1, −1, 0)/√2; it is symmetric, so Mᵀ = M: q = ±(0.7071, −0.7071, 0, 0).
@@ -213,10 +183,99 @@ TEST(Osf, RealUdpOnLoopback) {
   EXPECT_TRUE(std::equal(got.begin() + 12, got.end(), golden.begin() + 12));
 }
 
+
+// OpenSee.cs reads the record: size, fields, and 3D points in OSF's model frame with their depth.
+TEST(Osf, ReadByOpenSeeCs) {
+  auto rec = osf::encode(test::golden_result(), golden_pose(), test::kGoldenUnixTime, 7,
+                         face_shape().points(golden_pose().blendshapes));
+  auto faces = recv::opensee_read(as_vec(rec));
+  ASSERT_EQ(faces.size(), 1u);
+  const recv::OpenSeeData& d = faces[0];
+  EXPECT_EQ(d.id, 7);
+  EXPECT_DOUBLE_EQ(d.time, test::kGoldenUnixTime);
+  EXPECT_EQ(d.width, 640.f);
+  EXPECT_TRUE(d.got_3d_points);
+  // OpenSee.cs's 3D points (Unity: x = subject's right, y up, z into the face after readVector3):
+  // nose tip at 0, the outer eye corners ±, the eyes behind the nose tip, the jaw corners further
+  // behind — real depth, not one plane.
+  const auto& p = d.points3d;
+  EXPECT_NEAR(p[30].x, 0, 1e-6);
+  EXPECT_NEAR(p[30].y, 0, 1e-6);
+  EXPECT_NEAR(p[30].z, 0, 1e-6);
+  EXPECT_GT(p[36].x, 0.2);
+  EXPECT_LT(p[45].x, -0.2);
+  EXPECT_GT(p[36].y, 0.15);  // the eyes above the nose tip
+  EXPECT_LT(p[8].y, -0.5);   // the chin below (jaw open 0.47 in the golden result)
+  EXPECT_GT(p[36].z, 0.15);  // behind the nose tip
+  EXPECT_GT(p[0].z, p[36].z + 0.2);
+  // Close to OSF's own base model (tracker.py face_3d, z sent negated): eye corner, jaw corner.
+  EXPECT_NEAR(p[36].x, 0.3159, 0.05);
+  EXPECT_NEAR(p[36].z, 0.2851, 0.06);
+  EXPECT_NEAR(p[0].x, 0.4552, 0.08);
+  EXPECT_NEAR(p[0].z, 0.7644, 0.15);
+  // The eyeballs behind the pupils.
+  EXPECT_GT(p[68].z, p[66].z + 0.03);
+  EXPECT_GT(p[69].z, p[67].z + 0.03);
+  EXPECT_NEAR(d.features[12], 24 / 51.0, 1e-6);  // mouth_open
+}
+
+// Straight gaze (eyeLook* 0) reads as straight ahead in OpenSee.cs; a look to the subject's left
+// turns both eyes the same way (until issue 33 the shapes are 0 and the gaze stays straight).
+TEST(Osf, GazeFromTheEyeLookShapes) {
+  tracker::TrackResult r = test::result_with(kLookingIntoCamera);
+  r.frame_width = 640;
+  r.frame_height = 480;
+  PoseConverter c;
+  HeadPose pose = c.convert(r);
+  auto straight = recv::opensee_read(as_vec(osf::encode(r, pose, 0, 0, face_shape().points(pose.blendshapes))));
+  ASSERT_EQ(straight.size(), 1u);
+  // LookRotation(d)·180°x·180°z is the identity exactly when d = (0, 0, −1).
+  EXPECT_NEAR(straight[0].right_gaze_dir.z, -1, 1e-9);
+  EXPECT_NEAR(straight[0].left_gaze_dir.z, -1, 1e-9);
+  pose.blendshapes[size_t(tracker::arkit_index("eyeLookInRight"))] = 1;   // right eye toward the nose
+  pose.blendshapes[size_t(tracker::arkit_index("eyeLookOutLeft"))] = 1;  // left eye outward
+  auto left = recv::opensee_read(as_vec(osf::encode(r, pose, 0, 0, face_shape().points(pose.blendshapes))));
+  ASSERT_EQ(left.size(), 1u);
+  // swapX makes +x the subject's left: both eyes turn 30° toward +x.
+  EXPECT_NEAR(left[0].right_gaze_dir.x, std::sin(30 * M_PI / 180), 1e-6);
+  EXPECT_NEAR(left[0].left_gaze_dir.x, std::sin(30 * M_PI / 180), 1e-6);
+}
+
+// What OpenSee.cs derives from the pose (its `rotation`): each single-axis head motion moves one
+// of its angles by the motion's size (the receiver's Unity convention; facet reproduces what
+// OpenSeeFace's own solvePnP sends for the same head).
+TEST(Osf, OpenSeeCsRotationFollowsEachHeadAxis) {
+  auto rotation = [](const Quat& q) {
+    tracker::TrackResult r = test::result_with(q);
+    r.frame_width = 640;
+    r.frame_height = 480;
+    PoseConverter c;
+    HeadPose pose = c.convert(r);
+    auto d = recv::opensee_read(as_vec(osf::encode(r, pose, 0, 0, face_shape().points(pose.blendshapes))));
+    EXPECT_EQ(d.size(), 1u);
+    return d.empty() ? recv::V3{} : d[0].rotation;
+  };
+  auto wrap = [](double a) { return std::remainder(a, 360.0); };
+  const recv::V3 n = rotation(kLookingIntoCamera);
+  const recv::V3 left = rotation(test::turned_left(20)), up = rotation(test::chin_up(10)),
+                 tilt = rotation(test::tilted_left(10));
+  auto delta = [&](const recv::V3& v) { return recv::V3{wrap(v.x - n.x), wrap(v.y - n.y), wrap(v.z - n.z)}; };
+  const recv::V3 dl = delta(left), du = delta(up), dt = delta(tilt);
+  EXPECT_NEAR(std::fabs(dl.y), 20, 0.5) << dl.x << " " << dl.y << " " << dl.z;
+  EXPECT_NEAR(dl.x, 0, 0.5);
+  EXPECT_NEAR(dl.z, 0, 0.5);
+  EXPECT_NEAR(std::fabs(du.x), 10, 0.5) << du.x << " " << du.y << " " << du.z;
+  EXPECT_NEAR(du.y, 0, 0.5);
+  EXPECT_NEAR(std::fabs(dt.z), 10, 0.5) << dt.x << " " << dt.y << " " << dt.z;
+  EXPECT_NEAR(dt.x, 0, 0.5);
+  std::printf("OpenSee.cs rotation: neutral (%.2f, %.2f, %.2f); turn left 20 -> dy %.2f; chin up 10 -> dx %.2f; "
+              "tilt left 10 -> dz %.2f\n", n.x, n.y, n.z, dl.y, du.x, dt.z);
+}
+
 // ─── VMC ───
 
 TEST(Vmc, BundlesFitAndMatchGolden) {
-  auto bundles = vmc::encode(test::golden_result(), golden_pose(), vmc::Options{});
+  auto bundles = vmc::encode(test::golden_result(), golden_pose(), vmc::Options{}, kGoldenVmcTime);
   ASSERT_GE(bundles.size(), 2u);
   for (size_t k = 0; k < bundles.size(); ++k) {
     EXPECT_LE(bundles[k].size(), vmc::kMaxBundleBytes);
@@ -226,8 +285,8 @@ TEST(Vmc, BundlesFitAndMatchGolden) {
 }
 
 TEST(Vmc, LibloParsesEveryMessage) {
-  auto msgs = liblo_parse(vmc::encode(test::golden_result(), golden_pose(), vmc::Options{}));
-  ASSERT_EQ(msgs.size(), 2u + 3u + 52u + 12u + 1u);
+  auto msgs = liblo_parse(vmc::encode(test::golden_result(), golden_pose(), vmc::Options{}, kGoldenVmcTime));
+  ASSERT_EQ(msgs.size(), 2u + 3u + 52u + 1u);  // one name set by default: Perfect Sync
   EXPECT_EQ(msgs[0].path, "/VMC/Ext/OK");
   EXPECT_EQ(msgs[0].types, "iiii");
   EXPECT_EQ(msgs[0].i, (std::vector<int>{1, 3, 0, 1}));
@@ -244,11 +303,14 @@ TEST(Vmc, LibloParsesEveryMessage) {
       EXPECT_EQ(m.types, "sf");
       blend[m.s[0]] = m.f[0];
     }
-  EXPECT_EQ(blend.size(), 64u);
+  EXPECT_EQ(blend.size(), 52u);
   EXPECT_NEAR(blend.at("JawOpen"), 24 / 51.0, 1e-6);
   EXPECT_NEAR(blend.at("EyeBlinkLeft"), 8 / 51.0, 1e-6);
   EXPECT_NEAR(blend.at("TongueOut"), 0, 1e-6);
-  EXPECT_NEAR(blend.at("Blink_L"), 8 / 51.0, 1e-6);
+  EXPECT_EQ(blend.count("Blink_L"), 0u);
+  // The bones carry the rest positions a receiver applies (Neck 0.10 m, Head 0.08 m up).
+  EXPECT_NEAR(msgs[3].f[1], 0.10, 1e-6);
+  EXPECT_NEAR(msgs[4].f[1], 0.08, 1e-6);
   EXPECT_EQ(msgs.back().path, "/VMC/Ext/Blend/Apply");
   EXPECT_EQ(msgs.back().types, "");
 }
@@ -272,14 +334,14 @@ TEST(Vmc, UnityRotationSigns) {
 TEST(Vmc, NotTrackingSendsStatusOnly) {
   tracker::TrackResult r = test::golden_result();
   r.state = tracker::TrackState::kSearching;
-  auto msgs = liblo_parse(vmc::encode(r, golden_pose(), vmc::Options{}));
+  auto msgs = liblo_parse(vmc::encode(r, golden_pose(), vmc::Options{}, kGoldenVmcTime));
   ASSERT_EQ(msgs.size(), 2u);
   EXPECT_EQ(msgs[0].i[3], 0);
 }
 
 TEST(Vmc, RealUdpOnLoopbackParsedByLiblo) {
   test::LoopbackReceiver rx;
-  auto s = create_sink("vmc", {{"port", rx.port()}, {"vrm_presets", false}});
+  auto s = create_sink("vmc", {{"port", rx.port()}});
   ASSERT_TRUE(s) << s.error().message;
   ASSERT_TRUE((*s)->open());
   ASSERT_TRUE((*s)->publish(test::golden_result(), nullptr));
@@ -293,6 +355,115 @@ TEST(Vmc, RealUdpOnLoopbackParsedByLiblo) {
   auto msgs = liblo_parse(got);
   EXPECT_EQ(msgs.size(), 2u + 3u + 52u + 1u);
   EXPECT_EQ(msgs.back().path, "/VMC/Ext/Blend/Apply");
+}
+
+
+// EVMC4U applies bone positions by default (ExternalReceiver.BoneSynchronizeSingle sets
+// localPosition): with facet's rest positions the head stays above the chest; with the zeros
+// facet used to send, the same receiver collapses it into the chest.
+TEST(Vmc, Evmc4uBoneApplicationKeepsTheHeadAboveTheChest) {
+  auto msgs = liblo_parse(vmc::encode(test::golden_result(), golden_pose(), vmc::Options{}, kGoldenVmcTime));
+  recv::Avatar avatar;
+  recv::Evmc4u rx;
+  for (const auto& m : msgs) rx.process(m, avatar);
+  ASSERT_EQ(rx.bone_table.count("Neck"), 1u);
+  ASSERT_EQ(rx.bone_table.count("Head"), 1u);
+  rx.synchronize(avatar);
+  const recv::V3 chest = avatar.world_position("UpperChest"), neck = avatar.world_position("Neck"),
+                 head = avatar.world_position("Head");
+  EXPECT_GT(neck.y, chest.y + 0.05) << "neck " << neck.y << " chest " << chest.y;
+  EXPECT_GT(head.y, neck.y + 0.04) << "head " << head.y << " neck " << neck.y;
+  // The head turned (yaw 20°, pitch 10°): the rotation arrived with the position.
+  const recv::Q4 hq = avatar.world_rotation("Head");
+  EXPECT_LT(std::fabs(hq.w), 0.999);
+  EXPECT_EQ(rx.available, 1);
+  EXPECT_EQ(rx.tracking, 1);
+  // The decoder's own control: zero positions (the old bytes) put the head at the chest.
+  recv::Avatar old_avatar;
+  recv::Evmc4u old_rx = rx;
+  old_rx.bone_table["Neck"].first = {0, 0, 0};
+  old_rx.bone_table["Head"].first = {0, 0, 0};
+  old_rx.synchronize(old_avatar);
+  EXPECT_NEAR(old_avatar.world_position("Head").y, old_avatar.world_position("UpperChest").y, 1e-9);
+}
+
+// One name set per receiver type: a Perfect Sync avatar (which has the VRM presets too, as VRoid
+// exports do) gets each blink once by default; an avatar without Perfect Sync uses "vrm0".
+TEST(Vmc, OneBlendshapeNameSetByDefault) {
+  auto clips_of = [](vmc::NameSet set) {
+    vmc::Options o;
+    o.blendshapes = set;
+    recv::Avatar a;
+    for (const char* c : {"blink", "blink_l", "blink_r", "a", "i", "u", "e", "o", "joy", "angry", "sorrow", "fun"})
+      a.clips[c] = -1;
+    for (int i = 0; i < tracker::kNumBlendshapes; ++i) a.clips[recv::lower(vmc::perfect_sync_name(i))] = -1;
+    recv::Evmc4u rx;
+    for (const auto& m : liblo_parse(vmc::encode(test::golden_result(), golden_pose(), o, kGoldenVmcTime)))
+      rx.process(m, a);
+    EXPECT_EQ(rx.applies, 1);
+    int set_clips = 0;
+    for (const auto& [k, v] : a.clips) set_clips += v >= 0;
+    return std::make_pair(set_clips, a);
+  };
+  auto [ps, ps_avatar] = clips_of(vmc::NameSet::kPerfectSync);
+  EXPECT_EQ(ps, 52);
+  EXPECT_LT(ps_avatar.clips.at("blink"), 0) << "Blink set on top of EyeBlinkLeft/Right";
+  EXPECT_NEAR(ps_avatar.clips.at("eyeblinkleft"), 8 / 51.0, 1e-6);
+  auto [v0, v0_avatar] = clips_of(vmc::NameSet::kVrm0);
+  EXPECT_EQ(v0, 12);
+  EXPECT_LT(v0_avatar.clips.at("eyeblinkleft"), 0);
+  EXPECT_NEAR(v0_avatar.clips.at("blink_l"), 8 / 51.0, 1e-6);
+  auto [both, both_avatar] = clips_of(vmc::NameSet::kBoth);
+  EXPECT_EQ(both, 64);
+  // The option by name.
+  for (auto [name, count] : {std::pair{"perfect_sync", 52u}, {"vrm0", 12u}, {"both", 64u}}) {
+    test::LoopbackReceiver udp;
+    auto s = create_sink("vmc", {{"port", udp.port()}, {"blendshapes", name}});
+    ASSERT_TRUE(s) << s.error().message;
+    ASSERT_TRUE((*s)->open());
+    ASSERT_TRUE((*s)->publish(test::golden_result(), nullptr));
+    std::vector<std::vector<uint8_t>> got;
+    for (auto d = udp.receive(); !d.empty() && got.size() < 8; d = udp.receive(200)) got.push_back(d);
+    size_t n = 0;
+    for (const auto& m : liblo_parse(got)) n += m.path == "/VMC/Ext/Blend/Val";
+    EXPECT_EQ(n, count) << name;
+  }
+}
+
+// /VMC/Ext/T is relative to the sink's first result and wraps, so a float32 keeps ~2 ms steps
+// after any uptime (the capture clock of a device up for 30 days here).
+TEST(Vmc, RelativeTimeKeepsItsResolution) {
+  const int64_t frame_ns = 16'666'667;  // 60 fps
+  for (int64_t base : {int64_t(0), int64_t(30) * 86400 * 1'000'000'000, int64_t(16383'990'000'000)}) {
+    for (int k = 0; k < 5; ++k) {
+      const float a = vmc::relative_time_s(base + k * frame_ns), b = vmc::relative_time_s(base + (k + 1) * frame_ns);
+      const double step = double(b) - double(a);
+      if (step < 0) {  // the wrap: back near 0
+        EXPECT_LT(b, 0.1f);
+        continue;
+      }
+      EXPECT_NEAR(step, 1.0 / 60, 0.002) << base << " " << k;
+    }
+  }
+  EXPECT_LT(vmc::relative_time_s(int64_t(30) * 86400 * 1'000'000'000), float(vmc::kTimeWrapS));
+  // The sink: the first result is 0, the next 1/60 s later whatever the capture clock reads.
+  test::LoopbackReceiver udp;
+  auto s = create_sink("vmc", {{"port", udp.port()}});
+  ASSERT_TRUE(s && (*s)->open());
+  tracker::TrackResult r = test::golden_result();
+  r.capture_ns = int64_t(40) * 86400 * 1'000'000'000;
+  std::vector<float> t;
+  for (int k = 0; k < 2; ++k) {
+    ASSERT_TRUE((*s)->publish(r, nullptr));
+    r.capture_ns += frame_ns;
+    std::vector<std::vector<uint8_t>> got;
+    for (auto d = udp.receive(); !d.empty() && got.size() < 8; d = udp.receive(200)) got.push_back(d);
+    for (const auto& m : liblo_parse(got))
+      if (m.path == "/VMC/Ext/T") t.push_back(m.f[0]);
+  }
+  ASSERT_EQ(t.size(), 2u);
+  EXPECT_EQ(t[0], 0.0f);
+  EXPECT_NEAR(t[1], 1.0 / 60, 1e-6);
 }
 
 // ─── iFacialMocap ───
@@ -353,6 +524,59 @@ TEST(Ifm, HandshakeThenStreamToTheSender) {
   EXPECT_NE(v2.find("|jawOpen&47|"), std::string::npos);
 }
 
+
+// VMagicMirror's parser on facet's text: every ARKit shape, the head rotation as Unity's Euler.
+TEST(Ifm, ReadByVMagicMirror) {
+  const std::string v1 = ifm::encode(golden_pose(), false);
+  recv::IfmFrame f = recv::vmagicmirror_parse(v1);
+  ASSERT_TRUE(f.valid);
+  EXPECT_EQ(f.blendshapes.size(), 52u);
+  EXPECT_NEAR(f.blendshapes.at("jawOpen"), 0.47, 1e-6);
+  EXPECT_NEAR(f.blendshapes.at("eyeBlink_L"), 0.16, 1e-6);
+  EXPECT_NEAR(f.blendshapes.at("mouthSmile_R"), std::round(44 / 51.0 * 100) / 100, 1e-6);
+  ASSERT_TRUE(f.has_head);
+  ASSERT_TRUE(f.has_position);
+  EXPECT_NEAR(f.head_euler.x, -10, 1e-3);
+  EXPECT_NEAR(f.head_euler.y, 20, 1e-3);
+  EXPECT_NEAR(f.position.z, -0.612, 1e-5);
+  // v2 ('&') is not VMagicMirror's: its parser finds no shape in it.
+  EXPECT_TRUE(recv::vmagicmirror_parse(ifm::encode(golden_pose(), true)).blendshapes.empty());
+  // Each single head motion becomes a rotation about one Unity axis (Quaternion.Euler).
+  PoseConverter c;
+  auto axis_of = [&](const Quat& q) {
+    recv::IfmFrame g = recv::vmagicmirror_parse(ifm::encode(c.convert(test::result_with(q)), false));
+    return g.head_rotation;
+  };
+  recv::Q4 l = axis_of(test::turned_left(20));
+  EXPECT_NEAR(l.y, std::sin(10 * M_PI / 180), 1e-6);  // +20° about Unity +Y
+  EXPECT_NEAR(l.x, 0, 1e-6);
+  recv::Q4 u = axis_of(test::chin_up(10));
+  EXPECT_NEAR(u.x, -std::sin(5 * M_PI / 180), 1e-6);  // −10° about Unity +X
+  recv::Q4 t = axis_of(test::tilted_left(10));
+  EXPECT_NEAR(t.z, -std::sin(5 * M_PI / 180), 1e-6);  // −10° about Unity +Z
+  EXPECT_NEAR(t.y, 0, 1e-6);
+}
+
+// With a fixed host the sink streams at once and opens no listener, so a receiver on the same
+// machine may hold the handshake port; the handshake listener on a port in use fails to open.
+TEST(Ifm, FixedHostNeedsNoListenerAndABusyPortFailsOpen) {
+  test::LoopbackReceiver busy;  // holds a port, as VMagicMirror holds 49983
+  test::LoopbackReceiver receiver;
+  auto fixed = create_sink("ifm", {{"host", "127.0.0.1"}, {"port", receiver.port()}, {"listen_port", busy.port()}});
+  ASSERT_TRUE(fixed);
+  ASSERT_TRUE((*fixed)->open());
+  ASSERT_TRUE((*fixed)->publish(test::golden_result(), nullptr));
+  auto got = receiver.receive();
+  ASSERT_FALSE(got.empty());
+  EXPECT_TRUE(recv::vmagicmirror_parse(std::string(got.begin(), got.end())).has_head);
+  auto listening = create_sink("ifm", {{"bind", "127.0.0.1"}, {"listen_port", busy.port()}});
+  ASSERT_TRUE(listening);
+  auto r = (*listening)->open();
+  ASSERT_FALSE(r);
+  EXPECT_EQ(r.error().code, EADDRINUSE);
+  EXPECT_NE(r.error().message.find("sinks.ifm.host"), std::string::npos) << r.error().message;
+}
+
 // ─── Options ───
 
 TEST(NetOptions, DefaultsAreAccepted) {
@@ -370,7 +594,10 @@ TEST(NetOptions, BadFieldsNameTheField) {
       {"vmc", {{"port", "39539"}}, "sinks.vmc.port: expected an integer"},
       {"vmc", {{"host", "localhost"}}, "sinks.vmc.host: \"localhost\" is not a dotted IPv4 address"},
       {"vmc", {{"neck_ratio", 1.5}}, "sinks.vmc.neck_ratio: 1.5 is out of range [0, 1]"},
-      {"vmc", {{"perfect_sync", 1}}, "sinks.vmc.perfect_sync: expected true or false"},
+      {"vmc", {{"perfect_sync", true}}, "sinks.vmc.perfect_sync: unknown field"},
+      {"vmc", {{"blendshapes", "arkit"}}, "sinks.vmc.blendshapes:"},
+      {"vmc", {{"head_length_m", -0.1}}, "sinks.vmc.head_length_m: -0.1 is out of range"},
+      {"ifm", {{"v2", "yes"}}, "sinks.ifm.v2: expected true or false"},
       {"vmc", {{"colour", "red"}}, "sinks.vmc.colour: unknown field"},
       {"osf", {{"face_id", -1}}, "sinks.osf.face_id: -1 is out of range"},
       {"osf", {{"rate_hz", -5}}, "sinks.osf.rate_hz: -5 is out of range"},

@@ -10,10 +10,16 @@
 //   state          string    "searching" | "tracking" | "lost"
 //   faces_seen     integer
 //   confidence     number    0–1
-//   rotation       [w, x, y, z]   head → camera quaternion, as the tracker gave it (DESIGN §2)
-//   translation_mm [x, y, z]      camera frame, millimetres
-//   pose           {"yaw", "pitch", "roll"}  degrees, neutral-relative (facet/output/pose.h),
-//                  derived, not read back
+//   rotation       [w, x, y, z]   head → camera unit quaternion, as the tracker gave it (DESIGN §2:
+//                                 camera x right, y down, z forward; head x = the subject's left,
+//                                 y up, z out of the face); null when state is not "tracking"
+//   translation_mm [x, y, z]      head origin (outer eye-corner midpoint) in the camera frame,
+//                                 millimetres; null when not tracking
+//   pose           {"yaw", "pitch", "roll"}  degrees, relative to looking straight into the camera
+//                  (no recentering; facet/output/pose.h: yaw + = the subject turns to their left,
+//                  pitch + = chin up, roll + = head tilts toward the left shoulder); derived, not
+//                  read back; null when not tracking
+//   A result that is not tracking has no pose: the three fields are null, never a made-up angle.
 //   blendshapes    {name: weight}  the 52 ARKit names of DESIGN §3, in that order
 //   landmarks      [[x, y] × 68]   image pixels, iBUG order
 //   focal_px       number

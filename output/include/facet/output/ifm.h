@@ -2,12 +2,16 @@
 // iFacialMocap sink (DESIGN §5.1): the text stream the iFacialMocap iOS app sends to VSeeFace,
 // VTube Studio and other iFacialMocap receivers, over UDP port 49983.
 //
-// Handshake (checked against ifacialmocap.com/for-developer, the vendor's page): a receiver sends
-// the ASCII string "iFacialMocap_sahuasouryya9218sauhuiayeta91555dy3719" to the device's UDP
-// 49983; the device then streams to the sender's address, port 49983 (option `port`). facet
-// listens on bind:listen_port, polls it (non-blocking) on every publish and switches the
-// destination to the latest sender; a handshake that also contains "sendDataVersion=v2" selects
-// the v2 separator. With `host` set, facet streams there from the start (no handshake needed).
+// Handshake (the vendor's page, ifacialmocap.com/for-developer): a receiver sends the ASCII string
+// "iFacialMocap_sahuasouryya9218sauhuiayeta91555dy3719" to the device's UDP 49983; the device then
+// streams to the sender's address, port 49983 (option `port`). facet listens on bind:listen_port,
+// polls it (non-blocking) on every publish and switches the destination to the latest sender; a
+// handshake that also contains "sendDataVersion=v2" selects the v2 separator. With `host` set, facet
+// streams there from the start and opens no listener (no handshake; v2 only with option `v2`): the
+// way to feed a receiver on the same machine, which itself holds port 49983 (VMagicMirror's
+// iFacialMocapReceiver.ThreadMethod binds UdpClient(49983) and only reads — it sends no
+// handshake; the user names the device's address instead). A listener port already in use makes
+// open() fail (facetd retries it, firmware/loop.h).
 //
 // One ASCII datagram per tracked result (none while not tracking or before a handshake — the
 // latter counted as dropped):
@@ -17,21 +21,32 @@
 // ("mouthLeft", "jawRight"); v2 uses '&' instead of '-' between name and value. Every item ends
 // with '|' and '=' appears once. Angles in degrees with 4 decimals, positions with 5.
 //
-// Head and eye conventions — *unverified* (the vendor page says only "Euler angles X, Y, Z
-// (degree), position X, Y, Z"; no receiver code was found to check signs against). facet assumes
-// ARKit's face-anchor frame, which is facet's head frame (x = the face's left, y up, z out of the
-// face), with right-handed rotations about it:
+// How VMagicMirror reads it (malaybaku/VMagicMirror, iFacialMocapReceiver.cs,
+// DeserializeMessageWithLessGcAlloc / ApplyDeserializeResult): spaces dropped, exactly one '=',
+// each name is what precedes the first '-' (so only v1 parses there), a head# with 6 numbers is
+// rotation + position, applied as UnityEngine.Quaternion.Euler(rx, ry, rz) (z, then x, then y);
+// the eye rotations are not read (it takes the eyeLook* shapes). VMagicMirror calibrates the
+// neutral itself (Calibrate: the inverse of the current head rotation).
+// Head and eye conventions: ARKit's face-anchor frame, which is facet's head frame (x = the face's
+// left, y up, z out of the face), with right-handed rotations about it:
 //   rx = −pitch (+ = chin down), ry = +yaw (+ = turn to the subject's left), rz = −roll
 //   tx, ty, tz = (x, −y, −z) of the camera-frame translation, metres (absolute; the vendor's
 //   sample shows z ≈ −0.66 for a face in front of the phone)
 //   eyes: rx = 25°·(eyeLookDown − eyeLookUp), ry = 30°·(look toward the subject's left − toward
-//   the right), rz = 0 (the eyeLook shapes are 0 until pupils are tracked, DESIGN §3)
+//   the right), rz = 0 — the eyeLook shapes are 0 until pupils are tracked (issue 33), so the eye
+//   rotations are 0 today.
+// What is verified (tests/output/receiver_decoders.h): the fields, their order and the Euler
+// composition VMagicMirror applies (each single-axis motion ends up about one Unity axis, with the
+// sign above). Not verified: that a real iPhone running iFacialMocap uses the same sign for each
+// axis — no capture from the app was available; the vendor page gives only "Euler angles X, Y, Z
+// (degree), position X, Y, Z".
 //
 // Options ("sinks.ifm"):
 //   bind         IPv4 string  "0.0.0.0"   address the handshake listener binds
 //   listen_port  int 0–65535  49983       (0 = any free port; tests)
 //   port         int 1–65535  49983       destination port
-//   host         IPv4 string  ""          fixed destination instead of the handshake
+//   host         IPv4 string  ""          fixed destination instead of the handshake (no listener)
+//   v2           bool  false              with `host`: the v2 separator ('&')
 //   rate_hz      number 0–1000  60        at most this many datagrams per second of capture time
 //   mirror       bool  false
 // Thread safety: the encoder is a pure function; the sink is single-threaded.

@@ -42,10 +42,26 @@
 // iBUG 0–47; 66, 67 = right, left pupil. facet has no pupil tracker: a pupil is sent at the mean
 // of its eye's six landmarks. (DESIGN §5.1 says "iBUG without 60 and 64"; the reference disagrees
 // — see kOsfToIbug.)
-// The 3D points are facet's own estimate: each landmark back-projected to the depth of the head
-// origin and expressed in OSF's model axes/units; 68, 69 = right, left eyeball centre (the pupil
-// pushed 0.385 × eye width behind it, as OSF does). The features are derived from the
-// blendshapes (formulas in osf_sink.cpp); OSF's own are adaptive per user.
+// The 3D points (70): OpenSeeFace's tracker.py (Tracker.estimate_depth, FaceInfo.normalize_pts3d)
+// sends its landmarks back-projected INTO ITS MODEL FRAME ("rotation and translation compensated",
+// OpenSee.cs): x toward the subject's right, y up, z out of the face, model units, then xy moved so
+// the nose tip (30) is at 0, the nose line turned vertical, x and y scaled so the eye corners /
+// jaw width (0–16, 36–39, 42–45) and the nose steps (27→30) match its base model; facetracker.py
+// packs each as (x, −y, −z). 68, 69 = right, left eyeball centre: the eye-corner midpoint moved
+// 0.385 × the corner distance behind (model −z); 66, 67 = the pupils. OpenSee.cs reads each as
+// Unity (x, −y, z) (readVector3) and its gaze as LookRotation(pupil − eyeball centre, x negated).
+// facet sends the SAME frame from its face model (facet/tracker/face_model.h): the 68 model
+// landmarks for the result's expression (the model's mean identity; the ICT weights recovered from
+// the ARKit ones by inverting DESIGN §3's table: an ARKit weight that is the mean of two ICT
+// shapes sets both), in the head frame, x negated (the model's +x is the subject's left), origin
+// moved to the nose tip, and scaled per axis as normalize_pts3d does, with the scales taken once
+// from the neutral model (x: 0–16, 36–39, 42–45; y: 27→30; z: the mean of the two), so the face
+// keeps its real depth (the nose tip in front of the eyes and the jaw behind them) and its shape
+// follows the expression. The pupils sit on the eyeball's surface straight ahead of its centre,
+// turned by the eye rotation of the eyeLook* shapes (the iFacialMocap formula: 25° × (down − up),
+// 30° × (toward the subject's left − right)); those shapes are 0 until pupils are tracked
+// (issue 33), so today the gaze is straight ahead. Without a face model (open() could not load
+// it) the sink does not start.
 // Mirror applies to the pose and the blendshape-derived fields; 2D/3D points stay as seen.
 // *unverified*: how a given receiver (VSeeFace) weights the 3D points and features.
 //
@@ -55,12 +71,16 @@
 //   rate_hz  number 0–1000  0 (= every result)
 //   mirror   bool  false
 //   face_id  int 0–1000000  0
+//   face_model string  ""  the .fmodel for the 3D points ("" = the shipped one,
+//            tracker::default_face_model_path())
 // Thread safety: the encoder is a pure function; the sink is single-threaded.
 
 #include <array>
 #include <cstdint>
+#include <string>
 
 #include "facet/output/pose.h"
+#include "facet/tracker/face_model.h"
 #include "facet/tracker/track_result.h"
 
 namespace facet::output::osf {
@@ -72,6 +92,41 @@ inline constexpr int kPupilRight = -1, kPupilLeft = -2;
 extern const std::array<int, 68> kOsfToIbug;
 
 using Record = std::array<uint8_t, kRecordSize>;
-Record encode(const tracker::TrackResult& r, const HeadPose& pose, double unix_time, int face_id);
+// 68 landmarks of the face model, facet head frame, millimetres.
+using ModelLandmarks = std::array<Vec3, tracker::kNumLandmarks>;
+// 70 points in OSF's sent convention (see above), OSF point order.
+using Points3D = std::array<Vec3, 70>;
+
+// OSF's base-model spans that normalize_pts3d scales to (tracker.py's face_3d).
+inline constexpr double kBaseWidths[3] = {0.9103539385344, 0.184675472167312, 0.184675472167312};
+inline constexpr double kBaseNoseSteps[3] = {0.098503901377988, 0.090984684444668, 0.103844017393155};
+
+// Millimetres per OSF unit along x, y, z, from the neutral model landmarks.
+Vec3 mm_per_unit(const ModelLandmarks& neutral_mm);
+// The 70 points from the model landmarks of this result, the scales above and the eyeLook* shapes
+// of `blendshapes` (ARKit order).
+Points3D points_3d(const ModelLandmarks& lm_mm, const Vec3& mm_per_unit,
+                   const std::array<float, tracker::kNumBlendshapes>& blendshapes);
+
+// The face model's landmarks for a set of ARKit weights: the model's mean identity; each ICT
+// expression weight is the ARKit weight it feeds. Immutable after load (const calls thread-safe).
+class FaceShape {
+ public:
+  // `path` "" = the shipped face model. Errors name the file.
+  static Result<FaceShape> load(const std::string& path);
+  ModelLandmarks landmarks(const std::array<float, tracker::kNumBlendshapes>& arkit) const;
+  const Vec3& mm_per_unit() const { return scale_; }
+  Points3D points(const std::array<float, tracker::kNumBlendshapes>& arkit) const {
+    return points_3d(landmarks(arkit), scale_, arkit);
+  }
+
+ private:
+  explicit FaceShape(tracker::FaceModel m) : model_(std::move(m)) {}
+  tracker::FaceModel model_;
+  Vec3 scale_;
+};
+
+Record encode(const tracker::TrackResult& r, const HeadPose& pose, double unix_time, int face_id,
+              const Points3D& points);
 
 }  // namespace facet::output::osf
