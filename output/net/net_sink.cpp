@@ -16,6 +16,9 @@ Result<void> NetSink::open() {
   auto a = UdpSocket::address(opt_.host, uint16_t(opt_.port));
   if (!a) return unexpected<Error>(a.error());
   dest_ = *a;
+  if (auto r = UdpSocket::check_route(dest_); !r)
+    return fail(r.error().code, "sinks." + name_ + ": " + opt_.host + ":" + std::to_string(opt_.port) + ": " +
+                                    r.error().message);
   auto s = socket_.open();
   if (!s) return s;
   return {};
@@ -46,7 +49,8 @@ Result<void> NetSink::publish(const tracker::TrackResult& r, const hal::FramePtr
     if (!s) {
       // A full socket buffer or an absent receiver (ICMP refused) is a drop, not a failure.
       int e = s.error().code;
-      if (e == EAGAIN || e == ENOBUFS || e == ECONNREFUSED) {
+      // So is a route that went away after the start (the USB link unplugged).
+      if (e == EAGAIN || e == ENOBUFS || e == ECONNREFUSED || e == ENETUNREACH || e == EHOSTUNREACH) {
         ++counters_.dropped;
         return {};
       }

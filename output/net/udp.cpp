@@ -47,6 +47,15 @@ Result<void> UdpSocket::open(const std::string& bind_ip, uint16_t bind_port) {
   return {};
 }
 
+Result<void> UdpSocket::check_route(const sockaddr_in& to) {
+  int fd = ::socket(AF_INET, SOCK_DGRAM | SOCK_CLOEXEC, 0);
+  if (fd < 0) return fail(errno, std::string("udp: socket: ") + std::strerror(errno));
+  int e = ::connect(fd, reinterpret_cast<const sockaddr*>(&to), sizeof to) == 0 ? 0 : errno;
+  ::close(fd);
+  if (e == ENETUNREACH || e == EHOSTUNREACH) return fail(e, std::string("no route: ") + std::strerror(e));
+  return {};
+}
+
 uint16_t UdpSocket::local_port() const {
   sockaddr_in a{};
   socklen_t n = sizeof a;

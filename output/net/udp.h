@@ -26,6 +26,9 @@ class UdpSocket {
   uint16_t local_port() const;
 
   static Result<sockaddr_in> address(const std::string& ip, uint16_t port);
+  // Whether the kernel has a route to `to` (a connect() on a scratch socket; nothing is sent):
+  // ENETUNREACH / EHOSTUNREACH when it has none; other refusals are left to the first send.
+  static Result<void> check_route(const sockaddr_in& to);
   // One datagram; EAGAIN/ENOBUFS/ECONNREFUSED come back as errors for the caller to count.
   Result<void> send_to(const sockaddr_in& to, std::span<const uint8_t> data);
   // One pending datagram into `buf` (returns its size), or EAGAIN when none is waiting.

@@ -8,6 +8,10 @@ facet_add_test(firmware_robustness_test SOURCES test_loop_robustness.cpp test_co
 facet_add_test(firmware_facetd_test SOURCES test_facetd_process.cpp LIBS facet_firmware opencv_core opencv_videoio
                LABELS "unit;reliability")
 target_compile_definitions(firmware_facetd_test PRIVATE FACET_FACETD_PATH="$<TARGET_FILE:facetd>")
+# The receivers' decoders (tests/output/receiver_decoders.h, OSC through liblo) on facetd's output.
+pkg_check_modules(FACET_FIRMWARE_LIBLO REQUIRED IMPORTED_TARGET liblo)
+target_include_directories(firmware_facetd_test PRIVATE ${PROJECT_SOURCE_DIR}/tests/output)
+target_link_libraries(firmware_facetd_test PRIVATE PkgConfig::FACET_FIRMWARE_LIBLO facet_output)
 add_dependencies(firmware_facetd_test facetd)
 # facetd's own main linked with the FakeTracker (tests only): the signal/shutdown path is tested on a
 # real process whether or not this tree has the real Tracker yet.

@@ -18,7 +18,10 @@
 #include <opencv2/videoio.hpp>
 
 #include "facet/facet_version.h"
+#include "facet/output/vmc.h"
 #include "loop_fixtures.h"
+#include "net_test_util.h"
+#include "receiver_decoders.h"
 #include "test_data.h"
 
 namespace {
@@ -430,6 +433,142 @@ TEST(FacetdRobustness, ARestartKeepsThePreviousRunsOutput) {
   EXPECT_TRUE(fs::exists(dir + "/o.1.mp4"));
   EXPECT_TRUE(fs::exists(dir + "/o.2.mp4"));
   EXPECT_FALSE(fs::exists(dir + "/o.3.mp4"));
+}
+
+
+// --- Receivers on facetd's real network output ---------------------------------------------------
+
+namespace recv = facet::test::receivers;
+
+// Collects datagrams from `rx` until `enough` holds or `limit` passes (a generous bound that only
+// catches a missing stream).
+template <class Enough>
+std::vector<std::vector<uint8_t>> collect(facet::test::LoopbackReceiver& rx, Enough enough,
+                                          std::chrono::seconds limit = 30s) {
+  std::vector<std::vector<uint8_t>> got;
+  const auto end = std::chrono::steady_clock::now() + limit;
+  while (std::chrono::steady_clock::now() < end && !enough(got)) {
+    auto d = rx.receive(100);
+    if (!d.empty()) got.push_back(std::move(d));
+  }
+  return got;
+}
+
+// Sends the iFacialMocap handshake from `rx` to facetd's listener until a stream comes back.
+std::string ifm_handshake_and_receive(facet::test::LoopbackReceiver& rx, int listen_port, std::chrono::seconds limit) {
+  const auto end = std::chrono::steady_clock::now() + limit;
+  while (std::chrono::steady_clock::now() < end) {
+    rx.send_to(listen_port, "iFacialMocap_sahuasouryya9218sauhuiayeta91555dy3719");
+    auto d = rx.receive(200);
+    if (!d.empty()) return std::string(d.begin(), d.end());
+  }
+  return "";
+}
+
+TEST(FacetdReceivers, EachProtocolDecodesAsItsReceiverReadsIt) {
+  std::string dir = facet::test::scratch_dir("facetd_receivers");
+  facet::test::LoopbackReceiver vmc_rx, osf_rx, ot_rx, ifm_rx;
+  const int ifm_listen = facet::test::free_loopback_port();
+  const std::string sinks = R"({"vmc": {"port": )" + std::to_string(vmc_rx.port()) + R"(},
+      "osf": {"port": )" + std::to_string(osf_rx.port()) + R"(},
+      "opentrack": {"port": )" + std::to_string(ot_rx.port()) + R"(},
+      "ifm": {"bind": "127.0.0.1", "listen_port": )" + std::to_string(ifm_listen) + R"(, "port": )" +
+                            std::to_string(ifm_rx.port()) + "}}";
+  write_config(dir + "/cfg.json", "replay:" + facet::test::write_clip(dir, 60) + "?loop=1&fps=30", sinks);
+  Proc p = spawn(FACET_FAKE_FACETD_PATH, {"--config", dir + "/cfg.json"}, dir);
+
+  // VMC, as EVMC4U applies it: the head above the chest, the Perfect Sync names once each.
+  auto vmc = collect(vmc_rx, [](const auto& g) { return g.size() >= 6; });
+  auto msgs = recv::liblo_parse(vmc);
+  recv::Avatar avatar;
+  for (int i = 0; i < facet::tracker::kNumBlendshapes; ++i) avatar.clips[recv::lower(facet::output::vmc::perfect_sync_name(i))] = -1;
+  avatar.clips["blink"] = -1;
+  recv::Evmc4u evmc;
+  for (const auto& m : msgs) evmc.process(m, avatar);
+  evmc.synchronize(avatar);
+  EXPECT_EQ(evmc.available, 1);
+  EXPECT_EQ(evmc.tracking, 1);
+  EXPECT_GE(evmc.applies, 1);
+  EXPECT_GT(avatar.world_position("Head").y, avatar.world_position("UpperChest").y + 0.1);
+  EXPECT_LT(avatar.clips.at("blink"), 0);  // no VRM preset on top of EyeBlink*
+  EXPECT_GT(avatar.clips.at("jawopen"), 0.3);  // the fake tracker's jawOpen = grey level / 255
+  EXPECT_GE(evmc.remote_time, 0);
+  EXPECT_LT(evmc.remote_time, 60);  // relative to the sink's start, not the uptime
+
+  // OpenSeeFace, as OpenSee.cs reads it.
+  auto osf = collect(osf_rx, [](const auto& g) { return !g.empty(); });
+  ASSERT_FALSE(osf.empty());
+  auto faces = recv::opensee_read(osf[0]);
+  ASSERT_EQ(faces.size(), 1u);
+  EXPECT_TRUE(faces[0].got_3d_points);
+  EXPECT_EQ(faces[0].width, 64.f);
+  EXPECT_NEAR(faces[0].points3d[30].z, 0, 1e-6);
+  EXPECT_GT(faces[0].points3d[0].z, faces[0].points3d[36].z + 0.2);  // depth, not a plane
+  EXPECT_NEAR(faces[0].right_gaze_dir.z, -1, 1e-6);                  // straight ahead
+
+  // opentrack, as FTNoIR_Tracker::run accepts it: looking into the camera is 0°.
+  auto ot = collect(ot_rx, [](const auto& g) { return !g.empty(); });
+  ASSERT_FALSE(ot.empty());
+  EXPECT_EQ(ot[0].size(), 48u);
+  recv::OpentrackPose pose = recv::opentrack_read(ot[0]);
+  EXPECT_TRUE(pose.accepted);
+  for (int k = 3; k < 6; ++k) EXPECT_NEAR(pose.v[k], 0, 1e-6) << k;
+
+  // iFacialMocap: the handshake, then VMagicMirror's parser on the stream.
+  const std::string text = ifm_handshake_and_receive(ifm_rx, ifm_listen, 30s);
+  ASSERT_FALSE(text.empty()) << "no iFacialMocap stream after the handshake";
+  recv::IfmFrame f = recv::vmagicmirror_parse(text);
+  EXPECT_TRUE(f.valid);
+  EXPECT_EQ(f.blendshapes.size(), 52u);
+  EXPECT_TRUE(f.has_head && f.has_position);
+  EXPECT_NEAR(f.head_euler.y, 0, 1e-3);
+  EXPECT_GT(f.blendshapes.at("jawOpen"), 0.3);
+
+  ASSERT_EQ(kill(p.pid, SIGTERM), 0);
+  int rc = wait_exit(p, 30s);
+  std::string out = slurp(p.out_path), err = slurp(p.err_path);
+  EXPECT_EQ(rc, 0) << err;
+  EXPECT_EQ(field(last_line(out), "sink_start_failures"), "0") << out;
+}
+
+// A receiver on the same machine holds the iFacialMocap port: facetd keeps tracking and the other
+// sinks keep sending, the ifm sink is retried and starts once the port is free; the exit status
+// and the summary say it lost output.
+TEST(FacetdRobustness, ASinkWhosePortIsTakenIsRetriedAndNeverStopsTheOthers) {
+  std::string dir = facet::test::scratch_dir("facetd_port_taken");
+  facet::test::LoopbackReceiver ot_rx, ifm_rx;
+  auto blocker = std::make_unique<facet::test::LoopbackReceiver>();
+  const int ifm_listen = blocker->port();
+  const std::string sinks = R"({"opentrack": {"port": )" + std::to_string(ot_rx.port()) + R"(},
+      "ifm": {"bind": "127.0.0.1", "listen_port": )" + std::to_string(ifm_listen) + R"(, "port": )" +
+                            std::to_string(ifm_rx.port()) + "}}";
+  write_config(dir + "/cfg.json", "replay:" + facet::test::write_clip(dir, 60) + "?loop=1&fps=30", sinks);
+  Proc p = spawn(FACET_FAKE_FACETD_PATH, {"--config", dir + "/cfg.json"}, dir);
+  // The other sink sends while the ifm sink cannot bind.
+  auto ot = collect(ot_rx, [](const auto& g) { return g.size() >= 10; });
+  EXPECT_GE(ot.size(), 10u);
+  bool reported = false;
+  for (int i = 0; i < 300 && !reported; ++i) {
+    reported = slurp(p.err_path).find("sink ifm: cannot start") != std::string::npos;
+    if (!reported) std::this_thread::sleep_for(10ms);
+  }
+  EXPECT_TRUE(reported) << slurp(p.err_path);
+  EXPECT_NE(slurp(p.err_path).find("EADDRINUSE"), std::string::npos) << slurp(p.err_path);
+  // The port frees; the retry (backing off to at most 10 s) starts the sink; the handshake works.
+  blocker.reset();
+  const std::string text = ifm_handshake_and_receive(ifm_rx, ifm_listen, 40s);
+  EXPECT_FALSE(text.empty()) << slurp(p.err_path);
+  EXPECT_TRUE(recv::vmagicmirror_parse(text).valid);
+  ASSERT_EQ(kill(p.pid, SIGTERM), 0);
+  int rc = wait_exit(p, 30s);
+  std::string out = slurp(p.out_path), err = slurp(p.err_path);
+  EXPECT_EQ(rc, 1) << err;  // it lost output while down
+  const std::string last = last_line(out);
+  EXPECT_NE(field(last, "sink_start_failures"), "0") << out;
+  EXPECT_EQ(field(last, "sinks_down"), "0") << out;
+  EXPECT_NE(out.find("sink ifm               recovered"), std::string::npos) << out;
+  EXPECT_NE(err.find("sink ifm: started late"), std::string::npos) << err;
+  EXPECT_EQ(err.find("sink opentrack: "), std::string::npos) << err;
 }
 
 }  // namespace

@@ -14,6 +14,7 @@
 #include "golden.h"
 #include "net_test_util.h"
 #include "pose_fixtures.h"
+#include "receiver_decoders.h"
 #include "report_decode.h"
 #include "test_data.h"
 
@@ -119,6 +120,60 @@ TEST(Facetctl, BridgeToVmcSendsTheBlendshapesAndBones) {
   for (auto d = rx.receive(); !d.empty(); d = rx.receive(200)) all.append(d.begin(), d.end());
   for (const char* s : {"#bundle", "/VMC/Ext/Bone/Pos", "Head", "/VMC/Ext/Blend/Val", "JawOpen", "/VMC/Ext/Blend/Apply"})
     EXPECT_NE(all.find(s), std::string::npos) << s;
+}
+
+// The bridge's OpenSeeFace datagram, read as OpenSee.cs reads it (tests/output/receiver_decoders.h),
+// carries what the device's own osf sink sends for the same result (up to report 1's quantisation).
+TEST(Facetctl, BridgeToOsfReadsAsTheDevicesOwnSinkInOpenSeeCs) {
+  output::register_builtin_sinks();
+  test::LoopbackReceiver direct_rx, bridged_rx;
+  auto direct = output::create_sink("osf", {{"host", "127.0.0.1"}, {"port", direct_rx.port()}});
+  ASSERT_TRUE(direct);
+  ASSERT_TRUE((*direct)->open());
+  ASSERT_TRUE((*direct)->publish(test::golden_result(), nullptr));
+  auto want = test::receivers::opensee_read(direct_rx.receive());
+  auto t = parse_target("osf", "--osf", "127.0.0.1:" + std::to_string(bridged_rx.port()));
+  ASSERT_TRUE(t);
+  auto bridge = Bridge::open({*t});
+  ASSERT_TRUE(bridge) << bridge.error().message;
+  ASSERT_TRUE((*bridge)->publish(*decode_tracking_report(test::read_golden("hid_report1.bin"))));
+  auto got = test::receivers::opensee_read(bridged_rx.receive());
+  ASSERT_EQ(want.size(), 1u);
+  ASSERT_EQ(got.size(), 1u);
+  EXPECT_TRUE(got[0].got_3d_points);
+  EXPECT_NEAR(got[0].raw_quaternion.x, want[0].raw_quaternion.x, 2e-3);
+  EXPECT_NEAR(got[0].raw_quaternion.y, want[0].raw_quaternion.y, 2e-3);
+  EXPECT_NEAR(got[0].raw_quaternion.z, want[0].raw_quaternion.z, 2e-3);
+  EXPECT_NEAR(got[0].raw_quaternion.w, want[0].raw_quaternion.w, 2e-3);
+  for (int k : {0, 8, 30, 36, 45, 48, 54, 66, 68}) {  // the face model's points, same expression
+    EXPECT_NEAR(got[0].points3d[size_t(k)].x, want[0].points3d[size_t(k)].x, 0.01) << k;
+    EXPECT_NEAR(got[0].points3d[size_t(k)].y, want[0].points3d[size_t(k)].y, 0.01) << k;
+    EXPECT_NEAR(got[0].points3d[size_t(k)].z, want[0].points3d[size_t(k)].z, 0.01) << k;
+  }
+  EXPECT_NEAR(got[0].features[12], want[0].features[12], 0.01);  // mouth_open
+  EXPECT_NEAR(got[0].right_eye_open, want[0].right_eye_open, 0.01);
+}
+
+// The bridge's iFacialMocap stream goes straight to the given address (no handshake, no listener,
+// so VMagicMirror on the same PC can hold 49983) and parses in VMagicMirror's reader.
+TEST(Facetctl, BridgeToIfmParsesInVMagicMirror) {
+  test::LoopbackReceiver rx;
+  auto t = parse_target("ifm", "--ifm", "127.0.0.1:" + std::to_string(rx.port()));
+  ASSERT_TRUE(t);
+  auto bridge = Bridge::open({*t});
+  ASSERT_TRUE(bridge) << bridge.error().message;
+  ASSERT_TRUE((*bridge)->publish(*decode_tracking_report(test::read_golden("hid_report1.bin"))));
+  auto d = rx.receive();
+  ASSERT_FALSE(d.empty());
+  auto f = test::receivers::vmagicmirror_parse(std::string(d.begin(), d.end()));
+  ASSERT_TRUE(f.valid);
+  EXPECT_EQ(f.blendshapes.size(), 52u);
+  EXPECT_NEAR(f.blendshapes.at("jawOpen"), 0.47, 1e-6);
+  ASSERT_TRUE(f.has_head && f.has_position);
+  EXPECT_NEAR(f.head_euler.x, -10, 0.05);  // chin up 10°
+  EXPECT_NEAR(f.head_euler.y, 20, 0.05);   // turned left 20°
+  EXPECT_NEAR(f.position.z, -0.612, 1e-4);
+  EXPECT_EQ((*bridge)->counters().at(0).second.published, 1u);
 }
 
 TEST(Facetctl, BridgeTargetsAreChecked) {
