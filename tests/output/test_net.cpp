@@ -219,22 +219,32 @@ TEST(Osf, ReadByOpenSeeCs) {
   EXPECT_NEAR(d.features[12], 24 / 51.0, 1e-6);  // mouth_open
 }
 
+// A 640×480 result with head rotation `q`, and its record as OpenSee.cs reads it (pose: `pose`,
+// or the converted one).
+tracker::TrackResult result_640(const Quat& q) {
+  tracker::TrackResult r = test::result_with(q);
+  r.frame_width = 640;
+  r.frame_height = 480;
+  return r;
+}
+std::vector<recv::OpenSeeData> opensee_of(const tracker::TrackResult& r, const HeadPose& pose) {
+  return recv::opensee_read(as_vec(osf::encode(r, pose, 0, 0, face_shape().points(pose.blendshapes))));
+}
+
 // Straight gaze (eyeLook* 0) reads as straight ahead in OpenSee.cs; a look to the subject's left
 // turns both eyes the same way (until issue 33 the shapes are 0 and the gaze stays straight).
 TEST(Osf, GazeFromTheEyeLookShapes) {
-  tracker::TrackResult r = test::result_with(kLookingIntoCamera);
-  r.frame_width = 640;
-  r.frame_height = 480;
+  tracker::TrackResult r = result_640(kLookingIntoCamera);
   PoseConverter c;
   HeadPose pose = c.convert(r);
-  auto straight = recv::opensee_read(as_vec(osf::encode(r, pose, 0, 0, face_shape().points(pose.blendshapes))));
+  auto straight = opensee_of(r, pose);
   ASSERT_EQ(straight.size(), 1u);
   // LookRotation(d)·180°x·180°z is the identity exactly when d = (0, 0, −1).
   EXPECT_NEAR(straight[0].right_gaze_dir.z, -1, 1e-9);
   EXPECT_NEAR(straight[0].left_gaze_dir.z, -1, 1e-9);
   pose.blendshapes[size_t(tracker::arkit_index("eyeLookInRight"))] = 1;   // right eye toward the nose
   pose.blendshapes[size_t(tracker::arkit_index("eyeLookOutLeft"))] = 1;  // left eye outward
-  auto left = recv::opensee_read(as_vec(osf::encode(r, pose, 0, 0, face_shape().points(pose.blendshapes))));
+  auto left = opensee_of(r, pose);
   ASSERT_EQ(left.size(), 1u);
   // swapX makes +x the subject's left: both eyes turn 30° toward +x.
   EXPECT_NEAR(left[0].right_gaze_dir.x, std::sin(30 * M_PI / 180), 1e-6);
@@ -246,12 +256,9 @@ TEST(Osf, GazeFromTheEyeLookShapes) {
 // OpenSeeFace's own solvePnP sends for the same head).
 TEST(Osf, OpenSeeCsRotationFollowsEachHeadAxis) {
   auto rotation = [](const Quat& q) {
-    tracker::TrackResult r = test::result_with(q);
-    r.frame_width = 640;
-    r.frame_height = 480;
+    tracker::TrackResult r = result_640(q);
     PoseConverter c;
-    HeadPose pose = c.convert(r);
-    auto d = recv::opensee_read(as_vec(osf::encode(r, pose, 0, 0, face_shape().points(pose.blendshapes))));
+    auto d = opensee_of(r, c.convert(r));
     EXPECT_EQ(d.size(), 1u);
     return d.empty() ? recv::V3{} : d[0].rotation;
   };
