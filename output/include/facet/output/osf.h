@@ -62,7 +62,8 @@
 // 30° × (toward the subject's left − right)); those shapes are 0 until pupils are tracked
 // (issue 33), so today the gaze is straight ahead. Without a face model (open() could not load
 // it) the sink does not start.
-// Mirror applies to the pose and the blendshape-derived fields; 2D/3D points stay as seen.
+// Mirror applies to the pose and the blendshape-derived fields (the 3D points' expression among
+// them); the 2D points stay as seen.
 // *unverified*: how a given receiver (VSeeFace) weights the 3D points and features.
 //
 // Options ("sinks.osf"):

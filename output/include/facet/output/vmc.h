@@ -8,7 +8,7 @@
 //                            tracking 1 while tracking else 0
 //   /VMC/Ext/T ,f            the sender's relative time (the spec: "the sender's current relative
 //                            time, mainly used to check the link is alive"): seconds of capture time
-//                            since the sink opened, modulo 16384 s, so a float32 keeps a resolution
+//                            since the sink's first result, modulo 16384 s, so a float32 keeps a resolution
 //                            of 2^-9 s (1.95 ms) or better however long facetd runs (a wrap every
 //                            4 h 33 min; EVMC4U only stores it, ExternalReceiver.GetRemoteTime)
 //   — while tracking only —
