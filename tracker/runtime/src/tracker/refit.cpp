@@ -95,71 +95,97 @@ Refitter::Refitter(const FaceModel& model, const RefitOptions& options) : model_
   weighted_ = opt_.jaw_weight != 1 || opt_.eye_weight != 1;
 }
 
-DdeShape Refitter::fit(const Landmarks2d& s, const Eigen::VectorXd& u, const PinholeCamera& cam, double* nme_3d) {
-  const double k = 100.0 / std::max(1e-6, (s.col(36) - s.col(45)).norm());
-  const double f = cam.focal_px;
-  State x, pred;
-  int iters = opt_.iterations;
-  const bool temporal = frames_ >= 2 && opt_.lambda_temporal > 0;
+namespace {
+
+// The variables the step may move: all but the expressions held by the options and those at a bound
+// with the gradient pushing outward (the L1 prior keeps most at 0). Returns their count.
+int free_variables(const State& x, const Vec& g, const std::array<bool, kNumIctExpressions>& held,
+                   std::array<int, kP>& free_vars) {
+  int n = 0;
+  for (int v = 0; v < kP; ++v) {
+    if (v >= 6) {
+      const int j = v - 6;
+      const double e = x.expression(j);
+      if (held[size_t(j)] || (e <= 0 && g(v) > 0) || (e >= 1 && g(v) < 0)) continue;
+    }
+    free_vars[size_t(n++)] = v;
+  }
+  return n;
+}
+
+}  // namespace
+
+State Refitter::start_state(const Landmarks2d& s, const PinholeCamera& cam, State* pred, int* iters) const {
+  *iters = opt_.iterations;
   if (frames_ == 0) {
     DdeShape p0 = initial_pose(*model_, FitObservation{s, cam});
     p0.expression.setZero();
-    x = to_state(p0, f);
-    iters = opt_.initial_iterations;
-  } else {
-    x = prev_;
-    if (frames_ >= 2) {
-      // Constant-velocity prediction x̂ = 2·x₋₁ − x₋₂ (rotation on SO(3)).
-      pred.rotation = orthonormal((prev_.rotation * prev2_.rotation.transpose()) * prev_.rotation);
-      pred.image_pose = 2 * prev_.image_pose - prev2_.image_pose;
-      pred.expression = (2 * prev_.expression - prev2_.expression).cwiseMax(0.0).cwiseMin(1.0);
-      project_expression(pred.expression);
-      x = pred;
-    }
+    *iters = opt_.initial_iterations;
+    return to_state(p0, cam.focal_px);
   }
+  if (frames_ < 2) return prev_;
+  // Constant-velocity prediction x̂ = 2·x₋₁ − x₋₂ (rotation on SO(3)).
+  pred->rotation = orthonormal((prev_.rotation * prev2_.rotation.transpose()) * prev_.rotation);
+  pred->image_pose = 2 * prev_.image_pose - prev2_.image_pose;
+  pred->expression = (2 * prev_.expression - prev2_.expression).cwiseMax(0.0).cwiseMin(1.0);
+  project_expression(pred->expression);
+  return *pred;
+}
 
-  proj_.set_identity(*model_, u);
-  const std::array<double, kNumLandmarks>& w = root_weight_;
-  ProjectionJacobian jac;
-  // Residual and Jacobian of the data term in the solver's variables.
-  auto linearise = [&](const State& at, Residual& r, Eigen::Matrix<double, 2 * kNumLandmarks, kP>* J) {
-    const DdeShape p = to_shape(at, f);
-    const Landmarks2d proj = proj_.project(cam, p, J ? &jac : nullptr);
-    for (int i = 0; i < kNumLandmarks; ++i) {
-      r(2 * i) = k * w[size_t(i)] * (proj(0, i) - s(0, i));
-      r(2 * i + 1) = k * w[size_t(i)] * (proj(1, i) - s(1, i));
-    }
-    if (J) {
-      const double scale = f / p.translation_mm.z();
-      *J = k * jac;
-      if (weighted_)
-        for (int i = 0; i < kNumLandmarks; ++i) J->middleRows<2>(2 * i) *= w[size_t(i)];
-      const Eigen::Matrix<double, 2 * kNumLandmarks, 3> jt = J->middleCols<3>(3);
-      J->col(3) = jt.col(0) / scale;
-      J->col(4) = jt.col(1) / scale;
-      J->col(5) = -(jt * p.translation_mm);
-    }
-  };
-  Eigen::Matrix<double, 2 * kNumLandmarks, kP> J, J0;
-  Residual r;
+ExpressionVector Refitter::expression_prior(const State& x) const {
   ExpressionVector lambda = ExpressionVector::Constant(opt_.lambda_expression);
-  auto energy = [&](const State& at, const Residual& res) {
-    double e = res.squaredNorm() + lambda.dot(at.expression);
-    if (temporal) e += opt_.lambda_temporal * (J0 * difference(at, pred)).squaredNorm();
-    return e;
-  };
-  linearise(x, r, &J);
-  J0 = J;
   if (opt_.turn_prior_gain > 0) {
     const double yaw = std::fabs(euler_deg_from_rotation(x.rotation).x());  // at the frame's start
     const double span = std::max(1e-6, opt_.turn_prior_full_deg - opt_.turn_prior_from_deg);
     lambda *= 1 + opt_.turn_prior_gain * std::clamp((yaw - opt_.turn_prior_from_deg) / span, 0.0, 1.0);
   }
+  return lambda;
+}
+
+DdeShape Refitter::fit(const Landmarks2d& s, const Eigen::VectorXd& u, const PinholeCamera& cam, double* nme_3d) {
+  State pred;
+  int iters = 0;
+  State x = start_state(s, cam, &pred, &iters);
+  const bool temporal = frames_ >= 2 && opt_.lambda_temporal > 0;
+  proj_.set_identity(*model_, u);
+  // The data term: residual k·w_i·(projection − observed) over the 68 landmarks (k: 100 / the outer-eye
+  // distance, so the energy is in % of it; w_i: the landmark weights' square roots) and its Jacobian
+  // in the solver's variables (rotation, image pose a_x, a_y, log s, expression).
+  const double k = 100.0 / std::max(1e-6, (s.col(36) - s.col(45)).norm());
+  const double f = cam.focal_px;
+  const std::array<double, kNumLandmarks>& w = root_weight_;
+  ProjectionJacobian jac;
+  auto linearise = [&](const State& at, Residual& r, Eigen::Matrix<double, 2 * kNumLandmarks, kP>* J) {
+    const DdeShape p = to_shape(at, f);
+    const Landmarks2d pr = proj_.project(cam, p, J ? &jac : nullptr);
+    for (int i = 0; i < kNumLandmarks; ++i) {
+      r(2 * i) = k * w[size_t(i)] * (pr(0, i) - s(0, i));
+      r(2 * i + 1) = k * w[size_t(i)] * (pr(1, i) - s(1, i));
+    }
+    if (!J) return;
+    const double scale = f / p.translation_mm.z();
+    *J = k * jac;
+    if (weighted_)
+      for (int i = 0; i < kNumLandmarks; ++i) J->middleRows<2>(2 * i) *= w[size_t(i)];
+    const Eigen::Matrix<double, 2 * kNumLandmarks, 3> jt = J->middleCols<3>(3);
+    J->col(3) = jt.col(0) / scale;
+    J->col(4) = jt.col(1) / scale;
+    J->col(5) = -(jt * p.translation_mm);
+  };
+  Eigen::Matrix<double, 2 * kNumLandmarks, kP> J, J0;
+  Residual r;
+  linearise(x, r, &J);
+  J0 = J;
+  const ExpressionVector lambda = expression_prior(x);
+  auto energy = [&](const State& at, const Residual& res) {
+    double e = res.squaredNorm() + lambda.dot(at.expression);
+    if (temporal) e += opt_.lambda_temporal * (J0 * difference(at, pred)).squaredNorm();
+    return e;
+  };
   double E = energy(x, r);
   double mu = 1e-3;
-  // The normal equations over the free variables only: the L1 prior keeps most expressions at 0
-  // with the gradient pushing outward, so the system is ~6 + 10 wide instead of 59 (the 59-wide
-  // J^T J was most of the frame's cost). Fixed maximum sizes: nothing here allocates.
+  // Levenberg–Marquardt on the normal equations over the free variables only: ~6 + 10 wide instead
+  // of 59 (the 59-wide J^T J was most of the frame's cost). Fixed maximum sizes: nothing here allocates.
   using Compact = Eigen::Matrix<double, 2 * kNumLandmarks, Eigen::Dynamic, Eigen::ColMajor, 2 * kNumLandmarks, kP>;
   using Square = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::ColMajor, kP, kP>;
   using Column = Eigen::Matrix<double, Eigen::Dynamic, 1, Eigen::ColMajor, kP, 1>;
@@ -170,16 +196,7 @@ DdeShape Refitter::fit(const Landmarks2d& s, const Eigen::VectorXd& u, const Pin
     Vec g = J.transpose() * r;
     g.segment<kNumIctExpressions>(6) += 0.5 * lambda;
     if (temporal) g += opt_.lambda_temporal * (J0.transpose() * (J0 * difference(x, pred)));
-    // Active set: expression at a bound with the gradient pushing outward stays there.
-    int n = 0;
-    for (int v = 0; v < kP; ++v) {
-      if (v >= 6) {
-        const int j = v - 6;
-        const double e = x.expression(j);
-        if (opt_.held[size_t(j)] || (e <= 0 && g(v) > 0) || (e >= 1 && g(v) < 0)) continue;
-      }
-      free_vars[size_t(n++)] = v;
-    }
+    const int n = free_variables(x, g, opt_.held, free_vars);
     Compact Jc(2 * kNumLandmarks, n);
     Column gc(n);
     for (int i = 0; i < n; ++i) Jc.col(i) = J.col(free_vars[size_t(i)]), gc(i) = g(free_vars[size_t(i)]);

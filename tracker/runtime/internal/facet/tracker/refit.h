@@ -70,6 +70,12 @@ class Refitter {
   };
 
  private:
+  // The frame's starting point: the closed-form pose (first frame; `iters` the initial count), the
+  // last state (second frame), else the constant-velocity prediction, also returned in `pred`.
+  State start_state(const Landmarks2d& observed, const PinholeCamera& camera, State* pred, int* iters) const;
+  // The L1 expression prior's weights, grown in head turns (RefitOptions::turn_prior_*).
+  ExpressionVector expression_prior(const State& at_start) const;
+
   const FaceModel* model_;
   RefitOptions opt_;
   std::array<double, kNumLandmarks> root_weight_;  // square roots of the landmark weights (jaw, eyes)
