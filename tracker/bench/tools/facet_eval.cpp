@@ -99,6 +99,205 @@ void print_summary(const char* prefix, const Summary& s, int detected) {
               s.n, detected);
 }
 
+// The landmark cascade facet-eval images runs: the fixed-point firmware model (or a float file as
+// the float reference, or a DDE model through the face model), and the optional tracking cascade.
+struct ImageCascade {
+  std::string path;
+  bool use_fixed = true;
+  bool dde = false;
+  Regressor reg;
+  FixedRegressor fixed;
+  std::optional<FaceModel> face_model;
+  std::optional<DdeSpace> dde_space;
+  std::optional<Cascade> track;
+
+  const BoxToShape& box_to_shape() const { return use_fixed ? fixed.model().box_to_shape : reg.model().box_to_shape; }
+  const BoxToShape& landmark_box_to_box() const {
+    return use_fixed ? fixed.model().landmark_box_to_box : reg.model().landmark_box_to_box;
+  }
+  const std::vector<float>& mean_shape() const { return use_fixed ? fixed.model().mean_shape : reg.model().mean_shape; }
+};
+
+// --model (default: the shipped fixed-point cascade; --float: the float reference), --rank,
+// --face-model for a DDE model, --track-model. Errors read as the tool prints them.
+Result<ImageCascade> load_image_cascade(const hal::Args& args) {
+  ImageCascade c;
+  const bool use_float = args.has("float");
+  c.path = args.get("model", use_float ? default_regressor_path() : default_fixed_regressor_path());
+  c.use_fixed = !use_float;
+  {
+    std::ifstream f(c.path, std::ios::binary);
+    char magic[8] = {};
+    f.read(magic, 8);
+    c.use_fixed |= is_fixed_regressor(std::span<const uint8_t>(reinterpret_cast<const uint8_t*>(magic), 8));
+  }
+  QuantizeOptions qo;
+  qo.rank = int(args.integer("rank", 32, 1, 136));
+  if (c.use_fixed) {
+    auto q = load_fixed_model(c.path, qo);
+    if (!q) return fail(q.error().code, q.error().to_string());
+    c.fixed = FixedRegressor(std::move(*q));
+  } else {
+    auto model = load_regressor(c.path);
+    if (!model) return fail(model.error().code, model.error().to_string());
+    c.reg = Regressor(std::move(*model));
+  }
+  // A DDE model (ShapeKind::kDde) regresses P through the face model: its state needs the per-face
+  // camera and identity, initialised as the Tracker does (u = 0, f = 1.2 × the larger image side).
+  c.dde = !c.use_fixed && c.reg.model().kind == ShapeKind::kDde;
+  if (c.dde) {
+    auto m = FaceModel::load(args.get("face-model", default_face_model_path()));
+    if (!m) return fail(m.error().code, m.error().to_string());
+    c.face_model.emplace(std::move(*m));
+    c.dde_space.emplace(*c.face_model);
+    if (c.dde_space->dim() != c.reg.model().dim)
+      return fail(EINVAL, "DDE model dim " + std::to_string(c.reg.model().dim) + " != " + std::to_string(c.dde_space->dim()));
+  }
+  // The tracking cascade for the passes after the first (as the Tracker's tracked frames).
+  if (args.has("track-model")) {
+    auto t = load_cascade(args.get("track-model"), c.use_fixed, qo);
+    if (!t) return fail(t.error().code, "--track-model: " + t.error().to_string());
+    c.track.emplace(std::move(*t));
+  }
+  return c;
+}
+
+// How each face is regressed: starts, mirror averaging, passes and the first stage of later passes.
+struct ImageRegression {
+  int inits = 9;
+  bool mirror = true;
+  int pass_first = 0;
+  int passes = 1;
+};
+
+// The 68 points of one face from the start box: the cascade with `how`'s passes, or the DDE model.
+class FaceRegressor {
+ public:
+  FaceRegressor(ImageCascade& c, const ImageRegression& how) : c_(c), how_(how) {
+    if (c_.use_fixed) ws_.prepare(c_.fixed.model(), how_.inits);
+    else ws_.prepare(c_.reg.model(), how_.inits);
+    if (c_.track) c_.track->prepare(track_ws_, 1);
+  }
+
+  std::vector<float> run(const hal::LumaView& view, const FaceBox& box) {
+    std::vector<float> start(2 * kNumLandmarks), out(2 * kNumLandmarks);
+    initial_landmarks(c_.box_to_shape(), c_.mean_shape(), box.x, box.y, box.w, box.h, start);
+    if (c_.dde) {
+      // One start: run_median's per-coordinate median is defined for landmark states only.
+      PinholeCamera cam;
+      cam.width = view.width;
+      cam.height = view.height;
+      cam.focal_px = 1.2 * std::max(view.width, view.height);
+      std::vector<float> state = c_.dde_space->initial_state(start, cam, Eigen::VectorXd::Zero(c_.face_model->num_identity()));
+      c_.reg.run(view, *c_.dde_space, state, ws_);
+      c_.dde_space->landmarks(state, out);
+      return out;
+    }
+    for (int pass = 0; pass < how_.passes; ++pass) {
+      // Later passes: one start from the previous result, stages [pass_first, T), the tracking
+      // cascade when given.
+      const bool later = pass > 0;
+      if (later) start = out;
+      const int starts = later ? 1 : how_.inits, first = later ? how_.pass_first : 0;
+      RegressorWorkspace& w = c_.track && later ? track_ws_ : ws_;
+      auto cascade = [&](std::span<const float> st, std::span<float> o) {
+        if (c_.track && later) c_.track->run_median(view, st, starts, o, w, first);
+        else if (c_.use_fixed) c_.fixed.run_median(view, st, starts, o, w, first);
+        else c_.reg.run_median(view, space_, st, starts, o, w, first);
+      };
+      if (how_.mirror) run_mirror_averaged(view, start, out, w, cascade);
+      else cascade(start, out);
+    }
+    return out;
+  }
+
+ private:
+  ImageCascade& c_;
+  ImageRegression how_;
+  LandmarkSpace space_;
+  RegressorWorkspace ws_, track_ws_;
+};
+
+// What one run measured, per face of the folder.
+struct ImageResults {
+  std::vector<std::vector<float>> preds, dlib_preds;
+  std::vector<double> nme, dlib_nme;
+  std::vector<int> detected_flag, dlib_detected;
+  int detected = 0, dlib_found = 0;
+};
+
+// The tables, plot and extra lines the options ask for (--predictions, --per-face, --plot, --groups,
+// --yaw-bins). Returns the tool's exit status on a failure, 0 otherwise.
+int write_image_reports(const hal::Args& args, const std::string& dir, const train::FaceSet& set, const ImageResults& r,
+                        bool with_dlib) {
+  const size_t n = set.names.size();
+  for (const auto& [option, points] : {std::pair{"predictions", &r.preds}, std::pair{"dlib-predictions", &r.dlib_preds}}) {
+    if (!args.has(option)) continue;
+    if (auto ok = train::write_predictions(args.get(option), set, *points); !ok) {
+      std::cerr << "facet-eval: " << ok.error().to_string() << "\n";
+      return 1;
+    }
+  }
+  if (const std::string pf = args.get("per-face"); !pf.empty()) {
+    std::ofstream f(pf);
+    f << "name\tfacet_nme\tdetected" << (with_dlib ? "\tdlib_nme\tdlib_detected" : "") << "\n";
+    for (size_t i = 0; i < n; ++i) {
+      f << set.names[i] << '\t' << r.nme[i] << '\t' << r.detected_flag[i];
+      if (with_dlib) f << '\t' << r.dlib_nme[i] << '\t' << r.dlib_detected[i];
+      f << '\n';
+    }
+    if (!f) {
+      std::cerr << "facet-eval: cannot write " << pf << "\n";
+      return 1;
+    }
+  }
+  if (args.has("plot")) {
+    std::vector<tools::CedCurve> curves;
+    char label[96];
+    const Summary fs = summarise(r.nme);
+    std::snprintf(label, sizeof label, "facet  mean %.2f%%  median %.2f%%", fs.mean, fs.median);
+    curves.push_back({label, r.nme});
+    if (with_dlib) {
+      const Summary ds = summarise(r.dlib_nme);
+      std::snprintf(label, sizeof label, "dlib   mean %.2f%%  median %.2f%%", ds.mean, ds.median);
+      curves.push_back({label, r.dlib_nme});
+    }
+    std::string err;
+    if (!tools::write_ced_plot(args.get("plot"), curves, 10.0, "CED on " + dir + " (" + std::to_string(n) + " faces)", err)) {
+      std::cerr << "facet-eval: " << err << "\n";
+      return 1;
+    }
+  }
+  if (args.has("groups")) {
+    std::printf("groups %s\n", train::describe(train::group_errors(set.landmarks, r.preds)).c_str());
+    if (with_dlib) std::printf("dlib_groups %s\n", train::describe(train::group_errors(set.landmarks, r.dlib_preds)).c_str());
+  }
+  if (args.has("yaw-bins")) {
+    auto fits = read_fits(args.get("yaw-bins"));
+    if (!fits) {
+      std::cerr << "facet-eval: " << fits.error().to_string() << "\n";
+      return 1;
+    }
+    std::map<std::string, double> yaw;
+    for (const FitRecord& f : *fits) yaw[f.name] = std::fabs(euler_deg_from_rotation(f.shape.rotation).x());
+    std::vector<double> bins[3];
+    size_t missing = 0;
+    for (size_t i = 0; i < n; ++i) {
+      auto it = yaw.find(set.names[i]);
+      if (it == yaw.end()) { ++missing; continue; }
+      bins[it->second < 15 ? 0 : it->second <= 30 ? 1 : 2].push_back(r.nme[i]);
+    }
+    const char* names[3] = {"lt15", "15to30", "gt30"};
+    std::printf("yaw_bins");
+    for (int b = 0; b < 3; ++b) {
+      const Summary s = summarise(bins[b]);
+      std::printf(" %s_NME=%.2f%% %s_n=%zu", names[b], s.mean, names[b], s.n);
+    }
+    std::printf(" missing=%zu\n", missing);
+  }
+  return 0;
+}
+
 int run_images(const hal::Args& args) {
   if (args.positional.size() < 2) {
     std::cerr << "facet-eval images: DIR missing (see --help)\n";
@@ -110,71 +309,16 @@ int run_images(const hal::Args& args) {
     std::cerr << "facet-eval: --init must be detector or box\n";
     return 2;
   }
-  const int inits = int(args.integer("inits", 9, 1, 64));
-  const bool mirror = !args.has("no-mirror");
-  const int pass_first = int(args.integer("pass-first-stage", 0, 0, 1000));
-  // The firmware's fixed-point cascade unless --float (a fixed-point file runs as it is either way).
-  const bool use_float = args.has("float");
-  const std::string model_path = args.get("model", use_float ? default_regressor_path() : default_fixed_regressor_path());
-  // Float or fixed-point cascade: the placement tables of the model, and one call for a face.
-  Regressor reg;
-  FixedRegressor fixed;
-  bool use_fixed = !use_float;
-  {
-    std::ifstream f(model_path, std::ios::binary);
-    char magic[8] = {};
-    f.read(magic, 8);
-    use_fixed |= is_fixed_regressor(std::span<const uint8_t>(reinterpret_cast<const uint8_t*>(magic), 8));
+  ImageRegression how;
+  how.inits = int(args.integer("inits", 9, 1, 64));
+  how.mirror = !args.has("no-mirror");
+  how.pass_first = int(args.integer("pass-first-stage", 0, 0, 1000));
+  auto cascade = load_image_cascade(args);
+  if (!cascade) {
+    std::cerr << "facet-eval: " << cascade.error().message << "\n";
+    return 1;
   }
-  QuantizeOptions qo;
-  qo.rank = int(args.integer("rank", 32, 1, 136));
-  if (use_fixed) {
-    auto q = load_fixed_model(model_path, qo);
-    if (!q) {
-      std::cerr << "facet-eval: " << q.error().to_string() << "\n";
-      return 1;
-    }
-    fixed = FixedRegressor(std::move(*q));
-  } else {
-    auto model = load_regressor(model_path);
-    if (!model) {
-      std::cerr << "facet-eval: " << model.error().to_string() << "\n";
-      return 1;
-    }
-    reg = Regressor(std::move(*model));
-  }
-  // A DDE model (ShapeKind::kDde) regresses P through the face model: its state needs the per-face
-  // camera and identity, initialised as the Tracker does (u = 0, f = 1.2 × the larger image side).
-  const bool dde = !use_fixed && reg.model().kind == ShapeKind::kDde;
-  std::optional<FaceModel> face_model;
-  std::optional<DdeSpace> dde_space;
-  if (dde) {
-    auto m = FaceModel::load(args.get("face-model", default_face_model_path()));
-    if (!m) {
-      std::cerr << "facet-eval: " << m.error().to_string() << "\n";
-      return 1;
-    }
-    face_model.emplace(std::move(*m));
-    dde_space.emplace(*face_model);
-    if (dde_space->dim() != reg.model().dim) {
-      std::cerr << "facet-eval: DDE model dim " << reg.model().dim << " != " << dde_space->dim() << "\n";
-      return 1;
-    }
-  }
-  // The tracking cascade for the passes after the first (as the Tracker's tracked frames).
-  std::optional<Cascade> track;
-  if (args.has("track-model")) {
-    auto t = load_cascade(args.get("track-model"), use_fixed, qo);
-    if (!t) {
-      std::cerr << "facet-eval: --track-model: " << t.error().to_string() << "\n";
-      return 1;
-    }
-    track.emplace(std::move(*t));
-  }
-  const int passes = int(args.integer("passes", track ? 2 : 1, 1, 10));
-  const BoxToShape& box_to_shape = use_fixed ? fixed.model().box_to_shape : reg.model().box_to_shape;
-  const BoxToShape& landmark_box_to_box = use_fixed ? fixed.model().landmark_box_to_box : reg.model().landmark_box_to_box;
-  const std::vector<float>& mean_shape = use_fixed ? fixed.model().mean_shape : reg.model().mean_shape;
+  how.passes = int(args.integer("passes", cascade->track ? 2 : 1, 1, 10));
   auto set = train::load_face_set(dir, true);
   if (!set) {
     std::cerr << "facet-eval: " << set.error().to_string() << "\n";
@@ -202,17 +346,11 @@ int run_images(const hal::Args& args) {
       return 1;
     }
   }
-  LandmarkSpace space;
-  RegressorWorkspace ws;
-  if (use_fixed) ws.prepare(fixed.model(), inits);
-  else ws.prepare(reg.model(), inits);
-  RegressorWorkspace track_ws;
-  if (track) track->prepare(track_ws, 1);
+  FaceRegressor regressor(*cascade, how);
   const size_t n = set->names.size();
-  std::vector<std::vector<float>> preds(n), dlib_preds(n);
-  std::vector<double> nme(n), dlib_nme(n);
-  std::vector<int> detected_flag(n), dlib_detected(n);
-  int detected = 0, dlib_found = 0;
+  ImageResults res;
+  res.preds.resize(n), res.dlib_preds.resize(n), res.nme.resize(n), res.dlib_nme.resize(n);
+  res.detected_flag.resize(n), res.dlib_detected.resize(n);
   double regress_us = 0;
   for (size_t i = 0; i < n; ++i) {
     cv::Mat grey;
@@ -224,124 +362,34 @@ int run_images(const hal::Args& args) {
     if (init == "detector") found = train::detect_face_for(*det, view, truth);
     if (found) {
       box = *found;
-      ++detected;
-      detected_flag[i] = 1;
+      ++res.detected;
+      res.detected_flag[i] = 1;
     } else {
       const FaceBox l = train::landmark_bbox(truth);
-      box_from_landmark_box(landmark_box_to_box, l.x, l.y, l.w, l.h, box.x, box.y, box.w, box.h);
+      box_from_landmark_box(cascade->landmark_box_to_box(), l.x, l.y, l.w, l.h, box.x, box.y, box.w, box.h);
     }
     const auto t0 = std::chrono::steady_clock::now();
-    std::vector<float> start(2 * kNumLandmarks), out(2 * kNumLandmarks);
-    initial_landmarks(box_to_shape, mean_shape, box.x, box.y, box.w, box.h, start);
-    if (dde) {
-      // One start: run_median's per-coordinate median is defined for landmark states only.
-      PinholeCamera cam;
-      cam.width = grey.cols;
-      cam.height = grey.rows;
-      cam.focal_px = 1.2 * std::max(grey.cols, grey.rows);
-      std::vector<float> state = dde_space->initial_state(start, cam, Eigen::VectorXd::Zero(face_model->num_identity()));
-      reg.run(view, *dde_space, state, ws);
-      dde_space->landmarks(state, out);
-    } else {
-      for (int pass = 0; pass < passes; ++pass) {
-        // Later passes: one start from the previous result, stages [pass_first, T), the tracking
-        // cascade when given.
-        const bool later = pass > 0;
-        if (later) start = out;
-        const int starts = later ? 1 : inits, first = later ? pass_first : 0;
-        RegressorWorkspace& w = track && later ? track_ws : ws;
-        auto cascade = [&](std::span<const float> st, std::span<float> o) {
-          if (track && later) track->run_median(view, st, starts, o, w, first);
-          else if (use_fixed) fixed.run_median(view, st, starts, o, w, first);
-          else reg.run_median(view, space, st, starts, o, w, first);
-        };
-        if (mirror) run_mirror_averaged(view, start, out, w, cascade);
-        else cascade(start, out);
-      }
-    }
+    res.preds[i] = regressor.run(view, box);
     regress_us += std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0).count();
-    preds[i] = out;
-    nme[i] = train::nme_percent(truth, out);
+    res.nme[i] = train::nme_percent(truth, res.preds[i]);
     if (with_dlib) {
       bool hit = false;
       const cv::Rect2f b = dlib.box_for(set->images[i], truth, hit);
-      dlib_found += hit;
-      dlib_detected[i] = hit;
-      dlib_preds[i] = dlib.predict(set->images[i], b);
-      dlib_nme[i] = train::nme_percent(truth, dlib_preds[i]);
+      res.dlib_found += hit;
+      res.dlib_detected[i] = hit;
+      res.dlib_preds[i] = dlib.predict(set->images[i], b);
+      res.dlib_nme[i] = train::nme_percent(truth, res.dlib_preds[i]);
     }
     if ((i + 1) % 20 == 0 || i + 1 == n) std::fprintf(stderr, "\rfacet-eval: %zu/%zu faces", i + 1, n);
   }
+  const bool dde = cascade->dde;
   std::fprintf(stderr, "\nfacet-eval: regressor %.0f us per face (%d initialisation%s%s), model %s (%s)\n",
-               regress_us / double(n), dde ? 1 : inits, !dde && inits > 1 ? "s" : "", !dde && mirror ? ", mirrored" : "",
-               model_path.c_str(),
-               use_fixed ? "fixed-point" : dde ? "float, DDE" : "float");
-  for (const auto& [option, points] : {std::pair{"predictions", &preds}, std::pair{"dlib-predictions", &dlib_preds}}) {
-    if (!args.has(option)) continue;
-    if (auto ok = train::write_predictions(args.get(option), *set, *points); !ok) {
-      std::cerr << "facet-eval: " << ok.error().to_string() << "\n";
-      return 1;
-    }
-  }
-  if (const std::string pf = args.get("per-face"); !pf.empty()) {
-    std::ofstream f(pf);
-    f << "name\tfacet_nme\tdetected" << (with_dlib ? "\tdlib_nme\tdlib_detected" : "") << "\n";
-    for (size_t i = 0; i < n; ++i) {
-      f << set->names[i] << '\t' << nme[i] << '\t' << detected_flag[i];
-      if (with_dlib) f << '\t' << dlib_nme[i] << '\t' << dlib_detected[i];
-      f << '\n';
-    }
-    if (!f) {
-      std::cerr << "facet-eval: cannot write " << pf << "\n";
-      return 1;
-    }
-  }
-  if (args.has("plot")) {
-    std::vector<tools::CedCurve> curves;
-    char label[96];
-    const Summary fs = summarise(nme);
-    std::snprintf(label, sizeof label, "facet  mean %.2f%%  median %.2f%%", fs.mean, fs.median);
-    curves.push_back({label, nme});
-    if (with_dlib) {
-      const Summary ds = summarise(dlib_nme);
-      std::snprintf(label, sizeof label, "dlib   mean %.2f%%  median %.2f%%", ds.mean, ds.median);
-      curves.push_back({label, dlib_nme});
-    }
-    std::string err;
-    if (!tools::write_ced_plot(args.get("plot"), curves, 10.0, "CED on " + dir + " (" + std::to_string(n) + " faces)", err)) {
-      std::cerr << "facet-eval: " << err << "\n";
-      return 1;
-    }
-  }
-  if (args.has("groups")) {
-    std::printf("groups %s\n", train::describe(train::group_errors(set->landmarks, preds)).c_str());
-    if (with_dlib) std::printf("dlib_groups %s\n", train::describe(train::group_errors(set->landmarks, dlib_preds)).c_str());
-  }
-  if (args.has("yaw-bins")) {
-    auto fits = read_fits(args.get("yaw-bins"));
-    if (!fits) {
-      std::cerr << "facet-eval: " << fits.error().to_string() << "\n";
-      return 1;
-    }
-    std::map<std::string, double> yaw;
-    for (const FitRecord& r : *fits) yaw[r.name] = std::fabs(euler_deg_from_rotation(r.shape.rotation).x());
-    std::vector<double> bins[3];
-    size_t missing = 0;
-    for (size_t i = 0; i < n; ++i) {
-      auto it = yaw.find(set->names[i]);
-      if (it == yaw.end()) { ++missing; continue; }
-      bins[it->second < 15 ? 0 : it->second <= 30 ? 1 : 2].push_back(nme[i]);
-    }
-    const char* names[3] = {"lt15", "15to30", "gt30"};
-    std::printf("yaw_bins");
-    for (int b = 0; b < 3; ++b) {
-      const Summary s = summarise(bins[b]);
-      std::printf(" %s_NME=%.2f%% %s_n=%zu", names[b], s.mean, names[b], s.n);
-    }
-    std::printf(" missing=%zu\n", missing);
-  }
-  if (with_dlib) print_summary("dlib ", summarise(dlib_nme), dlib_found);
-  print_summary("", summarise(nme), detected);
+               regress_us / double(n), dde ? 1 : how.inits, !dde && how.inits > 1 ? "s" : "",
+               !dde && how.mirror ? ", mirrored" : "", cascade->path.c_str(),
+               cascade->use_fixed ? "fixed-point" : dde ? "float, DDE" : "float");
+  if (int rc = write_image_reports(args, dir, *set, res, with_dlib); rc != 0) return rc;
+  if (with_dlib) print_summary("dlib ", summarise(res.dlib_nme), res.dlib_found);
+  print_summary("", summarise(res.nme), res.detected);
   return 0;
 }
 
