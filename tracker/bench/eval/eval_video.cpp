@@ -52,6 +52,106 @@ void print_weight_summary(std::vector<std::vector<float>>& per_weight) {
   }
 }
 
+// What facet-eval video measures over a clip, frame by frame.
+class VideoStats {
+ public:
+  // One frame: the tracker's result `r` with its 68 points `pts` (x0 y0 ...), and dlib's points `ref`
+  // on the same frame (empty when dlib found no face).
+  void add(const TrackResult& r, const std::vector<float>& pts, const std::vector<float>& ref) {
+    const bool tracking = r.state == TrackState::kTracking;
+    const StageTimes& st = r.times_us;
+    stage_us_[0] += st.detect, stage_us_[1] += st.sample, stage_us_[2] += st.regress;
+    stage_us_[3] += st.post_process, stage_us_[4] += st.dem;
+    dem_max_us_ = std::max(dem_max_us_, double(st.dem));
+    if (tracking)
+      for (int k = 0; k < kNumBlendshapes; ++k) per_weight_[size_t(k)].push_back(r.blendshapes[size_t(k)]);
+    if (tracking && !prev_tracking_) {
+      if (ever_tracked_) ++redetections_;
+      ever_tracked_ = true;
+    }
+    if (!ref.empty()) {
+      ++dlib_frames_;
+      if (tracking) {
+        const double e = train::nme_percent(ref, pts);
+        agree_sum_ += e;
+        ++agree_n_;
+        tracked_agree_ += e <= 8.0;
+      }
+    }
+    if (tracking && prev_tracking_ && !prev_pts_.empty()) {
+      // Non-rigid frame-to-frame motion: remove the best similarity prev -> current.
+      const Similarity s = fit_similarity(prev_pts_, pts);
+      double sq = 0;
+      for (size_t i = 0; i < 68; ++i) {
+        float x, y;
+        s.apply(prev_pts_[2 * i], prev_pts_[2 * i + 1], x, y);
+        sq += (x - pts[2 * i]) * (x - pts[2 * i]) + (y - pts[2 * i + 1]) * (y - pts[2 * i + 1]);
+      }
+      const double iod = std::hypot(pts[72] - pts[90], pts[73] - pts[91]);
+      jitter_sq_ += sq / 68.0 / std::max(iod * iod, 1e-6);
+      ++jitter_n_;
+    }
+    prev_tracking_ = tracking;
+    prev_pts_ = tracking ? pts : std::vector<float>{};
+    ++frames_;
+  }
+
+  long frames() const { return frames_; }
+  long dlib_frames() const { return dlib_frames_; }
+
+  // The stage times and the weight distributions (stderr; sorts the recorded weights).
+  void print_details() {
+    if (frames_ > 0) {
+      const double n = double(frames_) * 1000.0;
+      std::fprintf(stderr, "facet-eval video: mean ms per frame: detect %.3f sample %.3f regress %.3f post-process %.3f "
+                   "dem %.3f (dem max %.1f)\n", stage_us_[0] / n, stage_us_[1] / n, stage_us_[2] / n, stage_us_[3] / n,
+                   stage_us_[4] / n, dem_max_us_ / 1000.0);
+    }
+    print_weight_summary(per_weight_);
+  }
+
+  // The summary line (stdout).
+  void print_summary(double track_ms) const {
+    std::printf("tracked=%.1f%% redetections=%ld agreement_dlib=%.2f%% jitter=%.3f%% ms_per_frame=%.2f\n",
+                dlib_frames_ ? 100.0 * double(tracked_agree_) / double(dlib_frames_) : 0.0, redetections_,
+                agree_n_ ? agree_sum_ / double(agree_n_) : 0.0,
+                jitter_n_ ? 100.0 * std::sqrt(jitter_sq_ / double(jitter_n_)) : 0.0, track_ms / double(frames_));
+  }
+
+ private:
+  long frames_ = 0, dlib_frames_ = 0, tracked_agree_ = 0, redetections_ = 0, agree_n_ = 0, jitter_n_ = 0;
+  double agree_sum_ = 0, jitter_sq_ = 0;
+  double stage_us_[5] = {0, 0, 0, 0, 0}, dem_max_us_ = 0;
+  bool ever_tracked_ = false, prev_tracking_ = false;
+  std::vector<float> prev_pts_;
+  std::vector<std::vector<float>> per_weight_ = std::vector<std::vector<float>>(kNumBlendshapes);
+};
+
+// dlib on the frame: its HOG detector, the largest face; empty when it finds none.
+std::vector<float> dlib_points(DlibReference& dlib, const cv::Mat& bgr) {
+  const auto boxes = dlib.detect(bgr);
+  if (boxes.empty()) return {};
+  cv::Rect2f best = boxes[0];
+  for (const auto& b : boxes)
+    if (b.area() > best.area()) best = b;
+  return dlib.predict(bgr, best);
+}
+
+// The overlay frame: dlib's points red, the tracked ones green, the frame number, state and confidence.
+cv::Mat overlay_frame(const cv::Mat& bgr, long frame, const TrackResult& r, const std::vector<float>& pts,
+                      const std::vector<float>& ref) {
+  cv::Mat o = bgr.clone();
+  const bool tracking = r.state == TrackState::kTracking;
+  for (size_t i = 0; i < 68 && ref.size() == 136; ++i)
+    cv::circle(o, {int(std::lround(ref[2 * i])), int(std::lround(ref[2 * i + 1]))}, 1, {0, 0, 255}, -1);
+  for (size_t i = 0; i < 68 && tracking; ++i)
+    cv::circle(o, {int(std::lround(pts[2 * i])), int(std::lround(pts[2 * i + 1]))}, 1, {0, 255, 0}, -1);
+  char text[96];
+  std::snprintf(text, sizeof text, "%ld %s conf %.2f", frame, std::string(to_string(r.state)).c_str(), double(r.confidence));
+  cv::putText(o, text, {5, 15}, cv::FONT_HERSHEY_SIMPLEX, 0.45, {255, 255, 255}, 1, cv::LINE_AA);
+  return o;
+}
+
 }  // namespace
 
 int run_video(const Args& args) {
@@ -63,23 +163,18 @@ int run_video(const Args& args) {
     std::cerr << "facet-eval video: FILE missing (see --help)\n";
     return 2;
   }
+  auto error = [](const std::string& what) {
+    std::cerr << "facet-eval video: " << what << "\n";
+    return 1;
+  };
   const std::string file = args.positional[1];
   cv::VideoCapture cap(file);
-  if (!cap.isOpened()) {
-    std::cerr << "facet-eval video: cannot open '" << file << "'\n";
-    return 1;
-  }
+  if (!cap.isOpened()) return error("cannot open '" + file + "'");
   auto tracker = evaluation_tracker(args);
-  if (!tracker) {
-    std::cerr << "facet-eval video: " << tracker.error().to_string() << "\n";
-    return 1;
-  }
+  if (!tracker) return error(tracker.error().to_string());
   DlibReference dlib;
   std::string err;
-  if (!dlib.load(args.get("dlib-model", "/usr/share/dlib/shape_predictor_68_face_landmarks.dat"), err)) {
-    std::cerr << "facet-eval video: " << err << "\n";
-    return 1;
-  }
+  if (!dlib.load(args.get("dlib-model", "/usr/share/dlib/shape_predictor_68_face_landmarks.dat"), err)) return error(err);
   const long max_frames = long(args.number("frames", 1e12));
   const std::string overlay_path = args.get("overlay");
   const double fps = cap.get(cv::CAP_PROP_FPS) > 0 ? cap.get(cv::CAP_PROP_FPS) : 25;
@@ -87,124 +182,51 @@ int run_video(const Args& args) {
   std::ofstream weights_out;
   if (args.has("weights")) {
     weights_out.open(args.get("weights"));
-    if (!weights_out) {
-      std::cerr << "facet-eval video: cannot write '" << args.get("weights") << "'\n";
-      return 1;
-    }
+    if (!weights_out) return error("cannot write '" + args.get("weights") + "'");
     weights_out << "frame\tstate";
     for (std::string_view n : kArkitNames) weights_out << '\t' << n;
     weights_out << '\n';
   }
-  std::vector<std::vector<float>> per_weight(kNumBlendshapes);
   const double total_frames = cap.get(cv::CAP_PROP_FRAME_COUNT);
 
-  long frames = 0, dlib_frames = 0, tracked_agree = 0, redetections = 0, agree_n = 0, jitter_n = 0;
-  double agree_sum = 0, jitter_sq = 0, track_ms = 0;
-  double stage_us[5] = {0, 0, 0, 0, 0}, dem_max_us = 0;
-  bool ever_tracked = false, prev_tracking = false;
-  std::vector<float> prev_pts, pts(136);
+  VideoStats stats;
+  double track_ms = 0;
+  std::vector<float> pts(136);
   cv::Mat bgr, grey;
-  while (frames < max_frames && cap.read(bgr)) {
+  while (stats.frames() < max_frames && cap.read(bgr)) {
+    const long frame = stats.frames();
     cv::cvtColor(bgr, grey, cv::COLOR_BGR2GRAY);
     hal::Frame f;
     f.luma = {grey.data, grey.cols, grey.rows, int(grey.step)};
-    f.sequence = uint64_t(frames);
-    f.capture_ns = int64_t(double(frames) * 1e9 / fps);
+    f.sequence = uint64_t(frame);
+    f.capture_ns = int64_t(double(frame) * 1e9 / fps);
     const auto t0 = std::chrono::steady_clock::now();
     auto r = (*tracker)->track(f);
     track_ms += std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
-    if (!r) {
-      std::cerr << "facet-eval video: frame " << frames << ": " << r.error().to_string() << "\n";
-      return 1;
-    }
-    const bool tracking = r->state == TrackState::kTracking;
-    const StageTimes& st = r->times_us;
-    stage_us[0] += st.detect, stage_us[1] += st.sample, stage_us[2] += st.regress;
-    stage_us[3] += st.post_process, stage_us[4] += st.dem;
-    dem_max_us = std::max(dem_max_us, double(st.dem));
+    if (!r) return error("frame " + std::to_string(frame) + ": " + r.error().to_string());
     for (int i = 0; i < 68; ++i) pts[2 * size_t(i)] = r->landmarks[size_t(i)].x, pts[2 * size_t(i) + 1] = r->landmarks[size_t(i)].y;
-    if (tracking)
-      for (int k = 0; k < kNumBlendshapes; ++k) per_weight[size_t(k)].push_back(r->blendshapes[size_t(k)]);
     if (weights_out.is_open()) {
-      weights_out << frames << '\t' << to_string(r->state);
+      weights_out << frame << '\t' << to_string(r->state);
       for (float w : r->blendshapes) weights_out << '\t' << w;
       weights_out << '\n';
     }
-    if (tracking && !prev_tracking) {
-      if (ever_tracked) ++redetections;
-      ever_tracked = true;
-    }
-    // dlib on the same frame: its HOG detector, the largest face.
-    std::vector<float> ref;
-    const auto boxes = dlib.detect(bgr);
-    if (!boxes.empty()) {
-      cv::Rect2f best = boxes[0];
-      for (const auto& b : boxes)
-        if (b.area() > best.area()) best = b;
-      ref = dlib.predict(bgr, best);
-      ++dlib_frames;
-      if (tracking) {
-        const double e = train::nme_percent(ref, pts);
-        agree_sum += e;
-        ++agree_n;
-        tracked_agree += e <= 8.0;
-      }
-    }
-    if (tracking && prev_tracking && !prev_pts.empty()) {
-      // Non-rigid frame-to-frame motion: remove the best similarity prev -> current.
-      const Similarity s = fit_similarity(prev_pts, pts);
-      double sq = 0;
-      for (size_t i = 0; i < 68; ++i) {
-        float x, y;
-        s.apply(prev_pts[2 * i], prev_pts[2 * i + 1], x, y);
-        sq += (x - pts[2 * i]) * (x - pts[2 * i]) + (y - pts[2 * i + 1]) * (y - pts[2 * i + 1]);
-      }
-      const double iod = std::hypot(pts[72] - pts[90], pts[73] - pts[91]);
-      jitter_sq += sq / 68.0 / std::max(iod * iod, 1e-6);
-      ++jitter_n;
-    }
-    prev_tracking = tracking;
-    prev_pts = tracking ? pts : std::vector<float>{};
+    const std::vector<float> ref = dlib_points(dlib, bgr);
+    stats.add(*r, pts, ref);
     if (!overlay_path.empty()) {
       if (!overlay.isOpened()) {
         overlay.open(overlay_path, cv::VideoWriter::fourcc('M', 'J', 'P', 'G'), fps, bgr.size());
-        if (!overlay.isOpened()) {
-          std::cerr << "facet-eval video: cannot write '" << overlay_path << "'\n";
-          return 1;
-        }
+        if (!overlay.isOpened()) return error("cannot write '" + overlay_path + "'");
       }
-      cv::Mat o = bgr.clone();
-      for (size_t i = 0; i < 68 && ref.size() == 136; ++i)
-        cv::circle(o, {int(std::lround(ref[2 * i])), int(std::lround(ref[2 * i + 1]))}, 1, {0, 0, 255}, -1);
-      for (size_t i = 0; i < 68 && tracking; ++i)
-        cv::circle(o, {int(std::lround(pts[2 * i])), int(std::lround(pts[2 * i + 1]))}, 1, {0, 255, 0}, -1);
-      char text[96];
-      std::snprintf(text, sizeof text, "%ld %s conf %.2f", frames, std::string(to_string(r->state)).c_str(),
-                    double(r->confidence));
-      cv::putText(o, text, {5, 15}, cv::FONT_HERSHEY_SIMPLEX, 0.45, {255, 255, 255}, 1, cv::LINE_AA);
-      overlay.write(o);
+      overlay.write(overlay_frame(bgr, frame, *r, pts, ref));
     }
-    ++frames;
-    if (frames % 100 == 0)
-      std::fprintf(stderr, "\rfacet-eval video: %ld/%.0f frames", frames, total_frames);
+    if (stats.frames() % 100 == 0)
+      std::fprintf(stderr, "\rfacet-eval video: %ld/%.0f frames", stats.frames(), total_frames);
   }
-  std::fprintf(stderr, "\nfacet-eval video: %ld frames, dlib found the face in %ld, overlay %s\n", frames, dlib_frames,
-               overlay_path.empty() ? "not written" : overlay_path.c_str());
-  if (frames > 0) {
-    const double n = double(frames) * 1000.0;
-    std::fprintf(stderr, "facet-eval video: mean ms per frame: detect %.3f sample %.3f regress %.3f post-process %.3f "
-                 "dem %.3f (dem max %.1f)\n", stage_us[0] / n, stage_us[1] / n, stage_us[2] / n, stage_us[3] / n,
-                 stage_us[4] / n, dem_max_us / 1000.0);
-  }
-  print_weight_summary(per_weight);
-  if (frames == 0) {
-    std::cerr << "facet-eval video: no frames in '" << file << "'\n";
-    return 1;
-  }
-  std::printf("tracked=%.1f%% redetections=%ld agreement_dlib=%.2f%% jitter=%.3f%% ms_per_frame=%.2f\n",
-              dlib_frames ? 100.0 * double(tracked_agree) / double(dlib_frames) : 0.0, redetections,
-              agree_n ? agree_sum / double(agree_n) : 0.0, jitter_n ? 100.0 * std::sqrt(jitter_sq / double(jitter_n)) : 0.0,
-              track_ms / double(frames));
+  std::fprintf(stderr, "\nfacet-eval video: %ld frames, dlib found the face in %ld, overlay %s\n", stats.frames(),
+               stats.dlib_frames(), overlay_path.empty() ? "not written" : overlay_path.c_str());
+  stats.print_details();
+  if (stats.frames() == 0) return error("no frames in '" + file + "'");
+  stats.print_summary(track_ms);
   return 0;
 }
 
