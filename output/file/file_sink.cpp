@@ -268,6 +268,9 @@ class FileSink final : public Sink {
   }
 
   Result<void> open() override {
+    // facetd calls open() again after a failed one (firmware/loop.h): drop a half-opened state.
+    if (jsonl_fd_ >= 0) ::close(jsonl_fd_);
+    jsonl_fd_ = -1;
     if (!jsonl_path_.empty()) {
       if (auto e = make_parent(jsonl_path_, "jsonl"); !e) return e;
       if (auto e = rotate(jsonl_path_, keep_runs_, "jsonl"); !e) return e;

@@ -1,6 +1,7 @@
 #include <gtest/gtest.h>
 
 #include <cstring>
+#include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <opencv2/videoio.hpp>
@@ -199,4 +200,31 @@ TEST(FileSink, BadOptionsNameTheField) {
     ASSERT_FALSE(s) << c.options.dump();
     EXPECT_NE(s.error().message.find(c.expect), std::string::npos) << s.error().message;
   }
+}
+
+// facetd retries a sink whose open() failed (firmware/loop.h): a failed open leaves nothing
+// behind (no descriptor, no rotated file), and a later open works.
+TEST(FileSink, OpenAfterAFailedOpenLeaksNothing) {
+  std::string dir = test::scratch_dir("file_reopen");
+  std::ofstream(dir + "/blocker") << "a file where the video's folder should be";
+  auto s = create_sink("file", {{"jsonl", dir + "/r.jsonl"}, {"video", dir + "/blocker/o.mp4"}});
+  ASSERT_TRUE(s) << s.error().message;
+  auto fds = [] {
+    size_t n = 0;
+    for (auto it = std::filesystem::directory_iterator("/proc/self/fd"); it != std::filesystem::directory_iterator(); ++it) ++n;
+    return n;
+  };
+  const size_t before = fds();
+  for (int k = 0; k < 3; ++k) EXPECT_FALSE((*s)->open());
+  EXPECT_LE(fds(), before + 1);  // at most the one descriptor the next open() replaces
+  EXPECT_FALSE(std::filesystem::exists(dir + "/r.1.jsonl"));  // the empty file was never rotated
+  std::filesystem::remove(dir + "/blocker");
+  ASSERT_TRUE((*s)->open());
+  ASSERT_TRUE((*s)->publish(test::golden_result(), nullptr));
+  (*s)->close();
+  EXPECT_EQ(fds(), before);
+  std::ifstream in(dir + "/r.jsonl");
+  std::string line;
+  ASSERT_TRUE(std::getline(in, line));
+  EXPECT_EQ(json::parse(line)["seq"], 70001);
 }
