@@ -85,6 +85,33 @@ struct Loop::SinkRunner {
   LatencyHistogram capture_to_published;
   output::SinkCounters counters;  // copied after each publish, under mu
   std::thread thread;
+
+  // The ring, under mu. push: at capacity the oldest entry goes, counted in queue_drops.
+  void push(const Item& item) {
+    if (size == ring.size()) {
+      drop_oldest();
+      queue_drops.fetch_add(1, std::memory_order_relaxed);
+    }
+    Item& slot = ring[(head + size) % ring.size()];
+    slot.result = item.result;
+    slot.frame = item.frame;
+    slot.tracker_ns = item.tracker_ns;
+    ++size;
+  }
+  void drop_oldest() {
+    ring[head].frame.reset();
+    head = (head + 1) % ring.size();
+    --size;
+  }
+  // The oldest entry into `out` (its frame moved, not copied); size > 0.
+  void pop_oldest(Item& out) {
+    Item& slot = ring[head];
+    out.result = slot.result;
+    out.frame = std::move(slot.frame);
+    out.tracker_ns = slot.tracker_ns;
+    head = (head + 1) % ring.size();
+    --size;
+  }
 };
 
 Loop::Loop(LoopOptions options, std::unique_ptr<tracker::Tracker> tracker, std::vector<SinkSlot> sinks,
@@ -335,26 +362,53 @@ void Loop::tracker_main() {
   }
 }
 
+Loop::Mail Loop::wait_for_frame(hal::FramePtr& frame) {
+  std::unique_lock<std::mutex> lock(mail_mu_);
+  mail_cv_.wait_for(lock, std::chrono::milliseconds(100), [&] { return mail_ || capture_done_ || stop_.load(); });
+  heartbeat_.fetch_add(1, std::memory_order_relaxed);
+  // A stop abandons the pending frame; the end of a stream (capture done, no stop) drains it.
+  if (stop_.load()) return Mail::kEnd;
+  if (!mail_) return capture_done_ ? Mail::kEnd : Mail::kNone;
+  frame = std::move(mail_);
+  mail_.reset();
+  tracker_busy_.store(true);
+  return Mail::kFrame;
+}
+
+void Loop::count_transition(tracker::TrackState prev, tracker::TrackState state) {
+  if (state == tracker::TrackState::kTracking && prev != tracker::TrackState::kTracking) {
+    if (acquisitions_.fetch_add(1) > 0) redetections_.fetch_add(1);
+  }
+  if (prev == tracker::TrackState::kTracking && state != tracker::TrackState::kTracking) losses_.fetch_add(1);
+}
+
+void Loop::record_status(const tracker::TrackResult& r, int64_t tracker_ns) {
+  // The three largest blendshapes, for the status line (ties: the lower index first).
+  std::array<int, tracker::kNumBlendshapes> order;
+  for (int i = 0; i < tracker::kNumBlendshapes; ++i) order[size_t(i)] = i;
+  std::partial_sort(order.begin(), order.begin() + 3, order.end(), [&](int a, int b) {
+    const float wa = r.blendshapes[size_t(a)], wb = r.blendshapes[size_t(b)];
+    return wa > wb || (wa == wb && a < b);
+  });
+  std::lock_guard<std::mutex> lock(status_mu_);
+  last_state_ = r.state;
+  last_faces_ = r.faces_seen;
+  last_tracker_ms_ = float(tracker_ns) / 1e6f;
+  for (size_t k = 0; k < 3; ++k) {
+    top_shapes_[k] = order[k];
+    top_weights_[k] = r.blendshapes[size_t(order[k])];
+  }
+}
+
 void Loop::tracker_loop() {
   const auto& rt = options_.realtime;
   apply_realtime("facet-tracker", rt.sched_fifo, rt.priority, rt.tracker_cpu);
   tracker::TrackState prev = tracker::TrackState::kSearching;
   for (;;) {
     hal::FramePtr frame;
-    {
-      std::unique_lock<std::mutex> lock(mail_mu_);
-      mail_cv_.wait_for(lock, std::chrono::milliseconds(100), [&] { return mail_ || capture_done_ || stop_.load(); });
-      heartbeat_.fetch_add(1, std::memory_order_relaxed);
-      // A stop abandons the pending frame; the end of a stream (capture done, no stop) drains it.
-      if (stop_.load()) break;
-      if (!mail_) {
-        if (capture_done_) break;
-        continue;
-      }
-      frame = std::move(mail_);
-      mail_.reset();
-      tracker_busy_.store(true);
-    }
+    const Mail mail = wait_for_frame(frame);
+    if (mail == Mail::kEnd) break;
+    if (mail == Mail::kNone) continue;
     if (reset_tracker_.exchange(false)) {
       tracker_->reset();
       controls_.reset();
@@ -383,52 +437,15 @@ void Loop::tracker_loop() {
     item.tracker_ns = t1 - t0;
     capture_to_tracked_.record(t1 - frame->capture_ns);
     tracker_time_.record(t1 - t0);
-    const auto state = item.result.state;
-    if (state == tracker::TrackState::kTracking && prev != tracker::TrackState::kTracking) {
-      if (acquisitions_.fetch_add(1) > 0) redetections_.fetch_add(1);
-    }
-    if (prev == tracker::TrackState::kTracking && state != tracker::TrackState::kTracking) losses_.fetch_add(1);
-    prev = state;
+    count_transition(prev, item.result.state);
+    prev = item.result.state;
     controls_.apply(item.result);
-    {
-      std::lock_guard<std::mutex> lock(status_mu_);
-      last_state_ = state;
-      last_faces_ = item.result.faces_seen;
-      last_tracker_ms_ = float(t1 - t0) / 1e6f;
-      top_shapes_ = {-1, -1, -1};
-      top_weights_ = {};
-      for (int i = 0; i < tracker::kNumBlendshapes; ++i) {
-        float w = item.result.blendshapes[size_t(i)];
-        for (size_t k = 0; k < 3; ++k) {
-          if (top_shapes_[k] < 0 || w > top_weights_[k]) {
-            for (size_t m = 2; m > k; --m) {
-              top_shapes_[m] = top_shapes_[m - 1];
-              top_weights_[m] = top_weights_[m - 1];
-            }
-            top_shapes_[k] = i;
-            top_weights_[k] = w;
-            break;
-          }
-        }
-      }
-    }
-    item.frame = frame;
-    frame.reset();
+    record_status(item.result, t1 - t0);
+    item.frame = std::move(frame);
     for (auto& s : sinks_) {
       {
         std::lock_guard<std::mutex> lock(s->mu);
-        const size_t cap = s->ring.size();
-        if (s->size == cap) {  // full: the oldest goes
-          s->ring[s->head].frame.reset();
-          s->head = (s->head + 1) % cap;
-          --s->size;
-          s->queue_drops.fetch_add(1, std::memory_order_relaxed);
-        }
-        Item& slot = s->ring[(s->head + s->size) % cap];
-        slot.result = item.result;
-        slot.frame = item.frame;
-        slot.tracker_ns = item.tracker_ns;
-        ++s->size;
+        s->push(item);
       }
       s->cv.notify_one();
     }
@@ -503,18 +520,11 @@ void Loop::sink_loop(SinkRunner& s) {
       }
       if (s.size == 0) break;  // done and drained
       if (down) {  // the result cannot be published: drop it, counted
-        s.ring[s.head].frame.reset();
-        s.head = (s.head + 1) % s.ring.size();
-        --s.size;
+        s.drop_oldest();
         ++s.down_drops;
         continue;
       }
-      Item& slot = s.ring[s.head];
-      item.result = slot.result;
-      item.frame = std::move(slot.frame);
-      item.tracker_ns = slot.tracker_ns;
-      s.head = (s.head + 1) % s.ring.size();
-      --s.size;
+      s.pop_oldest(item);
       s.busy.store(true);
     }
     auto r = [&]() -> Result<void> {

@@ -152,6 +152,12 @@ class Loop {
   void capture_loop();
   void tracker_main();
   void tracker_loop();
+  // The tracker thread's steps: the next frame from the mailbox (kNone: woke without one), the
+  // acquisition/loss counters, the status line's fields.
+  enum class Mail { kFrame, kNone, kEnd };
+  Mail wait_for_frame(hal::FramePtr& frame);
+  void count_transition(tracker::TrackState prev, tracker::TrackState state);
+  void record_status(const tracker::TrackResult& r, int64_t tracker_ns);
   void sink_main(SinkRunner& s);
   void sink_loop(SinkRunner& s);
   void fail_run(Error e);  // records the run's first fatal error and stops
