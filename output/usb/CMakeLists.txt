@@ -1,5 +1,6 @@
 # usb: the composite gadget in configfs, FunctionFS (head-tracker HID, vendor control), NCM's
-# DHCP responder (DESIGN §4, §4.1).
+# DHCP responder, the UVC webcam (DESIGN §4, §4.1).
+pkg_check_modules(TURBOJPEG REQUIRED IMPORTED_TARGET libturbojpeg)
 add_library(facet_usb
   gadget.cpp
   ffs.cpp
@@ -7,5 +8,11 @@ add_library(facet_usb
   ffs_function.cpp
   dhcp.cpp
   head_tracker_sink.cpp
+  uvc/control.cpp
+  uvc/function.cpp
+  uvc/encoder.cpp
+  uvc/streamer.cpp
+  uvc/sink.cpp
 )
-target_link_libraries(facet_usb PUBLIC facet_output facet_hal)
+target_link_libraries(facet_usb PUBLIC facet_output facet_hal
+  PRIVATE opencv_core opencv_imgproc PkgConfig::TURBOJPEG)

@@ -13,6 +13,7 @@
 
 #include "facet/hal/crc32.h"
 #include "facet/output/hid.h"
+#include "facet/output/usb/uvc.h"
 
 namespace facet::output::usb {
 namespace {
@@ -212,6 +213,11 @@ Result<void> Gadget::build(const GadgetSpec& spec) {
     if (auto r = make_function_("ffs", spec.ffs_name); !r) return r;
     links.push_back("ffs." + spec.ffs_name);
   }
+  if (spec.uvc) {
+    if (auto r = make_function_("uvc", "usb0"); !r) return r;
+    if (auto r = build_uvc_function(fs_, g + "/functions/uvc.usb0", *spec.uvc); !r) return r;
+    links.push_back("uvc.usb0");
+  }
   for (const auto& l : links) {
     int e = fs_.make_link(g + "/functions/" + l, c + "/" + l);
     if (e != 0 && e != EEXIST)
@@ -320,6 +326,9 @@ Result<void> Gadget::teardown_dir_(const std::string& g) {
       if (e != 0 && e != EINVAL && e != ENOENT)
         return fail(e, "usb gadget: umount '" + paths_.ffs_mount + "': " + err_text(e));
       ffs_mounted_ = false;
+    }
+    if (f.rfind("uvc.", 0) == 0) {
+      if (auto r = teardown_uvc_function(fs_, g + "/functions/" + f); !r) return r;
     }
     if (auto r = rm_dir(g + "/functions/" + f); !r) return r;
   }

@@ -13,3 +13,4 @@ target_compile_definitions(usb_facetctl_test PRIVATE FACET_GOLDEN_DIR="${CMAKE_C
                            FACET_FACETCTL_PATH="$<TARGET_FILE:facetctl>" FACET_SOURCE_DIR_FOR_TESTS="${CMAKE_SOURCE_DIR}")
 add_dependencies(usb_facetctl_test facetctl)
 facet_add_test(usb_hid_fields_test SOURCES test_hid_fields.cpp hid_fields.cpp LIBS facet_output LABELS usb unit)
+facet_add_test(usb_uvc_test SOURCES test_uvc.cpp LIBS facet_usb opencv_core opencv_imgproc opencv_imgcodecs LABELS usb unit)

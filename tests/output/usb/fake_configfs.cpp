@@ -33,7 +33,11 @@ std::string read_all(const fs::path& p) {
 
 std::string printable(const std::string& v) {
   bool text = std::all_of(v.begin(), v.end(), [](char c) { return c == '\n' || (c >= 32 && c < 127); });
-  if (text) return trim(v);
+  if (text) {
+    std::string t = trim(v), one;  // a multi-line value (UVC dwFrameInterval) on one listing line
+    for (char c : t) one += c == '\n' ? std::string("\\n") : std::string(1, c);
+    return one;
+  }
   std::string hex;
   char b[4];
   for (unsigned char c : v) {
@@ -137,8 +141,36 @@ int FakeConfigfs::make_dir(const std::string& path) {
       kernel_dir(path + "/os_desc/interface.ncm");
       kernel_file(path + "/os_desc/interface.ncm/compatible_id", "\n");
       kernel_file(path + "/os_desc/interface.ncm/sub_compatible_id", "\n");
+    } else if (type == "uvc") {
+      for (const char* a : {"streaming_interval", "streaming_maxburst"}) kernel_file(path + "/" + a, a[10] == 'i' ? "1\n" : "0\n");
+      kernel_file(path + "/streaming_maxpacket", "1024\n");
+      kernel_file(path + "/function_name", "\n");
+      for (const char* d : {"control", "control/header", "control/class", "control/class/fs", "control/class/ss",
+                            "streaming", "streaming/header", "streaming/uncompressed", "streaming/mjpeg",
+                            "streaming/class", "streaming/class/fs", "streaming/class/hs", "streaming/class/ss"})
+        kernel_dir(path + "/" + d);
+      kernel_file(path + "/control/bInterfaceNumber", "0\n");
+      kernel_file(path + "/streaming/bInterfaceNumber", "1\n");
     }
     return 0;
+  }
+  // The UVC function's user-made groups (uvc_configfs.c): headers, formats and their frames.
+  if (n >= 6 && p[1] == "functions" && p[2].rfind("uvc.", 0) == 0) {
+    const std::string sub = p[3] + "/" + p[4];
+    auto files = [&](std::initializer_list<const char*> names) {
+      fs::create_directory(path);
+      for (const char* a : names) kernel_file(path + "/" + a, "0\n");
+      return 0;
+    };
+    if (n == 6 && sub == "control/header") return files({"bcdUVC", "dwClockFrequency"});
+    if (n == 6 && sub == "streaming/header")
+      return files({"bmInfo", "bTerminalLink", "bStillCaptureMethod", "bTriggerSupport", "bTriggerUsage"});
+    if (n == 6 && sub == "streaming/uncompressed")
+      return files({"bFormatIndex", "guidFormat", "bBitsPerPixel", "bDefaultFrameIndex", "bmaControls"});
+    if (n == 6 && sub == "streaming/mjpeg") return files({"bFormatIndex", "bDefaultFrameIndex", "bmFlags", "bmaControls"});
+    if (n == 7 && (sub == "streaming/uncompressed" || sub == "streaming/mjpeg"))
+      return files({"bFrameIndex", "bmCapabilities", "wWidth", "wHeight", "dwMinBitRate", "dwMaxBitRate",
+                    "dwMaxVideoFrameBufferSize", "dwDefaultFrameInterval", "dwFrameInterval"});
   }
   return EPERM;
 }
@@ -181,6 +213,9 @@ int FakeConfigfs::write_attr(const std::string& path, std::span<const uint8_t> b
   } else if (p.size() >= 4 && p[1] == "functions" && linked(root_ + "/" + p[0] + "/functions/" + p[2]) &&
              p[2].rfind("hid.", 0) == 0) {
     return EBUSY;  // f_hid locks its attributes while linked
+  } else if (p.size() == 8 && p[1] == "functions" && p[2].rfind("uvc.", 0) == 0 && p[3] == "streaming" &&
+             linked(root_ + "/" + p[0] + "/functions/" + p[2] + "/streaming/" + p[4] + "/" + p[5])) {
+    return EBUSY;  // a frame's attributes are locked once its format is linked into a header
   }
   std::ofstream(path, std::ios::binary | std::ios::trunc) << value;
   ++writes_;
@@ -200,7 +235,16 @@ int FakeConfigfs::make_link(const std::string& target, const std::string& link) 
   if (!fs::is_directory(target)) return ENOENT;
   bool config_link = lp.size() == 4 && lp[1] == "configs" && tp.size() == 3 && tp[1] == "functions";
   bool os_desc_link = lp.size() == 3 && lp[1] == "os_desc" && tp.size() == 3 && tp[1] == "configs";
-  if (!config_link && !os_desc_link) return EPERM;
+  // UVC: control/class/{fs,ss}/X → control/header/N, streaming/class/{fs,hs,ss}/X → streaming/header/N,
+  // streaming/header/N/X → streaming/{uncompressed,mjpeg}/N, all inside one function.
+  bool uvc_link = false;
+  if (lp.size() >= 6 && tp.size() == 6 && lp[1] == "functions" && lp[2].rfind("uvc.", 0) == 0 && tp[2] == lp[2]) {
+    const std::string from = lp[3] + "/" + lp[4], to = tp[3] + "/" + tp[4];
+    uvc_link = (lp.size() == 7 && from == "control/class" && to == "control/header") ||
+               (lp.size() == 7 && from == "streaming/class" && to == "streaming/header") ||
+               (lp.size() == 7 && from == "streaming/header" && (to == "streaming/uncompressed" || to == "streaming/mjpeg"));
+  }
+  if (!config_link && !os_desc_link && !uvc_link) return EPERM;
   if (fs::exists(fs::symlink_status(link))) return EEXIST;
   fs::create_symlink(target, link);
   links_[link] = target;

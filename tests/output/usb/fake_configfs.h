@@ -27,7 +27,7 @@ class FakeConfigfs final : public output::usb::ConfigfsOps {
  public:
   // Creates <tmp>/config/usb_gadget, <tmp>/udc/<each udc>, <tmp>/dev.
   FakeConfigfs(const std::filesystem::path& tmp, std::vector<std::string> udcs,
-               std::set<std::string> modules = {"hid", "ncm", "ffs"});
+               std::set<std::string> modules = {"hid", "ncm", "ffs", "uvc"});
 
   output::usb::GadgetPaths paths() const;
   std::string root() const { return root_; }

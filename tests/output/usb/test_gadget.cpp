@@ -9,6 +9,9 @@
 
 #include "facet/output/hid.h"
 #include "facet/output/usb/gadget.h"
+#include "facet/output/usb/uvc.h"
+
+#include <nlohmann/json.hpp>
 #include "fake_configfs.h"
 
 namespace fs = std::filesystem;
@@ -284,4 +287,65 @@ TEST(UsbGadget, MacAddressesAreStableLocalAndDistinct) {
   EXPECT_EQ(a.device.substr(0, 9), "02:fa:ce:");  // 0x02: locally administered, unicast
   EXPECT_EQ(std::stoi(a.device.substr(15), nullptr, 16) & 1, 0);
   EXPECT_EQ(std::stoi(a.host.substr(15), nullptr, 16) & 1, 1);
+}
+
+namespace {
+// The default sinks.uvc on a 640×480 YUYV camera at 30 fps: YUYV 640×480 (the camera's mode too)
+// and MJPEG 1280×720, each at 30 and 15 fps.
+GadgetSpec uvc_spec() {
+  GadgetSpec s = test_spec();
+  hal::CameraInfo cam;
+  cam.width = 640;
+  cam.height = 480;
+  cam.fps = 30;
+  cam.format = hal::PixelFormat::kYuyv;
+  auto u = uvc_function_spec(*parse_uvc_options(nlohmann::json::object()), &cam);
+  EXPECT_TRUE(u);
+  s.uvc = std::make_shared<UvcFunctionSpec>(*u);
+  return s;
+}
+}  // namespace
+
+TEST(UsbGadget, UvcTreeMatchesGoldenListing) {
+  TempDir t;
+  FakeConfigfs k(t.path(), {"dummy_udc.0"});
+  Gadget g(k, k.paths());
+  bring_up(k, g, uvc_spec());
+  const std::string listing = k.listing();
+  const std::string golden = std::string(FACET_USB_GOLDEN_DIR) + "/gadget_uvc_tree.txt";
+  if (std::getenv("FACET_UPDATE_GOLDEN")) std::ofstream(golden, std::ios::binary) << listing;
+  EXPECT_EQ(listing, read_file(golden)) << "regenerate with FACET_UPDATE_GOLDEN=1 after checking the diff";
+  const std::string f = g.dir() + "/functions/uvc.usb0";
+  EXPECT_EQ(read_file(f + "/streaming_maxpacket"), "3072\n");
+  EXPECT_EQ(read_file(f + "/streaming/uncompressed/u/640x480/dwFrameInterval"), "333333\n666667\n");
+  EXPECT_TRUE(k.is_link(g.dir() + "/configs/c.1/uvc.usb0"));
+  // Teardown removes every trace, and a crash at any step of a build with UVC is cleaned up too.
+  ASSERT_TRUE(g.teardown());
+  EXPECT_EQ(k.listing(), "");
+  int crashes = 0;
+  for (int n = 1; n < 300; ++n) {
+    CrashAfter c(k, n);
+    Gadget dying(c, k.paths());
+    bool ok = dying.build(uvc_spec()) && dying.mount_ffs() && dying.bind();
+    if (!c.crashed() && ok) break;
+    ++crashes;
+    Gadget next(k, k.paths());
+    k.set_ffs_ready("facet", false);
+    bring_up(k, next, uvc_spec());
+    ASSERT_EQ(k.listing(), listing) << "after a crash at mutating step " << n;
+  }
+  EXPECT_GT(crashes, 60);
+}
+
+TEST(UsbGadget, UvcFrameAttributesAreWrittenBeforeTheFormatIsLinked) {
+  // The model refuses frame attributes once their format is linked (as the kernel does, EBUSY):
+  // a second build_uvc_function over the linked tree shows the order matters.
+  TempDir t;
+  FakeConfigfs k(t.path(), {"dummy_udc.0"});
+  Gadget g(k, k.paths());
+  bring_up(k, g, uvc_spec());
+  auto r = build_uvc_function(k, g.dir() + "/functions/uvc.usb0", *uvc_spec().uvc);
+  ASSERT_FALSE(r);
+  EXPECT_EQ(r.error().code, EBUSY);
+  EXPECT_NE(r.error().message.find("wWidth"), std::string::npos) << r.error().message;
 }

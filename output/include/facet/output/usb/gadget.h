@@ -23,7 +23,8 @@
 //       FunctionFS is on, and functions/ncm.usb0/os_desc/interface.ncm/compatible_id=WINNCM
 //       (Windows binds its inbox NCM driver through that ID, and WinUSB through the FunctionFS
 //       function's own WINUSB ID, usb/ffs.h)
-//     configs/c.1/{hid.usb0,ncm.usb0,ffs.<ffs_name>} → the functions (in that order)
+//     functions/uvc.usb0/                      (when spec.uvc: the tree of usb/uvc.h build_uvc_function)
+//     configs/c.1/{hid.usb0,ncm.usb0,ffs.<ffs_name>,uvc.usb0} → the functions (in that order)
 //
 // Errors (each names the path and what to do): the configfs root missing (configfs not mounted or
 // libcomposite not loaded), a function type the kernel does not know (ENOENT from mkdir: names
@@ -35,6 +36,7 @@
 // Thread safety: none; one thread (facetd start-up and shutdown) drives it.
 
 #include <cstdint>
+#include <memory>
 #include <span>
 #include <string>
 #include <vector>
@@ -42,6 +44,8 @@
 #include "facet/hal/error.h"
 
 namespace facet::output::usb {
+
+struct UvcFunctionSpec;  // usb/uvc.h
 
 inline constexpr uint16_t kDefaultVid = 0x1209;  // pid.codes
 inline constexpr uint16_t kDefaultPid = 0x0001;  // pid.codes test PID (a product needs its own)
@@ -59,6 +63,8 @@ struct GadgetSpec {
   std::string ncm_dev_addr, ncm_host_addr;  // "02:xx:xx:xx:xx:xx"; see mac_addresses_for()
   std::string ffs_name = "facet";    // FunctionFS instance; "" = no FunctionFS function
   std::string udc;                   // controller under /sys/class/udc; "" = build but never bind
+  // The webcam (usb/uvc.h): functions/uvc.usb0, linked after the others; null = none.
+  std::shared_ptr<const UvcFunctionSpec> uvc;
 };
 
 struct GadgetPaths {
