@@ -250,11 +250,13 @@ static int run_facetd(int argc, char** argv) {
   if (!a.usb.empty()) usb_cfg.enabled = a.usb == "on";
   std::optional<FacetdControl> control;
   std::unique_ptr<UsbPeripheral> usb;
+  int uvc_queue_depth = 2;
   if (usb_cfg.enabled) {
     // config-apply saves the file facetd runs from: --config FILE, else the board's user config
     // (never the board's read-only default); the restart reads it again.
     control.emplace(*board, loaded->document, !a.config.empty() ? a.config : board->user_config, validator);
-    auto started = UsbPeripheral::start(*board, usb_cfg, *control);
+    const auto uvc = take_uvc_request(sink_cfgs, opt.camera_uri, true);
+    auto started = UsbPeripheral::start(*board, usb_cfg, *control, {}, uvc ? &*uvc : nullptr);
     if (!started) {
       FACET_LOG_ERROR("%s", started.error().message.c_str());
       return 1;
@@ -263,6 +265,9 @@ static int run_facetd(int argc, char** argv) {
     if (usb_cfg.ncm) default_network_hosts(sink_cfgs);
     const bool has_hid = std::any_of(sink_cfgs.begin(), sink_cfgs.end(), [](const SinkConfig& c) { return c.name == "hid"; });
     if (usb_cfg.hid && !has_hid) sink_cfgs.push_back({"hid", true, 2, nlohmann::json{{"path", "/dev/hidg0"}}});
+    if (uvc) uvc_queue_depth = uvc->queue_depth;
+  } else {
+    take_uvc_request(sink_cfgs, opt.camera_uri, false);  // warns and drops an enabled sinks.uvc
   }
   auto sinks = make_sinks(sink_cfgs);
   if (!sinks) {
@@ -271,6 +276,7 @@ static int run_facetd(int argc, char** argv) {
   }
   if (usb) {
     if (auto ht = usb->take_head_tracker_sink()) sinks->push_back({std::move(ht), 2});
+    if (auto uv = usb->take_uvc_sink()) sinks->push_back({std::move(uv), uvc_queue_depth});
   }
   if (sinks->empty()) FACET_LOG_WARN("no sink is enabled: results go nowhere");
 

@@ -129,12 +129,69 @@ void default_network_hosts(std::vector<SinkConfig>& sinks) {
   }
 }
 
+std::optional<UvcRequest> take_uvc_request(std::vector<SinkConfig>& sinks, const std::string& camera_uri,
+                                           bool usb_enabled) {
+  std::optional<UvcRequest> req;
+  for (auto it = sinks.begin(); it != sinks.end();) {
+    if (it->name != "uvc") {
+      ++it;
+      continue;
+    }
+    if (it->enabled && !usb_enabled) FACET_LOG_WARN("sinks.uvc: ignored: the webcam is a USB function and usb is off");
+    if (it->enabled && usb_enabled) {
+      auto o = usb::parse_uvc_options(it->options);  // validated with the config already
+      if (o) {
+        req.emplace();
+        req->options = std::move(*o);
+        req->queue_depth = it->queue_depth;
+      } else {
+        FACET_LOG_WARN("%s", o.error().message.c_str());
+      }
+    }
+    it = sinks.erase(it);
+  }
+  if (req) {
+    if (auto cam = hal::open_camera(camera_uri)) {
+      req->camera = (*cam)->info();
+    } else {
+      FACET_LOG_WARN("uvc: camera %s not opened to read its mode (%s): serving the configured modes only",
+                     camera_uri.c_str(), cam.error().message.c_str());
+    }
+  }
+  return req;
+}
+
+namespace {
+// After the UDC is bound: the streamer finds the gadget's video node and opens it.
+Result<std::unique_ptr<usb::UvcStreamer>> start_uvc(const usb::Gadget& gadget, const std::string& udc,
+                                                   const usb::UvcFunctionSpec& spec, const usb::UvcOptions& opt) {
+  std::ifstream in(gadget.dir() + "/functions/uvc.usb0/streaming/bInterfaceNumber");
+  int iface = -1;
+  in >> iface;
+  if (iface < 0 || iface > 255)
+    return fail(EIO, "uvc: no streaming interface number in " + gadget.dir() + "/functions/uvc.usb0/streaming/bInterfaceNumber");
+  return usb::UvcStreamer::start(udc, spec, opt, uint8_t(iface), [](int level, const std::string& line) {
+    if (level >= 2) FACET_LOG_ERROR("%s", line.c_str());
+    else if (level == 1) FACET_LOG_WARN("%s", line.c_str());
+    else FACET_LOG_INFO("%s", line.c_str());
+  });
+}
+}  // namespace
+
 Result<std::unique_ptr<UsbPeripheral>> UsbPeripheral::start(const BoardProfile& board, const UsbConfig& u,
-                                                            FacetdControl& control, usb::GadgetPaths paths) {
+                                                            FacetdControl& control, usb::GadgetPaths paths,
+                                                            const UvcRequest* uvc) {
   if (board.udc.empty())
     return fail(ENODEV, "usb: board '" + board.name + "' has no USB device controller (board.json usb.udc)");
   std::unique_ptr<UsbPeripheral> p(new UsbPeripheral(std::move(paths)));
   usb::GadgetSpec spec = gadget_spec(board, u);
+  if (uvc) {
+    auto us = usb::uvc_function_spec(uvc->options, uvc->camera ? &*uvc->camera : nullptr);
+    if (!us) return unexpected<Error>(us.error());
+    for (const auto& n : us->notes) FACET_LOG_INFO("uvc: %s", n.c_str());
+    spec.uvc = std::make_shared<usb::UvcFunctionSpec>(std::move(*us));
+    p->uvc_options_ = uvc->options;
+  }
   if (auto r = p->gadget_.build(spec); !r) return unexpected<Error>(r.error());
   auto undo = [&](Error e) -> Result<std::unique_ptr<UsbPeripheral>> {
     p->stop();
@@ -155,6 +212,12 @@ Result<std::unique_ptr<UsbPeripheral>> UsbPeripheral::start(const BoardProfile& 
   if (auto r = p->gadget_.bind(); !r) return undo(r.error());
   FACET_LOG_INFO("usb: gadget %s bound to %s (%04x:%04x serial %s)", p->gadget_.dir().c_str(), spec.udc.c_str(),
                  spec.vid, spec.pid, spec.serial.c_str());
+  if (spec.uvc) {
+    // Subscribing on the node connects the gadget (f_uvc keeps it detached until then).
+    auto st = start_uvc(p->gadget_, spec.udc, *spec.uvc, p->uvc_options_);
+    if (!st) return undo(st.error());
+    p->uvc_ = std::move(*st);
+  }
   if (u.ncm) {
     std::ifstream in(p->gadget_.dir() + "/functions/ncm.usb0/ifname");
     std::getline(in, p->ncm_ifname_);
@@ -179,10 +242,17 @@ UsbPeripheral::~UsbPeripheral() { stop(); }
 void UsbPeripheral::stop() {
   if (stopped_) return;
   stopped_ = true;
+  if (uvc_) uvc_->stop();  // closing the node disconnects the gadget; the unbind follows at once
   if (auto r = gadget_.unbind(); !r) FACET_LOG_WARN("%s", r.error().message.c_str());
   if (dhcp_) dhcp_->stop();
   if (ffs_) ffs_->stop();
   if (auto r = gadget_.teardown(); !r) FACET_LOG_WARN("%s", r.error().message.c_str());
+}
+
+std::unique_ptr<output::Sink> UsbPeripheral::take_uvc_sink() {
+  if (!uvc_ || uvc_taken_) return nullptr;
+  uvc_taken_ = true;
+  return usb::make_uvc_sink(uvc_.get(), uvc_options_);
 }
 
 std::unique_ptr<output::Sink> UsbPeripheral::take_head_tracker_sink() {

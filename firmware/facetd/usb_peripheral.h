@@ -24,6 +24,7 @@
 #include "facet/output/usb/dhcp.h"
 #include "facet/output/usb/ffs_function.h"
 #include "facet/output/usb/gadget.h"
+#include "facet/output/usb/uvc.h"
 
 namespace facet::firmware {
 
@@ -66,17 +67,33 @@ output::usb::GadgetSpec gadget_spec(const BoardProfile& board, const UsbConfig& 
 // Network sinks without a "host" send to the PC on the NCM link (169.254.77.2).
 void default_network_hosts(std::vector<SinkConfig>& sinks);
 
+// The webcam's part of the start-up (sinks.uvc, output/usb/uvc.h): its options and the camera's
+// mode (probed by opening the camera once; nullopt when it could not be opened).
+struct UvcRequest {
+  output::usb::UvcOptions options;
+  std::optional<hal::CameraInfo> camera;
+  int queue_depth = 2;
+};
+// Takes an enabled "uvc" entry out of `sinks` (the peripheral serves it, take_uvc_sink); with USB
+// off it is dropped with a warning. nullopt when there is none.
+std::optional<UvcRequest> take_uvc_request(std::vector<SinkConfig>& sinks, const std::string& camera_uri,
+                                           bool usb_enabled);
+
 class UsbPeripheral {
  public:
-  // Borrows `control` (must outlive stop()).
+  // Borrows `control` (must outlive stop()). With `uvc`, the gadget gets the UVC function and,
+  // once bound, the streamer opens the gadget's video node and keeps it open until stop().
   static Result<std::unique_ptr<UsbPeripheral>> start(const BoardProfile& board, const UsbConfig& usb,
                                                       FacetdControl& control,
-                                                      output::usb::GadgetPaths paths = {});
+                                                      output::usb::GadgetPaths paths = {},
+                                                      const UvcRequest* uvc = nullptr);
   ~UsbPeripheral();  // stop()
   void stop();
   // The head tracker's sink (once; nullptr when usb.head_tracker is off).
   std::unique_ptr<output::Sink> take_head_tracker_sink();
   std::string ncm_interface() const { return ncm_ifname_; }
+  // The webcam's sink (once; nullptr without UVC).
+  std::unique_ptr<output::Sink> take_uvc_sink();
 
  private:
   UsbPeripheral(output::usb::GadgetPaths paths) : gadget_(output::usb::system_configfs_ops(), std::move(paths)) {}
@@ -84,8 +101,11 @@ class UsbPeripheral {
   std::unique_ptr<output::usb::HeadTracker> head_tracker_;
   std::unique_ptr<output::usb::FfsFunction> ffs_;
   std::unique_ptr<output::usb::DhcpServer> dhcp_;
+  std::unique_ptr<output::usb::UvcStreamer> uvc_;
+  output::usb::UvcOptions uvc_options_;
   std::string ncm_ifname_;
   bool head_tracker_taken_ = false;
+  bool uvc_taken_ = false;
   bool stopped_ = false;
 };
 

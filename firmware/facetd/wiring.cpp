@@ -8,6 +8,7 @@
 
 #include "facet/facet_version.h"
 #include "facet/output/sink.h"
+#include "facet/output/usb/uvc.h"
 #include "facet/tracker/tracker.h"
 
 namespace facet::firmware {
@@ -18,6 +19,7 @@ namespace {
 void ensure_registry() {
   static const bool once = [] {
     output::register_builtin_sinks();
+    output::usb::register_uvc_sink();  // sinks.uvc (served by the USB peripheral, usb_peripheral.h)
     return true;
   }();
   (void)once;

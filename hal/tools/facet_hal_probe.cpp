@@ -16,10 +16,11 @@ namespace {
 
 void usage(FILE* to) {
   std::fprintf(to,
-               "usage: facet-hal-probe [--max N] [--timeout-ms T] URI\n"
+               "usage: facet-hal-probe [--max N] [--timeout-ms T] [--save FILE.pgm] URI\n"
                "       facet-hal-probe list\n"
                "Reads frames from a camera and prints frame count, resolution, sequence gaps,\n"
                "capture-interval statistics and the achieved frame rate.\n"
+               "--save writes the last frame's luma plane (what the tracker reads) as a binary PGM.\n"
                "URIs: replay:PATH[?fps=N&loop=1&pace=realtime|fast&drop=N&stall_ms=M&vanish_after=N]\n"
                "      v4l2:/dev/videoN[?width=&height=&fps=&format=yuyv|nv12|grey|mjpeg]\n"
                "      libcamera:[ID]\n"
@@ -31,9 +32,9 @@ void usage(FILE* to) {
 int main(int argc, char** argv) {
   long max_frames = -1;
   long timeout_ms = 2000;
-  std::string uri;
+  std::string uri, save;
   try {
-    const facet::hal::Args args(argc, argv, {"help", "h"}, {"max", "timeout-ms"});
+    const facet::hal::Args args(argc, argv, {"help", "h"}, {"max", "timeout-ms", "save"});
     if (args.has("help") || args.has("h")) {
       usage(stdout);
       return 0;
@@ -42,6 +43,7 @@ int main(int argc, char** argv) {
     if (!args.positional.empty()) uri = args.positional[0];
     max_frames = long(args.integer("max", -1, -1, LONG_MAX));
     timeout_ms = long(args.integer("timeout-ms", 2000, 1, 3600000));
+    save = args.get("save");
   } catch (const std::exception& e) {
     std::fprintf(stderr, "facet-hal-probe: %s\n", e.what());
     usage(stderr);
@@ -75,6 +77,7 @@ int main(int argc, char** argv) {
   std::vector<double> intervals;
   int64_t t0 = facet::hal::monotonic_ns();
   int rc = 0;
+  facet::hal::FramePtr last;  // kept for --save (one driver buffer held at a time)
   while (max_frames < 0 || frames < max_frames) {
     auto f = (*cam)->next(std::chrono::milliseconds(timeout_ms));
     if (!f) {
@@ -97,10 +100,27 @@ int main(int argc, char** argv) {
       gaps += long(fr.sequence - last_seq - 1);
       intervals.push_back(double(fr.capture_ns - last_ns) / 1e6);
     }
+    if (!save.empty()) last = *f;
     last_seq = fr.sequence;
     last_ns = fr.capture_ns;
     ++frames;
     if (frames % 500 == 0) std::fprintf(stderr, "\r%ld frames", frames);
+  }
+  if (!save.empty()) {
+    if (!last) {
+      std::fprintf(stderr, "facet-hal-probe: --save %s: no frame was read\n", save.c_str());
+      return 1;
+    }
+    FILE* out = std::fopen(save.c_str(), "wb");
+    const auto& l = last->luma;
+    bool ok = out && std::fprintf(out, "P5\n%d %d\n255\n", l.width, l.height) > 0;
+    for (int y = 0; ok && y < l.height; ++y) ok = std::fwrite(l.data + size_t(y) * size_t(l.stride), 1, size_t(l.width), out) == size_t(l.width);
+    if (out && std::fclose(out) != 0) ok = false;
+    if (!ok) {
+      std::fprintf(stderr, "facet-hal-probe: --save %s: %s\n", save.c_str(), std::strerror(errno));
+      return 1;
+    }
+    last.reset();
   }
   (*cam)->stop();
   double wall_s = double(facet::hal::monotonic_ns() - t0) / 1e9;

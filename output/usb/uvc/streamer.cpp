@@ -18,7 +18,9 @@
 #include <cstdarg>
 #include <cstdio>
 #include <cstring>
+#include <chrono>
 #include <filesystem>
+#include <thread>
 #include <fstream>
 
 #include "facet/output/usb/uvc.h"
@@ -57,34 +59,69 @@ Result<std::string> UvcStreamer::find_node(const std::string& udc, const std::st
                           " (is usb_f_uvc loaded and the gadget bound?)");
 }
 
-Result<std::unique_ptr<UvcStreamer>> UvcStreamer::start(const std::string& node, const UvcFunctionSpec& spec,
-                                                        const UvcOptions& opt, uint8_t streaming_interface,
-                                                        UvcLog log) {
-  auto neg = UvcNegotiator::make(spec.formats, streaming_interface, uint32_t(spec.maxpacket));
-  if (!neg) return unexpected<Error>(neg.error());
-  std::unique_ptr<UvcStreamer> s(new UvcStreamer(std::move(*neg), opt));
-  s->log_ = std::move(log);
-  s->fd_ = ::open(node.c_str(), O_RDWR | O_NONBLOCK | O_CLOEXEC);
-  if (s->fd_ < 0) return fail(errno, "uvc: open '" + node + "': " + std::strerror(errno));
+Result<void> UvcStreamer::attach() {
+  auto node = find_node(udc_, sysfs_v4l_);
+  if (!node) return unexpected<Error>(node.error());
+  int fd = ::open(node->c_str(), O_RDWR | O_NONBLOCK | O_CLOEXEC);
+  if (fd < 0) return fail(errno, "uvc: open '" + *node + "': " + std::strerror(errno));
   v4l2_capability cap{};
-  if (xioctl(s->fd_, VIDIOC_QUERYCAP, &cap) != 0 || std::strcmp(reinterpret_cast<char*>(cap.driver), "g_uvc") != 0)
-    return fail(ENODEV, "uvc: '" + node + "' is not the UVC gadget's node (driver '" +
+  if (xioctl(fd, VIDIOC_QUERYCAP, &cap) != 0 || std::strcmp(reinterpret_cast<char*>(cap.driver), "g_uvc") != 0) {
+    ::close(fd);
+    return fail(ENODEV, "uvc: '" + *node + "' is not the UVC gadget's node (driver '" +
                             reinterpret_cast<char*>(cap.driver) + "', not g_uvc)");
+  }
   // SETUP last: subscribing to it is what connects the function (6.1 uvc_v4l2.c).
   for (uint32_t type : {UVC_EVENT_CONNECT, UVC_EVENT_DISCONNECT, UVC_EVENT_STREAMON, UVC_EVENT_STREAMOFF,
                         UVC_EVENT_DATA, UVC_EVENT_SETUP}) {
     v4l2_event_subscription sub{};
     sub.type = type;
-    if (xioctl(s->fd_, VIDIOC_SUBSCRIBE_EVENT, &sub) != 0)
-      return fail(errno, "uvc: subscribe to event " + std::to_string(type - V4L2_EVENT_PRIVATE_START) + " on '" +
-                             node + "': " + std::strerror(errno));
+    if (xioctl(fd, VIDIOC_SUBSCRIBE_EVENT, &sub) != 0) {
+      int e = errno;
+      ::close(fd);
+      return fail(e, "uvc: subscribe to event " + std::to_string(type - V4L2_EVENT_PRIVATE_START) + " on '" +
+                         *node + "': " + std::strerror(e));
+    }
   }
+  std::lock_guard lock(mu_);
+  fd_ = fd;
+  node_ = *node;
+  neg_.reset();
+  ++stats_.attaches;
+  return {};
+}
+
+void UvcStreamer::detach(const char* why) {
+  std::lock_guard lock(mu_);
+  if (fd_ < 0) return;
+  stream_off();  // unmaps: the kernel releases the node only when no mapping or fd is left
+  ::close(fd_);
+  fd_ = -1;
+  say(1, "uvc: %s: %s closed; waiting for the gadget's node to come back", node_.c_str(), why);
+}
+
+Result<std::unique_ptr<UvcStreamer>> UvcStreamer::start(const std::string& udc, const UvcFunctionSpec& spec,
+                                                        const UvcOptions& opt, uint8_t streaming_interface,
+                                                        UvcLog log, const std::string& sysfs_v4l) {
+  auto neg = UvcNegotiator::make(spec.formats, streaming_interface, uint32_t(spec.maxpacket));
+  if (!neg) return unexpected<Error>(neg.error());
+  std::unique_ptr<UvcStreamer> s(new UvcStreamer(std::move(*neg), opt));
+  s->log_ = std::move(log);
+  s->udc_ = udc;
+  s->sysfs_v4l_ = sysfs_v4l;
+  // The node appears shortly after the UDC is bound (devtmpfs, udev permissions).
+  Result<void> a = fail(ENOENT, "");
+  for (int i = 0; i < 60; ++i) {
+    a = s->attach();
+    if (a || (a.error().code != ENOENT && a.error().code != EACCES)) break;
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  }
+  if (!a) return unexpected<Error>(a.error());
   s->wake_fd_ = ::eventfd(0, EFD_CLOEXEC | EFD_NONBLOCK);
   if (s->wake_fd_ < 0) return fail(errno, std::string("uvc: eventfd: ") + std::strerror(errno));
   s->events_ = std::thread([p = s.get()] { p->event_loop(); });
   s->encoder_ = std::thread([p = s.get()] { p->encode_loop(); });
-  s->say(0, "uvc: serving on %s (streaming interface %u, %zu format(s))", node.c_str(), streaming_interface,
-                 spec.formats.size());
+  s->say(0, "uvc: serving on %s (streaming interface %u, %zu format(s))", s->node_.c_str(), streaming_interface,
+         spec.formats.size());
   return s;
 }
 
@@ -116,6 +153,14 @@ void UvcStreamer::stop() {
     std::lock_guard lock(mu_);
     stream_off();
     pending_.reset();
+    const UvcStats& s = stats_;
+    say(0, "uvc: stopped: attaches=%llu connects=%llu disconnects=%llu streamons=%llu streamoffs=%llu frames=%llu dropped=%llu "
+        "encode_errors=%llu setups=%llu stalls=%llu bad_data=%llu buffers_mapped=%llu",
+        (unsigned long long)s.attaches, (unsigned long long)s.connects, (unsigned long long)s.disconnects,
+        (unsigned long long)s.streamons,
+        (unsigned long long)s.streamoffs, (unsigned long long)s.frames_queued, (unsigned long long)s.dropped,
+        (unsigned long long)s.encode_errors, (unsigned long long)s.setups, (unsigned long long)neg_.stalls(),
+        (unsigned long long)s.bad_data, (unsigned long long)buffers_.size());
   }
   if (fd_ >= 0) ::close(fd_);
   if (wake_fd_ >= 0) ::close(wake_fd_);
@@ -131,11 +176,20 @@ std::string UvcStreamer::mode_text(const StreamingControl& c) const {
 void UvcStreamer::event_loop() {
   while (!quit_) {
     bool streaming;
+    int fd;
     {
       std::lock_guard lock(mu_);
       streaming = streaming_;
+      fd = fd_;
     }
-    pollfd p[2] = {{fd_, short(POLLPRI | (streaming ? POLLOUT : 0)), 0}, {wake_fd_, POLLIN, 0}};
+    if (fd < 0) {
+      // Detached (the UDC was unbound): the node comes back when the gadget is bound again.
+      pollfd w{wake_fd_, POLLIN, 0};
+      ::poll(&w, 1, 200);
+      if (!quit_ && attach()) say(0, "uvc: reattached to %s", node_.c_str());
+      continue;
+    }
+    pollfd p[2] = {{fd, short(POLLPRI | (streaming ? POLLOUT : 0)), 0}, {wake_fd_, POLLIN, 0}};
     int n = ::poll(p, 2, 500);
     if (n < 0) {
       if (errno == EINTR) continue;
@@ -145,19 +199,24 @@ void UvcStreamer::event_loop() {
     if (quit_) return;
     if (p[0].revents & POLLPRI) {
       v4l2_event ev{};
-      while (xioctl(fd_, VIDIOC_DQEVENT, &ev) == 0) handle_event(&ev);
+      while (xioctl(fd, VIDIOC_DQEVENT, &ev) == 0) handle_event(&ev);
       if (errno == ENODEV) {
-        say(2, "uvc: the gadget's video node went away (UDC unbound?)");
-        return;
+        detach("the node was unregistered (UDC unbound)");
+        continue;
       }
     }
     if (p[0].revents & (POLLOUT | POLLERR)) {
       std::lock_guard lock(mu_);
       if (streaming_) reap_buffers();
     }
-    if ((p[0].revents & POLLERR) && !(p[0].revents & POLLPRI)) {
+    if (p[0].revents & (POLLERR | POLLHUP | POLLNVAL)) {
+      v4l2_capability cap{};
+      if (xioctl(fd, VIDIOC_QUERYCAP, &cap) != 0 && errno == ENODEV) {
+        detach("the node was unregistered (UDC unbound)");
+        continue;
+      }
       // A vb2 queue reports POLLERR when it stops streaming under us; avoid spinning on it.
-      ::usleep(10000);
+      if (!(p[0].revents & POLLPRI)) ::usleep(10000);
     }
   }
 }

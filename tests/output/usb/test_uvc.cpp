@@ -343,7 +343,7 @@ TEST(UvcEncoder, YuyvOfTheSameSizeIsTheFramesBytes) {
   EXPECT_GT(changed, 4u);    // the dots (radius 2 at 640 wide)
   EXPECT_LT(changed, 100u);  // and nothing else
   const size_t at = (size_t(100) * w + 100) * 2;
-  EXPECT_GT(int(out[at]), 128 + 20) << "the dot at (100,100) is bright green, not grey";
+  EXPECT_EQ(int(out[at]), 144) << "the dot at (100,100) is green (BT.601 Y of 0,255,0), not grey";
 }
 
 TEST(UvcEncoder, ReplayFrameToYuyvAndMjpegDecodesBackClose) {

@@ -115,6 +115,7 @@ class UvcFrameEncoder {
 };
 
 struct UvcStats {
+  uint64_t attaches = 0;  // opens of the gadget's node (1 + reattachments after a UDC rebind)
   uint64_t connects = 0, disconnects = 0, streamons = 0, streamoffs = 0;
   uint64_t setups = 0, stalls = 0, bad_data = 0;
   uint64_t frames_queued = 0;   // buffers filled and queued to the gadget
@@ -130,12 +131,17 @@ using UvcLog = std::function<void(int level, const std::string& line)>;
 
 class UvcStreamer {
  public:
-  // Opens the gadget's video node `node` (/dev/videoN), subscribes to the UVC events (which
-  // connects the function) and starts the event and encoder threads. `streaming_interface` is the
-  // VS interface number (configfs functions/uvc.N/streaming/bInterfaceNumber).
-  static Result<std::unique_ptr<UvcStreamer>> start(const std::string& node, const UvcFunctionSpec& spec,
+  // Finds (find_node, waiting up to 3 s for it to appear) and opens the video node of the gadget
+  // bound to `udc`, subscribes to the UVC events (which connects the function) and starts the
+  // event and encoder threads. `streaming_interface` is the VS interface number (configfs
+  // functions/uvc.N/streaming/bInterfaceNumber).
+  // Unbind/rebind of the UDC while running: the kernel unregisters the node and waits until every
+  // fd and mapping of it is gone, so the streamer closes it when it sees ENODEV and reattaches to
+  // the new node once the gadget is bound again (stats().attaches counts).
+  static Result<std::unique_ptr<UvcStreamer>> start(const std::string& udc, const UvcFunctionSpec& spec,
                                                     const UvcOptions& opt, uint8_t streaming_interface,
-                                                    UvcLog log = nullptr);
+                                                    UvcLog log = nullptr,
+                                                    const std::string& sysfs_v4l = "/sys/class/video4linux");
   ~UvcStreamer();  // stop()
   // Stops the threads, streams off, frees the buffers, closes the node (disconnecting the gadget:
   // call it just before unbinding).
@@ -158,6 +164,8 @@ class UvcStreamer {
     size_t length = 0;
     bool queued = false;
   };
+  Result<void> attach();
+  void detach(const char* why);
   void event_loop();
   void encode_loop();
   void handle_event(const void* ev);
@@ -168,7 +176,8 @@ class UvcStreamer {
   void say(int level, const char* fmt, ...) const __attribute__((format(printf, 3, 4)));
 
   UvcLog log_;
-  int fd_ = -1, wake_fd_ = -1;
+  std::string udc_, sysfs_v4l_, node_;
+  int fd_ = -1, wake_fd_ = -1;  // fd_ changes (detach/attach) under mu_
   UvcNegotiator neg_;
   UvcOptions opt_;
   std::thread events_, encoder_;

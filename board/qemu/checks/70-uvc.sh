@@ -1,0 +1,1 @@
+../../../tests/output/usb/qemu/70-uvc.sh
