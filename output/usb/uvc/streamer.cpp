@@ -75,7 +75,7 @@ Result<void> UvcStreamer::attach() {
                         UVC_EVENT_DATA, UVC_EVENT_SETUP}) {
     v4l2_event_subscription sub{};
     sub.type = type;
-    if (xioctl(fd, VIDIOC_SUBSCRIBE_EVENT, &sub) != 0) {
+    if (xioctl(fd, VIDIOC_SUBSCRIBE_EVENT, &sub) < 0) {
       int e = errno;
       ::close(fd);
       return fail(e, "uvc: subscribe to event " + std::to_string(type - V4L2_EVENT_PRIVATE_START) + " on '" +
@@ -211,7 +211,7 @@ void UvcStreamer::event_loop() {
     }
     if (p[0].revents & (POLLERR | POLLHUP | POLLNVAL)) {
       v4l2_capability cap{};
-      if (xioctl(fd, VIDIOC_QUERYCAP, &cap) != 0 && errno == ENODEV) {
+      if (xioctl(fd, VIDIOC_QUERYCAP, &cap) < 0 && errno == ENODEV) {
         detach("the node was unregistered (UDC unbound)");
         continue;
       }
@@ -249,7 +249,7 @@ void UvcStreamer::handle_event(const void* raw) {
         resp.length = r.length;
         std::memcpy(resp.data, r.data.data(), size_t(r.length));
       }
-      if (xioctl(fd_, UVCIOC_SEND_RESPONSE, &resp) != 0)
+      if (xioctl(fd_, UVCIOC_SEND_RESPONSE, &resp) < 0)
         say(1, "uvc: UVCIOC_SEND_RESPONSE: %s", std::strerror(errno));
       break;
     }
@@ -292,25 +292,26 @@ Result<void> UvcStreamer::stream_on() {
   f.fmt.pix.pixelformat = fmt.mjpeg ? V4L2_PIX_FMT_MJPEG : V4L2_PIX_FMT_YUYV;
   f.fmt.pix.field = V4L2_FIELD_NONE;
   f.fmt.pix.sizeimage = fr.max_frame_size;
-  if (xioctl(fd_, VIDIOC_S_FMT, &f) != 0) return fail(errno, std::string("uvc: VIDIOC_S_FMT: ") + std::strerror(errno));
+  if (xioctl(fd_, VIDIOC_S_FMT, &f) < 0) return fail(errno, std::string("uvc: VIDIOC_S_FMT: ") + std::strerror(errno));
   v4l2_requestbuffers rb{};
   rb.count = uint32_t(opt_.buffers);
   rb.type = V4L2_BUF_TYPE_VIDEO_OUTPUT;
   rb.memory = V4L2_MEMORY_MMAP;
-  if (xioctl(fd_, VIDIOC_REQBUFS, &rb) != 0) return fail(errno, std::string("uvc: VIDIOC_REQBUFS: ") + std::strerror(errno));
+  // f_uvc answers REQBUFS with the buffer count, not 0 (uvc_queue.c uvcg_alloc_buffers).
+  if (xioctl(fd_, VIDIOC_REQBUFS, &rb) < 0) return fail(errno, std::string("uvc: VIDIOC_REQBUFS: ") + std::strerror(errno));
   for (uint32_t i = 0; i < rb.count; ++i) {
     v4l2_buffer b{};
     b.type = V4L2_BUF_TYPE_VIDEO_OUTPUT;
     b.memory = V4L2_MEMORY_MMAP;
     b.index = i;
-    if (xioctl(fd_, VIDIOC_QUERYBUF, &b) != 0) return fail(errno, std::string("uvc: VIDIOC_QUERYBUF: ") + std::strerror(errno));
+    if (xioctl(fd_, VIDIOC_QUERYBUF, &b) < 0) return fail(errno, std::string("uvc: VIDIOC_QUERYBUF: ") + std::strerror(errno));
     void* m = ::mmap(nullptr, b.length, PROT_READ | PROT_WRITE, MAP_SHARED, fd_, b.m.offset);
     if (m == MAP_FAILED) return fail(errno, std::string("uvc: mmap of an OUTPUT buffer: ") + std::strerror(errno));
     buffers_.push_back({m, b.length, false});
   }
   stats_.buffers_mapped = buffers_.size();
   int type = V4L2_BUF_TYPE_VIDEO_OUTPUT;
-  if (xioctl(fd_, VIDIOC_STREAMON, &type) != 0) return fail(errno, std::string("uvc: VIDIOC_STREAMON: ") + std::strerror(errno));
+  if (xioctl(fd_, VIDIOC_STREAMON, &type) < 0) return fail(errno, std::string("uvc: VIDIOC_STREAMON: ") + std::strerror(errno));
   streaming_ = true;
   ++stream_id_;
   target_ = {fmt.mjpeg, fr.width, fr.height, opt_.mjpeg_quality};
@@ -345,7 +346,7 @@ void UvcStreamer::reap_buffers() {
     v4l2_buffer b{};
     b.type = V4L2_BUF_TYPE_VIDEO_OUTPUT;
     b.memory = V4L2_MEMORY_MMAP;
-    if (xioctl(fd_, VIDIOC_DQBUF, &b) != 0) return;
+    if (xioctl(fd_, VIDIOC_DQBUF, &b) < 0) return;
     if (b.index < buffers_.size()) buffers_[b.index].queued = false;
   }
 }
@@ -413,7 +414,7 @@ void UvcStreamer::encode_loop() {
     b.index = index;
     b.bytesused = uint32_t(out.size());
     b.field = V4L2_FIELD_NONE;
-    if (xioctl(fd_, VIDIOC_QBUF, &b) != 0) {
+    if (xioctl(fd_, VIDIOC_QBUF, &b) < 0) {
       ++stats_.encode_errors;
       say(1, "uvc: VIDIOC_QBUF: %s", std::strerror(errno));
       continue;

@@ -43,15 +43,20 @@ capture() {
   local node
   node=$(host_node) || die "no uvcvideo node on the host side"
   timeout 120 "$bin/facet-hal-probe" --max "$3" --timeout-ms 20000 --save "/tmp/$1.pgm" "v4l2:$node?$2" \
-    > "/tmp/$1.out" 2> "/tmp/$1.err" || die "capture $1 ($node?$2): $(tail -n 2 /tmp/$1.err)"
+    > "/tmp/$1.out" 2> "/tmp/$1.err" || {
+    grep uvc /tmp/d.err | tail -n 8
+    dmesg | grep -iE "uvc|usb 1-1" | tail -n 8
+    die "capture $1 ($node?$2): $(tail -n 1 /tmp/$1.err)"
+  }
   cat "/tmp/$1.err" "/tmp/$1.out"
   [ "$(kv frames < "/tmp/$1.out")" = "$3" ] || die "capture $1: $(tail -n 1 /tmp/$1.out)"
 }
 
-# verify PGM MAX_MEAN_ERR MAX_ERR: the luma against the pattern (BT.601 limited range of the grey
-# value at the same relative position), rows near the middle seam left out when scaled.
+# verify PGM MAX_MEAN_ERR MAX_ERR [jpeg]: the luma against the pattern's grey value at the same
+# relative position: YUYV carries BT.601 limited range (16 + 219 g / 255, exact at the camera's
+# size), a JPEG full range (JFIF: Y = g); rows near the middle seam left out when scaled.
 verify() {
-  python3 - "$1" "$2" "$3" << 'PY' || die "$(tail -n 1 /tmp/py.err)"
+  python3 - "$1" "$2" "$3" "${4:-yuyv}" << 'PY' || die "$(tail -n 1 /tmp/py.err)"
 import sys
 def bad(m):
     open("/tmp/py.err", "w").write(m + "\n"); print(m); sys.exit(1)
@@ -68,7 +73,9 @@ for y in range(h):
     if w != 640 and abs((y + 0.5) * 480 / h - 240) < 8: continue
     for x in range(0, w, 3):
         g = grey(x, y)
-        want = (220 * round(g) + 128) // 256 + 16 if w == 640 else 16 + 219 * g / 255
+        if sys.argv[4] == "jpeg": want = g
+        elif w == 640: want = (220 * round(g) + 128) // 256 + 16
+        else: want = 16 + 219 * g / 255
         d = abs(pix[y * w + x] - want)
         err += d; worst = max(worst, d); n += 1
 mean = err / n
@@ -114,7 +121,7 @@ yuyv() {
 
 mjpeg() {
   capture mjpeg "width=1280&height=720&format=mjpeg" 5
-  verify /tmp/mjpeg.pgm 3 40
+  verify /tmp/mjpeg.pgm 3 40 jpeg
   grep "committed\|streaming" /tmp/d.err | tail -n 4
 }
 
@@ -163,7 +170,7 @@ rebind() {
   wait_for 60 bash -c "lsusb -d 1209:0001" || die "not back on the bus after binding again"
   wait_for 60 host_node || die "no uvcvideo node after the rebind"
   capture rebind "width=1280&height=720&format=mjpeg" 3
-  verify /tmp/rebind.pgm 3 40
+  verify /tmp/rebind.pgm 3 40 jpeg
   kill -0 "$(cat /tmp/d.pid)" || die "facetd exited: $(tail -n 3 /tmp/d.err)"
 }
 
