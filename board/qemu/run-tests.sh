@@ -166,8 +166,12 @@ run_vm() {
   else
     append+=" facet.raw=1"  # the host's x86-64 userland cannot run: busybox in the initramfs
   fi
+  # A script may ask for more time than --timeout with a line "# facet-vm-timeout: SECONDS".
+  local limit=$vm_timeout want
+  want=$(sed -n 's/^# facet-vm-timeout: \([0-9][0-9]*\)$/\1/p' "$script" | head -n 1)
+  [ -n "$want" ] && [ "$want" -gt "$limit" ] && limit=$want
   progress "booting $arch VM for $name"
-  timeout --kill-after=10 "$vm_timeout" "${qemu[@]}" -accel "${FACET_QEMU_ACCEL:-tcg}" -smp 2 \
+  timeout --kill-after=10 "$limit" "${qemu[@]}" -accel "${FACET_QEMU_ACCEL:-tcg}" -smp 2 \
     -display none -no-reboot -nic none -monitor none \
     -serial "file:$out/console.log" \
     -kernel "$prepared/vmlinuz" -initrd "$prepared/initrd.gz" -append "$append" \
@@ -212,7 +216,7 @@ run_vm() {
   exec {rfd}>&- {wfd}>&-
   local why=""
   if [ $rc -eq 124 ] || [ $rc -eq 137 ]; then
-    why="the VM did not finish within ${vm_timeout}s"
+    why="the VM did not finish within ${limit}s"
   elif [ $rc -ne 0 ]; then
     why="qemu exited with status $rc ($(tail -n 1 "$out/qemu.log"))"
   elif [ $done_seen -eq 0 ]; then
