@@ -1,6 +1,9 @@
 // Network sinks: golden packets, sign conventions, liblo as the independent OSC parser, real UDP
 // on 127.0.0.1 only, option errors by field name.
 #include <lo/lo.h>
+#include <sched.h>
+#include <sys/wait.h>
+#include <unistd.h>
 
 #include <gtest/gtest.h>
 
@@ -582,6 +585,42 @@ TEST(Ifm, FixedHostNeedsNoListenerAndABusyPortFailsOpen) {
   ASSERT_FALSE(r);
   EXPECT_EQ(r.error().code, EADDRINUSE);
   EXPECT_NE(r.error().message.find("sinks.ifm.host"), std::string::npos) << r.error().message;
+}
+
+// A host without a route is a start failure (facetd retries it) naming the host; in a network
+// namespace of its own (no routes) every address but loopback is unreachable.
+TEST(NetSink, NoRouteToTheHostFailsOpen) {
+  int pipefd[2];
+  ASSERT_EQ(pipe(pipefd), 0);
+  pid_t pid = fork();
+  ASSERT_GE(pid, 0);
+  if (pid == 0) {
+    close(pipefd[0]);
+    std::string msg;
+    if (unshare(CLONE_NEWUSER | CLONE_NEWNET) != 0 && unshare(CLONE_NEWNET) != 0) {
+      msg = "skip: no network namespace: " + std::string(std::strerror(errno));
+    } else {
+      auto s = create_sink("opentrack", {{"host", "10.1.2.3"}, {"port", 4242}});
+      if (!s) {
+        msg = "create: " + s.error().message;
+      } else {
+        auto r = (*s)->open();
+        msg = r ? "opened" : std::to_string(r.error().code) + " " + r.error().message;
+      }
+    }
+    (void)!write(pipefd[1], msg.data(), msg.size());
+    _exit(0);
+  }
+  close(pipefd[1]);
+  std::string got;
+  char buf[512];
+  for (ssize_t n; (n = read(pipefd[0], buf, sizeof buf)) > 0;) got.append(buf, size_t(n));
+  close(pipefd[0]);
+  int status = 0;
+  waitpid(pid, &status, 0);
+  if (got.rfind("skip:", 0) == 0) GTEST_SKIP() << got;
+  EXPECT_EQ(got.rfind(std::to_string(ENETUNREACH) + " ", 0), 0u) << got;
+  EXPECT_NE(got.find("sinks.opentrack: 10.1.2.3:4242: no route"), std::string::npos) << got;
 }
 
 // ─── Options ───
