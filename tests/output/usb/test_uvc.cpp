@@ -372,6 +372,10 @@ TEST(UvcEncoder, ReplayFrameToYuyvAndMjpegDecodesBackClose) {
   EXPECT_GT(p_jpeg, 30.0);
   std::printf("uvc encoder: %dx%d replay frame: YUYV PSNR %.1f dB; MJPEG q85 640x480 %zu bytes, PSNR %.1f dB\n",
               src.cols, src.rows, p_yuyv, out.size(), p_jpeg);
+  std::vector<uint8_t> big;  // the size of an upscaled 720p frame, for docs/uvc.md's table
+  ASSERT_TRUE(enc.encode(*f, {true, 1280, 720, 85}, {}, big));
+  EXPECT_LT(big.size(), size_t(1280) * 720 * 2);  // within dwMaxVideoFrameBufferSize
+  std::printf("uvc encoder: MJPEG q85 1280x720 (upscaled) %zu bytes\n", big.size());
   // A native JPEG of the requested size is passed through untouched.
   auto st = std::make_shared<hal::HeapStorage>(out.size());
   std::memcpy(st->bytes.get(), out.data(), out.size());

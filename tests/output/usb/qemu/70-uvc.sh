@@ -154,7 +154,7 @@ replug() {
   # The PC lets go of the device and takes it again (deauthorize / authorize the port's device:
   # SET_CONFIGURATION 0 then 1, i.e. DISCONNECT then CONNECT on the gadget). facetd keeps the node
   # open and serves again. (dummy_udc's soft_connect disconnect/connect left the device
-  # unenumerable, EPROTO on every descriptor read, with or without UVC: not used.)
+  # unenumerable in one run, EPROTO on every descriptor read; not tried without UVC: not used.)
   local dev
   dev=$(dirname "$(grep -l '^1209$' /sys/bus/usb/devices/*/idVendor | head -n 1)")
   [ -n "$dev" ] || die "no 1209:0001 in /sys/bus/usb/devices"
