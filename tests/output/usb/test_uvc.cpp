@@ -289,16 +289,21 @@ double psnr(const cv::Mat& a, const cv::Mat& b) {
   return mse == 0 ? 99.0 : 10.0 * std::log10(255.0 * 255.0 / mse);
 }
 
-hal::FramePtr bgr_frame(const cv::Mat& img) {
-  auto st = std::make_shared<hal::HeapStorage>(img.total() * 3);
-  std::memcpy(st->bytes.get(), img.data, img.total() * 3);
+// A camera frame of `bytes` native bytes (a copy), as a V4L2 or replay camera hands it out.
+hal::FramePtr native_frame(hal::PixelFormat fmt, int w, int h, std::span<const uint8_t> bytes) {
+  auto st = std::make_shared<hal::HeapStorage>(bytes.size());
+  std::memcpy(st->bytes.get(), bytes.data(), bytes.size());
   auto f = std::make_shared<hal::Frame>();
-  f->native_format = hal::PixelFormat::kBgr;
+  f->native_format = fmt;
   f->native = {st->bytes.get(), st->size};
-  f->native_width = img.cols;
-  f->native_height = img.rows;
+  f->native_width = w;
+  f->native_height = h;
   f->storage = st;
   return f;
+}
+
+hal::FramePtr bgr_frame(const cv::Mat& img) {
+  return native_frame(hal::PixelFormat::kBgr, img.cols, img.rows, {img.data, img.total() * 3});
 }
 
 cv::Mat replay_frame() {
@@ -318,23 +323,19 @@ cv::Mat replay_frame() {
 TEST(UvcEncoder, YuyvOfTheSameSizeIsTheFramesBytes) {
   // A YUYV camera buffer with padded rows (stride 1312 for 640 pixels).
   const int w = 640, h = 480, stride = 1312;
-  auto st = std::make_shared<hal::HeapStorage>(size_t(stride) * h);
-  for (size_t i = 0; i < st->size; ++i) st->bytes[i] = uint8_t(i * 7 + (i >> 11));
-  auto f = std::make_shared<hal::Frame>();
-  f->native_format = hal::PixelFormat::kYuyv;
-  f->native = {st->bytes.get(), st->size};
-  f->native_width = w;
-  f->native_height = h;
-  f->storage = st;
+  std::vector<uint8_t> bytes(size_t(stride) * h);
+  for (size_t i = 0; i < bytes.size(); ++i) bytes[i] = uint8_t(i * 7 + (i >> 11));
+  auto f = native_frame(hal::PixelFormat::kYuyv, w, h, bytes);
+  auto* st = const_cast<uint8_t*>(f->native.data());
   UvcFrameEncoder enc;
   std::vector<uint8_t> out;
   ASSERT_TRUE(enc.encode(*f, {false, w, h, 85}, {}, out));
   ASSERT_EQ(out.size(), size_t(w) * h * 2);
   for (int y = 0; y < h; ++y)
-    ASSERT_EQ(0, std::memcmp(out.data() + size_t(y) * w * 2, st->bytes.get() + size_t(y) * stride, size_t(w) * 2)) << y;
+    ASSERT_EQ(0, std::memcmp(out.data() + size_t(y) * w * 2, bytes.data() + size_t(y) * stride, size_t(w) * 2)) << y;
   // With the overlay on, the frame is re-encoded with two green dots: a flat grey frame stays
   // grey (Y 128, U 128, V 128 → Y 128 ± 1) except around (100,100) and (200,200).
-  std::memset(st->bytes.get(), 128, st->size);
+  std::memset(st, 128, f->native.size());
   std::vector<float> lm = {100, 100, 200, 200};
   ASSERT_TRUE(enc.encode(*f, {false, w, h, 85}, lm, out));
   ASSERT_EQ(out.size(), size_t(w) * h * 2);
@@ -377,14 +378,7 @@ TEST(UvcEncoder, ReplayFrameToYuyvAndMjpegDecodesBackClose) {
   EXPECT_LT(big.size(), size_t(1280) * 720 * 2);  // within dwMaxVideoFrameBufferSize
   std::printf("uvc encoder: MJPEG q85 1280x720 (upscaled) %zu bytes\n", big.size());
   // A native JPEG of the requested size is passed through untouched.
-  auto st = std::make_shared<hal::HeapStorage>(out.size());
-  std::memcpy(st->bytes.get(), out.data(), out.size());
-  auto jf = std::make_shared<hal::Frame>();
-  jf->native_format = hal::PixelFormat::kMjpeg;
-  jf->native = {st->bytes.get(), st->size};
-  jf->native_width = 640;
-  jf->native_height = 480;
-  jf->storage = st;
+  auto jf = native_frame(hal::PixelFormat::kMjpeg, 640, 480, out);
   std::vector<uint8_t> again;
   ASSERT_TRUE(enc.encode(*jf, {true, 640, 480, 85}, {}, again));
   EXPECT_EQ(again, out);
@@ -401,4 +395,27 @@ TEST(UvcEncoder, FrameWithoutPixelsIsAnError) {
   ASSERT_FALSE(r);
   EXPECT_EQ(r.error().code, EINVAL);
   EXPECT_FALSE(enc.encode(empty, {false, 641, 480, 85}, {}, out));
+}
+
+TEST(UvcEncoder, Nv12AndGreyCamerasConvert) {
+  // NV12 640×480, Y 100 and neutral chroma: YUYV at 320×240 comes out Y 100 ± 1, U = V = 128 ± 1.
+  const int w = 640, h = 480;
+  std::vector<uint8_t> nv12(size_t(w) * h * 3 / 2, 128);
+  std::fill_n(nv12.begin(), size_t(w) * h, uint8_t(100));
+  auto f = native_frame(hal::PixelFormat::kNv12, w, h, nv12);
+  UvcFrameEncoder enc;
+  std::vector<uint8_t> out;
+  ASSERT_TRUE(enc.encode(*f, {false, 320, 240, 85}, {}, out));
+  ASSERT_EQ(out.size(), 320u * 240 * 2);
+  for (size_t i = 0; i < out.size(); i += 2) {
+    ASSERT_NEAR(int(out[i]), 100, 1) << i;
+    ASSERT_NEAR(int(out[i + 1]), 128, 1) << i;
+  }
+  // A luma-only frame (the replay camera's grey files): Y = 16 + 219·g/255 (g = 200 → 188).
+  std::vector<uint8_t> grey(size_t(w) * h, 200);
+  hal::Frame g;
+  g.luma = {grey.data(), w, h, w};
+  ASSERT_TRUE(enc.encode(g, {false, w, h, 85}, {}, out));
+  EXPECT_EQ(int(out[0]), (220 * 200 + 128) / 256 + 16);
+  EXPECT_EQ(int(out[1]), 128);
 }

@@ -5,6 +5,8 @@
 # FunctionFS head tracker + control, NCM); the same guest's host side (usbhid, hidraw, cdc_ncm,
 # libusb through facetctl) stands for the PC. Needs the sample clip in the run folder (facetd part).
 # Run on Debian's 6.1.0-59 kernel with dummy_hcd: all 14 checks passed.
+# facet-vm-timeout: 480
+# (202 s measured on a quiet machine; at a load average of 7 on 2 cores the VM passed 300 s mid-run)
 . "$(dirname "$0")/lib.sh"
 plan usb-bind usb-enumerate usb-hid-descriptors usb-head-tracker usb-control usb-dhcp usb-teardown facetd-usb-up facetd-stream facetd-head-tracker-reports facetd-control facetd-replug facetd-apply facetd-usb-down
 for m in dummy_hcd libcomposite usb_f_hid usb_f_ncm usb_f_fs usbhid hid-generic cdc_ncm; do
