@@ -238,10 +238,10 @@ void Loop::fail_run(Error e) {
   stop();
 }
 
-void Loop::capture_loop() {
-  const auto& rt = options_.realtime;
-  apply_realtime("facet-capture", rt.sched_fifo, std::min(99, rt.priority + 1), rt.capture_cpu);
-  Backoff backoff(options_.reopen.initial_ms, options_.reopen.max_ms);
+// The capture thread's state between frames.
+struct Loop::Capture {
+  explicit Capture(Backoff b) : backoff(b) {}
+  Backoff backoff;
   bool have_seq = false;
   uint64_t last_seq = 0;
   // Reopens since the last frame: a camera that opens but never delivers counts as a failed one.
@@ -249,108 +249,126 @@ void Loop::capture_loop() {
   bool frame_since_open = true;
   int bad_in_a_row = 0;
   std::optional<Error> first_bad;
+};
+
+bool Loop::give_up(const Capture& c, const Error& e) {
+  if (options_.reopen.max_attempts <= 0 || c.failed_reopens < options_.reopen.max_attempts) return false;
+  fail_run(Error(e.code, "camera '" + options_.camera_uri + "' did not come back after " +
+                             std::to_string(c.failed_reopens) + " attempts: " + e.message));
+  return true;
+}
+
+Loop::Step Loop::reopen_camera(Capture& c) {
+  // Lost: wait (bounded exponential), then try to reopen.
+  int wait = c.backoff.next_ms();
+  FACET_LOG_INFO("camera %s: reopen attempt %d in %d ms", options_.camera_uri.c_str(), c.backoff.attempts(), wait);
+  if (wait_stop_for(wait)) return Step::kEnd;
+  reopen_attempts_.fetch_add(1);
+  auto r = open_camera_now();
+  if (!r) {
+    ++c.failed_reopens;
+    FACET_LOG_WARN("camera reopen failed: %s", r.error().to_string().c_str());
+    return give_up(c, r.error()) ? Step::kEnd : Step::kNext;
+  }
+  c.frame_since_open = false;
+  reopens_.fetch_add(1);
+  c.have_seq = false;  // a reopened camera numbers its frames anew
+  reset_tracker_.store(true);
+  state_.store(int(LoopState::kRunning));
+  FACET_LOG_INFO("camera %s: back (%s)", options_.camera_uri.c_str(), camera_->info().description.c_str());
+  return Step::kGo;
+}
+
+Loop::Step Loop::capture_failed(Capture& c, const Error& e) {
+  if (e.code == ETIMEDOUT) {
+    timeouts_.fetch_add(1);
+    return Step::kNext;
+  }
+  if (e.code == EBADMSG) {
+    // Damaged data, not a lost camera: skip the frame; a source that keeps failing ends the run.
+    bad_frames_.fetch_add(1);
+    if (!c.first_bad) {
+      c.first_bad = e;
+      FACET_LOG_WARN("camera %s: %s (further undecodable frames counted)", options_.camera_uri.c_str(),
+                     e.message.c_str());
+    }
+    if (++c.bad_in_a_row < options_.max_bad_frames) return Step::kNext;
+    fail_run(Error(EBADMSG, "camera '" + options_.camera_uri + "': " + std::to_string(c.bad_in_a_row) +
+                                " frames in a row could not be decoded: " + e.message));
+    return Step::kEnd;
+  }
+  if (e.code == ENODATA) {
+    if (c.first_bad) {
+      // A finite source that held damaged frames ends with an error, after everything else played.
+      fail_run(Error(EBADMSG, "camera '" + options_.camera_uri + "': the source ended after " +
+                                  std::to_string(bad_frames_.load()) +
+                                  " undecodable frame(s); the first: " + c.first_bad->message));
+      return Step::kEnd;
+    }
+    // Orderly end: the tracker still takes the last frame (capture_done_), the queues drain.
+    FACET_LOG_INFO("camera %s: end of stream", options_.camera_uri.c_str());
+    std::lock_guard<std::mutex> lock(stop_mu_);
+    if (!stop_.load()) end_ = LoopEnd::kEndOfStream;
+    return Step::kEnd;
+  }
+  camera_losses_.fetch_add(1);
+  state_.store(int(LoopState::kCameraLost));
+  FACET_LOG_WARN("camera lost: %s", e.to_string().c_str());
+  if (!c.frame_since_open) {
+    ++c.failed_reopens;
+    if (give_up(c, e)) return Step::kEnd;
+  }
+  camera_->stop();
+  {
+    // Drop the frame not yet tracked; then wait until no queue holds this camera's frames, because
+    // driver-owned buffers must not outlive their camera.
+    std::lock_guard<std::mutex> lock(mail_mu_);
+    mail_.reset();
+  }
+  bool stopped = false;
+  while (!pipeline_idle() && !(stopped = wait_stop_for(2))) {
+  }
+  if (stopped) return Step::kEnd;  // run() destroys the camera after the queues are gone
+  camera_.reset();
+  return Step::kNext;
+}
+
+void Loop::deliver(Capture& c, const hal::FramePtr& frame) {
+  if (!c.frame_since_open) {
+    c.frame_since_open = true;
+    c.failed_reopens = 0;
+    c.backoff.reset();
+  }
+  c.bad_in_a_row = 0;
+  frames_captured_.fetch_add(1, std::memory_order_relaxed);
+  if (c.have_seq && frame->sequence > c.last_seq + 1) sequence_gaps_.fetch_add(frame->sequence - c.last_seq - 1);
+  c.have_seq = true;
+  c.last_seq = frame->sequence;
+  {
+    std::lock_guard<std::mutex> lock(mail_mu_);
+    if (mail_) stale_drops_.fetch_add(1, std::memory_order_relaxed);
+    mail_ = frame;
+  }
+  mail_cv_.notify_one();
+}
+
+void Loop::capture_loop() {
+  const auto& rt = options_.realtime;
+  apply_realtime("facet-capture", rt.sched_fifo, std::min(99, rt.priority + 1), rt.capture_cpu);
+  Capture c(Backoff(options_.reopen.initial_ms, options_.reopen.max_ms));
   const auto timeout = std::chrono::milliseconds(options_.timeout_ms);
-  auto give_up = [&](const Error& e) {
-    if (options_.reopen.max_attempts <= 0 || failed_reopens < options_.reopen.max_attempts) return false;
-    fail_run(Error(e.code, "camera '" + options_.camera_uri + "' did not come back after " +
-                               std::to_string(failed_reopens) + " attempts: " + e.message));
-    return true;
-  };
   while (!stop_.load()) {
     if (!camera_) {
-      // Lost: wait (bounded exponential), then try to reopen.
-      int wait = backoff.next_ms();
-      FACET_LOG_INFO("camera %s: reopen attempt %d in %d ms", options_.camera_uri.c_str(), backoff.attempts(), wait);
-      if (wait_stop_for(wait)) break;
-      reopen_attempts_.fetch_add(1);
-      auto r = open_camera_now();
-      if (!r) {
-        ++failed_reopens;
-        FACET_LOG_WARN("camera reopen failed: %s", r.error().to_string().c_str());
-        if (give_up(r.error())) break;
-        continue;
-      }
-      frame_since_open = false;
-      reopens_.fetch_add(1);
-      have_seq = false;  // a reopened camera numbers its frames anew
-      reset_tracker_.store(true);
-      state_.store(int(LoopState::kRunning));
-      FACET_LOG_INFO("camera %s: back (%s)", options_.camera_uri.c_str(), camera_->info().description.c_str());
+      const Step s = reopen_camera(c);
+      if (s == Step::kEnd) break;
+      if (s == Step::kNext) continue;
     }
     auto f = camera_->next(timeout);
     if (!f) {
-      const Error& e = f.error();
-      if (e.code == ETIMEDOUT) {
-        timeouts_.fetch_add(1);
-        continue;
-      }
-      if (e.code == EBADMSG) {
-        // Damaged data, not a lost camera: skip the frame; a source that keeps failing ends the run.
-        bad_frames_.fetch_add(1);
-        if (!first_bad) {
-          first_bad = e;
-          FACET_LOG_WARN("camera %s: %s (further undecodable frames counted)", options_.camera_uri.c_str(),
-                         e.message.c_str());
-        }
-        if (++bad_in_a_row >= options_.max_bad_frames) {
-          fail_run(Error(EBADMSG, "camera '" + options_.camera_uri + "': " + std::to_string(bad_in_a_row) +
-                                      " frames in a row could not be decoded: " + e.message));
-          break;
-        }
-        continue;
-      }
-      if (e.code == ENODATA) {
-        if (first_bad) {
-          // A finite source that held damaged frames ends with an error, after everything else played.
-          fail_run(Error(EBADMSG, "camera '" + options_.camera_uri + "': the source ended after " +
-                                      std::to_string(bad_frames_.load()) +
-                                      " undecodable frame(s); the first: " + first_bad->message));
-          break;
-        }
-        // Orderly end: the tracker still takes the last frame (capture_done_), the queues drain.
-        FACET_LOG_INFO("camera %s: end of stream", options_.camera_uri.c_str());
-        std::lock_guard<std::mutex> lock(stop_mu_);
-        if (!stop_.load()) end_ = LoopEnd::kEndOfStream;
-        break;
-      }
-      camera_losses_.fetch_add(1);
-      state_.store(int(LoopState::kCameraLost));
-      FACET_LOG_WARN("camera lost: %s", e.to_string().c_str());
-      if (!frame_since_open) {
-        ++failed_reopens;
-        if (give_up(e)) break;
-      }
-      camera_->stop();
-      {
-        // Drop the frame not yet tracked; then wait until no queue holds this camera's frames, because
-        // driver-owned buffers must not outlive their camera.
-        std::lock_guard<std::mutex> lock(mail_mu_);
-        mail_.reset();
-      }
-      bool stopped = false;
-      while (!pipeline_idle() && !(stopped = wait_stop_for(2))) {
-      }
-      if (stopped) break;  // run() destroys the camera after the queues are gone
-      camera_.reset();
+      if (capture_failed(c, f.error()) == Step::kEnd) break;
       continue;
     }
-    if (!frame_since_open) {
-      frame_since_open = true;
-      failed_reopens = 0;
-      backoff.reset();
-    }
-    bad_in_a_row = 0;
-    const hal::FramePtr& frame = *f;
-    frames_captured_.fetch_add(1, std::memory_order_relaxed);
-    if (have_seq && frame->sequence > last_seq + 1) sequence_gaps_.fetch_add(frame->sequence - last_seq - 1);
-    have_seq = true;
-    last_seq = frame->sequence;
-    {
-      std::lock_guard<std::mutex> lock(mail_mu_);
-      if (mail_) stale_drops_.fetch_add(1, std::memory_order_relaxed);
-      mail_ = frame;
-    }
-    mail_cv_.notify_one();
+    deliver(c, *f);
   }
 }
 

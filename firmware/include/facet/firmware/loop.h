@@ -150,6 +150,13 @@ class Loop {
 
   void capture_main();
   void capture_loop();
+  // The capture thread's steps. kGo: carry on with this iteration; kNext: the next one; kEnd: stop.
+  struct Capture;
+  enum class Step { kGo, kNext, kEnd };
+  Step reopen_camera(Capture& c);                    // after a loss: back-off, then one open attempt
+  Step capture_failed(Capture& c, const Error& e);   // next() failed: timeout, bad data, end, loss
+  void deliver(Capture& c, const hal::FramePtr& f);  // a frame: counters, then the mailbox
+  bool give_up(const Capture& c, const Error& e);    // reopen.max_attempts exhausted: fails the run
   void tracker_main();
   void tracker_loop();
   // The tracker thread's steps: the next frame from the mailbox (kNone: woke without one), the
