@@ -332,39 +332,44 @@ std::vector<uint32_t> enum_formats(V4l2Io& io, int fd) {
 
 std::string cstr(const uint8_t* s, size_t n) { return std::string(reinterpret_cast<const char*>(s), strnlen(reinterpret_cast<const char*>(s), n)); }
 
-}  // namespace
+// What a v4l2: URI asks for: the node, the size, the rate (0: the driver's) and the format (0: choose).
+struct V4l2Request {
+  std::string dev, name;
+  int width = 0, height = 0;
+  double fps = 0;
+  std::string format;
+  uint32_t fourcc = 0;
+};
 
-std::shared_ptr<V4l2Io> system_v4l2_io() { return std::make_shared<SystemV4l2Io>(); }
-
-Result<std::unique_ptr<Camera>> open_v4l2_camera(const Uri& uri) { return open_v4l2_camera(uri, system_v4l2_io()); }
-
-Result<std::unique_ptr<Camera>> open_v4l2_camera(const Uri& uri, std::shared_ptr<V4l2Io> io) {
-  const std::string dev = uri.path;
-  const std::string name = "v4l2:" + dev;
-  if (auto r = uri.check_keys({"width", "height", "fps", "format"}); !r) return fail(r.error().code, name + ": " + r.error().message);
-  if (dev.empty()) return fail(EINVAL, "v4l2: no device given (v4l2:/dev/videoN)");
+Result<V4l2Request> read_request(const Uri& uri) {
+  V4l2Request q;
+  q.dev = uri.path;
+  q.name = "v4l2:" + q.dev;
+  if (auto r = uri.check_keys({"width", "height", "fps", "format"}); !r) return fail(r.error().code, q.name + ": " + r.error().message);
+  if (q.dev.empty()) return fail(EINVAL, "v4l2: no device given (v4l2:/dev/videoN)");
   auto width = uri.get_int("width", kDefaultWidth, 1, 16384);
   auto height = uri.get_int("height", kDefaultHeight, 1, 16384);
   auto fps = uri.get_double("fps", 0, 0, 1000);
   for (auto* r : {&width, &height}) {
-    if (!*r) return fail(r->error().code, name + ": " + r->error().message);
+    if (!*r) return fail(r->error().code, q.name + ": " + r->error().message);
   }
-  if (!fps) return fail(fps.error().code, name + ": " + fps.error().message);
-  const std::string want_format = uri.get("format", "");
-  uint32_t want_fourcc = 0;
-  if (want_format == "yuyv") want_fourcc = V4L2_PIX_FMT_YUYV;
-  else if (want_format == "nv12") want_fourcc = V4L2_PIX_FMT_NV12;
-  else if (want_format == "grey") want_fourcc = V4L2_PIX_FMT_GREY;
-  else if (want_format == "mjpeg") want_fourcc = V4L2_PIX_FMT_MJPEG;
-  else if (!want_format.empty()) return fail(EINVAL, name + ": option 'format=" + want_format + "': expected yuyv, nv12, grey or mjpeg");
+  if (!fps) return fail(fps.error().code, q.name + ": " + fps.error().message);
+  q.width = int(*width);
+  q.height = int(*height);
+  q.fps = *fps;
+  q.format = uri.get("format", "");
+  if (q.format == "yuyv") q.fourcc = V4L2_PIX_FMT_YUYV;
+  else if (q.format == "nv12") q.fourcc = V4L2_PIX_FMT_NV12;
+  else if (q.format == "grey") q.fourcc = V4L2_PIX_FMT_GREY;
+  else if (q.format == "mjpeg") q.fourcc = V4L2_PIX_FMT_MJPEG;
+  else if (!q.format.empty()) return fail(EINVAL, q.name + ": option 'format=" + q.format + "': expected yuyv, nv12, grey or mjpeg");
+  return q;
+}
 
-  int fd = io->open(dev.c_str(), O_RDWR | O_NONBLOCK);
-  if (fd < 0) return fail(errno, name + ": cannot open: " + errstr(errno));
-  // From here the stream owns the fd (and every mapping made below).
-  auto s = std::make_shared<V4l2Stream>(io, fd, dev);
-
+// A single-planar streaming capture node; "card, driver" for the description.
+Result<std::string> check_capture_node(V4l2Io& io, int fd, const std::string& name) {
   v4l2_capability cap{};
-  if (io->ioctl(fd, VIDIOC_QUERYCAP, &cap) < 0) {
+  if (io.ioctl(fd, VIDIOC_QUERYCAP, &cap) < 0) {
     return fail(errno == ENOTTY ? ENOTSUP : errno, name + ": VIDIOC_QUERYCAP: " + errstr(errno) + " (not a V4L2 device?)");
   }
   const uint32_t caps = device_caps(cap);
@@ -374,48 +379,45 @@ Result<std::unique_ptr<Camera>> open_v4l2_camera(const Uri& uri, std::shared_ptr
                              ((caps & V4L2_CAP_VIDEO_CAPTURE_MPLANE) ? " (multi-planar only)" : ""));
   }
   if (!(caps & V4L2_CAP_STREAMING)) return fail(ENOTSUP, name + " (" + driver + "): no streaming I/O");
+  return card + ", " + driver;
+}
 
-  // Format: the one asked for, else the first of the preference list below the driver has.
-  auto formats = enum_formats(*io, fd);
+// The fourcc to ask for: the requested one (MJPEG also as JPEG), else the first of the preference
+// list the driver offers.
+Result<uint32_t> choose_fourcc(V4l2Io& io, int fd, const V4l2Request& q) {
+  auto formats = enum_formats(io, fd);
+  auto offered = [&](uint32_t f) { return std::find(formats.begin(), formats.end(), f) != formats.end(); };
   std::string have;
   for (uint32_t f : formats) have += (have.empty() ? "" : ",") + fourcc_text(f);
-  Negotiated n;
-  if (want_fourcc != 0) {
-    bool ok = std::find(formats.begin(), formats.end(), want_fourcc) != formats.end() ||
-              (want_fourcc == V4L2_PIX_FMT_MJPEG &&
-               std::find(formats.begin(), formats.end(), V4L2_PIX_FMT_JPEG) != formats.end());
-    if (!ok) return fail(ENOTSUP, name + ": format " + want_format + " not offered (driver has: " + have + ")");
-    if (want_fourcc == V4L2_PIX_FMT_MJPEG && std::find(formats.begin(), formats.end(), V4L2_PIX_FMT_MJPEG) == formats.end()) {
-      want_fourcc = V4L2_PIX_FMT_JPEG;
-    }
-    n.fourcc = want_fourcc;
-  } else {
-    // Colour formats first (UVC pass-through needs them), cheapest luma first among them; grey
-    // before MJPEG, whose decode costs the most.
-    for (uint32_t pref : {V4L2_PIX_FMT_NV12, V4L2_PIX_FMT_YUYV, V4L2_PIX_FMT_GREY, V4L2_PIX_FMT_MJPEG, V4L2_PIX_FMT_JPEG}) {
-      if (std::find(formats.begin(), formats.end(), pref) != formats.end()) {
-        n.fourcc = pref;
-        break;
-      }
-    }
-    if (n.fourcc == 0) return fail(ENOTSUP, name + ": no usable format (driver has: " + have + "; facet reads GREY, NV12, YUYV, MJPG)");
+  if (q.fourcc != 0) {
+    const bool as_jpeg = q.fourcc == V4L2_PIX_FMT_MJPEG && !offered(V4L2_PIX_FMT_MJPEG) && offered(V4L2_PIX_FMT_JPEG);
+    if (!offered(q.fourcc) && !as_jpeg) return fail(ENOTSUP, q.name + ": format " + q.format + " not offered (driver has: " + have + ")");
+    return as_jpeg ? uint32_t(V4L2_PIX_FMT_JPEG) : q.fourcc;
   }
+  // Colour formats first (UVC pass-through needs them), cheapest luma first among them; grey
+  // before MJPEG, whose decode costs the most.
+  for (uint32_t pref : {V4L2_PIX_FMT_NV12, V4L2_PIX_FMT_YUYV, V4L2_PIX_FMT_GREY, V4L2_PIX_FMT_MJPEG, V4L2_PIX_FMT_JPEG}) {
+    if (offered(pref)) return pref;
+  }
+  return fail(ENOTSUP, q.name + ": no usable format (driver has: " + have + "; facet reads GREY, NV12, YUYV, MJPG)");
+}
 
+// S_FMT with `fourcc` at the requested size; the driver's choice is what the camera runs with.
+Result<Negotiated> set_format(V4l2Io& io, int fd, const V4l2Request& q, uint32_t fourcc) {
   v4l2_format fmt{};
   fmt.type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
-  fmt.fmt.pix.width = uint32_t(*width);
-  fmt.fmt.pix.height = uint32_t(*height);
-  fmt.fmt.pix.pixelformat = n.fourcc;
+  fmt.fmt.pix.width = uint32_t(q.width);
+  fmt.fmt.pix.height = uint32_t(q.height);
+  fmt.fmt.pix.pixelformat = fourcc;
   fmt.fmt.pix.field = V4L2_FIELD_NONE;
-  if (io->ioctl(fd, VIDIOC_S_FMT, &fmt) < 0) {
-    return fail(errno, name + ": VIDIOC_S_FMT " + fourcc_text(n.fourcc) + " " + std::to_string(*width) + "x" +
-                           std::to_string(*height) + ": " + errstr(errno));
+  if (io.ioctl(fd, VIDIOC_S_FMT, &fmt) < 0) {
+    return fail(errno, q.name + ": VIDIOC_S_FMT " + fourcc_text(fourcc) + " " + std::to_string(q.width) + "x" +
+                           std::to_string(q.height) + ": " + errstr(errno));
   }
-  // The driver's choice is what we run with.
-  if (!to_pixel_format(fmt.fmt.pix.pixelformat, n.format) ||
-      (want_fourcc != 0 && fmt.fmt.pix.pixelformat != want_fourcc)) {
-    return fail(ENOTSUP, name + ": asked for " + fourcc_text(n.fourcc) + ", driver chose " +
-                             fourcc_text(fmt.fmt.pix.pixelformat));
+  Negotiated n;
+  // A requested format must be kept (MJPEG may run as JPEG); a chosen one may be changed to another.
+  if (!to_pixel_format(fmt.fmt.pix.pixelformat, n.format) || (q.fourcc != 0 && fmt.fmt.pix.pixelformat != fourcc)) {
+    return fail(ENOTSUP, q.name + ": asked for " + fourcc_text(fourcc) + ", driver chose " + fourcc_text(fmt.fmt.pix.pixelformat));
   }
   n.fourcc = fmt.fmt.pix.pixelformat;
   n.width = int(fmt.fmt.pix.width);
@@ -427,42 +429,49 @@ Result<std::unique_ptr<Camera>> open_v4l2_camera(const Uri& uri, std::shared_ptr
   else if (n.stride == 0) n.stride = packed;
   if (n.width <= 0 || n.height <= 0 || (n.format != PixelFormat::kMjpeg && n.stride < packed) ||
       (n.format == PixelFormat::kYuyv && n.width % 2 != 0)) {
-    return fail(EPROTO, name + ": driver set an unusable format " + std::to_string(n.width) + "x" +
+    return fail(EPROTO, q.name + ": driver set an unusable format " + std::to_string(n.width) + "x" +
                             std::to_string(n.height) + " stride " + std::to_string(n.stride));
   }
+  return n;
+}
 
-  // Frame rate: S_PARM when asked and supported; the driver's rate is reported either way.
+// The frame rate: S_PARM when asked (and supported); the driver's rate is reported either way (0: unknown).
+Result<double> set_frame_rate(V4l2Io& io, int fd, const V4l2Request& q, const std::string& fps_text) {
   v4l2_streamparm parm{};
   parm.type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
-  bool have_parm = io->ioctl(fd, VIDIOC_G_PARM, &parm) == 0;
-  if (*fps > 0) {
+  bool have_parm = io.ioctl(fd, VIDIOC_G_PARM, &parm) == 0;
+  if (q.fps > 0) {
     if (!have_parm || !(parm.parm.capture.capability & V4L2_CAP_TIMEPERFRAME)) {
-      return fail(ENOTSUP, name + ": the driver cannot set the frame rate (no V4L2_CAP_TIMEPERFRAME)");
+      return fail(ENOTSUP, q.name + ": the driver cannot set the frame rate (no V4L2_CAP_TIMEPERFRAME)");
     }
     parm.parm.capture.timeperframe.numerator = 1000;
-    parm.parm.capture.timeperframe.denominator = uint32_t(std::lround(*fps * 1000));
-    if (io->ioctl(fd, VIDIOC_S_PARM, &parm) < 0) return fail(errno, name + ": VIDIOC_S_PARM fps=" + uri.get("fps", "") + ": " + errstr(errno));
+    parm.parm.capture.timeperframe.denominator = uint32_t(std::lround(q.fps * 1000));
+    if (io.ioctl(fd, VIDIOC_S_PARM, &parm) < 0) return fail(errno, q.name + ": VIDIOC_S_PARM fps=" + fps_text + ": " + errstr(errno));
     have_parm = true;
   }
   if (have_parm && parm.parm.capture.timeperframe.numerator > 0) {
-    n.fps = double(parm.parm.capture.timeperframe.denominator) / parm.parm.capture.timeperframe.numerator;
+    return double(parm.parm.capture.timeperframe.denominator) / parm.parm.capture.timeperframe.numerator;
   }
+  return 0.0;
+}
 
+// REQBUFS and one mmap per buffer (owned by the stream from here); YUYV and MJPEG get a luma plane each.
+Result<uint32_t> map_buffers(V4l2Io& io, V4l2Stream& s, int fd, const std::string& name, const Negotiated& n) {
   v4l2_requestbuffers req{};
   req.count = kBufferCount;
   req.type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
   req.memory = V4L2_MEMORY_MMAP;
-  if (io->ioctl(fd, VIDIOC_REQBUFS, &req) < 0) return fail(errno, name + ": VIDIOC_REQBUFS: " + errstr(errno));
+  if (io.ioctl(fd, VIDIOC_REQBUFS, &req) < 0) return fail(errno, name + ": VIDIOC_REQBUFS: " + errstr(errno));
   if (req.count < 2) return fail(ENOMEM, name + ": driver gave " + std::to_string(req.count) + " buffers (need 2+)");
-  auto& bufs = s->buffers();
+  auto& bufs = s.buffers();
   bufs.resize(req.count);
   for (uint32_t i = 0; i < req.count; ++i) {
     v4l2_buffer b{};
     b.type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
     b.memory = V4L2_MEMORY_MMAP;
     b.index = i;
-    if (io->ioctl(fd, VIDIOC_QUERYBUF, &b) < 0) return fail(errno, name + ": VIDIOC_QUERYBUF " + std::to_string(i) + ": " + errstr(errno));
-    void* m = io->mmap(b.length, PROT_READ | PROT_WRITE, MAP_SHARED, fd, off_t(b.m.offset));
+    if (io.ioctl(fd, VIDIOC_QUERYBUF, &b) < 0) return fail(errno, name + ": VIDIOC_QUERYBUF " + std::to_string(i) + ": " + errstr(errno));
+    void* m = io.mmap(b.length, PROT_READ | PROT_WRITE, MAP_SHARED, fd, off_t(b.m.offset));
     if (m == MAP_FAILED) return fail(errno, name + ": mmap of buffer " + std::to_string(i) + ": " + errstr(errno));
     bufs[i].map = static_cast<uint8_t*>(m);
     bufs[i].length = b.length;
@@ -470,22 +479,50 @@ Result<std::unique_ptr<Camera>> open_v4l2_camera(const Uri& uri, std::shared_ptr
       bufs[i].luma.reset(new uint8_t[size_t(n.width) * size_t(n.height)]);
     }
   }
+  return req.count;
+}
+
+}  // namespace
+
+std::shared_ptr<V4l2Io> system_v4l2_io() { return std::make_shared<SystemV4l2Io>(); }
+
+Result<std::unique_ptr<Camera>> open_v4l2_camera(const Uri& uri) { return open_v4l2_camera(uri, system_v4l2_io()); }
+
+Result<std::unique_ptr<Camera>> open_v4l2_camera(const Uri& uri, std::shared_ptr<V4l2Io> io) {
+  auto q = read_request(uri);
+  if (!q) return unexpected<Error>(q.error());
+  const std::string& name = q->name;
+  int fd = io->open(q->dev.c_str(), O_RDWR | O_NONBLOCK);
+  if (fd < 0) return fail(errno, name + ": cannot open: " + errstr(errno));
+  // From here the stream owns the fd (and every mapping made below).
+  auto s = std::make_shared<V4l2Stream>(io, fd, q->dev);
+  auto node = check_capture_node(*io, fd, name);
+  if (!node) return unexpected<Error>(node.error());
+  auto fourcc = choose_fourcc(*io, fd, *q);
+  if (!fourcc) return unexpected<Error>(fourcc.error());
+  auto n = set_format(*io, fd, *q, *fourcc);
+  if (!n) return unexpected<Error>(n.error());
+  auto fps = set_frame_rate(*io, fd, *q, uri.get("fps", ""));
+  if (!fps) return unexpected<Error>(fps.error());
+  n->fps = *fps;
+  auto count = map_buffers(*io, *s, fd, name, *n);
+  if (!count) return unexpected<Error>(count.error());
 
   CameraInfo info;
   info.uri = name;
-  info.width = n.width;
-  info.height = n.height;
-  info.fps = n.fps;
-  info.format = n.format;
+  info.width = n->width;
+  info.height = n->height;
+  info.fps = n->fps;
+  info.format = n->format;
   char fps_text[32];
-  std::snprintf(fps_text, sizeof fps_text, "%.2f", n.fps);
-  info.description = "v4l2 " + dev + " (" + card + ", " + driver + "): " + std::string(to_string(n.format)) + " " +
-                     std::to_string(n.width) + "x" + std::to_string(n.height) + " @" + fps_text + " fps, " +
-                     std::to_string(req.count) + " buffers";
-  if (n.width != *width || n.height != *height) {
-    info.description += " (asked " + std::to_string(*width) + "x" + std::to_string(*height) + ")";
+  std::snprintf(fps_text, sizeof fps_text, "%.2f", n->fps);
+  info.description = "v4l2 " + q->dev + " (" + *node + "): " + std::string(to_string(n->format)) + " " +
+                     std::to_string(n->width) + "x" + std::to_string(n->height) + " @" + fps_text + " fps, " +
+                     std::to_string(*count) + " buffers";
+  if (n->width != q->width || n->height != q->height) {
+    info.description += " (asked " + std::to_string(q->width) + "x" + std::to_string(q->height) + ")";
   }
-  return std::unique_ptr<Camera>(std::make_unique<V4l2Camera>(std::move(s), n, std::move(info)));
+  return std::unique_ptr<Camera>(std::make_unique<V4l2Camera>(std::move(s), *n, std::move(info)));
 }
 
 std::vector<CameraListing> list_v4l2_nodes(V4l2Io& io, const std::vector<std::string>& paths) {
