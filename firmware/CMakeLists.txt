@@ -17,6 +17,7 @@ target_include_directories(facet_firmware PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/inc
 target_link_libraries(facet_firmware PUBLIC facet_output facet_tracker facet_hal nlohmann_json::nlohmann_json
                                      PRIVATE PkgConfig::SYSTEMD)
 pkg_check_modules(SODIUM REQUIRED IMPORTED_TARGET libsodium)
+add_subdirectory(update)
 
 add_library(facet_facetd_wiring STATIC facetd/wiring.cpp facetd/usb_peripheral.cpp)
 target_include_directories(facet_facetd_wiring PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/facetd)

@@ -215,12 +215,15 @@ std::optional<BoardProfile> board_from_text(const std::string& text, const std::
   }
   if (j.contains("update") && !j["update"].is_null()) {
     const json& u = j["update"];
-    if (ck.object(u, "update", {"slot_a", "slot_b", "boot_state"})) {
+    if (ck.object(u, "update", {"slot_a", "slot_b", "boot_state", "allow_downgrade", "trial_boots", "healthy_after_s"})) {
       UpdateSlots s;
       for (auto* k : {"slot_a", "slot_b", "boot_state"}) ck.require(u, "update", k);
-      s.slot_a = ck.get_string(u, "update", "slot_a", "", false);
-      s.slot_b = ck.get_string(u, "update", "slot_b", "", false);
-      s.boot_state = ck.get_string(u, "update", "boot_state", "", false);
+      s.slot_a = expand_root(ck.get_string(u, "update", "slot_a", "", false), b.root);
+      s.slot_b = expand_root(ck.get_string(u, "update", "slot_b", "", false), b.root);
+      s.boot_state = expand_root(ck.get_string(u, "update", "boot_state", "", false), b.root);
+      s.allow_downgrade = ck.get_bool(u, "update", "allow_downgrade", false);
+      s.trial_boots = int(ck.get_int(u, "update", "trial_boots", 3, 1, 255));
+      s.healthy_after_s = int(ck.get_int(u, "update", "healthy_after_s", 30, 1, 3600));
       check_abs_or_empty(ck, "update.slot_a", s.slot_a);
       check_abs_or_empty(ck, "update.slot_b", s.slot_b);
       check_abs_or_empty(ck, "update.boot_state", s.boot_state);

@@ -39,6 +39,12 @@ std::string errno_name(int code) {
     case ENETUNREACH: return "ENETUNREACH";
     case EHOSTUNREACH: return "EHOSTUNREACH";
     case ECONNREFUSED: return "ECONNREFUSED";
+    case ENOEXEC: return "ENOEXEC";
+    case E2BIG: return "E2BIG";
+    case EFBIG: return "EFBIG";
+    case EILSEQ: return "EILSEQ";
+    case EKEYREJECTED: return "EKEYREJECTED";
+    case EMEDIUMTYPE: return "EMEDIUMTYPE";
     default: return "E" + std::to_string(code);
   }
 }

@@ -30,6 +30,9 @@ struct DeviceLayer {
 struct UpdateSlots {
   std::string slot_a, slot_b;  // block devices or image files of the A/B pair
   std::string boot_state;      // where the boot-state record lives
+  bool allow_downgrade = false;  // accept images older than the running slot
+  int trial_boots = 3;           // boots a new slot gets to be marked good (1..255)
+  int healthy_after_s = 30;      // facetd marks a trial slot good after this long healthy (1..3600)
 };
 
 struct BoardProfile {
