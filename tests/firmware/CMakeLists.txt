@@ -35,3 +35,6 @@ add_test(NAME soak_bounded
          COMMAND ${Python3_EXECUTABLE} ${PROJECT_SOURCE_DIR}/board/host/soak.py --seconds 150 --warmup-s 30
                  --vanish-after 150 --facetd $<TARGET_FILE:facetd> ${soak_clip} --check --quiet)
 set_tests_properties(soak_bounded PROPERTIES LABELS "reliability" TIMEOUT 400)
+
+# The update engine: image, boot state, install refusals, selection, health, the bounded power-cut run.
+facet_add_test(firmware_update_test SOURCES test_update.cpp LIBS facet_update LABELS "unit;reliability")
