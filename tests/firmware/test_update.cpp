@@ -119,7 +119,7 @@ TEST(UpdateImage, RefusesEveryBadHeaderFieldByName) {
     uint8_t value;
     const char* names;
   } cases[] = {{0, 'X', "magic"},        {8, 2, "format version"},  {10, 64, "header size"}, {12, 1, "manifest size"},
-               {22, 1, "flags"},         {32, 0, "chunk size"},     {36, 9, "chunk count"},  {48, 'A', "board"},
+               {22, 1, "flags"},         {33, 0x30, "chunk size"},     {36, 9, "chunk count"},  {48, 'A', "board"},
                {60, 'x', "board"},       {112, 1, "reserved"},      {25, 0, "chunk count"}};
   for (const auto& c : cases) {
     auto t = img;
