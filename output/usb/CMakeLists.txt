@@ -13,6 +13,7 @@ add_library(facet_usb
   uvc/encoder.cpp
   uvc/streamer.cpp
   uvc/sink.cpp
+  dfu.cpp
 )
 target_link_libraries(facet_usb PUBLIC facet_output facet_hal
   PRIVATE opencv_core opencv_imgproc PkgConfig::TURBOJPEG)

@@ -34,6 +34,10 @@ const char* op_name(uint8_t op) {
     case Op::kStats: return "stats";
     case Op::kRecenter: return "recenter";
     case Op::kReboot: return "reboot";
+    case Op::kUpdateBegin: return "update-begin";
+    case Op::kUpdateData: return "update-data";
+    case Op::kUpdateEnd: return "update-end";
+    case Op::kUpdateStatus: return "update-status";
   }
   return "unknown";
 }
@@ -176,6 +180,17 @@ std::vector<uint8_t> ControlServer::handle(const Frame& req) {
   }
   const std::string name = op_name(req.op);
   if (name == "unknown") return error_frame(req.op, req.seq, EOPNOTSUPP, "unknown opcode " + hex2(req.op));
+  if (Op(req.op) >= Op::kUpdateBegin && Op(req.op) <= Op::kUpdateStatus) {
+    auto r = update_request(req);
+    if (!r) return error_frame(req.op, req.seq, r.error().code, r.error().message);
+    Frame f;
+    f.op = uint8_t(req.op | kResponseBit);
+    f.seq = req.seq;
+    f.payload = r->dump();
+    last_seq_ = req.seq;
+    last_response_ = encode_frame(f);
+    return last_response_;
+  }
   nlohmann::json arg;
   bool has_arg = !req.payload.empty();
   if (has_arg) {
@@ -199,6 +214,7 @@ std::vector<uint8_t> ControlServer::handle(const Frame& req) {
     case Op::kReboot:
       if (auto v = handler_.reboot(); !v) r = unexpected<Error>(v.error());
       break;
+    default: break;  // update requests: update_request()
   }
   if (!r) return error_frame(req.op, req.seq, r.error().code, r.error().message);
   Frame f;
@@ -208,6 +224,53 @@ std::vector<uint8_t> ControlServer::handle(const Frame& req) {
   last_seq_ = req.seq;
   last_response_ = encode_frame(f);
   return last_response_;
+}
+
+Result<nlohmann::json> ControlServer::update_request(const Frame& req) {
+  if (Op(req.op) == Op::kUpdateStatus) return handler_.update_status();
+  StreamingInstall* inst = handler_.installer();
+  const std::string name = op_name(req.op);
+  if (!inst) return fail(EOPNOTSUPP, name + ": this device takes no updates (the board has no update slots)");
+  auto end_session = [&](Error e) -> Result<nlohmann::json> {
+    if (update_open_) inst->abort();
+    update_open_ = false;
+    return unexpected<Error>(std::move(e));
+  };
+  switch (Op(req.op)) {
+    case Op::kUpdateBegin: {
+      auto arg = nlohmann::json::parse(req.payload, nullptr, false);
+      if (arg.is_discarded() || !arg.is_object() || !arg.contains("size") || !arg["size"].is_number_unsigned() ||
+          arg["size"].get<uint64_t>() == 0)
+        return fail(EINVAL, "update-begin: the payload must be {\"size\": <image bytes, > 0>}");
+      if (update_open_) inst->abort();
+      update_open_ = false;
+      if (auto r = inst->begin(arg["size"].get<uint64_t>()); !r) return unexpected<Error>(r.error());
+      update_open_ = true;
+      update_received_ = 0;
+      return nlohmann::json::object();
+    }
+    case Op::kUpdateData: {
+      if (!update_open_) return fail(EPROTO, "update-data: no update-begin before it");
+      if (req.payload.size() < 8) return end_session(Error(EPROTO, "update-data: the payload has no 8-byte offset"));
+      uint64_t off = 0;
+      for (int i = 7; i >= 0; --i) off = off << 8 | uint8_t(req.payload[size_t(i)]);
+      if (off != update_received_)
+        return end_session(Error(EPROTO, "update-data: offset " + std::to_string(off) + " out of order (expected " +
+                                             std::to_string(update_received_) + ")"));
+      const auto* p = reinterpret_cast<const uint8_t*>(req.payload.data()) + 8;
+      if (auto r = inst->write({p, req.payload.size() - 8}); !r) return end_session(r.error());
+      update_received_ += req.payload.size() - 8;
+      return nlohmann::json{{"received", update_received_}};
+    }
+    case Op::kUpdateEnd: {
+      if (!update_open_) return fail(EPROTO, "update-end: no update-begin before it");
+      update_open_ = false;
+      auto r = inst->finish();
+      if (!r) return unexpected<Error>(r.error());
+      return nlohmann::json{{"result", *r}};
+    }
+    default: return fail(EOPNOTSUPP, name);
+  }
 }
 
 void ControlServer::drain(int64_t now_ns, std::vector<std::vector<uint8_t>>& out) {
@@ -243,6 +306,8 @@ std::vector<std::vector<uint8_t>> ControlServer::poll(int64_t now_ns) {
 }
 
 void ControlServer::reset() {
+  if (update_open_ && handler_.installer()) handler_.installer()->abort();
+  update_open_ = false;
   parser_ = FrameParser();
   last_seq_.reset();
   last_response_.clear();

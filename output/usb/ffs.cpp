@@ -1,5 +1,8 @@
 #include "facet/output/usb/ffs.h"
 
+#include "facet/hal/clock.h"
+#include "facet/output/usb/dfu.h"
+
 #include <cerrno>
 #include <cstring>
 
@@ -60,6 +63,11 @@ uint32_t speed_set(std::vector<uint8_t>& b, const FfsLayout& l, bool high_speed)
     endpoint(b, 0x83, kXferBulk, p, 0);
     n += 3;
   }
+  if (l.dfu) {
+    // DFU 1.1 interface; no functional descriptor (Linux 6.1's FunctionFS refuses type 0x21 here).
+    b.insert(b.end(), {9, kDescInterface, uint8_t(l.dfu_interface()), 0, 0, 0xFE, 0x01, uint8_t(l.dfu_mode ? 2 : 1), string++});
+    n += 1;
+  }
   return n;
 }
 
@@ -102,6 +110,7 @@ std::vector<uint8_t> ffs_strings(const FfsLayout& l) {
   std::vector<std::string> strings;
   if (l.head_tracker) strings.push_back("facet head tracker");
   if (l.control) strings.push_back("facet control");
+  if (l.dfu) strings.push_back("facet DFU");
   std::vector<uint8_t> b;
   put32(b, kFfsStringsMagic);
   put32(b, 0);
@@ -248,7 +257,8 @@ uint64_t HeadTracker::set_reports() const {
 
 // ─── Ep0Handler ───
 
-Ep0Handler::Ep0Handler(Ep0Io& io, FfsLayout layout, HeadTracker* ht) : io_(io), layout_(layout), ht_(ht) {}
+Ep0Handler::Ep0Handler(Ep0Io& io, FfsLayout layout, HeadTracker* ht, DfuHandler* dfu)
+    : io_(io), layout_(layout), ht_(ht), dfu_(dfu) {}
 
 void Ep0Handler::stall(const SetupPacket& s) {
   ++counters_.stalled;
@@ -268,6 +278,23 @@ void Ep0Handler::reply(const SetupPacket& s, std::span<const uint8_t> data) {
 
 void Ep0Handler::on_setup(const SetupPacket& s) {
   ++counters_.setups;
+  const bool to_dfu = dfu_ && layout_.dfu && (s.request_type & kRecipMask) == kRecipInterface &&
+                      int(s.index & 0xFF) == layout_.dfu_interface();
+  if (to_dfu) {
+    const int64_t now = hal::monotonic_ns();
+    if (s.in()) {
+      std::vector<uint8_t> data;
+      if (!dfu_->in_request(s, data, now)) return stall(s);
+      return reply(s, data);
+    }
+    if (!dfu_->accept_out(s, now)) return stall(s);
+    std::vector<uint8_t> buf(s.length);
+    ssize_t n = io_.read(buf.data(), s.length);
+    if (n < 0) return;  // the host gave up on the transfer
+    ++counters_.answered;
+    dfu_->out_data(s, {buf.data(), size_t(n)}, now);
+    return;
+  }
   const bool to_ht = ht_ && layout_.head_tracker && (s.request_type & kRecipMask) == kRecipInterface &&
                      int(s.index & 0xFF) == layout_.head_tracker_interface();
   if (!to_ht) {
@@ -311,11 +338,13 @@ Result<void> Ep0Handler::handle_once() {
       case Ep0Event::kUnbind:
         bound_ = enabled_ = false;
         if (ht_) ht_->disable();
+        if (dfu_) dfu_->on_disable(hal::monotonic_ns());
         break;
       case Ep0Event::kEnable: enabled_ = true; break;
       case Ep0Event::kDisable:
         enabled_ = false;
         if (ht_) ht_->disable();
+        if (dfu_) dfu_->on_disable(hal::monotonic_ns());
         break;
       case Ep0Event::kSuspend:
       case Ep0Event::kResume: break;

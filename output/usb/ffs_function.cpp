@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "facet/hal/clock.h"
+#include "facet/output/usb/dfu.h"
 
 namespace facet::output::usb {
 namespace {
@@ -52,8 +53,8 @@ Result<void> write_blob(int fd, const std::vector<uint8_t>& b, const std::string
 
 }  // namespace
 
-FfsFunction::FfsFunction(std::string dir, FfsLayout layout, HeadTracker* ht, ControlHandler* control)
-    : dir_(std::move(dir)), layout_(layout), ht_(ht), control_(control) {}
+FfsFunction::FfsFunction(std::string dir, FfsLayout layout, HeadTracker* ht, ControlHandler* control, DfuHandler* dfu)
+    : dir_(std::move(dir)), layout_(layout), ht_(ht), control_(control), dfu_(dfu) {}
 
 FfsFunction::~FfsFunction() { stop(); }
 
@@ -62,6 +63,7 @@ std::string FfsFunction::ep_path(int index) const { return dir_ + "/ep" + std::t
 Result<void> FfsFunction::start() {
   if (layout_.head_tracker && !ht_) return fail(EINVAL, "ffs: the head-tracker interface needs a HeadTracker");
   if (layout_.control && !control_) return fail(EINVAL, "ffs: the control interface needs a ControlHandler");
+  if (layout_.dfu && !dfu_) return fail(EINVAL, "ffs: the DFU interface needs a DfuHandler");
   const std::string p = dir_ + "/ep0";
   ep0_ = ::open(p.c_str(), O_RDWR | O_CLOEXEC);
   if (ep0_ < 0) {
@@ -125,10 +127,11 @@ bool FfsFunction::wait_enabled() {
 void FfsFunction::ep0_main() {
   ExitFlag exit{ep0_exited_};
   FdEp0 io(ep0_);
-  Ep0Handler h(io, layout_, ht_);
+  Ep0Handler h(io, layout_, ht_, dfu_);
   while (!stop_) {
     pollfd p{ep0_, POLLIN, 0};
     int r = ::poll(&p, 1, 100);
+    if (dfu_) dfu_->tick(hal::monotonic_ns());
     if (r <= 0) continue;  // timeout or EINTR: look at stop_
     auto res = h.handle_once();
     if (!res) {

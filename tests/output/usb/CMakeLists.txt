@@ -14,3 +14,4 @@ target_compile_definitions(usb_facetctl_test PRIVATE FACET_GOLDEN_DIR="${CMAKE_C
 add_dependencies(usb_facetctl_test facetctl)
 facet_add_test(usb_hid_fields_test SOURCES test_hid_fields.cpp hid_fields.cpp LIBS facet_output LABELS usb unit)
 facet_add_test(usb_uvc_test SOURCES test_uvc.cpp LIBS facet_usb opencv_core opencv_imgproc opencv_imgcodecs LABELS usb unit)
+facet_add_test(usb_dfu_test SOURCES test_dfu.cpp LIBS facet_usb LABELS usb unit)

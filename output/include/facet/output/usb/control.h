@@ -28,6 +28,9 @@
 //   same sequence as the previous request (a host retry)            the previous response again,
 //                                                                    not executed twice
 //   CONFIG_APPLY with nothing staged (out of order)                  ENOENT
+//   UPDATE_DATA/END without UPDATE_BEGIN, or a data offset that is not the bytes received so far
+//   (out of order)                                                   EPROTO; the session ends
+//   an update request the install refuses                             its error code (install.h)
 // Thread safety: none; the control thread owns it. The handler is called on that thread.
 
 #include <nlohmann/json.hpp>
@@ -39,6 +42,7 @@
 #include <vector>
 
 #include "facet/hal/error.h"
+#include "facet/output/usb/install.h"
 
 namespace facet::output::usb {
 
@@ -59,6 +63,12 @@ enum class Op : uint8_t {
   kStats = 0x05,        // → live statistics (frames, fps, drops, per sink)
   kRecenter = 0x06,     // → {}
   kReboot = 0x07,       // → {} and the device reboots after the response is sent
+  // Flashing without DFU (facetctl flash; docs/usb-control-protocol.md "Updates"):
+  kUpdateBegin = 0x08,   // payload {"size": N}: a new install session of an N-byte image → {}
+  kUpdateData = 0x09,    // payload BINARY: u64 LE offset, then image bytes (the only non-JSON
+                         // payload); offset must be the bytes sent so far → {"received": total}
+  kUpdateEnd = 0x0A,     // → {"result": "<what was installed>"} once verified, read back, switched
+  kUpdateStatus = 0x0B,  // → the boot state and the last install/DFU result
 };
 const char* op_name(uint8_t op);  // "status", …, or "unknown"
 
@@ -112,6 +122,9 @@ class ControlHandler {
   virtual Result<nlohmann::json> stats() = 0;
   virtual Result<void> recenter() = 0;
   virtual Result<void> reboot() = 0;
+  // The update engine's streaming install; nullptr (the default): update requests are EOPNOTSUPP.
+  virtual StreamingInstall* installer() { return nullptr; }
+  virtual Result<nlohmann::json> update_status() { return fail(EOPNOTSUPP, "update-status: this device takes no updates"); }
 };
 
 class ControlServer {
@@ -137,8 +150,11 @@ class ControlServer {
   ControlHandler& handler_;
   FrameParser parser_;
   Counters counters_;
+  Result<nlohmann::json> update_request(const Frame& req);
   std::optional<uint16_t> last_seq_;
   std::vector<uint8_t> last_response_;
+  bool update_open_ = false;
+  uint64_t update_received_ = 0;
 };
 
 }  // namespace facet::output::usb

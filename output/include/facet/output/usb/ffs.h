@@ -9,6 +9,8 @@
 //                 wMaxPacketSize 16, bInterval FS 1 (1 ms) / HS 4 (2^3 microframes = 1 ms) → ep1
 //   control       class 0xFF, subclass 0, protocol 0, iInterface 2 "facet control";
 //                 bulk OUT 0x02 then bulk IN 0x83, wMaxPacketSize FS 64 / HS 512 → ep2 (OUT), ep3 (IN)
+//   DFU           class 0xFE, subclass 1, protocol 1 (runtime) or 2 (DFU mode), no endpoints,
+//                 iInterface "facet DFU" (usb/dfu.h); after the others, so their numbers do not move
 //   (an interface that is left out drops its endpoints; the ep files are numbered in the order
 //   the endpoints appear: ep_index_* below)
 // Descriptor blob (little-endian u32 header): magic 3 (V2), total length, flags (1 FS | 2 HS, and
@@ -40,14 +42,21 @@
 #include "facet/output/hid.h"
 
 namespace facet::output::usb {
+class DfuHandler;
+}
+
+namespace facet::output::usb {
 
 struct FfsLayout {
   bool head_tracker = true;
   bool control = true;
   bool winusb = true;  // the MS OS WINUSB compatible ID for the control interface (needs control)
+  bool dfu = false;       // the DFU interface (usb/dfu.h), after the others; no endpoints
+  bool dfu_mode = false;  // its protocol: 1 runtime, 2 DFU mode
   // Function-local interface numbers and ep file numbers (epN), −1 when absent.
   int head_tracker_interface() const { return head_tracker ? 0 : -1; }
   int control_interface() const { return control ? (head_tracker ? 1 : 0) : -1; }
+  int dfu_interface() const { return dfu ? int(head_tracker) + int(control) : -1; }
   int ep_index_head_tracker() const { return head_tracker ? 1 : -1; }
   int ep_index_control_out() const { return control ? (head_tracker ? 2 : 1) : -1; }
   int ep_index_control_in() const { return control ? (head_tracker ? 3 : 2) : -1; }
@@ -119,14 +128,15 @@ class Ep0Io {
 };
 
 // Handles the events of one ep0 read: SETUPs to the head-tracker interface go to HeadTracker,
-// GET_DESCRIPTOR(report 0x22 / HID 0x21) for it is answered here, and everything else is stalled
+// GET_DESCRIPTOR(report 0x22 / HID 0x21) for it is answered here, those to the DFU interface go to
+// the DfuHandler (with DISABLE/UNBIND, a bus reset for DFU), and everything else is stalled
 // (the control interface uses its bulk endpoints, not ep0).
 class Ep0Handler {
  public:
   struct Counters {
     uint64_t setups = 0, stalled = 0, answered = 0, events = 0, bad_events = 0;
   };
-  Ep0Handler(Ep0Io& io, FfsLayout layout, HeadTracker* head_tracker);  // borrows both
+  Ep0Handler(Ep0Io& io, FfsLayout layout, HeadTracker* head_tracker, DfuHandler* dfu = nullptr);  // borrows them
 
   // One read of events and their handling. ENODEV-style errors from ep0 are returned; a short
   // or odd-sized read counts bad_events and is skipped.
@@ -143,6 +153,7 @@ class Ep0Handler {
   Ep0Io& io_;
   FfsLayout layout_;
   HeadTracker* ht_;
+  DfuHandler* dfu_;
   bool enabled_ = false, bound_ = false;
   Counters counters_;
 };

@@ -34,7 +34,9 @@ class FfsFunction {
     uint64_t ep0_events = 0, stalls = 0, head_tracker_reports = 0, control_requests = 0, io_errors = 0;
   };
 
-  FfsFunction(std::string mount_dir, FfsLayout layout, HeadTracker* head_tracker, ControlHandler* control);
+  // `dfu` serves the DFU interface when layout.dfu (borrowed; must outlive stop()).
+  FfsFunction(std::string mount_dir, FfsLayout layout, HeadTracker* head_tracker, ControlHandler* control,
+              DfuHandler* dfu = nullptr);
   ~FfsFunction();  // stop()
   FfsFunction(const FfsFunction&) = delete;
   FfsFunction& operator=(const FfsFunction&) = delete;
@@ -58,6 +60,7 @@ class FfsFunction {
   FfsLayout layout_;
   HeadTracker* ht_;
   ControlHandler* control_;
+  DfuHandler* dfu_;
   int ep0_ = -1;
   bool winusb_refused_ = false;
   std::atomic<bool> stop_{false};
