@@ -21,7 +21,7 @@ add_subdirectory(update)
 
 add_library(facet_facetd_wiring STATIC facetd/wiring.cpp facetd/usb_peripheral.cpp)
 target_include_directories(facet_facetd_wiring PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/facetd)
-target_link_libraries(facet_facetd_wiring PUBLIC facet_firmware facet_usb PkgConfig::SYSTEMD PRIVATE PkgConfig::SODIUM)
+target_link_libraries(facet_facetd_wiring PUBLIC facet_firmware facet_usb facet_update PkgConfig::SYSTEMD PRIVATE PkgConfig::SODIUM)
 
 add_library(facet_facetd_tracker STATIC facetd/tracker_factory.cpp)
 target_link_libraries(facet_facetd_tracker PUBLIC facet_facetd_wiring)

@@ -4,12 +4,16 @@
 //                   [--no-hid] [--no-ncm] [--no-head-tracker] [--no-control]
 //       builds the gadget as facetd does (same code: usb_peripheral.h), binds it, serves FunctionFS
 //       (the head tracker's feature reports, the control channel: status and config work, stats
-//       and recenter answer EAGAIN as facetd does before its loop runs) until SIGTERM/SIGINT, then
+//       and recenter answer EAGAIN as facetd does before its loop runs; on a board with update slots
+//       the DFU interface and the control channel's update requests install into them, as in facetd)
+//       until SIGTERM/SIGINT, then
 //       unbinds and tears down. Prints `gadget=bound dir=… udc=… ncm=…` once bound.
 //   facet-gadget down [--board NAME] [--configfs DIR]   removes a tree an earlier run left.
 // Exit status 0, 1 on an error (the message names the file, module or controller), 2 on usage.
 
 #include <signal.h>
+
+#include <atomic>
 
 #include <cstdio>
 #include <cstring>
@@ -18,6 +22,7 @@
 #include "facet/firmware/board.h"
 #include "facet/firmware/config_store.h"
 #include "facet/firmware/log.h"
+#include "facet/firmware/update/service.h"
 #include "usb_peripheral.h"
 #include "wiring.h"
 
@@ -118,11 +123,25 @@ int main(int argc, char** argv) {
   pthread_sigmask(SIG_BLOCK, &sigs, nullptr);  // taken synchronously below; threads inherit the mask
 
   FacetdControl control(*board, loaded->document, board->user_config, validator);
-  auto p = UsbPeripheral::start(*board, usb, control, paths);
+  std::unique_ptr<update::UpdateService> updates;
+  std::atomic<UsbPeripheral*> usb_seen{nullptr};
+  if (board->update) {
+    auto u = update::UpdateService::open(*board);
+    if (!u) {
+      FACET_LOG_WARN("%s (updates are off)", u.error().message.c_str());
+    } else {
+      updates = std::move(*u);
+      if (auto c = updates->on_start(); c) FACET_LOG_INFO("update: %s", c->why.c_str());
+      control.set_update(&updates->control_port(),
+                         [&updates, &usb_seen] { return update_status_json(*updates, usb_seen.load()); });
+    }
+  }
+  auto p = UsbPeripheral::start(*board, usb, control, paths, nullptr, updates ? &updates->dfu_port() : nullptr);
   if (!p) {
     FACET_LOG_ERROR("%s", p.error().message.c_str());
     return 1;
   }
+  usb_seen = p->get();
   std::printf("gadget=bound dir=%s/facet udc=%s ncm=%s\n", paths.configfs.c_str(), board->udc.c_str(),
               (*p)->ncm_interface().empty() ? "-" : (*p)->ncm_interface().c_str());
   std::fflush(stdout);

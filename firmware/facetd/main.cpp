@@ -24,6 +24,7 @@
 #include "facet/firmware/config_store.h"
 #include "facet/firmware/log.h"
 #include "facet/firmware/loop.h"
+#include "facet/firmware/update/service.h"
 #include "facet/hal/args.h"
 #include "facet/hal/clock.h"
 #include "usb_peripheral.h"
@@ -51,6 +52,8 @@ void usage(FILE* to) {
                "  --log-level LEVEL    error, warn, info, debug (default: the config's log_level)\n"
                "  --check-config FILE  validate FILE, print every invalid field, exit 1 if any\n"
                "  --install-config NEW validate NEW and save it atomically as --config FILE (keeps FILE.bak)\n"
+               "  --factory-reset      remove the board's user config (and its backups): the next start runs the\n"
+               "                       board's default config; serial, trusted keys and the slots are kept\n"
                "  --version            firmware version, git hash, the model files the tracker loads\n"
                "Signals: SIGTERM/SIGINT stop cleanly (a second one exits at once), SIGUSR1 recenters the sinks.\n"
                "Output: a live status line on stderr (TTY) or periodic status log lines; at the end a summary\n"
@@ -122,6 +125,7 @@ int print_version() {
 
 struct Args {
   std::string board = "host", board_dir, config, camera, check, install, log_level, usb;
+  bool factory_reset = false;
   int64_t max_frames = -1;
 };
 
@@ -131,7 +135,7 @@ static int run_facetd(int argc, char** argv) {
   Args a;
   bool board_given = false;
   try {
-    const hal::Args args(argc, argv, {"help", "h", "version"},
+    const hal::Args args(argc, argv, {"help", "h", "version", "factory-reset"},
                          {"board", "board-dir", "config", "camera", "check-config", "install-config", "log-level",
                           "usb", "max-frames"});
     if (args.has("help") || args.has("h")) {
@@ -148,6 +152,7 @@ static int run_facetd(int argc, char** argv) {
     a.check = args.get("check-config");
     a.install = args.get("install-config");
     a.log_level = args.get("log-level");
+    a.factory_reset = args.has("factory-reset");
     a.usb = args.get("usb");
     if (!a.usb.empty() && a.usb != "on" && a.usb != "off")
       throw std::runtime_error("--usb '" + a.usb + "': expected on or off");
@@ -185,6 +190,18 @@ static int run_facetd(int argc, char** argv) {
     FACET_LOG_ERROR("%s", board.error().message.c_str());
     return 1;
   }
+  if (a.factory_reset) {
+    const std::string target = !a.config.empty() ? a.config : board->user_config;
+    auto removed = update::factory_reset(target);
+    if (!removed) {
+      FACET_LOG_ERROR("%s", removed.error().message.c_str());
+      std::printf("factory_reset=failed file=%s\n", target.c_str());
+      return 1;
+    }
+    for (const auto& f : *removed) std::printf("removed %s\n", f.c_str());
+    std::printf("factory_reset=ok file=%s removed=%zu\n", target.empty() ? "-" : target.c_str(), removed->size());
+    return 0;
+  }
   auto validator = sink_validator();
   std::string cfg_path = a.config;
   if (cfg_path.empty()) {
@@ -212,6 +229,26 @@ static int run_facetd(int argc, char** argv) {
   }
   FACET_LOG_INFO("facetd %s (git %s), board %s, config %s", FACET_VERSION, FACET_GIT_HASH, board->name.c_str(),
                  loaded->path.c_str());
+
+  // The A/B update engine (DESIGN §7): this boot's slot selection, before anything else runs.
+  std::unique_ptr<update::UpdateService> updates;
+  if (board->update) {
+    auto u = update::UpdateService::open(*board);
+    if (!u) {
+      FACET_LOG_WARN("%s (updates are off for this run)", u.error().message.c_str());
+    } else {
+      updates = std::move(*u);
+      auto c = updates->on_start();
+      if (!c) {
+        FACET_LOG_WARN("update: boot selection: %s", c.error().message.c_str());
+      } else if (c->slot < 0) {
+        FACET_LOG_ERROR("update: %s: flash a signed image over USB (dfu-util or facetctl flash; docs/updates.md)",
+                        c->why.c_str());
+      } else {
+        FACET_LOG_INFO("update: %s", c->why.c_str());
+      }
+    }
+  }
 
   LoopOptions opt;
   opt.camera_uri = !a.camera.empty() ? a.camera : cfg.camera.uri;
@@ -251,17 +288,24 @@ static int run_facetd(int argc, char** argv) {
   std::optional<FacetdControl> control;
   std::unique_ptr<UsbPeripheral> usb;
   int uvc_queue_depth = 2;
+  std::atomic<UsbPeripheral*> usb_seen{nullptr};  // for the control thread's update-status
   if (usb_cfg.enabled) {
     // config-apply saves the file facetd runs from: --config FILE, else the board's user config
     // (never the board's read-only default); the restart reads it again.
     control.emplace(*board, loaded->document, !a.config.empty() ? a.config : board->user_config, validator);
     const auto uvc = take_uvc_request(sink_cfgs, opt.camera_uri, true);
-    auto started = UsbPeripheral::start(*board, usb_cfg, *control, {}, uvc ? &*uvc : nullptr);
+    if (updates) {
+      control->set_update(&updates->control_port(),
+                          [&updates, &usb_seen] { return update_status_json(*updates, usb_seen.load()); });
+    }
+    auto started = UsbPeripheral::start(*board, usb_cfg, *control, {}, uvc ? &*uvc : nullptr,
+                                        updates ? &updates->dfu_port() : nullptr);
     if (!started) {
       FACET_LOG_ERROR("%s", started.error().message.c_str());
       return 1;
     }
     usb = std::move(*started);
+    usb_seen = usb.get();
     if (usb_cfg.ncm) default_network_hosts(sink_cfgs);
     const bool has_hid = std::any_of(sink_cfgs.begin(), sink_cfgs.end(), [](const SinkConfig& c) { return c.name == "hid"; });
     if (usb_cfg.hid && !has_hid) sink_cfgs.push_back({"hid", true, 2, nlohmann::json{{"path", "/dev/hidg0"}}});
@@ -304,7 +348,8 @@ static int run_facetd(int argc, char** argv) {
   uint64_t watchdog_usec = 0;
   const bool watchdog = sd_watchdog_enabled(0, &watchdog_usec) > 0;
   bool ready = false, stopping = false;
-  int64_t last_status = t_start, last_plain = t_start, last_ping = 0;
+  int64_t last_status = t_start, last_plain = t_start, last_ping = 0, last_health = t_start;
+  uint64_t health_frames = 0, health_beat = 0, health_errors = 0;
   uint64_t last_tracked = 0, last_heartbeat = 0;
   const int64_t interval_ns = int64_t(cfg.status_interval_ms) * 1000000;
   while (!done.load()) {
@@ -339,6 +384,21 @@ static int run_facetd(int argc, char** argv) {
       sd_notify(0, "WATCHDOG=1");
       last_ping = now;
       last_heartbeat = st.heartbeat;
+    }
+    // A slot booting on trial is marked good once the camera, the tracker and the outputs have
+    // worked for the board's healthy_after_s (sampled each second).
+    if (updates && updates->on_trial() && now - last_health >= 1'000'000'000) {
+      last_health = now;
+      uint64_t errors = 0;
+      for (const auto& sk : st.sinks) errors += sink_errors(sk);
+      update::HealthSample hs;
+      hs.camera_up = st.state == LoopState::kRunning && st.frames_captured > health_frames;
+      hs.tracker_running = st.heartbeat != health_beat;
+      hs.outputs_up = errors == health_errors && !st.sinks.empty();
+      health_frames = st.frames_captured;
+      health_beat = st.heartbeat;
+      health_errors = errors;
+      if (updates->observe_health(now, hs)) FACET_LOG_INFO("update: the booted slot is healthy: marked good");
     }
     if (now - last_status >= interval_ns) {
       double fps = double(st.frames_tracked - last_tracked) * 1e9 / double(now - last_status);

@@ -5,6 +5,7 @@
 #include "facet/facet_version.h"
 #include "facet/firmware/config_store.h"
 #include "facet/firmware/log.h"
+#include "facet/firmware/update/service.h"
 #include "facet/hal/clock.h"
 #include "facet/output/usb/head_tracker_sink.h"
 
@@ -106,6 +107,27 @@ Result<void> FacetdControl::reboot() {
   return {};
 }
 
+void FacetdControl::set_update(usb::StreamingInstall* installer, std::function<json()> status) {
+  installer_ = installer;
+  update_status_ = std::move(status);
+}
+
+Result<json> FacetdControl::update_status() {
+  if (!update_status_) return fail(EOPNOTSUPP, "update-status: board '" + board_.name + "' takes no updates (no update slots)");
+  return update_status_();
+}
+
+json update_status_json(const update::UpdateService& updates, const UsbPeripheral* usb) {
+  json j = updates.status_json();
+  if (auto d = usb ? usb->dfu_snapshot() : std::nullopt) {
+    j["dfu"] = {{"mode", d->dfu_mode ? "dfu" : "runtime"}, {"state", usb::dfu_state_name(d->state)},
+                {"status", usb::dfu_status_name(d->status)}, {"status_text", usb::dfu_status_text(d->status)},
+                {"message", d->message}, {"bytes", d->bytes}, {"installs_ok", d->installs_ok},
+                {"installs_failed", d->installs_failed}};
+  }
+  return j;
+}
+
 usb::GadgetSpec gadget_spec(const BoardProfile& board, const UsbConfig& u) {
   usb::GadgetSpec s;
   s.vid = board.device.usb_vid;
@@ -180,7 +202,7 @@ Result<std::unique_ptr<usb::UvcStreamer>> start_uvc(const usb::Gadget& gadget, c
 
 Result<std::unique_ptr<UsbPeripheral>> UsbPeripheral::start(const BoardProfile& board, const UsbConfig& u,
                                                             FacetdControl& control, usb::GadgetPaths paths,
-                                                            const UvcRequest* uvc) {
+                                                            const UvcRequest* uvc, usb::StreamingInstall* dfu_target) {
   if (board.udc.empty())
     return fail(ENODEV, "usb: board '" + board.name + "' has no USB device controller (board.json usb.udc)");
   std::unique_ptr<UsbPeripheral> p(new UsbPeripheral(std::move(paths)));
@@ -202,9 +224,21 @@ Result<std::unique_ptr<UsbPeripheral>> UsbPeripheral::start(const BoardProfile& 
     usb::FfsLayout layout;
     layout.head_tracker = u.head_tracker;
     layout.control = u.control;
+    layout.dfu = dfu_target != nullptr && u.control;
     if (u.head_tracker) p->head_tracker_ = std::make_unique<usb::HeadTracker>(output::hid::head_tracker_unique_id(spec.serial));
+    if (layout.dfu) {
+      UsbPeripheral* self = p.get();
+      p->dfu_ = std::make_unique<usb::DfuHandler>(*dfu_target, usb::DfuHandler::Options{}, [self](bool dfu_mode) {
+        std::lock_guard lock(self->dfu_mu_);
+        self->dfu_wanted_ = dfu_mode;
+        self->dfu_cv_.notify_all();
+      });
+      p->dfu_thread_ = std::thread([self] { self->dfu_switch_main(); });
+    }
+    p->layout_ = layout;
+    p->control_ = &control;
     p->ffs_ = std::make_unique<usb::FfsFunction>(p->gadget_.paths().ffs_mount, layout, p->head_tracker_.get(),
-                                                 u.control ? &control : nullptr);
+                                                 u.control ? &control : nullptr, p->dfu_.get());
     if (auto r = p->ffs_->start(); !r) return undo(r.error());
     if (p->ffs_->winusb_refused())
       FACET_LOG_WARN("usb: the kernel refused the WINUSB OS descriptor; Windows needs WinUSB installed for facetctl");
@@ -239,9 +273,50 @@ Result<std::unique_ptr<UsbPeripheral>> UsbPeripheral::start(const BoardProfile& 
 
 UsbPeripheral::~UsbPeripheral() { stop(); }
 
+void UsbPeripheral::dfu_switch_main() {
+  for (;;) {
+    bool mode = false;
+    {
+      std::unique_lock lock(dfu_mu_);
+      dfu_cv_.wait(lock, [this] { return dfu_stop_ || dfu_wanted_.has_value(); });
+      if (dfu_stop_) return;
+      mode = *dfu_wanted_;
+      dfu_wanted_.reset();
+    }
+    // Re-enumerate with the DFU interface's other protocol (2 = DFU mode, 1 = runtime).
+    FACET_LOG_INFO("usb dfu: re-enumerating in %s mode", mode ? "DFU" : "runtime");
+    if (auto r = gadget_.unbind(); !r) FACET_LOG_WARN("%s", r.error().message.c_str());
+    ffs_->stop();
+    usb::FfsLayout l = layout_;
+    l.dfu_mode = mode;
+    auto next = std::make_unique<usb::FfsFunction>(gadget_.paths().ffs_mount, l, head_tracker_.get(),
+                                                   layout_.control ? control_ : nullptr, dfu_.get());
+    dfu_->set_mode(mode);
+    if (auto r = next->start(); !r) {
+      FACET_LOG_ERROR("usb dfu: %s", r.error().message.c_str());
+      continue;
+    }
+    ffs_ = std::move(next);
+    if (auto r = gadget_.bind(); !r) FACET_LOG_ERROR("usb dfu: %s", r.error().message.c_str());
+  }
+}
+
+std::optional<usb::DfuHandler::Snapshot> UsbPeripheral::dfu_snapshot() const {
+  if (!dfu_) return std::nullopt;
+  return dfu_->snapshot();
+}
+
 void UsbPeripheral::stop() {
   if (stopped_) return;
   stopped_ = true;
+  if (dfu_thread_.joinable()) {
+    {
+      std::lock_guard lock(dfu_mu_);
+      dfu_stop_ = true;
+    }
+    dfu_cv_.notify_all();
+    dfu_thread_.join();
+  }
   if (uvc_) uvc_->stop();  // closing the node disconnects the gadget; the unbind follows at once
   if (auto r = gadget_.unbind(); !r) FACET_LOG_WARN("%s", r.error().message.c_str());
   if (dhcp_) dhcp_->stop();

@@ -11,16 +11,19 @@
 // control thread and reach the loop only through its thread-safe calls (stats, request_recenter).
 
 #include <atomic>
+#include <condition_variable>
 #include <functional>
 #include <memory>
 #include <mutex>
 #include <optional>
 #include <string>
+#include <thread>
 
 #include "facet/firmware/board.h"
 #include "facet/firmware/config.h"
 #include "facet/firmware/loop.h"
 #include "facet/output/usb/control.h"
+#include "facet/output/usb/dfu.h"
 #include "facet/output/usb/dhcp.h"
 #include "facet/output/usb/ffs_function.h"
 #include "facet/output/usb/gadget.h"
@@ -48,8 +51,15 @@ class FacetdControl final : public output::usb::ControlHandler {
   Result<nlohmann::json> stats() override;
   Result<void> recenter() override;
   Result<void> reboot() override;
+  // Updates over the control channel (facetctl flash) and update-status: the update engine's
+  // port and its status (nullptr / empty: this board takes no updates). Set before the USB starts.
+  void set_update(output::usb::StreamingInstall* installer, std::function<nlohmann::json()> status);
+  output::usb::StreamingInstall* installer() override { return installer_; }
+  Result<nlohmann::json> update_status() override;
 
  private:
+  output::usb::StreamingInstall* installer_ = nullptr;
+  std::function<nlohmann::json()> update_status_;
   BoardProfile board_;
   std::string save_path_;
   SinkValidator validator_;
@@ -60,6 +70,13 @@ class FacetdControl final : public output::usb::ControlHandler {
   int64_t start_ns_;
   std::atomic<AfterControl> after_{AfterControl::kNothing};
 };
+
+namespace update {
+class UpdateService;
+}
+class UsbPeripheral;
+// update-status's answer: the update engine's status plus, when `usb` serves DFU, its DFU state.
+nlohmann::json update_status_json(const update::UpdateService& updates, const UsbPeripheral* usb);
 
 // The gadget spec for this board and config (IDs and serial from the board's device layer).
 output::usb::GadgetSpec gadget_spec(const BoardProfile& board, const UsbConfig& usb);
@@ -81,12 +98,17 @@ std::optional<UvcRequest> take_uvc_request(std::vector<SinkConfig>& sinks, const
 
 class UsbPeripheral {
  public:
-  // Borrows `control` (must outlive stop()). With `uvc`, the gadget gets the UVC function and,
-  // once bound, the streamer opens the gadget's video node and keeps it open until stop().
+  // Borrows `control`, `uvc` and `dfu_target` (must outlive stop()). With `uvc`, the gadget gets the
+  // UVC function and, once bound, the streamer opens the gadget's video node and keeps it open until
+  // stop(). With a dfu_target (a board with update slots, and usb.control on) the FunctionFS function
+  // has the DFU interface; a DETACH makes the gadget re-enumerate in DFU mode and a finished download
+  // back in runtime mode (usb/dfu.h): unbind, FunctionFS restarted with the other DFU protocol, bind —
+  // on its own thread.
   static Result<std::unique_ptr<UsbPeripheral>> start(const BoardProfile& board, const UsbConfig& usb,
                                                       FacetdControl& control,
                                                       output::usb::GadgetPaths paths = {},
-                                                      const UvcRequest* uvc = nullptr);
+                                                      const UvcRequest* uvc = nullptr,
+                                                      output::usb::StreamingInstall* dfu_target = nullptr);
   ~UsbPeripheral();  // stop()
   void stop();
   // The head tracker's sink (once; nullptr when usb.head_tracker is off).
@@ -94,8 +116,11 @@ class UsbPeripheral {
   std::string ncm_interface() const { return ncm_ifname_; }
   // The webcam's sink (once; nullptr without UVC).
   std::unique_ptr<output::Sink> take_uvc_sink();
+  // The DFU interface's state (nullopt without one).
+  std::optional<output::usb::DfuHandler::Snapshot> dfu_snapshot() const;
 
  private:
+  void dfu_switch_main();
   UsbPeripheral(output::usb::GadgetPaths paths) : gadget_(output::usb::system_configfs_ops(), std::move(paths)) {}
   output::usb::Gadget gadget_;
   std::unique_ptr<output::usb::HeadTracker> head_tracker_;
@@ -107,6 +132,14 @@ class UsbPeripheral {
   bool head_tracker_taken_ = false;
   bool uvc_taken_ = false;
   bool stopped_ = false;
+  output::usb::FfsLayout layout_;
+  FacetdControl* control_ = nullptr;
+  std::unique_ptr<output::usb::DfuHandler> dfu_;
+  std::thread dfu_thread_;
+  std::mutex dfu_mu_;
+  std::condition_variable dfu_cv_;
+  std::optional<bool> dfu_wanted_;  // the mode the DFU handler asked for
+  bool dfu_stop_ = false;
 };
 
 }  // namespace facet::firmware

@@ -9,6 +9,7 @@ add_library(facet_update STATIC
   health.cpp
   device.cpp
   powercut.cpp
+  service.cpp
 )
 target_link_libraries(facet_update PUBLIC facet_firmware facet_usb PRIVATE PkgConfig::SODIUM)
 
