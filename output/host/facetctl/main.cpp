@@ -1,6 +1,7 @@
 // facetctl: the PC's tool for a facet device on USB (DESIGN §4 "Flashing and control"): list the
 // devices, talk to facetd over the vendor control channel (status, config, stats, recenter,
-// reboot), decode HID report 1 (stream) and bridge it to the network protocols (bridge).
+// reboot, flash a signed update image, update-status), decode HID report 1 (stream) and bridge it
+// to the network protocols (bridge).
 // Exit status: 0 ok, 1 a device or protocol error, 2 a usage error. The last stdout line is a
 // key=value summary (DESIGN §8).
 
@@ -55,6 +56,39 @@ Result<std::string> read_json_arg(const std::string& what, const std::string& ar
   return j.dump();
 }
 
+// The image in update-data requests of at most kChunk bytes (a frame of n + 24 bytes; never a
+// multiple of 512, which would need a zero-length packet to end the device's bulk read).
+int flash_image(const std::string& serial, const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::vector<char> img((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  if (!in.eof() && in.fail()) return report_error("flash", Error(EIO, "cannot read '" + path + "'"));
+  if (img.empty()) return report_error("flash", Error(EINVAL, "'" + path + "' is empty"));
+  auto ch = ControlChannel::open(serial);
+  if (!ch) return report_error("flash", ch.error());
+  auto b = (*ch)->request(usb::Op::kUpdateBegin, nlohmann::json{{"size", img.size()}}.dump());
+  if (!b) return report_error("flash", b.error());
+  constexpr size_t kChunk = 60000;
+  size_t off = 0, requests = 0;
+  while (off < img.size()) {
+    size_t n = std::min(kChunk, img.size() - off);
+    if ((n + 24) % 512 == 0) --n;
+    std::string payload(8, '\0');
+    for (int i = 0; i < 8; ++i) payload[size_t(i)] = char(uint64_t(off) >> (8 * i));
+    payload.append(img.data() + off, n);
+    auto r = (*ch)->request(usb::Op::kUpdateData, payload, 10000);
+    if (!r) return report_error("flash", Error(r.error().code, "at byte " + std::to_string(off) + ": " + r.error().message));
+    off += n;
+    ++requests;
+    std::fprintf(stderr, "\rfacetctl flash: %zu / %zu bytes", off, img.size());
+  }
+  std::fprintf(stderr, "\n");
+  auto e = (*ch)->request(usb::Op::kUpdateEnd, "", 300000);  // read-back of the slot and the switch
+  if (!e) return report_error("flash", e.error());
+  std::printf("%s\n", e->dump(2).c_str());
+  std::printf("facetctl=ok command=flash bytes=%zu requests=%zu\n", img.size(), requests);
+  return 0;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -70,6 +104,10 @@ int main(int argc, char** argv) {
   auto* stats = app.add_subcommand("stats", "live statistics: frames, drops, latency, per sink");
   auto* recenter = app.add_subcommand("recenter", "make the current head pose the neutral one");
   auto* reboot = app.add_subcommand("reboot", "reboot the device (refused by boards that are not devices)");
+  std::string image_file;
+  auto* flash = app.add_subcommand("flash", "install a signed update image (facet-image pack) into the inactive slot");
+  flash->add_option("IMAGE", image_file, "the image file")->required()->check(CLI::ExistingFile);
+  auto* update_status = app.add_subcommand("update-status", "the slots, the boot state and the last install or DFU result");
 
   auto* config = app.add_subcommand("config", "read or change facetd's config (validated by facetd's schema)");
   config->require_subcommand(1);
@@ -127,6 +165,8 @@ int main(int argc, char** argv) {
   if (*stats) return control("stats", serial, usb::Op::kStats);
   if (*recenter) return control("recenter", serial, usb::Op::kRecenter);
   if (*reboot) return control("reboot", serial, usb::Op::kReboot);
+  if (*update_status) return control("update-status", serial, usb::Op::kUpdateStatus);
+  if (*flash) return flash_image(serial, image_file);
   if (*cfg_get) return control("config-get", serial, usb::Op::kConfigGet);
   if (*cfg_set) {
     auto p = read_json_arg("config set PATCH", patch);

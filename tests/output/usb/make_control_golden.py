@@ -24,7 +24,7 @@ pairs = [
      frame(0x83, 0x0103, 0, js({"config": {"log_level": "debug", "schema_version": 1}}))),
     (frame(0x03, 0x0104, 0, b'{"log_level":"loud"}'),
      frame(0x83, 0x0104, EINVAL, js({"error": "log_level: 'loud' is not one of error, warn, info, debug"}))),
-    (frame(0x09, 0x0105, 0, b""), frame(0x89, 0x0105, EOPNOTSUPP, js({"error": "unknown opcode 0x09"}))),
+    (frame(0x3e, 0x0105, 0, b""), frame(0xbe, 0x0105, EOPNOTSUPP, js({"error": "unknown opcode 0x3e"}))),
 ]
 lines = [
     "# Control protocol golden exchange (docs/usb-control-protocol.md), one frame per line as hex.",
