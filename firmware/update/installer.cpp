@@ -12,25 +12,31 @@ Result<void> Installer::fail_session(Error e) {
   return unexpected<Error>(std::move(e));
 }
 
+void Installer::set_booted(int slot) {
+  std::lock_guard lock(mu_);
+  booted_ = slot;
+}
+
 Result<void> Installer::begin(const std::string& owner, uint64_t declared_size) {
   std::lock_guard lock(mu_);
-  const bool running = phase_ == Phase::kHeader || phase_ == Phase::kPayload;
-  if (running && owner != owner_)
+  const bool in_progress = phase_ == Phase::kHeader || phase_ == Phase::kPayload;
+  if (in_progress && owner != owner_)
     return fail(EBUSY, "update: an install from " + (owner_.empty() ? std::string("another client") : owner_) +
                            " is in progress");
   BootStateStore store(*slots_.state);
   auto loaded = store.load();
   if (!loaded) return unexpected<Error>(loaded.error());
   const BootRecord r = *loaded ? **loaded : factory_record();
-  if (r.slots[r.active].state == SlotState::kInstalled)
-    return fail(EBUSY, std::string("update: the running slot ") + slot_letter(r.active) +
+  const int running = booted_ >= 0 ? booted_ : r.active;
+  if (r.slots[running].state == SlotState::kInstalled)
+    return fail(EBUSY, std::string("update: the running slot ") + slot_letter(running) +
                            " is on trial (not yet marked good); its fallback must not be overwritten");
   owner_ = owner;
   phase_ = Phase::kHeader;
   buf_.clear();
   manifest_.reset();
   header_.reset();
-  target_ = 1 - r.active;
+  target_ = 1 - running;
   chunk_ = 0;
   written_ = 0;
   declared_ = declared_size;
@@ -53,7 +59,7 @@ Result<void> Installer::on_manifest() {
   auto loaded = store.load();
   if (!loaded) return fail_session(loaded.error());
   BootRecord r = *loaded ? **loaded : factory_record();
-  const Version running = r.slots[r.active].version;
+  const Version running = r.slots[1 - target_].version;
   if (h.version < running && !policy_.allow_downgrade)
     return fail_session(Error(EPERM, "update: version " + h.version.to_string() + " is older than the running " +
                                          running.to_string() + " (this board allows no downgrade)"));
@@ -62,8 +68,12 @@ Result<void> Installer::on_manifest() {
     return fail_session(Error(EFBIG, "update: the payload (" + std::to_string(h.payload_size) + " bytes) is larger than slot '" +
                                          slot->name() + "' (" + std::to_string(slot->capacity()) + ")"));
   // Verified: from here on the target slot may be written. First it stops claiming anything.
-  if (r.slots[target_].state != SlotState::kEmpty || !*loaded) {
+  if (r.slots[target_].state != SlotState::kEmpty || r.active == target_ || !*loaded) {
     r.slots[target_] = SlotRecord{};
+    if (r.active == target_) {  // a pending install being replaced: the running slot boots next
+      r.active = uint8_t(1 - target_);
+      r.tries_left = 0;
+    }
     touched_ = true;
     if (auto s = store.save(r); !s) return fail_session(s.error());
   }

@@ -22,6 +22,7 @@ Result<BootChoice> UpdateService::on_start() {
   if (!id) return unexpected<Error>(id.error());
   auto c = select_boot(dev_->slots, *id);
   if (!c) return c;
+  installer_.set_booted(c->slot);
   std::lock_guard lock(mu_);
   choice_ = *c;
   return c;

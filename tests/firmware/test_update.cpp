@@ -397,3 +397,31 @@ TEST(PowerCut, TheHarnessSeesADiskThatLosesUnsyncedWrites) {
   EXPECT_EQ(got[512], 3);   // the torn write's first sector landed
   EXPECT_EQ(got[1024], 0);  // its rest did not
 }
+
+TEST(Installer, ASecondInstallBeforeTheRebootReplacesThePendingOne) {
+  Keys k;
+  FileDevice d(k);
+  const auto a_before = file_bytes(d.path(0));
+  ASSERT_TRUE(select_boot(d.slots, boot(1)));  // this boot runs slot a
+  Installer inst(d.slots, d.policy);
+  inst.set_booted(0);
+  auto stream_in = [&](const std::vector<uint8_t>& img) -> Result<InstallReport> {
+    if (auto r = inst.begin("t"); !r) return unexpected<Error>(r.error());
+    if (auto r = inst.write(img); !r) return unexpected<Error>(r.error());
+    return inst.finish();
+  };
+  ASSERT_TRUE(stream_in(image(k, bytes(20000, 2))));
+  EXPECT_EQ(d.record().active, 1);
+  auto again = stream_in(image(k, bytes(30000, 3), {2, 1, 0}));
+  ASSERT_TRUE(again) << again.error().message;
+  EXPECT_EQ(again->slot, 1);  // not the running slot a
+  EXPECT_EQ(file_bytes(d.path(0)), a_before);
+  EXPECT_EQ(d.record().slots[1].version, (Version{2, 1, 0}));
+  // A refused third one (after its manifest passed) leaves slot a active: b no longer claims anything.
+  auto t = image(k, bytes(30000, 4), {2, 2, 0});
+  t[t.size() - 1] ^= 1;
+  EXPECT_FALSE(stream_in(t));
+  EXPECT_EQ(d.record().active, 0);
+  EXPECT_EQ(d.record().slots[1].state, SlotState::kEmpty);
+  EXPECT_EQ(select_boot(d.slots, boot(2))->slot, 0);
+}

@@ -12,7 +12,8 @@
 //      boots — one atomic record write. Cut before it: the old slot boots; after it: the new one
 //      boots on trial and falls back if it never comes up healthy.
 // An install is refused with EBUSY while the running slot is itself on trial (the other slot is
-// then the only known-good one).
+// then the only known-good one). When the target is the active slot (an install that has not been
+// booted yet), step 2 also makes the running slot active again.
 // Thread safety: every call locks; one session at a time (begin() while one runs: EBUSY unless
 // the same owner restarts it).
 
@@ -48,6 +49,10 @@ class Installer {
  public:
   Installer(Slots slots, Policy policy) : slots_(slots), policy_(std::move(policy)) {}  // borrows the I/O
 
+  // The slot this boot runs (from select_boot; −1 = unknown: the record's active slot is taken
+  // as the running one). An install goes into the other slot; a second install before the reboot
+  // replaces the pending one (which stops being active first).
+  void set_booted(int slot);
   Result<void> begin(const std::string& owner = "", uint64_t declared_size = 0);
   Result<void> write(std::span<const uint8_t> bytes);
   Result<InstallReport> finish();
@@ -75,6 +80,7 @@ class Installer {
   std::optional<Manifest> manifest_;
   std::optional<ImageHeader> header_;
   int target_ = -1;
+  int booted_ = -1;
   uint32_t chunk_ = 0;       // next chunk index
   uint64_t written_ = 0;     // payload bytes written
   uint64_t declared_ = 0;    // the size the transport announced (0 = unknown)
