@@ -52,7 +52,7 @@ if [ "$arch" = amd64 ]; then
   qemu=(qemu-system-x86_64 -machine q35 -m 2048)
   console=ttyS0
   checks_dir="$qemu_dir/checks"
-  targets=(facetd facet-hal-probe facet-avatar facet-hid-descriptor facet-gadget facetctl)
+  targets=(facetd facet-hal-probe facet-avatar facet-hid-descriptor facet-gadget facetctl facet-image)
 else
   need_cmd qemu-system-aarch64 qemu-system-arm
   qemu=(qemu-system-aarch64 -M virt -cpu cortex-a72 -m 1024)

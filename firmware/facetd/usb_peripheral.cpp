@@ -1,5 +1,6 @@
 #include "usb_peripheral.h"
 
+#include <chrono>
 #include <fstream>
 
 #include "facet/facet_version.h"
@@ -282,6 +283,9 @@ void UsbPeripheral::dfu_switch_main() {
       if (dfu_stop_) return;
       mode = *dfu_wanted_;
       dfu_wanted_.reset();
+      // The request came with the host's bus reset: let that reset finish (the host's reset call
+      // fails when the device leaves during it; dfu-util waits 5 s before it looks again).
+      if (dfu_cv_.wait_for(lock, std::chrono::milliseconds(1000), [this] { return dfu_stop_; })) return;
     }
     // Re-enumerate with the DFU interface's other protocol (2 = DFU mode, 1 = runtime).
     FACET_LOG_INFO("usb dfu: re-enumerating in %s mode", mode ? "DFU" : "runtime");
@@ -289,15 +293,24 @@ void UsbPeripheral::dfu_switch_main() {
     ffs_->stop();
     usb::FfsLayout l = layout_;
     l.dfu_mode = mode;
-    auto next = std::make_unique<usb::FfsFunction>(gadget_.paths().ffs_mount, l, head_tracker_.get(),
-                                                   layout_.control ? control_ : nullptr, dfu_.get());
     dfu_->set_mode(mode);
-    if (auto r = next->start(); !r) {
-      FACET_LOG_ERROR("usb dfu: %s", r.error().message.c_str());
+    std::unique_ptr<usb::FfsFunction> next;
+    Result<void> started = fail(EAGAIN, "not started");
+    // Right after ep0 closed, FunctionFS may still be closing the old instance (EBUSY): retry.
+    for (int attempt = 0; attempt < 30; ++attempt) {
+      next = std::make_unique<usb::FfsFunction>(gadget_.paths().ffs_mount, l, head_tracker_.get(),
+                                                layout_.control ? control_ : nullptr, dfu_.get());
+      started = next->start();
+      if (started) break;
+      std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    }
+    if (!started) {
+      FACET_LOG_ERROR("usb dfu: %s", started.error().message.c_str());
       continue;
     }
     ffs_ = std::move(next);
     if (auto r = gadget_.bind(); !r) FACET_LOG_ERROR("usb dfu: %s", r.error().message.c_str());
+    FACET_LOG_INFO("usb dfu: bound again in %s mode", mode ? "DFU" : "runtime");
   }
 }
 

@@ -1,0 +1,1 @@
+../../../tests/firmware/qemu/70-dfu.sh
