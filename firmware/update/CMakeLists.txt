@@ -20,3 +20,7 @@ install(TARGETS facet-image RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR} COMPONEN
 
 add_executable(facet-powercut facet_powercut_main.cpp)
 target_link_libraries(facet-powercut PRIVATE facet_update)
+
+# The streaming install against the raw write speed of the slot file (docs/updates.md "Throughput").
+add_executable(facet-update-bench ${PROJECT_SOURCE_DIR}/firmware/bench/update_bench.cpp)
+target_link_libraries(facet-update-bench PRIVATE facet_update)

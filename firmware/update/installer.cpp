@@ -159,17 +159,26 @@ Result<InstallReport> Installer::finish() {
   BlockIo& slot = *slots_.slot[target_];
   if (auto s = slot.sync(); !s) return failed(s.error());
   // Read back and re-hash: the bytes the next boot will find.
+  // One pass: the slot's bytes must hash to the signed payload SHA-256 (which the boot selection
+  // checks again). Only on a mismatch are the chunks re-hashed, to name the first bad one.
   std::vector<uint8_t> back(h.chunk_size);
   Sha256 whole;
   for (uint32_t i = 0; i < h.chunk_count; ++i) {
     const uint32_t n = h.chunk_bytes(i);
     if (auto r = slot.read(uint64_t(i) * h.chunk_size, {back.data(), n}); !r) return failed(r.error());
-    if (sha256({back.data(), n}) != manifest_->chunks[i])
-      return failed(Error(EILSEQ, "update: slot '" + slot.name() + "' reads back chunk " + std::to_string(i) + " differently"));
     whole.update({back.data(), n});
   }
-  if (whole.final() != h.payload_sha256)
-    return failed(Error(EILSEQ, "update: slot '" + slot.name() + "' reads back a payload whose SHA-256 is not the signed one"));
+  if (whole.final() != h.payload_sha256) {
+    std::string which = "a payload whose SHA-256 is not the signed one";
+    for (uint32_t i = 0; i < h.chunk_count; ++i) {
+      const uint32_t n = h.chunk_bytes(i);
+      if (slot.read(uint64_t(i) * h.chunk_size, {back.data(), n}) && sha256({back.data(), n}) != manifest_->chunks[i]) {
+        which = "chunk " + std::to_string(i) + " differently";
+        break;
+      }
+    }
+    return failed(Error(EILSEQ, "update: slot '" + slot.name() + "' reads back " + which));
+  }
   BootStateStore store(*slots_.state);
   auto loaded = store.load();
   if (!loaded) return failed(loaded.error());

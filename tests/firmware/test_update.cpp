@@ -425,3 +425,32 @@ TEST(Installer, ASecondInstallBeforeTheRebootReplacesThePendingOne) {
   EXPECT_EQ(d.record().slots[1].state, SlotState::kEmpty);
   EXPECT_EQ(select_boot(d.slots, boot(2))->slot, 0);
 }
+
+TEST(Installer, ASlotThatReadsBackDifferentlyIsNotSwitchedTo) {
+  // A disk that silently flips one bit of what lands at byte 5000 of slot b.
+  struct FlakyDisk final : BlockIo {
+    BlockIo& inner;
+    explicit FlakyDisk(BlockIo& i) : inner(i) {}
+    const std::string& name() const override { return inner.name(); }
+    Result<void> read(uint64_t o, std::span<uint8_t> out) override { return inner.read(o, out); }
+    Result<void> write(uint64_t o, std::span<const uint8_t> b) override {
+      std::vector<uint8_t> c(b.begin(), b.end());
+      if (o <= 5000 && 5000 < o + c.size()) c[5000 - o] ^= 0x04;
+      return inner.write(o, c);
+    }
+    Result<void> sync() override { return inner.sync(); }
+    uint64_t capacity() override { return inner.capacity(); }
+  };
+  Keys k;
+  FileDevice d(k);
+  FlakyDisk flaky(*d.io[1]);
+  Installer inst(Slots{{d.io[0].get(), &flaky}, d.io[2].get()}, d.policy);
+  ASSERT_TRUE(inst.begin("t"));
+  ASSERT_TRUE(inst.write(image(k, bytes(20000, 2))));
+  auto r = inst.finish();
+  ASSERT_FALSE(r);
+  EXPECT_EQ(r.error().code, EILSEQ);
+  EXPECT_NE(r.error().message.find("chunk 1"), std::string::npos) << r.error().message;
+  EXPECT_EQ(d.record().active, 0);
+  EXPECT_EQ(d.record().slots[1].state, SlotState::kEmpty);
+}
