@@ -123,18 +123,11 @@ int main(int argc, char** argv) {
   pthread_sigmask(SIG_BLOCK, &sigs, nullptr);  // taken synchronously below; threads inherit the mask
 
   FacetdControl control(*board, loaded->document, board->user_config, validator);
-  std::unique_ptr<update::UpdateService> updates;
+  std::unique_ptr<update::UpdateService> updates = update::UpdateService::start_logged(*board);
   std::atomic<UsbPeripheral*> usb_seen{nullptr};
-  if (board->update) {
-    auto u = update::UpdateService::open(*board);
-    if (!u) {
-      FACET_LOG_WARN("%s (updates are off)", u.error().message.c_str());
-    } else {
-      updates = std::move(*u);
-      if (auto c = updates->on_start(); c) FACET_LOG_INFO("update: %s", c->why.c_str());
-      control.set_update(&updates->control_port(),
-                         [&updates, &usb_seen] { return update_status_json(*updates, usb_seen.load()); });
-    }
+  if (updates) {
+    control.set_update(&updates->control_port(),
+                       [&updates, &usb_seen] { return update_status_json(*updates, usb_seen.load()); });
   }
   auto p = UsbPeripheral::start(*board, usb, control, paths, nullptr, updates ? &updates->dfu_port() : nullptr);
   if (!p) {

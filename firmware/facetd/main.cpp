@@ -231,24 +231,7 @@ static int run_facetd(int argc, char** argv) {
                  loaded->path.c_str());
 
   // The A/B update engine (DESIGN §7): this boot's slot selection, before anything else runs.
-  std::unique_ptr<update::UpdateService> updates;
-  if (board->update) {
-    auto u = update::UpdateService::open(*board);
-    if (!u) {
-      FACET_LOG_WARN("%s (updates are off for this run)", u.error().message.c_str());
-    } else {
-      updates = std::move(*u);
-      auto c = updates->on_start();
-      if (!c) {
-        FACET_LOG_WARN("update: boot selection: %s", c.error().message.c_str());
-      } else if (c->slot < 0) {
-        FACET_LOG_ERROR("update: %s: flash a signed image over USB (dfu-util or facetctl flash; docs/updates.md)",
-                        c->why.c_str());
-      } else {
-        FACET_LOG_INFO("update: %s", c->why.c_str());
-      }
-    }
-  }
+  std::unique_ptr<update::UpdateService> updates = update::UpdateService::start_logged(*board);
 
   LoopOptions opt;
   opt.camera_uri = !a.camera.empty() ? a.camera : cfg.camera.uri;

@@ -283,9 +283,8 @@ void UsbPeripheral::dfu_switch_main() {
       if (dfu_stop_) return;
       mode = *dfu_wanted_;
       dfu_wanted_.reset();
-      // The request came with the host's bus reset: let that reset finish (the host's reset call
-      // fails when the device leaves during it; dfu-util waits 5 s before it looks again).
-      if (dfu_cv_.wait_for(lock, std::chrono::milliseconds(1000), [this] { return dfu_stop_; })) return;
+      // The request comes once the host's bus reset is over (usb/dfu.h); dfu-util looks for the
+      // device again 5 s after its reset, so the switch wastes no time.
     }
     // Re-enumerate with the DFU interface's other protocol (2 = DFU mode, 1 = runtime).
     FACET_LOG_INFO("usb dfu: re-enumerating in %s mode", mode ? "DFU" : "runtime");

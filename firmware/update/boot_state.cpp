@@ -2,6 +2,8 @@
 
 #include <cstdlib>
 #include <cstring>
+
+#include "le.h"
 #include <fstream>
 
 #include "facet/hal/crc32.h"
@@ -9,18 +11,10 @@
 namespace facet::firmware::update {
 namespace {
 
+using namespace le;
+
 constexpr char kMagic[4] = {'F', 'B', 'S', 'T'};
 
-void put16(uint8_t* p, uint16_t v) {
-  p[0] = uint8_t(v);
-  p[1] = uint8_t(v >> 8);
-}
-void put32(uint8_t* p, uint32_t v) {
-  put16(p, uint16_t(v));
-  put16(p + 2, uint16_t(v >> 16));
-}
-uint16_t get16(const uint8_t* p) { return uint16_t(p[0] | p[1] << 8); }
-uint32_t get32(const uint8_t* p) { return uint32_t(get16(p)) | uint32_t(get16(p + 2)) << 16; }
 
 // Serial-number order (RFC 1982): a is newer than b.
 bool newer(uint32_t a, uint32_t b) { return int32_t(a - b) > 0; }

@@ -5,26 +5,15 @@
 #include <charconv>
 #include <cstring>
 
+#include "le.h"
+
 namespace facet::firmware::update {
 namespace {
 
+using namespace le;
+
 static_assert(sizeof(crypto_hash_sha256_state) <= 128, "Sha256::state_ is too small");
 
-uint16_t get16(const uint8_t* p) { return uint16_t(p[0] | p[1] << 8); }
-uint32_t get32(const uint8_t* p) { return uint32_t(get16(p)) | uint32_t(get16(p + 2)) << 16; }
-uint64_t get64(const uint8_t* p) { return uint64_t(get32(p)) | uint64_t(get32(p + 4)) << 32; }
-void put16(uint8_t* p, uint16_t v) {
-  p[0] = uint8_t(v);
-  p[1] = uint8_t(v >> 8);
-}
-void put32(uint8_t* p, uint32_t v) {
-  put16(p, uint16_t(v));
-  put16(p + 2, uint16_t(v >> 16));
-}
-void put64(uint8_t* p, uint64_t v) {
-  put32(p, uint32_t(v));
-  put32(p + 4, uint32_t(v >> 32));
-}
 
 bool sodium_ready() {
   static const bool ok = sodium_init() >= 0;

@@ -17,6 +17,25 @@ Result<std::unique_ptr<UpdateService>> UpdateService::open(const BoardProfile& b
   return std::unique_ptr<UpdateService>(new UpdateService(std::move(*dev), board.update->healthy_after_s));
 }
 
+std::unique_ptr<UpdateService> UpdateService::start_logged(const BoardProfile& board) {
+  if (!board.update) return nullptr;
+  auto u = open(board);
+  if (!u) {
+    FACET_LOG_WARN("%s (updates are off for this run)", u.error().message.c_str());
+    return nullptr;
+  }
+  auto c = (*u)->on_start();
+  if (!c) {
+    FACET_LOG_WARN("update: boot selection: %s", c.error().message.c_str());
+  } else if (c->slot < 0) {
+    FACET_LOG_ERROR("update: %s: flash a signed image over USB (dfu-util or facetctl flash; docs/updates.md)",
+                    c->why.c_str());
+  } else {
+    FACET_LOG_INFO("update: %s", c->why.c_str());
+  }
+  return std::move(*u);
+}
+
 Result<BootChoice> UpdateService::on_start() {
   auto id = current_boot_id();
   if (!id) return unexpected<Error>(id.error());

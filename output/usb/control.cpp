@@ -180,41 +180,34 @@ std::vector<uint8_t> ControlServer::handle(const Frame& req) {
   }
   const std::string name = op_name(req.op);
   if (name == "unknown") return error_frame(req.op, req.seq, EOPNOTSUPP, "unknown opcode " + hex2(req.op));
-  if (Op(req.op) >= Op::kUpdateBegin && Op(req.op) <= Op::kUpdateStatus) {
-    auto r = update_request(req);
-    if (!r) return error_frame(req.op, req.seq, r.error().code, r.error().message);
-    Frame f;
-    f.op = uint8_t(req.op | kResponseBit);
-    f.seq = req.seq;
-    f.payload = r->dump();
-    last_seq_ = req.seq;
-    last_response_ = encode_frame(f);
-    return last_response_;
-  }
-  nlohmann::json arg;
-  bool has_arg = !req.payload.empty();
-  if (has_arg) {
-    arg = nlohmann::json::parse(req.payload, nullptr, /*allow_exceptions=*/false);
-    if (arg.is_discarded() || !arg.is_object())
-      return error_frame(req.op, req.seq, EINVAL, name + ": the payload must be a JSON object");
-  }
   Result<nlohmann::json> r = nlohmann::json::object();
-  switch (Op(req.op)) {
-    case Op::kStatus: r = handler_.status(); break;
-    case Op::kConfigGet: r = handler_.config_get(); break;
-    case Op::kConfigSet:
-      if (!has_arg) return error_frame(req.op, req.seq, EINVAL, "config-set: the payload must be a merge patch");
-      r = handler_.config_set(arg);
-      break;
-    case Op::kConfigApply: r = handler_.config_apply(has_arg ? &arg : nullptr); break;
-    case Op::kStats: r = handler_.stats(); break;
-    case Op::kRecenter:
-      if (auto v = handler_.recenter(); !v) r = unexpected<Error>(v.error());
-      break;
-    case Op::kReboot:
-      if (auto v = handler_.reboot(); !v) r = unexpected<Error>(v.error());
-      break;
-    default: break;  // update requests: update_request()
+  if (Op(req.op) >= Op::kUpdateBegin && Op(req.op) <= Op::kUpdateStatus) {
+    r = update_request(req);  // update-data's payload is binary, not JSON
+  } else {
+    nlohmann::json arg;
+    bool has_arg = !req.payload.empty();
+    if (has_arg) {
+      arg = nlohmann::json::parse(req.payload, nullptr, /*allow_exceptions=*/false);
+      if (arg.is_discarded() || !arg.is_object())
+        return error_frame(req.op, req.seq, EINVAL, name + ": the payload must be a JSON object");
+    }
+    switch (Op(req.op)) {
+      case Op::kStatus: r = handler_.status(); break;
+      case Op::kConfigGet: r = handler_.config_get(); break;
+      case Op::kConfigSet:
+        if (!has_arg) return error_frame(req.op, req.seq, EINVAL, "config-set: the payload must be a merge patch");
+        r = handler_.config_set(arg);
+        break;
+      case Op::kConfigApply: r = handler_.config_apply(has_arg ? &arg : nullptr); break;
+      case Op::kStats: r = handler_.stats(); break;
+      case Op::kRecenter:
+        if (auto v = handler_.recenter(); !v) r = unexpected<Error>(v.error());
+        break;
+      case Op::kReboot:
+        if (auto v = handler_.reboot(); !v) r = unexpected<Error>(v.error());
+        break;
+      default: break;
+    }
   }
   if (!r) return error_frame(req.op, req.seq, r.error().code, r.error().message);
   Frame f;

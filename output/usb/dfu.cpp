@@ -253,32 +253,48 @@ void DfuHandler::request_mode(bool dfu) {
   if (on_mode_change_) on_mode_change_(dfu);
 }
 
-void DfuHandler::on_disable(int64_t) {
-  bool change = false, to_dfu = false;
+void DfuHandler::on_disable(int64_t now_ns) {
+  std::lock_guard lock(mu_);
+  if (mode_requested_ || reset_seen_) return;
+  if (!snap_.dfu_mode && snap_.state == DfuState::kAppDetach) {
+    reset_to_dfu_ = true;
+  } else if (snap_.dfu_mode && leave_at_reset_ && !manifest_running_ &&
+             (snap_.state == DfuState::kIdle || snap_.state == DfuState::kError)) {
+    reset_to_dfu_ = false;
+  } else {
+    return;
+  }
+  reset_seen_ = true;
+  reset_deadline_ns_ = now_ns + 1'000'000'000;
+}
+
+void DfuHandler::on_enable(int64_t) {
+  bool to_dfu = false;
+  {
+    std::lock_guard lock(mu_);
+    if (!reset_seen_ || mode_requested_) return;
+    mode_requested_ = true;
+    reset_seen_ = false;
+    to_dfu = reset_to_dfu_;
+  }
+  request_mode(to_dfu);
+}
+
+void DfuHandler::tick(int64_t now_ns) {
+  bool change = false, to_dfu = true;
   {
     std::lock_guard lock(mu_);
     if (mode_requested_) return;
-    if (!snap_.dfu_mode && snap_.state == DfuState::kAppDetach) {
-      change = to_dfu = true;
-    } else if (snap_.dfu_mode && leave_at_reset_ && !manifest_running_ &&
-               (snap_.state == DfuState::kIdle || snap_.state == DfuState::kError)) {
+    if (reset_seen_ && now_ns >= reset_deadline_ns_) {
+      change = true;
+      to_dfu = reset_to_dfu_;
+      reset_seen_ = false;
+    } else if (!reset_seen_ && !snap_.dfu_mode && snap_.state == DfuState::kAppDetach && now_ns >= detach_deadline_ns_) {
       change = true;
     }
     if (change) mode_requested_ = true;
   }
   if (change) request_mode(to_dfu);
-}
-
-void DfuHandler::tick(int64_t now_ns) {
-  bool change = false;
-  {
-    std::lock_guard lock(mu_);
-    if (!mode_requested_ && !snap_.dfu_mode && snap_.state == DfuState::kAppDetach && now_ns >= detach_deadline_ns_) {
-      change = true;
-      mode_requested_ = true;
-    }
-  }
-  if (change) request_mode(true);
 }
 
 void DfuHandler::set_mode(bool dfu_mode) {
@@ -288,6 +304,7 @@ void DfuHandler::set_mode(bool dfu_mode) {
   if (!dfu_mode) snap_.status = DfuStatus::kOk;
   leave_at_reset_ = false;
   mode_requested_ = false;
+  reset_seen_ = false;
   if (session_) {
     target_.abort();
     session_ = false;

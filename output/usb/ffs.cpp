@@ -340,7 +340,10 @@ Result<void> Ep0Handler::handle_once() {
         if (ht_) ht_->disable();
         if (dfu_) dfu_->on_disable(hal::monotonic_ns());
         break;
-      case Ep0Event::kEnable: enabled_ = true; break;
+      case Ep0Event::kEnable:
+        enabled_ = true;
+        if (dfu_) dfu_->on_enable(hal::monotonic_ns());
+        break;
       case Ep0Event::kDisable:
         enabled_ = false;
         if (ht_) ht_->disable();

@@ -103,9 +103,13 @@ TEST(Dfu, RuntimeModeAnswersStatusAndDetachesOnTheNextReset) {
   EXPECT_TRUE(d.out(DfuRequest::kDetach, 1000));
   EXPECT_EQ(d.state_after_status(), DfuState::kAppDetach);
   EXPECT_TRUE(d.modes.empty());
-  d.h.on_disable(d.now);  // the host's bus reset
+  d.h.on_disable(d.now);  // the host's bus reset begins ...
+  EXPECT_TRUE(d.modes.empty());
+  d.h.on_enable(d.now);  // ... and is over: the host configured the device again
   ASSERT_EQ(d.modes, (std::vector<bool>{true}));
-  d.h.on_disable(d.now);  // a second reset before the owner re-enumerated asks nothing more
+  d.h.on_disable(d.now);  // more resets before the owner re-enumerated ask nothing more
+  d.h.on_enable(d.now);
+  d.h.tick(d.now + 5'000'000'000);
   EXPECT_EQ(d.modes.size(), 1u);
   d.h.set_mode(true);
   EXPECT_EQ(d.state_after_status(), DfuState::kIdle);
@@ -146,7 +150,30 @@ TEST(Dfu, DownloadManifestAndBackToRuntime) {
   EXPECT_EQ(snap.bytes, all.size());
   EXPECT_NE(snap.message.find("installed"), std::string::npos);
   d.h.on_disable(d.now);  // dfu-util -R, or the host resetting: runtime again
+  d.h.on_enable(d.now);
   EXPECT_EQ(d.modes, (std::vector<bool>{false}));
+}
+
+TEST(Dfu, AResetWithoutTheHostConfiguringAgainSwitchesAfterASecond) {
+  Dfu d;
+  EXPECT_TRUE(d.out(DfuRequest::kDetach, 1000));
+  d.h.on_disable(0);
+  d.h.tick(999'000'000);
+  EXPECT_TRUE(d.modes.empty());
+  d.h.tick(1'000'000'000);
+  EXPECT_EQ(d.modes, (std::vector<bool>{true}));
+}
+
+TEST(Dfu, AResetWithoutDetachChangesNothing) {
+  Dfu d;
+  d.h.on_disable(0);
+  d.h.on_enable(0);
+  d.h.tick(10'000'000'000);
+  d.h.set_mode(true);
+  d.h.on_disable(0);  // DFU mode, nothing downloaded yet: stays
+  d.h.on_enable(0);
+  EXPECT_TRUE(d.modes.empty());
+  EXPECT_EQ(d.state_after_status(), DfuState::kIdle);
 }
 
 TEST(Dfu, TruncatedDownloadEndsInErrNotDone) {
@@ -323,7 +350,8 @@ TEST(Dfu, Ep0RoutesDfuRequestsAndResets) {
   ep0.reads.push_back({0x21, 0, 0xE8, 0x03, 2, 0, 0, 0, 4, 0, 0, 0});  // DETACH 1000 ms
   ep0.reads.push_back({});  // the zero-length status stage read
   ASSERT_TRUE(h.handle_once());
-  ep0.reads.push_back({0, 0, 0, 0, 0, 0, 0, 0, uint8_t(Ep0Event::kDisable), 0, 0, 0});
+  ep0.reads.push_back({0, 0, 0, 0, 0, 0, 0, 0, uint8_t(Ep0Event::kDisable), 0, 0, 0,
+                       0, 0, 0, 0, 0, 0, 0, 0, uint8_t(Ep0Event::kEnable), 0, 0, 0});  // a reset, in one read
   ASSERT_TRUE(h.handle_once());
   EXPECT_EQ(modes, (std::vector<bool>{true}));
 }

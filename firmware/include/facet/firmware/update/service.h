@@ -20,6 +20,10 @@ namespace facet::firmware::update {
 class UpdateService {
  public:
   static Result<std::unique_ptr<UpdateService>> open(const BoardProfile& board);
+  // What facetd and facet-gadget do at start: nullptr for a board without slots; otherwise open,
+  // run this boot's selection and log the decision (an open error: logged, nullptr — the device
+  // runs without updates rather than not at all; no slot can boot: logged as recovery).
+  static std::unique_ptr<UpdateService> start_logged(const BoardProfile& board);
 
   // Boot selection for this boot (current_boot_id); the choice is kept for status and health.
   Result<BootChoice> on_start();

@@ -10,8 +10,9 @@
 // wTransferSize kDfuTransferSize.
 //
 // Runtime mode: GETSTATUS (appIDLE/appDETACH, OK), GETSTATE, DETACH(wValue = timeout ms) → appDETACH;
-// the next bus reset (seen as DISABLE) or the detach timeout (min(wValue, 5000) ms) asks the owner
-// to re-enumerate in DFU mode (on_mode_change(true)); everything else stalls.
+// the next bus reset — its DISABLE, then the ENABLE once the host configured the device again, or
+// 1 s after the DISABLE when no ENABLE comes — or else the detach timeout (min(wValue, 5000) ms)
+// asks the owner to re-enumerate in DFU mode (on_mode_change(true)); everything else stalls.
 // DFU mode:
 //   dfuIDLE          DNLOAD(wLength 1..transfer size) → begin a session, first block → DNLOAD-SYNC;
 //                    ABORT stays; DETACH → back to runtime at the next reset; others stall
@@ -94,8 +95,12 @@ class DfuHandler {
   bool in_request(const SetupPacket& s, std::vector<uint8_t>& reply, int64_t now_ns);
   bool accept_out(const SetupPacket& s, int64_t now_ns);
   void out_data(const SetupPacket& s, std::span<const uint8_t> data, int64_t now_ns);
-  // DISABLE or UNBIND from ep0 (a bus reset, the host deconfiguring, the cable).
+  // DISABLE or UNBIND from ep0 (a bus reset begins, the host deconfiguring, the cable).
   void on_disable(int64_t now_ns);
+  // ENABLE from ep0: after a reset that on_disable saw, the host has configured the device again —
+  // the reset is over, and the mode change is asked for now (the host's reset call fails if the
+  // device leaves during it).
+  void on_enable(int64_t now_ns);
   // Regular call from the ep0 thread (≤ 100 ms apart): the detach timeout.
   void tick(int64_t now_ns);
   // The owner re-enumerated in this mode: the state starts over (appIDLE or dfuIDLE).
@@ -120,6 +125,9 @@ class DfuHandler {
   int64_t detach_deadline_ns_ = 0;
   bool leave_at_reset_ = false;   // DFU mode: back to runtime at the next reset
   bool mode_requested_ = false;   // a mode change was asked for and not yet done
+  bool reset_seen_ = false;       // the DISABLE of the reset that changes the mode
+  bool reset_to_dfu_ = false;
+  int64_t reset_deadline_ns_ = 0;
   std::thread manifest_;
   bool manifest_running_ = false, manifest_done_ = false;
   Result<std::string> manifest_result_ = std::string();
