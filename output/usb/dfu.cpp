@@ -108,9 +108,10 @@ std::vector<uint8_t> DfuHandler::status_reply_locked() {
   return {uint8_t(snap_.status), uint8_t(poll), uint8_t(poll >> 8), uint8_t(poll >> 16), uint8_t(snap_.state), 0};
 }
 
-bool DfuHandler::in_request(const SetupPacket& s, std::vector<uint8_t>& reply, int64_t) {
+bool DfuHandler::in_request(const SetupPacket& s, std::vector<uint8_t>& reply, int64_t now_ns) {
   std::unique_lock lock(mu_);
   reply.clear();
+  last_request_ns_ = now_ns;
   if ((s.request_type & kTypeMask) != kTypeClass) return stall_locked();
   switch (DfuRequest(s.request)) {
     case DfuRequest::kGetStatus: {
@@ -160,6 +161,7 @@ bool DfuHandler::in_request(const SetupPacket& s, std::vector<uint8_t>& reply, i
 bool DfuHandler::accept_out(const SetupPacket& s, int64_t now_ns) {
   {
     std::lock_guard lock(mu_);
+    last_request_ns_ = now_ns;
     if ((s.request_type & kTypeMask) != kTypeClass) return stall_locked();
     const DfuRequest r = DfuRequest(s.request);
     if (!snap_.dfu_mode) {
@@ -291,6 +293,13 @@ void DfuHandler::tick(int64_t now_ns) {
       reset_seen_ = false;
     } else if (!reset_seen_ && !snap_.dfu_mode && snap_.state == DfuState::kAppDetach && now_ns >= detach_deadline_ns_) {
       change = true;
+    } else if (!reset_seen_ && snap_.dfu_mode && !session_ && !manifest_running_) {
+      if (last_request_ns_ < 0) last_request_ns_ = now_ns;
+      const int64_t quiet = now_ns - last_request_ns_;
+      if ((leave_at_reset_ && quiet >= int64_t(opt_.leave_after_ms) * 1'000'000) || quiet >= int64_t(opt_.idle_ms) * 1'000'000) {
+        change = true;
+        to_dfu = false;
+      }
     }
     if (change) mode_requested_ = true;
   }
@@ -305,6 +314,7 @@ void DfuHandler::set_mode(bool dfu_mode) {
   leave_at_reset_ = false;
   mode_requested_ = false;
   reset_seen_ = false;
+  last_request_ns_ = -1;
   if (session_) {
     target_.abort();
     session_ = false;

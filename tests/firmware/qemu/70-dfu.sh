@@ -7,9 +7,9 @@
 #   dfu-list             dfu-util -l finds the runtime DFU interface ("facet DFU")
 #   dfu-refuse-tampered  a manifest byte flipped: dfu-util fails with errTARGET; slot b and the
 #                        boot state are byte-identical afterwards
-#   dfu-flash            dfu-util -t 4096 -R -D: DETACH, re-enumeration in DFU mode, download,
+#   dfu-flash            dfu-util -t 4096 -D: DETACH, re-enumeration in DFU mode, download,
 #                        manifest; slot b holds the payload, is active and installed (trial);
-#                        the reset puts the device back in runtime mode
+#                        a second later the device is back in runtime mode by itself
 #   dfu-refuse-again     the tampered image again: nothing of slot b or the state changes
 #   dfu-trial-good       "reboot" (a new boot id): facetd boots slot b on trial and marks it good
 #                        after the board's healthy_after_s of camera, tracker and outputs up
@@ -19,6 +19,11 @@ plan dfu-list dfu-refuse-tampered dfu-flash dfu-refuse-again dfu-trial-good face
 for m in dummy_hcd libcomposite usb_f_hid usb_f_ncm usb_f_fs usbhid hid-generic cdc_ncm; do
   modprobe $m || die "modprobe $m failed"
 done
+# dfu-util finds the device again after its switch to DFU mode through libusb's hotplug list,
+# which Debian's libusb keeps from udev's events: without udevd the process never sees the
+# re-enumerated device ("Lost device after RESET?"). A PC runs udevd; the guest starts one.
+export SYSTEMD_IGNORE_CHROOT=1
+/lib/systemd/systemd-udevd --daemon || die "systemd-udevd did not start"
 W=/tmp/upd
 mkdir -p $W /tmp/boards
 cp -r "$FACET_ROOT/board/qemu" /tmp/boards/qemu
@@ -72,9 +77,12 @@ list() {
 refuse() {
   local before after
   before=$(digest)
+  echo "uptime before dfu-util: $(cut -d' ' -f1 /proc/uptime)"
   if dfu-util -d 1209:0001 -t 4096 -D $W/tampered.img > /tmp/t.out 2>&1; then die "dfu-util accepted the tampered image"; fi
+  echo "uptime after dfu-util: $(cut -d' ' -f1 /proc/uptime)"
   tail -n 8 /tmp/t.out
   device_log
+  dmesg | grep -E "usb 1-1|dummy" | tail -n 12
   grep -q 'status(1)' /tmp/t.out || die "dfu-util does not report status 1 (errTARGET): $(tail -n 2 /tmp/t.out | tr '\n' ' ')"
   wait_for 30 "$bin/facetctl" update-status > /dev/null || die "the control channel did not come back"
   status_json > /tmp/s.json
@@ -94,7 +102,9 @@ PY
 
 flash() {
   local size
-  timeout 300 dfu-util -d 1209:0001 -t 4096 -R -D $W/v1.img > /tmp/f.out 2>&1 ||
+  # Without -R: dfu-util 0.11 exits non-zero when the device leaves during its final reset
+  # (LIBUSB_ERROR_NOT_FOUND is its return value); facet goes back to runtime mode by itself.
+  timeout 300 dfu-util -d 1209:0001 -t 4096 -D $W/v1.img > /tmp/f.out 2>&1 ||
     { tail -n 12 /tmp/f.out; device_log; die "dfu-util -D failed: $(tail -n 3 /tmp/f.out | tr '\n' ' ')"; }
   grep -E "Deducing|Found|Download|state|Done|Resetting|Transfer" /tmp/f.out | tail -n 12
   wait_for 60 bash -c "dfu-util -l 2>/dev/null | grep -q 'Found Runtime: \[1209:0001\]'" || die "not back in runtime mode: $(dfu-util -l 2>&1 | tail -n 2)"

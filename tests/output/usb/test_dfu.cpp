@@ -154,6 +154,38 @@ TEST(Dfu, DownloadManifestAndBackToRuntime) {
   EXPECT_EQ(d.modes, (std::vector<bool>{false}));
 }
 
+TEST(Dfu, AfterAManifestWithoutResetTheDeviceReturnsToRuntimeOnItsOwn) {
+  Dfu d;
+  d.h.set_mode(true);
+  d.inst.expect = 100;
+  ASSERT_TRUE(d.dnload(0, block(100, 1)));
+  EXPECT_EQ(d.state_after_status(), DfuState::kDnloadIdle);
+  ASSERT_TRUE(d.dnload(1, {}));
+  EXPECT_EQ(d.state_after_status(), DfuState::kManifest);
+  d.h.wait_manifest();
+  d.now = 5'000'000'000;
+  EXPECT_EQ(d.state_after_status(), DfuState::kIdle);  // dfu-util's last request
+  d.h.tick(d.now + 999'000'000);
+  EXPECT_TRUE(d.modes.empty());
+  d.h.tick(d.now + 1'000'000'000);
+  EXPECT_EQ(d.modes, (std::vector<bool>{false}));
+}
+
+TEST(Dfu, AnIdleDfuModeReturnsToRuntimeButNotDuringADownload) {
+  Dfu d;
+  d.h.set_mode(true);
+  d.h.tick(0);
+  d.h.tick(9'000'000'000);
+  EXPECT_TRUE(d.modes.empty());
+  d.h.tick(10'000'000'000);
+  EXPECT_EQ(d.modes, (std::vector<bool>{false}));
+  Dfu e;
+  e.h.set_mode(true);
+  ASSERT_TRUE(e.dnload(0, block(100, 1)));  // a session is open: a slow host is waited for
+  e.h.tick(60'000'000'000);
+  EXPECT_TRUE(e.modes.empty());
+}
+
 TEST(Dfu, AResetWithoutTheHostConfiguringAgainSwitchesAfterASecond) {
   Dfu d;
   EXPECT_TRUE(d.out(DfuRequest::kDetach, 1000));

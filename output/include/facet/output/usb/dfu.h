@@ -24,8 +24,10 @@
 //   dfuMANIFEST      GETSTATUS: still running → dfuMANIFEST; done → dfuIDLE (OK) or dfuERROR
 //   dfuERROR         GETSTATUS reports the status; CLRSTATUS → dfuIDLE; others stall
 // A request the state does not allow (UPLOAD always: no upload) stalls and, in DFU mode, enters
-// dfuERROR with errSTALLEDPKT. After a successful manifest, the next bus reset (or DETACH) asks the
-// owner to re-enumerate in runtime mode. GETSTATUS's iString is 0: FunctionFS renumbers string IDs
+// dfuERROR with errSTALLEDPKT. Back to runtime mode (on_mode_change(false)): after a successful
+// manifest or a DETACH, at the next bus reset or leave_after_ms after the host's last request
+// (dfu-util -D alone leaves the device in runtime mode; -R resets it sooner); and after idle_ms
+// without requests while no download is in progress (a host that gave up). GETSTATUS's iString is 0: FunctionFS renumbers string IDs
 // and a function cannot know the composite's; the status's text is in the log and in the control
 // channel's update-status (dfu_status_text).
 // Thread safety: the ep0 thread calls the request functions; snapshot() from any thread; locks
@@ -72,6 +74,9 @@ class DfuHandler {
     uint32_t max_detach_ms = 5000;   // the detach timeout is min(DETACH's wValue, this)
     uint32_t dnload_poll_ms = 1;     // bwPollTimeout while downloading
     uint32_t manifest_poll_ms = 100;  // bwPollTimeout while manifesting
+    uint32_t leave_after_ms = 1000;   // DFU mode → runtime this long after the last request, once
+                                      // a download was manifested or the host sent DETACH
+    uint32_t idle_ms = 10000;         // … and after this long without any request (no session)
   };
   struct Snapshot {
     bool dfu_mode = false;
@@ -128,6 +133,7 @@ class DfuHandler {
   bool reset_seen_ = false;       // the DISABLE of the reset that changes the mode
   bool reset_to_dfu_ = false;
   int64_t reset_deadline_ns_ = 0;
+  int64_t last_request_ns_ = -1;  // DFU mode: the host's last request (−1: since set_mode)
   std::thread manifest_;
   bool manifest_running_ = false, manifest_done_ = false;
   Result<std::string> manifest_result_ = std::string();
