@@ -123,6 +123,7 @@ json update_status_json(const update::UpdateService& updates, const UsbPeriphera
   if (auto d = usb ? usb->dfu_snapshot() : std::nullopt) {
     j["dfu"] = {{"mode", d->dfu_mode ? "dfu" : "runtime"}, {"state", usb::dfu_state_name(d->state)},
                 {"status", usb::dfu_status_name(d->status)}, {"status_text", usb::dfu_status_text(d->status)},
+                {"last_status", usb::dfu_status_name(d->last_status)},
                 {"message", d->message}, {"bytes", d->bytes}, {"installs_ok", d->installs_ok},
                 {"installs_failed", d->installs_failed}};
   }

@@ -94,6 +94,7 @@ bool DfuHandler::stall_locked() {
 void DfuHandler::error_locked(DfuStatus st, std::string message) {
   snap_.state = DfuState::kError;
   snap_.status = st;
+  snap_.last_status = st;
   snap_.message = std::move(message);
   if (session_) {
     target_.abort();
@@ -136,12 +137,14 @@ bool DfuHandler::in_request(const SetupPacket& s, std::vector<uint8_t>& reply, i
         if (manifest_result_) {
           snap_.state = DfuState::kIdle;
           snap_.status = DfuStatus::kOk;
+          snap_.last_status = DfuStatus::kOk;
           snap_.message = *manifest_result_;
           ++snap_.installs_ok;
           leave_at_reset_ = true;
         } else {
           snap_.state = DfuState::kError;
           snap_.status = dfu_status_for_error(manifest_result_.error().code);
+          snap_.last_status = snap_.status;
           snap_.message = manifest_result_.error().message;
           ++snap_.installs_failed;
         }

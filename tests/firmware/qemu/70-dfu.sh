@@ -90,7 +90,8 @@ refuse() {
 import json
 s = json.load(open("/tmp/s.json"))
 print("dfu:", s.get("dfu"), "last_error:", s.get("last_error"))
-ok = s.get("dfu", {}).get("status") == "errTARGET" and "EKEYREJECTED" in s.get("last_error", "")
+ok = s.get("dfu", {}).get("last_status") == "errTARGET" and "EKEYREJECTED" in s.get("last_error", "") \
+     and "signature" in s.get("dfu", {}).get("message", "")
 if not ok: open("/tmp/py.err", "w").write("update-status: %s" % s)
 raise SystemExit(0 if ok else 1)
 PY

@@ -239,6 +239,7 @@ TEST(Dfu, ARefusedImageIsReportedWithTheMappedStatus) {
   EXPECT_EQ(DfuState(st[4]), DfuState::kError);
   EXPECT_EQ(DfuStatus(st[0]), DfuStatus::kErrTarget);
   EXPECT_NE(d.h.snapshot().message.find("refused"), std::string::npos);
+  EXPECT_EQ(d.h.snapshot().last_status, DfuStatus::kErrTarget);
   EXPECT_FALSE(d.dnload(2, block(4096, 3)));  // no DNLOAD in dfuERROR
   EXPECT_EQ(d.inst.bytes.size(), 8192u);
 }

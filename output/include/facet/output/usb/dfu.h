@@ -83,6 +83,7 @@ class DfuHandler {
     DfuState state = DfuState::kAppIdle;
     DfuStatus status = DfuStatus::kOk;
     std::string message;          // why the last error, or what the last install did
+    DfuStatus last_status = DfuStatus::kOk;  // how the last download ended (kept across modes)
     uint64_t bytes = 0;           // of the current/last download
     uint32_t blocks = 0;
     uint64_t installs_ok = 0, installs_failed = 0, stalls = 0;
