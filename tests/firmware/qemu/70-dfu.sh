@@ -41,8 +41,8 @@ b["update"] = {"slot_a": "/tmp/upd/slot-a.img", "slot_b": "/tmp/upd/slot-b.img",
 b["device"]["trusted_keys"] = [sys.argv[1]]
 json.dump(b, open(p, "w"), indent=2)
 PY
-  head -c 1000000 /dev/urandom > $W/p1.bin
-  head -c 700000 /dev/urandom > $W/p2.bin
+  head -c 300000 /dev/urandom > $W/p1.bin
+  head -c 200000 /dev/urandom > $W/p2.bin
   "$bin/facet-image" pack $W/p1.bin --key $W/keys/facet-dev.key --board qemu --version 1.1.0 --out $W/v1.img | tail -n 1
   "$bin/facet-image" pack $W/p2.bin --key $W/keys/facet-dev.key --board qemu --version 1.2.0 --out $W/v2.img | tail -n 1
   python3 -c "
