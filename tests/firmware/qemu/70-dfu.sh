@@ -14,6 +14,7 @@
 #   dfu-trial-good       "reboot" (a new boot id): facetd boots slot b on trial and marks it good
 #                        after the board's healthy_after_s of camera, tracker and outputs up
 #   facetctl-flash       facetctl flash over the control channel installs into slot a
+# facet-vm-timeout: 480
 . "$(dirname "$0")/lib.sh"
 plan dfu-list dfu-refuse-tampered dfu-flash dfu-refuse-again dfu-trial-good facetctl-flash
 for m in dummy_hcd libcomposite usb_f_hid usb_f_ncm usb_f_fs usbhid hid-generic cdc_ncm; do
