@@ -11,4 +11,3 @@ waiting() {  # NAME PATTERN WHAT: PATTERN is a git pathspec of the code the chec
     echo "$1: waits for $3 (nothing matches $2 in the tree)"
   fi
 }
-waiting dfu-update '*dfu*' "the DFU update path (dfu-util -l/-D, signed and tampered images)"
