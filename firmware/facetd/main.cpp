@@ -125,15 +125,12 @@ int print_version() {
 
 struct Args {
   std::string board = "host", board_dir, config, camera, check, install, log_level, usb;
-  bool factory_reset = false;
+  bool factory_reset = false, board_given = false;
   int64_t max_frames = -1;
 };
 
-}  // namespace
-
-static int run_facetd(int argc, char** argv) {
-  Args a;
-  bool board_given = false;
+// The command line into `a`; an exit status when the run ends here (--help, --version, a bad line).
+std::optional<int> parse_args(int argc, char** argv, Args& a) {
   try {
     const hal::Args args(argc, argv, {"help", "h", "version", "factory-reset"},
                          {"board", "board-dir", "config", "camera", "check-config", "install-config", "log-level",
@@ -144,7 +141,7 @@ static int run_facetd(int argc, char** argv) {
     }
     if (args.has("version")) return print_version();
     if (!args.positional.empty()) throw std::runtime_error("unexpected argument '" + args.positional[0] + "'");
-    board_given = args.has("board");
+    a.board_given = args.has("board");
     a.board = args.get("board", a.board);
     a.board_dir = args.get("board-dir");
     a.config = args.get("config");
@@ -157,90 +154,64 @@ static int run_facetd(int argc, char** argv) {
     if (!a.usb.empty() && a.usb != "on" && a.usb != "off")
       throw std::runtime_error("--usb '" + a.usb + "': expected on or off");
     a.max_frames = args.integer("max-frames", -1, 1);
+    if (!a.log_level.empty()) {
+      const char* names[] = {"error", "warn", "info", "debug"};
+      int level = -1;
+      for (int l = 0; l < 4; ++l)
+        if (a.log_level == names[l]) level = l;
+      if (level < 0) throw std::runtime_error("--log-level '" + a.log_level + "': expected error, warn, info or debug");
+      set_log_level(LogLevel(level));
+    }
   } catch (const std::exception& e) {
     std::fprintf(stderr, "facetd: %s\n", e.what());
     return 2;
   }
-  if (!a.log_level.empty()) {
-    const char* names[] = {"error", "warn", "info", "debug"};
-    bool ok = false;
-    for (int l = 0; l < 4; ++l) {
-      if (a.log_level == names[l]) {
-        set_log_level(LogLevel(l));
-        ok = true;
-      }
-    }
-    if (!ok) {
-      std::fprintf(stderr, "facetd: --log-level '%s': expected error, warn, info or debug\n", a.log_level.c_str());
-      return 2;
-    }
-  }
-  if (!a.check.empty()) return check_config(a.check, board_given ? a.board : "", a.board_dir);
-  if (!a.install.empty()) {
-    if (a.config.empty()) {
-      std::fprintf(stderr, "facetd: --install-config needs --config FILE (the destination)\n");
-      return 2;
-    }
-    return install_config(a.install, a.config);
-  }
+  return std::nullopt;
+}
 
-  // Board and config.
-  auto board = find_and_load_board(a.board, a.board_dir);
-  if (!board) {
-    FACET_LOG_ERROR("%s", board.error().message.c_str());
+int factory_reset(const BoardProfile& board, const Args& a) {
+  const std::string target = !a.config.empty() ? a.config : board.user_config;
+  auto removed = update::factory_reset(target);
+  if (!removed) {
+    FACET_LOG_ERROR("%s", removed.error().message.c_str());
+    std::printf("factory_reset=failed file=%s\n", target.c_str());
     return 1;
   }
-  if (a.factory_reset) {
-    const std::string target = !a.config.empty() ? a.config : board->user_config;
-    auto removed = update::factory_reset(target);
-    if (!removed) {
-      FACET_LOG_ERROR("%s", removed.error().message.c_str());
-      std::printf("factory_reset=failed file=%s\n", target.c_str());
-      return 1;
-    }
-    for (const auto& f : *removed) std::printf("removed %s\n", f.c_str());
-    std::printf("factory_reset=ok file=%s removed=%zu\n", target.empty() ? "-" : target.c_str(), removed->size());
-    return 0;
-  }
-  auto validator = sink_validator();
+  for (const auto& f : *removed) std::printf("removed %s\n", f.c_str());
+  std::printf("factory_reset=ok file=%s removed=%zu\n", target.empty() ? "-" : target.c_str(), removed->size());
+  return 0;
+}
+
+// The config the run uses: --config FILE, else the board's user config (when it or its backup
+// exists), falling back to the board's default when the user config cannot be used.
+Result<LoadedConfig> load_run_config(const BoardProfile& board, const Args& a, const SinkValidator& validator) {
   std::string cfg_path = a.config;
   if (cfg_path.empty()) {
-    cfg_path = !board->user_config.empty() && (fs::exists(board->user_config) || fs::exists(board->user_config + ".bak"))
-                   ? board->user_config
-                   : board->default_config;
+    cfg_path = !board.user_config.empty() && (fs::exists(board.user_config) || fs::exists(board.user_config + ".bak"))
+                   ? board.user_config
+                   : board.default_config;
   }
   auto loaded = load_config(cfg_path, validator);
-  if (!loaded && a.config.empty() && cfg_path != board->default_config) {
-    FACET_LOG_WARN("%s; starting with the board default %s", loaded.error().message.c_str(),
-                   board->default_config.c_str());
-    loaded = load_config(board->default_config, validator);
+  if (!loaded && a.config.empty() && cfg_path != board.default_config) {
+    FACET_LOG_WARN("%s; starting with the board default %s", loaded.error().message.c_str(), board.default_config.c_str());
+    loaded = load_config(board.default_config, validator);
   }
-  if (!loaded) {
-    FACET_LOG_ERROR("%s", loaded.error().message.c_str());
-    return 1;
-  }
+  if (!loaded) return loaded;
   for (const auto& i : loaded->skipped) FACET_LOG_WARN("skipped %s", i.to_string().c_str());
   const Config& cfg = loaded->config;
-  if (a.log_level.empty()) set_log_level(cfg.log_level);
-  if (!cfg.board.empty() && cfg.board != board->name) {
-    FACET_LOG_ERROR("config %s is for board '%s', not '%s'", loaded->path.c_str(), cfg.board.c_str(),
-                    board->name.c_str());
-    return 1;
+  if (!cfg.board.empty() && cfg.board != board.name) {
+    return fail(EINVAL, "config " + loaded->path + " is for board '" + cfg.board + "', not '" + board.name + "'");
   }
-  FACET_LOG_INFO("facetd %s (git %s), board %s, config %s", FACET_VERSION, FACET_GIT_HASH, board->name.c_str(),
-                 loaded->path.c_str());
+  return loaded;
+}
 
-  // The A/B update engine (DESIGN §7): this boot's slot selection, before anything else runs.
-  std::unique_ptr<update::UpdateService> updates = update::UpdateService::start_logged(*board);
-
+// The loop's settings from the config and the command line; "auto" picks the board's camera.
+Result<LoopOptions> loop_options(const Config& cfg, const BoardProfile& board, const Args& a) {
   LoopOptions opt;
   opt.camera_uri = !a.camera.empty() ? a.camera : cfg.camera.uri;
   if (opt.camera_uri == "auto") {
-    auto cam = pick_camera(*board);
-    if (!cam) {
-      FACET_LOG_ERROR("%s", cam.error().message.c_str());
-      return 1;
-    }
+    auto cam = pick_camera(board);
+    if (!cam) return unexpected<Error>(cam.error());
     opt.camera_uri = *cam;
   }
   opt.timeout_ms = cfg.camera.timeout_ms;
@@ -249,92 +220,118 @@ static int run_facetd(int argc, char** argv) {
   opt.realtime = cfg.realtime;
   opt.controls = cfg.controls;
   opt.max_frames = a.max_frames;
+  return opt;
+}
 
-  auto trk = make_tracker(cfg.tracker);
-  if (!trk) {
-    FACET_LOG_ERROR("%s", trk.error().message.c_str());
-    return 1;
-  }
-  // The board profile says where its display is; the display sink's kms backend uses it unless
-  // the config names a device or connector itself ("auto" = the sink's own search).
-  std::vector<SinkConfig> sink_cfgs = cfg.sinks;
-  for (SinkConfig& sc : sink_cfgs) {
+// The board profile says where its display is; the display sink's kms backend uses it unless
+// the config names a device or connector itself ("auto" = the sink's own search).
+void apply_board_display(const BoardProfile& board, std::vector<SinkConfig>& sinks) {
+  for (SinkConfig& sc : sinks) {
     if (sc.name != "display" || !sc.options.is_object()) continue;
-    if (!sc.options.contains("device") && !board->drm_card.empty() && board->drm_card != "auto")
-      sc.options["device"] = board->drm_card;
-    if (!sc.options.contains("connector") && !board->drm_connector.empty())
-      sc.options["connector"] = board->drm_connector;
+    if (!sc.options.contains("device") && !board.drm_card.empty() && board.drm_card != "auto")
+      sc.options["device"] = board.drm_card;
+    if (!sc.options.contains("connector") && !board.drm_connector.empty()) sc.options["connector"] = board.drm_connector;
   }
-  // The USB peripheral: the gadget is bound before the sinks open (/dev/hidg0 exists then).
-  UsbConfig usb_cfg = cfg.usb;
-  if (!a.usb.empty()) usb_cfg.enabled = a.usb == "on";
+}
+
+// What the USB peripheral adds to a run: the control channel, the gadget and its own sinks.
+struct UsbRun {
   std::optional<FacetdControl> control;
   std::unique_ptr<UsbPeripheral> usb;
   int uvc_queue_depth = 2;
-  std::atomic<UsbPeripheral*> usb_seen{nullptr};  // for the control thread's update-status
-  if (usb_cfg.enabled) {
-    // config-apply saves the file facetd runs from: --config FILE, else the board's user config
-    // (never the board's read-only default); the restart reads it again.
-    control.emplace(*board, loaded->document, !a.config.empty() ? a.config : board->user_config, validator);
-    const auto uvc = take_uvc_request(sink_cfgs, opt.camera_uri, true);
-    if (updates) {
-      control->set_update(&updates->control_port(),
-                          [&updates, &usb_seen] { return update_status_json(*updates, usb_seen.load()); });
-    }
-    auto started = UsbPeripheral::start(*board, usb_cfg, *control, {}, uvc ? &*uvc : nullptr,
-                                        updates ? &updates->dfu_port() : nullptr);
-    if (!started) {
-      FACET_LOG_ERROR("%s", started.error().message.c_str());
-      return 1;
-    }
-    usb = std::move(*started);
-    usb_seen = usb.get();
-    if (usb_cfg.ncm) default_network_hosts(sink_cfgs);
-    const bool has_hid = std::any_of(sink_cfgs.begin(), sink_cfgs.end(), [](const SinkConfig& c) { return c.name == "hid"; });
-    if (usb_cfg.hid && !has_hid) sink_cfgs.push_back({"hid", true, 2, nlohmann::json{{"path", "/dev/hidg0"}}});
-    if (uvc) uvc_queue_depth = uvc->queue_depth;
-  } else {
-    take_uvc_request(sink_cfgs, opt.camera_uri, false);  // warns and drops an enabled sinks.uvc
-  }
-  auto sinks = make_sinks(sink_cfgs);
-  if (!sinks) {
-    FACET_LOG_ERROR("%s", sinks.error().message.c_str());
-    return 1;
-  }
-  if (usb) {
-    if (auto ht = usb->take_head_tracker_sink()) sinks->push_back({std::move(ht), 2});
-    if (auto uv = usb->take_uvc_sink()) sinks->push_back({std::move(uv), uvc_queue_depth});
-  }
-  if (sinks->empty()) FACET_LOG_WARN("no sink is enabled: results go nowhere");
+  std::atomic<UsbPeripheral*> seen{nullptr};  // for the control thread's update-status
+};
 
-  // Signals are taken synchronously by this thread (sigtimedwait); every other thread blocks them.
-  sigset_t sigs;
-  sigemptyset(&sigs);
-  for (int s : {SIGINT, SIGTERM, SIGUSR1, SIGHUP}) sigaddset(&sigs, s);
-  pthread_sigmask(SIG_BLOCK, &sigs, nullptr);
+// The gadget is bound before the sinks open (/dev/hidg0 exists then); adds the hid sink and points
+// the network sinks at the PC when the functions are on. With USB off an enabled sinks.uvc is dropped.
+Result<void> start_usb(const BoardProfile& board, const UsbConfig& usb_cfg, const LoadedConfig& loaded, const Args& a,
+                       const SinkValidator& validator, std::unique_ptr<update::UpdateService>& updates,
+                       const std::string& camera_uri, std::vector<SinkConfig>& sink_cfgs, UsbRun& run) {
+  if (!usb_cfg.enabled) {
+    take_uvc_request(sink_cfgs, camera_uri, false);  // warns and drops an enabled sinks.uvc
+    return {};
+  }
+  // config-apply saves the file facetd runs from: --config FILE, else the board's user config
+  // (never the board's read-only default); the restart reads it again.
+  run.control.emplace(board, loaded.document, !a.config.empty() ? a.config : board.user_config, validator);
+  const auto uvc = take_uvc_request(sink_cfgs, camera_uri, true);
+  if (updates) {
+    std::atomic<UsbPeripheral*>* seen = &run.seen;
+    run.control->set_update(&updates->control_port(),
+                            [&updates, seen] { return update_status_json(*updates, seen->load()); });
+  }
+  auto started = UsbPeripheral::start(board, usb_cfg, *run.control, {}, uvc ? &*uvc : nullptr,
+                                      updates ? &updates->dfu_port() : nullptr);
+  if (!started) return unexpected<Error>(started.error());
+  run.usb = std::move(*started);
+  run.seen = run.usb.get();
+  if (usb_cfg.ncm) default_network_hosts(sink_cfgs);
+  const bool has_hid = std::any_of(sink_cfgs.begin(), sink_cfgs.end(), [](const SinkConfig& c) { return c.name == "hid"; });
+  if (usb_cfg.hid && !has_hid) sink_cfgs.push_back({"hid", true, 2, nlohmann::json{{"path", "/dev/hidg0"}}});
+  if (uvc) run.uvc_queue_depth = uvc->queue_depth;
+  return {};
+}
 
-  Loop loop(opt, std::move(*trk), std::move(*sinks));
-  if (control) control->set_loop(&loop);
-  Result<LoopEnd> result = fail(EINTR, "not run");
-  std::atomic<bool> done{false};
-  const int64_t t_start = hal::monotonic_ns();
-  std::thread runner([&] {
-    try {
-      result = loop.run();
-    } catch (const std::exception& e) {  // the loop's own threads catch theirs; this is run() itself
-      result = fail(EFAULT, std::string("loop: ") + e.what());
+// A slot booting on trial is marked good once the camera, the tracker and the outputs have worked
+// for the board's healthy_after_s, sampled once a second from the loop's statistics.
+class TrialHealth {
+ public:
+  explicit TrialHealth(int64_t t_start) : last_(t_start) {}
+  void sample(update::UpdateService& updates, const LoopStats& st, int64_t now) {
+    if (!updates.on_trial() || now - last_ < 1'000'000'000) return;
+    last_ = now;
+    uint64_t errors = 0;
+    for (const auto& sk : st.sinks) errors += sink_errors(sk);
+    update::HealthSample hs;
+    hs.camera_up = st.state == LoopState::kRunning && st.frames_captured > frames_;
+    hs.tracker_running = st.heartbeat != beat_;
+    hs.outputs_up = errors == errors_ && !st.sinks.empty();
+    frames_ = st.frames_captured;
+    beat_ = st.heartbeat;
+    errors_ = errors;
+    if (updates.observe_health(now, hs)) FACET_LOG_INFO("update: the booted slot is healthy: marked good");
+  }
+
+ private:
+  int64_t last_;
+  uint64_t frames_ = 0, beat_ = 0, errors_ = 0;
+};
+
+// The status line (stderr, systemd STATUS, a log line every 5 intervals when stderr is no TTY).
+class StatusReporter {
+ public:
+  StatusReporter(int64_t t_start, int interval_ms)
+      : last_(t_start), last_plain_(t_start), interval_ns_(int64_t(interval_ms) * 1000000) {}
+  void sample(const LoopStats& st, int64_t now) {
+    if (now - last_ < interval_ns_) return;
+    double fps = double(st.frames_tracked - last_tracked_) * 1e9 / double(now - last_);
+    last_tracked_ = st.frames_tracked;
+    last_ = now;
+    std::string line = status_text(st, fps);
+    show_status_line(line);
+    sd_notifyf(0, "STATUS=%s", line.c_str());
+    if (!stderr_is_tty() && now - last_plain_ >= 5 * interval_ns_) {
+      FACET_LOG_INFO("status: %s", line.c_str());
+      last_plain_ = now;
     }
-    done.store(true);
-    ::kill(::getpid(), SIGHUP);  // wakes sigtimedwait at once
-  });
+  }
 
+ private:
+  int64_t last_, last_plain_, interval_ns_;
+  uint64_t last_tracked_ = 0;
+};
+
+// Until the loop ends: signals (taken synchronously here), the control channel's stop requests,
+// systemd readiness and watchdog, the trial health and the status line.
+void supervise(Loop& loop, const std::atomic<bool>& done, const sigset_t& sigs, UsbRun& usb,
+               update::UpdateService* updates, int64_t t_start, int status_interval_ms) {
   uint64_t watchdog_usec = 0;
   const bool watchdog = sd_watchdog_enabled(0, &watchdog_usec) > 0;
   bool ready = false, stopping = false;
-  int64_t last_status = t_start, last_plain = t_start, last_ping = 0, last_health = t_start;
-  uint64_t health_frames = 0, health_beat = 0, health_errors = 0;
-  uint64_t last_tracked = 0, last_heartbeat = 0;
-  const int64_t interval_ns = int64_t(cfg.status_interval_ms) * 1000000;
+  int64_t last_ping = 0;
+  uint64_t last_heartbeat = 0;
+  TrialHealth health(t_start);
+  StatusReporter status(t_start, status_interval_ms);
   while (!done.load()) {
     timespec ts{0, 100 * 1000000};
     int sig = sigtimedwait(&sigs, nullptr, &ts);
@@ -351,9 +348,10 @@ static int run_facetd(int argc, char** argv) {
       FACET_LOG_INFO("recenter requested");
       loop.request_recenter();
     }
-    if (control && control->requested() != AfterControl::kNothing && !stopping) {
+    if (usb.control && usb.control->requested() != AfterControl::kNothing && !stopping) {
       stopping = true;
-      FACET_LOG_INFO("usb control: %s requested: stopping", control->requested() == AfterControl::kReboot ? "reboot" : "restart");
+      FACET_LOG_INFO("usb control: %s requested: stopping",
+                     usb.control->requested() == AfterControl::kReboot ? "reboot" : "restart");
       loop.stop();
     }
     const int64_t now = hal::monotonic_ns();
@@ -368,40 +366,14 @@ static int run_facetd(int argc, char** argv) {
       last_ping = now;
       last_heartbeat = st.heartbeat;
     }
-    // A slot booting on trial is marked good once the camera, the tracker and the outputs have
-    // worked for the board's healthy_after_s (sampled each second).
-    if (updates && updates->on_trial() && now - last_health >= 1'000'000'000) {
-      last_health = now;
-      uint64_t errors = 0;
-      for (const auto& sk : st.sinks) errors += sink_errors(sk);
-      update::HealthSample hs;
-      hs.camera_up = st.state == LoopState::kRunning && st.frames_captured > health_frames;
-      hs.tracker_running = st.heartbeat != health_beat;
-      hs.outputs_up = errors == health_errors && !st.sinks.empty();
-      health_frames = st.frames_captured;
-      health_beat = st.heartbeat;
-      health_errors = errors;
-      if (updates->observe_health(now, hs)) FACET_LOG_INFO("update: the booted slot is healthy: marked good");
-    }
-    if (now - last_status >= interval_ns) {
-      double fps = double(st.frames_tracked - last_tracked) * 1e9 / double(now - last_status);
-      last_tracked = st.frames_tracked;
-      last_status = now;
-      std::string line = status_text(st, fps);
-      show_status_line(line);
-      sd_notifyf(0, "STATUS=%s", line.c_str());
-      if (!stderr_is_tty() && now - last_plain >= 5 * interval_ns) {
-        FACET_LOG_INFO("status: %s", line.c_str());
-        last_plain = now;
-      }
-    }
+    if (updates) health.sample(*updates, st, now);
+    status.sample(st, now);
   }
-  runner.join();
-  end_status_line();
-  if (control) control->set_loop(nullptr);
-  if (usb) usb->stop();  // unbind first, then FunctionFS, DHCP and the configfs tree
-  const double seconds = double(hal::monotonic_ns() - t_start) / 1e9;
-  LoopStats st = loop.stats();
+}
+
+// The end of a run: the summary, the exit status (1 when a sink lost output), and the restart or
+// reboot the control channel asked for.
+int finish_run(const Result<LoopEnd>& result, const LoopStats& st, double seconds, UsbRun& usb, char** argv) {
   if (!result) {
     FACET_LOG_ERROR("%s", result.error().message.c_str());
     print_summary(stdout, st, "error", seconds);
@@ -426,14 +398,14 @@ static int run_facetd(int argc, char** argv) {
     lost = true;
   }
   print_summary(stdout, st, std::string(to_string(*result)), seconds);
-  if (control && control->requested() == AfterControl::kRestart) {
+  if (usb.control && usb.control->requested() == AfterControl::kRestart) {
     // A config applied over USB: run again with the same arguments (the new file is read at start).
     std::fflush(stdout);
     execv("/proc/self/exe", argv);
     FACET_LOG_ERROR("usb control: restart failed: %s", std::strerror(errno));
     return 1;
   }
-  if (control && control->requested() == AfterControl::kReboot) {
+  if (usb.control && usb.control->requested() == AfterControl::kReboot) {
     std::fflush(stdout);
     ::sync();
     ::reboot(RB_AUTOBOOT);
@@ -441,6 +413,87 @@ static int run_facetd(int argc, char** argv) {
     return 1;
   }
   return lost ? 1 : 0;
+}
+
+}  // namespace
+
+static int run_facetd(int argc, char** argv) {
+  Args a;
+  if (auto exit = parse_args(argc, argv, a)) return *exit;
+  if (!a.check.empty()) return check_config(a.check, a.board_given ? a.board : "", a.board_dir);
+  if (!a.install.empty()) {
+    if (a.config.empty()) {
+      std::fprintf(stderr, "facetd: --install-config needs --config FILE (the destination)\n");
+      return 2;
+    }
+    return install_config(a.install, a.config);
+  }
+  auto error = [](const Error& e) {
+    FACET_LOG_ERROR("%s", e.message.c_str());
+    return 1;
+  };
+
+  // Board and config.
+  auto board = find_and_load_board(a.board, a.board_dir);
+  if (!board) return error(board.error());
+  if (a.factory_reset) return factory_reset(*board, a);
+  auto validator = sink_validator();
+  auto loaded = load_run_config(*board, a, validator);
+  if (!loaded) return error(loaded.error());
+  const Config& cfg = loaded->config;
+  if (a.log_level.empty()) set_log_level(cfg.log_level);
+  FACET_LOG_INFO("facetd %s (git %s), board %s, config %s", FACET_VERSION, FACET_GIT_HASH, board->name.c_str(),
+                 loaded->path.c_str());
+
+  // The A/B update engine (DESIGN §7): this boot's slot selection, before anything else runs.
+  std::unique_ptr<update::UpdateService> updates = update::UpdateService::start_logged(*board);
+
+  auto opt = loop_options(cfg, *board, a);
+  if (!opt) return error(opt.error());
+  auto trk = make_tracker(cfg.tracker);
+  if (!trk) return error(trk.error());
+  std::vector<SinkConfig> sink_cfgs = cfg.sinks;
+  apply_board_display(*board, sink_cfgs);
+  UsbConfig usb_cfg = cfg.usb;
+  if (!a.usb.empty()) usb_cfg.enabled = a.usb == "on";
+  UsbRun usb;
+  if (auto u = start_usb(*board, usb_cfg, *loaded, a, validator, updates, opt->camera_uri, sink_cfgs, usb); !u)
+    return error(u.error());
+  auto sinks = make_sinks(sink_cfgs);
+  if (!sinks) return error(sinks.error());
+  if (usb.usb) {
+    if (auto ht = usb.usb->take_head_tracker_sink()) sinks->push_back({std::move(ht), 2});
+    if (auto uv = usb.usb->take_uvc_sink()) sinks->push_back({std::move(uv), usb.uvc_queue_depth});
+  }
+  if (sinks->empty()) FACET_LOG_WARN("no sink is enabled: results go nowhere");
+
+  // Signals are taken synchronously by this thread (sigtimedwait); every other thread blocks them.
+  sigset_t sigs;
+  sigemptyset(&sigs);
+  for (int s : {SIGINT, SIGTERM, SIGUSR1, SIGHUP}) sigaddset(&sigs, s);
+  pthread_sigmask(SIG_BLOCK, &sigs, nullptr);
+
+  Loop loop(*opt, std::move(*trk), std::move(*sinks));
+  if (usb.control) usb.control->set_loop(&loop);
+  Result<LoopEnd> result = fail(EINTR, "not run");
+  std::atomic<bool> done{false};
+  const int64_t t_start = hal::monotonic_ns();
+  std::thread runner([&] {
+    try {
+      result = loop.run();
+    } catch (const std::exception& e) {  // the loop's own threads catch theirs; this is run() itself
+      result = fail(EFAULT, std::string("loop: ") + e.what());
+    }
+    done.store(true);
+    ::kill(::getpid(), SIGHUP);  // wakes sigtimedwait at once
+  });
+  supervise(loop, done, sigs, usb, updates.get(), t_start, cfg.status_interval_ms);
+  runner.join();
+  end_status_line();
+  if (usb.control) usb.control->set_loop(nullptr);
+  if (usb.usb) usb.usb->stop();  // unbind first, then FunctionFS, DHCP and the configfs tree
+  const double seconds = double(hal::monotonic_ns() - t_start) / 1e9;
+  return finish_run(result, loop.stats(), seconds, usb, argv);
 }
 
 int main(int argc, char** argv) {
