@@ -34,13 +34,13 @@ Result<UvcModeOption> parse_mode(const json& j, const std::string& prefix) {
   if (m.height % 2 != 0) return fail(EINVAL, prefix + ".height: " + std::to_string(m.height) + " must be even");
   if (!fps.is_array()) fps = json::array({fps});
   if (fps.empty() || fps.size() > 8) return fail(EINVAL, prefix + ".fps: 1..8 frame rates are needed");
+  Error bad;
+  const hal::JsonFields fields([&](const std::string& path, std::string message) { bad = Error(EINVAL, path + ": " + message); });
   for (size_t i = 0; i < fps.size(); ++i) {
-    const json& v = fps[i];
     const std::string f = prefix + ".fps" + (fps.size() > 1 ? "[" + std::to_string(i) + "]" : "");
-    if (!v.is_number_integer()) return fail(EINVAL, f + ": must be an integer frame rate, not " + v.dump());
-    const int64_t n = v.get<int64_t>();
-    if (n < 1 || n > 120) return fail(EINVAL, f + ": " + std::to_string(n) + " is out of range [1, 120]");
-    if (std::find(m.fps.begin(), m.fps.end(), int(n)) == m.fps.end()) m.fps.push_back(int(n));
+    const auto n = fields.as_int(fps[i], f, 1, 120);
+    if (!n) return unexpected<Error>(bad);
+    if (std::find(m.fps.begin(), m.fps.end(), int(*n)) == m.fps.end()) m.fps.push_back(int(*n));
   }
   std::sort(m.fps.begin(), m.fps.end(), std::greater<>());
   return m;

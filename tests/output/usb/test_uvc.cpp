@@ -218,7 +218,8 @@ TEST(UvcOptions, DefaultsAndRangesNamed) {
       {{{"modes", {{{"width", 641}}}}}, "sinks.uvc.modes[0].width: 641 must be even"},
       {{{"modes", {{{"width", 8}}}}}, "sinks.uvc.modes[0].width: 8 is out of range [16, 4096]"},
       {{{"modes", {{{"fps", {30, 0}}}}}}, "sinks.uvc.modes[0].fps[1]: 0 is out of range [1, 120]"},
-      {{{"modes", {{{"fps", 29.97}}}}}, "sinks.uvc.modes[0].fps: must be an integer"},
+      {{{"modes", {{{"fps", 29.97}}}}}, "sinks.uvc.modes[0].fps: expected an integer, got 29.97"},
+      {{{"modes", {{{"fps", {30, "15"}}}}}}, "sinks.uvc.modes[0].fps[1]: expected an integer, got \"15\""},
       {{{"modes", {{{"size", 1}}}}}, "sinks.uvc.modes[0].size"},
       {json::array(), "sinks.uvc: options must be a JSON object"},
   };
