@@ -13,7 +13,12 @@ set(facet_fuzz_targets
   "model|facet_landmarks"
   "qmodel|facet_landmarks"
   "fmodel|facet_tracker"
-  "fits|facet_tracker_bench")
+  "fits|facet_tracker_bench"
+  "image|facet_update"
+  "uvc|facet_usb")
+
+# The image target signs with libsodium itself (it re-signs mutated manifests).
+pkg_check_modules(SODIUM REQUIRED IMPORTED_TARGET libsodium)
 
 if(FACET_FUZZ)
   # Only the parsers' own firmware sources are compiled here (not the whole firmware).
@@ -21,6 +26,13 @@ if(FACET_FUZZ)
   add_library(facet_fuzz_firmware STATIC ${fw}/src/config.cpp ${fw}/src/json_check.cpp ${fw}/src/board.cpp)
   target_include_directories(facet_fuzz_firmware PUBLIC ${fw}/include ${fw}/src)
   target_link_libraries(facet_fuzz_firmware PUBLIC facet_tracker facet_hal nlohmann_json::nlohmann_json)
+  # The update image format and the UVC negotiation alone (no gadget, no engine).
+  add_library(facet_fuzz_image STATIC ${fw}/update/image.cpp)
+  target_include_directories(facet_fuzz_image PUBLIC ${fw}/include PRIVATE ${fw}/update)
+  target_link_libraries(facet_fuzz_image PUBLIC facet_hal PkgConfig::SODIUM)
+  add_library(facet_fuzz_uvc STATIC ${PROJECT_SOURCE_DIR}/output/usb/uvc/control.cpp)
+  target_include_directories(facet_fuzz_uvc PUBLIC ${PROJECT_SOURCE_DIR}/output/include)
+  target_link_libraries(facet_fuzz_uvc PUBLIC facet_hal)
 endif()
 
 if(NOT FACET_FUZZ)
@@ -37,6 +49,10 @@ foreach(entry IN LISTS facet_fuzz_targets)
   if(FACET_FUZZ)
     if(lib STREQUAL "facet_firmware")
       set(lib facet_fuzz_firmware)
+    elseif(lib STREQUAL "facet_update")
+      set(lib facet_fuzz_image)
+    elseif(lib STREQUAL "facet_usb")
+      set(lib facet_fuzz_uvc)
     endif()
     add_executable(fuzz_${name} fuzz_${name}.cpp)
     target_link_libraries(fuzz_${name} PRIVATE ${lib})
@@ -52,3 +68,6 @@ foreach(entry IN LISTS facet_fuzz_targets)
   endif()
   target_include_directories(${target} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/hal/src)
 endforeach()
+if(NOT FACET_FUZZ)
+  target_link_libraries(fuzz_replay_image PRIVATE PkgConfig::SODIUM)
+endif()
