@@ -45,6 +45,22 @@ Result<void> yuyv_to_luma(std::span<const uint8_t> src, int width, int height, i
   return {};
 }
 
+Result<void> bgr_to_luma(std::span<const uint8_t> src, int width, int height, int src_stride, PlaneOut dst) {
+  if (width <= 0 || height <= 0) return fail(EINVAL, "bgr: bad frame size " + dims(width, height));
+  if (!fits(src.size(), height, width * 3, src_stride)) {
+    return fail(EINVAL, "bgr: source of " + std::to_string(src.size()) + " bytes is too short for " +
+                            dims(width, height) + " at stride " + std::to_string(src_stride));
+  }
+  if (auto r = check_dst("bgr", dst, width, height, 1); !r) return r;
+  for (int y = 0; y < height; ++y) {
+    const uint8_t* s = src.data() + size_t(y) * size_t(src_stride);
+    uint8_t* d = dst.data + size_t(y) * size_t(dst.stride);
+    // BT.601 weights in 14-bit fixed point, rounded: OpenCV's cvtColor(BGR2GRAY) integer path.
+    for (int x = 0; x < width; ++x, s += 3) d[x] = uint8_t((s[0] * 1868 + s[1] * 9617 + s[2] * 4899 + 8192) >> 14);
+  }
+  return {};
+}
+
 Result<void> nv12_to_luma(std::span<const uint8_t> src, int width, int height, int src_stride,
                           PlaneOut dst) {
   if (width <= 0 || height <= 0) return fail(EINVAL, "nv12: bad frame size " + dims(width, height));
@@ -138,7 +154,8 @@ Result<LumaView> native_luma(PixelFormat format, std::span<const uint8_t> src, i
       if (auto r = jpeg.to_luma(src, width, height, scratch); !r) return unexpected<Error>(r.error());
       return LumaView{scratch.data, width, height, scratch.stride};
     case PixelFormat::kBgr:
-      break;
+      if (auto r = bgr_to_luma(src, width, height, stride, scratch); !r) return unexpected<Error>(r.error());
+      return LumaView{scratch.data, width, height, scratch.stride};
   }
   return fail(ENOTSUP, std::string(to_string(format)) + ": not a camera buffer format");
 }

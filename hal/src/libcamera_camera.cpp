@@ -3,7 +3,7 @@
 //   libcamera:[camera-id][?width=W&height=H]      (no id: the first camera libcamera lists)
 //
 // open: the process-wide CameraManager, get + acquire the camera, generateConfiguration({Viewfinder}),
-// a format facet can read (R8, NV12 read in place; YUYV, MJPEG converted), validate,
+// a format facet can read (R8, NV12 read in place; YUYV, MJPEG, RGB888 converted), validate,
 // configure, FrameBufferAllocator, mmap of each buffer's dmabuf planes, one Request per buffer.
 // start: Camera::start + queueRequest of every idle request. libcamera completes requests on its own
 // thread (requestCompleted): the handler only pushes the request's index on a queue and signals a
@@ -61,6 +61,9 @@ bool readable(const lc::PixelFormat& f, PixelFormat& out) {
   else if (f == lc::formats::NV12) out = PixelFormat::kNv12;
   else if (f == lc::formats::YUYV) out = PixelFormat::kYuyv;
   else if (f == lc::formats::MJPEG) out = PixelFormat::kMjpeg;
+  // libcamera's formats are DRM fourccs: RGB888 is [23:0] R:G:B little-endian, i.e. B, G, R in
+  // memory (OpenCV's order); BGR888 would be R, G, B and is not read.
+  else if (f == lc::formats::RGB888) out = PixelFormat::kBgr;
   else return false;
   return true;
 }
@@ -73,7 +76,7 @@ class Core {
     lc::FrameBuffer* buffer = nullptr;
     uint8_t* plane0 = nullptr;  // first plane, mapped
     size_t plane0_size = 0;
-    std::unique_ptr<uint8_t[]> luma;  // converted luma (YUYV, MJPEG)
+    std::unique_ptr<uint8_t[]> luma;  // converted luma (YUYV, MJPEG, RGB888)
     bool queued = false;
   };
 
@@ -101,7 +104,7 @@ class Core {
     if (width > 0 && height > 0) sc.size = lc::Size(unsigned(width), unsigned(height));
     PixelFormat pf;
     if (!readable(sc.pixelFormat, pf)) {
-      for (const auto& f : {lc::formats::R8, lc::formats::NV12, lc::formats::YUYV, lc::formats::MJPEG}) {
+      for (const auto& f : {lc::formats::R8, lc::formats::NV12, lc::formats::YUYV, lc::formats::MJPEG, lc::formats::RGB888}) {
         const auto offered = sc.formats().pixelformats();
         if (std::find(offered.begin(), offered.end(), f) != offered.end()) {
           sc.pixelFormat = f;
@@ -113,14 +116,14 @@ class Core {
     auto status = config_->validate();
     if (status == lc::CameraConfiguration::Invalid) return fail(EINVAL, name_ + ": configuration " + asked + " is invalid");
     if (!readable(sc.pixelFormat, format_)) {
-      return fail(ENOTSUP, name_ + ": camera offers " + sc.pixelFormat.toString() + " (facet reads R8, NV12, YUYV, MJPEG)");
+      return fail(ENOTSUP, name_ + ": camera offers " + sc.pixelFormat.toString() + " (facet reads R8, NV12, YUYV, MJPEG, RGB888)");
     }
     if (int r = cam_->configure(config_.get()); r < 0) return fail(-r, name_ + ": configure " + sc.toString() + " failed");
     adjusted_ = status == lc::CameraConfiguration::Adjusted ? " (adjusted from " + asked + ")" : "";
     width_ = int(sc.size.width);
     height_ = int(sc.size.height);
     stride_ = int(sc.stride);
-    if (stride_ == 0) stride_ = format_ == PixelFormat::kYuyv ? 2 * width_ : width_;
+    if (stride_ == 0) stride_ = format_ == PixelFormat::kYuyv ? 2 * width_ : format_ == PixelFormat::kBgr ? 3 * width_ : width_;
     stream_ = sc.stream();
 
     alloc_ = std::make_unique<lc::FrameBufferAllocator>(cam_);
@@ -148,7 +151,7 @@ class Core {
       s.request = cam_->createRequest(slots_.size());
       if (!s.request) return fail(ENOMEM, name_ + ": createRequest failed");
       if (int r = s.request->addBuffer(stream_, s.buffer); r < 0) return fail(-r, name_ + ": Request::addBuffer failed");
-      if (format_ == PixelFormat::kYuyv || format_ == PixelFormat::kMjpeg) {
+      if (format_ == PixelFormat::kYuyv || format_ == PixelFormat::kMjpeg || format_ == PixelFormat::kBgr) {
         s.luma.reset(new uint8_t[size_t(width_) * size_t(height_)]);
       }
       slots_.push_back(std::move(s));

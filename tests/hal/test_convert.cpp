@@ -4,6 +4,8 @@
 
 #include <gtest/gtest.h>
 
+#include <opencv2/imgproc.hpp>
+#include <random>
 #include <vector>
 
 #include "facet/hal/convert.h"
@@ -140,6 +142,34 @@ TEST(Convert, NativeLumaInPlaceOrConverted) {
   EXPECT_EQ(m->data, scratch.data());
   EXPECT_EQ(m->at(8, 0), 200);
   EXPECT_FALSE(native_luma(PixelFormat::kBgr, grey, 2, 2, 3, out(scratch, 2), dec));
+}
+
+TEST(Convert, BgrToLumaMatchesOpenCvsGrey) {
+  // 7 × 5 random pixels, rows padded to 24 bytes: every output equals cvtColor(BGR2GRAY)'s.
+  const int w = 7, h = 5, stride = 24;
+  std::vector<uint8_t> bgr(size_t(stride) * h, 0xEE);
+  std::mt19937 rng(5);
+  for (int y = 0; y < h; ++y)
+    for (int x = 0; x < 3 * w; ++x) bgr[size_t(y * stride + x)] = uint8_t(rng());
+  std::vector<uint8_t> luma(size_t(w) * h);
+  ASSERT_TRUE(bgr_to_luma(bgr, w, h, stride, out(luma, w)));
+  cv::Mat expected;
+  cv::cvtColor(cv::Mat(h, w, CV_8UC3, bgr.data(), stride), expected, cv::COLOR_BGR2GRAY);
+  for (int y = 0; y < h; ++y)
+    for (int x = 0; x < w; ++x) EXPECT_EQ(luma[size_t(y * w + x)], expected.at<uint8_t>(y, x)) << x << "," << y;
+  // Pure blue, green and red: 29, 150, 76 (BT.601 weights 0.114, 0.587, 0.299).
+  const std::vector<uint8_t> primaries = {255, 0, 0, 0, 255, 0, 0, 0, 255};
+  std::vector<uint8_t> p(3);
+  JpegDecoder dec;
+  auto v = native_luma(PixelFormat::kBgr, primaries, 3, 1, 9, out(p, 3), dec);
+  ASSERT_TRUE(v) << v.error().to_string();
+  EXPECT_EQ(v->at(0, 0), 29);
+  EXPECT_EQ(v->at(1, 0), 150);
+  EXPECT_EQ(v->at(2, 0), 76);
+  // A row shorter than 3 × width is refused, naming the format.
+  auto short_row = bgr_to_luma(std::span<const uint8_t>(primaries.data(), 8), 3, 1, 9, out(p, 3));
+  ASSERT_FALSE(short_row);
+  EXPECT_NE(short_row.error().message.find("bgr:"), std::string::npos);
 }
 
 }  // namespace

@@ -22,7 +22,7 @@ capture() {
   local uri
   uri=$(grep -m1 "^libcamera:" /tmp/list.txt | cut -f1)
   [ -n "$uri" ] || die "no libcamera camera listed"
-  if ! "$bin/facet-hal-probe" --max 5 --timeout-ms 5000 "$uri" > /tmp/p.out 2> /tmp/p.err; then
+  if ! "$bin/facet-hal-probe" --max 5 --timeout-ms 5000 --save /tmp/lc.pgm "$uri" > /tmp/p.out 2> /tmp/p.err; then
     cat /tmp/p.err
     # A camera whose formats facet cannot read is a missing feature of the backend, not a
     # broken path: reported pending with the formats the camera has.
@@ -30,7 +30,7 @@ capture() {
       cam -c1 -I > /tmp/cam-info.txt 2>&1 || true
       local have
       have=$(sed -n 's/.*Pixelformat: \([A-Za-z0-9_]*\).*/\1/p' /tmp/cam-info.txt | sort -u | tr '\n' ' ')
-      skip_pending "$(grep -o "camera offers .*" /tmp/p.err | tail -n1); the camera's stream formats: ${have:-see cam -c1 -I}; hal/src/libcamera_camera.cpp has no RGB path"
+      skip_pending "$(grep -o "camera offers .*" /tmp/p.err | tail -n1); the camera's stream formats: ${have:-see cam -c1 -I}"
     fi
     die "probe $uri failed: $(grep 'facet-hal-probe:' /tmp/p.err | tail -n1)"
   fi
@@ -41,6 +41,19 @@ capture() {
   h=$(kv height < /tmp/p.out)
   [ "$w" -gt 0 ] && [ "$h" -gt 0 ] || die "frames have no size: $(tail -n1 /tmp/p.out)"
   grep -q "${w}x${h}" /tmp/p.err || die "frame size ${w}x${h} differs from the opened line: $(head -n1 /tmp/p.err)"
+  # vimc draws a test pattern: the luma the tracker would read has content, not one flat value.
+  python3 - /tmp/lc.pgm "$w" "$h" << 'PY' || die "$(tail -n 1 /tmp/py.err)"
+import sys
+data = open(sys.argv[1], 'rb').read()
+w, h = int(sys.argv[2]), int(sys.argv[3])
+pix = data[len(data) - w * h:]
+levels = len(set(pix))
+lo, hi = min(pix), max(pix)
+print(f"luma {w}x{h}: {levels} levels, range {lo}..{hi}")
+if levels < 8 or hi - lo < 64:
+    open('/tmp/py.err', 'w').write(f"the captured luma is flat: {levels} levels, range {lo}..{hi}\n")
+    sys.exit(1)
+PY
 }
 
 check libcamera-list list

@@ -28,6 +28,10 @@ struct PlaneOut {
 Result<void> yuyv_to_luma(std::span<const uint8_t> src, int width, int height, int src_stride,
                           PlaneOut dst);
 
+// Interleaved B, G, R (3 bytes per pixel) → luma, BT.601 weights rounded as OpenCV's
+// cvtColor(BGR2GRAY) does (the same values, so a camera and a replay of its frames agree).
+Result<void> bgr_to_luma(std::span<const uint8_t> src, int width, int height, int src_stride, PlaneOut dst);
+
 // NV12 (Y plane, then interleaved UV) → luma: copies the first `height` rows of the Y plane.
 // (Where the Y plane can be read in place, cameras point the Frame's luma at it instead.)
 Result<void> nv12_to_luma(std::span<const uint8_t> src, int width, int height, int src_stride,
@@ -62,7 +66,7 @@ class JpegDecoder {
 };
 
 // The luma plane of one native camera buffer `src` (rows `stride` bytes apart; ignored for MJPEG):
-// grey and NV12 are read in place (the view points into `src`); YUYV and MJPEG are converted into
+// grey and NV12 are read in place (the view points into `src`); YUYV, MJPEG and BGR are converted into
 // `scratch`, which must hold width × height bytes (the view's stride is then `width`).
 Result<LumaView> native_luma(PixelFormat format, std::span<const uint8_t> src, int width, int height,
                              int stride, PlaneOut scratch, JpegDecoder& jpeg);
