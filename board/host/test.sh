@@ -23,7 +23,8 @@ if [ "${FACET_SANITIZE_STAGE:-1}" != 0 ]; then
     hal_robustness_test output_pose_test output_registry_test output_hid_test output_file_test
     output_file_robustness_test output_net_test firmware_config_test firmware_loop_test
     firmware_robustness_test firmware_facetd_test fuzz_replay_config fuzz_replay_board fuzz_replay_uri
-    fuzz_replay_y4m fuzz_replay_model fuzz_replay_qmodel fuzz_replay_fmodel fuzz_replay_fits)
+    fuzz_replay_y4m fuzz_replay_model fuzz_replay_qmodel fuzz_replay_fmodel fuzz_replay_fits fuzz_replay_image
+    fuzz_replay_uvc)
   cmake --preset sanitize >/dev/null
   cmake --build build-sanitize -j"$(nproc)" $(printf -- '--target %s ' "${sanitize_targets[@]}") >/dev/null
   # Unbuilt suites appear as *_NOT_BUILT placeholders; the bounded soak runs in the first pass.
