@@ -25,6 +25,13 @@ Result<void> check_dst(const char* what, const PlaneOut& dst, int width, int hei
   return {};
 }
 
+// The source of `rows` rows of `row_bytes`, `stride` apart, fits in `src` (EINVAL naming `what`).
+Result<void> check_src(const char* what, std::span<const uint8_t> src, int width, int height, int row_bytes, int stride) {
+  if (fits(src.size(), height, row_bytes, stride)) return {};
+  return fail(EINVAL, std::string(what) + ": source of " + std::to_string(src.size()) + " bytes is too short for " +
+                          dims(width, height) + " at stride " + std::to_string(stride));
+}
+
 }  // namespace
 
 Result<void> yuyv_to_luma(std::span<const uint8_t> src, int width, int height, int src_stride,
@@ -32,10 +39,7 @@ Result<void> yuyv_to_luma(std::span<const uint8_t> src, int width, int height, i
   if (width <= 0 || height <= 0 || width % 2 != 0) {
     return fail(EINVAL, "yuyv: bad frame size " + dims(width, height) + " (width must be even and > 0)");
   }
-  if (!fits(src.size(), height, width * 2, src_stride)) {
-    return fail(EINVAL, "yuyv: source of " + std::to_string(src.size()) + " bytes is too short for " +
-                            dims(width, height) + " at stride " + std::to_string(src_stride));
-  }
+  if (auto r = check_src("yuyv", src, width, height, width * 2, src_stride); !r) return r;
   if (auto r = check_dst("yuyv", dst, width, height, 1); !r) return r;
   for (int y = 0; y < height; ++y) {
     const uint8_t* s = src.data() + size_t(y) * size_t(src_stride);
@@ -47,10 +51,7 @@ Result<void> yuyv_to_luma(std::span<const uint8_t> src, int width, int height, i
 
 Result<void> bgr_to_luma(std::span<const uint8_t> src, int width, int height, int src_stride, PlaneOut dst) {
   if (width <= 0 || height <= 0) return fail(EINVAL, "bgr: bad frame size " + dims(width, height));
-  if (!fits(src.size(), height, width * 3, src_stride)) {
-    return fail(EINVAL, "bgr: source of " + std::to_string(src.size()) + " bytes is too short for " +
-                            dims(width, height) + " at stride " + std::to_string(src_stride));
-  }
+  if (auto r = check_src("bgr", src, width, height, width * 3, src_stride); !r) return r;
   if (auto r = check_dst("bgr", dst, width, height, 1); !r) return r;
   for (int y = 0; y < height; ++y) {
     const uint8_t* s = src.data() + size_t(y) * size_t(src_stride);
@@ -64,10 +65,7 @@ Result<void> bgr_to_luma(std::span<const uint8_t> src, int width, int height, in
 Result<void> nv12_to_luma(std::span<const uint8_t> src, int width, int height, int src_stride,
                           PlaneOut dst) {
   if (width <= 0 || height <= 0) return fail(EINVAL, "nv12: bad frame size " + dims(width, height));
-  if (!fits(src.size(), height, width, src_stride)) {
-    return fail(EINVAL, "nv12: source of " + std::to_string(src.size()) + " bytes is too short for " +
-                            dims(width, height) + " at stride " + std::to_string(src_stride));
-  }
+  if (auto r = check_src("nv12", src, width, height, width, src_stride); !r) return r;
   if (auto r = check_dst("nv12", dst, width, height, 1); !r) return r;
   for (int y = 0; y < height; ++y) {
     std::memcpy(dst.data + size_t(y) * size_t(dst.stride), src.data() + size_t(y) * size_t(src_stride),
