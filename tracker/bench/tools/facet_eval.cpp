@@ -1,6 +1,7 @@
 // facet-eval: accuracy of the regressor on face folders (images), tracking on clips (video) and
 // pose/expression accuracy on synthetic sequences with known truth (synthetic).
-//   facet-eval images DIR [--init detector|box] [--compare dlib] [--predictions FILE] [--plot F.svg|png]
+//   facet-eval images DIR [--init detector|box] [--compare dlib] [--predictions FILE] [--weights FILE]
+//                         [--plot F.svg|png]
 // Summary last on stdout: NME=<mean>% median=<m>% fail8=<f>% n=<n> detected=<d>
 #include <algorithm>
 #include <chrono>
@@ -26,7 +27,9 @@
 #include "model/fits_file.h"
 #include "facet/tracker/fixed_regressor.h"
 #include "train/quantize.h"
+#include "facet/tracker/refit.h"
 #include "facet/tracker/regressor.h"
+#include "facet/tracker/tracker_tuning.h"
 #include "train/face_set.h"
 #include "train/pairs.h"
 
@@ -56,12 +59,17 @@ images: single-image accuracy on a face folder (landmarks.tsv + images/).
   --compare dlib       also run Debian's dlib 68-point predictor (its HOG detector, GT-box fallback)
   --dlib-model PATH    default /usr/share/dlib/shape_predictor_68_face_landmarks.dat
   --predictions FILE   write facet's 68 points per face (landmarks.tsv layout)
+  --weights FILE       write the 52 ARKit weights per face (ARKit order; header row: name and the names;
+                       rows in the --predictions order): the Tracker's refit of the face's 68 points on
+                       that image alone (mean identity, f = 1.2 x the larger image side, as after a
+                       detection), weights as the refit gives them (relative-to-rest off)
   --dlib-predictions FILE  with --compare dlib: dlib's 68 points per face, the same layout
   --per-face FILE      per-face NME table (none by default)
   --plot FILE.svg|png  CED curves of facet (and dlib)
   --model PATH         regressor model (default: the shipped landmarks_detect.qmodel, the firmware's
                        detection cascade; with --float landmarks_reference.model)
-  --face-model F       face model for a DDE model (default: the shipped tracker/models/face.fmodel); a DDE
+  --face-model F       face model of --weights and of a DDE model (default: the shipped
+                       tracker/models/face.fmodel); a DDE
                        model runs from one start (u = 0, f = 1.2 x the larger image side), --inits ignored
   --float              run a float --model as the float reference (default: the fixed-point runtime;
                        a float --model is quantised in memory at --rank R, default 32)
@@ -226,14 +234,54 @@ struct ImageResults {
   int detected = 0, dlib_found = 0;
 };
 
+// --weights: per face, the refit (as the Tracker's first frame of a face: fresh history, mean identity,
+// its initial focal length) of the regressed points, the ARKit weights it gives.
+Result<void> write_image_weights(const std::string& path, const FaceModel& model, const train::FaceSet& set,
+                                 const std::vector<std::vector<float>>& preds) {
+  std::ofstream f(path);
+  if (!f) return fail(EIO, "--weights: cannot write '" + path + "'");
+  f << "name";
+  for (std::string_view n : kArkitNames) f << '\t' << n;
+  f << '\n';
+  const Eigen::VectorXd identity = Eigen::VectorXd::Zero(model.num_identity());
+  Refitter refit(model, shipped_refit_options());
+  char buf[32];
+  for (size_t i = 0; i < set.names.size() && i < preds.size(); ++i) {
+    if (preds[i].size() != 2 * kNumLandmarks) continue;
+    Landmarks2d s;
+    for (int k = 0; k < kNumLandmarks; ++k) s(0, k) = preds[i][2 * size_t(k)], s(1, k) = preds[i][2 * size_t(k) + 1];
+    const cv::Mat& img = set.images[i];
+    const PinholeCamera camera{1.2 * std::max(img.cols, img.rows), img.cols, img.rows};
+    refit.reset();
+    double nme3d = 0;
+    const DdeShape shape = refit.fit(s, identity, camera, &nme3d);
+    std::array<double, kNumIctExpressions> e{};
+    for (int j = 0; j < kNumIctExpressions; ++j) e[size_t(j)] = shape.expression(j);
+    f << set.names[i];
+    for (float w : ict_to_arkit(e)) {
+      std::snprintf(buf, sizeof buf, "\t%.4f", double(w));
+      f << buf;
+    }
+    f << '\n';
+  }
+  if (!f) return fail(EIO, "--weights: write failed '" + path + "'");
+  return {};
+}
+
 // The tables, plot and extra lines the options ask for (--predictions, --per-face, --plot, --groups,
 // --yaw-bins). Returns the tool's exit status on a failure, 0 otherwise.
 int write_image_reports(const hal::Args& args, const std::string& dir, const train::FaceSet& set, const ImageResults& r,
-                        bool with_dlib) {
+                        bool with_dlib, const std::optional<FaceModel>& weights_model) {
   const size_t n = set.names.size();
   for (const auto& [option, points] : {std::pair{"predictions", &r.preds}, std::pair{"dlib-predictions", &r.dlib_preds}}) {
     if (!args.has(option)) continue;
     if (auto ok = train::write_predictions(args.get(option), set, *points); !ok) {
+      std::cerr << "facet-eval: " << ok.error().to_string() << "\n";
+      return 1;
+    }
+  }
+  if (weights_model) {
+    if (auto ok = write_image_weights(args.get("weights"), *weights_model, set, r.preds); !ok) {
       std::cerr << "facet-eval: " << ok.error().to_string() << "\n";
       return 1;
     }
@@ -346,6 +394,15 @@ int run_images(const hal::Args& args) {
       return 1;
     }
   }
+  std::optional<FaceModel> weights_model;  // --weights, loaded before the faces are run
+  if (args.has("weights")) {
+    auto m = FaceModel::load(args.get("face-model", default_face_model_path()));
+    if (!m) {
+      std::cerr << "facet-eval: --weights: " << m.error().to_string() << "\n";
+      return 1;
+    }
+    weights_model.emplace(std::move(*m));
+  }
   FaceRegressor regressor(*cascade, how);
   const size_t n = set->names.size();
   ImageResults res;
@@ -387,7 +444,7 @@ int run_images(const hal::Args& args) {
                regress_us / double(n), dde ? 1 : how.inits, !dde && how.inits > 1 ? "s" : "",
                !dde && how.mirror ? ", mirrored" : "", cascade->path.c_str(),
                cascade->use_fixed ? "fixed-point" : dde ? "float, DDE" : "float");
-  if (int rc = write_image_reports(args, dir, *set, res, with_dlib); rc != 0) return rc;
+  if (int rc = write_image_reports(args, dir, *set, res, with_dlib, weights_model); rc != 0) return rc;
   if (with_dlib) print_summary("dlib ", summarise(res.dlib_nme), res.dlib_found);
   print_summary("", summarise(res.nme), res.detected);
   return 0;
@@ -401,7 +458,7 @@ int main(int argc, char** argv) try {
   if (sub == "images") {
     flags.insert(flags.end(), {"float", "fixed", "no-mirror", "groups"});
     options = {"init", "inits", "track-model", "passes", "pass-first-stage", "compare", "dlib-model", "predictions",
-               "dlib-predictions", "per-face", "plot", "model", "face-model", "rank", "yaw-bins"};
+               "dlib-predictions", "per-face", "plot", "model", "face-model", "rank", "yaw-bins", "weights"};
   } else if (sub == "video" || sub == "synthetic") {
     flags.insert(flags.end(), tools::kEvaluationTrackerFlags.begin(), tools::kEvaluationTrackerFlags.end());
     options = tools::kEvaluationTrackerOptions;
