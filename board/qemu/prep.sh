@@ -4,11 +4,15 @@
 #   deb/          linux-image-<abi>-<arch>.deb (apt-get download; the kernel is not installed)
 #   kroot/        the .deb unpacked, plus the out-of-tree modules (amd64: vimc, vkms, dummy_hcd
 #                 with isochronous endpoints), depmod'ed
-#   src/, kmod/   the driver sources extracted from linux-source-6.1 and their builds (amd64)
+#   src/, kmod/   the driver sources extracted from linux-source-6.1 and v4l2loopback-source, and
+#                 their builds (amd64)
 #   initrd.gz     busybox, board/qemu/init and the module closure; rebuilt on every run
 # The ABI is the one Debian ships now (apt-cache), so a new kernel point release is picked up and
-# rebuilt. Prints the prepared folder on stdout.
-# Usage: board/qemu/prep.sh [--arch amd64|arm64]
+# rebuilt. Prints the prepared folder on stdout. Runs one at a time per architecture (a lock in
+# the cache), so that concurrent runs (two clones) never see a half-built tree.
+# Usage: board/qemu/prep.sh [--arch amd64|arm64] [--into DIR]
+#   --into DIR   also copy vmlinuz, initrd.gz and abi into DIR (a run's own folder), under the
+#                lock: a later prep by another run cannot change what this run boots
 set -euo pipefail
 source "$(dirname "$0")/lib.sh"
 
@@ -17,23 +21,33 @@ usage() {
 }
 
 arch=amd64
+into=""
 while [ $# -gt 0 ]; do
   case "$1" in
     --help | -h) usage; exit 0 ;;
     --arch) [ $# -ge 2 ] || die "--arch needs a value"; arch=$2; shift ;;
+    --into) [ $# -ge 2 ] || die "--into needs a value"; into=$2; shift ;;
     *) die "unknown option '$1' (see --help)" ;;
   esac
   shift
 done
 arch_check "$arch"
+[ -z "$into" ] || [ -d "$into" ] || die "--into $into: no such folder"
+need_cmd flock util-linux
+mkdir -p "$cache_root"
+exec 9> "$cache_root/.prep-$arch.lock"
+if ! flock -n 9; then
+  progress "waiting for another run's prep.sh --arch $arch (lock $cache_root/.prep-$arch.lock)"
+  flock 9
+fi
 
 # Modules the checks load, with everything they depend on (the closure is computed below).
 modules=(virtio_pci virtio_console 9pnet_virtio 9p configfs vivid dummy_hcd libcomposite usb_f_hid
   usb_f_ncm usb_f_fs usbhid hid-generic cdc_ncm)
-# Built here from linux-source-6.1 (amd64 only): name, source folder in the tree, kbuild variable.
-oot_names=(vimc vkms dummy_hcd)
+# Built here (amd64 only): from linux-source-6.1, and v4l2loopback from v4l2loopback-source.
+oot_names=(vimc vkms dummy_hcd v4l2loopback)
 if [ "$arch" = amd64 ]; then
-  modules+=(vimc vkms bochs usb_f_uvc uvcvideo)
+  modules+=(vimc vkms bochs usb_f_uvc uvcvideo v4l2loopback)
 fi
 
 need_cmd apt-get apt
@@ -91,6 +105,7 @@ if [ "$arch" = amd64 ]; then
   need_cmd patch patch
   need_cmd xz xz-utils
   need_file /usr/src/linux-source-6.1.tar.xz linux-source-6.1
+  need_file /usr/src/v4l2loopback.tar.bz2 v4l2loopback-source
   headers=/usr/src/linux-headers-$kver
   [ -d "$headers" ] || apt_install "linux-headers-$kver"
   need_file "$headers/Makefile" "linux-headers-$kver"
@@ -111,8 +126,9 @@ if [ "$arch" = amd64 ]; then
   imgver=$(dpkg-deb -f "$deb" Version)
   [ "${srcver%%-*}" = "${imgver%%-*}" ] ||
     progress "note: linux-source-6.1 is $srcver, the kernel $imgver (same ABI $abi: modules load)"
+  lbver=$(dpkg-query -W -f='${Version}' v4l2loopback-source)
   kmod="$cache/kmod"
-  if [ "$(cat "$kmod/.stamp" 2>/dev/null)" != "$stamp $srcver" ]; then
+  if [ "$(cat "$kmod/.stamp" 2>/dev/null)" != "$stamp $srcver $lbver" ]; then
     rm -rf "$kmod" && mkdir -p "$kmod"
     cp -r "$src/drivers/media/test-drivers/vimc" "$kmod/vimc"
     cp -r "$src/drivers/gpu/drm/vkms" "$kmod/vkms"
@@ -122,6 +138,10 @@ if [ "$arch" = amd64 ]; then
     patch -s -p5 -d "$kmod/dummy_hcd" < "$qemu_dir/dummy_hcd-isoc.diff" ||
       die "board/qemu/dummy_hcd-isoc.diff does not apply to linux-source-6.1 $srcver"
     echo 'obj-m += dummy_hcd.o' > "$kmod/dummy_hcd/Kbuild"
+    # Debian's tarball holds modules/v4l2loopback/ (its Makefile sets obj-m for kbuild).
+    mkdir "$kmod/v4l2loopback"
+    tar -xjf /usr/src/v4l2loopback.tar.bz2 -C "$kmod/v4l2loopback" --strip-components=2 \
+      modules/v4l2loopback/v4l2loopback.c modules/v4l2loopback/v4l2loopback_formats.h modules/v4l2loopback/Makefile
     for m in "${oot_names[@]}"; do
       progress "building $m.ko against linux-headers-$kver"
       make -s -C "$headers" M="$kmod/$m" CONFIG_VIDEO_VIMC=m CONFIG_DRM_VKMS=m \
@@ -129,13 +149,14 @@ if [ "$arch" = amd64 ]; then
         { tail -n 20 "$kmod/$m.log" >&2; die "building $m.ko failed (log: $kmod/$m.log)"; }
       [ -f "$kmod/$m/$m.ko" ] || die "building $m.ko produced no module (log: $kmod/$m.log)"
     done
-    echo "$stamp $srcver" > "$kmod/.stamp"
+    echo "$stamp $srcver $lbver" > "$kmod/.stamp"
   fi
 fi
 
 # --- the unpacked kernel with the out-of-tree modules in place ---
 kroot="$cache/kroot"
-if [ "$(cat "$kroot/.stamp" 2>/dev/null)" != "$stamp $(basename "$deb")" ]; then
+kstamp="$stamp $(basename "$deb") $(cat "$cache/kmod/.stamp" 2>/dev/null)"  # rebuilt modules: unpack again
+if [ "$(cat "$kroot/.stamp" 2>/dev/null)" != "$kstamp" ]; then
   progress "unpacking $(basename "$deb")"
   rm -rf "$kroot"
   dpkg-deb -x "$deb" "$kroot"
@@ -143,7 +164,7 @@ if [ "$(cat "$kroot/.stamp" 2>/dev/null)" != "$stamp $(basename "$deb")" ]; then
   [ -d "$mdir" ] || die "$(basename "$deb") has no lib/modules/$kver"
   if [ "$arch" = amd64 ]; then
     mkdir -p "$mdir/extra"
-    cp "$kmod/vimc/vimc.ko" "$kmod/vkms/vkms.ko" "$mdir/extra/"
+    cp "$kmod/vimc/vimc.ko" "$kmod/vkms/vkms.ko" "$kmod/v4l2loopback/v4l2loopback.ko" "$mdir/extra/"
     # Replaces Debian's dummy_hcd: depmod -b prefers kernel/ over an updates/ copy here.
     stock=$(find "$mdir/kernel/drivers/usb/gadget/udc" -name 'dummy_hcd.ko*')
     [ -n "$stock" ] || die "$(basename "$deb") has no dummy_hcd module"
@@ -151,7 +172,7 @@ if [ "$(cat "$kroot/.stamp" 2>/dev/null)" != "$stamp $(basename "$deb")" ]; then
     cp "$kmod/dummy_hcd/dummy_hcd.ko" "$mdir/kernel/drivers/usb/gadget/udc/dummy_hcd.ko"
   fi
   depmod -b "$kroot" "$kver"
-  echo "$stamp $(basename "$deb")" > "$kroot/.stamp"
+  echo "$kstamp" > "$kroot/.stamp"
 fi
 vmlinuz="$kroot/boot/vmlinuz-$kver"
 [ -f "$vmlinuz" ] || die "$(basename "$deb") has no boot/vmlinuz-$kver"
@@ -183,4 +204,8 @@ depmod -b "$r" "$kver"
 (cd "$r" && find . | cpio -o -H newc --quiet | gzip -1) > "$cache/initrd.gz"
 ln -sf "$vmlinuz" "$cache/vmlinuz"
 echo "$abi" > "$cache/abi"
+if [ -n "$into" ]; then
+  cp "$vmlinuz" "$into/vmlinuz"
+  cp "$cache/initrd.gz" "$cache/abi" "$into/"
+fi
 echo "$cache"

@@ -6,13 +6,17 @@
 # or `PENDING name: why` and ends with `N passed, M failed` (pending ones are not counted);
 # exits 0 when nothing failed and something passed, else 1; 2 on a set-up error.
 # Kernel, modules and initramfs are prepared by prep.sh and cached under
-# ${XDG_CACHE_HOME:-$HOME/.cache}/facet/qemu/; each run's logs stay in <cache>/run-<arch>/.
+# ${XDG_CACHE_HOME:-$HOME/.cache}/facet/qemu/ (shared, behind a lock); each run has its own folder,
+# <cache>/runs/<arch>.XXXXXX (its kernel, initramfs, inputs and logs), removed at the end when
+# every check passed and kept (the path printed) otherwise or with --keep; so concurrent runs
+# (two clones) do not collide.
 # Usage: board/qemu/run-tests.sh [options]
 #   --arch amd64|arm64  guest architecture (default amd64; arm64: qemu-system-aarch64 -M virt)
 #   --only NAME[,NAME]  run only these check scripts (file names without NN- and .sh)
 #   --build-dir DIR     facet's build folder (default: build/ of this clone)
 #   --no-setup          skip board/host/setup.sh --no-build (packages) and the build step
 #   --timeout S         per-VM limit in seconds (default 300)
+#   --keep              keep the run folder (logs) even when everything passed
 #   --help
 # Environment: FACET_QEMU_ACCEL=kvm to try KVM (default tcg: nested KVM hung the guest at boot).
 set -euo pipefail
@@ -27,6 +31,7 @@ only=""
 build_dir="$repo_root/build"
 setup=1
 vm_timeout=300
+keep=0
 while [ $# -gt 0 ]; do
   case "$1" in
     --help | -h) usage; exit 0 ;;
@@ -34,6 +39,7 @@ while [ $# -gt 0 ]; do
     --only) [ $# -ge 2 ] || die "--only needs a value"; only=$2; shift ;;
     --build-dir) [ $# -ge 2 ] || die "--build-dir needs a value"; build_dir=$2; shift ;;
     --no-setup) setup=0 ;;
+    --keep) keep=1 ;;
     --timeout) [ $# -ge 2 ] || die "--timeout needs a value"; vm_timeout=$2; shift ;;
     *) die "unknown option '$1' (see --help)" ;;
   esac
@@ -52,7 +58,7 @@ if [ "$arch" = amd64 ]; then
   qemu=(qemu-system-x86_64 -machine q35 -m 2048)
   console=ttyS0
   checks_dir="$qemu_dir/checks"
-  targets=(facetd facet-hal-probe facet-avatar facet-hid-descriptor facet-gadget facetctl facet-image)
+  targets=(facetd facet-hal-probe facet-avatar facet-hid-descriptor facet-gadget facetctl facet-image facet-v4l2-feed)
 else
   need_cmd qemu-system-aarch64 qemu-system-arm
   qemu=(qemu-system-aarch64 -M virt -cpu cortex-a72 -m 1024)
@@ -75,15 +81,28 @@ for t in "${targets[@]}"; do
   [ -x "$build_dir/bin/$t" ] || die "$build_dir/bin/$t missing (cmake --build $build_dir --target $t)"
 done
 
-# --- kernel, modules, initramfs ---
-progress "preparing the $arch kernel and initramfs (prep.sh)"
-prepared=$("$qemu_dir/prep.sh" --arch "$arch")
-abi=$(cat "$prepared/abi")
+# --- the run folder (this run's own), shared read-only with the guest at the same path ---
+mkdir -p "$cache_root/runs"
+# Folders of earlier runs kept for their logs go after two days.
+find "$cache_root/runs" -mindepth 1 -maxdepth 1 -type d -mmin +2880 -exec rm -rf {} + 2>/dev/null || true
+run=$(mktemp -d "$cache_root/runs/$arch.XXXXXX")
+chmod 755 "$run"
+finish() {
+  local rc=$?
+  if [ $rc -eq 0 ] && [ $keep -eq 0 ]; then
+    rm -rf "$run"
+  else
+    progress "run folder kept: $run"
+  fi
+  exit $rc
+}
+trap finish EXIT
 
-# --- the run folder, shared read-only with the guest at the same path ---
-run="$cache_root/run-$arch"
-rm -rf "$run"
-mkdir -p "$run"
+# --- kernel, modules, initramfs (shared cache; this run's copy in $run) ---
+progress "preparing the $arch kernel and initramfs (prep.sh)"
+"$qemu_dir/prep.sh" --arch "$arch" --into "$run" > /dev/null
+prepared=$run
+abi=$(cat "$prepared/abi")
 clip="$repo_root/build/samples/franck.mp4"
 [ -s "$clip" ] || clip="$repo_root/../shared/data/video/franck.mp4"
 if [ -s "$clip" ]; then
@@ -171,6 +190,7 @@ run_vm() {
   want=$(sed -n 's/^# facet-vm-timeout: \([0-9][0-9]*\)$/\1/p' "$script" | head -n 1)
   [ -n "$want" ] && [ "$want" -gt "$limit" ] && limit=$want
   progress "booting $arch VM for $name"
+  local t_vm=$SECONDS
   timeout --kill-after=10 "$limit" "${qemu[@]}" -accel "${FACET_QEMU_ACCEL:-tcg}" -smp 2 \
     -display none -no-reboot -nic none -monitor none \
     -serial "file:$out/console.log" \
@@ -183,7 +203,7 @@ run_vm() {
   qpid=$!
   handle() {
     local l=$1
-    echo "$l" >> "$out/port.log"
+    echo "$((SECONDS - t_vm)) $l" >> "$out/port.log"  # seconds since the VM started
     case "$l" in
       FACET-PLAN\ *) read -r -a planned <<< "${l#FACET-PLAN }" ;;
       FACET-RESULT\ *)
@@ -212,6 +232,7 @@ run_vm() {
     fi
   done
   wait "$qpid" || rc=$?
+  progress "VM for $name: $((SECONDS - t_vm)) s"
   while IFS= read -r -t 0.5 -u "$rfd" line; do handle "$partial$line"; partial=""; done
   exec {rfd}>&- {wfd}>&-
   local why=""

@@ -5,10 +5,11 @@
 # FunctionFS head tracker + control, NCM); the same guest's host side (usbhid, hidraw, cdc_ncm,
 # libusb through facetctl) stands for the PC. Needs the sample clip in the run folder (facetd part).
 # Run on Debian's 6.1.0-59 kernel with dummy_hcd: all 14 checks passed.
-# facet-vm-timeout: 480
-# (202 s measured on a quiet machine; at a load average of 7 on 2 cores the VM passed 300 s mid-run)
+# facet-vm-timeout: 900
+# (202 s measured on a quiet machine; at a load average of 7 on 2 cores the VM passed 300 s mid-run,
+# at 10–12 it passed 480 s: the limit only catches a hung guest)
 . "$(dirname "$0")/lib.sh"
-plan usb-bind usb-enumerate usb-hid-descriptors usb-head-tracker usb-control usb-dhcp usb-teardown facetd-usb-up facetd-stream facetd-head-tracker-reports facetd-control facetd-replug facetd-apply facetd-usb-down
+plan usb-bind usb-enumerate usb-hid-descriptors usb-head-tracker usb-control usb-dhcp usb-teardown facetd-usb-up facetd-ncm-vmc-osf facetd-stream facetd-head-tracker-reports facetd-control facetd-replug facetd-apply facetd-usb-down
 for m in dummy_hcd libcomposite usb_f_hid usb_f_ncm usb_f_fs usbhid hid-generic cdc_ncm; do
   modprobe $m || die "modprobe $m failed"
 done
@@ -116,11 +117,21 @@ def msg(t, extra=b""):
     p[28:34] = mac; p[236:240] = b"\x63\x82\x53\x63"
     return bytes(p) + bytes([53, 1, t]) + extra + b"\xff"
 for t, want in ((1, 2), (3, 5)):
-    s.sendto(msg(t, b"\x32\x04" + bytes([169, 254, 77, 2]) if t == 3 else b""), ("255.255.255.255", 67))
-    try:
-        r, _ = s.recvfrom(1500)
-    except socket.timeout:
-        bad("no DHCP reply to message type %d" % t)
+    # Sent again after each 5 s without a reply, as a DHCP client retransmits (RFC 2131 4.1): the
+    # link's carrier may come up after the first message under a loaded TCG guest.
+    r = None
+    for attempt in range(4):
+        s.sendto(msg(t, b"\x32\x04" + bytes([169, 254, 77, 2]) if t == 3 else b""), ("255.255.255.255", 67))
+        try:
+            while r is None:
+                got, _ = s.recvfrom(1500)
+                if len(got) > 242 and got[242] == want: r = got
+                else: print("skipped a reply of %d bytes (an answer to an earlier attempt)" % len(got))
+            break
+        except socket.timeout:
+            print("no reply to message type %d within 5 s (attempt %d)" % (t, attempt + 1))
+    if r is None:
+        bad("no DHCP reply to message type %d (4 attempts, 5 s each)" % t)
     yi = ".".join(map(str, r[16:20]))
     print("reply type", r[242], "yiaddr", yi)
     if r[242] != want or yi != "169.254.77.2": bad("reply %d yiaddr %s to type %d" % (r[242], yi, t))
@@ -150,7 +161,8 @@ facetd_up() {
   [ -s "$clip" ] || die "no sample clip in the run folder"
   cat > /tmp/usb.json <<EOF2
 { "schema_version": 1, "board": "qemu", "camera": { "uri": "replay:$clip?loop=1" },
-  "sinks": {}, "usb": { "enabled": true }, "log_level": "info" }
+  "sinks": { "vmc": {}, "osf": {}, "file": { "jsonl": "/tmp/usb-results.jsonl", "video": "" } },
+  "usb": { "enabled": true }, "log_level": "info" }
 EOF2
   ip netns del pc 2>/dev/null || true
   "$bin/facetd" --board qemu --board-dir "$FACET_ROOT/board" --config /tmp/usb.json > /tmp/d.out 2> /tmp/d.err &
@@ -159,6 +171,118 @@ EOF2
   wait_for 60 bash -c "ls /sys/class/hidraw/ | grep -q hidraw" || die "no hidraw"
   sleep 2
   tail -n 5 /tmp/d.err
+}
+
+facetd_ncm_vmc_osf() {
+  # facetd's vmc and osf sinks have no host: with NCM on they send to the PC's 169.254.77.2. The
+  # host side's cdc_ncm interface, in its own network namespace (the PC), takes that address and
+  # receives; each datagram is decoded from the bytes (OSC 1.0; OpenSee.cs's 1785-byte record) and
+  # matched against a row of the file sink's results.jsonl from the same run.
+  local host_if=""
+  find_pc_if() {
+    for n in /sys/class/net/*; do
+      [ "$(basename "$(readlink "$n/device/driver" 2>/dev/null)")" = cdc_ncm ] && host_if=$(basename "$n")
+    done
+    [ -n "$host_if" ]
+  }
+  wait_for 30 find_pc_if || die "no cdc_ncm interface on the host side"
+  ip netns add pc
+  ip link set "$host_if" netns pc
+  ip -n pc addr add 169.254.77.2/16 dev "$host_if"
+  ip -n pc link set "$host_if" up
+  ip -n pc addr show "$host_if"
+  ip netns exec pc python3 - /tmp/usb-results.jsonl << 'PY' || die "$(tail -n1 /tmp/py.err)"
+import json, math, select, socket, struct, sys, time
+def bad(m):
+    open("/tmp/py.err", "w").write(m + "\n"); print(m); sys.exit(1)
+socks = {}
+for name, port in (("vmc", 39539), ("osf", 11573)):
+    s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    s.bind(("169.254.77.2", port))
+    socks[s] = name
+def osc_string(b, p):
+    e = b.index(b"\0", p)
+    return b[p:e].decode(), (e + 4) & ~3
+def osc_elements(b):  # a bundle's messages, nested bundles flattened (OSC 1.0)
+    if b.startswith(b"#bundle\0"):
+        p, out = 16, []
+        while p < len(b):
+            (n,) = struct.unpack_from(">i", b, p)
+            out += osc_elements(b[p + 4:p + 4 + n]); p += 4 + n
+        return out
+    addr, p = osc_string(b, 0)
+    tags, p = osc_string(b, p)
+    if not tags.startswith(","): raise ValueError("no type tags after " + addr)
+    args = []
+    for t in tags[1:]:
+        if t == "i": args.append(struct.unpack_from(">i", b, p)[0]); p += 4
+        elif t == "f": args.append(struct.unpack_from(">f", b, p)[0]); p += 4
+        elif t == "s": v, p = osc_string(b, p); args.append(v)
+        else: raise ValueError("type %r in %s" % (t, addr))
+    return [(addr, tags[1:], args)]
+vmc_frames, cur, osf = [], None, []
+end = time.monotonic() + 90
+while time.monotonic() < end and (len(osf) < 3 or len(vmc_frames) < 3):
+    for s in select.select(list(socks), [], [], 1.0)[0]:
+        d, src = s.recvfrom(65536)
+        if src[0] != "169.254.77.1": bad("a datagram from %s, not the device" % src[0])
+        if socks[s] == "osf":
+            osf.append(d); continue
+        try: msgs = osc_elements(d)
+        except (ValueError, struct.error, UnicodeDecodeError) as e: bad("VMC datagram of %d bytes: %s" % (len(d), e))
+        for m in msgs:
+            if m[0] == "/VMC/Ext/OK": cur = []
+            if cur is not None: cur.append(m)
+            if m[0] == "/VMC/Ext/Blend/Apply" and cur is not None:
+                vmc_frames.append(cur); cur = None
+print("received over NCM: %d VMC frames, %d OSF datagrams" % (len(vmc_frames), len(osf)))
+if not vmc_frames: bad("no complete VMC frame (OK ... Blend/Apply) on 169.254.77.2:39539")
+if not osf: bad("no OpenSeeFace datagram on 169.254.77.2:11573")
+def row_matching(pred):  # the file sink's row of the same result may be written a moment later
+    for _ in range(50):
+        for r in [json.loads(l) for l in open(sys.argv[1]) if l.strip()]:
+            if r["state"] == "tracking" and pred(r): return r
+        time.sleep(0.2)
+    return None
+# VMC: the tracking frame's messages as the spec has them, weights those of a results.jsonl row.
+fr = vmc_frames[-1]
+ok = [m for m in fr if m[0] == "/VMC/Ext/OK"][0]
+if ok[1] != "iiii" or ok[2][0] != 1 or ok[2][3] != 1: bad("/VMC/Ext/OK %s %s (want loaded 1, tracking 1)" % (ok[1], ok[2]))
+bones = {m[2][0]: m[2][1:] for m in fr if m[0] == "/VMC/Ext/Bone/Pos"}
+if "Head" not in bones or [m[1] for m in fr if m[0] == "/VMC/Ext/Bone/Pos"][0] != "sfffffff":
+    bad("no /VMC/Ext/Bone/Pos Head ,sfffffff: %s" % sorted(bones))
+qn = math.sqrt(sum(v * v for v in bones["Head"][3:7]))
+if abs(qn - 1) > 1e-3: bad("Head rotation norm %.4f" % qn)
+blend = {m[2][0]: m[2][1] for m in fr if m[0] == "/VMC/Ext/Blend/Val"}
+if len(blend) != 52 or "JawOpen" not in blend or "EyeBlinkLeft" not in blend:
+    bad("%d /VMC/Ext/Blend/Val names (want the 52 Perfect Sync ones): %s" % (len(blend), sorted(blend)[:5]))
+if not all(0 <= v <= 1 for v in blend.values()): bad("a Blend/Val outside [0, 1]")
+ps = lambda n: n[0].upper() + n[1:]
+r = row_matching(lambda r: all(abs(min(max(r["blendshapes"][k], 0), 1) - blend[ps(k)]) < 1e-5 for k in r["blendshapes"]))
+if r is None: bad("the VMC weights (JawOpen %.4f) match no tracking row of results.jsonl" % blend["JawOpen"])
+print("VMC: Head (%.3f %.3f %.3f %.3f), 52 weights = results.jsonl seq %d (JawOpen %.4f)" % (*bones["Head"][3:7], r["seq"], blend["JawOpen"]))
+# OpenSeeFace: the record's fields (OpenSee.cs readFromPacket) and its 2D points those of a row.
+d = osf[-1]
+if len(d) != 1785: bad("OSF datagram of %d bytes, not one 1785-byte record" % len(d))
+t, fid, w, h, reo, leo = struct.unpack_from("<diffff", d, 0)
+if abs(t - time.time()) > 600: bad("OSF time %.1f is not now (%.1f)" % (t, time.time()))
+if d[28] != 1: bad("OSF 3D-fit flag %d" % d[28])
+q = struct.unpack_from("<4f", d, 33)
+if abs(math.sqrt(sum(v * v for v in q)) - 1) > 1e-3: bad("OSF quaternion norm %.4f" % math.sqrt(sum(v * v for v in q)))
+conf = struct.unpack_from("<68f", d, 73)
+pts = struct.unpack_from("<136f", d, 345)
+p3 = struct.unpack_from("<210f", d, 889)
+feats = struct.unpack_from("<14f", d, 1729)
+if not all(0 <= c <= 1 for c in conf): bad("an OSF confidence outside [0, 1]")
+if not (0 <= reo <= 1 and 0 <= leo <= 1): bad("OSF eye open %.3f %.3f" % (reo, leo))
+if not all(0 <= pts[2 * i] <= w and 0 <= pts[2 * i + 1] <= h for i in range(68)): bad("an OSF point outside %gx%g" % (w, h))
+if not all(math.isfinite(v) and abs(v) < 5 for v in p3): bad("an OSF 3D point not finite or beyond 5 model units")
+if not all(-1 <= v <= 1 for v in feats): bad("an OSF feature outside [-1, 1]")
+r = row_matching(lambda r: r["frame_width"] == w and r["frame_height"] == h and
+                 all(abs(r["landmarks"][i][0] - pts[2 * i]) < 1e-3 and abs(r["landmarks"][i][1] - pts[2 * i + 1]) < 1e-3 for i in range(48)))
+if r is None: bad("the OSF points (point 0 at %.2f, %.2f) match no tracking row of results.jsonl" % (pts[0], pts[1]))
+print("OSF: id %d, %gx%g, eyes open %.2f %.2f, quaternion (%.3f %.3f %.3f %.3f); points 0-47 = results.jsonl seq %d" % (fid, w, h, reo, leo, *q, r["seq"]))
+PY
 }
 
 facetd_stream() {
@@ -250,6 +374,7 @@ facetd_down() {
 }
 
 check facetd-usb-up facetd_up
+check facetd-ncm-vmc-osf facetd_ncm_vmc_osf
 check facetd-stream facetd_stream
 check facetd-head-tracker-reports facetd_head_tracker_reports
 check facetd-control facetd_control
