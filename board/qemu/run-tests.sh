@@ -2,7 +2,8 @@
 # The emulated board's test suite: Debian's own kernel under qemu (TCG), facet's binaries from the
 # build folder run against the kernel's real interfaces (vivid and vimc cameras, dummy_hcd USB
 # gadget and host, bochs-display and vkms). One VM per check script of board/qemu/checks/ (amd64)
-# or board/qemu/checks/arm64/ (--arch arm64). Prints each check as `PASS name`, `FAIL name: reason`
+# or board/qemu/checks/arm64/ (--arch arm64); scripts with the same "# facet-vm-group: NAME" line
+# share one VM, run one after the other in file order (a boot saved per script). Prints each check as `PASS name`, `FAIL name: reason`
 # or `PENDING name: why` and ends with `N passed, M failed` (pending ones are not counted);
 # exits 0 when nothing failed and something passed, else 1; 2 on a set-up error.
 # Kernel, modules and initramfs are prepared by prep.sh and cached under
@@ -165,11 +166,11 @@ host_request() {  # OUT WFD REQUEST...
   esac
 }
 
-# run_vm SCRIPT: boots one VM running SCRIPT, records its checks.
+# run_vm NAME SCRIPT...: boots one VM running the SCRIPTs in turn, records their checks.
 run_vm() {
-  local script=$1 name out planned=() reported=() line partial="" rc=0 done_seen=0 rfd wfd qpid
-  name=$(basename "$script" .sh)
-  name=${name#[0-9][0-9]-}
+  local name=$1 out planned=() reported=() line partial="" rc=0 done_seen=0 rfd wfd qpid script tests
+  shift
+  tests=$(IFS=,; echo "$*")
   out="$run/$name"
   mkdir -p "$out"
   mkdir -p "$out/guest"
@@ -177,7 +178,7 @@ run_vm() {
   exec {rfd}<> "$out/port.out"
   exec {wfd}<> "$out/port.in"
   # No fbdev console on the DRM drivers: software-drawn console text is slow under TCG.
-  local append="console=$console panic=-1 quiet drm_kms_helper.fbdev_emulation=0 facet.test=$script facet.run=$run facet.share=$repo_root,$run"
+  local append="console=$console panic=-1 quiet drm_kms_helper.fbdev_emulation=0 facet.test=$tests facet.run=$run facet.share=$repo_root,$run"
   [ "$build_dir" = "$repo_root/build" ] || append+=",$build_dir"
   local extra=()
   if [ "$arch" = amd64 ]; then
@@ -185,11 +186,16 @@ run_vm() {
   else
     append+=" facet.raw=1"  # the host's x86-64 userland cannot run: busybox in the initramfs
   fi
-  # A script may ask for more time than --timeout with a line "# facet-vm-timeout: SECONDS".
-  local limit=$vm_timeout want
-  want=$(sed -n 's/^# facet-vm-timeout: \([0-9][0-9]*\)$/\1/p' "$script" | head -n 1)
-  [ -n "$want" ] && [ "$want" -gt "$limit" ] && limit=$want
-  progress "booting $arch VM for $name"
+  # A script may ask for more time than --timeout with a line "# facet-vm-timeout: SECONDS"; a
+  # VM running several has the sum of theirs.
+  local limit=0 want one
+  for script in "$@"; do
+    one=$vm_timeout
+    want=$(sed -n 's/^# facet-vm-timeout: \([0-9][0-9]*\)$/\1/p' "$script" | head -n 1)
+    [ -n "$want" ] && [ "$want" -gt "$one" ] && one=$want
+    limit=$((limit + one))
+  done
+  progress "booting $arch VM for $name ($(for script in "$@"; do basename "$script"; done | tr '\n' ' '| sed 's/ $//'))"
   local t_vm=$SECONDS
   timeout --kill-after=10 "$limit" "${qemu[@]}" -accel "${FACET_QEMU_ACCEL:-tcg}" -smp 2 \
     -display none -no-reboot -nic none -monitor none \
@@ -205,7 +211,11 @@ run_vm() {
     local l=$1
     echo "$((SECONDS - t_vm)) $l" >> "$out/port.log"  # seconds since the VM started
     case "$l" in
-      FACET-PLAN\ *) read -r -a planned <<< "${l#FACET-PLAN }" ;;
+      FACET-PLAN\ *)
+        local more=()
+        read -r -a more <<< "${l#FACET-PLAN }"
+        planned+=("${more[@]}")
+        ;;
       FACET-RESULT\ *)
         local rest=${l#FACET-RESULT } status n reason=""
         status=${rest%% *}
@@ -219,7 +229,7 @@ run_vm() {
         esac
         ;;
       FACET-HOST\ *) host_request "$out" "$wfd" ${l#FACET-HOST } ;;
-      FACET-DONE) done_seen=1 ;;
+      FACET-DONE) done_seen=$((done_seen + 1)) ;;
     esac
   }
   while :; do
@@ -240,17 +250,21 @@ run_vm() {
     why="the VM did not finish within ${limit}s"
   elif [ $rc -ne 0 ]; then
     why="qemu exited with status $rc ($(tail -n 1 "$out/qemu.log"))"
-  elif [ $done_seen -eq 0 ]; then
+  elif [ $done_seen -lt $# ]; then
     why="the guest script ended early ($(grep -a -m1 'FACET-INIT-ERROR\|Kernel panic' "$out/console.log" || echo "see $out/console.log"))"
   fi
-  local p r seen
+  local p r seen missing=0
   for p in "${planned[@]}"; do
     seen=0
     for r in "${reported[@]}"; do [ "$r" = "$p" ] && seen=1; done
-    [ $seen -eq 1 ] || record FAIL "$p" "no result: ${why:-the script did not report it}"
+    [ $seen -eq 1 ] || { record FAIL "$p" "no result: ${why:-the script did not report it}"; missing=1; }
   done
   if [ ${#planned[@]} -eq 0 ]; then
     record FAIL "$name" "no check planned: ${why:-the script printed no FACET-PLAN}"
+  elif [ -n "$why" ] && [ $done_seen -lt $# ] && [ $missing -eq 0 ]; then
+    # Every check planned so far reported, but a script did not finish (or never said what it
+    # plans to check): its checks are unknown here, so the VM fails as a whole.
+    record FAIL "$name" "$done_seen of $# script(s) ended: $why"
   fi
   if [ -n "$why" ] || [ ${#planned[@]} -eq 0 ]; then
     echo "--- $name: console tail ($out/console.log)" >&2
@@ -259,16 +273,26 @@ run_vm() {
 }
 
 scripts=()
+vms=()           # VM names in order: a group's name, or a lone script's
+declare -A vm_scripts=()  # VM name -> its scripts, space-separated (paths have no spaces: checked)
 for s in "$checks_dir"/[0-9][0-9]-*.sh; do
   [ -e "$s" ] || continue
   n=$(basename "$s" .sh)
   n=${n#[0-9][0-9]-}
   if [ -n "$only" ] && [[ ",$only," != *",$n,"* ]]; then continue; fi
+  [[ "$s" != *[[:space:],]* ]] || die "a check script's path has a space or comma: $s"
   scripts+=("$s")
+  g=$(sed -n 's/^# facet-vm-group: \([a-z0-9-]*\)$/\1/p' "$s" | head -n 1)
+  [ -n "$g" ] || g=$n
+  [ -n "${vm_scripts[$g]:-}" ] || vms+=("$g")
+  vm_scripts[$g]="${vm_scripts[$g]:-} $s"
 done
 [ ${#scripts[@]} -gt 0 ] || die "no check script selected in $checks_dir (--only '$only')"
-progress "kernel $abi-$arch; ${#scripts[@]} VM(s); logs in $run"
-for s in "${scripts[@]}"; do run_vm "$s"; done
+progress "kernel $abi-$arch; ${#scripts[@]} check script(s) in ${#vms[@]} VM(s); logs in $run"
+for g in "${vms[@]}"; do
+  # shellcheck disable=SC2086  # the list is split on purpose
+  run_vm "$g" ${vm_scripts[$g]}
+done
 if [ -z "$only" ] && [ -x "$checks_dir/pending.sh" ]; then
   while IFS= read -r line; do
     n=${line%%:*}

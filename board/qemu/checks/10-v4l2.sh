@@ -2,6 +2,7 @@
 # hal's v4l2: backend (facet-hal-probe) and facetd's camera recovery against vivid, the kernel's
 # virtual camera: format negotiation, the frame timeout, an unplug (unbinding the driver) and the
 # return of the device.
+# facet-vm-group: cameras
 . "$(dirname "$0")/lib.sh"
 plan v4l2-negotiate v4l2-adjusted-size v4l2-refused-format v4l2-frame-rate v4l2-timeout \
   v4l2-unplug v4l2-replug facetd-v4l2-reopen

@@ -2,6 +2,7 @@
 # hal's libcamera: backend (facet-hal-probe) against vimc, the kernel's virtual media-controller
 # camera, through Debian's libcamera and its vimc pipeline handler; udevd runs (libcamera finds
 # cameras through udev).
+# facet-vm-group: cameras
 . "$(dirname "$0")/lib.sh"
 plan libcamera-list libcamera-capture
 

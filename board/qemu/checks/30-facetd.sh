@@ -4,6 +4,7 @@
 # JSON Lines it writes are checked field by field. Then the same through the real V4L2 path:
 # v4l2loopback (built from Debian's v4l2loopback-source) shows the clip, written into its output
 # node by facet-v4l2-feed, and facetd captures the other end with hal's v4l2 backend and tracks.
+# facet-vm-group: cameras
 . "$(dirname "$0")/lib.sh"
 plan facetd-replay-track facetd-v4l2loopback-track
 

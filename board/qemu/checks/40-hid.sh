@@ -3,6 +3,8 @@
 # host in the same guest, whose usbhid/hidraw stand for the PC. The gadget is built here in
 # configfs with the report descriptor of facet's own encoder (facet-hid-descriptor); facetd
 # (replay camera on the sample clip) writes report 1 to /dev/hidg0, the host side reads hidraw.
+# 60-usb.sh runs after this script in the same VM: the gadget is removed at the end.
+# facet-vm-group: usb
 . "$(dirname "$0")/lib.sh"
 plan hid-enumerate hid-report-descriptor hid-reports
 
@@ -158,4 +160,12 @@ EOF
 check hid-enumerate gadget
 check hid-report-descriptor descriptor
 check hid-reports reports
+# Remove the gadget (unbind, then configfs in reverse), so that a script after this one in the same
+# VM (the group's next) finds the UDC free.
+if [ -e $G ]; then
+  echo "" > $G/UDC 2>/dev/null
+  rm -f $G/configs/c.1/hid.usb0
+  rmdir $G/configs/c.1/strings/0x409 $G/configs/c.1 $G/functions/hid.usb0 $G/strings/0x409 $G ||
+    echo "the hid gadget could not be removed: $(find $G | head -n 5 | tr '\n' ' ')"
+fi
 done_

@@ -16,7 +16,11 @@ set -uo pipefail
 bin=$FACET_BUILD/bin
 export LC_ALL=C
 # The port stays open for the script's life: closing it drops what the host sent and was not read.
-[ -n "$FACET_PORT" ] && exec 7<> "$FACET_PORT"
+# init opens it once as fd 7 for all the VM's scripts: a virtio port opens only once at a time, and
+# a daemon a script started (udevd) keeps the fd it inherited. Opened here when init did not.
+if [ -n "$FACET_PORT" ] && ! { true >&7; } 2> /dev/null; then
+  exec 7<> "$FACET_PORT" || { echo "cannot open the results port $FACET_PORT"; FACET_PORT=""; }
+fi
 
 # Writes a protocol line to the results port (and the console, for the log).
 say() {

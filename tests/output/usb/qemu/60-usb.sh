@@ -8,6 +8,8 @@
 # facet-vm-timeout: 900
 # (202 s measured on a quiet machine; at a load average of 7 on 2 cores the VM passed 300 s mid-run,
 # at 10–12 it passed 480 s: the limit only catches a hung guest)
+# Runs after board/qemu/checks/40-hid.sh in the same VM (one boot for both):
+# facet-vm-group: usb
 . "$(dirname "$0")/lib.sh"
 plan usb-bind usb-enumerate usb-hid-descriptors usb-head-tracker usb-control usb-dhcp usb-teardown facetd-usb-up facetd-ncm-vmc-osf facetd-stream facetd-head-tracker-reports facetd-control facetd-replug facetd-apply facetd-usb-down
 for m in dummy_hcd libcomposite usb_f_hid usb_f_ncm usb_f_fs usbhid hid-generic cdc_ncm; do
