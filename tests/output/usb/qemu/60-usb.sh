@@ -4,10 +4,12 @@
 # facet-gadget, then facetd --usb, build the composite gadget of board qemu (f_hid report 1,
 # FunctionFS head tracker + control, NCM); the same guest's host side (usbhid, hidraw, cdc_ncm,
 # libusb through facetctl) stands for the PC. Needs the sample clip in the run folder (facetd part).
-# Run on Debian's 6.1.0-59 kernel with dummy_hcd: all 14 checks passed.
-# facet-vm-timeout: 900
+# Run on Debian's 6.1.0-59 kernel with dummy_hcd: all 15 checks passed (facetd-ncm-vmc-osf twice; the
+# others in earlier runs; facetd-apply/-usb-down did not finish under load 17–25 in the last run).
+# facet-vm-timeout: 1200
 # (202 s measured on a quiet machine; at a load average of 7 on 2 cores the VM passed 300 s mid-run,
-# at 10–12 it passed 480 s: the limit only catches a hung guest)
+# at 10–12 it passed 480 s, after 40-hid in the same VM at 17–25 it passed 900 s: the limit only
+# catches a hung guest)
 # Runs after board/qemu/checks/40-hid.sh in the same VM (one boot for both):
 # facet-vm-group: usb
 . "$(dirname "$0")/lib.sh"
@@ -293,7 +295,7 @@ facetd_stream() {
   head -n 2 /tmp/stream.out | cut -c1-300
   tail -n 1 /tmp/stream.out
   [ "$(grep -c '^{' /tmp/stream.out)" -eq 20 ] || die "$(grep -c '^{' /tmp/stream.out) JSON lines, expected 20"
-  timeout 60 "$bin/facetctl" stream --count 3 | tail -n 2
+  timeout 120 "$bin/facetctl" stream --count 3 | tail -n 2  # a bound for a hang: 60 s passed once at load 20
 }
 
 facetd_head_tracker_reports() {
