@@ -174,7 +174,10 @@ std::vector<uint8_t> ControlServer::handle(const Frame& req) {
   ++counters_.requests;
   if (req.op & kResponseBit)
     return error_frame(req.op, req.seq, EOPNOTSUPP, "opcode " + hex2(req.op) + " is a response, not a request");
-  if (last_seq_ && *last_seq_ == req.seq && !last_response_.empty()) {
+  // A retry is the same request again (sequence, opcode and payload); another request that
+  // happens to reuse the sequence runs (it used to get the previous request's response).
+  if (last_seq_ && *last_seq_ == req.seq && last_op_ == req.op && last_payload_ == req.payload &&
+      !last_response_.empty()) {
     ++counters_.retries;
     return last_response_;
   }
@@ -215,6 +218,8 @@ std::vector<uint8_t> ControlServer::handle(const Frame& req) {
   f.seq = req.seq;
   f.payload = r->dump();
   last_seq_ = req.seq;
+  last_op_ = req.op;
+  last_payload_ = req.payload;
   last_response_ = encode_frame(f);
   return last_response_;
 }
@@ -303,6 +308,7 @@ void ControlServer::reset() {
   update_open_ = false;
   parser_ = FrameParser();
   last_seq_.reset();
+  last_payload_.clear();
   last_response_.clear();
 }
 

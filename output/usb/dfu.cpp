@@ -83,10 +83,19 @@ void DfuHandler::wait_manifest() {
 
 bool DfuHandler::stall_locked() {
   ++snap_.stalls;
-  if (snap_.dfu_mode && snap_.state != DfuState::kError) {
+  // A manifest in progress cannot be taken back: its result decides the state (GETSTATUS). A
+  // download in progress ends here (else its session stayed open in dfuERROR and beyond).
+  if (snap_.dfu_mode && snap_.state != DfuState::kError && snap_.state != DfuState::kManifest) {
     snap_.state = DfuState::kError;
     snap_.status = DfuStatus::kErrStalledPkt;
     snap_.message = "a request this state does not allow was stalled";
+    if (session_) {
+      target_.abort();
+      session_ = false;
+      ++snap_.installs_failed;
+      snap_.last_status = DfuStatus::kErrStalledPkt;
+      snap_.message += "; the download was aborted";
+    }
   }
   return false;
 }

@@ -258,7 +258,7 @@ uint64_t HeadTracker::set_reports() const {
 // ─── Ep0Handler ───
 
 Ep0Handler::Ep0Handler(Ep0Io& io, FfsLayout layout, HeadTracker* ht, DfuHandler* dfu)
-    : io_(io), layout_(layout), ht_(ht), dfu_(dfu) {}
+    : io_(io), layout_(layout), ht_(ht), dfu_(dfu), now_ns_(&hal::monotonic_ns) {}
 
 void Ep0Handler::stall(const SetupPacket& s) {
   ++counters_.stalled;
@@ -281,7 +281,7 @@ void Ep0Handler::on_setup(const SetupPacket& s) {
   const bool to_dfu = dfu_ && layout_.dfu && (s.request_type & kRecipMask) == kRecipInterface &&
                       int(s.index & 0xFF) == layout_.dfu_interface();
   if (to_dfu) {
-    const int64_t now = hal::monotonic_ns();
+    const int64_t now = now_ns_();
     if (s.in()) {
       std::vector<uint8_t> data;
       if (!dfu_->in_request(s, data, now)) return stall(s);
@@ -338,16 +338,16 @@ Result<void> Ep0Handler::handle_once() {
       case Ep0Event::kUnbind:
         bound_ = enabled_ = false;
         if (ht_) ht_->disable();
-        if (dfu_) dfu_->on_disable(hal::monotonic_ns());
+        if (dfu_) dfu_->on_disable(now_ns_());
         break;
       case Ep0Event::kEnable:
         enabled_ = true;
-        if (dfu_) dfu_->on_enable(hal::monotonic_ns());
+        if (dfu_) dfu_->on_enable(now_ns_());
         break;
       case Ep0Event::kDisable:
         enabled_ = false;
         if (ht_) ht_->disable();
-        if (dfu_) dfu_->on_disable(hal::monotonic_ns());
+        if (dfu_) dfu_->on_disable(now_ns_());
         break;
       case Ep0Event::kSuspend:
       case Ep0Event::kResume: break;

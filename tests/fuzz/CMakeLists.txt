@@ -15,7 +15,9 @@ set(facet_fuzz_targets
   "fmodel|facet_tracker"
   "fits|facet_tracker_bench"
   "image|facet_update"
-  "uvc|facet_usb")
+  "uvc|facet_usb"
+  "control|facet_usb"
+  "dfu|facet_usb")
 
 # The image target signs with libsodium itself (it re-signs mutated manifests).
 pkg_check_modules(SODIUM REQUIRED IMPORTED_TARGET libsodium)
@@ -30,9 +32,14 @@ if(FACET_FUZZ)
   add_library(facet_fuzz_image STATIC ${fw}/update/image.cpp)
   target_include_directories(facet_fuzz_image PUBLIC ${fw}/include PRIVATE ${fw}/update)
   target_link_libraries(facet_fuzz_image PUBLIC facet_hal PkgConfig::SODIUM)
-  add_library(facet_fuzz_uvc STATIC ${PROJECT_SOURCE_DIR}/output/usb/uvc/control.cpp)
-  target_include_directories(facet_fuzz_uvc PUBLIC ${PROJECT_SOURCE_DIR}/output/include)
-  target_link_libraries(facet_fuzz_uvc PUBLIC facet_hal)
+  # The USB ep0/bulk state machines alone: UVC negotiation, the vendor control protocol, DFU and
+  # the FunctionFS ep0 events (with the head tracker's HID reports they answer).
+  set(usb ${PROJECT_SOURCE_DIR}/output/usb)
+  set(hid ${PROJECT_SOURCE_DIR}/output/hid)
+  add_library(facet_fuzz_usb STATIC ${usb}/uvc/control.cpp ${usb}/control.cpp ${usb}/dfu.cpp ${usb}/ffs.cpp
+              ${hid}/hid_reports.cpp ${hid}/hid_descriptors.cpp ${PROJECT_SOURCE_DIR}/output/src/pose.cpp)
+  target_include_directories(facet_fuzz_usb PUBLIC ${PROJECT_SOURCE_DIR}/output/include)
+  target_link_libraries(facet_fuzz_usb PUBLIC facet_tracker facet_hal nlohmann_json::nlohmann_json)
 endif()
 
 if(NOT FACET_FUZZ)
@@ -52,7 +59,7 @@ foreach(entry IN LISTS facet_fuzz_targets)
     elseif(lib STREQUAL "facet_update")
       set(lib facet_fuzz_image)
     elseif(lib STREQUAL "facet_usb")
-      set(lib facet_fuzz_uvc)
+      set(lib facet_fuzz_usb)
     endif()
     add_executable(fuzz_${name} fuzz_${name}.cpp)
     target_link_libraries(fuzz_${name} PRIVATE ${lib})

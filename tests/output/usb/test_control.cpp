@@ -242,6 +242,29 @@ TEST(ControlProtocol, OutOfOrderApplyAndRetries) {
   EXPECT_EQ(decode(out.at(0)).status, ENOENT);
 }
 
+// Found by fuzz_control: a request that reused the previous one's sequence with another opcode
+// or payload got the previous response (a stats request answered as a recenter) and did not run.
+TEST(ControlProtocol, OnlyTheSameRequestIsARetry) {
+  TestHandler h;
+  ControlServer s(h);
+  auto first = s.feed(request(Op::kRecenter, 7), 0);
+  EXPECT_EQ(decode(first.at(0)).op, uint8_t(Op::kRecenter) | kResponseBit);
+  auto other = s.feed(request(Op::kStats, 7), 0);  // same sequence, another request
+  ASSERT_EQ(other.size(), 1u);
+  EXPECT_EQ(decode(other[0]).op, uint8_t(Op::kStats) | kResponseBit);
+  EXPECT_EQ(body(other[0])["frames"], 7);
+  auto set1 = s.feed(request(Op::kConfigSet, 8, R"({"log_level":"debug"})"), 0);
+  auto set2 = s.feed(request(Op::kConfigSet, 8, R"({"log_level":"warn"})"), 0);  // another payload
+  EXPECT_EQ(body(set2.at(0))["config"]["log_level"], "warn");
+  EXPECT_EQ(h.staged.value()["log_level"], "warn");
+  EXPECT_EQ(s.counters().retries, 0u);
+  // The same bytes again are a retry: not run twice.
+  auto again = s.feed(request(Op::kConfigSet, 8, R"({"log_level":"warn"})"), 0);
+  EXPECT_EQ(again, set2);
+  EXPECT_EQ(s.counters().retries, 1u);
+  EXPECT_EQ(h.recenters, 1);
+}
+
 TEST(ControlProtocol, RandomBytesNeverCrashOrHang) {
   TestHandler h;
   ControlServer s(h);

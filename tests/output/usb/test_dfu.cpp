@@ -310,6 +310,65 @@ TEST(Dfu, AShortDataStageIsErrNotDoneAndAbortEndsTheSession) {
   EXPECT_EQ(e.h.snapshot().installs_failed, 1u);
 }
 
+// Found by fuzz_dfu: a stall in the middle of a download (here a second DNLOAD before the
+// GETSTATUS that DNLOAD-SYNC waits for) entered dfuERROR with the install's session still open:
+// it was never aborted, the next download began over it, and DFU mode never timed out.
+TEST(Dfu, AStallDuringADownloadAbortsItsSession) {
+  Dfu d;
+  d.h.set_mode(true);
+  ASSERT_TRUE(d.dnload(0, block(100, 1)));
+  EXPECT_FALSE(d.dnload(1, block(100, 2)));  // still dfuDNLOAD-SYNC: stalled
+  auto st = d.status();
+  EXPECT_EQ(DfuState(st[4]), DfuState::kError);
+  EXPECT_EQ(DfuStatus(st[0]), DfuStatus::kErrStalledPkt);
+  EXPECT_EQ(d.inst.aborts, 1);
+  EXPECT_FALSE(d.inst.open);
+  auto snap = d.h.snapshot();
+  EXPECT_EQ(snap.installs_failed, 1u);
+  EXPECT_EQ(snap.last_status, DfuStatus::kErrStalledPkt);
+  EXPECT_NE(snap.message.find("aborted"), std::string::npos);
+  // A host that gives up now: DFU mode ends after idle_ms (it never did with the session open).
+  d.h.tick(0);
+  d.h.tick(10'000'000'000);
+  EXPECT_EQ(d.modes, (std::vector<bool>{false}));
+  // And one that goes on: a clean new session.
+  EXPECT_TRUE(d.out(DfuRequest::kClrStatus));
+  d.inst.expect = 50;
+  ASSERT_TRUE(d.dnload(0, block(50, 3)));
+  EXPECT_EQ(d.state_after_status(), DfuState::kDnloadIdle);
+  EXPECT_EQ(d.inst.begins, 2);
+  EXPECT_EQ(d.inst.bytes.size(), 50u);
+}
+
+// Found by fuzz_dfu: a stalled request during dfuMANIFEST (here ABORT) entered dfuERROR while
+// finish() ran on: the result was never collected, and the next download's manifest never began
+// (GETSTATUS answered dfuMANIFEST-SYNC for ever).
+TEST(Dfu, AStallDuringAManifestLeavesItsResultToDecide) {
+  Dfu d;
+  d.h.set_mode(true);
+  d.inst.expect = 100;
+  ASSERT_TRUE(d.dnload(0, block(100, 1)));
+  EXPECT_EQ(d.state_after_status(), DfuState::kDnloadIdle);
+  ASSERT_TRUE(d.dnload(1, {}));
+  EXPECT_EQ(d.state_after_status(), DfuState::kManifest);
+  EXPECT_FALSE(d.out(DfuRequest::kAbort));  // stalled: a manifest cannot be aborted
+  d.h.wait_manifest();
+  auto st = d.status();
+  EXPECT_EQ(DfuState(st[4]), DfuState::kIdle);
+  EXPECT_EQ(DfuStatus(st[0]), DfuStatus::kOk);
+  EXPECT_EQ(d.h.snapshot().installs_ok, 1u);
+  EXPECT_EQ(d.h.snapshot().stalls, 1u);
+  // A second download manifests too.
+  d.inst.expect = 30;
+  ASSERT_TRUE(d.dnload(0, block(30, 2)));
+  EXPECT_EQ(d.state_after_status(), DfuState::kDnloadIdle);
+  ASSERT_TRUE(d.dnload(1, {}));
+  EXPECT_EQ(d.state_after_status(), DfuState::kManifest);
+  d.h.wait_manifest();
+  EXPECT_EQ(d.state_after_status(), DfuState::kIdle);
+  EXPECT_EQ(d.h.snapshot().installs_ok, 2u);
+}
+
 TEST(Dfu, StatusNamesAndTheErrorMapping) {
   EXPECT_STREQ(dfu_status_name(DfuStatus::kErrCheckErased), "errCHECK_ERASED");
   EXPECT_STREQ(dfu_status_name(DfuStatus::kErrVerify), "errVERIFY");

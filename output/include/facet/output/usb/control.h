@@ -25,8 +25,8 @@
 //                          dropped with ETIMEDOUT
 //   response opcode (bit 7) sent as a request, or unknown opcode   EOPNOTSUPP
 //   payload that is not JSON where JSON is needed                    EINVAL
-//   same sequence as the previous request (a host retry)            the previous response again,
-//                                                                    not executed twice
+//   the previous request again (same sequence, opcode and payload:  the previous response again,
+//   a host retry)                                                    not executed twice
 //   CONFIG_APPLY with nothing staged (out of order)                  ENOENT
 //   UPDATE_DATA/END without UPDATE_BEGIN, or a data offset that is not the bytes received so far
 //   (out of order)                                                   EPROTO; the session ends
@@ -141,6 +141,7 @@ class ControlServer {
   // The host went away (DISABLE): forget partial input and the retry cache.
   void reset();
   const Counters& counters() const { return counters_; }
+  size_t buffered() const { return parser_.buffered(); }  // bytes of a frame not complete yet
 
  private:
   void drain(int64_t now_ns, std::vector<std::vector<uint8_t>>& out);
@@ -151,7 +152,9 @@ class ControlServer {
   FrameParser parser_;
   Counters counters_;
   Result<nlohmann::json> update_request(const Frame& req);
-  std::optional<uint16_t> last_seq_;
+  std::optional<uint16_t> last_seq_;  // the last request answered with success, for retries
+  uint8_t last_op_ = 0;
+  std::string last_payload_;
   std::vector<uint8_t> last_response_;
   bool update_open_ = false;
   uint64_t update_received_ = 0;

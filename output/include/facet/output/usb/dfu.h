@@ -24,7 +24,8 @@
 //   dfuMANIFEST      GETSTATUS: still running → dfuMANIFEST; done → dfuIDLE (OK) or dfuERROR
 //   dfuERROR         GETSTATUS reports the status; CLRSTATUS → dfuIDLE; others stall
 // A request the state does not allow (UPLOAD always: no upload) stalls and, in DFU mode, enters
-// dfuERROR with errSTALLEDPKT. Back to runtime mode (on_mode_change(false)): after a successful
+// dfuERROR with errSTALLEDPKT, aborting a download in progress; in dfuMANIFEST it only stalls (the
+// manifest's result decides the state). Back to runtime mode (on_mode_change(false)): after a successful
 // manifest or a DETACH, at the next bus reset or leave_after_ms after the host's last request
 // (dfu-util -D alone leaves the device in runtime mode; -R resets it sooner); and after idle_ms
 // without requests while no download is in progress (a host that gave up). GETSTATUS's iString is 0: FunctionFS renumbers string IDs

@@ -144,6 +144,9 @@ class Ep0Handler {
   bool enabled() const { return enabled_; }
   bool bound() const { return bound_; }
   const Counters& counters() const { return counters_; }
+  // The clock (ns, monotonic) the DFU handler's request and reset times come from; CLOCK_MONOTONIC
+  // unless a test or fuzz target drives time itself.
+  void set_clock(int64_t (*now_ns)()) { now_ns_ = now_ns; }
 
  private:
   void on_setup(const SetupPacket& s);
@@ -154,6 +157,7 @@ class Ep0Handler {
   FfsLayout layout_;
   HeadTracker* ht_;
   DfuHandler* dfu_;
+  int64_t (*now_ns_)();
   bool enabled_ = false, bound_ = false;
   Counters counters_;
 };
