@@ -186,7 +186,9 @@ bool DfuHandler::accept_out(const SetupPacket& s, int64_t now_ns) {
       case DfuRequest::kDnload:
         if (s.length > opt_.transfer_size) return stall_locked();
         if (snap_.state == DfuState::kIdle) {
-          if (s.length == 0) return stall_locked();
+          // No new session once the device is about to re-enumerate: set_mode would abort it,
+          // in the middle of its manifest if the host got that far.
+          if (s.length == 0 || mode_requested_ || reset_seen_) return stall_locked();
           return true;  // the session starts in out_data
         }
         if (snap_.state == DfuState::kDnloadIdle) {

@@ -10,7 +10,7 @@
 //   2  time passes: 2 bytes of ms, then poll()
 //   3  the host goes away: reset()
 //   4  the handler: a byte (errno its requests fail with, every other code succeeds; bit 7: no
-//      installer), the installer's faults: 4 bytes (checked_install.h)
+//      installer, unless a session is open), the installer's faults: 3 bytes (checked_install.h)
 //   5  a JSON request: opcode, then n and n bytes of JSON text (usually valid) as the payload
 // Properties: every response is one whole frame a host's FrameParser reads back (response bit,
 // CRC, a JSON object payload; an error status carries {"error": text}); a frame of its own in an
@@ -124,23 +124,27 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   uint64_t update_sent = 0;  // update-data bytes since the last update-begin, as the host counts
   std::vector<uint8_t> last_request, last_response;  // the previous request answered with success
 
+  // Responses of feeds other than send_alone's: they may have replaced the server's retry cache,
+  // so the next replay is not predicted from the last send_alone.
   auto check_all = [&](const std::vector<std::vector<uint8_t>>& out, uint64_t calls_before) {
     for (const auto& r : out) check_response(r, now);
     FUZZ_CHECK(handler.calls - calls_before <= out.size());
+    if (!out.empty()) last_request.clear();
   };
   // A frame sent on its own into an empty parser: exactly one response, for it; a success that
   // ran nothing is a replay, which only the same request as the previous success gets.
   auto send_alone = [&](const std::vector<uint8_t>& req) {
     const uint64_t calls = handler.calls;
     const auto out = server.feed(req, now);
-    check_all(out, calls);
+    for (const auto& r : out) check_response(r, now);
+    FUZZ_CHECK(handler.calls - calls <= out.size());
     FUZZ_CHECK(out.size() == 1);
     const auto& r = out[0];
     FUZZ_CHECK(r[3] == (req[3] | kResponseBit));
     FUZZ_CHECK(r[4] == req[4] && r[5] == req[5]);
     const bool ok = r[6] == 0 && r[7] == 0;
     const bool request = !(req[3] & kResponseBit) && std::string(op_name(req[3])) != "unknown";
-    if (ok && handler.calls == calls) FUZZ_CHECK(req == last_request && r == last_response);
+    if (ok && handler.calls == calls && !last_request.empty()) FUZZ_CHECK(req == last_request && r == last_response);
     if (request && !last_request.empty() && req == last_request) FUZZ_CHECK(r == last_response && handler.calls == calls);
     if (ok) {
       last_request = req;
@@ -185,10 +189,11 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
         check_all(out, calls);
       }
     } else if (op == 2) {
-      now += int64_t(in.u16()) * 1'000'000;
+      const int64_t ms = in.u16();
+      now += ms * 1'000'000;
       const uint64_t calls = handler.calls;
       check_all(server.poll(now), calls);
-      FUZZ_CHECK(server.buffered() == 0 || in.p[in.i - 1] < 2);  // ≥ 0.5 s: a partial frame expired
+      FUZZ_CHECK(server.buffered() == 0 || ms * 1'000'000 <= kPartialTimeoutNs);  // a partial frame expired
     } else if (op == 3) {
       server.reset();
       last_request.clear();
@@ -197,7 +202,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
       static const int codes[] = {0, EINVAL, EPERM, ENOENT, EAGAIN, EROFS, EBUSY, EIO};
       const uint8_t h = in.byte();
       handler.code = codes[h % 8];
-      handler.has_installer = !(h & 0x80);
+      if (!handler.install.open()) handler.has_installer = !(h & 0x80);  // facetd's never goes mid-session
       fuzz::CheckedInstall::Faults f;
       f.begin_code = codes[in.byte() % 8];
       f.write_after = uint32_t(in.byte()) * 16;

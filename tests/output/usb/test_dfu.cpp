@@ -327,17 +327,20 @@ TEST(Dfu, AStallDuringADownloadAbortsItsSession) {
   EXPECT_EQ(snap.installs_failed, 1u);
   EXPECT_EQ(snap.last_status, DfuStatus::kErrStalledPkt);
   EXPECT_NE(snap.message.find("aborted"), std::string::npos);
-  // A host that gives up now: DFU mode ends after idle_ms (it never did with the session open).
-  d.h.tick(0);
-  d.h.tick(10'000'000'000);
-  EXPECT_EQ(d.modes, (std::vector<bool>{false}));
-  // And one that goes on: a clean new session.
+  // A host that goes on: a clean new session.
   EXPECT_TRUE(d.out(DfuRequest::kClrStatus));
-  d.inst.expect = 50;
   ASSERT_TRUE(d.dnload(0, block(50, 3)));
   EXPECT_EQ(d.state_after_status(), DfuState::kDnloadIdle);
   EXPECT_EQ(d.inst.begins, 2);
   EXPECT_EQ(d.inst.bytes.size(), 50u);
+  // A host that gives up: DFU mode ends after idle_ms (it never did with the session open).
+  Dfu e;
+  e.h.set_mode(true);
+  ASSERT_TRUE(e.dnload(0, block(100, 1)));
+  EXPECT_FALSE(e.dnload(1, block(100, 2)));
+  e.h.tick(0);
+  e.h.tick(10'000'000'000);
+  EXPECT_EQ(e.modes, (std::vector<bool>{false}));
 }
 
 // Found by fuzz_dfu: a stalled request during dfuMANIFEST (here ABORT) entered dfuERROR while
@@ -367,6 +370,25 @@ TEST(Dfu, AStallDuringAManifestLeavesItsResultToDecide) {
   d.h.wait_manifest();
   EXPECT_EQ(d.state_after_status(), DfuState::kIdle);
   EXPECT_EQ(d.h.snapshot().installs_ok, 2u);
+}
+
+// Found by fuzz_dfu: after DFU mode had asked to return to runtime (idle for idle_ms), a host
+// could still begin a download; the owner's set_mode then aborted it, and when the host had got
+// as far as the manifest, abort() ran while finish() was installing.
+TEST(Dfu, NoDownloadBeginsOnceTheDeviceIsLeavingDfuMode) {
+  Dfu d;
+  d.h.set_mode(true);
+  d.h.tick(0);
+  d.h.tick(10'000'000'000);
+  ASSERT_EQ(d.modes, (std::vector<bool>{false}));
+  EXPECT_FALSE(d.dnload(0, block(100, 1)));  // the owner has not re-enumerated yet
+  EXPECT_EQ(d.inst.begins, 0);
+  EXPECT_EQ(d.state_after_status(), DfuState::kError);
+  d.h.set_mode(false);
+  EXPECT_EQ(d.inst.aborts, 0);
+  d.h.set_mode(true);  // back in DFU mode (a later DETACH): downloads begin again
+  EXPECT_TRUE(d.dnload(0, block(100, 1)));
+  EXPECT_EQ(d.inst.begins, 1);
 }
 
 TEST(Dfu, StatusNamesAndTheErrorMapping) {

@@ -14,7 +14,8 @@
 // 1 s after the DISABLE when no ENABLE comes — or else the detach timeout (min(wValue, 5000) ms)
 // asks the owner to re-enumerate in DFU mode (on_mode_change(true)); everything else stalls.
 // DFU mode:
-//   dfuIDLE          DNLOAD(wLength 1..transfer size) → begin a session, first block → DNLOAD-SYNC;
+//   dfuIDLE          DNLOAD(wLength 1..transfer size) → begin a session, first block → DNLOAD-SYNC
+//                    (it stalls once a mode change was asked for: the device is about to leave);
 //                    ABORT stays; DETACH → back to runtime at the next reset; others stall
 //   DNLOAD-SYNC      GETSTATUS → DNLOAD-IDLE (each block is handed to the install when it arrives;
 //                    its refusal shows here as dfuERROR with the mapped status)
