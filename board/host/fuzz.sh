@@ -2,7 +2,8 @@
 # Runs the libFuzzer targets of tests/fuzz one after another (nice -n 19), each for SECONDS of
 # its own CPU time (user + sys, measured by /usr/bin/time), after building them with the fuzz
 # preset (clang-14, ASan + UBSan, build-fuzz/). libFuzzer's -max_total_time is wall time, so on a
-# loaded machine a target is run again (from the corpus it kept) until its CPU time reaches SECONDS.
+# loaded machine a target is run again (from the corpus it kept), for the wall time its CPU share
+# so far says is needed, until its CPU time reaches SECONDS.
 # Each run starts from the checked-in corpus plus what earlier runs kept (build-fuzz/corpus/NAME,
 # not committed); a crashing input is saved in build-fuzz/crashes/NAME/.
 # Usage: board/host/fuzz.sh [--seconds N] [TARGET...]    (default: 300 CPU-s each, every target)
@@ -48,7 +49,11 @@ for t in "${targets[@]}"; do
   # Repeat until the fuzzer's CPU time reaches the budget (at most 50 runs: a machine so loaded
   # that 50 runs give less is reported as it is, with the CPU time it got).
   while [ "$rc" -eq 0 ] && [ "$cpu_ms" -lt $((seconds * 1000)) ] && [ "$runs" -lt 50 ]; do
+    # The next run's wall time: what is left of the budget at the CPU share the earlier runs got
+    # (each run reloads the corpus, so few long runs waste less than many short ones).
     left=$(( seconds - cpu_ms / 1000 ))
+    [ "$cpu_ms" -eq 0 ] || left=$(( (left * wall_ms + cpu_ms - 1) / cpu_ms ))
+    [ "$left" -le $((seconds * 20)) ] || left=$((seconds * 20))
     runs=$((runs + 1))
     echo "=== fuzz.sh run $runs: -max_total_time=$left" >>"$log"
     nice -n 19 /usr/bin/time -f 'fuzz.sh-time: %e %U %S' -a -o "$log.time" \
