@@ -1,6 +1,7 @@
 // facet-eval synthetic: the Tracker on re-posed, re-expressed renders with exact truth (eval_synthetic.h).
 #include "eval/eval_synthetic.h"
 
+#include "eval/eval_robustness.h"
 #include "eval/evaluation_tracker.h"
 
 #include <Eigen/Geometry>
@@ -38,12 +39,17 @@ and a yaw sweep with the jaw half open. Each face is tracked from the searching 
   --face NAME         this face only (any pose)
   --render face|model face: the photo re-posed (default); model: the bare model mesh, procedural texture
   --segment S         frames per exercise (default 24)
+  --script default|robustness  robustness: occluders (hands, an object), a shadow, brightness steps and
+                      fast head motion on a still face instead of the exercises (eval_robustness.h);
+                      prints per-event lines (NME before / during on the visible points / after, frames
+                      until recovery, confidence) and the confidence AUC
   --focal F           the camera of the fits and renders, px (default 1000, as facet-model fit)
   --yaw Y --pitch P --roll R   sweep amplitudes in degrees (default 30, 15, 10)
 )" FACET_EVALUATION_TRACKER_HELP R"(  --frames-dir DIR    write every frame with overlays as PNG (truth red, tracked green)
   --raw               with --frames-dir, also each frame as rendered (NAME_NNN_raw.png)
   --video FILE        the same frames as a video (.mp4: mp4v, else MJPG)
-  --per-frame FILE    per-frame table: truth and tracked pose, NME, truth/tracked ARKit weights
+  --per-frame FILE    per-frame table: truth and tracked pose, NME, confidence and its measures (TrackResult),
+                      truth/tracked ARKit weights
   --landmarks FILE    per-frame table: the truth and the tracked 68 points (tx0 ty0 .. x0 y0 ..; tracked
                       empty when not tracking), for scripts that look at where the points went
 Stdout: one "face" line per sequence, "axis" lines (per Euler angle: mean abs error, bias = mean
@@ -176,6 +182,10 @@ bool arkit_observed(int k) {
 FrameEval evaluate_frame(const SyntheticFrame& truth, const TrackResult& r) {
   FrameEval e;
   e.tracked = r.state == TrackState::kTracking;
+  e.state = r.state;
+  e.confidence = e.tracked ? r.confidence : 0.0f;
+  e.fit_residual = r.fit_residual;
+  e.mirror_spread = r.mirror_spread;
   e.truth_euler = euler_deg_from_rotation(truth.truth.rotation);
   e.truth_arkit = ict_to_arkit(
       std::span<const double, kNumIctExpressions>(truth.truth.expression.data(), kNumIctExpressions));
@@ -259,6 +269,38 @@ SyntheticSummary summarise(const std::vector<FrameEval>& frames) {
   return s;
 }
 
+double auc(const std::vector<double>& good_scores, const std::vector<double>& bad_scores) {
+  if (good_scores.empty() || bad_scores.empty()) return std::nan("");
+  // Rank statistic (Mann–Whitney U) over the pooled, sorted scores; ties share their mean rank.
+  std::vector<std::pair<double, bool>> all;  // score, is good
+  for (double v : good_scores) all.push_back({v, true});
+  for (double v : bad_scores) all.push_back({v, false});
+  std::sort(all.begin(), all.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
+  double good_rank_sum = 0;
+  for (size_t i = 0; i < all.size();) {
+    size_t j = i;
+    while (j < all.size() && all[j].first == all[i].first) ++j;
+    const double rank = 0.5 * double(i + 1 + j);  // mean of ranks i+1 .. j
+    for (size_t k = i; k < j; ++k)
+      if (all[k].second) good_rank_sum += rank;
+    i = j;
+  }
+  const double ng = double(good_scores.size()), nb = double(bad_scores.size());
+  return (good_rank_sum - ng * (ng + 1) / 2) / (ng * nb);
+}
+
+void print_confidence_auc(const std::vector<FrameEval>& all) {
+  std::vector<double> good[3], bad[3];
+  for (const FrameEval& f : all) {
+    if (!f.tracked || (f.nme >= 4 && f.nme <= 8)) continue;
+    auto& to = f.nme < 4 ? good : bad;
+    to[0].push_back(f.confidence), to[1].push_back(-f.fit_residual), to[2].push_back(-f.mirror_spread);
+  }
+  std::printf("confidence auc=%.3f auc_fit_residual=%.3f auc_mirror_spread=%.3f good_frames=%zu bad_frames=%zu "
+              "(tracked frames: NME < 4 %% good, > 8 %% bad)\n",
+              auc(good[0], bad[0]), auc(good[1], bad[1]), auc(good[2], bad[2]), good[0].size(), bad[0].size());
+}
+
 Response response(const std::vector<double>& truth, const std::vector<double>& tracked) {
   Response r;
   r.n = int(std::min(truth.size(), tracked.size()));
@@ -287,16 +329,6 @@ Response response(const std::vector<double>& truth, const std::vector<double>& t
   return r;
 }
 
-namespace {
-
-// A face of the folder, fitted with the face model, that the sequences re-render.
-struct Candidate {
-  size_t index;
-  FitRecord fit;
-  double esum;  // sum of the fit's ICT weights: the smallest are the most neutral
-};
-
-// The faces to render: `only` by name (any pose), else the `want` fits closest to neutral and frontal.
 std::vector<Candidate> choose_faces(const FaceModel& model, const train::FaceSet& set, const PinholeCamera& cam,
                                     const std::string& only, int want) {
   std::vector<Candidate> cands;
@@ -331,7 +363,7 @@ class FrameOutputs {
     if (!frames_dir_.empty()) std::filesystem::create_directories(frames_dir_);
     if (args.has("per-frame")) {
       per_frame_.open(args.get("per-frame"));
-      per_frame_ << "face\tframe\tsegment\ttracked\ttruth_yaw\ttruth_pitch\ttruth_roll\tyaw\tpitch\troll\trot_err_deg\tnme";
+      per_frame_ << "face\tframe\tsegment\ttracked\ttruth_yaw\ttruth_pitch\ttruth_roll\tyaw\tpitch\troll\trot_err_deg\tnme\tconfidence\tfit_residual\tmirror_spread";
       for (int k = 0; k < kNumBlendshapes; ++k) per_frame_ << "\ttruth_" << kArkitNames[size_t(k)];
       for (int k = 0; k < kNumBlendshapes; ++k) per_frame_ << '\t' << kArkitNames[size_t(k)];
       per_frame_ << '\n';
@@ -356,7 +388,8 @@ class FrameOutputs {
       per_frame_ << name << '\t' << i << '\t' << step.segment << '\t' << int(e.tracked);
       for (int a = 0; a < 3; ++a) per_frame_ << '\t' << e.truth_euler[a];
       for (int a = 0; a < 3; ++a) per_frame_ << '\t' << e.tracked_euler[a];
-      per_frame_ << '\t' << e.rot_err_deg << '\t' << e.nme;
+      per_frame_ << '\t' << e.rot_err_deg << '\t' << e.nme << '\t' << e.confidence << '\t' << e.fit_residual << '\t'
+                 << e.mirror_spread;
       for (float v : e.truth_arkit) per_frame_ << '\t' << v;
       for (float v : e.tracked_arkit) per_frame_ << '\t' << v;
       per_frame_ << '\n';
@@ -421,15 +454,16 @@ class FrameOutputs {
   cv::VideoWriter video_;
 };
 
-// One face's sequence, tracked from the searching state: an evaluation per frame.
 Result<std::vector<FrameEval>> track_sequence(Tracker& tracker, const SequenceRenderer& renderer,
                                               const std::vector<SequenceStep>& steps, const std::string& name,
-                                              int segment_frames, FrameOutputs& out, float* focal) {
+                                              int progress_every, FrameOutputs& out, float* focal,
+                                              const FrameDisturbance& disturb) {
   tracker.reset();
   std::vector<FrameEval> evals;
   for (size_t i = 0; i < steps.size(); ++i) {
     auto frame = renderer.render(steps[i]);
     if (!frame) return unexpected<Error>(frame.error());
+    if (disturb) disturb(i, *frame);
     cv::Mat grey;
     cv::cvtColor(frame->image, grey, cv::COLOR_BGR2GRAY);
     hal::Frame hf;
@@ -442,12 +476,14 @@ Result<std::vector<FrameEval>> track_sequence(Tracker& tracker, const SequenceRe
     const FrameEval e = evaluate_frame(*frame, *r);
     evals.push_back(e);
     if (auto w = out.write(name, i, steps, *frame, *r, e); !w) return unexpected<Error>(w.error());
-    if ((i + 1) % size_t(segment_frames) == 0)
+    if ((i + 1) % size_t(progress_every) == 0)
       std::fprintf(stderr, "\rfacet-eval synthetic: %s %zu/%zu frames", name.c_str(), i + 1, steps.size());
   }
   std::fprintf(stderr, "\n");
   return evals;
 }
+
+namespace {
 
 // The "axis" lines: per Euler angle, the errors over all frames and the response within its sweep.
 void print_axes(const SyntheticSummary& s, const std::vector<FrameEval>& all, const std::vector<std::string>& segments) {
@@ -549,6 +585,8 @@ int run_synthetic(const Args& args) {
   };
   const std::string mode_name = args.get("render", "face");
   if (mode_name != "face" && mode_name != "model") return error("--render must be face or model", 2);
+  const std::string script = args.get("script", "default");
+  if (script != "default" && script != "robustness") return error("--script must be default or robustness", 2);
   const RenderMode mode = mode_name == "face" ? RenderMode::kRealFace : RenderMode::kModel;
   auto model = FaceModel::load(args.get("face-model", default_face_model_path()));
   if (!model) return error(model.error().to_string(), 1);
@@ -575,6 +613,7 @@ int run_synthetic(const Args& args) {
   const train::Profiler profiler(*model);
   FrameOutputs out;
   if (auto o = out.open(args); !o) return error(o.error().message, 1);
+  if (script == "robustness") return run_robustness({chosen, *set, profiler, mode, **tracker, out});
 
   std::vector<FrameEval> all;
   std::vector<std::string> all_segments;
@@ -607,6 +646,7 @@ int run_synthetic(const Args& args) {
       if (v >= 0.02f) return false;
     return true;
   });
+  print_confidence_auc(all);
   std::fprintf(stderr, "facet-eval synthetic: %zu faces, %s render, %s cascade\n", chosen.size(), mode_name.c_str(),
                args.has("float") ? "float" : "fixed-point");
   if (s.tracked == 0) {

@@ -17,6 +17,7 @@
 // copies of the source image and fit. Thread safety: render() is const and may run concurrently.
 
 #include <array>
+#include <functional>
 #include <opencv2/core.hpp>
 #include <string>
 #include <vector>
@@ -26,6 +27,8 @@
 #include "facet/tracker/dde_shape.h"
 #include "model/fits_file.h"
 #include "facet/tracker/track_result.h"
+#include "facet/tracker/tracker.h"
+#include "train/face_set.h"
 #include "train/profiler.h"
 
 namespace facet::tracker::tools {
@@ -83,6 +86,9 @@ struct FrameEval {
   Eigen::Matrix3d truth_rotation = Eigen::Matrix3d::Identity(), tracked_rotation = Eigen::Matrix3d::Identity();
   std::array<float, kNumBlendshapes> truth_arkit{}, tracked_arkit{};
   double nme = 0;  // % of the truth's outer-eye distance
+  float confidence = 0;  // TrackResult::confidence (0 when not tracking)
+  float fit_residual = 0, mirror_spread = 0;  // TrackResult's measures behind it
+  TrackState state = TrackState::kSearching;
   Landmarks2d truth_landmarks = Landmarks2d::Zero(), tracked_landmarks = Landmarks2d::Zero();
 };
 FrameEval evaluate_frame(const SyntheticFrame& truth, const TrackResult& r);
@@ -116,6 +122,42 @@ Response response(const std::vector<double>& truth, const std::vector<double>& t
 // (jawOpen), eye aperture (eyeBlink: both eyes, eyeBlink_L: the subject's left, 42–47), mouth width
 // (mouthSmile, mouthPucker), inner brow above the inner eye corner (browInnerUp). NaN for others.
 double segment_measure(const std::string& segment, const Landmarks2d& p);
+
+// A face of the folder, fitted with the face model, that the sequences re-render.
+struct Candidate {
+  size_t index;
+  FitRecord fit;
+  double esum;  // sum of the fit's ICT weights: the smallest are the most neutral
+};
+
+// The faces to render: `only` by name (any pose), else the `want` fits closest to neutral and frontal
+// (|yaw|, |pitch|, |roll| < 12°, jawOpen < 0.15; smallest sum of ICT weights).
+std::vector<Candidate> choose_faces(const FaceModel& model, const train::FaceSet& set, const PinholeCamera& cam,
+                                    const std::string& only, int want);
+
+// Changes a rendered frame before it is tracked (frame index, the frame): the robustness script's
+// occluders and lighting (eval_robustness.h). Called once per frame, in order.
+using FrameDisturbance = std::function<void(size_t, SyntheticFrame&)>;
+
+// What a run writes besides stdout (--per-frame, --landmarks, --frames-dir, --video); eval_synthetic.cpp.
+class FrameOutputs;
+
+// One face's sequence, tracked from the searching state (the tracker is reset first): an evaluation
+// per frame. `disturb` (may be empty) changes each render before it is tracked and drawn; `focal`
+// receives the tracker's last focal length.
+Result<std::vector<FrameEval>> track_sequence(Tracker& tracker, const SequenceRenderer& renderer,
+                                              const std::vector<SequenceStep>& steps, const std::string& name,
+                                              int progress_every, FrameOutputs& out, float* focal,
+                                              const FrameDisturbance& disturb = {});
+
+// The area under the ROC curve of `score` for telling `bad` frames (score should be low) from
+// `good` ones: P(score(good) > score(bad)), ties counting one half. NaN when either set is empty.
+double auc(const std::vector<double>& good_scores, const std::vector<double>& bad_scores);
+
+// The confidence line of both scripts: over tracked frames, the AUC of TrackResult::confidence for
+// telling frames with NME > 8 % from frames with NME < 4 %, and the counts; also the AUC of each
+// measure behind it (negated: a high residual or spread should mean a bad frame).
+void print_confidence_auc(const std::vector<FrameEval>& all);
 
 int run_synthetic(const Args& args);
 

@@ -6,7 +6,8 @@
 namespace facet::tracker::tools {
 
 const std::vector<std::string> kEvaluationTrackerOptions = {
-    "model", "track-model", "face-model", "rank", "detect-every", "jaw-weight", "eye-weight", "turn-prior"};
+    "model", "track-model", "face-model", "rank", "detect-every", "jaw-weight", "eye-weight", "turn-prior",
+    "verify-every", "verify-distance", "suspect-spread"};
 const std::vector<std::string> kEvaluationTrackerFlags = {"float", "fixed", "no-mirror-tracking",
                                                           "no-relative-to-rest"};
 
@@ -25,6 +26,10 @@ Result<std::unique_ptr<Tracker>> evaluation_tracker(const Args& args) {
   r.jaw_weight = args.number("jaw-weight", r.jaw_weight, 0, 100);
   r.eye_weight = args.number("eye-weight", r.eye_weight, 0, 100);
   r.turn_prior_gain = args.number("turn-prior", r.turn_prior_gain, 0, 100);
+  VerifyOptions& v = tuning.verify;
+  v.every = int(args.integer("verify-every", v.every, 0, 100000));
+  v.max_distance = args.number("verify-distance", v.max_distance, 0.01, 1000);
+  v.suspect_spread = args.number("suspect-spread", v.suspect_spread, 0.01, 1000);
 
   QuantizeOptions qo;
   qo.rank = int(args.integer("rank", qo.rank, 1, 136));

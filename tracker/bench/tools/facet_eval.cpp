@@ -466,7 +466,7 @@ int main(int argc, char** argv) try {
       options.insert(options.end(), {"frames", "weights", "overlay", "dlib-model"});
     } else {
       flags.push_back("raw");
-      options.insert(options.end(), {"data", "faces", "face", "render", "segment", "focal", "yaw", "pitch", "roll",
+      options.insert(options.end(), {"data", "faces", "face", "render", "script", "segment", "focal", "yaw", "pitch", "roll",
                                      "frames-dir", "video", "per-frame", "landmarks"});
     }
   }

@@ -124,12 +124,14 @@ class CascadeTracker final : public Tracker {
   CascadeTracker(Cascade detect, std::optional<Cascade> track, FaceModel model, FaceDetector det, const TrackerOptions& o,
                  const TrackerTuning& tuning)
       : detect_(std::move(detect)), track_(std::move(track)), model_(std::move(model)), det_(std::move(det)), opt_(o),
-        refit_(model_, tuning.refit) {
+        refit_(model_, tuning.refit), verify_(tuning.verify) {
     detect_.prepare(ws_, std::max(kDetectInits, kTrackInits));
     if (track_) track_->prepare(ws_track_, kTrackInits);
     identity_ = Eigen::VectorXd::Zero(model_.num_identity());
     start_.resize(2 * kNumLandmarks);
     out_.resize(2 * kNumLandmarks);
+    fresh_start_.resize(2 * kNumLandmarks);
+    fresh_.resize(2 * kNumLandmarks);
   }
 
   void reset() override {
@@ -186,6 +188,10 @@ class CascadeTracker final : public Tracker {
             start_[2 * size_t(i) + size_t(c)] =
                 out_[2 * size_t(i) + size_t(c)] - float((1.0 - kStartKeepDisplacement) * shape_.displacement(c, i));
         ok = track_and_check(img, r);
+        if (ok && verify_.every > 0 && (++since_verify_ >= verify_.every || mirror_spread_ > verify_.suspect_spread)) {
+          since_verify_ = 0;
+          ok = verify(img, r);
+        }
       }
       if (!ok) {
         state_ = TrackState::kLost;
@@ -216,6 +222,7 @@ class CascadeTracker final : public Tracker {
           ok = detect_and_check(img, r);
         }
         since_detect_ = 0;
+        since_verify_ = 0;
       }
       if (ok) state_ = TrackState::kTracking;
     }
@@ -282,8 +289,56 @@ class CascadeTracker final : public Tracker {
   // Cascade `c` from start_ into out_ (`inits` starts, mirrored or not).
   void regress(const hal::LumaView& img, const Cascade& c, RegressorWorkspace& ws, int inits, bool mirror) {
     auto cascade = [&](std::span<const float> st, std::span<float> o) { c.run_median(img, st, inits, o, ws); };
-    if (mirror) run_mirror_averaged(img, start_, out_, ws, cascade);
-    else cascade(start_, out_);
+    mirror_spread_ = 0;
+    if (!mirror) return cascade(start_, out_);
+    run_mirror_averaged(img, start_, out_, ws, cascade);
+    // ws.mirror_start: the mirrored run, mirrored back; out_ is the mean of the two runs, so each
+    // lies half their distance from it.
+    double sum = 0;
+    for (size_t k = 0; k < kNumLandmarks; ++k)
+      sum += std::hypot(out_[2 * k] - ws.mirror_start[2 * k], out_[2 * k + 1] - ws.mirror_start[2 * k + 1]);
+    const double eye = std::hypot(out_[2 * 36] - out_[2 * 45], out_[2 * 36 + 1] - out_[2 * 45 + 1]);
+    mirror_spread_ = eye > 0 ? 100 * 2 * sum / kNumLandmarks / eye : 0;
+  }
+
+  // Distance between two landmark sets: the mean point distance of the worst group (jaw 0–16,
+  // brows 17–26, nose 27–35, eyes 36–47, mouth 48–67), % of b's outer-eye distance. A mouth left
+  // hanging below the real one moves one group, so the worst group's mean shows it where the mean
+  // over all 68 points would dilute it.
+  static double group_distance(const std::vector<float>& a, const std::vector<float>& b) {
+    static constexpr int kGroupStart[] = {0, 17, 27, 36, 48, kNumLandmarks};
+    double worst = 0;
+    for (int g = 0; g + 1 < int(std::size(kGroupStart)); ++g) {
+      double sum = 0;
+      for (int k = kGroupStart[g]; k < kGroupStart[g + 1]; ++k)
+        sum += std::hypot(a[2 * size_t(k)] - b[2 * size_t(k)], a[2 * size_t(k) + 1] - b[2 * size_t(k) + 1]);
+      worst = std::max(worst, sum / (kGroupStart[g + 1] - kGroupStart[g]));
+    }
+    const double eye = std::hypot(b[2 * 36] - b[2 * 45], b[2 * 36 + 1] - b[2 * 45 + 1]);
+    return eye > 0 ? 100 * worst / eye : 1e9;
+  }
+
+  // The check of VerifyOptions (tracker_tuning.h) on a tracked frame whose out_ passed the checks.
+  // Returns false when the face is gone (the caller ends the track); true otherwise, with out_ and
+  // shape_ restarted from the detector's box when the fresh start disagreed.
+  bool verify(const hal::LumaView& img, TrackResult& r) {
+    const FaceBox ours = landmark_box(out_);
+    float bx = 0, by = 0, bw = 0, bh = 0;
+    box_from_landmark_box(detect_.landmark_box_to_box(), ours.x, ours.y, ours.w, ours.h, bx, by, bw, bh);
+    initial_landmarks(detect_.box_to_shape(), detect_.mean_shape(), bx, by, bw, bh, fresh_start_);
+    detect_.run_median(img, fresh_start_, 1, fresh_, ws_);
+    verify_distance_ = group_distance(fresh_, out_);
+    if (verify_distance_ <= verify_.max_distance) return true;
+    const auto t0 = std::chrono::steady_clock::now();
+    auto faces = det_.detect_near(img, ours);
+    r.times_us.detect += float(us_since(t0));
+    if (!faces || faces->empty()) return false;
+    faces_seen_ = int(faces->size());
+    const FaceBox& b = faces->front();
+    initial_landmarks(detect_.box_to_shape(), detect_.mean_shape(), b.x, b.y, b.w, b.h, start_);
+    refit_.reset();
+    ++restarts_;
+    return detect_and_check(img, r);
   }
 
   // After a detection: the detection cascade from the box (several starts, mirrored), then the
@@ -352,6 +407,8 @@ class CascadeTracker final : public Tracker {
     for (int j = 0; j < kNumIctExpressions; ++j) e[size_t(j)] = rel(j);
     r.blendshapes = ict_to_arkit(e);
     r.confidence = float(std::clamp(1.0 - (fit_nme_ - 3.0) / (kMaxFitNme - 3.0), 0.0, 1.0));
+    r.fit_residual = float(fit_nme_);
+    r.mirror_spread = float(mirror_spread_);
   }
 
   Cascade detect_;                // from a detector box
@@ -370,7 +427,12 @@ class CascadeTracker final : public Tracker {
   std::optional<FaceBox> last_box_;  // the lost face's box, until the next detection
   TrackState state_ = TrackState::kSearching;
   int faces_seen_ = 0, since_detect_ = 0, frames_since_dem_ = 0;
-  double fit_nme_ = 0;
+  double fit_nme_ = 0, mirror_spread_ = 0;  // TrackResult::fit_residual, mirror_spread of the last run
+  VerifyOptions verify_;
+  std::vector<float> fresh_start_, fresh_;  // verify(): the fresh start and its result
+  double verify_distance_ = 0;              // of the last verify()
+  int since_verify_ = 0;
+  uint64_t restarts_ = 0;                   // verify() restarts from the detector
   uint64_t dem_generation_ = 0;
   // Last member: destroyed first, joining a running solve that reads model_.
   std::unique_ptr<DemWorker> dem_worker_;

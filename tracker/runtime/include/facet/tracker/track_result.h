@@ -34,7 +34,14 @@ struct TrackResult {
   int64_t done_ns = 0;     // CLOCK_MONOTONIC, when tracking finished
   TrackState state = TrackState::kSearching;
   int faces_seen = 0;
-  float confidence = 0;                     // 0..1
+  // 0..1: how likely the landmarks are on the face (tracker_impl.cpp states its definition);
+  // 0 when not tracking.
+  float confidence = 0;
+  // The measures behind it, % of the outer-eye distance of the tracked landmarks (0 when not
+  // tracking): fit_residual, the mean distance between the regressed landmarks and the refitted 3D
+  // model's projection; mirror_spread, the mean distance between the cascade's run on the image and
+  // its run on the mirror image (mirrored back), 0 when mirror tracking is off.
+  float fit_residual = 0, mirror_spread = 0;
   std::array<float, 4> rotation{1, 0, 0, 0};  // w, x, y, z: head -> camera
   std::array<float, 3> translation_mm{0, 0, 0};
   std::array<float, kNumBlendshapes> blendshapes{};  // ARKit order, [0, 1]

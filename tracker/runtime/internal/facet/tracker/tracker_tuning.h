@@ -21,10 +21,25 @@ namespace facet::tracker {
 // The refit as the device runs it: the jaw landmarks weigh 0.5, the eye landmarks 2, the rest 1.
 RefitOptions shipped_refit_options();
 
+// The tracked face's check against a fresh start (tracker_impl.cpp, "verify"): every `every`
+// tracked frames, and at once when the mirror spread (TrackResult::mirror_spread) exceeds
+// `suspect_spread`, the detection cascade runs once (one start, not mirrored) from the box the
+// detector would give for the tracked landmarks. When its landmarks and the tracked ones differ by
+// more than `max_distance` (the mean distance of the worst landmark group — jaw, brows, nose, eyes,
+// mouth — in % of the outer-eye distance), the face detector looks near the face: no face there
+// ends the track (state lost), a face restarts the landmarks from the detector's box as after a
+// detection. Figures behind the defaults: docs/robustness.md.
+struct VerifyOptions {
+  int every = 4;                // tracked frames between checks, >= 0; 0 = never (no check at all)
+  double max_distance = 8;      // %, > 0
+  double suspect_spread = 6;    // %, > 0
+};
+
 struct TrackerTuning {
   // The refit of pose and expression (refit.h: the landmark weights, the expression prior and
   // its growth in head turns; each field's meaning, unit and range there).
   RefitOptions refit = shipped_refit_options();
+  VerifyOptions verify;
 };
 
 // A Tracker over cascades the caller loaded (the bench quantises float models in memory).
