@@ -22,3 +22,5 @@ facet_add_test(tracker_fixed_tracker_test SOURCES test_fixed_tracker.cpp countin
                LABELS "data")
 facet_add_test(tracker_eval_synthetic_test SOURCES test_eval_synthetic.cpp LIBS facet_eval_synthetic LABELS "data")
 target_include_directories(tracker_eval_synthetic_test PRIVATE ${PROJECT_SOURCE_DIR}/tests/tracker/model)
+facet_add_test(tracker_robustness_test SOURCES test_robustness.cpp LIBS facet_eval_synthetic LABELS "data;reliability")
+target_include_directories(tracker_robustness_test PRIVATE ${PROJECT_SOURCE_DIR}/tests/tracker/model)

@@ -9,6 +9,7 @@
 #include "facet/tracker/fitter.h"
 #include "facet/tracker/tracker.h"
 #include "model_fixture.h"
+#include "synthetic_source.h"
 #include "test_data.h"
 #include "eval/eval_synthetic.h"
 #include "train/face_set.h"
@@ -17,37 +18,10 @@ namespace facet::tracker {
 namespace {
 
 using test::committed_model;
+using test::dev_face;
+using test::profiler;
+using test::Source;
 using tools::SequenceStep;
-
-const train::Profiler& profiler() {
-  static const train::Profiler p(committed_model());
-  return p;
-}
-
-struct Source {
-  cv::Mat image;
-  FitRecord fit;
-  Landmarks2d annotation;
-};
-
-// A near-frontal, near-neutral dev face (the kind facet-eval synthetic picks), fitted here.
-Source dev_face(const std::string& name) {
-  const std::string dir = facet::test::data_dir() + "/faces-300w/dev";
-  auto set = train::load_face_set(dir, false);
-  EXPECT_TRUE(set.has_value());
-  Source s;
-  for (size_t i = 0; set && i < set->names.size(); ++i) {
-    if (set->names[i] != name) continue;
-    for (int k = 0; k < kNumLandmarks; ++k)
-      s.annotation.col(k) = Eigen::Vector2d(set->landmarks[i][2 * size_t(k)], set->landmarks[i][2 * size_t(k) + 1]);
-    s.image = cv::imread(dir + "/images/" + name + ".jpg");
-    const PinholeCamera cam;
-    auto r = fit_image(committed_model(), FitObservation{s.annotation, cam});
-    EXPECT_TRUE(r.has_value());
-    if (r) s.fit = fit_record(name, cam, *r);
-  }
-  return s;
-}
 
 // One of the faces facet-eval synthetic picks by default (near-frontal: yaw −7.5°, pitch 3.8°, roll 7.9°).
 constexpr const char* kFace = "helen_test_2988557119_1";

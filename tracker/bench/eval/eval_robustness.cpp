@@ -11,7 +11,7 @@
 namespace facet::tracker::tools {
 namespace {
 
-constexpr int kLead = 10, kTail = 15, kBefore = 8, kEndWindow = 5, kSlide = 3;
+constexpr int kLead = kEventLead, kTail = kEventTail, kBefore = kEventBefore, kEndWindow = 5, kSlide = 3;
 constexpr double kRecovered = 1.2;  // × the NME before the event
 
 bool is_occluder(EventKind k) { return k == EventKind::kHand || k == EventKind::kObject; }

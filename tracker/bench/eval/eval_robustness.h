@@ -31,6 +31,9 @@
 
 namespace facet::tracker::tools {
 
+// Clear frames before each event and after it; the frames the "before" level is taken over.
+inline constexpr int kEventLead = 10, kEventTail = 15, kEventBefore = 8;
+
 enum class EventKind { kHand, kObject, kShadow, kBrightness, kFastYaw, kFastRoll, kGone };
 
 struct ScriptEvent {

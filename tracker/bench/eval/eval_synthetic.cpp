@@ -186,6 +186,8 @@ FrameEval evaluate_frame(const SyntheticFrame& truth, const TrackResult& r) {
   e.confidence = e.tracked ? r.confidence : 0.0f;
   e.fit_residual = r.fit_residual;
   e.mirror_spread = r.mirror_spread;
+  e.verify_distance = r.verify_distance;
+  e.restarted = r.restarted;
   e.truth_euler = euler_deg_from_rotation(truth.truth.rotation);
   e.truth_arkit = ict_to_arkit(
       std::span<const double, kNumIctExpressions>(truth.truth.expression.data(), kNumIctExpressions));
@@ -363,7 +365,7 @@ class FrameOutputs {
     if (!frames_dir_.empty()) std::filesystem::create_directories(frames_dir_);
     if (args.has("per-frame")) {
       per_frame_.open(args.get("per-frame"));
-      per_frame_ << "face\tframe\tsegment\ttracked\ttruth_yaw\ttruth_pitch\ttruth_roll\tyaw\tpitch\troll\trot_err_deg\tnme\tconfidence\tfit_residual\tmirror_spread";
+      per_frame_ << "face\tframe\tsegment\ttracked\ttruth_yaw\ttruth_pitch\ttruth_roll\tyaw\tpitch\troll\trot_err_deg\tnme\tconfidence\tfit_residual\tmirror_spread\tverify_distance\trestarted";
       for (int k = 0; k < kNumBlendshapes; ++k) per_frame_ << "\ttruth_" << kArkitNames[size_t(k)];
       for (int k = 0; k < kNumBlendshapes; ++k) per_frame_ << '\t' << kArkitNames[size_t(k)];
       per_frame_ << '\n';
@@ -389,7 +391,7 @@ class FrameOutputs {
       for (int a = 0; a < 3; ++a) per_frame_ << '\t' << e.truth_euler[a];
       for (int a = 0; a < 3; ++a) per_frame_ << '\t' << e.tracked_euler[a];
       per_frame_ << '\t' << e.rot_err_deg << '\t' << e.nme << '\t' << e.confidence << '\t' << e.fit_residual << '\t'
-                 << e.mirror_spread;
+                 << e.mirror_spread << '\t' << e.verify_distance << '\t' << int(e.restarted);
       for (float v : e.truth_arkit) per_frame_ << '\t' << v;
       for (float v : e.tracked_arkit) per_frame_ << '\t' << v;
       per_frame_ << '\n';

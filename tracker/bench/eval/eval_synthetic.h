@@ -88,6 +88,8 @@ struct FrameEval {
   double nme = 0;  // % of the truth's outer-eye distance
   float confidence = 0;  // TrackResult::confidence (0 when not tracking)
   float fit_residual = 0, mirror_spread = 0;  // TrackResult's measures behind it
+  float verify_distance = -1;                  // TrackResult's (−1: no check on this frame)
+  bool restarted = false;
   TrackState state = TrackState::kSearching;
   Landmarks2d truth_landmarks = Landmarks2d::Zero(), tracked_landmarks = Landmarks2d::Zero();
 };

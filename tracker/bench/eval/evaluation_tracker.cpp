@@ -7,7 +7,7 @@ namespace facet::tracker::tools {
 
 const std::vector<std::string> kEvaluationTrackerOptions = {
     "model", "track-model", "face-model", "rank", "detect-every", "jaw-weight", "eye-weight", "turn-prior",
-    "verify-every", "verify-distance", "suspect-spread"};
+    "verify-every", "verify-distance", "suspect-spread", "restart-inits"};
 const std::vector<std::string> kEvaluationTrackerFlags = {"float", "fixed", "no-mirror-tracking",
                                                           "no-relative-to-rest"};
 
@@ -30,6 +30,7 @@ Result<std::unique_ptr<Tracker>> evaluation_tracker(const Args& args) {
   v.every = int(args.integer("verify-every", v.every, 0, 100000));
   v.max_distance = args.number("verify-distance", v.max_distance, 0.01, 1000);
   v.suspect_spread = args.number("suspect-spread", v.suspect_spread, 0.01, 1000);
+  v.restart_inits = int(args.integer("restart-inits", v.restart_inits, 1, 9));
 
   QuantizeOptions qo;
   qo.rank = int(args.integer("rank", qo.rank, 1, 136));

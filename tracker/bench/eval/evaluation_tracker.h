@@ -35,6 +35,7 @@
   "  --verify-distance D worst landmark group's distance fresh vs tracked, % of the outer-eye distance,\n" \
   "                      above which the detector is asked (default 8)\n" \
   "  --suspect-spread S  a mirror spread above S % checks at once (default 6)\n" \
+  "  --restart-inits N   starts of a restart from the detector's box, each mirrored too (default 9)\n" \
 
 
 namespace facet::tracker::tools {

@@ -327,8 +327,8 @@ class CascadeTracker final : public Tracker {
     box_from_landmark_box(detect_.landmark_box_to_box(), ours.x, ours.y, ours.w, ours.h, bx, by, bw, bh);
     initial_landmarks(detect_.box_to_shape(), detect_.mean_shape(), bx, by, bw, bh, fresh_start_);
     detect_.run_median(img, fresh_start_, 1, fresh_, ws_);
-    verify_distance_ = group_distance(fresh_, out_);
-    if (verify_distance_ <= verify_.max_distance) return true;
+    r.verify_distance = float(group_distance(fresh_, out_));
+    if (r.verify_distance <= verify_.max_distance) return true;
     const auto t0 = std::chrono::steady_clock::now();
     auto faces = det_.detect_near(img, ours);
     r.times_us.detect += float(us_since(t0));
@@ -337,15 +337,15 @@ class CascadeTracker final : public Tracker {
     const FaceBox& b = faces->front();
     initial_landmarks(detect_.box_to_shape(), detect_.mean_shape(), b.x, b.y, b.w, b.h, start_);
     refit_.reset();
-    ++restarts_;
-    return detect_and_check(img, r);
+    r.restarted = true;
+    return detect_and_check(img, r, std::clamp(verify_.restart_inits, 1, kDetectInits));
   }
 
   // After a detection: the detection cascade from the box (several starts, mirrored), then the
   // checks. (A run of the tracking cascade after it measured worse on the dev faces: 4.00 % against
   // 3.89 %, docs/experiments/2026-12-18-regressor.md.)
-  bool detect_and_check(const hal::LumaView& img, TrackResult& r) {
-    regress(img, detect_, ws_, kDetectInits, true);
+  bool detect_and_check(const hal::LumaView& img, TrackResult& r, int inits = kDetectInits) {
+    regress(img, detect_, ws_, inits, true);
     return check_and_refit(img, ws_, r);
   }
 
@@ -430,9 +430,7 @@ class CascadeTracker final : public Tracker {
   double fit_nme_ = 0, mirror_spread_ = 0;  // TrackResult::fit_residual, mirror_spread of the last run
   VerifyOptions verify_;
   std::vector<float> fresh_start_, fresh_;  // verify(): the fresh start and its result
-  double verify_distance_ = 0;              // of the last verify()
   int since_verify_ = 0;
-  uint64_t restarts_ = 0;                   // verify() restarts from the detector
   uint64_t dem_generation_ = 0;
   // Last member: destroyed first, joining a running solve that reads model_.
   std::unique_ptr<DemWorker> dem_worker_;

@@ -42,6 +42,11 @@ struct TrackResult {
   // model's projection; mirror_spread, the mean distance between the cascade's run on the image and
   // its run on the mirror image (mirrored back), 0 when mirror tracking is off.
   float fit_residual = 0, mirror_spread = 0;
+  // The check against a fresh start (tracker_tuning.h VerifyOptions) when it ran on this frame:
+  // the worst landmark group's distance between the fresh run and the tracked landmarks (%, as
+  // above; −1 when no check ran), and whether the landmarks were restarted from the detector.
+  float verify_distance = -1;
+  bool restarted = false;
   std::array<float, 4> rotation{1, 0, 0, 0};  // w, x, y, z: head -> camera
   std::array<float, 3> translation_mm{0, 0, 0};
   std::array<float, kNumBlendshapes> blendshapes{};  // ARKit order, [0, 1]

@@ -28,11 +28,13 @@ RefitOptions shipped_refit_options();
 // more than `max_distance` (the mean distance of the worst landmark group — jaw, brows, nose, eyes,
 // mouth — in % of the outer-eye distance), the face detector looks near the face: no face there
 // ends the track (state lost), a face restarts the landmarks from the detector's box as after a
-// detection. Figures behind the defaults: docs/robustness.md.
+// detection, with `restart_inits` starts (mirrored too). Figures behind the defaults:
+// docs/robustness.md.
 struct VerifyOptions {
   int every = 4;                // tracked frames between checks, >= 0; 0 = never (no check at all)
   double max_distance = 8;      // %, > 0
   double suspect_spread = 6;    // %, > 0
+  int restart_inits = 9;        // 1..9 (a detection's: 9)
 };
 
 struct TrackerTuning {
