@@ -158,13 +158,14 @@ double mean_of(const std::vector<double>& v) {
   return s / double(v.size());
 }
 
-// NME over the visible points only (% of the truth's outer-eye distance); NaN when none is visible.
-double visible_nme(const FrameEval& e, const std::array<bool, kNumLandmarks>& visible) {
+// NME over the points whose visibility is `which` (% of the truth's outer-eye distance); NaN when
+// there are none.
+double nme_where(const FrameEval& e, const std::array<bool, kNumLandmarks>& visible, bool which) {
   const double eye = (e.truth_landmarks.col(36) - e.truth_landmarks.col(45)).norm();
   double sum = 0;
   int n = 0;
   for (int k = 0; k < kNumLandmarks; ++k)
-    if (visible[size_t(k)]) sum += (e.truth_landmarks.col(k) - e.tracked_landmarks.col(k)).norm(), ++n;
+    if (visible[size_t(k)] == which) sum += (e.truth_landmarks.col(k) - e.tracked_landmarks.col(k)).norm(), ++n;
   return n && eye > 0 ? 100 * sum / n / eye : std::nan("");
 }
 
@@ -195,10 +196,10 @@ cv::Mat background_patch(const train::FaceSet& set, size_t other) {
 }
 
 void print_event(const char* label, const std::string& who, const EventResult& r) {
-  std::printf("%s %s %s nme_clean=%.2f nme_before=%.2f nme_during_visible=%.2f nme_after=%.2f nme_end=%.2f recovery_frames=%d "
-              "displaced=%d left_tracking=%d conf_before=%.2f conf_during=%.2f conf_after=%.2f\n",
-              label, who.c_str(), r.name.c_str(), r.nme_clean, r.nme_before, r.nme_during_visible, r.nme_after, r.nme_end,
-              r.recovery_frames, int(r.displaced), int(r.left_tracking), r.conf_before, r.conf_during, r.conf_after);
+  std::printf("%s %s %s nme_clean=%.2f nme_before=%.2f nme_during_visible=%.2f nme_during_hidden=%.2f nme_after=%.2f nme_end=%.2f "
+              "recovery_frames=%d displaced=%d left_tracking=%d conf_before=%.2f conf_during=%.2f conf_after=%.2f\n",
+              label, who.c_str(), r.name.c_str(), r.nme_clean, r.nme_before, r.nme_during_visible, r.nme_during_hidden, r.nme_after,
+              r.nme_end, r.recovery_frames, int(r.displaced), int(r.left_tracking), r.conf_before, r.conf_during, r.conf_after);
 }
 
 }  // namespace
@@ -279,15 +280,16 @@ std::vector<EventResult> score_events(const RobustnessScript& script, const std:
     EventResult r;
     r.name = e.name();
     r.nme_clean = clean;
-    std::vector<double> before, during, after, end, cb, cd, ca;
+    std::vector<double> before, during, hidden, after, end, cb, cd, ca;
     for (int i = e.start - kBefore; i < e.start; ++i) tracked_nme(i, before), cb.push_back(evals[size_t(i)].confidence);
     for (int i = e.start; i < e.start + e.frames; ++i) {
       const FrameEval& f = evals[size_t(i)];
       cd.push_back(f.confidence);
       r.left_tracking |= !f.tracked;
       if (f.tracked) {
-        const double v = visible_nme(f, visible[size_t(i)]);
+        const double v = nme_where(f, visible[size_t(i)], true), h = nme_where(f, visible[size_t(i)], false);
         if (!std::isnan(v)) during.push_back(v);
+        if (!std::isnan(h)) hidden.push_back(h);
       }
     }
     const int after0 = e.start + e.frames;
@@ -302,6 +304,7 @@ std::vector<EventResult> score_events(const RobustnessScript& script, const std:
       if (r.recovery_frames < 0 && f.tracked && f.nme <= kRecovered * clean) r.recovery_frames = k;
     }
     r.nme_during_visible = mean_of(during);
+    r.nme_during_hidden = mean_of(hidden);
     r.nme_after = mean_of(after);
     r.nme_end = mean_of(end);
     r.displaced = !(end.size() == size_t(kEndWindow) && r.nme_end <= kRecovered * clean);
@@ -346,19 +349,20 @@ int run_robustness(const RobustnessRun& run) {
   }
   for (const std::string& name : order) {
     const auto& rs = by_event[name];
-    std::vector<double> b, d, a, e, rec, cb, cd, ca;
+    std::vector<double> b, d, h, a, e, rec, cb, cd, ca;
     int ok5 = 0, disp = 0, left = 0;
     for (const EventResult& r : rs) {
       b.push_back(r.nme_before), d.push_back(r.nme_during_visible), a.push_back(r.nme_after), e.push_back(r.nme_end);
+      if (!std::isnan(r.nme_during_hidden)) h.push_back(r.nme_during_hidden);
       cb.push_back(r.conf_before), cd.push_back(r.conf_during), ca.push_back(r.conf_after);
       if (r.recovery_frames >= 0) rec.push_back(r.recovery_frames);
       ok5 += r.recovery_frames >= 0 && r.recovery_frames <= 5;
       disp += r.displaced, left += r.left_tracking;
     }
-    std::printf("event_type %s events=%zu nme_before=%.2f nme_during_visible=%.2f nme_after=%.2f nme_end=%.2f "
-                "recovered_within_5=%d mean_recovery_frames=%.1f displaced=%d left_tracking=%d conf_before=%.2f "
+    std::printf("event_type %s events=%zu nme_before=%.2f nme_during_visible=%.2f nme_during_hidden=%.2f nme_after=%.2f "
+                "nme_end=%.2f recovered_within_5=%d mean_recovery_frames=%.1f displaced=%d left_tracking=%d conf_before=%.2f "
                 "conf_during=%.2f conf_after=%.2f\n",
-                name.c_str(), rs.size(), mean_of(b), mean_of(d), mean_of(a), mean_of(e), ok5, mean_of(rec), disp, left,
+                name.c_str(), rs.size(), mean_of(b), mean_of(d), mean_of(h), mean_of(a), mean_of(e), ok5, mean_of(rec), disp, left,
                 mean_of(cb), mean_of(cd), mean_of(ca));
   }
   print_confidence_auc(all);

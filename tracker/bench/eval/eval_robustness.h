@@ -15,7 +15,7 @@
 // occluders slide in over their first 3 frames and out over their last 3.
 //
 // Per event: NME before (mean of the 8 frames before it), during (over the points the occluder
-// leaves visible), after (the 15 frames after it), the frames until recovery (the first frame after
+// leaves visible, and over those it covers), after (the 15 frames after it), the frames until recovery (the first frame after
 // the event whose NME ≤ 1.2 × the face's clean level — the mean of the 8 frames before its first
 // event, so that an earlier event's lasting damage is not forgiven; −1 when none of the 15),
 // displaced (mean of the last 5 after-frames > 1.2 × the clean level), the mean confidence before / during / after, and whether the
@@ -62,6 +62,7 @@ struct EventResult {
   std::string name;
   double nme_clean = 0;  // the face's level before its first event
   double nme_before = 0, nme_during_visible = 0, nme_after = 0, nme_end = 0;
+  double nme_during_hidden = 0;  // over the covered points (NaN when none): do they follow the occluder?
   int recovery_frames = -1;  // -1: not within the after window
   bool displaced = false, left_tracking = false;
   double conf_before = 0, conf_during = 0, conf_after = 0;

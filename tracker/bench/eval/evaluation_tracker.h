@@ -31,11 +31,11 @@
   "  --eye-weight W      the same for the eye landmarks 36-47 (default 2)\n" \
   "  --turn-prior K      the expression prior grows with the head's turn, to (1 + K) times itself beyond\n" \
   "                      25 deg of yaw, from 10 deg (default 0 = off)\n" \
-  "  --verify-every N    tracked frames between checks against a fresh start (default 4; 0 = none)\n" \
+  "  --verify-every N    tracked frames between checks against a fresh start (default 6; 0 = none)\n" \
   "  --verify-distance D worst landmark group's distance fresh vs tracked, % of the outer-eye distance,\n" \
   "                      above which the detector is asked (default 8)\n" \
   "  --suspect-spread S  a mirror spread above S % checks at once (default 6)\n" \
-  "  --restart-inits N   starts of a restart from the detector's box, each mirrored too (default 9)\n" \
+  "  --restart-inits N   starts of a restart from the detector's box, each mirrored too (default 1)\n" \
 
 
 namespace facet::tracker::tools {

@@ -397,6 +397,17 @@ class CascadeTracker final : public Tracker {
     return true;
   }
 
+  // TrackResult::confidence: the product of two ramps, each 1 at or below its low end and 0 at or
+  // above its high end — the fit residual over [1, 12] % (12 % is the check that ends a track) and
+  // the mirror spread over [3, 15] % (with mirror tracking off the spread is 0 and only the
+  // residual counts). The residual alone misses a face that is gone (the model explains what the
+  // cascade returns over background: 3–5 %); the spread sees it (7–19 % against 1–3 % on a
+  // tracked face). Chosen by AUC on the robustness script (docs/robustness.md).
+  static double confidence(double fit_residual, double mirror_spread) {
+    auto ramp = [](double v, double lo, double hi) { return std::clamp(1.0 - (v - lo) / (hi - lo), 0.0, 1.0); };
+    return ramp(fit_residual, 1.0, kMaxFitNme) * ramp(mirror_spread, 3.0, 15.0);
+  }
+
   void fill(TrackResult& r) const {
     for (int i = 0; i < kNumLandmarks; ++i) r.landmarks[size_t(i)] = {out_[2 * size_t(i)], out_[2 * size_t(i) + 1]};
     const Eigen::Quaterniond q(shape_.rotation);
@@ -406,7 +417,7 @@ class CascadeTracker final : public Tracker {
     std::array<double, kNumIctExpressions> e{};
     for (int j = 0; j < kNumIctExpressions; ++j) e[size_t(j)] = rel(j);
     r.blendshapes = ict_to_arkit(e);
-    r.confidence = float(std::clamp(1.0 - (fit_nme_ - 3.0) / (kMaxFitNme - 3.0), 0.0, 1.0));
+    r.confidence = float(confidence(fit_nme_, mirror_spread_));
     r.fit_residual = float(fit_nme_);
     r.mirror_spread = float(mirror_spread_);
   }

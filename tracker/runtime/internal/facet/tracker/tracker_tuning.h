@@ -31,10 +31,10 @@ RefitOptions shipped_refit_options();
 // detection, with `restart_inits` starts (mirrored too). Figures behind the defaults:
 // docs/robustness.md.
 struct VerifyOptions {
-  int every = 4;                // tracked frames between checks, >= 0; 0 = never (no check at all)
+  int every = 6;                // tracked frames between checks, >= 0; 0 = never (no check at all)
   double max_distance = 8;      // %, > 0
   double suspect_spread = 6;    // %, > 0
-  int restart_inits = 9;        // 1..9 (a detection's: 9)
+  int restart_inits = 1;        // 1..9 (a detection's: 9)
 };
 
 struct TrackerTuning {
