@@ -182,7 +182,6 @@ bool arkit_observed(int k) {
 FrameEval evaluate_frame(const SyntheticFrame& truth, const TrackResult& r) {
   FrameEval e;
   e.tracked = r.state == TrackState::kTracking;
-  e.state = r.state;
   e.confidence = e.tracked ? r.confidence : 0.0f;
   e.fit_residual = r.fit_residual;
   e.mirror_spread = r.mirror_spread;

@@ -90,7 +90,6 @@ struct FrameEval {
   float fit_residual = 0, mirror_spread = 0;  // TrackResult's measures behind it
   float verify_distance = -1;                  // TrackResult's (−1: no check on this frame)
   bool restarted = false;
-  TrackState state = TrackState::kSearching;
   Landmarks2d truth_landmarks = Landmarks2d::Zero(), tracked_landmarks = Landmarks2d::Zero();
 };
 FrameEval evaluate_frame(const SyntheticFrame& truth, const TrackResult& r);
