@@ -39,6 +39,8 @@ add_library(facet_tracker
   runtime/src/tracker/rest_offset.cpp
   runtime/src/tracker/track_result.cpp
   runtime/src/tracker/tracker_impl.cpp
+  runtime/src/tracker/neutral_translation.cpp
+  runtime/src/tracker/smoothing.cpp
 )
 target_include_directories(facet_tracker PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/runtime/include
                                          PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/runtime/internal)
@@ -79,7 +81,7 @@ if(NOT FACET_TRACKER_ONLY)
   find_package(dlib REQUIRED)
   add_executable(facet-train bench/tools/facet_train.cpp)
   target_link_libraries(facet-train PRIVATE facet_tracker_bench)
-  add_executable(facet-eval bench/tools/facet_eval.cpp bench/eval/eval_video.cpp bench/eval/ced_plot.cpp
+  add_executable(facet-eval bench/tools/facet_eval.cpp bench/eval/eval_video.cpp bench/eval/still_head.cpp bench/eval/ced_plot.cpp
                             bench/eval/dlib_reference.cpp)
   target_link_libraries(facet-eval PRIVATE facet_eval_synthetic dlib::dlib opencv_highgui opencv_videoio)
   # Benchmark: build it in the release preset (-O3 -march=native, see the tool's --help).

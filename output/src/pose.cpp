@@ -122,8 +122,7 @@ int mirror_blendshape_index(int i) {
 void PoseConverter::recenter(const tracker::TrackResult& r) {
   const auto& q = r.rotation;
   ref_rotation_ = normalized(Quat{q[0], q[1], q[2], q[3]});
-  ref_translation_mm_ = {r.translation_mm[0], r.translation_mm[1], r.translation_mm[2]};
-  has_ref_translation_ = true;
+  ref_translation_.set(r);
   recenter_pending_ = false;
   ++recenter_count_;
 }
@@ -131,18 +130,15 @@ void PoseConverter::recenter(const tracker::TrackResult& r) {
 HeadPose PoseConverter::convert(const tracker::TrackResult& r) {
   const bool tracking = r.state == tracker::TrackState::kTracking;
   if (tracking && recenter_pending_) recenter(r);
-  if (tracking && !has_ref_translation_) {
-    ref_translation_mm_ = {r.translation_mm[0], r.translation_mm[1], r.translation_mm[2]};
-    has_ref_translation_ = true;
-  }
+  if (tracking && !ref_translation_.has()) ref_translation_.set(r);
   const auto& qa = r.rotation;
   Quat cam = normalized(Quat{qa[0], qa[1], qa[2], qa[3]});
   HeadPose p;
   p.rotation = normalized(conjugate(ref_rotation_) * cam);
   if (p.rotation.w < 0) p.rotation = {-p.rotation.w, -p.rotation.x, -p.rotation.y, -p.rotation.z};
   Vec3 t{r.translation_mm[0], r.translation_mm[1], r.translation_mm[2]};
-  Vec3 off{t.x - ref_translation_mm_.x, t.y - ref_translation_mm_.y, t.z - ref_translation_mm_.z};
-  if (!has_ref_translation_) off = {};
+  const std::array<double, 3> d = ref_translation_.offset(r);  // zero without a neutral
+  Vec3 off{d[0], d[1], d[2]};
   if (mirror_) {
     p.rotation = mirror_rotation(p.rotation);
     t.x = -t.x;

@@ -126,3 +126,39 @@ TEST(Pose, RotationVectorOfKnownRotation) {
   Vec3 w = to_rotation_vector(from_axis_angle({1, 0, 0}, -2.0));
   EXPECT_NEAR(w.x, -2.0, 1e-9);
 }
+
+// The franck defect (issue 32): DEM re-estimates f (432 → 579 px) on a still head, the tracker's z
+// follows (same image, z ∝ f), and the offset the sinks send must not move.
+TEST(Pose, NeutralTranslationFollowsAFocalChange) {
+  PoseConverter c;
+  tracker::TrackResult a = result_with(turned_left(0), 30, -12, 470);
+  a.focal_px = 432;
+  c.convert(a);  // the first tracked frame: the neutral
+  tracker::TrackResult b = a;
+  b.focal_px = 579;
+  b.translation_mm[2] = float(470.0 * 579.0 / 432.0);  // the same image at the new f: x, y stay
+  HeadPose p = c.convert(b);
+  EXPECT_NEAR(p.offset_mm.x, 0, 1e-3);
+  EXPECT_NEAR(p.offset_mm.y, 0, 1e-3);
+  EXPECT_NEAR(p.offset_mm.z, 0, 1e-3);
+  // A real move after the change still reads as one, in the new f's millimetres.
+  tracker::TrackResult closer = b;
+  closer.translation_mm[2] -= 50;
+  EXPECT_NEAR(c.convert(closer).offset_mm.z, -50, 1e-3);
+  // A recenter takes the new focal with it: no rescale while f stays.
+  c.request_recenter();
+  EXPECT_NEAR(c.convert(closer).offset_mm.z, 0, 1e-3);
+  EXPECT_NEAR(c.convert(b).offset_mm.z, 50, 1e-3);
+}
+
+// Results without a focal (0: files written before it, test doubles) never rescale the neutral.
+TEST(Pose, NeutralTranslationIgnoresAnUnknownFocal) {
+  PoseConverter c;
+  tracker::TrackResult a = result_with(turned_left(0), 0, 0, 600);
+  a.focal_px = 500;
+  c.convert(a);
+  tracker::TrackResult b = a;
+  b.focal_px = 0;
+  b.translation_mm[2] = 620;
+  EXPECT_NEAR(c.convert(b).offset_mm.z, 20, 1e-3);
+}

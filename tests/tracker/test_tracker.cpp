@@ -86,6 +86,36 @@ TEST(Tracker, BackgroundDemIsAdopted) {
   EXPECT_GT(focal_changes, 0) << "the background DEM result (focal length search) was never adopted";
 }
 
+// A known camera (TrackerOptions::camera, issue 32): f is the camera's at the frame's size on every
+// frame, through DEM's updates; the same frames with the camera unknown move f (DEM's search).
+TEST(Tracker, KnownCameraHoldsItsFocal) {
+  FACET_REQUIRE_DATA("video/franck.mp4");
+  std::vector<float> focal[2];
+  CameraIntrinsics cam{60, 0};
+  for (int known = 0; known < 2; ++known) {
+    TrackerOptions opt;
+    opt.dem_async = false;  // deterministic: DEM updates in line
+    if (known) opt.camera = cam;
+    auto tracker = Tracker::create(opt);
+    ASSERT_TRUE(tracker.has_value()) << tracker.error().message;
+    auto src = hal::open_camera("replay:" + test::data_dir() + "/video/franck.mp4?pace=fast");
+    ASSERT_TRUE(src.has_value()) << src.error().message;
+    ASSERT_TRUE((*src)->start().has_value());
+    int tracked = 0;
+    for (int i = 0; i < 150; ++i) {
+      auto f = (*src)->next(std::chrono::milliseconds(5000));
+      ASSERT_TRUE(f.has_value()) << f.error().message;
+      auto r = (*tracker)->track(**f);
+      ASSERT_TRUE(r.has_value()) << r.error().message;
+      tracked += r->state == TrackState::kTracking;
+      focal[known].push_back(r->focal_px);
+      if (known) ASSERT_NEAR(r->focal_px, cam.focal_px(r->frame_width, r->frame_height), 1e-3) << "frame " << i;
+    }
+    EXPECT_GE(tracked, 140) << (known ? "known" : "unknown") << " camera";
+  }
+  EXPECT_NE(focal[0].front(), focal[0].back()) << "DEM did not re-estimate f with the camera unknown";
+}
+
 // Hostile input to the runtime: frames one pixel high or wide are searched (no face), not thrown
 // out of track(); a model path that names a folder is an error naming it, not a thrown ios_failure.
 TEST(TrackerRobustness, OnePixelHighOrWideFramesAreSearchedNotThrown) {

@@ -12,6 +12,7 @@
 #include <opencv2/videoio.hpp>
 
 #include "eval/dlib_reference.h"
+#include "eval/still_head.h"
 #include "train/face_set.h"
 #include "facet/tracker/regressor.h"
 #include "facet/tracker/shape_space.h"
@@ -27,11 +28,17 @@ every frame of the same clip.
 )" FACET_EVALUATION_TRACKER_HELP R"(  --weights FILE      per-frame table: frame, state, the 52 ARKit weights (ARKit order, header row)
   --overlay FILE      overlay video (MJPG .avi; none by default): facet green, dlib red
   --dlib-model PATH   default /usr/share/dlib/shape_predictor_68_face_landmarks.dat
+  --poses FILE        per-frame table: frame, tracked, focal_px, eye_px (outer eye corners), tz_mm, and
+                      the translation z the sinks send (sink_fixed_z_mm: from a neutral that ignores
+                      the camera estimate; sink_z_mm: PoseConverter's, the neutral following it)
 Last stdout line: tracked=<p>% redetections=<n> agreement_dlib=<a>% jitter=<j>% ms_per_frame=<t>
   tracked: frames in state tracking whose landmarks are within 8 % NME of dlib's, over the frames
   where dlib finds the face; agreement_dlib: mean NME facet vs dlib (dlib's outer-eye distance);
   jitter: RMS frame-to-frame landmark motion after removing the best similarity (rigid head motion),
   over consecutive tracked frames, in % of the outer-eye distance; ms_per_frame: mean Tracker time.
+The line before it: "still_head band=2% ... z_range_mm tracker= sink_fixed= sink= z_p5_p95_mm ...": the
+spread of translation z over the tracked frames whose outer-eye distance is within 2 % of its median
+(the face's size unchanged), as the tracker reports it and as the sinks send it (still_head.h).
 Stderr ends with one "weight NAME mean= p10= p50= p90=" line per ARKit output, over the tracked frames.
 )";
 
@@ -190,6 +197,7 @@ int run_video(const Args& args) {
   const double total_frames = cap.get(cv::CAP_PROP_FRAME_COUNT);
 
   VideoStats stats;
+  StillHead still;
   double track_ms = 0;
   std::vector<float> pts(136);
   cv::Mat bgr, grey;
@@ -212,6 +220,7 @@ int run_video(const Args& args) {
     }
     const std::vector<float> ref = dlib_points(dlib, bgr);
     stats.add(*r, pts, ref);
+    still.add(*r);
     if (!overlay_path.empty()) {
       if (!overlay.isOpened()) {
         overlay.open(overlay_path, cv::VideoWriter::fourcc('M', 'J', 'P', 'G'), fps, bgr.size());
@@ -226,6 +235,8 @@ int run_video(const Args& args) {
                stats.dlib_frames(), overlay_path.empty() ? "not written" : overlay_path.c_str());
   stats.print_details();
   if (stats.frames() == 0) return error("no frames in '" + file + "'");
+  if (args.has("poses") && !still.write_table(args.get("poses"))) return error("cannot write '" + args.get("poses") + "'");
+  std::printf("%s\n", still.summary().c_str());
   stats.print_summary(track_ms);
   return 0;
 }

@@ -6,12 +6,12 @@
 namespace facet::tracker::tools {
 
 const std::vector<std::string> kEvaluationTrackerOptions = {
-    "model", "track-model", "face-model", "rank", "detect-every", "jaw-weight", "eye-weight", "turn-prior",
+    "model", "track-model", "face-model", "rank", "detect-every", "hfov", "jaw-weight", "eye-weight", "turn-prior",
     "verify-every", "verify-distance", "suspect-spread", "restart-inits"};
 const std::vector<std::string> kEvaluationTrackerFlags = {"float", "fixed", "no-mirror-tracking",
                                                           "no-relative-to-rest"};
 
-Result<std::unique_ptr<Tracker>> evaluation_tracker(const Args& args) {
+Result<std::unique_ptr<Tracker>> evaluation_tracker(const Args& args, const CameraIntrinsics& known) {
   TrackerOptions opt;
   opt.regressor_path = args.get("model");
   opt.tracking_regressor_path = args.get("track-model");
@@ -21,6 +21,8 @@ Result<std::unique_ptr<Tracker>> evaluation_tracker(const Args& args) {
   opt.mirror_tracking = !args.has("no-mirror-tracking");
   opt.relative_to_rest = !args.has("no-relative-to-rest");
   opt.detect_every = int(args.integer("detect-every", 0, 0, 100000));
+  opt.camera = known;
+  if (args.has("hfov")) opt.camera = CameraIntrinsics{args.number("hfov", 0, 0.1, 179), 0};
   TrackerTuning tuning;
   RefitOptions& r = tuning.refit;
   r.jaw_weight = args.number("jaw-weight", r.jaw_weight, 0, 100);

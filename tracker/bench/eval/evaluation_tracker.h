@@ -6,6 +6,7 @@
 //   --face-model          the face model (default: the shipped face.fmodel)
 //   --no-mirror-tracking, --no-relative-to-rest, --detect-every N   as TrackerOptions
 //   --jaw-weight, --eye-weight, --turn-prior   the tuning (tracker_tuning.h, refit.h RefitOptions)
+//   --hfov DEG            a known camera (TrackerOptions::camera): f from it, not re-estimated
 // DEM runs in line, so the figures are a function of the frames. Errors name the option or file.
 
 #include <memory>
@@ -26,6 +27,9 @@
   "  --no-mirror-tracking  one regression per tracked frame (default: mirrored too, as the firmware)\n" \
   "  --no-relative-to-rest the refit's weights as they are (default: relative to the person's rest face)\n" \
   "  --detect-every N    detector cross-check period while tracking (default 0 = never)\n" \
+  "  --hfov DEG          the camera is known: its horizontal field of view across the frame, degrees\n" \
+  "                      (0.1-179); f = width / 2 / tan(DEG / 2) and DEM does not re-estimate it\n" \
+  "                      (default: unknown, DEM estimates f, as for the host's webcam)\n" \
   " tuning (tracker_tuning.h; the firmware runs the defaults):\n" \
   "  --jaw-weight W      weight of the jaw landmarks in the refit, the other points 1 (default 0.5)\n" \
   "  --eye-weight W      the same for the eye landmarks 36-47 (default 2)\n" \
@@ -46,6 +50,7 @@ using hal::Args;
 extern const std::vector<std::string> kEvaluationTrackerOptions;
 extern const std::vector<std::string> kEvaluationTrackerFlags;
 
-Result<std::unique_ptr<Tracker>> evaluation_tracker(const Args& args);
+// `known`: the camera the caller knows (e.g. synthetic's render camera), used unless --hfov is given.
+Result<std::unique_ptr<Tracker>> evaluation_tracker(const Args& args, const CameraIntrinsics& known = {});
 
 }  // namespace facet::tracker::tools

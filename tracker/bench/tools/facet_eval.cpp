@@ -463,7 +463,7 @@ int main(int argc, char** argv) try {
     flags.insert(flags.end(), tools::kEvaluationTrackerFlags.begin(), tools::kEvaluationTrackerFlags.end());
     options = tools::kEvaluationTrackerOptions;
     if (sub == "video") {
-      options.insert(options.end(), {"frames", "weights", "overlay", "dlib-model"});
+      options.insert(options.end(), {"frames", "weights", "overlay", "dlib-model", "poses"});
     } else {
       flags.push_back("raw");
       options.insert(options.end(), {"data", "faces", "face", "render", "script", "segment", "focal", "yaw", "pitch", "roll",

@@ -18,6 +18,7 @@
 
 #include "facet/firmware/issues.h"
 #include "facet/hal/error.h"
+#include "facet/tracker/smoothing.h"
 #include "facet/tracker/track_result.h"
 #include "facet/tracker/tracker.h"
 
@@ -55,13 +56,9 @@ struct SinkConfig {
   nlohmann::json options;   // the sink's own fields (everything but enabled/queue_depth)
 };
 
-// One-Euro filter (Casiez et al. 2012) parameters, applied to pose, blendshapes and landmarks.
-struct SmoothingConfig {
-  bool enabled = true;
-  double min_cutoff_hz = 1.0;  // cutoff at rest: lower = smoother, more lag
-  double beta = 0.05;          // speed coefficient: higher = less lag on fast moves
-  double d_cutoff_hz = 1.0;    // cutoff of the derivative estimate
-};
+// One-Euro filter (Casiez et al. 2012) parameters, applied to pose, blendshapes and landmarks
+// (tracker/smoothing.h, where the defaults are).
+using SmoothingConfig = tracker::SmoothingOptions;
 
 // Mirror is a per-sink option of the pose-sending sinks (output/pose.h), not a loop control.
 struct ControlsConfig {

@@ -25,6 +25,7 @@
 #include <array>
 #include <cstdint>
 
+#include "facet/tracker/neutral_translation.h"
 #include "facet/tracker/track_result.h"
 
 namespace facet::output {
@@ -90,16 +91,18 @@ class PoseConverter {
 
   // Until the first recenter the neutral rotation is kLookingIntoCamera and the neutral
   // translation is that of the first tracked result converted (so offsets start near zero).
+  // The neutral translation follows the tracker's focal length (tracker/neutral_translation.h):
+  // when TrackResult::focal_px changes, the neutral is re-expressed at the new f, so a camera
+  // re-estimate does not move offset_mm with the head still.
   // Non-tracking results convert with the same math (their pose is whatever the tracker left).
   HeadPose convert(const tracker::TrackResult& r);
 
  private:
   bool mirror_ = false;
   bool recenter_pending_ = false;
-  bool has_ref_translation_ = false;
   uint8_t recenter_count_ = 0;
   Quat ref_rotation_ = kLookingIntoCamera;
-  Vec3 ref_translation_mm_;
+  tracker::NeutralTranslation ref_translation_;
 };
 
 }  // namespace facet::output

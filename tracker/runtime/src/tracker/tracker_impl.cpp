@@ -154,8 +154,9 @@ class CascadeTracker final : public Tracker {
     r.frame_width = img.width;
     r.frame_height = img.height;
     if (camera_.width != img.width || camera_.height != img.height) {
-      // A new camera geometry: the focal length guess restarts (DEM refines it).
-      camera_ = PinholeCamera{1.2 * std::max(img.width, img.height), img.width, img.height};
+      // A new camera geometry: f from the known camera at this size, else a guess DEM refines.
+      camera_ = PinholeCamera{0, img.width, img.height};
+      camera_.focal_px = start_focal();
       reset_dem();
       state_ = state_ == TrackState::kTracking ? TrackState::kLost : state_;
       last_box_.reset();
@@ -256,9 +257,16 @@ class CascadeTracker final : public Tracker {
     }
   }
 
+  // f before DEM has seen the face: the known camera's at this frame size, else 1.2 × the long side.
+  double start_focal() const {
+    return opt_.camera.known() ? opt_.camera.focal_px(camera_.width, camera_.height)
+                               : 1.2 * std::max(camera_.width, camera_.height);
+  }
+
   void reset_dem() {
     ++dem_generation_;
     DemOptions o;
+    o.adapt_focal = !opt_.camera.known();  // a known camera's f is not re-estimated
     const double side = std::max(camera_.width, camera_.height);
     // A strong identity prior: with 5 per frame DEM fitted regression noise into u and the
     // tracking from the model-regularised start suffered (franck, 600 frames: tracked 82 % vs
@@ -266,7 +274,7 @@ class CascadeTracker final : public Tracker {
     o.lambda_identity = 50;
     o.min_focal_px = 0.6 * side;
     o.max_focal_px = 3.0 * side;
-    camera_.focal_px = 1.2 * side;
+    camera_.focal_px = start_focal();
     identity_.setZero();
     dem_ = std::make_unique<DemAdapter>(model_, o, camera_);
     rest_.reset();  // a new identity: the rest face is another person's too
@@ -448,6 +456,12 @@ class CascadeTracker final : public Tracker {
 };
 
 }  // namespace
+
+double CameraIntrinsics::focal_px(int width, int height) const {
+  if (!(hfov_deg > 0 && hfov_deg < 180) || width <= 0 || height <= 0) return 0;
+  const double span = std::max(double(width), sensor_aspect > 0 ? double(height) * sensor_aspect : 0.0);
+  return 0.5 * span / std::tan(0.5 * hfov_deg * M_PI / 180.0);
+}
 
 RefitOptions shipped_refit_options() {
   RefitOptions r;

@@ -17,6 +17,19 @@
 
 namespace facet::tracker {
 
+// A camera whose optics are known (the board profile's camera, a configured webcam): its horizontal
+// field of view, and the sensor's aspect ratio when the delivered frame may be a crop of it.
+// Model: the frame is the sensor's image scaled to cover the frame and centre-cropped (what
+// libcamera's ISP and most webcams do for a mode of another aspect), so the field of view spans
+// max(w, h · sensor_aspect) pixels. focal = that span / 2 / tan(hfov / 2), square pixels.
+struct CameraIntrinsics {
+  double hfov_deg = 0;       // across the sensor's full width, (0, 180); 0 = unknown
+  double sensor_aspect = 0;  // sensor width / height; 0 = the frame's own (hfov spans the frame's width)
+  bool known() const { return hfov_deg > 0; }
+  // The focal length in pixels for a w × h frame; 0 when unknown or w, h <= 0.
+  double focal_px(int width, int height) const;
+};
+
 // What the device may set (facetd's `tracker` config section, docs/config.md). Model paths are
 // files; empty = the shipped model in shipped_models_dir().
 struct TrackerOptions {
@@ -36,6 +49,9 @@ struct TrackerOptions {
   // Weights relative to the person's rest face (rest_offset.h): a low quantile of each weight
   // over the last minute of tracked frames reads as 0; false = the refit's weights as they are.
   bool relative_to_rest = true;
+  // The camera, when known: f comes from it at each frame's size and DEM does not re-estimate f.
+  // Unknown (the default, e.g. the host's webcam): DEM estimates f from the tracked faces.
+  CameraIntrinsics camera;
 };
 
 // The folder of the shipped models: $FACET_MODEL_DIR when set, else <share>/models (hal/data.h

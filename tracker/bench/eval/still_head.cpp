@@ -1,0 +1,65 @@
+#include "eval/still_head.h"
+
+#include <algorithm>
+#include <cmath>
+#include <fstream>
+
+namespace facet::tracker::tools {
+
+void StillHead::add(const TrackResult& r) {
+  Row row{r.seq, r.state == TrackState::kTracking, r.focal_px, 0, r.translation_mm[2], 0, 0};
+  if (row.tracked) {
+    const Point2f a = r.landmarks[36], b = r.landmarks[45];
+    row.eye_px = std::hypot(double(a.x - b.x), double(a.y - b.y));
+    if (!has_first_) first_z_ = row.z, has_first_ = true;
+    if (!neutral_.has()) neutral_.set(r);  // PoseConverter: the first tracked frame is the neutral
+    row.fixed_z = row.z - first_z_;
+    row.sink_z = neutral_.offset(r)[2];
+  }
+  rows_.push_back(row);
+}
+
+namespace {
+double quantile(std::vector<double> v, double p) {
+  if (v.empty()) return 0;
+  std::sort(v.begin(), v.end());
+  return v[std::min(v.size() - 1, size_t(p * double(v.size() - 1) + 0.5))];
+}
+}  // namespace
+
+std::string StillHead::summary() const {
+  std::vector<double> eye;
+  for (const Row& r : rows_)
+    if (r.tracked) eye.push_back(r.eye_px);
+  const double median = quantile(eye, 0.5);
+  std::vector<double> z[3];
+  int changes = 0;
+  for (size_t i = 0; i < rows_.size(); ++i) {
+    const Row& r = rows_[i];
+    if (i > 0 && r.focal != rows_[i - 1].focal) ++changes;
+    if (!r.tracked || !(std::fabs(r.eye_px / median - 1) <= band_)) continue;
+    z[0].push_back(r.z), z[1].push_back(r.fixed_z), z[2].push_back(r.sink_z);
+  }
+  auto range = [](const std::vector<double>& v) {
+    return v.empty() ? 0.0 : *std::max_element(v.begin(), v.end()) - *std::min_element(v.begin(), v.end());
+  };
+  auto spread = [](const std::vector<double>& v) { return quantile(v, 0.95) - quantile(v, 0.05); };
+  char line[400];
+  std::snprintf(line, sizeof line,
+                "still_head band=%.0f%% eye_px_median=%.1f frames=%zu of=%zu focal_changes=%d z_range_mm tracker=%.1f "
+                "sink_fixed=%.1f sink=%.1f z_p5_p95_mm tracker=%.1f sink_fixed=%.1f sink=%.1f",
+                100 * band_, median, z[0].size(), eye.size(), changes, range(z[0]), range(z[1]), range(z[2]),
+                spread(z[0]), spread(z[1]), spread(z[2]));
+  return line;
+}
+
+bool StillHead::write_table(const std::string& path) const {
+  std::ofstream o(path);
+  o << "frame\ttracked\tfocal_px\teye_px\ttz_mm\tsink_fixed_z_mm\tsink_z_mm\n";
+  for (const Row& r : rows_)
+    o << r.seq << '\t' << int(r.tracked) << '\t' << r.focal << '\t' << r.eye_px << '\t' << r.z << '\t' << r.fixed_z
+      << '\t' << r.sink_z << '\n';
+  return bool(o);
+}
+
+}  // namespace facet::tracker::tools

@@ -1,0 +1,47 @@
+#pragma once
+// facet-eval video's still-head measure (issue 32): does the head translation stay put while the
+// face in the image keeps its size?
+//
+// Over the tracked frames: the face's size is the outer-eye-corner distance (landmarks 36–45, px);
+// the "same size" frames are those within ±band of its median over the clip. Over them, the spread of
+// translation z (max − min, and the 5–95 % quantile range, mm) three ways:
+//   tracker:     TrackResult::translation_mm z as the tracker reports it;
+//   sink_fixed:  z minus the first tracked frame's z (a neutral that ignores the camera estimate:
+//                the sinks before NeutralTranslation);
+//   sink:        NeutralTranslation's offset z (what PoseConverter's offset_mm.z sends: the neutral
+//                re-expressed at each new focal length).
+// Thread safety: none needed (one per run).
+
+#include <cstdio>
+#include <string>
+#include <vector>
+
+#include "facet/tracker/neutral_translation.h"
+#include "facet/tracker/track_result.h"
+
+namespace facet::tracker::tools {
+
+class StillHead {
+ public:
+  explicit StillHead(double band = 0.02) : band_(band) {}
+  void add(const TrackResult& r);
+  // One line: "still_head band=±2% frames=N of=M focal_changes=K z_range_mm tracker=… sink_fixed=… sink=…
+  // z_p5_p95_mm tracker=… sink_fixed=… sink=…".
+  std::string summary() const;
+  // Per-frame rows (frame, state, focal_px, eye_px, tz, sink_fixed_z, sink_z), with a header; for --poses.
+  bool write_table(const std::string& path) const;
+
+ private:
+  struct Row {
+    uint64_t seq;
+    bool tracked;
+    double focal, eye_px, z, fixed_z, sink_z;
+  };
+  double band_;
+  std::vector<Row> rows_;
+  NeutralTranslation neutral_;
+  bool has_first_ = false;
+  double first_z_ = 0;
+};
+
+}  // namespace facet::tracker::tools
