@@ -69,7 +69,7 @@ target_link_libraries(facet_tracker_bench PUBLIC facet_tracker_internal Eigen3::
 
 # facet-eval synthetic's renderer and scoring: a library, so the tracker tests use the same code
 # without dlib.
-add_library(facet_eval_synthetic bench/eval/eval_synthetic.cpp bench/eval/eval_robustness.cpp)
+add_library(facet_eval_synthetic bench/eval/eval_synthetic.cpp bench/eval/eval_robustness.cpp bench/eval/rest_jitter.cpp)
 target_link_libraries(facet_eval_synthetic PUBLIC facet_tracker_bench PRIVATE opencv_videoio opencv_imgcodecs)
 
 add_executable(facet-model bench/tools/facet_model.cpp)

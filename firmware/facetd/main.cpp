@@ -450,7 +450,14 @@ static int run_facetd(int argc, char** argv) {
 
   auto opt = loop_options(cfg, *board, a);
   if (!opt) return error(opt.error());
-  auto trk = make_tracker(cfg.tracker);
+  // The camera's optics: the config's when given, else the board profile's for the camera picked.
+  TrackerConfig tracker_cfg = cfg.tracker;
+  tracker_cfg.camera = cfg.camera.intrinsics.known() ? cfg.camera.intrinsics
+                                                     : board_camera_intrinsics(*board, opt->camera_uri);
+  if (tracker_cfg.camera.known())
+    FACET_LOG_INFO("camera %s: known, hfov %.1f deg (%s); f is not re-estimated", opt->camera_uri.c_str(),
+                   tracker_cfg.camera.hfov_deg, cfg.camera.intrinsics.known() ? "camera.hfov_deg" : "board profile");
+  auto trk = make_tracker(tracker_cfg);
   if (!trk) return error(trk.error());
   std::vector<SinkConfig> sink_cfgs = cfg.sinks;
   apply_board_display(*board, sink_cfgs);

@@ -4,6 +4,7 @@
 
 #include <unistd.h>
 
+#include <algorithm>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -137,6 +138,31 @@ void check_abs_or_empty(Checker& ck, const std::string& path, const std::string&
   if (!v.empty() && v[0] != '/') ck.add(path, "'" + v + "' must be an absolute path (or null)");
 }
 
+// camera.intrinsics: candidate URI (as written, "{root}" allowed) → {"hfov_deg", "sensor_aspect",
+// "sensor"}. Run after the candidates are read: a key must name one of them.
+void read_intrinsics(Checker& ck, const json& j, BoardProfile& b) {
+  const std::string p = "camera.intrinsics";
+  if (!j.is_object()) {
+    ck.add(p, "expected an object of camera candidate → {hfov_deg, sensor_aspect}, got " + hal::describe_json(j));
+    return;
+  }
+  for (auto it = j.begin(); it != j.end(); ++it) {
+    const std::string ip = join_path(p, it.key());
+    const std::string uri = expand_root(it.key(), b.root);
+    if (std::find(b.camera_candidates.begin(), b.camera_candidates.end(), uri) == b.camera_candidates.end()) {
+      ck.add(ip, "not one of camera.candidates");
+      continue;
+    }
+    const json& e = it.value();
+    if (!ck.object(e, ip, {"hfov_deg", "sensor_aspect", "sensor"}) || !ck.require(e, ip, "hfov_deg")) continue;
+    tracker::CameraIntrinsics c;
+    c.hfov_deg = ck.get_number(e, ip, "hfov_deg", 0, 1, 179);
+    c.sensor_aspect = ck.get_number(e, ip, "sensor_aspect", 0, 0, 10);
+    ck.get_string(e, ip, "sensor", "");  // what the figures are of (documentation only)
+    b.camera_intrinsics[uri] = c;
+  }
+}
+
 }  // namespace
 
 std::optional<BoardProfile> board_from_text(const std::string& text, const std::string& dir, Issues& issues) {
@@ -164,7 +190,7 @@ std::optional<BoardProfile> board_from_text(const std::string& text, const std::
   b.description = ck.get_string(j, "", "description", "");
   b.arch = ck.get_enum(j, "", "arch", "any", {"x86_64", "aarch64", "any"});
 
-  if (ck.require(j, "", "camera") && ck.object(j["camera"], "camera", {"candidates"}) &&
+  if (ck.require(j, "", "camera") && ck.object(j["camera"], "camera", {"candidates", "intrinsics"}) &&
       ck.require(j["camera"], "camera", "candidates")) {
     const json& c = j["camera"]["candidates"];
     if (!c.is_array() || c.empty()) {
@@ -187,6 +213,7 @@ std::optional<BoardProfile> board_from_text(const std::string& text, const std::
         }
       }
     }
+    if (j["camera"].contains("intrinsics")) read_intrinsics(ck, j["camera"]["intrinsics"], b);
   }
   if (j.contains("usb") && ck.object(j["usb"], "usb", {"udc"})) b.udc = ck.get_optional_string(j["usb"], "usb", "udc");
   if (j.contains("display") && ck.object(j["display"], "display", {"drm_card", "connector"})) {
@@ -285,6 +312,11 @@ Result<std::string> find_board_dir(const std::string& name, const std::string& b
   std::string list;
   for (const auto& t : tried) list += (list.empty() ? "" : ", ") + t;
   return fail(ENOENT, "no board.json for board '" + name + "' (tried " + list + "; use --board-dir)");
+}
+
+tracker::CameraIntrinsics board_camera_intrinsics(const BoardProfile& board, const std::string& uri) {
+  auto it = board.camera_intrinsics.find(uri);
+  return it == board.camera_intrinsics.end() ? tracker::CameraIntrinsics{} : it->second;
 }
 
 Result<std::string> pick_camera(const BoardProfile& board) {

@@ -25,7 +25,7 @@ bool valid_sink_name(const std::string& n) {
 
 void read_camera(Checker& ck, const json& j, CameraConfig& c) {
   const std::string p = "camera";
-  if (!ck.object(j, p, {"uri", "timeout_ms", "reopen", "max_bad_frames"})) return;
+  if (!ck.object(j, p, {"uri", "timeout_ms", "reopen", "max_bad_frames", "hfov_deg", "sensor_aspect"})) return;
   c.uri = ck.get_string(j, p, "uri", c.uri, /*allow_empty=*/false);
   if (c.uri != "auto" && c.uri.find(':') == std::string::npos) {
     ck.add(p + ".uri", "'" + c.uri + "' is not a camera URI (SCHEME:PATH, e.g. v4l2:/dev/video0) nor \"auto\"");
@@ -34,6 +34,13 @@ void read_camera(Checker& ck, const json& j, CameraConfig& c) {
   }
   c.timeout_ms = int(ck.get_int(j, p, "timeout_ms", c.timeout_ms, 10, 10000));
   c.max_bad_frames = int(ck.get_int(j, p, "max_bad_frames", c.max_bad_frames, 1, 100000));
+  // 0 = unknown; a field of view below 1° is no webcam's (and would put f beyond any DEM range).
+  c.intrinsics.hfov_deg = ck.get_number(j, p, "hfov_deg", c.intrinsics.hfov_deg, 0, 179);
+  if (c.intrinsics.hfov_deg > 0 && c.intrinsics.hfov_deg < 1)
+    ck.add(p + ".hfov_deg", std::to_string(c.intrinsics.hfov_deg) + " is below 1 (0 = unknown)");
+  c.intrinsics.sensor_aspect = ck.get_number(j, p, "sensor_aspect", c.intrinsics.sensor_aspect, 0, 10);
+  if (c.intrinsics.sensor_aspect > 0 && !c.intrinsics.known())
+    ck.add(p + ".sensor_aspect", "needs camera.hfov_deg (the aspect is of the camera whose field of view is given)");
   if (j.contains("reopen")) {
     const json& r = j["reopen"];
     const std::string rp = p + ".reopen";

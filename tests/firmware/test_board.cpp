@@ -53,6 +53,22 @@ TEST(Board, HostBoardSpecifics) {
   EXPECT_NE(q->update->slot_a, q->update->slot_b);
 }
 
+// The Pi's CSI camera is the Camera Module 3 (IMX708, 66° across its 16:9 sensor, docs/board-profile.md);
+// its USB webcam and the other boards' cameras are unknown.
+TEST(Board, CameraIntrinsicsPerCandidate) {
+  auto rpi = load_board(kBoards + "/rpi");
+  ASSERT_TRUE(rpi) << rpi.error().message;
+  const tracker::CameraIntrinsics csi = board_camera_intrinsics(*rpi, "libcamera:");
+  EXPECT_DOUBLE_EQ(csi.hfov_deg, 66);
+  EXPECT_NEAR(csi.sensor_aspect, 16.0 / 9, 1e-3);
+  EXPECT_FALSE(board_camera_intrinsics(*rpi, "v4l2:/dev/video0").known());
+  for (const char* name : {"host", "qemu"}) {
+    auto b = load_board(kBoards + "/" + name);
+    ASSERT_TRUE(b) << b.error().message;
+    for (const auto& c : b->camera_candidates) EXPECT_FALSE(board_camera_intrinsics(*b, c).known()) << name << " " << c;
+  }
+}
+
 struct BadBoard {
   const char* name;
   const char* text;
@@ -91,6 +107,17 @@ const BadBoard kBadBoards[] = {
      "display.drm_card", "absolute path"},
     {"missing_default_config", R"({"schema_version": 1, "name": "b", "camera": {"candidates": ["v4l2:/dev/video0"]},
         "config": {"default": "nosuch.json"}, "device": {"serial": "S"}})", "config.default", "does not exist"},
+    {"intrinsics_not_a_candidate", "{" BASE_FIELDS R"(, "camera": {"candidates": ["v4l2:/dev/video0"],
+        "intrinsics": {"libcamera:": {"hfov_deg": 66}}}})", "camera.intrinsics.libcamera:", "not one of camera.candidates"},
+    {"intrinsics_no_hfov", "{" BASE_FIELDS R"(, "camera": {"candidates": ["v4l2:/dev/video0"],
+        "intrinsics": {"v4l2:/dev/video0": {"sensor_aspect": 1.5}}}})", "camera.intrinsics.v4l2:/dev/video0.hfov_deg",
+     "required"},
+    {"intrinsics_hfov_range", "{" BASE_FIELDS R"(, "camera": {"candidates": ["v4l2:/dev/video0"],
+        "intrinsics": {"v4l2:/dev/video0": {"hfov_deg": 0}}}})", "camera.intrinsics.v4l2:/dev/video0.hfov_deg",
+     "out of range"},
+    {"intrinsics_unknown_field", "{" BASE_FIELDS R"(, "camera": {"candidates": ["v4l2:/dev/video0"],
+        "intrinsics": {"v4l2:/dev/video0": {"hfov_deg": 60, "focal": 500}}}})", "camera.intrinsics.v4l2:/dev/video0.focal",
+     "unknown field"},
     {"bad_version", R"({"schema_version": 7, "name": "b", "camera": {"candidates": ["v4l2:/dev/video0"]},
         "config": {"default": "/etc/passwd"}, "device": {"serial": "S"}})", "schema_version", "out of range"},
 };

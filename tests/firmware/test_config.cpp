@@ -36,6 +36,11 @@ const BadCase kBad[] = {
      "expected an integer"},
     {"reopen_order", R"({"schema_version": 1, "camera": {"reopen": {"initial_ms": 500, "max_ms": 100}}})",
      "camera.reopen.max_ms", "below initial_ms"},
+    {"hfov_range", R"({"schema_version": 1, "camera": {"hfov_deg": 200}})", "camera.hfov_deg", "out of range"},
+    {"hfov_tiny", R"({"schema_version": 1, "camera": {"hfov_deg": 0.5}})", "camera.hfov_deg", "below 1"},
+    {"hfov_text", R"({"schema_version": 1, "camera": {"hfov_deg": "wide"}})", "camera.hfov_deg", "number"},
+    {"aspect_without_hfov", R"({"schema_version": 1, "camera": {"sensor_aspect": 1.5}})", "camera.sensor_aspect",
+     "needs camera.hfov_deg"},
     {"reopen_negative", R"({"schema_version": 1, "camera": {"reopen": {"max_attempts": -1}}})",
      "camera.reopen.max_attempts", "out of range"},
     {"tracker_bool", R"({"schema_version": 1, "tracker": {"fixed_point": "yes"}})", "tracker.fixed_point",
@@ -146,6 +151,7 @@ TEST(Config, GoodFileGivesValuesAndDefaults) {
   EXPECT_EQ(cfg->camera.timeout_ms, 200);  // default
   EXPECT_EQ(cfg->camera.reopen.initial_ms, 50);
   EXPECT_EQ(cfg->camera.reopen.max_ms, 800);
+  EXPECT_FALSE(cfg->camera.intrinsics.known());  // default: unknown (the board's, else DEM estimates f)
   ASSERT_EQ(cfg->sinks.size(), 2u);
   EXPECT_EQ(cfg->sinks[0].name, "file");
   EXPECT_EQ(cfg->sinks[0].queue_depth, 8);
@@ -170,6 +176,15 @@ TEST(Config, GoodFileGivesValuesAndDefaults) {
   EXPECT_FALSE(cfg->usb.ncm);
   EXPECT_TRUE(cfg->usb.hid);  // default
   EXPECT_EQ(cfg->usb.max_power_ma, 250);
+}
+
+TEST(Config, AKnownWebcamsFieldOfView) {
+  Issues issues;
+  auto cfg = config_from_text(R"({"schema_version": 1, "camera": {"hfov_deg": 70.5, "sensor_aspect": 1.7778}})", issues,
+                              test::fake_sink_validator());
+  ASSERT_TRUE(cfg) << issues_error("cfg", issues).message;
+  EXPECT_DOUBLE_EQ(cfg->camera.intrinsics.hfov_deg, 70.5);
+  EXPECT_DOUBLE_EQ(cfg->camera.intrinsics.sensor_aspect, 1.7778);
 }
 
 TEST(ConfigRequest, MergesAPatchAndValidatesTheResult) {

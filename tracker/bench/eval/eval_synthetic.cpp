@@ -3,6 +3,7 @@
 
 #include "eval/eval_robustness.h"
 #include "eval/evaluation_tracker.h"
+#include "eval/rest_jitter.h"
 
 #include <Eigen/Geometry>
 #include <algorithm>
@@ -44,6 +45,11 @@ and a yaw sweep with the jaw half open. Each face is tracked from the searching 
                       prints per-event lines (NME before / during on the visible points / after, frames
                       until recovery, confidence) and the confidence AUC
   --focal F           the camera of the fits and renders, px (default 1000, as facet-model fit)
+  --known-focal       tell the Tracker that camera (TrackerOptions::camera): f is not estimated
+  --still N           append N frames of rest (frontal, neutral: segment "still") to the script and
+                      print a "rest_jitter" line: RMS of landmarks (% eye distance), rotation (deg),
+                      translation (mm) around the mean and frame to frame, before and after facetd's
+                      One-Euro filter, after 8 settling frames (rest_jitter.h; default 0 = none)
   --yaw Y --pitch P --roll R   sweep amplitudes in degrees (default 30, 15, 10)
 )" FACET_EVALUATION_TRACKER_HELP R"(  --frames-dir DIR    write every frame with overlays as PNG (truth red, tracked green)
   --raw               with --frames-dir, also each frame as rendered (NAME_NNN_raw.png)
@@ -67,7 +73,8 @@ over tracked frames; rotation error = angle of R_tracked R_truth^T; rot_rel_err_
 rotation since each face's first tracked frame (the per-face constant offset removed); expr_mae = mean |tracked - truth|
 ARKit weight over the observed outputs (not eyeLook*, jawForward, tongueOut); expr_mae_pose the same
 over the pose sweeps only (truth all 0); nme = landmark error vs the rendered truth, % of its outer-eye
-distance. The renders use the fit's camera (--focal); the Tracker estimates its own f (DEM).
+distance. The renders use the fit's camera (--focal); the Tracker estimates its own f (DEM) unless
+--known-focal (or --hfov) gives it.
 )";
 
 constexpr double kPi = std::numbers::pi;
@@ -458,8 +465,9 @@ class FrameOutputs {
 Result<std::vector<FrameEval>> track_sequence(Tracker& tracker, const SequenceRenderer& renderer,
                                               const std::vector<SequenceStep>& steps, const std::string& name,
                                               int progress_every, FrameOutputs& out, float* focal,
-                                              const FrameDisturbance& disturb) {
+                                              const FrameDisturbance& disturb, RestJitter* rest) {
   tracker.reset();
+  if (rest) rest->begin();
   std::vector<FrameEval> evals;
   for (size_t i = 0; i < steps.size(); ++i) {
     auto frame = renderer.render(steps[i]);
@@ -474,6 +482,7 @@ Result<std::vector<FrameEval>> track_sequence(Tracker& tracker, const SequenceRe
     auto r = tracker.track(hf);
     if (!r) return unexpected<Error>(r.error());
     *focal = r->focal_px;
+    if (rest) rest->add(steps[i], *r, *frame);
     const FrameEval e = evaluate_frame(*frame, *r);
     evals.push_back(e);
     if (auto w = out.write(name, i, steps, *frame, *r, e); !w) return unexpected<Error>(w.error());
@@ -600,7 +609,9 @@ int run_synthetic(const Args& args) {
   so.pitch_deg = args.number("pitch", 15, 0, 80);
   so.roll_deg = args.number("roll", 10, 0, 80);
   if (so.segment_frames < 4) return error("--segment must be >= 4", 2);
-  const std::vector<SequenceStep> steps = default_sequence(so);
+  std::vector<SequenceStep> steps = default_sequence(so);
+  const int still_frames = int(args.integer("still", 0, 0, 10000));
+  append_still(steps, still_frames);
 
   PinholeCamera cam;  // default f = 1000 px, the crops' camera of facet-model fit
   cam.focal_px = args.number("focal", 1000);
@@ -609,7 +620,9 @@ int run_synthetic(const Args& args) {
   const std::vector<Candidate> chosen = choose_faces(*model, *set, cam, only, std::max(1, int(args.number("faces", 8))));
   if (chosen.empty()) return error("no usable face in " + dir + (only.empty() ? "" : " named " + only), 1);
 
-  auto tracker = evaluation_tracker(args);
+  CameraIntrinsics known;  // the render camera, when --known-focal: hfov across the crop's width
+  if (args.has("known-focal")) known.hfov_deg = 2 * std::atan(0.5 * cam.width / cam.focal_px) * 180 / kPi;
+  auto tracker = evaluation_tracker(args, known);
   if (!tracker) return error(tracker.error().to_string(), 1);
   const train::Profiler profiler(*model);
   FrameOutputs out;
@@ -618,11 +631,12 @@ int run_synthetic(const Args& args) {
 
   std::vector<FrameEval> all;
   std::vector<std::string> all_segments;
+  RestJitter rest;
   double rel_sum = 0;
   for (const Candidate& c : chosen) {
     SequenceRenderer renderer(profiler, set->images[c.index], c.fit, mode);
     float focal = 0;
-    auto evals = track_sequence(**tracker, renderer, steps, c.fit.name, so.segment_frames, out, &focal);
+    auto evals = track_sequence(**tracker, renderer, steps, c.fit.name, so.segment_frames, out, &focal, {}, &rest);
     if (!evals) return error(evals.error().to_string(), 1);
     for (size_t i = 0; i < evals->size(); ++i) all.push_back((*evals)[i]), all_segments.push_back(steps[i].segment);
     const SyntheticSummary s = summarise(*evals);
@@ -648,6 +662,8 @@ int run_synthetic(const Args& args) {
     return true;
   });
   print_confidence_auc(all);
+  rest.finish();
+  if (still_frames > 0) std::printf("%s\n", rest.summary().c_str());
   std::fprintf(stderr, "facet-eval synthetic: %zu faces, %s render, %s cascade\n", chosen.size(), mode_name.c_str(),
                args.has("float") ? "float" : "fixed-point");
   if (s.tracked == 0) {

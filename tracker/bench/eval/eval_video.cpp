@@ -36,9 +36,10 @@ Last stdout line: tracked=<p>% redetections=<n> agreement_dlib=<a>% jitter=<j>% 
   where dlib finds the face; agreement_dlib: mean NME facet vs dlib (dlib's outer-eye distance);
   jitter: RMS frame-to-frame landmark motion after removing the best similarity (rigid head motion),
   over consecutive tracked frames, in % of the outer-eye distance; ms_per_frame: mean Tracker time.
-The line before it: "still_head band=2% ... z_range_mm tracker= sink_fixed= sink= z_p5_p95_mm ...": the
+The line before it: "still_head band=2% ... focal_step_mm ... z_range_mm ... z_p5_p95_mm ...": the
 spread of translation z over the tracked frames whose outer-eye distance is within 2 % of its median
-(the face's size unchanged), as the tracker reports it and as the sinks send it (still_head.h).
+(the face's size unchanged), as the tracker reports it and as the sinks send it, and the step of each
+at a focal re-estimate (still_head.h).
 Stderr ends with one "weight NAME mean= p10= p50= p90=" line per ARKit output, over the tracked frames.
 )";
 

@@ -40,16 +40,33 @@ std::string StillHead::summary() const {
     if (!r.tracked || !(std::fabs(r.eye_px / median - 1) <= band_)) continue;
     z[0].push_back(r.z), z[1].push_back(r.fixed_z), z[2].push_back(r.sink_z);
   }
+  // The step at each focal change: the median over the 10 tracked frames after it minus the median
+  // over the 10 before (the head does not move in a third of a second: what remains is the change).
+  double step[3] = {0, 0, 0};
+  for (size_t i = 1; i < rows_.size(); ++i) {
+    if (rows_[i].focal == rows_[i - 1].focal) continue;
+    std::vector<double> before[3], after[3];
+    for (size_t k = i; k-- > 0 && before[0].size() < 10;)
+      if (rows_[k].tracked) before[0].push_back(rows_[k].z), before[1].push_back(rows_[k].fixed_z), before[2].push_back(rows_[k].sink_z);
+    for (size_t k = i; k < rows_.size() && after[0].size() < 10; ++k)
+      if (rows_[k].tracked) after[0].push_back(rows_[k].z), after[1].push_back(rows_[k].fixed_z), after[2].push_back(rows_[k].sink_z);
+    if (before[0].empty() || after[0].empty()) continue;
+    for (int w = 0; w < 3; ++w) {
+      const double d = quantile(after[w], 0.5) - quantile(before[w], 0.5);
+      if (std::fabs(d) > std::fabs(step[w])) step[w] = d;
+    }
+  }
   auto range = [](const std::vector<double>& v) {
     return v.empty() ? 0.0 : *std::max_element(v.begin(), v.end()) - *std::min_element(v.begin(), v.end());
   };
   auto spread = [](const std::vector<double>& v) { return quantile(v, 0.95) - quantile(v, 0.05); };
-  char line[400];
+  char line[512];
   std::snprintf(line, sizeof line,
-                "still_head band=%.0f%% eye_px_median=%.1f frames=%zu of=%zu focal_changes=%d z_range_mm tracker=%.1f "
-                "sink_fixed=%.1f sink=%.1f z_p5_p95_mm tracker=%.1f sink_fixed=%.1f sink=%.1f",
-                100 * band_, median, z[0].size(), eye.size(), changes, range(z[0]), range(z[1]), range(z[2]),
-                spread(z[0]), spread(z[1]), spread(z[2]));
+                "still_head band=%.0f%% eye_px_median=%.1f frames=%zu of=%zu focal_changes=%d focal_step_mm tracker=%.1f "
+                "sink_fixed=%.1f sink=%.1f z_range_mm tracker=%.1f sink_fixed=%.1f sink=%.1f z_p5_p95_mm tracker=%.1f "
+                "sink_fixed=%.1f sink=%.1f",
+                100 * band_, median, z[0].size(), eye.size(), changes, step[0], step[1], step[2], range(z[0]),
+                range(z[1]), range(z[2]), spread(z[0]), spread(z[1]), spread(z[2]));
   return line;
 }
 

@@ -10,6 +10,8 @@
 //                the sinks before NeutralTranslation);
 //   sink:        NeutralTranslation's offset z (what PoseConverter's offset_mm.z sends: the neutral
 //                re-expressed at each new focal length).
+// And the step of each at a focal change (the largest): the median z over the 10 tracked frames after
+// it minus that over the 10 before.
 // Thread safety: none needed (one per run).
 
 #include <cstdio>
@@ -25,8 +27,8 @@ class StillHead {
  public:
   explicit StillHead(double band = 0.02) : band_(band) {}
   void add(const TrackResult& r);
-  // One line: "still_head band=±2% frames=N of=M focal_changes=K z_range_mm tracker=… sink_fixed=… sink=…
-  // z_p5_p95_mm tracker=… sink_fixed=… sink=…".
+  // One line: "still_head band=2% eye_px_median=… frames=N of=M focal_changes=K focal_step_mm tracker=…
+  // sink_fixed=… sink=… z_range_mm (the same three) z_p5_p95_mm (the same three)".
   std::string summary() const;
   // Per-frame rows (frame, state, focal_px, eye_px, tz, sink_fixed_z, sink_z), with a header; for --poses.
   bool write_table(const std::string& path) const;

@@ -465,9 +465,9 @@ int main(int argc, char** argv) try {
     if (sub == "video") {
       options.insert(options.end(), {"frames", "weights", "overlay", "dlib-model", "poses"});
     } else {
-      flags.push_back("raw");
+      flags.insert(flags.end(), {"raw", "known-focal"});
       options.insert(options.end(), {"data", "faces", "face", "render", "script", "segment", "focal", "yaw", "pitch", "roll",
-                                     "frames-dir", "video", "per-frame", "landmarks"});
+                                     "frames-dir", "video", "per-frame", "landmarks", "still"});
     }
   }
   hal::Args args(argc, argv, flags, options);

@@ -14,6 +14,7 @@
 
 #include "facet/firmware/issues.h"
 #include "facet/hal/error.h"
+#include "facet/tracker/tracker.h"
 
 namespace facet::firmware {
 
@@ -40,6 +41,9 @@ struct BoardProfile {
   std::string description;
   std::string arch;         // x86_64, aarch64 or any
   std::vector<std::string> camera_candidates;  // in order; "{root}" expanded
+  // The optics of the candidates whose camera is known (board.json camera.intrinsics), by the
+  // candidate's expanded URI; a candidate without an entry is unknown (DEM estimates f).
+  std::map<std::string, tracker::CameraIntrinsics> camera_intrinsics;
   std::string udc;          // USB device controller for the gadget; "" = none (host)
   std::string drm_card;     // "/dev/dri/cardN", "auto" or "" (no display: offscreen)
   std::string drm_connector;
@@ -62,6 +66,9 @@ Result<BoardProfile> load_board(const std::string& dir);
 // else <share>/boards/NAME (hal/data.h share_dir(): the install prefix's share/facet, or the build
 // tree's mirror of it). The real folder (links resolved); ENOENT listing the places tried.
 Result<std::string> find_board_dir(const std::string& name, const std::string& board_dir);
+
+// The known optics of camera `uri` (a candidate's URI): the board's entry, else unknown.
+tracker::CameraIntrinsics board_camera_intrinsics(const BoardProfile& board, const std::string& uri);
 
 // The first camera candidate that is present on this machine (a device node or replay file that
 // exists; libcamera: is taken as present). ENODEV listing the candidates when none is.

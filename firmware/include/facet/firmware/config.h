@@ -42,6 +42,9 @@ struct CameraConfig {
   int timeout_ms = 200;      // one wait for a frame; also bounds how fast a stop is noticed
   int max_bad_frames = 30;   // undecodable frames in a row that end the run with an error
   ReopenPolicy reopen;
+  // The camera's optics when known (a webcam whose field of view the user looked up); unknown (the
+  // default) = the board profile's for the camera used (camera.intrinsics), else DEM estimates f.
+  tracker::CameraIntrinsics intrinsics;
 };
 
 // The `tracker` section is the Tracker's own options (tracker.h), read field by field

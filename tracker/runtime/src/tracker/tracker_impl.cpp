@@ -161,6 +161,7 @@ class CascadeTracker final : public Tracker {
       state_ = state_ == TrackState::kTracking ? TrackState::kLost : state_;
       last_box_.reset();
     }
+    if (pending_focal_px_ > 0) camera_.focal_px = pending_focal_px_, pending_focal_px_ = 0;  // DEM's, adopt_dem()
     ws_.sample_ns = ws_.regress_ns = ws_track_.sample_ns = ws_track_.regress_ns = 0;
     bool ok = false;
     if (state_ == TrackState::kTracking) {
@@ -243,7 +244,11 @@ class CascadeTracker final : public Tracker {
   void adopt_dem(const DemAdapter& solved) {
     if (&solved != dem_.get()) dem_->adopt(solved);
     identity_ = solved.identity();
-    camera_.focal_px = solved.focal_px();
+    // The new f applies from the next frame on, with the new u: this frame's pose was solved with
+    // the old one, and TrackResult::focal_px must be the f of the pose it carries (the sinks'
+    // neutral follows it, neutral_translation.h; reported on the adopting frame, franck's TZ read
+    // a 160 mm step there).
+    pending_focal_px_ = solved.focal_px();
   }
 
   // Takes a finished background DEM solve, unless the face was reset since it started.
@@ -275,6 +280,7 @@ class CascadeTracker final : public Tracker {
     o.min_focal_px = 0.6 * side;
     o.max_focal_px = 3.0 * side;
     camera_.focal_px = start_focal();
+    pending_focal_px_ = 0;
     identity_.setZero();
     dem_ = std::make_unique<DemAdapter>(model_, o, camera_);
     rest_.reset();  // a new identity: the rest face is another person's too
@@ -450,6 +456,7 @@ class CascadeTracker final : public Tracker {
   VerifyOptions verify_;
   std::vector<float> fresh_start_, fresh_;  // verify(): the fresh start and its result
   int since_verify_ = 0;
+  double pending_focal_px_ = 0;  // DEM's f, for the next frame (adopt_dem); 0 = none
   uint64_t dem_generation_ = 0;
   // Last member: destroyed first, joining a running solve that reads model_.
   std::unique_ptr<DemWorker> dem_worker_;
