@@ -88,5 +88,24 @@ TEST(Controls, SmoothingRestartsAfterTheFaceIsLost) {
   EXPECT_FLOAT_EQ(again.translation_mm[0], 300.0f);  // no glide from the old pose
 }
 
+// DEM re-estimates f with the head still (issue 32, franck: 432 → 579 px): the tracker's z jumps by
+// the ratio, and the smoothed z must jump with it rather than glide (the sinks' neutral follows f).
+TEST(Controls, SmoothedDepthFollowsAFocalChange) {
+  Controls ctl(ControlsConfig{});  // facetd's default smoothing
+  int64_t t = 0;
+  for (int i = 0; i < 30; ++i, t += 33333333) {
+    auto r = tracked(t);
+    r.focal_px = 432;
+    r.translation_mm = {30, -12, 470};
+    ctl.apply(r);
+  }
+  auto r = tracked(t);
+  r.focal_px = 579;
+  r.translation_mm = {30, -12, float(470.0 * 579 / 432)};  // the same image at the new f
+  ctl.apply(r);
+  EXPECT_NEAR(r.translation_mm[2], 470.0 * 579 / 432, 1e-2);
+  EXPECT_NEAR(r.translation_mm[0], 30, 1e-3);
+}
+
 }  // namespace
 }  // namespace facet::firmware

@@ -109,7 +109,9 @@ TEST(Tracker, KnownCameraHoldsItsFocal) {
       ASSERT_TRUE(r.has_value()) << r.error().message;
       tracked += r->state == TrackState::kTracking;
       focal[known].push_back(r->focal_px);
-      if (known) ASSERT_NEAR(r->focal_px, cam.focal_px(r->frame_width, r->frame_height), 1e-3) << "frame " << i;
+      if (known) {
+        ASSERT_NEAR(r->focal_px, cam.focal_px(r->frame_width, r->frame_height), 1e-3) << "frame " << i;
+      }
     }
     EXPECT_GE(tracked, 140) << (known ? "known" : "unknown") << " camera";
   }

@@ -12,9 +12,13 @@ void StillHead::add(const TrackResult& r) {
     const Point2f a = r.landmarks[36], b = r.landmarks[45];
     row.eye_px = std::hypot(double(a.x - b.x), double(a.y - b.y));
     if (!has_first_) first_z_ = row.z, has_first_ = true;
-    if (!neutral_.has()) neutral_.set(r);  // PoseConverter: the first tracked frame is the neutral
     row.fixed_z = row.z - first_z_;
-    row.sink_z = neutral_.offset(r)[2];
+    TrackResult smoothed = r;
+    smoother_.smooth(smoothed);
+    if (!neutral_.has()) neutral_.set(smoothed);  // PoseConverter: the first tracked frame is the neutral
+    row.sink_z = neutral_.offset(smoothed)[2];
+  } else {
+    smoother_.reset();
   }
   rows_.push_back(row);
 }

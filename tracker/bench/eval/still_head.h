@@ -8,8 +8,9 @@
 //   tracker:     TrackResult::translation_mm z as the tracker reports it;
 //   sink_fixed:  z minus the first tracked frame's z (a neutral that ignores the camera estimate:
 //                the sinks before NeutralTranslation);
-//   sink:        NeutralTranslation's offset z (what PoseConverter's offset_mm.z sends: the neutral
-//                re-expressed at each new focal length).
+//   sink:        facetd's path: the One-Euro smoothing with the default config (tracker/smoothing.h,
+//                its z re-expressed at a new f), then NeutralTranslation's offset z (what
+//                PoseConverter's offset_mm.z sends: the neutral re-expressed at each new focal length).
 // And the step of each at a focal change (the largest): the median z over the 10 tracked frames after
 // it minus that over the 10 before.
 // Thread safety: none needed (one per run).
@@ -19,6 +20,7 @@
 #include <vector>
 
 #include "facet/tracker/neutral_translation.h"
+#include "facet/tracker/smoothing.h"
 #include "facet/tracker/track_result.h"
 
 namespace facet::tracker::tools {
@@ -42,6 +44,7 @@ class StillHead {
   double band_;
   std::vector<Row> rows_;
   NeutralTranslation neutral_;
+  ResultSmoother smoother_;  // facetd's default smoothing, reset when not tracking (controls.cpp)
   bool has_first_ = false;
   double first_z_ = 0;
 };

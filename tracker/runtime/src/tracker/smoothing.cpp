@@ -66,6 +66,9 @@ void ResultSmoother::smooth(TrackResult& r) {
   for (int i = 0; i < 4; ++i) q[size_t(i)] = float(filters_[k++].filter(q[size_t(i)], t));
   r.rotation = normalized(q);
   last_q_ = r.rotation;
+  if (filtering_ && r.focal_px > 0 && last_focal_px_ > 0 && r.focal_px != last_focal_px_)
+    filters_[k + 2].rescale(double(r.focal_px) / double(last_focal_px_));  // z; x and y stay
+  last_focal_px_ = r.focal_px;
   for (auto& v : r.translation_mm) v = float(filters_[k++].filter(v, t));
   for (auto& v : r.blendshapes) v = std::clamp(float(filters_[k++].filter(v, t)), 0.0f, 1.0f);
   for (auto& p : r.landmarks) {

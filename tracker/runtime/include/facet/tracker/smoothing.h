@@ -27,6 +27,8 @@ class OneEuroFilter {
   // Filters sample x taken at time t (seconds, increasing); the first sample passes through.
   double filter(double x, double t_s);
   void reset() { primed_ = false; }
+  // Re-expresses the filter's memory in another unit (value and speed times k).
+  void rescale(double k) { x_prev_ *= k, dx_prev_ *= k; }
 
  private:
   double min_cutoff_ = 1.0, beta_ = 0.0, d_cutoff_ = 1.0;
@@ -36,7 +38,9 @@ class OneEuroFilter {
 
 // Smooths the pose, blendshapes (kept in [0, 1]) and landmarks of successive tracked results, timed
 // by capture_ns. The caller resets it when the face is not tracked (a re-detected face must not
-// glide in from the old pose); `enabled` is the caller's to honour.
+// glide in from the old pose); `enabled` is the caller's to honour. When focal_px changes (DEM's
+// re-estimate) the translation's memory is re-expressed at the new f (neutral_translation.h: z
+// scales by f_new / f_old), so the filter does not glide z across the change either.
 class ResultSmoother {
  public:
   explicit ResultSmoother(const SmoothingOptions& o = {});
@@ -47,6 +51,7 @@ class ResultSmoother {
   static constexpr int kScalars = 4 + 3 + kNumBlendshapes + 2 * kNumLandmarks;
   std::array<OneEuroFilter, kScalars> filters_;
   std::array<float, 4> last_q_{1, 0, 0, 0};
+  float last_focal_px_ = 0;
   bool filtering_ = false;
 };
 
