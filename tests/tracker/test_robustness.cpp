@@ -20,6 +20,7 @@ using test::profiler;
 using test::Source;
 using tools::EventKind;
 using tools::FrameEval;
+using tools::SequenceStep;
 
 TEST(Robustness, AucCountsOrderedPairsAndTies) {
   EXPECT_DOUBLE_EQ(tools::auc({3, 4}, {1, 2}), 1.0);
@@ -127,25 +128,14 @@ std::vector<FrameEval> track_script(const Source& src, const tools::RobustnessSc
   cv::Mat texture(64, 64, CV_8UC3);
   cv::randu(texture, 0, 255);
   cv::GaussianBlur(texture, texture, {5, 5}, 2);
-  std::vector<FrameEval> out;
-  for (size_t i = 0; i < frames; ++i) {
-    auto f = r.render(s.steps[i]);
-    EXPECT_TRUE(f.has_value());
-    if (!f) return out;
+  const std::vector<SequenceStep> steps(s.steps.begin(), s.steps.begin() + std::ptrdiff_t(frames));
+  const tools::FrameDisturbance disturb = [&](size_t i, tools::SyntheticFrame& f) {
     std::array<bool, kNumLandmarks> visible;
-    visible.fill(true);
-    tools::apply_events(s, i, texture, *f, visible);
-    cv::Mat grey;
-    cv::cvtColor(f->image, grey, cv::COLOR_BGR2GRAY);
-    hal::Frame hf;
-    hf.luma = {grey.data, grey.cols, grey.rows, int(grey.step)};
-    hf.sequence = i;
-    auto res = (*tracker)->track(hf);
-    EXPECT_TRUE(res.has_value());
-    if (!res) return out;
-    out.push_back(tools::evaluate_frame(*f, *res));
-  }
-  return out;
+    tools::apply_events(s, i, texture, f, visible);
+  };
+  auto ev = tools::track_sequence(**tracker, r, steps, src.fit.name, 25, nullptr, nullptr, disturb);
+  EXPECT_TRUE(ev.has_value()) << ev.error().to_string();
+  return ev ? *ev : std::vector<FrameEval>{};
 }
 
 // Measured (shipped defaults): hand_mouth_30 on this face recovers in 0–1 frames; without the

@@ -464,7 +464,7 @@ class FrameOutputs {
 
 Result<std::vector<FrameEval>> track_sequence(Tracker& tracker, const SequenceRenderer& renderer,
                                               const std::vector<SequenceStep>& steps, const std::string& name,
-                                              int progress_every, FrameOutputs& out, float* focal,
+                                              int progress_every, FrameOutputs* out, float* focal,
                                               const FrameDisturbance& disturb, RestJitter* rest) {
   tracker.reset();
   if (rest) rest->begin();
@@ -481,11 +481,11 @@ Result<std::vector<FrameEval>> track_sequence(Tracker& tracker, const SequenceRe
     hf.capture_ns = int64_t(i) * 33'333'333;
     auto r = tracker.track(hf);
     if (!r) return unexpected<Error>(r.error());
-    *focal = r->focal_px;
+    if (focal) *focal = r->focal_px;
     if (rest) rest->add(steps[i], *r, *frame);
     const FrameEval e = evaluate_frame(*frame, *r);
     evals.push_back(e);
-    if (auto w = out.write(name, i, steps, *frame, *r, e); !w) return unexpected<Error>(w.error());
+    if (auto w = out ? out->write(name, i, steps, *frame, *r, e) : Result<void>{}; !w) return unexpected<Error>(w.error());
     if ((i + 1) % size_t(progress_every) == 0)
       std::fprintf(stderr, "\rfacet-eval synthetic: %s %zu/%zu frames", name.c_str(), i + 1, steps.size());
   }
@@ -636,7 +636,7 @@ int run_synthetic(const Args& args) {
   for (const Candidate& c : chosen) {
     SequenceRenderer renderer(profiler, set->images[c.index], c.fit, mode);
     float focal = 0;
-    auto evals = track_sequence(**tracker, renderer, steps, c.fit.name, so.segment_frames, out, &focal, {}, &rest);
+    auto evals = track_sequence(**tracker, renderer, steps, c.fit.name, so.segment_frames, &out, &focal, {}, &rest);
     if (!evals) return error(evals.error().to_string(), 1);
     for (size_t i = 0; i < evals->size(); ++i) all.push_back((*evals)[i]), all_segments.push_back(steps[i].segment);
     const SyntheticSummary s = summarise(*evals);

@@ -144,12 +144,13 @@ using FrameDisturbance = std::function<void(size_t, SyntheticFrame&)>;
 class FrameOutputs;
 
 // One face's sequence, tracked from the searching state (the tracker is reset first): an evaluation
-// per frame. `disturb` (may be empty) changes each render before it is tracked and drawn; `focal`
-// receives the tracker's last focal length; `rest` (may be null) sees every frame (rest_jitter.h).
+// per frame. `disturb` (may be empty) changes each render before it is tracked and drawn; `out` (may
+// be null: nothing written) gets each frame's rows and overlay; `focal` (may be null) receives the
+// tracker's last focal length; `rest` (may be null) sees every frame (rest_jitter.h).
 class RestJitter;
 Result<std::vector<FrameEval>> track_sequence(Tracker& tracker, const SequenceRenderer& renderer,
                                               const std::vector<SequenceStep>& steps, const std::string& name,
-                                              int progress_every, FrameOutputs& out, float* focal,
+                                              int progress_every, FrameOutputs* out, float* focal,
                                               const FrameDisturbance& disturb = {}, RestJitter* rest = nullptr);
 
 // The area under the ROC curve of `score` for telling `bad` frames (score should be low) from
