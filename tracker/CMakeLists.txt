@@ -35,6 +35,7 @@ add_library(facet_tracker
   runtime/src/model/face_model.cpp
   runtime/src/model/dde_shape.cpp
   runtime/src/model/fitter.cpp
+  runtime/src/tracker/gaze.cpp
   runtime/src/tracker/refit.cpp
   runtime/src/tracker/rest_offset.cpp
   runtime/src/tracker/track_result.cpp
@@ -69,7 +70,8 @@ target_link_libraries(facet_tracker_bench PUBLIC facet_tracker_internal Eigen3::
 
 # facet-eval synthetic's renderer and scoring: a library, so the tracker tests use the same code
 # without dlib.
-add_library(facet_eval_synthetic bench/eval/eval_synthetic.cpp bench/eval/eval_robustness.cpp bench/eval/rest_jitter.cpp)
+add_library(facet_eval_synthetic bench/eval/eval_synthetic.cpp bench/eval/eval_robustness.cpp bench/eval/rest_jitter.cpp
+                                bench/eval/synthetic_gaze.cpp)
 target_link_libraries(facet_eval_synthetic PUBLIC facet_tracker_bench PRIVATE opencv_videoio opencv_imgcodecs)
 
 add_executable(facet-model bench/tools/facet_model.cpp)

@@ -4,6 +4,7 @@
 #include "eval/eval_robustness.h"
 #include "eval/evaluation_tracker.h"
 #include "eval/rest_jitter.h"
+#include "eval/synthetic_gaze.h"
 
 #include <Eigen/Geometry>
 #include <algorithm>
@@ -51,6 +52,10 @@ and a yaw sweep with the jaw half open. Each face is tracked from the searching 
                       translation (mm) around the mean and frame to frame, before and after facetd's
                       One-Euro filter, after 8 settling frames (rest_jitter.h; default 0 = none)
   --yaw Y --pitch P --roll R   sweep amplitudes in degrees (default 30, 15, 10)
+  --gaze              the gaze script instead (synthetic_gaze.h): painted eyes looking up to +-25 deg
+                      across and +-15 deg up/down, the head still, then turning +-20 deg; blinks of
+                      both eyes, the left, the right; adds "gaze" lines (per segment: median and 90th
+                      percentile angular error of each eye, yaw/pitch gain) and "gaze_summary"
 )" FACET_EVALUATION_TRACKER_HELP R"(  --frames-dir DIR    write every frame with overlays as PNG (truth red, tracked green)
   --raw               with --frames-dir, also each frame as rendered (NAME_NNN_raw.png)
   --video FILE        the same frames as a video (.mp4: mp4v, else MJPG)
@@ -150,7 +155,7 @@ std::vector<SequenceStep> default_sequence(const SequenceOptions& o) {
 }
 
 SequenceRenderer::SequenceRenderer(const train::Profiler& profiler, cv::Mat image, FitRecord fit, RenderMode mode)
-    : profiler_(&profiler), image_(std::move(image)), fit_(std::move(fit)), mode_(mode) {}
+    : profiler_(&profiler), eyeball_(profiler.model()), image_(std::move(image)), fit_(std::move(fit)), mode_(mode) {}
 
 Result<SyntheticFrame> SequenceRenderer::render(const SequenceStep& step) const {
   SyntheticFrame f;
@@ -164,6 +169,8 @@ Result<SyntheticFrame> SequenceRenderer::render(const SequenceStep& step) const 
     f.image = std::move(v->front().image);
     f.landmarks = v->front().landmarks;
     f.truth = v->front().fit.shape;
+    if (step.eyes)
+      paint_eyes(f.image, profiler_->model(), eyeball_, fit_, f.truth, f.landmarks, step.gaze_yaw, step.gaze_pitch);
     return f;
   }
   const FaceModel& m = profiler_->model();
@@ -440,6 +447,9 @@ class FrameOutputs {
       Landmarks2d p;
       for (int k = 0; k < kNumLandmarks; ++k) p.col(k) = Eigen::Vector2d(r.landmarks[size_t(k)].x, r.landmarks[size_t(k)].y);
       draw_points(o, p, {0, 255, 0});
+      for (const EyeGaze& g : r.eyes)  // the pupils the tracker found (yellow; held: grey)
+        cv::drawMarker(o, {int(std::lround(g.pupil.x)), int(std::lround(g.pupil.y))},
+                       g.seen ? cv::Scalar(0, 255, 255) : cv::Scalar(128, 128, 128), cv::MARKER_CROSS, 5, 1);
     }
     char text[160];
     std::snprintf(text, sizeof text, "%zu %s %s", i, steps[i].segment.c_str(), std::string(to_string(r.state)).c_str());
@@ -465,7 +475,8 @@ class FrameOutputs {
 Result<std::vector<FrameEval>> track_sequence(Tracker& tracker, const SequenceRenderer& renderer,
                                               const std::vector<SequenceStep>& steps, const std::string& name,
                                               int progress_every, FrameOutputs* out, float* focal,
-                                              const FrameDisturbance& disturb, RestJitter* rest) {
+                                              const FrameDisturbance& disturb, RestJitter* rest,
+                                              std::vector<GazeEval>* gaze) {
   tracker.reset();
   if (rest) rest->begin();
   std::vector<FrameEval> evals;
@@ -485,6 +496,7 @@ Result<std::vector<FrameEval>> track_sequence(Tracker& tracker, const SequenceRe
     if (rest) rest->add(steps[i], *r, *frame);
     const FrameEval e = evaluate_frame(*frame, *r);
     evals.push_back(e);
+    if (gaze) gaze->push_back(evaluate_gaze(steps[i], *r));
     if (auto w = out ? out->write(name, i, steps, *frame, *r, e) : Result<void>{}; !w) return unexpected<Error>(w.error());
     if ((i + 1) % size_t(progress_every) == 0)
       std::fprintf(stderr, "\rfacet-eval synthetic: %s %zu/%zu frames", name.c_str(), i + 1, steps.size());
@@ -609,7 +621,8 @@ int run_synthetic(const Args& args) {
   so.pitch_deg = args.number("pitch", 15, 0, 80);
   so.roll_deg = args.number("roll", 10, 0, 80);
   if (so.segment_frames < 4) return error("--segment must be >= 4", 2);
-  std::vector<SequenceStep> steps = default_sequence(so);
+  const bool with_gaze = args.has("gaze");
+  std::vector<SequenceStep> steps = with_gaze ? gaze_sequence(so) : default_sequence(so);
   const int still_frames = int(args.integer("still", 0, 0, 10000));
   append_still(steps, still_frames);
 
@@ -630,13 +643,15 @@ int run_synthetic(const Args& args) {
   if (script == "robustness") return run_robustness({chosen, *set, profiler, mode, **tracker, out});
 
   std::vector<FrameEval> all;
+  std::vector<GazeEval> all_gaze;
   std::vector<std::string> all_segments;
   RestJitter rest;
   double rel_sum = 0;
   for (const Candidate& c : chosen) {
     SequenceRenderer renderer(profiler, set->images[c.index], c.fit, mode);
     float focal = 0;
-    auto evals = track_sequence(**tracker, renderer, steps, c.fit.name, so.segment_frames, &out, &focal, {}, &rest);
+    auto evals = track_sequence(**tracker, renderer, steps, c.fit.name, so.segment_frames, &out, &focal, {}, &rest,
+                                with_gaze ? &all_gaze : nullptr);
     if (!evals) return error(evals.error().to_string(), 1);
     for (size_t i = 0; i < evals->size(); ++i) all.push_back((*evals)[i]), all_segments.push_back(steps[i].segment);
     const SyntheticSummary s = summarise(*evals);
@@ -664,6 +679,7 @@ int run_synthetic(const Args& args) {
   print_confidence_auc(all);
   rest.finish();
   if (still_frames > 0) std::printf("%s\n", rest.summary().c_str());
+  if (with_gaze) print_gaze(steps, all_gaze, all_segments);
   std::fprintf(stderr, "facet-eval synthetic: %zu faces, %s render, %s cascade\n", chosen.size(), mode_name.c_str(),
                args.has("float") ? "float" : "fixed-point");
   if (s.tracked == 0) {

@@ -25,6 +25,7 @@
 #include "facet/hal/args.h"
 #include "facet/hal/error.h"
 #include "facet/tracker/dde_shape.h"
+#include "facet/tracker/gaze.h"
 #include "model/fits_file.h"
 #include "facet/tracker/track_result.h"
 #include "facet/tracker/tracker.h"
@@ -40,6 +41,9 @@ struct SequenceStep {
   std::string segment;  // the exercise this frame belongs to: "yaw", "pitch", "roll", "jawOpen", ...
   double yaw = 0, pitch = 0, roll = 0;
   ExpressionVector expression = ExpressionVector::Zero();
+  // --gaze (synthetic_gaze.h): the eyes repainted looking at (gaze_yaw, gaze_pitch), degrees.
+  bool eyes = false;
+  double gaze_yaw = 0, gaze_pitch = 0;
 };
 
 struct SequenceOptions {
@@ -69,6 +73,7 @@ class SequenceRenderer {
 
  private:
   const train::Profiler* profiler_;
+  EyeballModel eyeball_;  // where a step with `eyes` paints them
   cv::Mat image_;
   FitRecord fit_;
   RenderMode mode_;
@@ -146,12 +151,15 @@ class FrameOutputs;
 // One face's sequence, tracked from the searching state (the tracker is reset first): an evaluation
 // per frame. `disturb` (may be empty) changes each render before it is tracked and drawn; `out` (may
 // be null: nothing written) gets each frame's rows and overlay; `focal` (may be null) receives the
-// tracker's last focal length; `rest` (may be null) sees every frame (rest_jitter.h).
+// tracker's last focal length; `rest` (may be null) sees every frame (rest_jitter.h); `gaze` (may be
+// null) receives each frame's gaze evaluation (synthetic_gaze.h).
 class RestJitter;
+struct GazeEval;
 Result<std::vector<FrameEval>> track_sequence(Tracker& tracker, const SequenceRenderer& renderer,
                                               const std::vector<SequenceStep>& steps, const std::string& name,
                                               int progress_every, FrameOutputs* out, float* focal,
-                                              const FrameDisturbance& disturb = {}, RestJitter* rest = nullptr);
+                                              const FrameDisturbance& disturb = {}, RestJitter* rest = nullptr,
+                                              std::vector<GazeEval>* gaze = nullptr);
 
 // The area under the ROC curve of `score` for telling `bad` frames (score should be low) from
 // `good` ones: P(score(good) > score(bad)), ties counting one half. NaN when either set is empty.

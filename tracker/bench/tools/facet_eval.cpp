@@ -465,7 +465,7 @@ int main(int argc, char** argv) try {
     if (sub == "video") {
       options.insert(options.end(), {"frames", "weights", "overlay", "dlib-model", "poses"});
     } else {
-      flags.insert(flags.end(), {"raw", "known-focal"});
+      flags.insert(flags.end(), {"raw", "known-focal", "gaze"});
       options.insert(options.end(), {"data", "faces", "face", "render", "script", "segment", "focal", "yaw", "pitch", "roll",
                                      "frames-dir", "video", "per-frame", "landmarks", "still"});
     }

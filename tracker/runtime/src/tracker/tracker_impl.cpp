@@ -17,6 +17,7 @@
 #include "facet/tracker/face_model.h"
 #include "facet/tracker/fitter.h"
 #include "facet/tracker/fixed_regressor.h"
+#include "facet/tracker/gaze.h"
 #include "facet/tracker/regressor.h"
 #include "facet/tracker/rest_offset.h"
 #include "facet/tracker/tracker.h"
@@ -124,7 +125,7 @@ class CascadeTracker final : public Tracker {
   CascadeTracker(Cascade detect, std::optional<Cascade> track, FaceModel model, FaceDetector det, const TrackerOptions& o,
                  const TrackerTuning& tuning)
       : detect_(std::move(detect)), track_(std::move(track)), model_(std::move(model)), det_(std::move(det)), opt_(o),
-        refit_(model_, tuning.refit), verify_(tuning.verify) {
+        refit_(model_, tuning.refit), gaze_(model_), verify_(tuning.verify) {
     detect_.prepare(ws_, std::max(kDetectInits, kTrackInits));
     if (track_) track_->prepare(ws_track_, kTrackInits);
     identity_ = Eigen::VectorXd::Zero(model_.num_identity());
@@ -143,6 +144,7 @@ class CascadeTracker final : public Tracker {
     camera_.width = 0;
     last_box_.reset();
     rest_.reset();
+    gaze_.reset();
   }
 
   Result<TrackResult> track(const hal::Frame& frame) override {
@@ -163,6 +165,7 @@ class CascadeTracker final : public Tracker {
     }
     if (pending_focal_px_ > 0) camera_.focal_px = pending_focal_px_, pending_focal_px_ = 0;  // DEM's, adopt_dem()
     ws_.sample_ns = ws_.regress_ns = ws_track_.sample_ns = ws_track_.regress_ns = 0;
+    const bool was_tracking = state_ == TrackState::kTracking;
     bool ok = false;
     if (state_ == TrackState::kTracking) {
       ++since_detect_;
@@ -233,6 +236,7 @@ class CascadeTracker final : public Tracker {
     r.state = state_;
     r.faces_seen = faces_seen_;
     if (ok) fill(r);
+    if (ok) track_eyes(img, r, !was_tracking);
     r.focal_px = float(camera_.focal_px);
     r.done_ns = hal::monotonic_ns();
     return r;
@@ -436,6 +440,18 @@ class CascadeTracker final : public Tracker {
     r.mirror_spread = float(mirror_spread_);
   }
 
+  // Gaze (gaze.h) of the frame's face: TrackResult::eyes and the eyeLook* weights.
+  // `new_face`: a detection's frame, nothing to hold from before.
+  void track_eyes(const hal::LumaView& img, TrackResult& r, bool new_face) {
+    const auto t0 = std::chrono::steady_clock::now();
+    if (new_face) gaze_.reset();
+    Landmarks2d s;
+    for (int i = 0; i < kNumLandmarks; ++i) s(0, i) = out_[2 * size_t(i)], s(1, i) = out_[2 * size_t(i) + 1];
+    r.eyes = gaze_.update(img, s, shape_, identity_, camera_);
+    write_eye_look(r.eyes, r.blendshapes);
+    r.times_us.post_process += float(us_since(t0));
+  }
+
   Cascade detect_;                // from a detector box
   std::optional<Cascade> track_;  // from the previous frame (TrackerOptions::tracking_regressor_path)
   FaceModel model_;
@@ -444,6 +460,7 @@ class CascadeTracker final : public Tracker {
   RegressorWorkspace ws_, ws_track_;
   Refitter refit_;
   RestOffset rest_;  // the person's rest expression (opt_.relative_to_rest)
+  GazeEstimator gaze_;
   std::unique_ptr<DemAdapter> dem_;
   Eigen::VectorXd identity_;
   PinholeCamera camera_{1000, 0, 0};

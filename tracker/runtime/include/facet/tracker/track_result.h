@@ -23,6 +23,14 @@ struct Point2f {
   float x = 0, y = 0;
 };
 
+// One eye's gaze (issue 33, docs/eyes.md): the eye's rotation in the head frame, degrees; yaw + =
+// toward the subject's left, pitch + = up; 0, 0 = straight out of the face.
+struct EyeGaze {
+  float yaw_deg = 0, pitch_deg = 0;
+  Point2f pupil{};    // image pixels; the centre of the eye's six landmarks when not seen
+  bool seen = false;  // the pupil was found in this frame (false: held, e.g. through a blink)
+};
+
 // Per-stage costs of one frame, microseconds.
 struct StageTimes {
   float detect = 0, sample = 0, regress = 0, post_process = 0, dem = 0;
@@ -51,6 +59,7 @@ struct TrackResult {
   std::array<float, 3> translation_mm{0, 0, 0};
   std::array<float, kNumBlendshapes> blendshapes{};  // ARKit order, [0, 1]
   std::array<Point2f, kNumLandmarks> landmarks{};    // image pixels, iBUG order
+  std::array<EyeGaze, 2> eyes{};  // [0] the subject's right eye (iBUG 36–41), [1] the left (42–47)
   float focal_px = 0;
   int frame_width = 0, frame_height = 0;
   StageTimes times_us;

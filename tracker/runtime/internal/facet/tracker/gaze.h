@@ -1,0 +1,101 @@
+#pragma once
+// Gaze (issue 33): the pupil centre of each eye, found in the eye opening the tracked landmarks
+// give, turned into an eye rotation through the face model's eyeball and the head pose, then into
+// ARKit's eyeLook* weights.
+//
+// Pupil: a means-of-gradients centre (Timm & Barth 2011) on a 32 × 16 grid resampled along the eye
+// line (outer to inner corner, −10 % … 110 % of the corner distance L; ±30 % of L across), the
+// candidates inside the polygon of the eye's six landmarks, each weighted by its darkness. Float;
+// about 2 × 10⁵ multiply-adds per eye (docs/eyes.md has the measured cost).
+// Eye rotation: the eyeball centre is the model's (the centroid of its eyeball vertices) relative
+// to the midpoint of the eye corners, placed with the frame's identity, expression and pose; the
+// pupil is the point at kPupilRadiusMm from it on the camera ray through the pupil pixel (shifted
+// by the corners' displacement D, so the eyeball sits on the tracked eye, not on the model's).
+//
+// Eyes: index 0 = the subject's right eye (iBUG 36–41), 1 = the left (42–47), as ARKit's
+// ...Right / ...Left. Angles in degrees in the head frame (DESIGN §2): yaw + = toward the subject's
+// left (+x), pitch + = up (+y); 0, 0 = along the head's +z (straight out of the face).
+//
+// Thread safety: a GazeEstimator belongs to one tracker thread; after construction it allocates
+// nothing.
+
+#include <Eigen/Core>
+#include <array>
+
+#include "facet/hal/frame.h"
+#include "facet/tracker/dde_shape.h"
+#include "facet/tracker/face_model.h"
+#include "facet/tracker/track_result.h"
+
+namespace facet::tracker {
+
+// Distance from the eyeball centre to the pupil's apparent centre (the iris plane; ICT's eyeball
+// shell has radius 12.2 mm at the cornea's apex, its iris spans ≈ 29° around the gaze axis).
+inline constexpr double kPupilRadiusMm = 10.5;
+// eyeLook weight 1 = this many degrees of eye rotation (the angles the iFacialMocap and OpenSeeFace
+// sinks turn the weights back into: 30° across, 25° up/down).
+inline constexpr double kEyeLookFullYawDeg = 30, kEyeLookFullPitchDeg = 25;
+
+// The eyeball centres in the head frame (mm) for identity u and expression e: the model's centre
+// offset from the eye-corner midpoint, added to the corners of (u, e). [0] right eye, [1] left.
+struct EyeballModel {
+  explicit EyeballModel(const FaceModel& model);
+  std::array<Eigen::Vector3d, 2> centres(const FaceModel& model, const Eigen::VectorXd& u,
+                                         const ExpressionVector& e) const;
+  std::array<Eigen::Vector3d, 2> offset;  // eyeball centre − corner midpoint, mean face, mm
+};
+
+// The eye corners (outer, inner in image order: 36, 39 and 42, 45) of eye `eye`.
+inline constexpr int kEyeFirstLandmark[2] = {36, 42};
+
+struct PupilFix {
+  bool found = false;
+  Eigen::Vector2d px = Eigen::Vector2d::Zero();  // image pixels
+  double aperture = 0;  // mean lid gap / corner distance of the six landmarks
+};
+
+// Scratch of locate_pupil (the grid, its gradients); sized once.
+struct PupilWorkspace {
+  static constexpr int kW = 32, kH = 16;
+  std::array<float, kW * kH> grey{}, smooth{}, gx{}, gy{};
+  std::array<uint8_t, kW * kH> inside{};
+};
+
+// The pupil of eye `eye` (0 right, 1 left) from the 68 tracked points `s`. found = false when
+// the eye opening is too narrow (aperture < kMinAperture: closed or nearly) or off the image.
+PupilFix locate_pupil(const hal::LumaView& img, const Landmarks2d& s, int eye, PupilWorkspace& ws);
+inline constexpr double kMinAperture = 0.12;
+
+// Eye rotation from a pupil pixel: yaw, pitch (degrees, the file comment's convention).
+// `centre_head`: the eyeball centre (head frame, mm); `shift_px`: added to the eyeball's projection
+// (the corners' D). Returns false when the ray misses the pupil sphere (the angle is then that of
+// the sphere's silhouette point nearest the ray).
+bool eye_rotation_deg(const Eigen::Vector2d& pupil_px, const Eigen::Vector3d& centre_head, const Eigen::Vector2d& shift_px,
+                      const DdeShape& shape, const PinholeCamera& camera, double* yaw_deg, double* pitch_deg);
+
+// The eight eyeLook* weights (ARKit order, written into `arkit`) of the two eyes' rotations.
+void write_eye_look(const std::array<EyeGaze, 2>& eyes, std::array<float, kNumBlendshapes>& arkit);
+
+// Per frame: both pupils, the rotations, the blink hold. While an eye is closed (its pupil not
+// found, or the refit's eyeBlink above kBlinkHold) it keeps its last rotation; both eyes' rotations
+// are averaged (they move together; one estimate per eye is noisier by √2) over the eyes seen.
+class GazeEstimator {
+ public:
+  explicit GazeEstimator(const FaceModel& model) : model_(&model), eyeball_(model) {}
+  void reset() { have_ = false; }
+  // `s`: the tracked 68 points; `shape`, `identity`, `camera`: the frame's refit and DEM state.
+  std::array<EyeGaze, 2> update(const hal::LumaView& img, const Landmarks2d& s, const DdeShape& shape,
+                                const Eigen::VectorXd& identity, const PinholeCamera& camera);
+  static constexpr double kBlinkHold = 0.5;
+  // Weight of the new frame in the exponential smoothing of the angles (1 = none).
+  static constexpr double kSmoothing = 0.6;
+
+ private:
+  const FaceModel* model_;
+  EyeballModel eyeball_;
+  PupilWorkspace ws_;
+  bool have_ = false;
+  double yaw_ = 0, pitch_ = 0;
+};
+
+}  // namespace facet::tracker

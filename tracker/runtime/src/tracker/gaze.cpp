@@ -1,0 +1,241 @@
+// Gaze: pupil centres, eye rotations and the eyeLook* weights (gaze.h).
+#include "facet/tracker/gaze.h"
+
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+
+namespace facet::tracker {
+namespace {
+
+constexpr double kDeg = 180.0 / std::numbers::pi;
+constexpr int kW = PupilWorkspace::kW, kH = PupilWorkspace::kH;
+// The grid: along the eye line from −10 % to 110 % of the corner distance L, across ±30 % of L.
+constexpr double kAlong0 = -0.1, kAlongSpan = 1.2, kAcrossSpan = 0.6;
+
+float bilinear(const hal::LumaView& img, double x, double y) {
+  x = std::clamp(x, 0.0, double(img.width - 1));
+  y = std::clamp(y, 0.0, double(img.height - 1));
+  const int x0 = std::min(int(x), img.width - 2 < 0 ? 0 : img.width - 2);
+  const int y0 = std::min(int(y), img.height - 2 < 0 ? 0 : img.height - 2);
+  const int x1 = std::min(x0 + 1, img.width - 1), y1 = std::min(y0 + 1, img.height - 1);
+  const float fx = float(x - x0), fy = float(y - y0);
+  const float a = img.at(x0, y0), b = img.at(x1, y0), c = img.at(x0, y1), d = img.at(x1, y1);
+  return (a + (b - a) * fx) * (1 - fy) + (c + (d - c) * fx) * fy;
+}
+
+// Even-odd point-in-polygon test.
+bool inside_polygon(const std::array<Eigen::Vector2d, 6>& poly, double x, double y) {
+  bool in = false;
+  for (size_t i = 0, j = poly.size() - 1; i < poly.size(); j = i++) {
+    const Eigen::Vector2d& a = poly[i];
+    const Eigen::Vector2d& b = poly[j];
+    if ((a.y() > y) != (b.y() > y) && x < (b.x() - a.x()) * (y - a.y()) / (b.y() - a.y()) + a.x()) in = !in;
+  }
+  return in;
+}
+
+}  // namespace
+
+EyeballModel::EyeballModel(const FaceModel& model) {
+  const auto pos = model.positions();
+  const auto parts = model.parts();
+  const Eigen::VectorXd u = Eigen::VectorXd::Zero(model.num_identity());
+  const Eigen::VectorXd lm = model.landmarks(u, Eigen::VectorXd::Zero(kNumIctExpressions));
+  for (int eye = 0; eye < 2; ++eye) {
+    const uint8_t tag = uint8_t(eye == 0 ? MeshPart::kEyeballRight : MeshPart::kEyeballLeft);
+    Eigen::Vector3d c = Eigen::Vector3d::Zero();
+    int n = 0;
+    for (size_t v = 0; v < parts.size(); ++v)
+      if (parts[v] == tag) c += Eigen::Vector3d(pos[3 * v], pos[3 * v + 1], pos[3 * v + 2]), ++n;
+    const int k = kEyeFirstLandmark[eye];
+    const Eigen::Vector3d mid = 0.5 * (lm.segment<3>(3 * k) + lm.segment<3>(3 * (k + 3)));
+    // A model without eyeball vertices: ICT's value (5.3 mm behind the corners' midpoint, 1.5 mm above).
+    offset[size_t(eye)] = n > 0 ? Eigen::Vector3d(c / n - mid) : Eigen::Vector3d(0, 1.5, -5.3);
+  }
+}
+
+std::array<Eigen::Vector3d, 2> EyeballModel::centres(const FaceModel& model, const Eigen::VectorXd& u,
+                                                     const ExpressionVector& e) const {
+  const PointBasis& b = model.landmark_basis();
+  const Eigen::VectorXd& d = model.landmark_offsets();
+  const Eigen::VectorXd ev = e;
+  std::array<Eigen::Vector3d, 2> out;
+  for (int eye = 0; eye < 2; ++eye) {
+    const int k0 = kEyeFirstLandmark[eye], k1 = k0 + 3;
+    Eigen::Vector3d mid = 0.5 * (b.point(k0, u, ev) + b.point(k1, u, ev));
+    if (d.size() == 3 * kNumLandmarks) mid += 0.5 * (d.segment<3>(3 * k0) + d.segment<3>(3 * k1));
+    out[size_t(eye)] = mid + offset[size_t(eye)];
+  }
+  return out;
+}
+
+PupilFix locate_pupil(const hal::LumaView& img, const Landmarks2d& s, int eye, PupilWorkspace& ws) {
+  PupilFix fix;
+  const int k0 = kEyeFirstLandmark[eye];
+  const Eigen::Vector2d a = s.col(k0), b = s.col(k0 + 3);
+  const Eigen::Vector2d along = b - a;
+  const double len = along.norm();
+  if (!(len > 4) || img.width < 2 || img.height < 2) return fix;
+  const Eigen::Vector2d ux = along / len, uy(-ux.y(), ux.x());  // uy: image-down for a level eye
+  fix.aperture = 0.5 * ((s.col(k0 + 1) - s.col(k0 + 5)).norm() + (s.col(k0 + 2) - s.col(k0 + 4)).norm()) / len;
+  fix.px = Eigen::Vector2d::Zero();
+  for (int k = 0; k < 6; ++k) fix.px += s.col(k0 + k) / 6;
+  if (fix.aperture < kMinAperture) return fix;
+  // Grid cell (i, j) centre ↔ image: origin + (i + 0.5)·step·ux + (j + 0.5)·step·uy.
+  const double step = kAlongSpan * len / kW;  // = kAcrossSpan·len / kH: square cells
+  const Eigen::Vector2d origin = a + kAlong0 * len * ux - 0.5 * kAcrossSpan * len * uy;
+  std::array<Eigen::Vector2d, 6> poly;
+  for (int k = 0; k < 6; ++k) {
+    const Eigen::Vector2d d = s.col(k0 + k) - origin;
+    poly[size_t(k)] = {d.dot(ux) / step - 0.5, d.dot(uy) / step - 0.5};
+  }
+  int n_inside = 0;
+  for (int j = 0; j < kH; ++j)
+    for (int i = 0; i < kW; ++i) {
+      const Eigen::Vector2d p = origin + (i + 0.5) * step * ux + (j + 0.5) * step * uy;
+      ws.grey[size_t(j * kW + i)] = bilinear(img, p.x(), p.y());
+      const bool in = inside_polygon(poly, i, j);
+      ws.inside[size_t(j * kW + i)] = in;
+      n_inside += in;
+    }
+  if (n_inside < 12) return fix;
+  // 3 × 3 binomial smoothing (edges clamped), then central-difference gradients.
+  auto g = [&](int i, int j) { return ws.grey[size_t(std::clamp(j, 0, kH - 1) * kW + std::clamp(i, 0, kW - 1))]; };
+  for (int j = 0; j < kH; ++j)
+    for (int i = 0; i < kW; ++i)
+      ws.smooth[size_t(j * kW + i)] =
+          (4 * g(i, j) + 2 * (g(i - 1, j) + g(i + 1, j) + g(i, j - 1) + g(i, j + 1)) + g(i - 1, j - 1) + g(i + 1, j - 1) +
+           g(i - 1, j + 1) + g(i + 1, j + 1)) /
+          16;
+  auto sm = [&](int i, int j) { return ws.smooth[size_t(std::clamp(j, 0, kH - 1) * kW + std::clamp(i, 0, kW - 1))]; };
+  // Gradient points: inside the opening, magnitude above mean + 0.3 σ (Timm & Barth), unit length.
+  double sum = 0, sum2 = 0;
+  int n = 0;
+  for (int j = 0; j < kH; ++j)
+    for (int i = 0; i < kW; ++i) {
+      const size_t c = size_t(j * kW + i);
+      const float dx = 0.5f * (sm(i + 1, j) - sm(i - 1, j)), dy = 0.5f * (sm(i, j + 1) - sm(i, j - 1));
+      ws.gx[c] = dx, ws.gy[c] = dy;
+      if (!ws.inside[c]) continue;
+      const double m = std::sqrt(double(dx * dx + dy * dy));
+      sum += m, sum2 += m * m, ++n;
+    }
+  const double mean = sum / n, sd = std::sqrt(std::max(0.0, sum2 / n - mean * mean));
+  const float threshold = float(mean + 0.3 * sd);
+  // Packed gradient points (reusing gx/gy's tail is not possible: keep them in place and mark).
+  std::array<int16_t, kW * kH> pts{};
+  int np = 0;
+  for (int c = 0; c < kW * kH; ++c) {
+    if (!ws.inside[size_t(c)]) continue;
+    const float m = std::sqrt(ws.gx[size_t(c)] * ws.gx[size_t(c)] + ws.gy[size_t(c)] * ws.gy[size_t(c)]);
+    if (m < threshold || m <= 0) continue;
+    ws.gx[size_t(c)] /= m, ws.gy[size_t(c)] /= m;
+    pts[size_t(np++)] = int16_t(c);
+  }
+  if (np < 4) return fix;
+  // Objective per candidate: darkness × mean over the gradient points of max(0, d̂·ĝ)², d̂ the unit
+  // vector from the candidate to the point (a dark disc's edge gradients all point away from its centre).
+  float max_dark = 0;
+  for (int c = 0; c < kW * kH; ++c)
+    if (ws.inside[size_t(c)]) max_dark = std::max(max_dark, 255.0f - ws.smooth[size_t(c)]);
+  std::array<float, kW * kH> score{};
+  int best = -1;
+  for (int c = 0; c < kW * kH; ++c) {
+    if (!ws.inside[size_t(c)]) continue;
+    const float ci = float(c % kW), cj = float(c / kW);
+    float acc = 0;
+    for (int q = 0; q < np; ++q) {
+      const int p = pts[size_t(q)];
+      const float dx = float(p % kW) - ci, dy = float(p / kW) - cj;
+      const float d2 = dx * dx + dy * dy;
+      if (d2 <= 0) continue;
+      const float dot = dx * ws.gx[size_t(p)] + dy * ws.gy[size_t(p)];
+      if (dot > 0) acc += dot * dot / d2;
+    }
+    const float dark = 255.0f - ws.smooth[size_t(c)];
+    score[size_t(c)] = acc * dark * dark / (max_dark * max_dark + 1e-6f);
+    if (best < 0 || score[size_t(c)] > score[size_t(best)]) best = c;
+  }
+  // Sub-cell: the score-weighted centroid of the 3 × 3 around the best cell.
+  const int bi = best % kW, bj = best / kW;
+  double wx = 0, wy = 0, ws_sum = 0;
+  for (int dj = -1; dj <= 1; ++dj)
+    for (int di = -1; di <= 1; ++di) {
+      const int i = bi + di, j = bj + dj;
+      if (i < 0 || j < 0 || i >= kW || j >= kH || !ws.inside[size_t(j * kW + i)]) continue;
+      const double w = score[size_t(j * kW + i)];
+      wx += w * i, wy += w * j, ws_sum += w;
+    }
+  const double gi = ws_sum > 0 ? wx / ws_sum : bi, gj = ws_sum > 0 ? wy / ws_sum : bj;
+  fix.px = origin + (gi + 0.5) * step * ux + (gj + 0.5) * step * uy;
+  fix.found = true;
+  return fix;
+}
+
+bool eye_rotation_deg(const Eigen::Vector2d& pupil_px, const Eigen::Vector3d& centre_head, const Eigen::Vector2d& shift_px,
+                      const DdeShape& shape, const PinholeCamera& camera, double* yaw_deg, double* pitch_deg) {
+  const Eigen::Vector3d c = shape.rotation * centre_head + shape.translation_mm;
+  const Eigen::Vector2d p = pupil_px - shift_px;
+  const Eigen::Vector3d ray = Eigen::Vector3d((p.x() - camera.cx()) / camera.focal_px,
+                                              (p.y() - camera.cy()) / camera.focal_px, 1.0)
+                                  .normalized();
+  // |λ·ray − c| = r: the near root is the visible side of the sphere.
+  const double rc = ray.dot(c), disc = rc * rc - c.squaredNorm() + kPupilRadiusMm * kPupilRadiusMm;
+  Eigen::Vector3d x;
+  bool hit = disc >= 0;
+  if (hit) x = (rc - std::sqrt(disc)) * ray;
+  else x = c + kPupilRadiusMm * (rc * ray - c).normalized();  // the silhouette point nearest the ray
+  const Eigen::Vector3d g = shape.rotation.transpose() * (x - c) / kPupilRadiusMm;
+  *yaw_deg = std::atan2(g.x(), g.z()) * kDeg;
+  *pitch_deg = std::asin(std::clamp(g.y(), -1.0, 1.0)) * kDeg;
+  return hit;
+}
+
+void write_eye_look(const std::array<EyeGaze, 2>& eyes, std::array<float, kNumBlendshapes>& arkit) {
+  auto set = [&](std::string_view name, double v) {
+    const int k = arkit_index(name);
+    if (k >= 0) arkit[size_t(k)] = float(std::clamp(v, 0.0, 1.0));
+  };
+  // Right eye: toward the subject's left is "in" (toward the nose); left eye: "out".
+  const EyeGaze& r = eyes[0];
+  const EyeGaze& l = eyes[1];
+  set("eyeLookInRight", r.yaw_deg / kEyeLookFullYawDeg);
+  set("eyeLookOutRight", -r.yaw_deg / kEyeLookFullYawDeg);
+  set("eyeLookOutLeft", l.yaw_deg / kEyeLookFullYawDeg);
+  set("eyeLookInLeft", -l.yaw_deg / kEyeLookFullYawDeg);
+  set("eyeLookUpRight", r.pitch_deg / kEyeLookFullPitchDeg);
+  set("eyeLookDownRight", -r.pitch_deg / kEyeLookFullPitchDeg);
+  set("eyeLookUpLeft", l.pitch_deg / kEyeLookFullPitchDeg);
+  set("eyeLookDownLeft", -l.pitch_deg / kEyeLookFullPitchDeg);
+}
+
+std::array<EyeGaze, 2> GazeEstimator::update(const hal::LumaView& img, const Landmarks2d& s, const DdeShape& shape,
+                                             const Eigen::VectorXd& identity, const PinholeCamera& camera) {
+  static const int blink[2] = {ict_index("eyeBlink_R"), ict_index("eyeBlink_L")};
+  const std::array<Eigen::Vector3d, 2> centre = eyeball_.centres(*model_, identity, shape.expression);
+  std::array<EyeGaze, 2> out;
+  double yaw = 0, pitch = 0;
+  int seen = 0;
+  for (int eye = 0; eye < 2; ++eye) {
+    const PupilFix fix = locate_pupil(img, s, eye, ws_);
+    out[size_t(eye)].pupil = {float(fix.px.x()), float(fix.px.y())};
+    if (!fix.found || shape.expression(blink[eye]) > kBlinkHold) continue;
+    const int k0 = kEyeFirstLandmark[eye];
+    const Eigen::Vector2d shift = 0.5 * (shape.displacement.col(k0) + shape.displacement.col(k0 + 3));
+    double y = 0, p = 0;
+    eye_rotation_deg(fix.px, centre[size_t(eye)], shift, shape, camera, &y, &p);
+    out[size_t(eye)].seen = true;
+    yaw += y, pitch += p, ++seen;
+  }
+  if (seen > 0) {
+    yaw /= seen, pitch /= seen;
+    const double a = have_ ? kSmoothing : 1.0;
+    yaw_ += a * (yaw - yaw_), pitch_ += a * (pitch - pitch_);
+    have_ = true;
+  }
+  for (EyeGaze& g : out) g.yaw_deg = float(yaw_), g.pitch_deg = float(pitch_);
+  return out;
+}
+
+}  // namespace facet::tracker
