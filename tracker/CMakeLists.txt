@@ -96,7 +96,7 @@ endif()
 add_executable(facet-cost bench/tools/facet_cost.cpp ${facet_landmarks_sources} ${PROJECT_SOURCE_DIR}/hal/src/error.cpp
                           ${PROJECT_SOURCE_DIR}/hal/src/data.cpp runtime/src/model/face_model.cpp
                           runtime/src/model/dde_shape.cpp runtime/src/model/fitter.cpp runtime/src/tracker/refit.cpp
-                          runtime/src/tracker/track_result.cpp)
+                          runtime/src/tracker/gaze.cpp runtime/src/tracker/track_result.cpp)
 target_include_directories(facet-cost PRIVATE runtime/include runtime/internal bench ${PROJECT_SOURCE_DIR}/hal/include
                                               ${CMAKE_BINARY_DIR}/generated)
 target_link_libraries(facet-cost PRIVATE Eigen3::Eigen)

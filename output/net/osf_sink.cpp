@@ -85,6 +85,8 @@ Mat3 mul(const Mat3& a, const Mat3& b) {
 tracker::Point2f point(const tracker::TrackResult& r, int osf_index) {
   int k = kOsfToIbug[size_t(osf_index)];
   if (k >= 0) return r.landmarks[size_t(k)];
+  // The tracked pupil (TrackResult::eyes, [0] right); when it was not seen, the eye's landmark centre.
+  if (const tracker::EyeGaze& g = r.eyes[k == kPupilRight ? 0 : 1]; g.seen) return g.pupil;
   int first = k == kPupilRight ? 36 : 42;  // iBUG 36–41 right eye, 42–47 left eye
   tracker::Point2f p;
   for (int i = 0; i < 6; ++i) {

@@ -153,6 +153,26 @@ TEST(Osf, PointMappingFollowsTheReference) {
   for (int i = 0; i < 68; ++i) EXPECT_EQ(seen[i], (i == 60 || i == 64) ? 0 : 1) << i;
 }
 
+// The 2D pupils (OSF points 66, 67 @ 345 + 8·i): the tracked pupil where it was seen, else the
+// centre of the eye's six landmarks.
+TEST(Osf, PupilsAreTheTrackedOnesWhenSeen) {
+  PoseConverter c;
+  tracker::TrackResult r = test::result_with(kLookingIntoCamera);
+  r.frame_width = 640;
+  r.frame_height = 480;
+  for (int k = 0; k < 68; ++k) r.landmarks[size_t(k)] = {float(k), float(2 * k)};
+  r.eyes[0] = {0, 0, {123.5f, 77.25f}, true};
+  r.eyes[1] = {0, 0, {400, 300}, false};
+  auto rec = osf::encode(r, c.convert(r), 0, 0, face_shape().points(r.blendshapes));
+  float right[2], left[2];
+  std::memcpy(right, &rec[345 + 8 * 66], 8);
+  std::memcpy(left, &rec[345 + 8 * 67], 8);
+  EXPECT_FLOAT_EQ(right[0], 123.5f);
+  EXPECT_FLOAT_EQ(right[1], 77.25f);
+  EXPECT_FLOAT_EQ(left[0], (42 + 43 + 44 + 45 + 46 + 47) / 6.0f);  // not seen: the landmark centre
+  EXPECT_FLOAT_EQ(left[1], 2 * (42 + 43 + 44 + 45 + 46 + 47) / 6.0f);
+}
+
 TEST(Osf, NeutralPoseMatchesTheReferenceFrame) {
   // Looking into the camera: OSF's M = [[0,−1,0],[−1,0,0],[0,0,−1]], quaternion of Mᵀ.
   PoseConverter c;

@@ -17,6 +17,7 @@ facet_add_test(tracker_face_detector_test SOURCES test_face_detector.cpp LIBS fa
 facet_add_test(tracker_runtime_test SOURCES test_tracker.cpp LIBS facet_tracker_internal LABELS "data;reliability")
 facet_add_test(tracker_rest_offset_test SOURCES test_rest_offset.cpp LIBS facet_tracker_internal LABELS unit)
 facet_add_test(tracker_camera_intrinsics_test SOURCES test_camera_intrinsics.cpp LIBS facet_tracker LABELS unit)
+facet_add_test(tracker_gaze_test SOURCES test_gaze.cpp LIBS facet_tracker_internal LABELS unit)
 facet_add_test(tracker_profiler_test SOURCES test_profiler.cpp LIBS facet_tracker_bench LABELS "unit;data")
 target_include_directories(tracker_profiler_test PRIVATE ${PROJECT_SOURCE_DIR}/tests/tracker/model)
 facet_add_test(tracker_fixed_tracker_test SOURCES test_fixed_tracker.cpp counting_allocator.cpp LIBS facet_tracker_bench

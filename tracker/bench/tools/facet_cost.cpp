@@ -8,6 +8,8 @@
 // With --refit before the arguments, each frame's result also goes through the DDE post-processing
 // (refit.h: R, t, e refitted with the prior and the temporal term, the mean identity, the tracker's
 // initial focal length); count it with --toggle-collect='facet::tracker::Refitter::fit*'.
+// With --gaze (needs --refit), the frame's eyes too (gaze.h: both pupils, the eye rotations);
+// count it with --toggle-collect='facet::tracker::GazeEstimator::update*'.
 // With --mirror, each frame runs as the Tracker's default tracked frame: the cascade on the frame
 // and as on its mirror image, averaged (regressor.h run_mirror_averaged); both runs are counted by
 // the run_median toggle.
@@ -19,6 +21,7 @@
 #include <vector>
 
 #include "facet/tracker/fixed_regressor.h"
+#include "facet/tracker/gaze.h"
 #include "facet/hal/args.h"
 #include "facet/tracker/refit.h"
 #include "facet/tracker/tracker.h"
@@ -27,10 +30,10 @@ using namespace facet;
 using namespace facet::tracker;
 
 int main(int argc, char** argv) try {
-  const hal::Args args(argc, argv, {"refit", "mirror", "help"}, {"frames"});
-  const bool refit = args.has("refit"), mirror = args.has("mirror");
+  const hal::Args args(argc, argv, {"refit", "mirror", "gaze", "help"}, {"frames"});
+  const bool refit = args.has("refit"), mirror = args.has("mirror"), gaze = args.has("gaze");
   if (args.positional.empty() || args.positional.size() > 2 || args.has("help")) {
-    std::printf("usage: facet-cost [--refit] [--mirror] [--frames N] CLIP_DUMP [QMODEL]   (see the comment at the top of facet_cost.cpp)\n");
+    std::printf("usage: facet-cost [--refit [--gaze]] [--mirror] [--frames N] CLIP_DUMP [QMODEL]   (see the comment at the top of facet_cost.cpp)\n");
     return args.has("help") ? 0 : 2;
   }
   const std::string clip = args.positional[0];
@@ -59,6 +62,12 @@ int main(int argc, char** argv) try {
   }
   std::optional<Refitter> refitter;
   if (face) refitter.emplace(*face, RefitOptions{});
+  if (gaze && !face) {
+    std::fprintf(stderr, "facet-cost: --gaze needs --refit\n");
+    return 2;
+  }
+  std::optional<GazeEstimator> eyes;
+  if (gaze) eyes.emplace(*face);
   const Eigen::VectorXd identity = face ? Eigen::VectorXd::Zero(face->num_identity()) : Eigen::VectorXd();
   const PinholeCamera camera{1.2 * std::max(hdr[0], hdr[1]), hdr[0], hdr[1]};
   RegressorWorkspace ws;
@@ -86,6 +95,10 @@ int main(int argc, char** argv) try {
       double nme = 0;
       const DdeShape p = refitter->fit(pts, identity, camera, &nme);
       checksum ^= uint32_t(to_q16(float(p.translation_mm.z())));
+      if (eyes) {
+        const std::array<EyeGaze, 2> g = eyes->update(view, pts, p, identity, camera);
+        checksum ^= uint32_t(to_q16(g[0].yaw_deg + g[1].pitch_deg));
+      }
       nme_sum += nme;
     }
     ++frames;

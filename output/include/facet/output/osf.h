@@ -39,8 +39,8 @@
 // its tracker.py model and feature code put the mouth as: 48–52 = iBUG 49–53 (upper outer lip
 // without corners), 53–57 = iBUG 55–59 (lower outer), 58 = iBUG 48 (right corner), 59–61 = iBUG
 // 61–63 (inner upper), 62 = iBUG 54 (left corner), 63–65 = iBUG 65–67 (inner lower); 0–47 are
-// iBUG 0–47; 66, 67 = right, left pupil. facet has no pupil tracker: a pupil is sent at the mean
-// of its eye's six landmarks. (DESIGN §5.1 says "iBUG without 60 and 64"; the reference disagrees
+// iBUG 0–47; 66, 67 = right, left pupil: TrackResult::eyes' pupil where the tracker saw it, else
+// the mean of its eye's six landmarks. (DESIGN §5.1 says "iBUG without 60 and 64"; the reference disagrees
 // — see kOsfToIbug.)
 // The 3D points (70): OpenSeeFace's tracker.py (Tracker.estimate_depth, FaceInfo.normalize_pts3d)
 // sends its landmarks back-projected INTO ITS MODEL FRAME ("rotation and translation compensated",
@@ -59,8 +59,8 @@
 // keeps its real depth (the nose tip in front of the eyes and the jaw behind them) and its shape
 // follows the expression. The pupils sit on the eyeball's surface straight ahead of its centre,
 // turned by the eye rotation of the eyeLook* shapes (the iFacialMocap formula: 25° × (down − up),
-// 30° × (toward the subject's left − right)); those shapes are 0 until pupils are tracked
-// (issue 33), so today the gaze is straight ahead. Without a face model (open() could not load
+// 30° × (toward the subject's left − right)), which the tracker sets from the pupils (gaze.h,
+// docs/eyes.md). Without a face model (open() could not load
 // it) the sink does not start.
 // Mirror applies to the pose and the blendshape-derived fields (the 3D points' expression among
 // them); the 2D points stay as seen.

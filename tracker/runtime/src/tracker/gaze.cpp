@@ -59,13 +59,19 @@ std::array<Eigen::Vector3d, 2> EyeballModel::centres(const FaceModel& model, con
                                                      const ExpressionVector& e) const {
   const PointBasis& b = model.landmark_basis();
   const Eigen::VectorXd& d = model.landmark_offsets();
-  const Eigen::VectorXd ev = e;
+  const int nu = std::min<int>(int(u.size()), int(b.identity.cols()));
+  // B_k(u, e) without a dynamic temporary (the tracker's frames allocate nothing).
+  auto point = [&](int k) {
+    Eigen::Vector3d p = b.mean.segment<3>(3 * k);
+    if (nu > 0) p.noalias() += b.identity.block(3 * k, 0, 3, nu) * u.head(nu);
+    p.noalias() += b.expression.middleRows<3>(3 * k) * e;
+    if (d.size() == 3 * kNumLandmarks) p += d.segment<3>(3 * k);
+    return p;
+  };
   std::array<Eigen::Vector3d, 2> out;
   for (int eye = 0; eye < 2; ++eye) {
     const int k0 = kEyeFirstLandmark[eye], k1 = k0 + 3;
-    Eigen::Vector3d mid = 0.5 * (b.point(k0, u, ev) + b.point(k1, u, ev));
-    if (d.size() == 3 * kNumLandmarks) mid += 0.5 * (d.segment<3>(3 * k0) + d.segment<3>(3 * k1));
-    out[size_t(eye)] = mid + offset[size_t(eye)];
+    out[size_t(eye)] = 0.5 * (point(k0) + point(k1)) + offset[size_t(eye)];
   }
   return out;
 }
@@ -230,7 +236,14 @@ std::array<EyeGaze, 2> GazeEstimator::update(const hal::LumaView& img, const Lan
   }
   if (seen > 0) {
     yaw /= seen, pitch /= seen;
-    const double a = have_ ? kSmoothing : 1.0;
+    if (relative_) {
+      rest_n_ = std::min(rest_n_ + 1, kRestFrames);
+      rest_yaw_ += (yaw - rest_yaw_) / rest_n_, rest_pitch_ += (pitch - rest_pitch_) / rest_n_;
+      yaw -= rest_yaw_, pitch -= rest_pitch_;
+    }
+    // Noise-sized changes are smoothed, saccade-sized ones pass at once (no lag where it shows).
+    const double step = std::hypot(yaw - yaw_, pitch - pitch_);
+    const double a = have_ ? std::clamp(step / kSaccadeDeg, kSmoothing, 1.0) : 1.0;
     yaw_ += a * (yaw - yaw_), pitch_ += a * (pitch - pitch_);
     have_ = true;
   }

@@ -125,7 +125,7 @@ class CascadeTracker final : public Tracker {
   CascadeTracker(Cascade detect, std::optional<Cascade> track, FaceModel model, FaceDetector det, const TrackerOptions& o,
                  const TrackerTuning& tuning)
       : detect_(std::move(detect)), track_(std::move(track)), model_(std::move(model)), det_(std::move(det)), opt_(o),
-        refit_(model_, tuning.refit), gaze_(model_), verify_(tuning.verify) {
+        refit_(model_, tuning.refit), gaze_(model_, o.relative_to_rest), verify_(tuning.verify) {
     detect_.prepare(ws_, std::max(kDetectInits, kTrackInits));
     if (track_) track_->prepare(ws_track_, kTrackInits);
     identity_ = Eigen::VectorXd::Zero(model_.num_identity());

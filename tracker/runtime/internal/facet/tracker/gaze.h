@@ -81,21 +81,30 @@ void write_eye_look(const std::array<EyeGaze, 2>& eyes, std::array<float, kNumBl
 // are averaged (they move together; one estimate per eye is noisier by √2) over the eyes seen.
 class GazeEstimator {
  public:
-  explicit GazeEstimator(const FaceModel& model) : model_(&model), eyeball_(model) {}
-  void reset() { have_ = false; }
+  // `relative_to_rest`: the output is the rotation relative to the person's rest gaze, the running
+  // mean of the measured rotation over the last ≈ kRestFrames frames with the eyes seen (a person
+  // mostly looks at their screen, near the camera; the eyeball's place in the model is not theirs:
+  // on franck the raw gaze sat at 17° up). false = the measured rotation.
+  explicit GazeEstimator(const FaceModel& model, bool relative_to_rest = false)
+      : model_(&model), eyeball_(model), relative_(relative_to_rest) {}
+  void reset() { have_ = false, rest_n_ = 0, rest_yaw_ = rest_pitch_ = 0; }
+  static constexpr int kRestFrames = 300;
   // `s`: the tracked 68 points; `shape`, `identity`, `camera`: the frame's refit and DEM state.
   std::array<EyeGaze, 2> update(const hal::LumaView& img, const Landmarks2d& s, const DdeShape& shape,
                                 const Eigen::VectorXd& identity, const PinholeCamera& camera);
   static constexpr double kBlinkHold = 0.5;
-  // Weight of the new frame in the exponential smoothing of the angles (1 = none).
-  static constexpr double kSmoothing = 0.6;
+  // Weight of the new frame in the exponential smoothing of the angles: kSmoothing for a change of
+  // 0, rising linearly to 1 (no smoothing) at a change of kSaccadeDeg.
+  static constexpr double kSmoothing = 0.5, kSaccadeDeg = 8;
 
  private:
   const FaceModel* model_;
   EyeballModel eyeball_;
   PupilWorkspace ws_;
-  bool have_ = false;
+  bool relative_ = false, have_ = false;
   double yaw_ = 0, pitch_ = 0;
+  int rest_n_ = 0;
+  double rest_yaw_ = 0, rest_pitch_ = 0;
 };
 
 }  // namespace facet::tracker

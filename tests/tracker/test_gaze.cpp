@@ -1,0 +1,140 @@
+// Gaze (tracker/runtime/internal/facet/tracker/gaze.h): the pupil locator on a drawn eye, the eye
+// rotation's geometry, the eyeLook* signs and the blink hold.
+#include "facet/tracker/gaze.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <vector>
+
+namespace facet::tracker {
+namespace {
+
+// A 200 × 120 grey image: skin 120, the eye opening (an ellipse through the six landmarks) sclera
+// 210, an iris disc of radius `iris_r` at (ix, iy) grey 50 clipped to the opening.
+struct DrawnEye {
+  std::vector<uint8_t> px;
+  Landmarks2d s = Landmarks2d::Zero();
+  hal::LumaView view() const { return {px.data(), 200, 120, 200}; }
+};
+
+DrawnEye draw_eye(double ix, double iy, double half_height, double iris_r = 7) {
+  DrawnEye d;
+  d.px.assign(200 * 120, 120);
+  const double cx = 100, cy = 60, a = 20;  // corners at cx ± a
+  auto in_opening = [&](double x, double y) {
+    const double u = (x - cx) / a, v = (y - cy) / half_height;
+    return u * u + v * v <= 1;
+  };
+  for (int y = 0; y < 120; ++y)
+    for (int x = 0; x < 200; ++x) {
+      if (!in_opening(x, y)) continue;
+      const bool iris = std::hypot(x - ix, y - iy) <= iris_r;
+      d.px[size_t(y * 200 + x)] = iris ? 50 : 210;
+    }
+  // Right eye, iBUG 36–41: outer corner, upper lid ×2, inner corner, lower lid ×2 (image order).
+  const double h = half_height * std::sqrt(1 - 0.25);  // the lid at ±a/2
+  const double pts[6][2] = {{cx - a, cy}, {cx - a / 2, cy - h}, {cx + a / 2, cy - h},
+                            {cx + a, cy}, {cx + a / 2, cy + h}, {cx - a / 2, cy + h}};
+  for (int k = 0; k < 6; ++k) d.s.col(36 + k) = Eigen::Vector2d(pts[k][0], pts[k][1]);
+  return d;
+}
+
+TEST(Gaze, PupilLocatorFindsTheIrisCentre) {
+  PupilWorkspace ws;
+  for (double dx : {-8.0, 0.0, 6.0}) {
+    const DrawnEye d = draw_eye(100 + dx, 60, 9);
+    const PupilFix f = locate_pupil(d.view(), d.s, 0, ws);
+    ASSERT_TRUE(f.found) << dx;
+    EXPECT_NEAR(f.px.x(), 100 + dx, 1.0) << dx;
+    EXPECT_NEAR(f.px.y(), 60, 1.0) << dx;
+  }
+}
+
+TEST(Gaze, ANarrowOpeningIsNotSearched) {
+  PupilWorkspace ws;
+  const DrawnEye d = draw_eye(100, 60, 1.5);  // aperture ≈ 0.065 of the corner distance
+  const PupilFix f = locate_pupil(d.view(), d.s, 0, ws);
+  EXPECT_FALSE(f.found);
+  EXPECT_LT(f.aperture, kMinAperture);
+  EXPECT_NEAR(f.px.x(), 100, 1e-9);  // the six landmarks' centre
+}
+
+TEST(Gaze, EyeRotationInvertsTheProjection) {
+  PinholeCamera cam{800, 640, 480};
+  DdeShape shape;
+  shape.rotation = rotation_from_euler_deg(14, -6, 4);
+  shape.translation_mm = {20, -10, 550};
+  const Eigen::Vector3d centre(31.9, 1.8, -1.7);
+  const Eigen::Vector2d shift(1.5, -2.0);
+  for (auto [yaw, pitch] : {std::pair{0.0, 0.0}, std::pair{20.0, -12.0}, std::pair{-25.0, 15.0}}) {
+    const double y = yaw * M_PI / 180, p = pitch * M_PI / 180;
+    const Eigen::Vector3d g(std::sin(y) * std::cos(p), std::sin(p), std::cos(y) * std::cos(p));
+    const Eigen::Vector3d x = shape.rotation * (centre + kPupilRadiusMm * g) + shape.translation_mm;
+    const Eigen::Vector2d px(cam.focal_px * x.x() / x.z() + cam.cx() + shift.x(), cam.focal_px * x.y() / x.z() + cam.cy() + shift.y());
+    double got_yaw = 0, got_pitch = 0;
+    EXPECT_TRUE(eye_rotation_deg(px, centre, shift, shape, cam, &got_yaw, &got_pitch));
+    EXPECT_NEAR(got_yaw, yaw, 1e-6);
+    EXPECT_NEAR(got_pitch, pitch, 1e-6);
+  }
+}
+
+TEST(Gaze, EyeLookWeightsFollowArkitSides) {
+  std::array<EyeGaze, 2> eyes{};
+  eyes[0].yaw_deg = eyes[1].yaw_deg = 15;     // toward the subject's left
+  eyes[0].pitch_deg = eyes[1].pitch_deg = -5;  // down
+  std::array<float, kNumBlendshapes> w{};
+  write_eye_look(eyes, w);
+  auto at = [&](const char* n) { return w[size_t(arkit_index(n))]; };
+  EXPECT_FLOAT_EQ(at("eyeLookInRight"), 0.5f);  // the right eye turns toward the nose
+  EXPECT_FLOAT_EQ(at("eyeLookOutRight"), 0.0f);
+  EXPECT_FLOAT_EQ(at("eyeLookOutLeft"), 0.5f);  // the left eye turns away from it
+  EXPECT_FLOAT_EQ(at("eyeLookInLeft"), 0.0f);
+  EXPECT_FLOAT_EQ(at("eyeLookDownLeft"), float(5 / kEyeLookFullPitchDeg));
+  EXPECT_FLOAT_EQ(at("eyeLookUpRight"), 0.0f);
+  eyes[0].yaw_deg = eyes[1].yaw_deg = -90;  // clamped
+  write_eye_look(eyes, w);
+  EXPECT_FLOAT_EQ(at("eyeLookOutRight"), 1.0f);
+  EXPECT_FLOAT_EQ(at("eyeLookInLeft"), 1.0f);
+}
+
+// The estimator on a frontal face model with a drawn iris: turning the iris moves the yaw the right
+// way; a closed eye (the refit's eyeBlink above the hold level) keeps the last rotation.
+TEST(Gaze, EstimatorHoldsThroughABlink) {
+  auto model = FaceModel::load(default_face_model_path());
+  ASSERT_TRUE(model) << model.error().to_string();
+  GazeEstimator est(*model);
+  const DrawnEye open_left = draw_eye(94, 60, 9);  // the iris toward the image's left
+  DdeShape shape;
+  shape.rotation = rotation_from_euler_deg(0, 0, 0);
+  PinholeCamera cam{1000, 200, 120};
+  // Place the model's right eye corners on the drawn ones: corner distance 40 px at depth z.
+  const Eigen::VectorXd u = Eigen::VectorXd::Zero(model->num_identity());
+  const Eigen::VectorXd lm = model->landmarks(u, Eigen::VectorXd::Zero(kNumIctExpressions));
+  const Eigen::Vector3d c36 = lm.segment<3>(3 * 36), c39 = lm.segment<3>(3 * 39);
+  const double z = cam.focal_px * (c39 - c36).head<2>().norm() / 40.0;
+  const Eigen::Vector3d mid_cam = shape.rotation * (0.5 * (c36 + c39));
+  shape.translation_mm = Eigen::Vector3d((100 - cam.cx()) * z / cam.focal_px, (60 - cam.cy()) * z / cam.focal_px, z) - mid_cam;
+  Landmarks2d s = open_left.s;
+  // The left eye: the same drawing mirrored is not in this image; give it a closed opening.
+  for (int k = 0; k < 6; ++k) s.col(42 + k) = Eigen::Vector2d(150 + k, 20);
+  const auto g1 = est.update(open_left.view(), s, shape, u, cam);
+  EXPECT_TRUE(g1[0].seen);
+  EXPECT_FALSE(g1[1].seen);
+  // Facing the camera, the subject's left (+x, +yaw) is the image's right: an iris left of centre
+  // looks toward the subject's right.
+  EXPECT_LT(g1[0].yaw_deg, -5);
+  EXPECT_FLOAT_EQ(g1[0].yaw_deg, g1[1].yaw_deg);  // both eyes move together
+  DdeShape closed = shape;
+  closed.expression[ict_index("eyeBlink_R")] = 0.9;
+  const DrawnEye centred = draw_eye(106, 60, 9);
+  const auto g2 = est.update(centred.view(), s, closed, u, cam);
+  EXPECT_FALSE(g2[0].seen);
+  EXPECT_FLOAT_EQ(g2[0].yaw_deg, g1[0].yaw_deg);  // held
+  const auto g3 = est.update(centred.view(), s, shape, u, cam);
+  EXPECT_TRUE(g3[0].seen);
+  EXPECT_GT(g3[0].yaw_deg, g1[0].yaw_deg + 5);  // reopened: follows the iris again
+}
+
+}  // namespace
+}  // namespace facet::tracker
