@@ -1,5 +1,5 @@
 // Gaze (tracker/runtime/internal/facet/tracker/gaze.h): the pupil locator on a drawn eye, the eye
-// rotation's geometry, the eyeLook* signs and the blink hold.
+// rotation's geometry, the eyeLook* signs and the blink hold; the per-eye blinks from the image.
 #include "facet/tracker/gaze.h"
 
 #include <gtest/gtest.h>
@@ -40,6 +40,17 @@ DrawnEye draw_eye(double ix, double iy, double half_height, double iris_r = 7) {
   return d;
 }
 
+// The same eye closed: skin with the lash line (2 px, grey 40) between the corners, the landmarks
+// still those of the open eye `half_height` (the cascade closes the tracked lids only partly).
+DrawnEye draw_closed_eye(double half_height) {
+  DrawnEye d = draw_eye(100, 60, half_height);
+  d.px.assign(200 * 120, 120);
+  for (int y = 0; y < 120; ++y)
+    for (int x = 82; x <= 118; ++x)
+      if (std::fabs(y - (60 + 2 * (1 - std::pow((x - 100) / 20.0, 2)))) <= 1) d.px[size_t(y * 200 + x)] = 40;
+  return d;
+}
+
 TEST(Gaze, PupilLocatorFindsTheIrisCentre) {
   PupilWorkspace ws;
   for (double dx : {-8.0, 0.0, 6.0}) {
@@ -58,6 +69,52 @@ TEST(Gaze, ANarrowOpeningIsNotSearched) {
   EXPECT_FALSE(f.found);
   EXPECT_LT(f.aperture, kMinAperture);
   EXPECT_NEAR(f.px.x(), 100, 1e-9);  // the six landmarks' centre
+}
+
+// Corner distance 40 px for ≈ 30 mm: 4/3 px per mm.
+constexpr double kDrawnPxPerMm = 40.0 / 30.0;
+
+TEST(Blink, LidMeasuresSeparateAnOpenFromAClosedEye) {
+  for (double dx : {-8.0, 0.0, 6.0}) {  // the iris anywhere in the opening
+    const DrawnEye open = draw_eye(100 + dx, 60, 9);
+    const DrawnEye closed = draw_closed_eye(9);
+    const LidGap o = measure_lid_gap(open.view(), open.s, 0, kDrawnPxPerMm);
+    const LidGap c = measure_lid_gap(closed.view(), closed.s, 0, kDrawnPxPerMm);
+    ASSERT_TRUE(o.valid && c.valid) << dx;
+    EXPECT_GT(o.vertical_edges, 2 * c.vertical_edges) << dx;  // the iris' sides vs the lash line
+    EXPECT_GT(o.mm, 2.5 * c.mm) << dx;                        // the iris' height vs the line's
+    EXPECT_NEAR(c.mm, 2 / kDrawnPxPerMm, 1.0) << dx;          // the line: 2 px
+  }
+  DrawnEye flat = draw_eye(100, 60, 9);
+  flat.px.assign(200 * 120, 120);
+  EXPECT_FALSE(measure_lid_gap(flat.view(), flat.s, 0, kDrawnPxPerMm).valid);
+  const DrawnEye open = draw_eye(100, 60, 9);
+  EXPECT_FALSE(measure_lid_gap(open.view(), open.s, 0, 40.0).valid);  // the band leaves the image
+}
+
+TEST(Blink, EachEyeIsReadAgainstItsOwnRest) {
+  BlinkEstimator b;
+  auto gap = [](double edges, double mm) {
+    LidGap g;
+    g.valid = true, g.vertical_edges = edges, g.mm = mm;
+    return g;
+  };
+  // Two people's eyes in one: the right eye's open measures are twice the left's.
+  for (int i = 0; i < 40; ++i) {
+    EXPECT_EQ(b.update(0, gap(0.4, 8)), 0.0);
+    EXPECT_EQ(b.update(1, gap(0.2, 4)), 0.0);
+  }
+  // A wink of the right eye: 1; the left, open, 0.
+  EXPECT_EQ(b.update(0, gap(0.12, 2)), 1.0);
+  EXPECT_EQ(b.update(1, gap(0.2, 4)), 0.0);
+  // The left eye at the right eye's closed level is half open for it: o = 0.5 (0.6 + 0.5).
+  EXPECT_NEAR(b.update(1, gap(0.12, 2)), (BlinkEstimator::kOpen - 0.55) / (BlinkEstimator::kOpen - BlinkEstimator::kClosed),
+              1e-6);
+  // Not measured: no value, and nothing learnt (the rest stays).
+  EXPECT_TRUE(std::isnan(b.update(0, LidGap{})));
+  EXPECT_EQ(b.update(0, gap(0.4, 8)), 0.0);
+  b.reset();  // a new person: the first frame is its own rest
+  EXPECT_EQ(b.update(0, gap(0.12, 2)), 0.0);
 }
 
 TEST(Gaze, EyeRotationInvertsTheProjection) {
@@ -134,6 +191,22 @@ TEST(Gaze, EstimatorHoldsThroughABlink) {
   const auto g3 = est.update(centred.view(), s, shape, u, cam);
   EXPECT_TRUE(g3[0].seen);
   EXPECT_GT(g3[0].yaw_deg, g1[0].yaw_deg + 5);  // reopened: follows the iris again
+  EXPECT_LT(est.blinks()[0], 0.1);
+  EXPECT_TRUE(std::isnan(est.blinks()[1]));  // the left eye's band is flat skin: not measured
+
+  // The image closes the eye while its landmarks and the refit stay open (the cascade's blink):
+  // the image's eyeBlinkRight is written, the refit's eyeBlinkLeft stays, the gaze is held.
+  for (int i = 0; i < 10; ++i) est.update(centred.view(), s, shape, u, cam);
+  const DrawnEye shut = draw_closed_eye(9);
+  const auto g4 = est.update(shut.view(), s, shape, u, cam);
+  EXPECT_GT(est.blinks()[0], 0.85);
+  EXPECT_FALSE(g4[0].seen);
+  EXPECT_FLOAT_EQ(g4[0].yaw_deg, g3[0].yaw_deg);
+  std::array<float, kNumBlendshapes> w{};
+  w[size_t(arkit_index("eyeBlinkLeft"))] = 0.25f;  // the refit's
+  est.write_blinks(w);
+  EXPECT_FLOAT_EQ(w[size_t(arkit_index("eyeBlinkRight"))], float(est.blinks()[0]));
+  EXPECT_FLOAT_EQ(w[size_t(arkit_index("eyeBlinkLeft"))], 0.25f);
 }
 
 }  // namespace

@@ -179,6 +179,79 @@ PupilFix locate_pupil(const hal::LumaView& img, const Landmarks2d& s, int eye, P
   return fix;
 }
 
+LidGap measure_lid_gap(const hal::LumaView& img, const Landmarks2d& s, int eye, double px_per_mm) {
+  LidGap g;
+  const int k0 = kEyeFirstLandmark[eye];
+  const Eigen::Vector2d a = s.col(k0), b = s.col(k0 + 3);
+  const Eigen::Vector2d along = b - a;
+  const double len = along.norm();
+  if (!(len > 4) || !(px_per_mm > 0) || img.width < 2 || img.height < 2) return g;
+  const Eigen::Vector2d ux = along / len, uy(-ux.y(), ux.x());
+  const double step_mm = (kLidAcrossMm[1] - kLidAcrossMm[0]) / (kLidRows - 1);
+  std::array<float, kLidCols * kLidRows> p;
+  for (int c = 0; c < kLidCols; ++c) {
+    const Eigen::Vector2d base = a + (0.15 + 0.7 * c / (kLidCols - 1)) * along;
+    for (int r = 0; r < kLidRows; ++r) {
+      const Eigen::Vector2d q = base + (kLidAcrossMm[0] + r * step_mm) * px_per_mm * uy;
+      if (q.x() < 0 || q.y() < 0 || q.x() > img.width - 1 || q.y() > img.height - 1) return g;
+      p[size_t(c * kLidRows + r)] = bilinear(img, q.x(), q.y());
+    }
+  }
+  std::array<float, kLidCols * kLidRows> sorted = p;
+  std::nth_element(sorted.begin(), sorted.begin() + sorted.size() / 2, sorted.end());
+  const float skin = sorted[sorted.size() / 2];
+  double best = 0;
+  for (int c = 0; c < kLidCols; ++c) {
+    const float* col = &p[size_t(c * kLidRows)];
+    int lo = 0;
+    for (int r = 1; r < kLidRows; ++r)
+      if (col[r] < col[lo]) lo = r;
+    const float dark = col[lo];
+    if (skin - dark < kLidMinContrast) continue;
+    const float t = dark + 0.5f * (skin - dark);
+    int top = lo, bottom = lo;
+    while (top > 0 && col[top - 1] < t) --top;
+    while (bottom < kLidRows - 1 && col[bottom + 1] < t) ++bottom;
+    // Sub-sample ends: where the profile crosses t between the run's end and the next sample.
+    double run = bottom - top;
+    if (top > 0) run += (t - col[top]) / std::max(1e-3f, col[top - 1] - col[top]);
+    if (bottom < kLidRows - 1) run += (t - col[bottom]) / std::max(1e-3f, col[bottom + 1] - col[bottom]);
+    best = std::max(best, run * step_mm);
+  }
+  double ex = 0, ey = 0;
+  for (int c = 1; c + 1 < kLidCols; ++c)
+    for (int r = 1; r + 1 < kLidRows; ++r) {
+      const double gx = p[size_t((c + 1) * kLidRows + r)] - p[size_t((c - 1) * kLidRows + r)];
+      const double gy = (p[size_t(c * kLidRows + r + 1)] - p[size_t(c * kLidRows + r - 1)]);
+      ex += gx * gx, ey += gy * gy;
+    }
+  if (!(ex + ey >= double((kLidCols - 2) * (kLidRows - 2)))) return g;  // flat: RMS gradient below 1 grey level
+  g.vertical_edges = ex / (ex + ey);
+  g.mm = best;
+  g.valid = true;
+  return g;
+}
+
+namespace {
+// The median of the first n values of `v` (n ≥ 1), on a copy.
+template <size_t N>
+float median_of_first(const std::array<float, N>& v, int n) {
+  std::array<float, N> t = v;
+  std::nth_element(t.begin(), t.begin() + n / 2, t.begin() + n);
+  return t[size_t(n / 2)];
+}
+}  // namespace
+
+double BlinkEstimator::update(int eye, const LidGap& gap) {
+  if (!gap.valid) return std::numeric_limits<double>::quiet_NaN();
+  const size_t e = size_t(eye);
+  edges_[e][size_t(next_[e])] = float(gap.vertical_edges), mm_[e][size_t(next_[e])] = float(gap.mm);
+  next_[e] = (next_[e] + 1) % kRestFrames, n_[e] = std::min(n_[e] + 1, kRestFrames);
+  const double rest_edges = median_of_first(edges_[e], n_[e]), rest_mm = median_of_first(mm_[e], n_[e]);
+  const double o = 0.5 * (rest_edges > 0 ? gap.vertical_edges / rest_edges : 1.0) + 0.5 * (rest_mm > 0 ? gap.mm / rest_mm : 1.0);
+  return std::clamp((kOpen - o) / (kOpen - kClosed), 0.0, 1.0);
+}
+
 bool eye_rotation_deg(const Eigen::Vector2d& pupil_px, const Eigen::Vector3d& centre_head, const Eigen::Vector2d& shift_px,
                       const DdeShape& shape, const PinholeCamera& camera, double* yaw_deg, double* pitch_deg) {
   const Eigen::Vector3d c = shape.rotation * centre_head + shape.translation_mm;
@@ -224,9 +297,12 @@ std::array<EyeGaze, 2> GazeEstimator::update(const hal::LumaView& img, const Lan
   double yaw = 0, pitch = 0;
   int seen = 0;
   for (int eye = 0; eye < 2; ++eye) {
+    // The lids from the image at the eye's scale (the eyeball centre's depth).
+    const double depth = (shape.rotation * centre[size_t(eye)] + shape.translation_mm).z();
+    blink_[size_t(eye)] = depth > 0 ? blinks_.update(eye, measure_lid_gap(img, s, eye, camera.focal_px / depth)) : kNoBlink;
     const PupilFix fix = locate_pupil(img, s, eye, ws_);
     out[size_t(eye)].pupil = {float(fix.px.x()), float(fix.px.y())};
-    if (!fix.found || shape.expression(blink[eye]) > kBlinkHold) continue;
+    if (!fix.found || shape.expression(blink[eye]) > kBlinkHold || blink_[size_t(eye)] > kBlinkHold) continue;
     const int k0 = kEyeFirstLandmark[eye];
     const Eigen::Vector2d shift = 0.5 * (shape.displacement.col(k0) + shape.displacement.col(k0 + 3));
     double y = 0, p = 0;
@@ -249,6 +325,12 @@ std::array<EyeGaze, 2> GazeEstimator::update(const hal::LumaView& img, const Lan
   }
   for (EyeGaze& g : out) g.yaw_deg = float(yaw_), g.pitch_deg = float(pitch_);
   return out;
+}
+
+void GazeEstimator::write_blinks(std::array<float, kNumBlendshapes>& arkit) const {
+  static const int index[2] = {arkit_index("eyeBlinkRight"), arkit_index("eyeBlinkLeft")};
+  for (int eye = 0; eye < 2; ++eye)
+    if (!std::isnan(blink_[size_t(eye)]) && index[eye] >= 0) arkit[size_t(index[eye])] = float(blink_[size_t(eye)]);
 }
 
 }  // namespace facet::tracker

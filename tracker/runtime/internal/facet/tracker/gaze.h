@@ -21,6 +21,7 @@
 
 #include <Eigen/Core>
 #include <array>
+#include <limits>
 
 #include "facet/hal/frame.h"
 #include "facet/tracker/dde_shape.h"
@@ -66,6 +67,47 @@ struct PupilWorkspace {
 PupilFix locate_pupil(const hal::LumaView& img, const Landmarks2d& s, int eye, PupilWorkspace& ws);
 inline constexpr double kMinAperture = 0.12;
 
+// The eye's opening read from the image (issue 33 item 3: the cascade closes the tracked lid points
+// by only part of a blink, and in a wink it closes both eyes alike). A band of kLidCols × kLidRows
+// samples, columns from 15 % to 85 % of the corner line, rows from kLidAcrossMm[0] to [1] across it
+// (mm at the eye's depth, + = image-down for a level eye), independent of the tracked lid points:
+//  - vertical_edges: Σ gx² / Σ (gx² + gy²) of the band's gradients along / across the eye line. An
+//    open eye's iris and pupil make edges across the eye line (≈ 0.25–0.45); a closed eye is the
+//    lash line and the lid, edges along it (≈ 0.1–0.2).
+//  - mm: per column, the run of samples darker than halfway between the column's darkest sample and
+//    the band's median (skin) that holds the darkest one; the longest run, mm (lashes + iris + pupil
+//    when open, the lash line when closed).
+// Both depend on the person (skin, iris, lashes): BlinkEstimator reads them relative to their own
+// running median.
+struct LidGap {
+  bool valid = false;  // false: the band is off the image, the eye too small, or flat (RMS gradient < 1 grey level)
+  double mm = 0;
+  double vertical_edges = 0;
+};
+inline constexpr int kLidCols = 24, kLidRows = 14;
+inline constexpr double kLidAcrossMm[2] = {-6.0, 5.0};
+inline constexpr float kLidMinContrast = 12;  // grey levels (skin − darkest) below which a column has no run
+// `px_per_mm`: the image scale at the eye (focal / the eyeball centre's depth).
+LidGap measure_lid_gap(const hal::LumaView& img, const Landmarks2d& s, int eye, double px_per_mm);
+
+// Per-eye blink weights from the lid measures: openness o = ½ (vertical_edges / its median +
+// mm / its median), medians over the eye's last kRestFrames valid frames (the person's open eye:
+// eyes are open most of the time); eyeBlink = clamp((kOpen − o) / (kOpen − kClosed), 0, 1).
+// kOpen, kClosed: measured on the synthetic blink/wink script (docs/eyes.md). Allocates nothing.
+class BlinkEstimator {
+ public:
+  static constexpr int kRestFrames = 300;
+  static constexpr double kOpen = 0.8, kClosed = 0.5;
+  void reset() { n_ = {0, 0}, next_ = {0, 0}; }
+  // The weight of eye `eye` (0 right, 1 left) for this frame's measure; NaN when !gap.valid
+  // (nothing is learnt from it).
+  double update(int eye, const LidGap& gap);
+
+ private:
+  std::array<std::array<float, kRestFrames>, 2> edges_{}, mm_{};
+  std::array<int, 2> n_{0, 0}, next_{0, 0};
+};
+
 // Eye rotation from a pupil pixel: yaw, pitch (degrees, the file comment's convention).
 // `centre_head`: the eyeball centre (head frame, mm); `shift_px`: added to the eyeball's projection
 // (the corners' D). Returns false when the ray misses the pupil sphere (the angle is then that of
@@ -87,12 +129,19 @@ class GazeEstimator {
   // on franck the raw gaze sat at 17° up). false = the measured rotation.
   explicit GazeEstimator(const FaceModel& model, bool relative_to_rest = false)
       : model_(&model), eyeball_(model), relative_(relative_to_rest) {}
-  void reset() { have_ = false, rest_n_ = 0, rest_yaw_ = rest_pitch_ = 0; }
+  void reset() { have_ = false, rest_n_ = 0, rest_yaw_ = rest_pitch_ = 0, blinks_.reset(), blink_ = {kNoBlink, kNoBlink}; }
   static constexpr int kRestFrames = 300;
   // `s`: the tracked 68 points; `shape`, `identity`, `camera`: the frame's refit and DEM state.
   std::array<EyeGaze, 2> update(const hal::LumaView& img, const Landmarks2d& s, const DdeShape& shape,
                                 const Eigen::VectorXd& identity, const PinholeCamera& camera);
   static constexpr double kBlinkHold = 0.5;
+  // The frame's eyeBlink per eye from the image (BlinkEstimator), [0] right, [1] left; NaN where
+  // the eye could not be measured. An eye whose image blink is above kBlinkHold is held too.
+  const std::array<double, 2>& blinks() const { return blink_; }
+  // Writes eyeBlinkRight / eyeBlinkLeft into `arkit` where blinks() has a value (the refit's
+  // weight stays where it has none).
+  void write_blinks(std::array<float, kNumBlendshapes>& arkit) const;
+  static constexpr double kNoBlink = std::numeric_limits<double>::quiet_NaN();
   // Weight of the new frame in the exponential smoothing of the angles: kSmoothing for a change of
   // 0, rising linearly to 1 (no smoothing) at a change of kSaccadeDeg.
   static constexpr double kSmoothing = 0.5, kSaccadeDeg = 8;
@@ -101,6 +150,8 @@ class GazeEstimator {
   const FaceModel* model_;
   EyeballModel eyeball_;
   PupilWorkspace ws_;
+  BlinkEstimator blinks_;
+  std::array<double, 2> blink_{kNoBlink, kNoBlink};
   bool relative_ = false, have_ = false;
   double yaw_ = 0, pitch_ = 0;
   int rest_n_ = 0;
