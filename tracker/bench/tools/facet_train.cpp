@@ -204,26 +204,22 @@ int main(int argc, char** argv) try {
   const size_t n_orig = n;
   n += n_extra;
 
-  // Grey images: originals, mirrors, then the blurred copy of each (index + count).
-  std::vector<cv::Mat> grey;
-  std::vector<std::vector<float>> truth;
-  for (size_t i = 0; i < n; ++i) {
-    cv::Mat g;
-    cv::cvtColor(set->images[i], g, cv::COLOR_BGR2GRAY);
-    grey.push_back(g);
-    truth.push_back(set->landmarks[i]);
+  // Grey images: originals, mirrors, then the blurred copy of each (index + count); detector boxes.
+  auto det = FaceDetector::create();
+  if (!det) {
+    std::cerr << "facet-train: " << det.error().to_string() << "\n";
+    return 1;
   }
-  if (mirror) {
-    for (size_t i = 0; i < n; ++i) {
-      cv::Mat f;
-      cv::flip(grey[i], f, 1);
-      std::vector<float> m(2 * kNumLandmarks);
-      mirror_landmarks(truth[i], f.cols, m);
-      grey.push_back(f);
-      truth.push_back(m);
-    }
+  set->images.resize(n);
+  set->landmarks.resize(n);
+  train::TrainingImages ti;
+  if (auto ok = train::prepare_training_images(set->images, set->landmarks, mirror, *det, ti); !ok) {
+    std::cerr << "facet-train: " << ok.error().to_string() << "\n";
+    return 1;
   }
-  const size_t images = grey.size();
+  const std::vector<cv::Mat>& grey = ti.grey;
+  const std::vector<std::vector<float>>& truth = ti.truth;
+  const size_t images = ti.count();  // originals and mirrors (the blurred copies follow)
   // DDE: every image's fitted state (the fit of its name; mirrored images get the mirrored fit).
   std::optional<FaceModel> face_model;
   std::optional<DdeSpace> dde_space;
@@ -265,43 +261,11 @@ int main(int argc, char** argv) try {
     std::fprintf(stderr, "facet-train: %zu fitted states (%zu mirrored); worst stored-fit landmark NME %.3f%% "
                  "(D then recomputed against the annotation)\n", states.size(), mirror ? n : size_t(0), worst);
   }
-  for (size_t i = 0; i < images; ++i) {
-    cv::Mat b;
-    cv::GaussianBlur(grey[i], b, cv::Size(0, 0), 1.2);
-    grey.push_back(b);
-  }
-  std::vector<hal::LumaView> views;
-  for (const cv::Mat& g : grey) views.push_back({g.data, g.cols, g.rows, int(g.step)});
-
-  // Detector boxes on every (original and mirrored) crop, and the box relations they give.
-  auto det = FaceDetector::create();
-  if (!det) {
-    std::cerr << "facet-train: " << det.error().to_string() << "\n";
-    return 1;
-  }
-  std::vector<std::optional<FaceBox>> found(images);
-  int detected = 0;
-  for (size_t i = 0; i < images; ++i) {
-    found[i] = train::detect_face_for(*det, views[i], truth[i]);
-    detected += found[i].has_value();
-  }
-  const std::vector<float> mean = train::procrustes_mean(truth);
-  const train::BoxStats st = train::measure_boxes(truth, found, mean);
-  if (st.measured < 10) {
-    std::cerr << "facet-train: the detector found only " << st.measured << " faces; cannot measure the box mapping\n";
-    return 1;
-  }
-  RegressorModel probe;
-  probe.landmark_box_to_box = st.landmark_box_to_box;
-  std::vector<FaceBox> boxes(images);
-  for (size_t i = 0; i < images; ++i) {
-    if (found[i]) {
-      boxes[i] = *found[i];
-    } else {
-      const FaceBox l = train::landmark_bbox(truth[i]);
-      box_from_landmark_box(probe, l.x, l.y, l.w, l.h, boxes[i].x, boxes[i].y, boxes[i].w, boxes[i].h);
-    }
-  }
+  const std::vector<hal::LumaView>& views = ti.views;
+  const std::vector<float>& mean = ti.mean;
+  const train::BoxStats& st = ti.stats;
+  const std::vector<FaceBox>& boxes = ti.boxes;
+  const int detected = ti.detected;
   std::fprintf(stderr,
                "facet-train: detector %s found %d of %zu crops; box->shape scale %.4f dx %.4f dy %.4f "
                "(sigma log-scale %.4f dx %.4f dy %.4f rot %.4f rad); landmark box->box scale %.4f dx %.4f dy %.4f\n",

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <opencv2/imgproc.hpp>
 #include <sstream>
 
 namespace facet::tracker::train {
@@ -279,4 +280,62 @@ std::optional<FaceBox> detect_face_for(FaceDetector& detector, const hal::LumaVi
   }
   return pick;
 }
+}  // namespace facet::tracker::train
+
+namespace facet::tracker::train {
+
+Result<void> prepare_training_images(const std::vector<cv::Mat>& bgr, const std::vector<std::vector<float>>& landmarks,
+                                     bool mirror, FaceDetector& detector, TrainingImages& out) {
+  if (bgr.size() != landmarks.size()) return fail(EINVAL, "training images: " + std::to_string(bgr.size()) +
+                                                              " images but " + std::to_string(landmarks.size()) + " shapes");
+  out = TrainingImages{};
+  for (size_t i = 0; i < bgr.size(); ++i) {
+    if (landmarks[i].size() != 2 * size_t(kNumLandmarks)) return fail(EINVAL, "training images: face " + std::to_string(i) + " has no 68 points");
+    cv::Mat g;
+    cv::cvtColor(bgr[i], g, cv::COLOR_BGR2GRAY);
+    out.grey.push_back(g);
+    out.truth.push_back(landmarks[i]);
+  }
+  const size_t n = out.grey.size();
+  if (mirror) {
+    for (size_t i = 0; i < n; ++i) {
+      cv::Mat f;
+      cv::flip(out.grey[i], f, 1);
+      std::vector<float> m(2 * kNumLandmarks);
+      mirror_landmarks(out.truth[i], f.cols, m);
+      out.grey.push_back(f);
+      out.truth.push_back(m);
+    }
+  }
+  const size_t images = out.grey.size();
+  for (size_t i = 0; i < images; ++i) {
+    cv::Mat b;
+    cv::GaussianBlur(out.grey[i], b, cv::Size(0, 0), 1.2);
+    out.grey.push_back(b);
+  }
+  for (const cv::Mat& g : out.grey) out.views.push_back({g.data, g.cols, g.rows, int(g.step)});
+  std::vector<std::optional<FaceBox>> found(images);
+  for (size_t i = 0; i < images; ++i) {
+    found[i] = detect_face_for(detector, out.views[i], out.truth[i]);
+    out.detected += found[i].has_value();
+  }
+  out.mean = procrustes_mean(out.truth);
+  out.stats = measure_boxes(out.truth, found, out.mean);
+  if (out.stats.measured < 10)
+    return fail(EINVAL, "the detector found only " + std::to_string(out.stats.measured) +
+                            " faces; cannot measure the box mapping");
+  RegressorModel probe;
+  probe.landmark_box_to_box = out.stats.landmark_box_to_box;
+  out.boxes.resize(images);
+  for (size_t i = 0; i < images; ++i) {
+    if (found[i]) {
+      out.boxes[i] = *found[i];
+    } else {
+      const FaceBox l = landmark_bbox(out.truth[i]);
+      box_from_landmark_box(probe, l.x, l.y, l.w, l.h, out.boxes[i].x, out.boxes[i].y, out.boxes[i].w, out.boxes[i].h);
+    }
+  }
+  return {};
+}
+
 }  // namespace facet::tracker::train

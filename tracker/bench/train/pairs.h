@@ -8,6 +8,7 @@
 // small similarity jitter (the previous frame's result).
 
 #include <cstdint>
+#include <opencv2/core.hpp>
 #include <optional>
 #include <random>
 #include <span>
@@ -106,4 +107,29 @@ namespace facet::tracker::train {
 // shared/notes/ert-same-data.md; nullopt when there is none.
 std::optional<FaceBox> detect_face_for(FaceDetector& detector, const hal::LumaView& grey,
                                        std::span<const float> truth, int* faces_seen = nullptr);
+}  // namespace facet::tracker::train
+
+namespace facet::tracker::train {
+
+// The images a landmark cascade trains on, as facet-train prepares them: the faces' grey crops,
+// then their mirrors (when asked), then a blurred copy (σ 1.2 px) of each of those (image i's is
+// i + count()); the detector's box on every unblurred image (the landmark box mapped by the
+// measured landmark-box → box relation where the detector found none), the Procrustes mean shape
+// and the box statistics. `views` point into `grey` (keep the struct where it is once made).
+struct TrainingImages {
+  std::vector<cv::Mat> grey;
+  std::vector<hal::LumaView> views;
+  std::vector<std::vector<float>> truth;  // 136 floats per unblurred image
+  std::vector<FaceBox> boxes;             // per unblurred image
+  std::vector<float> mean;
+  BoxStats stats;
+  int detected = 0;
+  size_t count() const { return truth.size(); }
+};
+
+// `bgr[i]` (8-bit BGR) with its 68 points `landmarks[i]` (136 floats, px). Fails when the sizes
+// differ or the detector finds fewer than 10 faces (the box relation cannot be measured).
+Result<void> prepare_training_images(const std::vector<cv::Mat>& bgr, const std::vector<std::vector<float>>& landmarks,
+                                     bool mirror, FaceDetector& detector, TrainingImages& out);
+
 }  // namespace facet::tracker::train

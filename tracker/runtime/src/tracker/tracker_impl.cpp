@@ -125,10 +125,12 @@ class CascadeTracker final : public Tracker {
   CascadeTracker(Cascade detect, std::optional<Cascade> track, FaceModel model, FaceDetector det, const TrackerOptions& o,
                  const TrackerTuning& tuning)
       : detect_(std::move(detect)), track_(std::move(track)), model_(std::move(model)), det_(std::move(det)), opt_(o),
-        refit_(model_, tuning.refit), gaze_(model_, o.relative_to_rest), verify_(tuning.verify) {
+        refit_(model_, tuning.refit), gaze_(model_, o.relative_to_rest), verify_(tuning.verify),
+        user_identity_(tuning.identity) {
     detect_.prepare(ws_, std::max(kDetectInits, kTrackInits));
     if (track_) track_->prepare(ws_track_, kTrackInits);
     identity_ = Eigen::VectorXd::Zero(model_.num_identity());
+    if (user_identity_.size() == identity_.size()) identity_ = user_identity_;
     start_.resize(2 * kNumLandmarks);
     out_.resize(2 * kNumLandmarks);
     fresh_start_.resize(2 * kNumLandmarks);
@@ -140,7 +142,8 @@ class CascadeTracker final : public Tracker {
     refit_.reset();
     dem_.reset();
     ++dem_generation_;
-    identity_.setZero();
+    if (user_identity_.size() == identity_.size()) identity_ = user_identity_;
+    else identity_.setZero();
     camera_.width = 0;
     last_box_.reset();
     rest_.reset();
@@ -219,7 +222,7 @@ class CascadeTracker final : public Tracker {
         initial_landmarks(detect_.box_to_shape(), detect_.mean_shape(), b.x, b.y, b.w, b.h, start_);
         refit_.reset();
         ok = detect_and_check(img, r);
-        if (!ok && identity_.squaredNorm() > 0) {
+        if (!ok && identity_.squaredNorm() > 0 && !user_identity()) {
           // The adapted identity or focal length may be what fails (another person, a bad
           // adaptation): retry once from the mean face.
           reset_dem();
@@ -285,15 +288,23 @@ class CascadeTracker final : public Tracker {
     o.max_focal_px = 3.0 * side;
     camera_.focal_px = start_focal();
     pending_focal_px_ = 0;
-    identity_.setZero();
-    dem_ = std::make_unique<DemAdapter>(model_, o, camera_);
     rest_.reset();  // a new identity: the rest face is another person's too
     frames_since_dem_ = 0;
+    if (user_identity()) {  // the user's u is held: no DEM
+      identity_ = user_identity_;
+      dem_.reset();
+      return;
+    }
+    identity_.setZero();
+    dem_ = std::make_unique<DemAdapter>(model_, o, camera_);
     if (opt_.dem_async) {
       if (!dem_worker_) dem_worker_ = std::make_unique<DemWorker>();
       dem_worker_->prime(*dem_);
     }
   }
+
+  // TrackerTuning::identity is set (and of the model's size): u is the user's, DEM is off.
+  bool user_identity() const { return user_identity_.size() == identity_.size() && identity_.size() > 0; }
 
   static FaceBox landmark_box(const std::vector<float>& p) {
     float x0 = 1e30f, y0 = 1e30f, x1 = -1e30f, y1 = -1e30f;
@@ -472,6 +483,7 @@ class CascadeTracker final : public Tracker {
   int faces_seen_ = 0, since_detect_ = 0, frames_since_dem_ = 0;
   double fit_nme_ = 0, mirror_spread_ = 0;  // TrackResult::fit_residual, mirror_spread of the last run
   VerifyOptions verify_;
+  Eigen::VectorXd user_identity_;  // TrackerTuning::identity (empty: DEM adapts u)
   std::vector<float> fresh_start_, fresh_;  // verify(): the fresh start and its result
   int since_verify_ = 0;
   double pending_focal_px_ = 0;  // DEM's f, for the next frame (adopt_dem); 0 = none

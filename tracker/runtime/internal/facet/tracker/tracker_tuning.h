@@ -42,6 +42,10 @@ struct TrackerTuning {
   // its growth in head turns; each field's meaning, unit and range there).
   RefitOptions refit = shipped_refit_options();
   VerifyOptions verify;
+  // A user's identity u (the per-user mode, train/user_model.h), the face model's K modes: when
+  // set, u is held at it and DEM does not run (give the user's camera f as TrackerOptions::camera,
+  // or f stays the start guess). Empty (the default): DEM adapts u (and f) from the tracked frames.
+  Eigen::VectorXd identity;
 };
 
 // A Tracker over cascades the caller loaded (the bench quantises float models in memory).
