@@ -62,6 +62,7 @@ add_library(facet_tracker_bench
   bench/train/profiler.cpp
   bench/train/quantize.cpp
   bench/train/trainer.cpp
+  bench/train/user_model.cpp
   bench/eval/evaluation_tracker.cpp
 )
 target_include_directories(facet_tracker_bench PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/bench)
@@ -71,7 +72,7 @@ target_link_libraries(facet_tracker_bench PUBLIC facet_tracker_internal Eigen3::
 # facet-eval synthetic's renderer and scoring: a library, so the tracker tests use the same code
 # without dlib.
 add_library(facet_eval_synthetic bench/eval/eval_synthetic.cpp bench/eval/eval_robustness.cpp bench/eval/rest_jitter.cpp
-                                bench/eval/synthetic_gaze.cpp)
+                                bench/eval/synthetic_gaze.cpp bench/eval/eval_user.cpp)
 target_link_libraries(facet_eval_synthetic PUBLIC facet_tracker_bench PRIVATE opencv_videoio opencv_imgcodecs)
 
 add_executable(facet-model bench/tools/facet_model.cpp)

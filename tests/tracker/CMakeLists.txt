@@ -26,3 +26,5 @@ facet_add_test(tracker_eval_synthetic_test SOURCES test_eval_synthetic.cpp LIBS 
 target_include_directories(tracker_eval_synthetic_test PRIVATE ${PROJECT_SOURCE_DIR}/tests/tracker/model)
 facet_add_test(tracker_robustness_test SOURCES test_robustness.cpp LIBS facet_eval_synthetic LABELS "data;reliability")
 target_include_directories(tracker_robustness_test PRIVATE ${PROJECT_SOURCE_DIR}/tests/tracker/model)
+facet_add_test(tracker_user_model_test SOURCES test_user_model.cpp LIBS facet_eval_synthetic LABELS "unit;data")
+target_include_directories(tracker_user_model_test PRIVATE ${PROJECT_SOURCE_DIR}/tests/tracker/model)

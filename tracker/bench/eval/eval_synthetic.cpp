@@ -2,6 +2,7 @@
 #include "eval/eval_synthetic.h"
 
 #include "eval/eval_robustness.h"
+#include "eval/eval_user.h"
 #include "eval/evaluation_tracker.h"
 #include "eval/rest_jitter.h"
 #include "eval/synthetic_gaze.h"
@@ -56,6 +57,26 @@ and a yaw sweep with the jaw half open. Each face is tracked from the searching 
                       across and +-15 deg up/down, the head still, then turning +-20 deg; blinks of
                       both eyes, the left, the right; adds "gaze" lines (per segment: median and 90th
                       percentile angular error of each eye, yaw/pitch gain) and "gaze_summary"
+  --per-user          the per-user mode (issue 34, docs/per-user.md): per face, calibrate on the capture
+                      prompts (neutral head poses, mouth stretch, smile, brow raise, a left wink; the
+                      generic Tracker's landmarks, no truth), fit the user's identity and f, train the
+                      user's tracking cascade on the captured frames and their re-posed views, then
+                      track this script three ways: generic, generic cascades with the user's u and f
+                      (identity), the user cascade with them (user). Prints per_user_face lines,
+                      per_user_mode lines (NME, rotation error, expr_mae, each exercise's gain) and a
+                      per_user line (user / generic ratios, seconds per face of fit, set and training)
+  --user-lambda L     identity prior per captured frame (default 5)
+  --user-views N      re-posed views per captured frame (default 6)
+  --user-keep-d S     share of the fit's D kept in the training landmarks, 0-1 (default 0.5)
+  --user-no-eye-views the views take another captured frame's expression (p 0.5) and never close the
+                      eyes (default: facet-profile's expression views, eyes closed in 60 %)
+  --user-capture-inits N  the still look at each captured frame: the detection cascade's starts, each
+                      mirrored (default 9; 0 = the tracked points alone)
+  --user-capture-weight W  the tracked points' share in a captured frame's points (default 0.5)
+  --user-rounds N     rounds of fit and training; from the second on, the captured points are averaged
+                      with the last user cascade's look at them (default 1)
+  --user-ferns K --user-stages T --user-oversample N --user-threads N   the user cascade's training
+                      (default 100, 10, 20 pairs per image, 2 threads)
 )" FACET_EVALUATION_TRACKER_HELP R"(  --frames-dir DIR    write every frame with overlays as PNG (truth red, tracked green)
   --raw               with --frames-dir, also each frame as rendered (NAME_NNN_raw.png)
   --video FILE        the same frames as a video (.mp4: mp4v, else MJPG)
@@ -641,6 +662,7 @@ int run_synthetic(const Args& args) {
   FrameOutputs out;
   if (auto o = out.open(args); !o) return error(o.error().message, 1);
   if (script == "robustness") return run_robustness({chosen, *set, profiler, mode, **tracker, out});
+  if (args.has("per-user")) return run_per_user(args, chosen, *set, profiler, mode, **tracker, steps);
 
   std::vector<FrameEval> all;
   std::vector<GazeEval> all_gaze;

@@ -11,8 +11,9 @@ const std::vector<std::string> kEvaluationTrackerOptions = {
 const std::vector<std::string> kEvaluationTrackerFlags = {"float", "fixed", "no-mirror-tracking",
                                                           "no-relative-to-rest"};
 
-Result<std::unique_ptr<Tracker>> evaluation_tracker(const Args& args, const CameraIntrinsics& known) {
-  TrackerOptions opt;
+EvaluationSetup evaluation_setup(const Args& args, const CameraIntrinsics& known) {
+  EvaluationSetup setup;
+  TrackerOptions& opt = setup.options;
   opt.regressor_path = args.get("model");
   opt.tracking_regressor_path = args.get("track-model");
   opt.face_model_path = args.get("face-model");
@@ -23,7 +24,7 @@ Result<std::unique_ptr<Tracker>> evaluation_tracker(const Args& args, const Came
   opt.detect_every = int(args.integer("detect-every", 0, 0, 100000));
   opt.camera = known;
   if (args.has("hfov")) opt.camera = CameraIntrinsics{args.number("hfov", 0, 0.1, 179), 0};
-  TrackerTuning tuning;
+  TrackerTuning& tuning = setup.tuning;
   RefitOptions& r = tuning.refit;
   r.jaw_weight = args.number("jaw-weight", r.jaw_weight, 0, 100);
   r.eye_weight = args.number("eye-weight", r.eye_weight, 0, 100);
@@ -34,10 +35,15 @@ Result<std::unique_ptr<Tracker>> evaluation_tracker(const Args& args, const Came
   v.suspect_spread = args.number("suspect-spread", v.suspect_spread, 0.01, 1000);
   v.restart_inits = int(args.integer("restart-inits", v.restart_inits, 1, 9));
 
-  QuantizeOptions qo;
-  qo.rank = int(args.integer("rank", qo.rank, 1, 136));
+  setup.quantize.rank = int(args.integer("rank", setup.quantize.rank, 1, 136));
+  return setup;
+}
+
+Result<std::unique_ptr<Tracker>> evaluation_tracker(const Args& args, const CameraIntrinsics& known) {
+  const EvaluationSetup setup = evaluation_setup(args, known);
+  const QuantizeOptions& qo = setup.quantize;
   return create_tracker(
-      opt, tuning, [&](const std::string& path, bool fixed) { return load_cascade(path, fixed, qo); },
+      setup.options, setup.tuning, [&](const std::string& path, bool fixed) { return load_cascade(path, fixed, qo); },
       [](ModelRole role) -> std::string {
         return role == ModelRole::detect ? "--model: " : role == ModelRole::track ? "--track-model: " : "--face-model: ";
       });

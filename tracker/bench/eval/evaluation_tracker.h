@@ -13,6 +13,8 @@
 
 #include "facet/hal/error.h"
 #include "facet/tracker/tracker.h"
+#include "facet/tracker/tracker_tuning.h"
+#include "train/quantize.h"
 #include "facet/hal/args.h"
 
 // The options above as --help text, for the subcommands' usage strings.
@@ -49,6 +51,15 @@ using hal::Args;
 // The option names evaluation_tracker reads, for Args' list of known options and flags.
 extern const std::vector<std::string> kEvaluationTrackerOptions;
 extern const std::vector<std::string> kEvaluationTrackerFlags;
+
+// What evaluation_tracker builds its Tracker from (the per-user evaluation changes the camera,
+// the identity and the tracking cascade of the same settings).
+struct EvaluationSetup {
+  TrackerOptions options;
+  TrackerTuning tuning;
+  QuantizeOptions quantize;
+};
+EvaluationSetup evaluation_setup(const Args& args, const CameraIntrinsics& known = {});
 
 // `known`: the camera the caller knows (e.g. synthetic's render camera), used unless --hfov is given.
 Result<std::unique_ptr<Tracker>> evaluation_tracker(const Args& args, const CameraIntrinsics& known = {});

@@ -465,9 +465,11 @@ int main(int argc, char** argv) try {
     if (sub == "video") {
       options.insert(options.end(), {"frames", "weights", "overlay", "dlib-model", "poses"});
     } else {
-      flags.insert(flags.end(), {"raw", "known-focal", "gaze"});
+      flags.insert(flags.end(), {"raw", "known-focal", "gaze", "per-user", "user-no-eye-views"});
       options.insert(options.end(), {"data", "faces", "face", "render", "script", "segment", "focal", "yaw", "pitch", "roll",
-                                     "frames-dir", "video", "per-frame", "landmarks", "still"});
+                                     "frames-dir", "video", "per-frame", "landmarks", "still", "user-lambda", "user-views",
+                                     "user-keep-d", "user-ferns", "user-stages", "user-oversample", "user-threads",
+                                     "user-capture-inits", "user-capture-weight", "user-rounds"});
     }
   }
   hal::Args args(argc, argv, flags, options);

@@ -1,0 +1,260 @@
+// The per-user mode (train/user_model.h, eval/eval_user.h; issue 34): the calibration prompts, the
+// joint user fit, the user's training labels, the still look at a captured frame, and the Tracker
+// with the user's identity held.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <map>
+#include <opencv2/imgproc.hpp>
+
+#include "eval/eval_user.h"
+#include "facet/tracker/fitter.h"
+#include "facet/tracker/tracker_tuning.h"
+#include "model_fixture.h"
+#include "synthetic_source.h"
+#include "test_data.h"
+#include "train/quantize.h"
+#include "train/user_model.h"
+
+namespace facet::tracker {
+namespace {
+
+using test::committed_model;
+using tools::SequenceStep;
+
+// Every prompt is there, poses near their targets, expressions only on the expression prompts,
+// and the user never jumps: consecutive frames differ by at most a few degrees and 0.3 of a weight.
+TEST(UserCalibration, ScriptHasThePromptsAndMovesBetweenThem) {
+  const std::vector<SequenceStep> s = tools::calibration_script();
+  int captured = 0;
+  std::map<std::string, int> per_prompt;
+  for (const SequenceStep& st : s)
+    if (tools::is_capture(st)) ++captured, ++per_prompt[st.segment.substr(8)];
+  EXPECT_EQ(captured, 59);
+  EXPECT_EQ(s.size(), 127u);
+  EXPECT_EQ(per_prompt.size(), 17u);
+  EXPECT_EQ(per_prompt["yaw-30"], 3);
+  EXPECT_EQ(per_prompt["wink_left"], 5);
+  for (const SequenceStep& st : s) {
+    if (!tools::is_capture(st)) continue;
+    const std::string p = st.segment.substr(8);
+    const double level = st.expression.maxCoeff();
+    if (p == "yaw-30") {
+      EXPECT_NEAR(st.yaw, -30, 2.01) << p;
+    }
+    if (p == "pitch+15") {
+      EXPECT_NEAR(st.pitch, 15, 2.01) << p;
+    }
+    if (p == "wink_left") {
+      EXPECT_GE(st.expression[ict_index("eyeBlink_L")], 0.7) << p;
+      EXPECT_EQ(st.expression[ict_index("eyeBlink_R")], 0) << p;
+    } else if (p == "smile") {
+      EXPECT_GE(st.expression[ict_index("mouthSmile_L")], 0.6) << p;
+    } else if (p == "mouth_stretch") {
+      EXPECT_GE(st.expression[ict_index("jawOpen")], 0.6) << p;
+    } else if (p == "brow_raise") {
+      EXPECT_GE(st.expression[ict_index("browInnerUp_R")], 0.6) << p;
+    } else {
+      EXPECT_EQ(level, 0) << p;
+    }
+  }
+  for (size_t i = 1; i < s.size(); ++i) {
+    EXPECT_LT(std::fabs(s[i].yaw - s[i - 1].yaw), 13) << i;
+    EXPECT_LT((s[i].expression - s[i - 1].expression).cwiseAbs().maxCoeff(), 0.31) << i;
+  }
+}
+
+// Captured frames of one person with exact landmarks: the model's, with identity u* at the
+// calibration poses and expressions.
+std::vector<train::CapturedFrame> exact_frames(const Eigen::VectorXd& u, const PinholeCamera& cam,
+                                               std::vector<DdeShape>* shapes = nullptr) {
+  std::vector<train::CapturedFrame> frames;
+  for (const SequenceStep& st : tools::calibration_script()) {
+    if (!tools::is_capture(st)) continue;
+    DdeShape p;
+    p.rotation = rotation_from_euler_deg(st.yaw, st.pitch, st.roll);
+    p.translation_mm = Eigen::Vector3d(5, -3, 700);
+    p.expression = st.expression;
+    frames.push_back({st.segment, cv::Mat(), project_landmarks(committed_model(), u, cam, p)});
+    if (shapes) shapes->push_back(p);
+  }
+  return frames;
+}
+
+Eigen::VectorXd test_identity() {
+  Eigen::VectorXd u = Eigen::VectorXd::Zero(committed_model().num_identity());
+  u.head(4) << 2.0, -1.5, 1.0, 0.8;
+  return u;
+}
+
+double identity_nme(const Eigen::VectorXd& a, const Eigen::VectorXd& b, const PinholeCamera& cam) {
+  return train::identity_shape_nme(committed_model(), a, b, cam);
+}
+
+// The joint fit over the captured frames finds the person's face shape and the camera's f (exact
+// landmarks; every third captured frame, to keep the test short). The coefficients of u are not
+// all observable from 68 points (notes/fit-feasibility.md), so the shape is what is checked.
+TEST(UserFit, RecoversFaceShapeAndFocalFromExactLandmarks) {
+  const PinholeCamera cam{1000, 256, 256};
+  const Eigen::VectorXd u = test_identity(), zero = Eigen::VectorXd::Zero(u.size());
+  std::vector<train::CapturedFrame> all = exact_frames(u, cam), frames;
+  for (size_t i = 0; i < all.size(); i += 3) frames.push_back(all[i]);
+  PinholeCamera start = cam;
+  start.focal_px = 1.2 * 256;  // the Tracker's guess
+  train::UserFitOptions o;
+  o.focal_steps = 6;
+  auto user = train::fit_user(committed_model(), frames, start, o);
+  ASSERT_TRUE(user.has_value()) << user.error().to_string();
+  ASSERT_EQ(user->frames.size(), frames.size());
+  const double mean_face = identity_nme(zero, u, cam), fitted = identity_nme(user->identity, u, cam);
+  EXPECT_LT(fitted, 0.5 * mean_face) << "f " << user->camera.focal_px;
+  EXPECT_NEAR(user->camera.focal_px, 1000, 250);
+  EXPECT_LT(user->mean_nme_3d, 1.0);
+  // The prior pulls u towards the mean face: much stronger, much nearer 0.
+  train::UserFitOptions strong = o;
+  strong.lambda_identity = 500;
+  auto shrunk = train::fit_user(committed_model(), frames, start, strong);
+  ASSERT_TRUE(shrunk.has_value());
+  EXPECT_LT(shrunk->identity.norm(), 0.5 * user->identity.norm());
+  // Held f: the start camera's.
+  train::UserFitOptions held = o;
+  held.adapt_focal = false;
+  auto fixed = train::fit_user(committed_model(), frames, start, held);
+  ASSERT_TRUE(fixed.has_value());
+  EXPECT_EQ(fixed->camera.focal_px, start.focal_px);
+  EXPECT_FALSE(train::fit_user(committed_model(), {}, start).has_value());
+  std::printf("identity NME: fitted %.2f %% mean face %.2f %%; f %.0f; |u| %.2f (strong prior %.2f)\n", fitted, mean_face,
+              user->camera.focal_px, user->identity.norm(), shrunk->identity.norm());
+}
+
+// The training labels of the captured frames are the fit's landmarks with the asked share of D:
+// none = the 3D part, all = the captured points; the views follow the frames.
+TEST(UserTrainingSet, LabelsAreTheFitsLandmarksWithTheAskedShareOfD) {
+  const PinholeCamera cam{1000, 256, 256};
+  const Eigen::VectorXd u = test_identity();
+  std::vector<DdeShape> shapes;
+  std::vector<train::CapturedFrame> frames = exact_frames(u, cam, &shapes);
+  frames.resize(8);
+  // Images: the bare model rendered at each frame's pose (the profiler's synthetic faces); the
+  // captured points are the exact ones moved by a fixed offset pattern (a tracker's error).
+  for (size_t i = 0; i < frames.size(); ++i) {
+    FitRecord r;
+    r.camera = cam, r.identity = u, r.shape = shapes[i];
+    r.contour = contour_from_pose(committed_model(), u, cam, r.shape);
+    frames[i].image = test::profiler().render_synthetic(r);
+    for (int k = 0; k < kNumLandmarks; ++k) frames[i].landmarks(0, k) += (k % 3) - 1.0;
+  }
+  auto user = train::fit_user(committed_model(), frames, cam, train::UserFitOptions{5, false});
+  ASSERT_TRUE(user.has_value());
+  train::UserSetOptions none;
+  none.keep_displacement = 0;
+  none.views_per_frame = 2;
+  auto a = train::user_training_set(test::profiler(), frames, *user, none);
+  ASSERT_TRUE(a.has_value()) << a.error().to_string();
+  EXPECT_EQ(a->frames, 8);
+  EXPECT_EQ(a->views, 16);
+  EXPECT_EQ(a->images.size(), 24u);
+  train::UserSetOptions all = none;
+  all.keep_displacement = 1;
+  all.views_per_frame = 0;
+  auto b = train::user_training_set(test::profiler(), frames, *user, all);
+  ASSERT_TRUE(b.has_value());
+  EXPECT_EQ(b->images.size(), 8u);
+  double moved = 0;
+  for (size_t i = 0; i < frames.size(); ++i) {
+    DdeShape p = user->frames[i].shape;
+    p.displacement.setZero();
+    const Landmarks2d model_part = project_landmarks(committed_model(), user->identity, user->camera, p);
+    for (int k = 0; k < kNumLandmarks; ++k) {
+      EXPECT_NEAR(a->landmarks[i][2 * size_t(k)], model_part(0, k), 1e-2) << i << " " << k;
+      EXPECT_NEAR(b->landmarks[i][2 * size_t(k)], frames[i].landmarks(0, k), 1e-2) << i << " " << k;
+      EXPECT_NEAR(b->landmarks[i][2 * size_t(k) + 1], frames[i].landmarks(1, k), 1e-2) << i << " " << k;
+      moved += std::fabs(a->landmarks[i][2 * size_t(k)] - b->landmarks[i][2 * size_t(k)]);
+    }
+  }
+  EXPECT_GT(moved / (8 * kNumLandmarks), 0.2);  // the offset pattern is not in the model's part
+}
+
+// The still look at a captured frame lands closer to the face than a poor tracked estimate, and
+// a tracked weight of 1 returns the tracked points.
+TEST(UserCapture, StillLookImprovesAPoorEstimate) {
+  FACET_REQUIRE_DATA("faces-300w/dev/landmarks.tsv");
+  const test::Source src = test::dev_face("helen_test_2988557119_1");
+  ASSERT_FALSE(src.image.empty());
+  auto detect = load_cascade(default_fixed_regressor_path(), true);
+  ASSERT_TRUE(detect.has_value()) << detect.error().to_string();
+  const tools::SequenceRenderer r(test::profiler(), src.image, src.fit, tools::RenderMode::kRealFace);
+  auto f = r.render({"front", 10, 0, 0, ExpressionVector::Zero()});
+  ASSERT_TRUE(f.has_value());
+  Landmarks2d poor = f->landmarks;
+  poor.row(0).array() += 4;  // 4 px off to the side, ~6 % of the eye distance
+  const double eye = (f->landmarks.col(36) - f->landmarks.col(45)).norm();
+  auto nme = [&](const Landmarks2d& p) { return 100 * (p - f->landmarks).colwise().norm().mean() / eye; };
+  const Landmarks2d look = train::capture_landmarks(*detect, f->image, poor, 9, 0);
+  EXPECT_LT(nme(look), 0.7 * nme(poor)) << nme(look) << " vs " << nme(poor);
+  EXPECT_LT((train::capture_landmarks(*detect, f->image, poor, 9, 1) - poor).norm(), 1e-9);
+}
+
+// Held identity: the Tracker fits with the given u and runs no DEM, so its f stays where it
+// started; the person's own u explains the rendered face better than the mean face held.
+TEST(UserTracker, HeldIdentityIsUsedAndDemDoesNotRun) {
+  FACET_REQUIRE_DATA("faces-300w/dev/landmarks.tsv");
+  const test::Source src = test::dev_face("helen_test_2988557119_1");
+  ASSERT_FALSE(src.image.empty());
+  const tools::SequenceRenderer r(test::profiler(), src.image, src.fit, tools::RenderMode::kRealFace);
+  std::vector<SequenceStep> steps;
+  for (int i = 0; i < 40; ++i) {
+    SequenceStep s{"s", 20 * std::sin(i * 0.3), 0, 0, ExpressionVector::Zero()};
+    s.expression[ict_index("jawOpen")] = 0.5 * (1 - std::cos(i * 0.4));
+    steps.push_back(s);
+  }
+  auto run = [&](const Eigen::VectorXd& identity, double* residual) {
+    TrackerOptions o;
+    o.dem_async = false;
+    TrackerTuning t;
+    t.identity = identity;
+    auto tracker = create_tracker(o, t);
+    ASSERT_TRUE(tracker.has_value()) << tracker.error().to_string();
+    auto e = tools::track_sequence(**tracker, r, steps, "held", 1000, nullptr, nullptr);
+    ASSERT_TRUE(e.has_value());
+    *residual = 0;
+    int n = 0;
+    for (const tools::FrameEval& f : *e)
+      if (f.tracked) *residual += f.fit_residual, ++n;
+    ASSERT_GT(n, 35);
+    *residual /= n;
+  };
+  // The f the Tracker reports, frame by frame.
+  auto focals = [&](const Eigen::VectorXd& identity) {
+    TrackerOptions o;
+    o.dem_async = false;
+    TrackerTuning t;
+    t.identity = identity;
+    auto tracker = create_tracker(o, t);
+    EXPECT_TRUE(tracker.has_value());
+    std::vector<float> f;
+    if (!tracker) return f;
+    for (size_t i = 0; i < steps.size(); ++i) {
+      auto frame = r.render(steps[i]);
+      if (!frame) return f;
+      cv::Mat grey;
+      cv::cvtColor(frame->image, grey, cv::COLOR_BGR2GRAY);
+      hal::Frame hf;
+      hf.luma = {grey.data, grey.cols, grey.rows, int(grey.step)};
+      hf.sequence = i;
+      auto res = (*tracker)->track(hf);
+      if (res) f.push_back(res->focal_px);
+    }
+    return f;
+  };
+  const std::vector<float> dem = focals({}), held = focals(src.fit.identity);
+  EXPECT_NE(dem.back(), dem.front()) << "DEM should have re-estimated f";
+  for (float f : held) EXPECT_EQ(f, held.front());
+  double own = 0, mean_face = 0;
+  run(src.fit.identity, &own);
+  run(Eigen::VectorXd::Zero(src.fit.identity.size()), &mean_face);
+  EXPECT_LT(own, mean_face) << "the person's u should explain their face better";
+}
+
+}  // namespace
+}  // namespace facet::tracker

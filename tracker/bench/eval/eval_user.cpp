@@ -1,0 +1,292 @@
+// facet-eval synthetic --per-user (eval_user.h).
+#include "eval/eval_user.h"
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <iostream>
+#include <numbers>
+#include <random>
+
+#include "eval/evaluation_tracker.h"
+#include "facet/tracker/face_detector.h"
+#include "facet/tracker/tracker_tuning.h"
+#include "train/quantize.h"
+#include "train/user_model.h"
+
+namespace facet::tracker::tools {
+
+namespace {
+
+constexpr const char* kCapture = "capture:";
+
+struct Prompt {
+  std::string name;
+  double yaw = 0, pitch = 0, roll = 0;
+  std::vector<std::pair<const char*, double>> expression;
+};
+
+std::vector<Prompt> prompts() {
+  auto pose = [](const char* name, double yaw, double pitch, double roll) { return Prompt{name, yaw, pitch, roll, {}}; };
+  std::vector<Prompt> p = {pose("front", 0, 0, 0),           pose("yaw+15", 15, 0, 0),
+                           pose("yaw+30", 30, 0, 0),         pose("yaw-15", -15, 0, 0),
+                           pose("yaw-30", -30, 0, 0),        pose("pitch+15", 0, 15, 0),
+                           pose("pitch-15", 0, -15, 0),      pose("roll+10", 0, 0, 10),
+                           pose("roll-10", 0, 0, -10),       pose("yaw+20_pitch+10", 20, 10, 0),
+                           pose("yaw-20_pitch+10", -20, 10, 0), pose("yaw+20_pitch-10", 20, -10, 0),
+                           pose("yaw-20_pitch-10", -20, -10, 0)};
+  p.push_back({"mouth_stretch", 0, 0, 0, {{"jawOpen", 0.9}, {"mouthStretch_L", 0.5}, {"mouthStretch_R", 0.5}}});
+  p.push_back({"smile", 0, 0, 0, {{"mouthSmile_L", 0.9}, {"mouthSmile_R", 0.9}}});
+  p.push_back({"brow_raise", 0, 0, 0,
+               {{"browInnerUp_L", 0.9}, {"browInnerUp_R", 0.9}, {"browOuterUp_L", 0.9}, {"browOuterUp_R", 0.9}}});
+  p.push_back({"wink_left", 0, 0, 0, {{"eyeBlink_L", 1.0}}});
+  return p;
+}
+
+double seconds_since(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+// The main ARKit output each exercise of the default script ramps (its gain is the exercise's).
+int exercise_output(const std::string& segment) {
+  const char* name = segment == "jawOpen"       ? "jawOpen"
+                     : segment == "eyeBlink"    ? "eyeBlinkRight"
+                     : segment == "mouthSmile"  ? "mouthSmileLeft"
+                     : segment == "browInnerUp" ? "browInnerUp"
+                     : segment == "mouthPucker" ? "mouthPucker"
+                     : segment == "eyeBlink_L"  ? "eyeBlinkLeft"
+                                                : nullptr;
+  if (!name) return -1;
+  for (int k = 0; k < kNumBlendshapes; ++k)
+    if (kArkitNames[size_t(k)] == name) return k;
+  return -1;
+}
+
+struct ModeFigures {
+  std::vector<FrameEval> frames;
+  std::vector<std::string> segments;
+  void add(const std::vector<FrameEval>& e, const std::vector<SequenceStep>& steps) {
+    for (size_t i = 0; i < e.size(); ++i) frames.push_back(e[i]), segments.push_back(steps[i].segment);
+  }
+  // The gain of tracked vs truth of an exercise's main output over its frames.
+  double gain(const std::string& segment) const {
+    const int k = exercise_output(segment);
+    std::vector<double> t, y;
+    for (size_t i = 0; i < frames.size(); ++i)
+      if (frames[i].tracked && segments[i] == segment)
+        t.push_back(frames[i].truth_arkit[size_t(k)]), y.push_back(frames[i].tracked_arkit[size_t(k)]);
+    return response(t, y).gain;
+  }
+};
+
+const char* kExercises[] = {"jawOpen", "eyeBlink", "mouthSmile", "browInnerUp", "mouthPucker", "eyeBlink_L"};
+
+void print_mode(const char* label, const ModeFigures& m) {
+  const SyntheticSummary s = summarise(m.frames);
+  std::printf("per_user_mode %s nme=%.2f%% rot_err_deg=%.2f expr_mae=%.4f tracked=%.1f%% frames=%d", label, s.nme_mean,
+              s.rot_mean, s.expr_mae, 100.0 * s.tracked / std::max(1, s.frames), s.frames);
+  for (const char* e : kExercises) std::printf(" gain_%s=%.3f", e, m.gain(e));
+  std::printf("\n");
+}
+
+}  // namespace
+
+bool is_capture(const SequenceStep& s) { return s.segment.rfind(kCapture, 0) == 0; }
+
+std::vector<SequenceStep> calibration_script(const CaptureScriptOptions& o) {
+  std::mt19937_64 rng(o.seed);
+  std::uniform_real_distribution<double> u01(0, 1);
+  auto sym = [&](double a) { return a * (2 * u01(rng) - 1); };
+  std::vector<SequenceStep> steps;
+  SequenceStep last;  // the rest the capture starts from
+  for (const Prompt& p : prompts()) {
+    const bool expression = !p.expression.empty();
+    const int hold = expression ? o.expression_hold : o.pose_hold;
+    std::vector<SequenceStep> held;
+    for (int h = 0; h < hold; ++h) {
+      SequenceStep s;
+      s.segment = kCapture + p.name;
+      const double pose = expression ? o.expression_pose_deg : o.jitter_deg;
+      s.yaw = p.yaw + sym(pose);
+      s.pitch = p.pitch + sym(expression ? pose * 2 / 3 : pose);
+      s.roll = p.roll + sym(o.jitter_deg);
+      const double level = 0.7 + 0.3 * u01(rng);
+      for (const auto& [name, w] : p.expression) s.expression[ict_index(name)] = w * level;
+      held.push_back(s);
+    }
+    // The user moves from the last held frame to the first of this prompt.
+    for (int m = 1; m <= o.move_frames; ++m) {
+      const double t = double(m) / double(o.move_frames + 1);
+      SequenceStep s;
+      s.segment = "move";
+      s.yaw = last.yaw + t * (held.front().yaw - last.yaw);
+      s.pitch = last.pitch + t * (held.front().pitch - last.pitch);
+      s.roll = last.roll + t * (held.front().roll - last.roll);
+      s.expression = last.expression + t * (held.front().expression - last.expression);
+      steps.push_back(s);
+    }
+    steps.insert(steps.end(), held.begin(), held.end());
+    last = held.back();
+  }
+  return steps;
+}
+
+int run_per_user(const Args& args, const std::vector<Candidate>& faces, const train::FaceSet& set,
+                 const train::Profiler& profiler, RenderMode mode, Tracker& generic, const std::vector<SequenceStep>& test) {
+  auto error = [](const std::string& what, int code) {
+    std::cerr << "facet-eval synthetic --per-user: " << what << "\n";
+    return code;
+  };
+  const FaceModel& model = profiler.model();
+  CaptureScriptOptions co;
+  const std::vector<SequenceStep> cal = calibration_script(co);
+  train::UserFitOptions fo;
+  fo.lambda_identity = args.number("user-lambda", fo.lambda_identity, 0, 1e6);
+  train::UserSetOptions so;
+  so.views_per_frame = int(args.integer("user-views", so.views_per_frame, 0, 1000));
+  so.keep_displacement = args.number("user-keep-d", so.keep_displacement, 0, 1);
+  so.profiler_expressions = !args.has("user-no-eye-views");
+  train::UserTrainOptions to;
+  to.train.ferns = int(args.integer("user-ferns", to.train.ferns, 1, 2000));
+  to.train.stages = int(args.integer("user-stages", to.train.stages, 1, 50));
+  to.pairs.oversample = int(args.integer("user-oversample", to.pairs.oversample, 1, 1000));
+  to.train.threads = int(args.integer("user-threads", to.train.threads, 1, 64));
+  const int rounds = int(args.integer("user-rounds", 1, 1, 5));
+  const int capture_inits = int(args.integer("user-capture-inits", 9, 0, 9));
+  const double capture_weight = args.number("user-capture-weight", 0.5, 0, 1);
+  const EvaluationSetup base = evaluation_setup(args, {});
+  const TrackerModelPaths paths = tracker_model_paths(base.options);
+  auto detect = load_cascade(paths.detect, base.options.fixed_point, base.quantize);
+  if (!detect) return error("--model: " + detect.error().message, 1);
+  std::optional<Cascade> generic_track;
+  if (!paths.tracking.empty()) {
+    auto t = load_cascade(paths.tracking, base.options.fixed_point, base.quantize);
+    if (!t) return error("--track-model: " + t.error().message, 1);
+    generic_track.emplace(std::move(*t));
+  }
+  auto detector = FaceDetector::create();
+  if (!detector) return error(detector.error().to_string(), 1);
+  std::fprintf(stderr,
+               "facet-eval synthetic --per-user: calibration %zu frames (%d captured prompts' frames); user set: %d views "
+               "per frame, keep D %.2f; cascade T=%d K=%d, %d pairs per image, rank %d\n",
+               cal.size(), int(std::count_if(cal.begin(), cal.end(), is_capture)), so.views_per_frame,
+               so.keep_displacement, to.train.stages, to.train.ferns, to.pairs.oversample, to.rank);
+
+  ModeFigures all_generic, all_identity, all_user;
+  double fit_s = 0, set_s = 0, train_s = 0;
+  for (const Candidate& c : faces) {
+    const std::string& name = c.fit.name;
+    SequenceRenderer renderer(profiler, set.images[c.index], c.fit, mode);
+    // 1. The capture: the generic Tracker on the prompts; the captured frames' images are kept.
+    std::vector<cv::Mat> shown(cal.size());
+    const FrameDisturbance keep = [&](size_t i, SyntheticFrame& f) {
+      if (is_capture(cal[i])) shown[i] = f.image.clone();
+    };
+    auto cal_evals = track_sequence(generic, renderer, cal, name + " calibration", int(cal.size()), nullptr, nullptr, keep);
+    if (!cal_evals) return error(cal_evals.error().to_string(), 1);
+    std::vector<train::CapturedFrame> captured;
+    std::vector<Landmarks2d> captured_truth;
+    double capture_nme = 0;
+    for (size_t i = 0; i < cal.size(); ++i)
+      if (is_capture(cal[i]) && (*cal_evals)[i].tracked) {
+        const Landmarks2d& tracked = (*cal_evals)[i].tracked_landmarks;
+        captured.push_back({cal[i].segment.substr(std::string(kCapture).size()), shown[i],
+                            capture_inits > 0 ? train::capture_landmarks(*detect, shown[i], tracked, capture_inits, capture_weight)
+                                              : tracked});
+        capture_nme += (*cal_evals)[i].nme;
+        captured_truth.push_back((*cal_evals)[i].truth_landmarks);
+      }
+    double looked_nme = 0;
+    for (size_t i = 0; i < captured.size(); ++i) looked_nme += 100 * (captured[i].landmarks - captured_truth[i]).colwise().norm().mean() /
+                                                              (captured_truth[i].col(36) - captured_truth[i].col(45)).norm() / double(captured.size());
+    if (captured.size() < 10) return error(name + ": only " + std::to_string(captured.size()) + " frames captured", 1);
+    capture_nme /= double(captured.size());
+
+    // 2. The user model, its training set and cascade; from the second round on, each captured
+    // frame's points are averaged with the last round's user cascade's look at it (self-training).
+    const cv::Mat& img = set.images[c.index];
+    PinholeCamera start{1.2 * std::max(img.cols, img.rows), img.cols, img.rows};  // the Tracker's start guess
+    std::optional<train::UserModel> user;
+    std::optional<FixedModel> cascade;
+    std::optional<train::UserTrainingSet> tset;
+    train::UserTrainReport rep;
+    double t_fit = 0, t_set = 0, t_train = 0, label_nme = 0;
+    for (int round = 0; round < rounds; ++round) {
+      if (round > 0) {
+        const Cascade last(FixedRegressor(std::move(*cascade)));
+        for (train::CapturedFrame& f : captured)
+          f.landmarks = train::capture_landmarks(last, f.image, f.landmarks, 1, 0.5, true);
+      }
+      auto t0 = std::chrono::steady_clock::now();
+      auto u = train::fit_user(model, captured, start, fo);
+      if (!u) return error(name + ": user fit: " + u.error().to_string(), 1);
+      user.emplace(std::move(*u));
+      t_fit += seconds_since(t0);
+      t0 = std::chrono::steady_clock::now();
+      auto ts = train::user_training_set(profiler, captured, *user, so);
+      if (!ts) return error(name + ": user training set: " + ts.error().to_string(), 1);
+      tset.emplace(std::move(*ts));
+      t_set += seconds_since(t0);
+      // The training labels of the captured frames against the render's truth (what the cascade can learn at best).
+      label_nme = 0;
+      for (size_t i = 0; i < captured.size(); ++i) {
+        std::vector<float> t(2 * kNumLandmarks);
+        for (int k = 0; k < kNumLandmarks; ++k) t[2 * size_t(k)] = float(captured_truth[i](0, k)), t[2 * size_t(k) + 1] = float(captured_truth[i](1, k));
+        label_nme += train::nme_percent(t, tset->landmarks[i]) / double(captured.size());
+      }
+      t0 = std::chrono::steady_clock::now();
+      auto cas = train::train_user_cascade(*tset, *detector, to, &rep);
+      if (!cas) return error(name + ": user cascade: " + cas.error().to_string(), 1);
+      cascade.emplace(std::move(*cas));
+      t_train += seconds_since(t0);
+      std::fprintf(stderr, "facet-eval synthetic --per-user: %s round %d: label NME %.2f%%\n", name.c_str(), round + 1, label_nme);
+    }
+    fit_s += t_fit, set_s += t_set, train_s += t_train;
+
+    // 3. The test sequence, three ways.
+    auto evaluate = [&](Tracker& tracker, const char* label) -> Result<std::vector<FrameEval>> {
+      return track_sequence(tracker, renderer, test, name + " " + label, int(test.size()), nullptr, nullptr);
+    };
+    auto user_tracker = [&](std::optional<Cascade> track) {
+      EvaluationSetup s = base;
+      s.options.camera = CameraIntrinsics{2 * std::atan(0.5 * img.cols / user->camera.focal_px) * 180 / std::numbers::pi, 0};
+      s.tuning.identity = user->identity;
+      return create_tracker(*detect, std::move(track), model, s.options, s.tuning);
+    };
+    auto g = evaluate(generic, "generic");
+    if (!g) return error(g.error().to_string(), 1);
+    auto ti = user_tracker(generic_track);
+    if (!ti) return error(ti.error().to_string(), 1);
+    auto id = evaluate(**ti, "identity");
+    if (!id) return error(id.error().to_string(), 1);
+    auto tu = user_tracker(Cascade(FixedRegressor(std::move(*cascade))));
+    if (!tu) return error(tu.error().to_string(), 1);
+    auto us = evaluate(**tu, "user");
+    if (!us) return error(us.error().to_string(), 1);
+    all_generic.add(*g, test), all_identity.add(*id, test), all_user.add(*us, test);
+
+    const SyntheticSummary sg = summarise(*g), si = summarise(*id), su = summarise(*us);
+    const double u_err = train::identity_shape_nme(model, user->identity, c.fit.identity, c.fit.camera),
+                 u0_err = train::identity_shape_nme(model, Eigen::VectorXd::Zero(c.fit.identity.size()), c.fit.identity, c.fit.camera);
+    std::printf("per_user_face %s captured=%zu capture_nme=%.2f%% looked_nme=%.2f%% label_nme=%.2f%% fit_nme3d=%.2f%% focal_px=%.0f identity_shape_nme=%.2f%% "
+                "(mean face %.2f%%) train_images=%zu pairs=%zu energy_kept=%.3f fit_s=%.1f set_s=%.1f train_s=%.1f "
+                "nme generic=%.2f%% identity=%.2f%% user=%.2f%% rot_err_deg %.2f/%.2f/%.2f expr_mae %.4f/%.4f/%.4f\n",
+                name.c_str(), captured.size(), capture_nme, looked_nme, label_nme, user->mean_nme_3d, user->camera.focal_px, u_err, u0_err,
+                rep.images, rep.pairs, rep.energy_kept, t_fit, t_set, t_train, sg.nme_mean, si.nme_mean, su.nme_mean,
+                sg.rot_mean, si.rot_mean, su.rot_mean, sg.expr_mae, si.expr_mae, su.expr_mae);
+    std::fflush(stdout);
+  }
+  print_mode("generic", all_generic);
+  print_mode("identity", all_identity);
+  print_mode("user", all_user);
+  const SyntheticSummary sg = summarise(all_generic.frames), su = summarise(all_user.frames);
+  const double n = double(faces.size());
+  std::printf("per_user faces=%zu nme_ratio=%.3f expr_mae_ratio=%.3f rot_err_ratio=%.3f nme_generic=%.2f%% nme_user=%.2f%% "
+              "expr_mae_generic=%.4f expr_mae_user=%.4f rot_err_generic_deg=%.2f rot_err_user_deg=%.2f fit_s=%.1f "
+              "set_s=%.1f train_s=%.1f\n",
+              faces.size(), su.nme_mean / sg.nme_mean, su.expr_mae / sg.expr_mae, su.rot_mean / sg.rot_mean, sg.nme_mean,
+              su.nme_mean, sg.expr_mae, su.expr_mae, sg.rot_mean, su.rot_mean, fit_s / n, set_s / n, train_s / n);
+  return 0;
+}
+
+}  // namespace facet::tracker::tools

@@ -1,0 +1,179 @@
+// The per-user mode's bench side (user_model.h): the joint user fit, the user's training set and
+// cascade.
+#include "train/user_model.h"
+
+#include <algorithm>
+#include <opencv2/imgproc.hpp>
+#include <random>
+
+#include "facet/tracker/fitter.h"
+#include "train/quantize.h"
+
+namespace facet::tracker::train {
+
+Landmarks2d capture_landmarks(const Cascade& detect, const cv::Mat& bgr, const Landmarks2d& tracked, int inits,
+                              double tracked_weight, bool from_points) {
+  cv::Mat grey;
+  cv::cvtColor(bgr, grey, cv::COLOR_BGR2GRAY);
+  const hal::LumaView img{grey.data, grey.cols, grey.rows, int(grey.step)};
+  std::vector<float> pts(2 * kNumLandmarks), start(2 * kNumLandmarks), out(2 * kNumLandmarks);
+  for (int k = 0; k < kNumLandmarks; ++k) pts[2 * size_t(k)] = float(tracked(0, k)), pts[2 * size_t(k) + 1] = float(tracked(1, k));
+  const FaceBox l = landmark_bbox(pts);
+  float bx = 0, by = 0, bw = 0, bh = 0;
+  box_from_landmark_box(detect.landmark_box_to_box(), l.x, l.y, l.w, l.h, bx, by, bw, bh);
+  if (from_points) start = pts;
+  else initial_landmarks(detect.box_to_shape(), detect.mean_shape(), bx, by, bw, bh, start);
+  RegressorWorkspace ws;
+  detect.prepare(ws, inits);
+  run_mirror_averaged(img, start, out, ws, [&](std::span<const float> st, std::span<float> o) {
+    detect.run_median(img, st, inits, o, ws);
+  });
+  Landmarks2d p;
+  for (int k = 0; k < kNumLandmarks; ++k)
+    for (int c = 0; c < 2; ++c)
+      p(c, k) = tracked_weight * tracked(c, k) + (1 - tracked_weight) * double(out[2 * size_t(k) + size_t(c)]);
+  return p;
+}
+
+Result<UserModel> fit_user(const FaceModel& model, std::span<const CapturedFrame> frames, const PinholeCamera& start,
+                           const UserFitOptions& options) {
+  if (frames.empty()) return fail(EINVAL, "user fit: no captured frame");
+  // DEM's joint solve (identity prior per frame, golden-section search on log f), over every
+  // captured frame: a negative expression distance lets each one join.
+  DemOptions dem;
+  dem.max_frames = int(frames.size());
+  dem.min_expression_distance = -1;
+  dem.lambda_identity = options.lambda_identity;
+  dem.adapt_focal = options.adapt_focal;
+  dem.min_focal_px = options.min_focal_px;
+  dem.max_focal_px = options.max_focal_px;
+  dem.focal_updates = 1;
+  dem.focal_steps = options.focal_steps;
+  dem.contour_rounds = options.contour_rounds;
+  dem.iterations = options.iterations;
+  DemAdapter adapter(model, dem, start);
+  for (const CapturedFrame& f : frames) adapter.offer(f.landmarks, DdeShape{});
+  if (auto e = adapter.update(); !e) return unexpected<Error>(e.error());
+
+  // Per-frame P at that u and f, solved to convergence (the fitter's defaults, u held).
+  UserModel user;
+  user.identity = adapter.identity();
+  user.camera = start;
+  user.camera.focal_px = adapter.focal_px();
+  std::vector<FitObservation> obs;
+  for (const CapturedFrame& f : frames) obs.push_back({f.landmarks, user.camera});
+  FitOptions fo;
+  fo.solve_identity = false;
+  auto fit = fit_subject(model, obs, fo, &user.identity);
+  if (!fit) return unexpected<Error>(fit.error());
+  for (size_t i = 0; i < frames.size(); ++i) {
+    user.frames.push_back(fit_record(frames[i].prompt, user.camera, *fit, i));
+    // Each frame's own solve converges (or not) with the joint one; the records are the user's, not
+    // an annotation's, and the profiler's check is on their residual and identity.
+    user.frames.back().converged = true;
+    user.mean_nme_3d += fit->images[i].nme_3d / double(frames.size());
+  }
+  return user;
+}
+
+double identity_shape_nme(const FaceModel& model, const Eigen::VectorXd& a, const Eigen::VectorXd& b,
+                          const PinholeCamera& cam) {
+  DdeShape p;
+  p.rotation = rotation_from_euler_deg(0, 0, 0);
+  p.translation_mm = Eigen::Vector3d(0, 0, 700);
+  const Landmarks2d la = project_landmarks(model, a, cam, p), lb = project_landmarks(model, b, cam, p);
+  return 100 * (la - lb).colwise().norm().mean() / (lb.col(36) - lb.col(45)).norm();
+}
+
+Result<UserTrainingSet> user_training_set(const Profiler& profiler, std::span<const CapturedFrame> frames,
+                                          const UserModel& user, const UserSetOptions& options) {
+  if (frames.size() != user.frames.size())
+    return fail(EINVAL, "user training set: " + std::to_string(frames.size()) + " frames but " +
+                            std::to_string(user.frames.size()) + " fits");
+  std::mt19937_64 rng(options.seed);
+  std::uniform_real_distribution<double> u01(0, 1);
+  auto sym = [&](double a) { return a * (2 * u01(rng) - 1); };
+  UserTrainingSet set, views_set;  // the frames, then their views (appended at the end)
+  auto push = [](UserTrainingSet& to, const cv::Mat& image, const Landmarks2d& p) {
+    std::vector<float> v(2 * kNumLandmarks);
+    for (int k = 0; k < kNumLandmarks; ++k) v[2 * size_t(k)] = float(p(0, k)), v[2 * size_t(k) + 1] = float(p(1, k));
+    to.images.push_back(image);
+    to.landmarks.push_back(std::move(v));
+  };
+  for (size_t i = 0; i < frames.size(); ++i) {
+    FitRecord rec = user.frames[i];
+    rec.shape.displacement *= options.keep_displacement;  // the refined landmarks: 3D part + a share of D
+    push(set, frames[i].image, profiler.view_landmarks(rec, {}));
+    ++set.frames;
+    if (check_fit(rec) != FitCheck::kOk) {
+      ++set.skipped_frames;
+      continue;
+    }
+    const Eigen::Vector3d eu = euler_deg_from_rotation(rec.shape.rotation);
+    std::vector<ViewChange> changes;
+    for (int v = 0; v < options.views_per_frame; ++v) {
+      ViewChange c;
+      // The view's absolute pose within the profiler's range (|yaw| ≤ 45°, |pitch| ≤ 25°).
+      const double yaw = std::clamp(eu.x() + sym(options.yaw_deg), -45.0, 45.0);
+      const double pitch = std::clamp(eu.y() + sym(options.pitch_deg), -25.0, 25.0);
+      c.offset = {yaw - eu.x(), pitch - eu.y(), sym(options.roll_deg)};
+      if (options.profiler_expressions) {
+        // facet-profile's expression views: another captured frame's expression (p = 1/2), then
+        // eyes closed (p = 0.6): the capture's wink alone teaches neither a blink nor the other eye.
+        size_t j = size_t(u01(rng) * double(frames.size()));
+        c.expression = expression_view(rec.shape.expression, user.frames[std::min(j, frames.size() - 1)].shape.expression, rng);
+      } else if (frames.size() > 1 && u01(rng) < options.p_other_expression) {
+        size_t j = size_t(u01(rng) * double(frames.size() - 1));
+        if (j >= i) ++j;
+        c.expression = user.frames[std::min(j, frames.size() - 1)].shape.expression;
+      }
+      changes.push_back(c);
+    }
+    auto views = profiler.render_changes(frames[i].image, rec, changes);
+    if (!views) return unexpected<Error>(views.error());
+    for (const ProfiledView& v : *views) push(views_set, v.image, v.landmarks), ++set.views;
+  }
+  set.images.insert(set.images.end(), views_set.images.begin(), views_set.images.end());
+  set.landmarks.insert(set.landmarks.end(), views_set.landmarks.begin(), views_set.landmarks.end());
+  return set;
+}
+
+UserTrainOptions::UserTrainOptions() {
+  train.stages = 10;
+  train.ferns = 100;
+  train.depth = 5;
+  train.points = 400;
+  train.point_radius_first = 0.6f;
+  train.point_radius_last = 0.2f;
+  train.best_threshold = true;
+  train.learning_rate = 0.85f;
+  train.seed = 1;
+  train.threads = 2;
+  pairs.oversample = 20;
+  pairs.p_tracking = 0.8f;
+  pairs.track_shape_mix = 1;
+  pairs.track_jitter = 0.06f;
+  pairs.seed = train.seed * 7919 + 17;  // as facet-train derives it
+}
+
+Result<FixedModel> train_user_cascade(const UserTrainingSet& set, FaceDetector& detector, const UserTrainOptions& options,
+                                      UserTrainReport* report, const TrainProgress& progress) {
+  TrainingImages ti;
+  if (auto ok = prepare_training_images(set.images, set.landmarks, options.mirror, detector, ti); !ok)
+    return unexpected<Error>(ok.error());
+  std::vector<TrainSample> samples = landmark_pairs(ti.truth, ti.boxes, ti.mean, ti.stats, options.pairs);
+  LandmarkSpace space;
+  const std::vector<float> scale(size_t(space.dim()), 1.f);
+  auto model = train_regressor(ti.views, samples, space, ti.mean, scale, options.train, nullptr, progress);
+  if (!model) return unexpected<Error>(model.error());
+  model->kind = ShapeKind::kLandmarks2d;
+  model->box_to_shape = ti.stats.box_to_shape;
+  model->landmark_box_to_box = ti.stats.landmark_box_to_box;
+  QuantizeReport q;
+  auto fixed = quantize(*model, QuantizeOptions{options.rank}, &q);
+  if (!fixed) return unexpected<Error>(fixed.error());
+  if (report) *report = {ti.count(), samples.size(), ti.detected, q.energy_kept};
+  return fixed;
+}
+
+}  // namespace facet::tracker::train

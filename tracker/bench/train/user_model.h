@@ -1,0 +1,124 @@
+#pragma once
+// The per-user mode of 3D shape regression (Cao et al. 2013; survey §3; issue 34), bench side:
+// from a calibration capture (frames of one person with the generic Tracker's landmarks on them)
+//  1. the user model: one identity u and the camera's f fitted jointly over all captured frames,
+//     per-frame pose and expression (fit_user: DEM's joint solve and focal search, DemAdapter,
+//     over every frame instead of DEM's 8), no manual correction;
+//  2. the user's training set: every captured frame with its landmarks refined by that fit (the
+//     3D part plus a share of D) and its re-posed, re-expressed views (the profiler's warp, as
+//     facet-profile augments the training faces: the expressions are the user's own captured ones);
+//  3. the user's tracking cascade: the shipped tracking cascade's training recipe on that set,
+//     quantised to the fixed-point runtime (train_user_cascade).
+// At run time the Tracker runs the user cascade as its tracking cascade
+// (TrackerOptions::tracking_regressor_path) with u held (TrackerTuning::identity) and f known
+// (TrackerOptions::camera); the detection cascade stays the generic one.
+//
+// Deterministic for the given seeds and thread count. Thread safety: pure functions.
+
+#include <Eigen/Core>
+#include <opencv2/core.hpp>
+#include <span>
+#include <string>
+#include <vector>
+
+#include "facet/hal/error.h"
+#include "facet/tracker/cascade.h"
+#include "facet/tracker/face_detector.h"
+#include "facet/tracker/face_model.h"
+#include "facet/tracker/fixed_regressor.h"
+#include "model/fits_file.h"
+#include "train/pairs.h"
+#include "train/profiler.h"
+#include "train/trainer.h"
+
+namespace facet::tracker::train {
+
+// One accepted calibration frame: the image (BGR 8-bit) and the generic Tracker's 68 points on it.
+struct CapturedFrame {
+  std::string prompt;  // what the user was asked to do ("yaw+30", "smile", ...)
+  cv::Mat image;
+  Landmarks2d landmarks;
+};
+
+// A captured frame's landmarks from a still look: the detection cascade `detect` with `inits`
+// starts, each also mirrored (as the Tracker after a detection), from the box the detector would
+// give for the tracked points, averaged with the tracked points themselves with weight
+// `tracked_weight` (0: the fresh look alone). A captured frame is still and one of ~60, so it can
+// afford the detection's effort; the two looks' errors are partly independent.
+// `from_points`: the cascade starts at the tracked points themselves (a tracking cascade, e.g. the
+// user's own in a second round) instead of the mean shape in their box.
+Landmarks2d capture_landmarks(const Cascade& detect, const cv::Mat& bgr, const Landmarks2d& tracked, int inits = 9,
+                              double tracked_weight = 0.5, bool from_points = false);
+
+struct UserFitOptions {
+  double lambda_identity = 5;  // per captured frame (DemOptions::lambda_identity)
+  bool adapt_focal = true;     // false: f is the start camera's
+  double min_focal_px = 200, max_focal_px = 20000;
+  int focal_steps = 8;                       // golden-section steps on log f
+  int contour_rounds = 1, iterations = 15;   // solver effort of each joint solve (DEM's)
+};
+
+struct UserModel {
+  Eigen::VectorXd identity;      // u, the face model's K modes
+  PinholeCamera camera;          // the capture's camera with the fitted (or given) f
+  std::vector<FitRecord> frames; // per captured frame: its P = (R, t, e), D = observed − 3D part
+  double mean_nme_3d = 0;        // % : mean over frames of the 3D part's NME against the landmarks
+};
+
+// Fails when no frame is given or the joint solve fails. `start`: the frames' camera (its size;
+// its f is the search's start, or the result when !adapt_focal).
+Result<UserModel> fit_user(const FaceModel& model, std::span<const CapturedFrame> frames, const PinholeCamera& start,
+                           const UserFitOptions& options = {});
+
+// How far apart two identities' faces are: the NME (% of b's outer-eye distance) between their
+// neutral frontal landmarks at `cam`, 700 mm away. Coefficients of u are not all observable from 68
+// points (notes/fit-feasibility.md); the landmark shape they make is what the tracker uses.
+double identity_shape_nme(const FaceModel& model, const Eigen::VectorXd& a, const Eigen::VectorXd& b,
+                          const PinholeCamera& cam);
+
+struct UserSetOptions {
+  // Share of the joint fit's D kept in a frame's training landmarks: 0 = the model's landmarks of
+  // the fitted (u, R, t, e) (the tracker's noise refined away), 1 = the tracker's points as they are.
+  double keep_displacement = 0.5;
+  int views_per_frame = 6;     // re-posed views of each captured frame
+  double yaw_deg = 25, pitch_deg = 12, roll_deg = 8;  // view offsets U(−a, a) (the result clamped to ±45°, ±25°)
+  // true: a view's expression is expression_view's (profiler.h: another captured frame's with p = 1/2,
+  // then the eyes closed to U(0.4, 1) with p = 0.6), as facet-profile's expression views; false: another
+  // captured frame's fitted expression with p_other_expression, else the frame's own.
+  bool profiler_expressions = true;
+  double p_other_expression = 0.5;
+  uint64_t seed = 1;
+};
+
+struct UserTrainingSet {
+  std::vector<cv::Mat> images;                 // BGR, the captured frames first, then the views
+  std::vector<std::vector<float>> landmarks;   // 136 floats per image, px
+  int frames = 0, views = 0, skipped_frames = 0;  // skipped: the fit failed check_fit (no views)
+};
+
+// `frames` and `user.frames` in the same order.
+Result<UserTrainingSet> user_training_set(const Profiler& profiler, std::span<const CapturedFrame> frames,
+                                          const UserModel& user, const UserSetOptions& options = {});
+
+// The shipped tracking cascade's recipe (tracker/models/README.md, landmarks_track.qmodel) with a
+// smaller fern count: 80 % tracking pairs from the truth moved towards another image's shape by
+// U[0, 1] and jittered by σ 0.06, thresholds by the best split, learning rate 0.85, points around
+// the landmarks from 0.6 to 0.2 eye distances; quantised at `rank`.
+struct UserTrainOptions {
+  TrainOptions train;
+  PairOptions pairs;
+  bool mirror = true;  // also the mirrored images (a wink captured on one side serves the other)
+  int rank = 32;
+  UserTrainOptions();
+};
+
+struct UserTrainReport {
+  size_t images = 0, pairs = 0;
+  int detected = 0;
+  double energy_kept = 0;  // quantisation (QuantizeReport)
+};
+
+Result<FixedModel> train_user_cascade(const UserTrainingSet& set, FaceDetector& detector, const UserTrainOptions& options,
+                                      UserTrainReport* report = nullptr, const TrainProgress& progress = {});
+
+}  // namespace facet::tracker::train
