@@ -207,6 +207,14 @@ TEST(Gaze, EstimatorHoldsThroughABlink) {
   est.write_blinks(w);
   EXPECT_FLOAT_EQ(w[size_t(arkit_index("eyeBlinkRight"))], float(est.blinks()[0]));
   EXPECT_FLOAT_EQ(w[size_t(arkit_index("eyeBlinkLeft"))], 0.25f);
+  // A refit that reads more than the image keeps its value (a narrow eye the image cannot tell
+  // from a closed one).
+  const auto g5 = est.update(centred.view(), s, shape, u, cam);
+  ASSERT_LT(est.blinks()[0], 0.5);
+  EXPECT_TRUE(g5[0].seen);
+  w[size_t(arkit_index("eyeBlinkRight"))] = 0.7f;
+  est.write_blinks(w);
+  EXPECT_FLOAT_EQ(w[size_t(arkit_index("eyeBlinkRight"))], 0.7f);
 }
 
 }  // namespace

@@ -330,7 +330,7 @@ std::array<EyeGaze, 2> GazeEstimator::update(const hal::LumaView& img, const Lan
 void GazeEstimator::write_blinks(std::array<float, kNumBlendshapes>& arkit) const {
   static const int index[2] = {arkit_index("eyeBlinkRight"), arkit_index("eyeBlinkLeft")};
   for (int eye = 0; eye < 2; ++eye)
-    if (!std::isnan(blink_[size_t(eye)]) && index[eye] >= 0) arkit[size_t(index[eye])] = float(blink_[size_t(eye)]);
+    if (!std::isnan(blink_[size_t(eye)]) && index[eye] >= 0) arkit[size_t(index[eye])] = std::max(arkit[size_t(index[eye])], float(blink_[size_t(eye)]));
 }
 
 }  // namespace facet::tracker

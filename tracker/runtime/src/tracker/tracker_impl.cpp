@@ -460,7 +460,7 @@ class CascadeTracker final : public Tracker {
     for (int i = 0; i < kNumLandmarks; ++i) s(0, i) = out_[2 * size_t(i)], s(1, i) = out_[2 * size_t(i) + 1];
     r.eyes = gaze_.update(img, s, shape_, identity_, camera_);
     write_eye_look(r.eyes, r.blendshapes);
-    gaze_.write_blinks(r.blendshapes);  // each eye's lids from the image (gaze.h BlinkEstimator)
+    gaze_.write_blinks(r.blendshapes);  // max(the refit, each eye's lids from the image): gaze.h
     r.times_us.post_process += float(us_since(t0));
   }
 

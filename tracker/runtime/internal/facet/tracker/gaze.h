@@ -138,8 +138,9 @@ class GazeEstimator {
   // The frame's eyeBlink per eye from the image (BlinkEstimator), [0] right, [1] left; NaN where
   // the eye could not be measured. An eye whose image blink is above kBlinkHold is held too.
   const std::array<double, 2>& blinks() const { return blink_; }
-  // Writes eyeBlinkRight / eyeBlinkLeft into `arkit` where blinks() has a value (the refit's
-  // weight stays where it has none).
+  // eyeBlinkRight / eyeBlinkLeft in `arkit` (the refit's weights) become max(the refit's, blinks())
+  // where blinks() has a value: the image reads the blinks and winks the cascade misses, the refit
+  // the narrow eyes whose open band looks like a closed one (docs/eyes.md).
   void write_blinks(std::array<float, kNumBlendshapes>& arkit) const;
   static constexpr double kNoBlink = std::numeric_limits<double>::quiet_NaN();
   // Weight of the new frame in the exponential smoothing of the angles: kSmoothing for a change of
