@@ -182,8 +182,7 @@ r="$cache/initrd.root"
 rm -rf "$r"
 mkdir -p "$r"/{bin,sbin,proc,sys,dev,tmp,mnt,lib/modules/"$kver"}
 cp "$busybox" "$r/bin/busybox"
-# Every applet (the host's busybox-static lists them; the same Debian version on each arch): the
-# foreign-arch checks run in the initramfs itself.
+# Every applet (the host's busybox-static lists them; the same Debian version on each arch).
 for a in $(/bin/busybox --list); do
   [ "$a" = busybox ] || ln -s busybox "$r/bin/$a"
 done

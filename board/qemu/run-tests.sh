@@ -2,8 +2,11 @@
 # The emulated board's test suite: Debian's own kernel under qemu (TCG), facet's binaries from the
 # build folder run against the kernel's real interfaces (vivid and vimc cameras, dummy_hcd USB
 # gadget and host, bochs-display and vkms). One VM per check script of board/qemu/checks/ (amd64)
-# or board/qemu/checks/arm64/ (--arch arm64); scripts with the same "# facet-vm-group: NAME" line
-# share one VM, run one after the other in file order (a boot saved per script). Prints each check as `PASS name`, `FAIL name: reason`
+# or board/qemu/checks/arm64/ (--arch arm64: one VM for all); scripts with the same
+# "# facet-vm-group: NAME" line share one VM, run one after the other in file order (a boot saved
+# per script). arm64: facet cross-built (build-arm64/, cmake/aarch64-sysroot.cmake) against an
+# unpacked Debian arm64 sysroot (sysroot.sh), which is also the guest's root: the same check
+# scripts run there (bash, python3, v4l2-ctl of Debian arm64). Prints each check as `PASS name`, `FAIL name: reason`
 # or `PENDING name: why` and ends with `N passed, M failed` (pending ones are not counted);
 # exits 0 when nothing failed and something passed, else 1; 2 on a set-up error.
 # Kernel, modules and initramfs are prepared by prep.sh and cached under
@@ -14,7 +17,8 @@
 # Usage: board/qemu/run-tests.sh [options]
 #   --arch amd64|arm64  guest architecture (default amd64; arm64: qemu-system-aarch64 -M virt)
 #   --only NAME[,NAME]  run only these check scripts (file names without NN- and .sh)
-#   --build-dir DIR     facet's build folder (default: build/ of this clone)
+#   --build-dir DIR     facet's build folder (default: build/ of this clone; arm64: build-arm64/,
+#                       configured here with cmake/aarch64-sysroot.cmake when it is not)
 #   --no-setup          skip board/host/setup.sh --no-build (packages) and the build step
 #   --timeout S         per-VM limit in seconds (default 300)
 #   --keep              keep the run folder (logs) even when everything passed
@@ -29,7 +33,7 @@ usage() {
 
 arch=amd64
 only=""
-build_dir="$repo_root/build"
+build_dir=""
 setup=1
 vm_timeout=300
 keep=0
@@ -47,6 +51,10 @@ while [ $# -gt 0 ]; do
   shift
 done
 arch_check "$arch"
+if [ -z "$build_dir" ]; then
+  build_dir="$repo_root/build"
+  [ "$arch" = amd64 ] || build_dir="$repo_root/build-$arch"
+fi
 build_dir=$(cd "$build_dir" 2>/dev/null && pwd || echo "$build_dir")
 
 # --- host packages and facet's binaries ---
@@ -62,14 +70,24 @@ if [ "$arch" = amd64 ]; then
   targets=(facetd facet-hal-probe facet-avatar facet-hid-descriptor facet-gadget facetctl facet-image facet-v4l2-feed)
 else
   need_cmd qemu-system-aarch64 qemu-system-arm
-  qemu=(qemu-system-aarch64 -M virt -cpu cortex-a72 -m 1024)
+  qemu=(qemu-system-aarch64 -M virt -cpu cortex-a72 -m 2048)
   console=ttyAMA0
   checks_dir="$qemu_dir/checks/arm64"
-  targets=(facetd facet-hid-descriptor)  # run on the host: they make the guest's inputs
+  targets=(facetd facet-hal-probe facet-hid-descriptor)
+  need_cmd aarch64-linux-gnu-g++ crossbuild-essential-arm64
+  # The arch must be in apt's lists before sysroot.sh resolves packages: prep.sh adds it.
+  dpkg --print-foreign-architectures | grep -qx arm64 || "$qemu_dir/prep.sh" --arch arm64 > /dev/null
+  sysroot=$("$qemu_dir/sysroot.sh")
 fi
 need_cmd socat socat
 if [ $setup -eq 1 ] && [ ${#targets[@]} -gt 0 ]; then
-  if [ ! -f "$build_dir/build.ninja" ]; then
+  if [ "$arch" = arm64 ] && [ ! -f "$build_dir/build.ninja" ]; then
+    progress "configuring $build_dir (cmake/aarch64-sysroot.cmake, FACET_FIRMWARE_ONLY)"
+    cmake -S "$repo_root" -B "$build_dir" -G Ninja -DCMAKE_TOOLCHAIN_FILE="$repo_root/cmake/aarch64-sysroot.cmake" \
+      -DFACET_ARM64_SYSROOT="$sysroot" -DFACET_FIRMWARE_ONLY=ON -DCMAKE_BUILD_TYPE=RelWithDebInfo \
+      -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O2 -DNDEBUG" -DCMAKE_C_FLAGS_RELWITHDEBINFO="-O2 -DNDEBUG" > /dev/null ||
+      die "configuring $build_dir for arm64 failed"
+  elif [ ! -f "$build_dir/build.ninja" ]; then
     progress "configuring $build_dir (cmake --preset default)"
     [ "$build_dir" = "$repo_root/build" ] || die "$build_dir is not configured (cmake -B $build_dir)"
     (cd "$repo_root" && cmake --preset default >/dev/null)
@@ -112,14 +130,7 @@ else
   progress "no sample clip (build/samples/franck.mp4 or ../shared/data/video/franck.mp4): the facetd checks fail"
 fi
 if [ "$arch" = arm64 ]; then
-  # The arm64 guest cannot run this build: facet's HID descriptor and reports (facetd's hid sink
-  # writing a file, replay camera) are made here and replayed there through the gadget.
-  progress "making facet's HID descriptor and 40 reports for the arm64 guest"
-  "$build_dir/bin/facet-hid-descriptor" tracking > "$run/hid-desc.bin"
-  printf '{"schema_version":1,"board":"qemu","camera":{"uri":"replay:%s?pace=fast"},"sinks":{"hid":{"path":"%s"}},"log_level":"warn"}\n' \
-    "$run/franck.mp4" "$run/hid-reports.bin" > "$run/hid-reports.json"
-  "$build_dir/bin/facetd" --board qemu --board-dir "$repo_root/board" --config "$run/hid-reports.json" \
-    --max-frames 40 > "$run/hid-reports.log" 2>&1 || die "facetd making the HID reports failed ($run/hid-reports.log)"
+  file -L "$build_dir/bin/facetd" | grep -q 'ARM aarch64' || die "$build_dir/bin/facetd is not an aarch64 binary"
 fi
 cat > "$run/guest.env" <<EOF
 FACET_ROOT=$repo_root
@@ -184,7 +195,7 @@ run_vm() {
   if [ "$arch" = amd64 ]; then
     extra=(-vga none -device bochs-display)
   else
-    append+=" facet.raw=1"  # the host's x86-64 userland cannot run: busybox in the initramfs
+    append+=" facet.root=$sysroot"  # the host's x86-64 userland cannot run there
   fi
   # A script may ask for more time than --timeout with a line "# facet-vm-timeout: SECONDS"; a
   # VM running several has the sum of theirs.
@@ -284,6 +295,7 @@ for s in "$checks_dir"/[0-9][0-9]-*.sh; do
   scripts+=("$s")
   g=$(sed -n 's/^# facet-vm-group: \([a-z0-9-]*\)$/\1/p' "$s" | head -n 1)
   [ -n "$g" ] || g=$n
+  [ "$arch" = amd64 ] || g=$arch  # few scripts: one boot
   [ -n "${vm_scripts[$g]:-}" ] || vms+=("$g")
   vm_scripts[$g]="${vm_scripts[$g]:-} $s"
 done
