@@ -122,6 +122,26 @@ progress "preparing the $arch kernel and initramfs (prep.sh)"
 "$qemu_dir/prep.sh" --arch "$arch" --into "$run" > /dev/null
 prepared=$run
 abi=$(cat "$prepared/abi")
+if [ "$arch" = amd64 ]; then
+  # The shared libraries of facet's binaries (about 260 files, 300 MB: OpenCV's videoio and
+  # imgcodecs bring GDAL, GStreamer, FFmpeg) go into the initramfs, uncompressed, appended as a
+  # second cpio archive: the kernel unpacks it into its rootfs and the guest's processes load them
+  # from memory (init: LD_LIBRARY_PATH=/facet-libs). Over 9p, each process start faulted them in
+  # page by page: facet-hal-probe --help took 35 s cold and 11 s warm there against 7 s from
+  # memory (TCG, load average 11; docs/emulated-board.md).
+  libs="$run/libs.root/facet-libs"
+  mkdir -p "$libs"
+  ldd "${targets[@]/#/$build_dir/bin/}" | awk '$2 == "=>" && $3 ~ /^\// { print $1, $3 }' | sort -u |
+    while read -r soname path; do ln -sf "$path" "$libs/$soname"; done
+  [ "$(ls "$libs" | wc -l)" -gt 0 ] || die "ldd found no library of ${targets[*]}"
+  # The kernel takes an uncompressed archive after the gzip'd one at a 4-byte-aligned offset
+  # (zero bytes between archives are skipped): pad to 512.
+  pad=$(( (512 - $(stat -c %s "$run/initrd.gz") % 512) % 512 ))
+  head -c "$pad" /dev/zero >> "$run/initrd.gz"
+  (cd "$run/libs.root" && find . | cpio -o -H newc -L --quiet) >> "$run/initrd.gz" ||
+    die "packing the libraries of ${targets[*]} into the initramfs failed"
+  rm -rf "$run/libs.root"
+fi
 clip="$repo_root/build/samples/franck.mp4"
 [ -s "$clip" ] || clip="$repo_root/../shared/data/video/franck.mp4"
 if [ -s "$clip" ]; then
