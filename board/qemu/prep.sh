@@ -155,7 +155,7 @@ fi
 
 # --- the unpacked kernel with the out-of-tree modules in place ---
 kroot="$cache/kroot"
-kstamp="$stamp $(basename "$deb") $(cat "$cache/kmod/.stamp" 2>/dev/null)"  # rebuilt modules: unpack again
+kstamp="$stamp $(basename "$deb") $(cat "$cache/kmod/.stamp" 2>/dev/null || true)"  # rebuilt modules: unpack again
 if [ "$(cat "$kroot/.stamp" 2>/dev/null)" != "$kstamp" ]; then
   progress "unpacking $(basename "$deb")"
   rm -rf "$kroot"
