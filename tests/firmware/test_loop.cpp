@@ -107,16 +107,20 @@ TEST(Loop, BlackFramesLoseTheFaceAndItIsRedetected) {
   auto loop = rig.make("fps=300&black_at=10&black_count=5");  // paced: the tracker sees most frames
   ASSERT_TRUE(loop->run());
   auto st = loop->stats();
-  // Unless every black frame was dropped as stale (then there is nothing to assert about tracking):
-  bool saw_black = false;
-  for (auto s : rig.tracker.seqs) saw_black = saw_black || (s >= 10 && s < 15);
-  if (saw_black) {
-    EXPECT_EQ(st.acquisitions, 2u);
-    EXPECT_EQ(st.redetections, 1u);
-    EXPECT_EQ(st.losses, 1u);
-  } else {
-    EXPECT_EQ(st.acquisitions, 1u);
+  // Which frames the tracker saw depends on scheduling (a loaded machine drops some as stale, even
+  // all of 0-9), so the expected counts follow from the frames it did see: a face before the black
+  // frames, a black one, and a face after.
+  bool face_before = false, black = false, face_after = false;
+  for (auto s : rig.tracker.seqs) {
+    face_before = face_before || s < 10;
+    black = black || (s >= 10 && s < 15);
+    face_after = face_after || s >= 15;
   }
+  ASSERT_TRUE(face_after);  // the last frame is always tracked
+  const bool lost = face_before && black;
+  EXPECT_EQ(st.losses, lost ? 1u : 0u);
+  EXPECT_EQ(st.redetections, lost ? 1u : 0u);
+  EXPECT_EQ(st.acquisitions, (face_before ? 1u : 0u) + (lost || !face_before ? 1u : 0u));
 }
 
 TEST(Loop, SlowTrackerTakesTheNewestFrameAndCountsStaleOnes) {
