@@ -31,7 +31,7 @@ every frame of the same clip.
   --poses FILE        per-frame table: frame, tracked, focal_px, eye_px (outer eye corners), tz_mm, and
                       the translation z the sinks send (sink_fixed_z_mm: raw, from a neutral that
                       ignores the camera estimate; sink_z_mm: facetd's path, the One-Euro filter then
-                      PoseConverter's offset, both following the camera estimate)
+                      PoseConverter's offset, both following the camera estimate), yaw_deg, pitch_deg
 Last stdout line: tracked=<p>% redetections=<n> agreement_dlib=<a>% jitter=<j>% ms_per_frame=<t>
   tracked: frames in state tracking whose landmarks are within 8 % NME of dlib's, over the frames
   where dlib finds the face; agreement_dlib: mean NME facet vs dlib (dlib's outer-eye distance);

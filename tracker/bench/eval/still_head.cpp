@@ -4,11 +4,18 @@
 #include <cmath>
 #include <fstream>
 
+#include <Eigen/Geometry>
+
+#include "facet/tracker/dde_shape.h"
+
 namespace facet::tracker::tools {
 
 void StillHead::add(const TrackResult& r) {
-  Row row{r.seq, r.state == TrackState::kTracking, r.focal_px, 0, r.translation_mm[2], 0, 0};
+  Row row{r.seq, r.state == TrackState::kTracking, r.focal_px, 0, r.translation_mm[2], 0, 0, 0, 0};
   if (row.tracked) {
+    const Eigen::Quaterniond q(r.rotation[0], r.rotation[1], r.rotation[2], r.rotation[3]);
+    const Eigen::Vector3d ypr = euler_deg_from_rotation(q.normalized().toRotationMatrix());
+    row.yaw = ypr.x(), row.pitch = ypr.y();
     const Point2f a = r.landmarks[36], b = r.landmarks[45];
     row.eye_px = std::hypot(double(a.x - b.x), double(a.y - b.y));
     if (!has_first_) first_z_ = row.z, has_first_ = true;
@@ -76,10 +83,10 @@ std::string StillHead::summary() const {
 
 bool StillHead::write_table(const std::string& path) const {
   std::ofstream o(path);
-  o << "frame\ttracked\tfocal_px\teye_px\ttz_mm\tsink_fixed_z_mm\tsink_z_mm\n";
+  o << "frame\ttracked\tfocal_px\teye_px\ttz_mm\tsink_fixed_z_mm\tsink_z_mm\tyaw_deg\tpitch_deg\n";
   for (const Row& r : rows_)
     o << r.seq << '\t' << int(r.tracked) << '\t' << r.focal << '\t' << r.eye_px << '\t' << r.z << '\t' << r.fixed_z
-      << '\t' << r.sink_z << '\n';
+      << '\t' << r.sink_z << '\t' << r.yaw << '\t' << r.pitch << '\n';
   return bool(o);
 }
 

@@ -32,7 +32,7 @@ class StillHead {
   // One line: "still_head band=2% eye_px_median=… frames=N of=M focal_changes=K focal_step_mm tracker=…
   // sink_fixed=… sink=… z_range_mm (the same three) z_p5_p95_mm (the same three)".
   std::string summary() const;
-  // Per-frame rows (frame, state, focal_px, eye_px, tz, sink_fixed_z, sink_z), with a header; for --poses.
+  // Per-frame rows (frame, state, focal_px, eye_px, tz, sink_fixed_z, sink_z, yaw, pitch), with a header; for --poses.
   bool write_table(const std::string& path) const;
 
  private:
@@ -40,6 +40,7 @@ class StillHead {
     uint64_t seq;
     bool tracked;
     double focal, eye_px, z, fixed_z, sink_z;
+    double yaw, pitch;  // degrees, the tracker's
   };
   double band_;
   std::vector<Row> rows_;
