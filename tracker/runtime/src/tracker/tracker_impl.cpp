@@ -238,7 +238,7 @@ class CascadeTracker final : public Tracker {
     r.times_us.regress = float(double(ws_.regress_ns + ws_track_.regress_ns) / 1000.0);
     r.state = state_;
     r.faces_seen = faces_seen_;
-    if (ok) fill(r);
+    if (ok) learn(r), fill(r);
     if (ok) track_eyes(img, r, !was_tracking);
     r.focal_px = float(camera_.focal_px);
     r.done_ns = hal::monotonic_ns();
@@ -387,8 +387,8 @@ class CascadeTracker final : public Tracker {
     return check_and_refit(img, ws, r);
   }
 
-  // The failure check and the post-processing of out_ (ws: the workspace of the cascade that
-  // made it). Fills shape_.
+  // The failure check and the refit of out_ (ws: the workspace of the cascade that made it).
+  // Fills shape_; learns nothing (learn()).
   bool check_and_refit(const hal::LumaView& img, const RegressorWorkspace& ws, TrackResult& r) {
     // Appearance check: the last stage's samples of a real face have texture; a black or flat
     // frame gives (nearly) constant samples.
@@ -408,9 +408,17 @@ class CascadeTracker final : public Tracker {
     shape_ = refit_.fit(s, identity_, camera_, &nme3d);
     r.times_us.post_process += float(us_since(t0));
     fit_nme_ = nme3d;
-    if (!(nme3d <= kMaxFitNme)) return false;
+    return nme3d <= kMaxFitNme;
+  }
+
+  // What the person's face teaches, once per frame and only from the frame's final landmarks and
+  // refit (after verify, so that a restart's discarded shape is not learnt): the rest expression
+  // and DEM's representative frames.
+  void learn(TrackResult& r) {
     if (opt_.relative_to_rest) rest_.observe(shape_.expression);  // the person's rest expression
     // DEM adaptation: representative frames refine u and f.
+    Landmarks2d s;
+    for (int i = 0; i < kNumLandmarks; ++i) s(0, i) = out_[2 * size_t(i)], s(1, i) = out_[2 * size_t(i) + 1];
     const auto t1 = std::chrono::steady_clock::now();
     collect_dem();
     if (dem_ && dem_->offer(s, shape_) && frames_since_dem_ >= kDemEvery && !(dem_worker_ && dem_worker_->busy())) {
@@ -423,7 +431,6 @@ class CascadeTracker final : public Tracker {
     }
     ++frames_since_dem_;
     r.times_us.dem += float(us_since(t1));
-    return true;
   }
 
   // TrackResult::confidence: the product of two ramps, each 1 at or below its low end and 0 at or
