@@ -337,9 +337,15 @@ TEST(Loop, RecenterReachesEverySinkBeforeItsNextPublish) {
   Rig rig2;
   auto loop2 = rig2.make("loop=1&fps=200");
   auto fut = std::async(std::launch::async, [&] { return loop2->run(); });
-  if (!eventually([&] { return loop2->stats().frames_tracked >= 3; })) {
+  // Requested once the sink has published (not only once the tracker has tracked: under load the
+  // sink's thread may not have run yet, and the request would then come before its first publish).
+  auto published = [&] {
+    std::lock_guard<std::mutex> lock(rig2.fast.mu);
+    return rig2.fast.seqs.size();
+  };
+  if (!eventually([&] { return published() >= 3; })) {
     loop2->stop();
-    FAIL() << "the loop tracked " << loop2->stats().frames_tracked << " frames in 20 s";
+    FAIL() << "the fast sink published " << published() << " results in 20 s";
   }
   loop2->request_recenter();
   for (int i = 0; i < 5000; ++i) {  // bounded: a lost request fails below instead of hanging
