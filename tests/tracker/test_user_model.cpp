@@ -258,3 +258,39 @@ TEST(UserTracker, HeldIdentityIsUsedAndDemDoesNotRun) {
 
 }  // namespace
 }  // namespace facet::tracker
+
+namespace facet::tracker::tools {
+namespace {
+
+// facet-eval synthetic reads the --user-* options before it fits any face: a bad number is refused
+// at once, by name, and a good one reaches the options.
+TEST(UserOptions, ParsedUpFrontAndBadNumbersNamed) {
+  auto parse = [](std::vector<std::string> words) {
+    words.insert(words.begin(), "facet-eval");
+    std::vector<char*> argv;
+    for (std::string& w : words) argv.push_back(w.data());
+    const hal::Args args(int(argv.size()), argv.data(), {"user-no-eye-views"},
+                         {"user-ferns", "user-rounds", "user-keep-d", "user-capture-weight"});
+    return per_user_options(args);
+  };
+  const PerUserOptions defaults = parse({});
+  EXPECT_EQ(defaults.rounds, 1);
+  EXPECT_EQ(defaults.capture_inits, 9);
+  EXPECT_EQ(defaults.train.train.ferns, train::UserTrainOptions().train.ferns);
+  const PerUserOptions set = parse({"--user-ferns", "40", "--user-rounds", "2", "--user-no-eye-views"});
+  EXPECT_EQ(set.train.train.ferns, 40);
+  EXPECT_EQ(set.rounds, 2);
+  EXPECT_FALSE(set.set.profiler_expressions);
+  for (const auto& [option, value] : std::vector<std::pair<std::string, std::string>>{
+           {"user-ferns", "abc"}, {"user-rounds", "9"}, {"user-keep-d", "1.5"}, {"user-capture-weight", "x"}}) {
+    try {
+      parse({"--" + option, value});
+      ADD_FAILURE() << "--" << option << " " << value << " was accepted";
+    } catch (const std::runtime_error& e) {
+      EXPECT_NE(std::string(e.what()).find("--" + option), std::string::npos) << e.what();
+    }
+  }
+}
+
+}  // namespace
+}  // namespace facet::tracker::tools

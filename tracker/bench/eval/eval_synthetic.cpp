@@ -18,6 +18,7 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <opencv2/videoio.hpp>
+#include <optional>
 
 #include "facet/hal/data.h"
 #include "facet/tracker/fitter.h"
@@ -631,6 +632,8 @@ int run_synthetic(const Args& args) {
   const std::string script = args.get("script", "default");
   if (script != "default" && script != "robustness") return error("--script must be default or robustness", 2);
   const RenderMode mode = mode_name == "face" ? RenderMode::kRealFace : RenderMode::kModel;
+  std::optional<PerUserOptions> per_user;
+  if (args.has("per-user")) per_user = per_user_options(args);  // before the fits: bad numbers fail now
   auto model = FaceModel::load(args.get("face-model", default_face_model_path()));
   if (!model) return error(model.error().to_string(), 1);
   const std::string dir = args.get("data", hal::data_dir() + "/faces-300w/dev");
@@ -662,7 +665,7 @@ int run_synthetic(const Args& args) {
   FrameOutputs out;
   if (auto o = out.open(args); !o) return error(o.error().message, 1);
   if (script == "robustness") return run_robustness({chosen, *set, profiler, mode, **tracker, out});
-  if (args.has("per-user")) return run_per_user(args, chosen, *set, profiler, mode, **tracker, steps);
+  if (per_user) return run_per_user(*per_user, args, chosen, *set, profiler, mode, **tracker, steps);
 
   std::vector<FrameEval> all;
   std::vector<GazeEval> all_gaze;

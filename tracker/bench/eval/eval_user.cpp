@@ -131,8 +131,25 @@ std::vector<SequenceStep> calibration_script(const CaptureScriptOptions& o) {
   return steps;
 }
 
-int run_per_user(const Args& args, const std::vector<Candidate>& faces, const train::FaceSet& set,
-                 const train::Profiler& profiler, RenderMode mode, Tracker& generic, const std::vector<SequenceStep>& test) {
+PerUserOptions per_user_options(const Args& args) {
+  PerUserOptions o;
+  o.fit.lambda_identity = args.number("user-lambda", o.fit.lambda_identity, 0, 1e6);
+  o.set.views_per_frame = int(args.integer("user-views", o.set.views_per_frame, 0, 1000));
+  o.set.keep_displacement = args.number("user-keep-d", o.set.keep_displacement, 0, 1);
+  o.set.profiler_expressions = !args.has("user-no-eye-views");
+  o.train.train.ferns = int(args.integer("user-ferns", o.train.train.ferns, 1, 2000));
+  o.train.train.stages = int(args.integer("user-stages", o.train.train.stages, 1, 50));
+  o.train.pairs.oversample = int(args.integer("user-oversample", o.train.pairs.oversample, 1, 1000));
+  o.train.train.threads = int(args.integer("user-threads", o.train.train.threads, 1, 64));
+  o.rounds = int(args.integer("user-rounds", o.rounds, 1, 5));
+  o.capture_inits = int(args.integer("user-capture-inits", o.capture_inits, 0, 9));
+  o.capture_weight = args.number("user-capture-weight", o.capture_weight, 0, 1);
+  return o;
+}
+
+int run_per_user(const PerUserOptions& options, const Args& args, const std::vector<Candidate>& faces,
+                 const train::FaceSet& set, const train::Profiler& profiler, RenderMode mode, Tracker& generic,
+                 const std::vector<SequenceStep>& test) {
   auto error = [](const std::string& what, int code) {
     std::cerr << "facet-eval synthetic --per-user: " << what << "\n";
     return code;
@@ -140,20 +157,12 @@ int run_per_user(const Args& args, const std::vector<Candidate>& faces, const tr
   const FaceModel& model = profiler.model();
   CaptureScriptOptions co;
   const std::vector<SequenceStep> cal = calibration_script(co);
-  train::UserFitOptions fo;
-  fo.lambda_identity = args.number("user-lambda", fo.lambda_identity, 0, 1e6);
-  train::UserSetOptions so;
-  so.views_per_frame = int(args.integer("user-views", so.views_per_frame, 0, 1000));
-  so.keep_displacement = args.number("user-keep-d", so.keep_displacement, 0, 1);
-  so.profiler_expressions = !args.has("user-no-eye-views");
-  train::UserTrainOptions to;
-  to.train.ferns = int(args.integer("user-ferns", to.train.ferns, 1, 2000));
-  to.train.stages = int(args.integer("user-stages", to.train.stages, 1, 50));
-  to.pairs.oversample = int(args.integer("user-oversample", to.pairs.oversample, 1, 1000));
-  to.train.threads = int(args.integer("user-threads", to.train.threads, 1, 64));
-  const int rounds = int(args.integer("user-rounds", 1, 1, 5));
-  const int capture_inits = int(args.integer("user-capture-inits", 9, 0, 9));
-  const double capture_weight = args.number("user-capture-weight", 0.5, 0, 1);
+  const train::UserFitOptions& fo = options.fit;
+  const train::UserSetOptions& so = options.set;
+  const train::UserTrainOptions& to = options.train;
+  const int rounds = options.rounds;
+  const int capture_inits = options.capture_inits;
+  const double capture_weight = options.capture_weight;
   const EvaluationSetup base = evaluation_setup(args, {});
   const TrackerModelPaths paths = tracker_model_paths(base.options);
   auto detect = load_cascade(paths.detect, base.options.fixed_point, base.quantize);

@@ -17,6 +17,7 @@
 #include <vector>
 
 #include "eval/eval_synthetic.h"
+#include "train/user_model.h"
 
 namespace facet::tracker::tools {
 
@@ -37,8 +38,20 @@ struct CaptureScriptOptions {
 std::vector<SequenceStep> calibration_script(const CaptureScriptOptions& o = {});
 bool is_capture(const SequenceStep& s);
 
-int run_per_user(const Args& args, const std::vector<Candidate>& faces, const train::FaceSet& set,
-                 const train::Profiler& profiler, RenderMode mode, Tracker& generic,
+// The --user-* options (facet-eval synthetic --help). Read before the faces are fitted, so that a
+// malformed or out-of-range number is refused at once, naming the option (hal::Args throws).
+struct PerUserOptions {
+  train::UserFitOptions fit;
+  train::UserSetOptions set;
+  train::UserTrainOptions train;
+  int rounds = 1;
+  int capture_inits = 9;
+  double capture_weight = 0.5;
+};
+PerUserOptions per_user_options(const Args& args);
+
+int run_per_user(const PerUserOptions& options, const Args& args, const std::vector<Candidate>& faces,
+                 const train::FaceSet& set, const train::Profiler& profiler, RenderMode mode, Tracker& generic,
                  const std::vector<SequenceStep>& test);
 
 }  // namespace facet::tracker::tools
