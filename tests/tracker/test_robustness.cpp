@@ -133,7 +133,7 @@ std::vector<FrameEval> track_script(const Source& src, const tools::RobustnessSc
     std::array<bool, kNumLandmarks> visible;
     tools::apply_events(s, i, texture, f, visible);
   };
-  auto ev = tools::track_sequence(**tracker, r, steps, src.fit.name, 25, nullptr, nullptr, disturb);
+  auto ev = tools::track_sequence(**tracker, r, steps, src.fit.name, 25, nullptr, disturb);
   EXPECT_TRUE(ev.has_value()) << ev.error().to_string();
   return ev ? *ev : std::vector<FrameEval>{};
 }

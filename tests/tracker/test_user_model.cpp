@@ -215,7 +215,7 @@ TEST(UserTracker, HeldIdentityIsUsedAndDemDoesNotRun) {
     t.identity = identity;
     auto tracker = create_tracker(o, t);
     ASSERT_TRUE(tracker.has_value()) << tracker.error().to_string();
-    auto e = tools::track_sequence(**tracker, r, steps, "held", 1000, nullptr, nullptr);
+    auto e = tools::track_sequence(**tracker, r, steps, "held", 1000, nullptr);
     ASSERT_TRUE(e.has_value());
     *residual = 0;
     int n = 0;
@@ -234,17 +234,10 @@ TEST(UserTracker, HeldIdentityIsUsedAndDemDoesNotRun) {
     EXPECT_TRUE(tracker.has_value());
     std::vector<float> f;
     if (!tracker) return f;
-    for (size_t i = 0; i < steps.size(); ++i) {
-      auto frame = r.render(steps[i]);
-      if (!frame) return f;
-      cv::Mat grey;
-      cv::cvtColor(frame->image, grey, cv::COLOR_BGR2GRAY);
-      hal::Frame hf;
-      hf.luma = {grey.data, grey.cols, grey.rows, int(grey.step)};
-      hf.sequence = i;
-      auto res = (*tracker)->track(hf);
-      if (res) f.push_back(res->focal_px);
-    }
+    auto e = tools::track_sequence(**tracker, r, steps, "focal", 1000, nullptr);
+    EXPECT_TRUE(e.has_value());
+    if (e)
+      for (const tools::FrameEval& fe : *e) f.push_back(fe.focal_px);
     return f;
   };
   const std::vector<float> dem = focals({}), held = focals(src.fit.identity);

@@ -329,8 +329,7 @@ int run_robustness(const RobustnessRun& run) {
       visible[i].fill(true);
       apply_events(script, i, texture, f, visible[i]);
     };
-    float focal = 0;
-    auto evals = track_sequence(run.tracker, renderer, script.steps, c.fit.name, 25, &run.out, &focal, disturb);
+    auto evals = track_sequence(run.tracker, renderer, script.steps, c.fit.name, 25, &run.out, disturb);
     if (!evals) {
       std::fprintf(stderr, "facet-eval synthetic: %s\n", evals.error().to_string().c_str());
       return 1;

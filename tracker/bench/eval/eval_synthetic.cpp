@@ -223,6 +223,7 @@ FrameEval evaluate_frame(const SyntheticFrame& truth, const TrackResult& r) {
   e.mirror_spread = r.mirror_spread;
   e.verify_distance = r.verify_distance;
   e.restarted = r.restarted;
+  e.focal_px = r.focal_px;
   e.truth_euler = euler_deg_from_rotation(truth.truth.rotation);
   e.truth_arkit = ict_to_arkit(
       std::span<const double, kNumIctExpressions>(truth.truth.expression.data(), kNumIctExpressions));
@@ -496,7 +497,7 @@ class FrameOutputs {
 
 Result<std::vector<FrameEval>> track_sequence(Tracker& tracker, const SequenceRenderer& renderer,
                                               const std::vector<SequenceStep>& steps, const std::string& name,
-                                              int progress_every, FrameOutputs* out, float* focal,
+                                              int progress_every, FrameOutputs* out,
                                               const FrameDisturbance& disturb, RestJitter* rest,
                                               std::vector<GazeEval>* gaze) {
   tracker.reset();
@@ -514,7 +515,6 @@ Result<std::vector<FrameEval>> track_sequence(Tracker& tracker, const SequenceRe
     hf.capture_ns = int64_t(i) * 33'333'333;
     auto r = tracker.track(hf);
     if (!r) return unexpected<Error>(r.error());
-    if (focal) *focal = r->focal_px;
     if (rest) rest->add(steps[i], *r, *frame);
     const FrameEval e = evaluate_frame(*frame, *r);
     evals.push_back(e);
@@ -674,8 +674,7 @@ int run_synthetic(const Args& args) {
   double rel_sum = 0;
   for (const Candidate& c : chosen) {
     SequenceRenderer renderer(profiler, set->images[c.index], c.fit, mode);
-    float focal = 0;
-    auto evals = track_sequence(**tracker, renderer, steps, c.fit.name, so.segment_frames, &out, &focal, {}, &rest,
+    auto evals = track_sequence(**tracker, renderer, steps, c.fit.name, so.segment_frames, &out, {}, &rest,
                                 with_gaze ? &all_gaze : nullptr);
     if (!evals) return error(evals.error().to_string(), 1);
     for (size_t i = 0; i < evals->size(); ++i) all.push_back((*evals)[i]), all_segments.push_back(steps[i].segment);
@@ -686,7 +685,7 @@ int run_synthetic(const Args& args) {
     std::printf("face %s source_yaw=%.1f source_pitch=%.1f source_roll=%.1f tracked=%.1f%% rot_err_deg=%.2f "
                 "rot_rel_err_deg=%.2f pitch_bias_deg=%.2f expr_mae=%.3f nme=%.2f%% focal_px=%.0f\n",
                 c.fit.name.c_str(), eu.x(), eu.y(), eu.z(), 100.0 * s.tracked / std::max(1, s.frames), s.rot_mean,
-                rel, s.axis_bias.y(), s.expr_mae, s.nme_mean, double(focal));
+                rel, s.axis_bias.y(), s.expr_mae, s.nme_mean, double(evals->back().focal_px));
   }
 
   const SyntheticSummary s = summarise(all);

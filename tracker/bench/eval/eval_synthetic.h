@@ -95,6 +95,7 @@ struct FrameEval {
   float fit_residual = 0, mirror_spread = 0;  // TrackResult's measures behind it
   float verify_distance = -1;                  // TrackResult's (−1: no check on this frame)
   bool restarted = false;
+  float focal_px = 0;  // TrackResult's: the f the pose was solved with
   Landmarks2d truth_landmarks = Landmarks2d::Zero(), tracked_landmarks = Landmarks2d::Zero();
 };
 FrameEval evaluate_frame(const SyntheticFrame& truth, const TrackResult& r);
@@ -157,7 +158,7 @@ class RestJitter;
 struct GazeEval;
 Result<std::vector<FrameEval>> track_sequence(Tracker& tracker, const SequenceRenderer& renderer,
                                               const std::vector<SequenceStep>& steps, const std::string& name,
-                                              int progress_every, FrameOutputs* out, float* focal,
+                                              int progress_every, FrameOutputs* out,
                                               const FrameDisturbance& disturb = {}, RestJitter* rest = nullptr,
                                               std::vector<GazeEval>* gaze = nullptr);
 

@@ -191,7 +191,7 @@ int run_per_user(const PerUserOptions& options, const Args& args, const std::vec
     const FrameDisturbance keep = [&](size_t i, SyntheticFrame& f) {
       if (is_capture(cal[i])) shown[i] = f.image.clone();
     };
-    auto cal_evals = track_sequence(generic, renderer, cal, name + " calibration", int(cal.size()), nullptr, nullptr, keep);
+    auto cal_evals = track_sequence(generic, renderer, cal, name + " calibration", int(cal.size()), nullptr, keep);
     if (!cal_evals) return error(cal_evals.error().to_string(), 1);
     std::vector<train::CapturedFrame> captured;
     std::vector<Landmarks2d> captured_truth;
@@ -254,7 +254,7 @@ int run_per_user(const PerUserOptions& options, const Args& args, const std::vec
 
     // 3. The test sequence, three ways.
     auto evaluate = [&](Tracker& tracker, const char* label) -> Result<std::vector<FrameEval>> {
-      return track_sequence(tracker, renderer, test, name + " " + label, int(test.size()), nullptr, nullptr);
+      return track_sequence(tracker, renderer, test, name + " " + label, int(test.size()), nullptr);
     };
     auto user_tracker = [&](std::optional<Cascade> track) {
       EvaluationSetup s = base;

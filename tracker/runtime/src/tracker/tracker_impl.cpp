@@ -130,7 +130,7 @@ class CascadeTracker final : public Tracker {
     detect_.prepare(ws_, std::max(kDetectInits, kTrackInits));
     if (track_) track_->prepare(ws_track_, kTrackInits);
     identity_ = Eigen::VectorXd::Zero(model_.num_identity());
-    if (user_identity_.size() == identity_.size()) identity_ = user_identity_;
+    if (user_identity()) identity_ = user_identity_;
     start_.resize(2 * kNumLandmarks);
     out_.resize(2 * kNumLandmarks);
     fresh_start_.resize(2 * kNumLandmarks);
@@ -142,7 +142,7 @@ class CascadeTracker final : public Tracker {
     refit_.reset();
     dem_.reset();
     ++dem_generation_;
-    if (user_identity_.size() == identity_.size()) identity_ = user_identity_;
+    if (user_identity()) identity_ = user_identity_;
     else identity_.setZero();
     camera_.width = 0;
     last_box_.reset();
@@ -238,8 +238,11 @@ class CascadeTracker final : public Tracker {
     r.times_us.regress = float(double(ws_.regress_ns + ws_track_.regress_ns) / 1000.0);
     r.state = state_;
     r.faces_seen = faces_seen_;
-    if (ok) learn(r), fill(r);
-    if (ok) track_eyes(img, r, !was_tracking);
+    if (ok) {
+      learn(r);
+      fill(r);
+      track_eyes(img, r, !was_tracking);
+    }
     r.focal_px = float(camera_.focal_px);
     r.done_ns = hal::monotonic_ns();
     return r;
@@ -402,10 +405,9 @@ class CascadeTracker final : public Tracker {
     if (!(b.w > 8 && b.h > 8) || b.x + b.w < 0 || b.y + b.h < 0 || b.x > float(img.width) || b.y > float(img.height))
       return false;
     const auto t0 = std::chrono::steady_clock::now();
-    Landmarks2d s;
-    for (int i = 0; i < kNumLandmarks; ++i) s(0, i) = out_[2 * size_t(i)], s(1, i) = out_[2 * size_t(i) + 1];
+    for (int i = 0; i < kNumLandmarks; ++i) observed_(0, i) = out_[2 * size_t(i)], observed_(1, i) = out_[2 * size_t(i) + 1];
     double nme3d = 0;
-    shape_ = refit_.fit(s, identity_, camera_, &nme3d);
+    shape_ = refit_.fit(observed_, identity_, camera_, &nme3d);
     r.times_us.post_process += float(us_since(t0));
     fit_nme_ = nme3d;
     return nme3d <= kMaxFitNme;
@@ -417,11 +419,9 @@ class CascadeTracker final : public Tracker {
   void learn(TrackResult& r) {
     if (opt_.relative_to_rest) rest_.observe(shape_.expression);  // the person's rest expression
     // DEM adaptation: representative frames refine u and f.
-    Landmarks2d s;
-    for (int i = 0; i < kNumLandmarks; ++i) s(0, i) = out_[2 * size_t(i)], s(1, i) = out_[2 * size_t(i) + 1];
     const auto t1 = std::chrono::steady_clock::now();
     collect_dem();
-    if (dem_ && dem_->offer(s, shape_) && frames_since_dem_ >= kDemEvery && !(dem_worker_ && dem_worker_->busy())) {
+    if (dem_ && dem_->offer(observed_, shape_) && frames_since_dem_ >= kDemEvery && !(dem_worker_ && dem_worker_->busy())) {
       if (opt_.dem_async) {
         dem_worker_->submit(*dem_, dem_generation_);
       } else if (dem_->update()) {
@@ -463,9 +463,7 @@ class CascadeTracker final : public Tracker {
   void track_eyes(const hal::LumaView& img, TrackResult& r, bool new_face) {
     const auto t0 = std::chrono::steady_clock::now();
     if (new_face) gaze_.reset();
-    Landmarks2d s;
-    for (int i = 0; i < kNumLandmarks; ++i) s(0, i) = out_[2 * size_t(i)], s(1, i) = out_[2 * size_t(i) + 1];
-    r.eyes = gaze_.update(img, s, shape_, identity_, camera_);
+    r.eyes = gaze_.update(img, observed_, shape_, identity_, camera_);
     write_eye_look(r.eyes, r.blendshapes);
     gaze_.write_blinks(r.blendshapes);  // max(the refit, each eye's lids from the image): gaze.h
     r.times_us.post_process += float(us_since(t0));
@@ -484,6 +482,7 @@ class CascadeTracker final : public Tracker {
   Eigen::VectorXd identity_;
   PinholeCamera camera_{1000, 0, 0};
   DdeShape shape_;
+  Landmarks2d observed_ = Landmarks2d::Zero();  // out_ as the last refit saw it (learn, track_eyes)
   std::vector<float> start_, out_;
   std::optional<FaceBox> last_box_;  // the lost face's box, until the next detection
   TrackState state_ = TrackState::kSearching;
