@@ -23,6 +23,9 @@ Result<void> AvatarMesh::validate() const {
   if (!lip_weight.empty() && lip_weight.size() != v)
     return fail(EINVAL, "avatar mesh: lip_weight: size != vertices");
   if (!eye_cos.empty() && eye_cos.size() != v) return fail(EINVAL, "avatar mesh: eye_cos: size != vertices");
+  if (!eyeball.empty() && eyeball.size() != v) return fail(EINVAL, "avatar mesh: eyeball: size != vertices");
+  for (uint8_t e : eyeball)
+    if (e > 2) return fail(EINVAL, "avatar mesh: eyeball: value " + std::to_string(e) + " (0, 1 or 2)");
   if (!normals.empty() && normals.size() != 3 * v) return fail(EINVAL, "avatar mesh: normals: size != 3 × vertices");
   for (Material m : materials)
     if (int(m) >= kNumMaterials) return fail(EINVAL, "avatar mesh: materials: unknown value");

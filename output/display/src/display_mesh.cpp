@@ -445,12 +445,15 @@ Result<AvatarMesh> make_display_mesh(const AvatarMesh& full, const DisplayMeshOp
   out.materials.resize(kv);
   if (!full.lip_weight.empty()) out.lip_weight.resize(kv);
   if (!full.eye_cos.empty()) out.eye_cos.resize(kv);
+  if (!full.eyeball.empty()) out.eyeball.resize(kv);
+  out.eye_centres = full.eye_centres;
   for (size_t i = 0; i < kv; ++i) {
     const uint32_t s = old_of[i];
     std::memcpy(&out.positions[3 * i], &full.positions[3 * size_t(s)], 3 * sizeof(float));
     out.materials[i] = full.materials[s];
     if (!out.lip_weight.empty()) out.lip_weight[i] = full.lip_weight[s];
     if (!out.eye_cos.empty()) out.eye_cos[i] = full.eye_cos[s];
+    if (!out.eyeball.empty()) out.eyeball[i] = full.eyeball[s];
   }
   // Normals and their per-shape changes come from the full mesh (a coarser mesh's own normals
   // would shade it facetted): the kept vertices keep the full mesh's shading exactly.

@@ -1,6 +1,7 @@
 // FaceModel → AvatarMesh (face_model_avatar.h).
 #include "facet/output/display/face_model_avatar.h"
 
+#include <Eigen/Dense>
 #include <algorithm>
 #include <cmath>
 
@@ -83,6 +84,27 @@ void mark_eye(AvatarMesh& mesh, const uint32_t shell[2], const uint32_t inner[2]
   for (uint32_t i = inner[0]; i <= inner[1]; ++i) mesh.materials[i] = Material::kPupil;
 }
 
+// Least-squares sphere through the vertices of `part` (|p|² = 2 c·p + k): the eyeball's centre
+// of rotation. On ICT's eyeball (both spheres) c is ≈ (±31.3, 1.7, −5.9) mm, radius ≈ 15 mm,
+// residual median 0.5 mm (the cornea's bulge); the vertex centroid lies ≈ 4 mm in front of it
+// (the front is meshed more densely), which would swing the iris sideways as well as turn it.
+std::array<float, 3> sphere_centre(std::span<const float> pos, std::span<const uint8_t> parts, MeshPart part) {
+  Eigen::Matrix4d ata = Eigen::Matrix4d::Zero();
+  Eigen::Vector4d atb = Eigen::Vector4d::Zero();
+  int n = 0;
+  for (size_t i = 0; i < parts.size(); ++i) {
+    if (parts[i] != uint8_t(part)) continue;
+    ++n;
+    const Eigen::Vector4d a(2 * pos[3 * i], 2 * pos[3 * i + 1], 2 * pos[3 * i + 2], 1);
+    const double b = 0.25 * a.head<3>().squaredNorm();
+    ata += a * a.transpose();
+    atb += a * b;
+  }
+  if (n < 4) return {0, 0, 0};  // no such eyeball: nothing is turned about it
+  const Eigen::Vector4d s = ata.ldlt().solve(atb);
+  return {float(s[0]), float(s[1]), float(s[2])};
+}
+
 // Signed x/y distance from a closed polygon (positive inside), mm.
 float signed_distance_xy(const std::vector<std::array<float, 2>>& poly, float x, float y) {
   float best = 1e9f;
@@ -144,6 +166,14 @@ Result<AvatarMesh> avatar_mesh_from_model(const tracker::FaceModel& model) {
   }
   mark_eye(mesh, kShellLeft, kInnerLeft, parts, MeshPart::kEyeballLeft);
   mark_eye(mesh, kShellRight, kInnerRight, parts, MeshPart::kEyeballRight);
+  // The eyeballs turn with the gaze (renderer.h): tags and centres.
+  mesh.eyeball.assign(v, 0);
+  for (size_t i = 0; i < v; ++i)
+    mesh.eyeball[i] = MeshPart(parts[i]) == MeshPart::kEyeballLeft    ? 1
+                      : MeshPart(parts[i]) == MeshPart::kEyeballRight ? 2
+                                                                      : 0;
+  mesh.eye_centres = {sphere_centre(pos, parts, MeshPart::kEyeballLeft),
+                      sphere_centre(pos, parts, MeshPart::kEyeballRight)};
 
   for (int s = 0; s < tracker::kNumBlendshapes; ++s) {
     const tracker::ArkitSource src = tracker::kArkitFromIct[size_t(s)];

@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <initializer_list>
 #include <numeric>
 #include <string>
 #include <vector>
@@ -33,9 +34,10 @@ constexpr float kMaterialTable[kNumMaterials][4] = {
 
 constexpr int kDeltaTextureWidth = 1024;
 
-Result<GLuint> compile(GLenum type, const char* src, const char* what) {
+// `src`: the source's pieces, in order (a shared prelude, then the shader).
+Result<GLuint> compile(GLenum type, std::initializer_list<const char*> src, const char* what) {
   GLuint s = glCreateShader(type);
-  glShaderSource(s, 1, &src, nullptr);
+  glShaderSource(s, GLsizei(src.size()), src.begin(), nullptr);
   glCompileShader(s);
   GLint ok = 0;
   glGetShaderiv(s, GL_COMPILE_STATUS, &ok);
@@ -54,10 +56,10 @@ struct Program {
   GLint uni(const char* n) const { return glGetUniformLocation(id, n); }
 };
 
-Result<Program> link(const char* vs_src, const char* fs_src, const char* what) {
+Result<Program> link(std::initializer_list<const char*> vs_src, const char* fs_src, const char* what) {
   auto vs = compile(GL_VERTEX_SHADER, vs_src, what);
   if (!vs) return unexpected(vs.error());
-  auto fs = compile(GL_FRAGMENT_SHADER, fs_src, what);
+  auto fs = compile(GL_FRAGMENT_SHADER, {fs_src}, what);
   if (!fs) {
     glDeleteShader(*vs);
     return unexpected(fs.error());
@@ -119,12 +121,31 @@ void model_view(const AvatarInput& in, Mat4& mv, float nm[9]) {
   mv.m[15] = 1;
 }
 
+// Column-major Ry(yaw) · Rx(−pitch) (renderer.h EyeGaze).
+void gaze_rotation(const EyeGaze& g, float m[9]) {
+  const float d = 3.14159265358979f / 180, cy = std::cos(g.yaw_deg * d), sy = std::sin(g.yaw_deg * d);
+  const float cp = std::cos(g.pitch_deg * d), sp = std::sin(g.pitch_deg * d);
+  const float r[3][3] = {{cy, -sy * sp, sy * cp}, {0, cp, sp}, {-sy, -cy * sp, cy * cp}};
+  for (int row = 0; row < 3; ++row)
+    for (int col = 0; col < 3; ++col) m[col * 3 + row] = r[row][col];
+}
+
 void normalize3(float v[3]) {
   const float l = std::sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
   v[0] /= l, v[1] /= l, v[2] /= l;
 }
 
 }  // namespace
+
+std::array<EyeGaze, 2> eye_gaze_from_weights(std::span<const float, tracker::kNumBlendshapes> w) {
+  static const auto at = [](const char* name) { return size_t(tracker::arkit_index(name)); };
+  static const size_t out_l = at("eyeLookOutLeft"), in_l = at("eyeLookInLeft"), up_l = at("eyeLookUpLeft"),
+                      down_l = at("eyeLookDownLeft"), out_r = at("eyeLookOutRight"), in_r = at("eyeLookInRight"),
+                      up_r = at("eyeLookUpRight"), down_r = at("eyeLookDownRight");
+  constexpr float kYaw = 30, kPitch = 25;  // weight 1, degrees (tracker gaze.h kEyeLookFull*)
+  return {EyeGaze{kYaw * (w[out_l] - w[in_l]), kPitch * (w[up_l] - w[down_l])},
+          EyeGaze{kYaw * (w[in_r] - w[out_r]), kPitch * (w[up_r] - w[down_r])}};
+}
 
 struct AvatarRenderer::Impl {
   RendererOptions options;
@@ -143,12 +164,14 @@ struct AvatarRenderer::Impl {
   std::array<float, 4 * kMaxGpuShapes> gpu_shapes{};
   std::array<float, 2 * tracker::kNumLandmarks> point_xy{};
 
-  GLint a_position = -1, a_normal = -1, a_material = -1, a_eye = -1, a_texel = -1;
+  GLint a_position = -1, a_normal = -1, a_material = -1, a_eye = -1, a_eyeball = -1, a_texel = -1;
+  GLint u_eye_rot[2] = {-1, -1}, u_eye_centre[2] = {-1, -1};
+  std::array<std::array<float, 3>, 2> eye_centres{};
   GLint u_model_view = -1, u_normal_matrix = -1, u_projection = -1, u_key = -1, u_fill = -1;
   GLint u_deltas = -1, u_shapes = -1, u_inv_height = -1;
 
   explicit Impl(const AvatarMesh& mesh, const RendererOptions& o) : options(o), blender(mesh) {}
-  int static_stride() const { return options.blend == BlendMode::kGpu ? 13 : 5; }
+  int static_stride() const { return options.blend == BlendMode::kGpu ? 14 : 6; }
 
   ~Impl() {
     const GLuint buffers[] = {static_vbo, dynamic_vbo, ibo, quad_vbo, point_vbo};
@@ -177,14 +200,14 @@ struct AvatarRenderer::Impl {
       if (ext.find("GL_OES_texture_float") == std::string::npos)
         return fail(ENOTSUP, "renderer: gpu blending: GL_OES_texture_float missing");
     }
-    auto prog = link(gpu ? shaders::kAvatarVertexGpu : shaders::kAvatarVertexCpu,
+    auto prog = link({shaders::kEyeballTurn, gpu ? shaders::kAvatarVertexGpu : shaders::kAvatarVertexCpu},
                      shaders::kAvatarFragment, gpu ? "avatar-gpu" : "avatar-cpu");
     if (!prog) return unexpected(prog.error());
     avatar = *prog;
-    auto pp = link(shaders::kPipVertex, shaders::kPipFragment, "pip");
+    auto pp = link({shaders::kPipVertex}, shaders::kPipFragment, "pip");
     if (!pp) return unexpected(pp.error());
     pip = *pp;
-    auto pt = link(shaders::kPointVertex, shaders::kPointFragment, "landmarks");
+    auto pt = link({shaders::kPointVertex}, shaders::kPointFragment, "landmarks");
     if (!pt) return unexpected(pt.error());
     points = *pt;
 
@@ -193,6 +216,10 @@ struct AvatarRenderer::Impl {
     a_material = avatar.attr("a_material");
     a_eye = avatar.attr("a_eye");
     a_texel = avatar.attr("a_texel");
+    a_eyeball = avatar.attr("a_eyeball");
+    u_eye_rot[0] = avatar.uni("u_eye_rot_l"), u_eye_rot[1] = avatar.uni("u_eye_rot_r");
+    u_eye_centre[0] = avatar.uni("u_eye_centre_l"), u_eye_centre[1] = avatar.uni("u_eye_centre_r");
+    eye_centres = mesh.eye_centres;
     u_model_view = avatar.uni("u_model_view");
     u_normal_matrix = avatar.uni("u_normal_matrix");
     u_projection = avatar.uni("u_projection");
@@ -202,8 +229,9 @@ struct AvatarRenderer::Impl {
     u_shapes = avatar.uni("u_shapes");
     u_inv_height = avatar.uni("u_inv_height");
 
-    // Static per-vertex data: albedo + specular (4 floats), eye cosine (1), and for GPU blending
-    // also the neutral position and normal (6) and the delta-texture coordinate (2).
+    // Static per-vertex data: albedo + specular (4 floats), eye cosine (1), eyeball (1: 0, 1, 2),
+    // and for GPU blending also the neutral position and normal (6) and the delta-texture
+    // coordinate (2).
     const int stride = static_stride();
     std::vector<float> stat(size_t(num_vertices) * size_t(stride));
     const auto neutral = blender.neutral();
@@ -214,10 +242,11 @@ struct AvatarRenderer::Impl {
       const float lw = mesh.lip_weight.empty() ? 0.0f : std::clamp(mesh.lip_weight[size_t(v)], 0.0f, 1.0f);
       for (int k = 0; k < 4; ++k) s[k] = mat[k] + lw * (lips[k] - mat[k]);
       s[4] = mesh.eye_cos.empty() ? -2.0f : mesh.eye_cos[size_t(v)];
+      s[5] = mesh.eyeball.empty() ? 0.0f : float(mesh.eyeball[size_t(v)]);
       if (gpu) {
-        std::memcpy(s + 5, &neutral[6 * size_t(v)], 6 * sizeof(float));
-        s[11] = (float(v % kDeltaTextureWidth) + 0.5f) / float(kDeltaTextureWidth);
-        s[12] = float(v / kDeltaTextureWidth);
+        std::memcpy(s + 6, &neutral[6 * size_t(v)], 6 * sizeof(float));
+        s[12] = (float(v % kDeltaTextureWidth) + 0.5f) / float(kDeltaTextureWidth);
+        s[13] = float(v / kDeltaTextureWidth);
       }
     }
     glGenBuffers(1, &static_vbo);
@@ -440,6 +469,13 @@ Result<void> AvatarRenderer::draw(const AvatarInput& in, int width, int height) 
   normalize3(fill);
   glUniform3fv(m.u_key, 1, key);
   glUniform3fv(m.u_fill, 1, fill);
+  const auto gaze = m.options.turn_eyes ? eye_gaze_from_weights(in.weights) : std::array<EyeGaze, 2>{};
+  for (int e = 0; e < 2; ++e) {
+    float r[9];
+    gaze_rotation(gaze[size_t(e)], r);
+    glUniformMatrix3fv(m.u_eye_rot[e], 1, GL_FALSE, r);
+    glUniform3fv(m.u_eye_centre[e], 1, m.eye_centres[size_t(e)].data());
+  }
 
   glBindBuffer(GL_ARRAY_BUFFER, m.static_vbo);
   const GLsizei sstride = GLsizei(m.static_stride() * sizeof(float));
@@ -448,6 +484,9 @@ Result<void> AvatarRenderer::draw(const AvatarInput& in, int width, int height) 
   glEnableVertexAttribArray(GLuint(m.a_eye));
   glVertexAttribPointer(GLuint(m.a_eye), 1, GL_FLOAT, GL_FALSE, sstride,
                         reinterpret_cast<void*>(4 * sizeof(float)));
+  glEnableVertexAttribArray(GLuint(m.a_eyeball));
+  glVertexAttribPointer(GLuint(m.a_eyeball), 1, GL_FLOAT, GL_FALSE, sstride,
+                        reinterpret_cast<void*>(5 * sizeof(float)));
   if (gpu) {
     glUniform4fv(m.u_shapes, kMaxGpuShapes, m.gpu_shapes.data());
     glUniform1f(m.u_inv_height, 1.0f / float(m.delta_height));
@@ -455,12 +494,12 @@ Result<void> AvatarRenderer::draw(const AvatarInput& in, int width, int height) 
     glBindTexture(GL_TEXTURE_2D, m.delta_tex);
     glUniform1i(m.u_deltas, 0);
     glVertexAttribPointer(GLuint(m.a_position), 3, GL_FLOAT, GL_FALSE, sstride,
-                          reinterpret_cast<void*>(5 * sizeof(float)));
+                          reinterpret_cast<void*>(6 * sizeof(float)));
     glVertexAttribPointer(GLuint(m.a_normal), 3, GL_FLOAT, GL_FALSE, sstride,
-                          reinterpret_cast<void*>(8 * sizeof(float)));
+                          reinterpret_cast<void*>(9 * sizeof(float)));
     glEnableVertexAttribArray(GLuint(m.a_texel));
     glVertexAttribPointer(GLuint(m.a_texel), 2, GL_FLOAT, GL_FALSE, sstride,
-                          reinterpret_cast<void*>(11 * sizeof(float)));
+                          reinterpret_cast<void*>(12 * sizeof(float)));
   } else {
     const auto buf = m.blender.buffer();
     glBindBuffer(GL_ARRAY_BUFFER, m.dynamic_vbo);
@@ -480,6 +519,7 @@ Result<void> AvatarRenderer::draw(const AvatarInput& in, int width, int height) 
   glDisableVertexAttribArray(GLuint(m.a_normal));
   glDisableVertexAttribArray(GLuint(m.a_material));
   glDisableVertexAttribArray(GLuint(m.a_eye));
+  glDisableVertexAttribArray(GLuint(m.a_eyeball));
   if (gpu) glDisableVertexAttribArray(GLuint(m.a_texel));
   glBindBuffer(GL_ARRAY_BUFFER, 0);
 

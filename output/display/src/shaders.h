@@ -47,6 +47,25 @@ void main() {
 }
 )";
 
+// Prepended to both avatar vertex shaders: an eyeball's vertex (a_eyeball 1 = the subject's left,
+// 2 = right, 0 = not an eyeball) turned about its centre by its gaze rotation (head frame), after
+// blending and before the head pose.
+inline constexpr const char* kEyeballTurn = R"(
+attribute float a_eyeball;
+uniform mat3 u_eye_rot_l;
+uniform mat3 u_eye_rot_r;
+uniform vec3 u_eye_centre_l;
+uniform vec3 u_eye_centre_r;
+void turn_eyeball(inout vec3 pos, inout vec3 nrm) {
+  if (a_eyeball < 0.5) return;
+  bool right = a_eyeball > 1.5;
+  vec3 c = right ? u_eye_centre_r : u_eye_centre_l;
+  mat3 r = right ? u_eye_rot_r : u_eye_rot_l;
+  pos = c + r * (pos - c);
+  nrm = r * nrm;
+}
+)";
+
 // CPU blending: positions and normals arrive blended in the dynamic buffer.
 inline constexpr const char* kAvatarVertexCpu = R"(
 attribute vec3 a_position;
@@ -61,9 +80,12 @@ varying vec3 v_normal;
 varying vec4 v_material;
 varying float v_eye;
 void main() {
-  vec4 p = u_model_view * vec4(a_position, 1.0);
+  vec3 pos = a_position;
+  vec3 nrm = a_normal;
+  turn_eyeball(pos, nrm);
+  vec4 p = u_model_view * vec4(pos, 1.0);
   v_pos = p.xyz;
-  v_normal = u_normal_matrix * a_normal;
+  v_normal = u_normal_matrix * nrm;
   v_material = a_material;
   v_eye = a_eye;
   gl_Position = u_projection * p;
@@ -98,6 +120,7 @@ void main() {
       nrm += s.x * texture2D(u_deltas, vec2(a_texel.x, (a_texel.y + s.z + 0.5) * u_inv_height)).xyz;
     }
   }
+  turn_eyeball(pos, nrm);
   vec4 p = u_model_view * vec4(pos, 1.0);
   v_pos = p.xyz;
   v_normal = u_normal_matrix * nrm;

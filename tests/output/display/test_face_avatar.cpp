@@ -11,6 +11,7 @@
 #include "facet/output/display/avatar_display.h"
 #include "facet/output/display/display_mesh.h"
 #include "facet/output/display/face_model_avatar.h"
+#include "facet/output/display/renderer.h"
 
 namespace facet::output::display {
 namespace {
@@ -209,6 +210,62 @@ TEST_F(FaceAvatar, MouthCloseBeyondJawOpenCrossesTheLipsUnlessConstrained) {
   constrain_weights(w);
   EXPECT_EQ(w[jaw], 1.0f);
   EXPECT_EQ(w[close], 0.0f);
+}
+
+// The eyeballs the renderer turns (AvatarMesh::eyeball, eye_centres): every eyeball vertex is
+// tagged with its side (left = +x), nothing else is, and each centre lies behind its eye's
+// landmarks, inside the eyeball, about equally far from all its shell's vertices (a sphere:
+// ICT's is ≈ 15.8 mm in radius with a ≈ 1 mm cornea) — on the full and on the display mesh.
+TEST_F(FaceAvatar, EyeballsAreTaggedWithTheirSideAndCentre) {
+  for (const AvatarMesh* m : {mesh_, display_}) {
+    ASSERT_EQ(m->eyeball.size(), size_t(m->num_vertices()));
+    int tagged[3] = {};
+    for (int side = 0; side < 2; ++side) {
+      const auto& c = m->eye_centres[size_t(side)];
+      const auto& lm = side == 0 ? eye_left_ : eye_right_;
+      EXPECT_NEAR(c[0], lm[0], 4.0f);
+      EXPECT_NEAR(c[1], lm[1], 4.0f);
+      EXPECT_LT(c[2], lm[2] - 5.0f);  // behind the eye opening
+      float rmin = 1e9f, rmax = 0;
+      for (int v = 0; v < m->num_vertices(); ++v)
+        if (m->eyeball[size_t(v)] == side + 1 && m->eye_cos[size_t(v)] > -1.5f) {
+          const float r = dist(&m->positions[3 * size_t(v)], c);
+          rmin = std::min(rmin, r), rmax = std::max(rmax, r);
+        }
+      EXPECT_GT(rmin, 13.0f);
+      EXPECT_LT(rmax, 18.0f);
+    }
+    for (int v = 0; v < m->num_vertices(); ++v) {
+      const uint8_t e = m->eyeball[size_t(v)];
+      ++tagged[e];
+      const Material mat = m->materials[size_t(v)];
+      EXPECT_EQ(e != 0, mat == Material::kSclera || mat == Material::kPupil) << "vertex " << v;
+      if (e) {
+        EXPECT_EQ(m->positions[3 * size_t(v)] > 0, e == 1) << "vertex " << v;
+      }
+    }
+    EXPECT_GT(tagged[1], 700);
+    EXPECT_EQ(tagged[1], tagged[2]);
+  }
+}
+
+// The eyeLook* weights as the eye rotations the renderer applies (the tracker's 30° / 25° scale).
+TEST(EyeGaze, FromTheEyeLookWeights) {
+  std::array<float, tracker::kNumBlendshapes> w{};
+  auto set = [&](const char* n, float x) { w[size_t(tracker::arkit_index(n))] = x; };
+  auto g = eye_gaze_from_weights(w);
+  EXPECT_EQ(g[0].yaw_deg, 0);
+  EXPECT_EQ(g[1].pitch_deg, 0);
+  set("eyeLookOutLeft", 0.5f), set("eyeLookInRight", 1), set("eyeLookUpLeft", 0.2f), set("eyeLookDownRight", 0.4f);
+  g = eye_gaze_from_weights(w);
+  EXPECT_FLOAT_EQ(g[0].yaw_deg, 15);   // both toward the subject's left
+  EXPECT_FLOAT_EQ(g[1].yaw_deg, 30);
+  EXPECT_FLOAT_EQ(g[0].pitch_deg, 5);  // up
+  EXPECT_FLOAT_EQ(g[1].pitch_deg, -10);
+  set("eyeLookInLeft", 0.5f), set("eyeLookOutRight", 1);
+  g = eye_gaze_from_weights(w);
+  EXPECT_FLOAT_EQ(g[0].yaw_deg, 0);
+  EXPECT_FLOAT_EQ(g[1].yaw_deg, 0);
 }
 
 }  // namespace

@@ -59,6 +59,11 @@ struct AvatarMesh {
   // between the vertex's direction from the eyeball centre and the gaze axis; the fragment shader
   // paints iris and pupil from it (crisp circles on a coarse sphere). < -1 for other vertices.
   std::vector<float> eye_cos;
+  // Optional (empty or V entries): the eyeball a vertex belongs to, 0 none, 1 the subject's left,
+  // 2 the right. The renderer turns those vertices and their normals about eye_centres[side - 1]
+  // by the gaze the eyeLook* weights carry (renderer.h eye_gaze_from_weights).
+  std::vector<uint8_t> eyeball;
+  std::array<std::array<float, 3>, 2> eye_centres{};  // left, right eyeball's centre, mm, head frame
   // Optional (empty or V × 3): neutral unit vertex normals. Empty: AvatarBlender computes them and
   // their per-shape changes from the triangles; set: it uses these and the shapes' normal_offsets.
   std::vector<float> normals;

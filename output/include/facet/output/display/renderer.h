@@ -45,7 +45,22 @@ struct RendererOptions {
   // Skip triangles facing away from the camera. Needs a mesh wound counter-clockwise seen from
   // the side that is visible (the ICT head is: its mouth and eye sockets face inward).
   bool cull_back_faces = true;
+  // Turn the mesh's eyeballs (AvatarMesh::eyeball) by the gaze of the eyeLook* weights
+  // (eye_gaze_from_weights): ICT's eyeLook* shapes move only the lids.
+  bool turn_eyes = true;
 };
+
+// The gaze each eye's eyeLook* weights carry, degrees, head frame (DESIGN §2): yaw + = toward the
+// subject's left, pitch + = up; [0] the subject's left eye, [1] the right. The tracker's scale
+// (weight 1 = 30° across, 25° up or down: tracker gaze.h; the iFacialMocap and OpenSeeFace sinks
+// read the weights back the same way): left eye yaw = 30° (eyeLookOutLeft − eyeLookInLeft), right
+// eye yaw = 30° (eyeLookInRight − eyeLookOutRight), pitch = 25° (eyeLookUp − eyeLookDown). The
+// renderer turns an eyeball by Ry(yaw) · Rx(−pitch) about its centre, so that its rest axis (+z)
+// points at (sin yaw cos pitch, sin pitch, cos yaw cos pitch).
+struct EyeGaze {
+  float yaw_deg = 0, pitch_deg = 0;
+};
+std::array<EyeGaze, 2> eye_gaze_from_weights(std::span<const float, tracker::kNumBlendshapes> weights);
 
 // Everything one frame needs. Pointers are borrowed for the draw() call only.
 struct AvatarInput {
