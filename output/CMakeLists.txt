@@ -5,10 +5,20 @@
 find_package(nlohmann_json 3.10 REQUIRED)
 pkg_check_modules(LIBAV REQUIRED IMPORTED_TARGET libavformat libavcodec libswscale libavutil)
 
-# The checked video writer (file sink overlay, display sink avatar), on Debian's FFmpeg libraries.
+# The checked video writer (file sink overlay, display sink avatar) and PNG writer: a front end
+# here, the code on Debian's FFmpeg libraries and OpenCV imgcodecs in the loadable module
+# facet_output_media, loaded at the first video or PNG (file/media_module.h).
 add_library(facet_video STATIC file/video_writer.cpp)
 target_include_directories(facet_video PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(facet_video PUBLIC facet_hal PRIVATE PkgConfig::LIBAV)
+target_link_libraries(facet_video PUBLIC facet_hal)
+add_library(facet_output_media MODULE file/av_video_encoder.cpp)
+target_include_directories(facet_output_media PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/include
+                                                      ${PROJECT_SOURCE_DIR}/hal/include)
+target_link_libraries(facet_output_media PRIVATE PkgConfig::LIBAV opencv_core opencv_imgcodecs)
+set_target_properties(facet_output_media PROPERTIES LIBRARY_OUTPUT_DIRECTORY ${FACET_MODULE_OUTPUT_DIR}
+                                                    CXX_VISIBILITY_PRESET hidden)
+add_dependencies(facet_video facet_output_media)
+install(TARGETS facet_output_media LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}/facet COMPONENT runtime)
 
 add_library(facet_output
   src/registry.cpp

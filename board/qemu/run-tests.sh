@@ -123,12 +123,14 @@ progress "preparing the $arch kernel and initramfs (prep.sh)"
 prepared=$run
 abi=$(cat "$prepared/abi")
 if [ "$arch" = amd64 ]; then
-  # The shared libraries of facet's binaries (about 260 files, 300 MB: OpenCV's videoio and
-  # imgcodecs bring GDAL, GStreamer, FFmpeg) go into the initramfs, uncompressed, appended as a
-  # second cpio archive: the kernel unpacks it into its rootfs and the guest's processes load them
-  # from memory (init: LD_LIBRARY_PATH=/facet-libs). Over 9p, each process start faulted them in
-  # page by page: facet-hal-probe --help took 35 s cold and 11 s warm there against 7 s from
-  # memory (TCG, load average 11; docs/emulated-board.md).
+  # The shared libraries of facet's binaries (about 65 files: the heavy video paths, OpenCV's
+  # videoio/imgcodecs and FFmpeg with ~180 more, are loadable modules, facet/hal/module.h, left
+  # out here) go into the initramfs, uncompressed, appended as a second cpio archive: the kernel
+  # unpacks it into its rootfs and the guest's processes load them from memory (init:
+  # LD_LIBRARY_PATH=/facet-libs). Over 9p, each process start faulted them in page by page:
+  # facet-hal-probe --help took 35 s cold and 11 s warm there against 7 s from memory (TCG, load
+  # average 11, 250 libraries then; docs/emulated-board.md). The one guest process that decodes
+  # the .mp4 (facetd-replay-track) loads hal's video module and its libraries over 9p.
   libs="$run/libs.root/facet-libs"
   mkdir -p "$libs"
   ldd "${targets[@]/#/$build_dir/bin/}" | awk '$2 == "=>" && $3 ~ /^\// { print $1, $3 }' | sort -u |
@@ -146,6 +148,14 @@ clip="$repo_root/build/samples/franck.mp4"
 [ -s "$clip" ] || clip="$repo_root/../shared/data/video/franck.mp4"
 if [ -s "$clip" ]; then
   cp "$clip" "$run/franck.mp4"
+  # The clip's first 300 frames as a mono .y4m for the checks where the camera is only a source:
+  # it replays without hal's video module (checks/lib.sh clip_y4m). Written by this host's build
+  # of facet-v4l2-feed (the arm64 one cannot run here; without it the checks use the .mp4).
+  feed="$repo_root/build/bin/facet-v4l2-feed"
+  if [ -x "$feed" ] && [ "$(uname -m)" = x86_64 ]; then
+    "$feed" --frames 300 "replay:$run/franck.mp4?pace=fast" "$run/franck.y4m" > /dev/null ||
+      die "writing $run/franck.y4m from the clip failed ($feed)"
+  fi
 else
   progress "no sample clip (build/samples/franck.mp4 or ../shared/data/video/franck.mp4): the facetd checks fail"
 fi

@@ -2,7 +2,9 @@
 // same frames, sequence numbers and (in realtime pace) the same timestamp intervals.
 //
 // Sources: a video file (OpenCV VideoCapture), a folder of images (sorted by name), or a .y4m
-// file (mono or 4:2:0; the luma plane is used). Fault injection:
+// file (mono or 4:2:0; the luma plane is used). Video files and folders are decoded by the
+// loadable module facet_hal_media (replay_source.h), loaded at the first such open; a .y4m needs
+// nothing more than hal. Fault injection:
 //   drop=N          every Nth source frame is skipped; its sequence number is not delivered
 //   stall_ms=M      before frame `stall_at` (default 1) the camera delivers nothing for M ms
 //   black_at=N&black_count=M   frames N..N+M-1 are delivered black (a covered lens)
@@ -17,15 +19,15 @@
 #include <filesystem>
 #include <fstream>
 #include <optional>
-#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
-#include <opencv2/videoio.hpp>
 #include <thread>
 #include <vector>
 
 #include "backends.h"
+#include "replay_source.h"
 #include "y4m_reader.h"
 #include "facet/hal/clock.h"
+#include "facet/hal/module.h"
 
 namespace facet::hal {
 namespace {
@@ -34,120 +36,6 @@ namespace fs = std::filesystem;
 
 constexpr double kMinFps = 0.01;  // one frame per 100 s: slower is not a camera
 constexpr double kMaxFps = 1000;
-
-// A source yields decoded images one at a time; rewind() restarts it (loop=1).
-class Source {
- public:
-  virtual ~Source() = default;
-  // Fills `bgr` (colour sources) or `grey` (y4m); false at end of stream, Error on bad data.
-  // EBADMSG: this frame cannot be decoded; the next read moves on past it (or ends).
-  virtual Result<bool> read(cv::Mat& image) = 0;
-  virtual Result<void> rewind() = 0;
-  virtual double fps() const = 0;  // the source's own rate; 0 when it has none
-  virtual int64_t count() const = 0;
-  virtual int width() const = 0;
-  virtual int height() const = 0;
-  virtual bool colour() const = 0;
-};
-
-class VideoSource final : public Source {
- public:
-  static Result<std::unique_ptr<Source>> open(const std::string& path) {
-    auto s = std::make_unique<VideoSource>();
-    s->path_ = path;
-    if (!s->cap_.open(path, cv::CAP_FFMPEG) || !s->cap_.isOpened()) {
-      return fail(EIO, "replay: cannot decode video '" + path + "'");
-    }
-    s->w_ = int(s->cap_.get(cv::CAP_PROP_FRAME_WIDTH));
-    s->h_ = int(s->cap_.get(cv::CAP_PROP_FRAME_HEIGHT));
-    s->fps_ = s->cap_.get(cv::CAP_PROP_FPS);
-    s->count_ = int64_t(s->cap_.get(cv::CAP_PROP_FRAME_COUNT));
-    if (s->w_ <= 0 || s->h_ <= 0) return fail(EINVAL, "replay: video '" + path + "' has zero-size frames");
-    return std::unique_ptr<Source>(std::move(s));
-  }
-  Result<bool> read(cv::Mat& image) override {
-    if (cap_.read(image) && !image.empty()) {
-      ++read_;
-      return true;
-    }
-    // The container's frame count is exact for MP4 and an estimate from the duration elsewhere,
-    // so a shortfall beyond 1 % (at least 2 frames) is a damaged file, not a rounding.
-    const int64_t slack = std::max<int64_t>(1, count_ / 100);
-    if (!short_reported_ && count_ > 0 && read_ < count_ - slack) {
-      short_reported_ = true;
-      return fail(EBADMSG, "replay: '" + path_ + "' ended after " + std::to_string(read_) + " of its " +
-                               std::to_string(count_) + " frames (the file is damaged or truncated)");
-    }
-    return false;
-  }
-  Result<void> rewind() override {
-    cap_.release();
-    if (!cap_.open(path_, cv::CAP_FFMPEG)) return fail(EIO, "replay: cannot reopen '" + path_ + "'");
-    read_ = 0;
-    short_reported_ = false;
-    return {};
-  }
-  double fps() const override { return fps_; }
-  int64_t count() const override { return count_ > 0 ? count_ : -1; }
-  int width() const override { return w_; }
-  int height() const override { return h_; }
-  bool colour() const override { return true; }
-
- private:
-  std::string path_;
-  cv::VideoCapture cap_;
-  int w_ = 0, h_ = 0;
-  double fps_ = 0;
-  int64_t count_ = -1;
-  int64_t read_ = 0;
-  bool short_reported_ = false;
-};
-
-class FolderSource final : public Source {
- public:
-  static Result<std::unique_ptr<Source>> open(const std::string& dir) {
-    auto s = std::make_unique<FolderSource>();
-    std::error_code ec;
-    for (const auto& e : fs::directory_iterator(dir, ec)) {
-      std::string ext = e.path().extension().string();
-      std::transform(ext.begin(), ext.end(), ext.begin(), ::tolower);
-      if (e.is_regular_file() && (ext == ".jpg" || ext == ".jpeg" || ext == ".png" || ext == ".pgm" ||
-                                  ext == ".ppm" || ext == ".bmp")) {
-        s->files_.push_back(e.path().string());
-      }
-    }
-    if (ec) return fail(EIO, "replay: cannot list folder '" + dir + "': " + ec.message());
-    if (s->files_.empty()) return fail(ENOENT, "replay: folder '" + dir + "' holds no images");
-    std::sort(s->files_.begin(), s->files_.end());
-    cv::Mat first = cv::imread(s->files_[0], cv::IMREAD_COLOR);
-    if (first.empty()) return fail(EIO, "replay: cannot decode image '" + s->files_[0] + "'");
-    s->w_ = first.cols;
-    s->h_ = first.rows;
-    return std::unique_ptr<Source>(std::move(s));
-  }
-  Result<bool> read(cv::Mat& image) override {
-    if (next_ >= files_.size()) return false;
-    const std::string& f = files_[next_++];
-    image = cv::imread(f, cv::IMREAD_COLOR);
-    if (image.empty()) return fail(EBADMSG, "replay: cannot decode image '" + f + "'");
-    return true;
-  }
-  Result<void> rewind() override {
-    next_ = 0;
-    return {};
-  }
-  double fps() const override { return 0; }  // a folder has no rate: the default applies
-  int64_t count() const override { return int64_t(files_.size()); }
-  // Images in a folder may differ in size; these are the first image's.
-  int width() const override { return w_; }
-  int height() const override { return h_; }
-  bool colour() const override { return true; }
-
- private:
-  std::vector<std::string> files_;
-  size_t next_ = 0;
-  int w_ = 0, h_ = 0;
-};
 
 class Y4mSource final : public Source {
  public:
@@ -369,6 +257,20 @@ class ReplayCamera final : public Camera {
   std::shared_ptr<Frame> pending_;    // read, not yet due (realtime pace)
 };
 
+// The module's table, loaded at the first video or folder source; `what` names the source.
+Result<const ReplayMediaApi*> media_api(const std::string& what) {
+  auto sym = module_symbol("facet_hal_media", "facet_hal_media_api");
+  if (!sym) return fail(sym.error().code, "replay: " + what + " needs facet's media module: " + sym.error().message);
+  const ReplayMediaApi* api = reinterpret_cast<const ReplayMediaApi* (*)()>(*sym)();
+  if (api == nullptr || api->version != kReplayMediaApiVersion) {
+    return fail(ENOEXEC, "replay: " + module_dir() + "/" + module_file("facet_hal_media") +
+                             " is of another facet build (interface version " +
+                             std::to_string(api ? api->version : -1) + ", expected " +
+                             std::to_string(kReplayMediaApiVersion) + ")");
+  }
+  return api;
+}
+
 }  // namespace
 
 Result<std::unique_ptr<Camera>> open_replay_camera(const Uri& uri) {
@@ -417,7 +319,9 @@ Result<std::unique_ptr<Camera>> open_replay_camera(const Uri& uri) {
   Result<std::unique_ptr<Source>> src = fail(EINVAL, "");
   try {  // OpenCV may throw on a damaged file (third-party boundary)
     if (fs::is_directory(st)) {
-      src = FolderSource::open(path);
+      auto api = media_api("the image folder '" + path + "'");
+      if (!api) return unexpected<Error>(api.error());
+      src = (*api)->open_folder(path);
     } else {
       std::ifstream probe(path, std::ios::binary);
       char magic[9] = {};
@@ -428,7 +332,9 @@ Result<std::unique_ptr<Camera>> open_replay_camera(const Uri& uri) {
       if (std::memcmp(magic, "YUV4MPEG2", 9) == 0) {
         src = Y4mSource::open(path);
       } else {
-        src = VideoSource::open(path);
+        auto api = media_api("the video '" + path + "'");
+        if (!api) return unexpected<Error>(api.error());
+        src = (*api)->open_video(path);
       }
     }
   } catch (const std::exception& e) {

@@ -17,12 +17,12 @@ target_include_directories(facet_display PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/../i
                                          PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
 target_link_libraries(facet_display PUBLIC facet_tracker facet_hal
   PRIVATE PkgConfig::FACET_GL PkgConfig::FACET_KMS nlohmann_json::nlohmann_json facet_video
-          opencv_core opencv_imgcodecs)
+          opencv_core)
 target_sources(facet_display PRIVATE src/face_model_avatar.cpp)
 
 add_executable(facet-avatar tools/facet_avatar.cpp)
-target_link_libraries(facet-avatar PRIVATE facet_display nlohmann_json::nlohmann_json
-                                           opencv_core opencv_imgcodecs)
+target_link_libraries(facet-avatar PRIVATE facet_display facet_video nlohmann_json::nlohmann_json
+                                           opencv_core)
 install(TARGETS facet-avatar RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR} COMPONENT runtime)
 
 # The "display" sink joins facet_output (registered by register_builtin_sinks()).

@@ -1,4 +1,4 @@
-facet_add_test(hal_core_test SOURCES test_expected.cpp test_uri.cpp test_args.cpp LIBS facet_hal LABELS unit)
+facet_add_test(hal_core_test SOURCES test_expected.cpp test_uri.cpp test_args.cpp test_module.cpp LIBS facet_hal LABELS unit)
 facet_add_test(hal_replay_test SOURCES test_replay.cpp LIBS facet_hal opencv_core opencv_imgcodecs LABELS "unit;data")
 facet_add_test(hal_convert_test SOURCES test_convert.cpp LIBS facet_hal opencv_core opencv_imgproc LABELS unit)
 # The V4L2 state machine over a fake driver: needs the backend's private ioctl interface.

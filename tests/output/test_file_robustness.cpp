@@ -115,6 +115,40 @@ TEST(FileSinkRobustness, VideoWriteFailureIsReportedOnceAndTheLinesGoOn) {
   EXPECT_EQ(lines_of(dir + "/r.jsonl", &newline).size(), 5u);
 }
 
+// The encoder and the PNG writer live in the loadable module facet_output_media: without it a
+// video or PNG is refused naming the module (the extension check needs no module), and with it a
+// PNG is written with its rows as given.
+TEST(FileSinkRobustness, VideoAndPngNameTheMediaModuleWhenItIsAbsent) {
+  std::string dir = test::scratch_dir("file_media");
+  std::vector<uint8_t> bgr(size_t(8) * 4 * 3, 7);
+  {
+    setenv("FACET_MODULE_DIR", dir.c_str(), 1);
+    VideoWriter w;
+    auto bad = w.open(dir + "/o.webm", 8, 4, 30);
+    ASSERT_FALSE(bad);
+    EXPECT_EQ(bad.error().code, EINVAL);
+    auto absent = w.open(dir + "/o.mp4", 8, 4, 30);
+    ASSERT_FALSE(absent);
+    EXPECT_EQ(absent.error().code, ENOENT);
+    EXPECT_NE(absent.error().message.find("libfacet_output_media.so"), std::string::npos) << absent.error().message;
+    EXPECT_NE(absent.error().message.find(dir + "/o.mp4"), std::string::npos) << absent.error().message;
+    EXPECT_FALSE(w.is_open());
+    EXPECT_EQ(w.frames(), 0);
+    EXPECT_FALSE(w.write(bgr.data(), 8, 4, 24));
+    EXPECT_TRUE(w.close());
+    auto png = write_png(dir + "/f.png", bgr.data(), 8, 4, 24);
+    ASSERT_FALSE(png);
+    EXPECT_NE(png.error().message.find("libfacet_output_media.so"), std::string::npos) << png.error().message;
+    unsetenv("FACET_MODULE_DIR");
+  }
+  ASSERT_TRUE(write_png(dir + "/f.png", bgr.data(), 8, 4, 24));
+  std::ifstream in(dir + "/f.png", std::ios::binary);
+  char magic[8] = {};
+  ASSERT_TRUE(in.read(magic, 8));
+  EXPECT_EQ(std::memcmp(magic, "\x89PNG\r\n\x1a\n", 8), 0);
+  EXPECT_FALSE(write_png(dir + "/no_such_dir/f.png", bgr.data(), 8, 4, 24));
+}
+
 TEST(FileSinkRobustness, VideoWriterChecksItsCloseAndRefusesUnknownExtensions) {
   std::string dir = test::scratch_dir("file_vw");
   VideoWriter w;

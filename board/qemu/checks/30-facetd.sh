@@ -61,7 +61,7 @@ EOF
 check facetd-replay-track track
 
 loopback_track() {
-  local clip=$FACET_RUN/franck.mp4 dev=/dev/video9 feed
+  local clip=$clip_y4m dev=/dev/video9 feed
   [ -s "$clip" ] || die "no sample clip in the run folder (build/samples/franck.mp4 on the host)"
   # exclusive_caps: the node offers capture only while a writer feeds it, as a camera-only node.
   modprobe v4l2loopback devices=1 video_nr=9 card_label=facet-loopback exclusive_caps=1 ||

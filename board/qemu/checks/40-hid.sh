@@ -63,7 +63,7 @@ descriptor() {
 }
 
 reports() {
-  local hidraw clip=$FACET_RUN/franck.mp4
+  local hidraw clip=$clip_y4m
   hidraw=$(cat /tmp/hidraw)
   [ -s "$clip" ] || die "no sample clip in the run folder"
   cat > /tmp/hid.json <<EOF

@@ -14,13 +14,13 @@ load_card() {
   card_of "$2" || true
 }
 
-clip=$FACET_RUN/franck.mp4
+clip=$clip_y4m
 
 # facetd_display CARD TAG [MAX_FRAMES]: facetd in the background, display sink on CARD at 640x480.
 facetd_display() {
   cat > "/tmp/$2.json" <<EOF
 { "schema_version": 1, "board": "qemu",
-  "camera": { "uri": "replay:$clip?pace=fast" },
+  "camera": { "uri": "replay:$clip?pace=fast&loop=1" },
   "sinks": { "display": { "backend": "kms", "device": "$1", "mode": "640x480", "pip": false } },
   "log_level": "info", "status_interval_ms": 200 }
 EOF

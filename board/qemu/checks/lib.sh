@@ -15,6 +15,12 @@ set -uo pipefail
 : "${FACET_ROOT:?}" "${FACET_BUILD:?}" "${FACET_PORT:=}"
 bin=$FACET_BUILD/bin
 export LC_ALL=C
+# The sample clip where the camera is only a source (HID, USB, DFU, display, the loopback feeder):
+# franck.y4m, the clip's first 300 frames' luma that run-tests.sh writes with facet-v4l2-feed; a
+# .y4m replays without hal's video module (OpenCV videoio/FFmpeg, ~180 more libraries to load:
+# facet/hal/module.h). facetd-replay-track plays franck.mp4 itself, through that module.
+clip_y4m=$FACET_RUN/franck.y4m
+[ -s "$clip_y4m" ] || clip_y4m=$FACET_RUN/franck.mp4
 # The port stays open for the script's life: closing it drops what the host sent and was not read.
 # init opens it once as fd 7 for all the VM's scripts: a virtio port opens only once at a time, and
 # a daemon a script started (udevd) keeps the fd it inherited. Opened here when init did not.

@@ -7,6 +7,9 @@
 // second (default 10; the source is read as fast as needed). Runs until N frames are written
 // (0 = until SIGTERM/SIGINT or the end of a non-looping source). Prints one line when the format
 // is set and `frames=N` at the end. Exit status 0, 1 on a device or source error, 2 on usage.
+// With a path ending in .y4m instead of a node, the luma planes go into that file as a mono
+// YUV4MPEG2 stream at the source's rate, as fast as they decode (run-tests.sh makes the guests'
+// clip.y4m so: a .y4m replays without hal's video module, facet/hal/module.h).
 #include <fcntl.h>
 #include <linux/videodev2.h>
 #include <sys/ioctl.h>
@@ -16,6 +19,7 @@
 #include <chrono>
 #include <csignal>
 #include <cstdio>
+#include <cmath>
 #include <cstring>
 #include <stdexcept>
 #include <string>
@@ -35,7 +39,48 @@ int usage(FILE* to, int rc) {
                "usage: facet-v4l2-feed [--fps F] [--frames N] SOURCE-URI /dev/videoN\n"
                "Writes the frames of a facet camera source (e.g. replay:clip.mp4?loop=1) as grey YUYV\n"
                "to a V4L2 output node (v4l2loopback), F frames per second (default 10, 0.1..120),\n"
-               "N frames (default 0 = until SIGTERM or the source ends).\n");
+               "N frames (default 0 = until SIGTERM or the source ends).\n"
+               "       facet-v4l2-feed [--frames N] SOURCE-URI OUT.y4m\n"
+               "Writes the frames' luma to OUT.y4m (mono YUV4MPEG2 at the source's rate), unpaced.\n");
+  return rc;
+}
+
+// The y4m mode: the source's luma planes into `path`, `frames` of them (0 = to the source's end).
+int write_y4m(facet::hal::Camera& cam, const std::string& source, const std::string& path, long frames) {
+  const int w = cam.info().width, h = cam.info().height;
+  FILE* out = std::fopen(path.c_str(), "wb");
+  if (out == nullptr) {
+    std::fprintf(stderr, "facet-v4l2-feed: %s: %s\n", path.c_str(), std::strerror(errno));
+    return 1;
+  }
+  std::fprintf(out, "YUV4MPEG2 W%d H%d F%ld:1000 Ip A1:1 Cmono\n", w, h, std::lround(cam.info().fps * 1000));
+  long written = 0;
+  int rc = 0;
+  while (!g_stop && (frames == 0 || written < frames)) {
+    auto fr = cam.next(std::chrono::milliseconds(2000));
+    if (!fr) {
+      if (fr.error().code == ENODATA) break;
+      std::fprintf(stderr, "facet-v4l2-feed: %s: %s\n", source.c_str(), fr.error().message.c_str());
+      rc = 1;
+      break;
+    }
+    const facet::hal::LumaView& y = (*fr)->luma;
+    if (y.width != w || y.height != h) {
+      std::fprintf(stderr, "facet-v4l2-feed: %s: frame %ld is %dx%d, not %dx%d\n", source.c_str(), written, y.width,
+                   y.height, w, h);
+      rc = 1;
+      break;
+    }
+    std::fputs("FRAME\n", out);
+    for (int r = 0; r < h; ++r) std::fwrite(y.data + size_t(r) * size_t(y.stride), 1, size_t(w), out);
+    ++written;
+  }
+  const bool failed_write = std::ferror(out) != 0;
+  if (std::fclose(out) != 0 || failed_write) {
+    std::fprintf(stderr, "facet-v4l2-feed: %s: write: %s\n", path.c_str(), std::strerror(errno));
+    rc = 1;
+  }
+  std::printf("frames=%ld\n", written);
   return rc;
 }
 
@@ -74,6 +119,8 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "facet-v4l2-feed: %s: no frame size\n", source.c_str());
     return 1;
   }
+
+  if (node.size() > 4 && node.compare(node.size() - 4, 4, ".y4m") == 0) return write_y4m(**cam, source, node, frames);
 
   const int fd = ::open(node.c_str(), O_RDWR);
   if (fd < 0) {

@@ -5,7 +5,6 @@
 #include <cmath>
 #include <filesystem>
 #include <opencv2/core.hpp>
-#include <opencv2/imgcodecs.hpp>
 
 #include "facet/output/video_writer.h"
 
@@ -135,7 +134,9 @@ Result<bool> AvatarDisplay::show(const AvatarInput& input) {
       char name[32];
       std::snprintf(name, sizeof name, "/frame_%06llu.png", static_cast<unsigned long long>(m.png_index++));
       m.png_path.assign(m.options.png_dir).append(name);
-      if (!cv::imwrite(m.png_path, m.bgr)) return fail(EIO, "display: cannot write " + m.png_path);
+      if (auto ok = write_png(m.png_path, m.bgr.data, m.bgr.cols, m.bgr.rows, int(m.bgr.step[0])); !ok) {
+        return fail(ok.error().code, "display: " + ok.error().message);
+      }
     }
   }
   ++shown_;

@@ -17,7 +17,6 @@
 #include <map>
 #include <nlohmann/json.hpp>
 #include <opencv2/core.hpp>
-#include <opencv2/imgcodecs.hpp>
 #include <string>
 #include <vector>
 
@@ -29,6 +28,7 @@
 #include "facet/output/display/face_model_avatar.h"
 #include "facet/output/display/kms_select.h"
 #include "facet/output/display/renderer.h"
+#include "facet/output/video_writer.h"
 
 namespace {
 
@@ -149,7 +149,10 @@ int cmd_render(const Args& a) {
   if (auto ok = (*be)->end_frame(); !ok) return fail_exit(ok.error().to_string());
   cv::Mat img(h, w, CV_8UC3);
   if (auto ok = (*be)->read_bgr({img.data, img.total() * 3}); !ok) return fail_exit(ok.error().to_string());
-  if (!cv::imwrite(out, img)) return fail_exit("cannot write " + out);
+  // The PNG through output's media module (facet/output/video_writer.h): kms-dump never loads it.
+  if (auto ok = facet::output::write_png(out, img.data, w, h, int(img.step[0])); !ok) {
+    return fail_exit(ok.error().to_string());
+  }
   std::cout << "ok=1 out=" << out << " size=" << w << "x" << h << " vertices=" << mesh->num_vertices()
             << " triangles=" << mesh->num_triangles() << "\n";
   return 0;

@@ -129,7 +129,7 @@ PY
 trial_good() {
   kill -TERM "$(cat /tmp/fg.pid)"
   wait_for 20 bash -c "! kill -0 $(cat /tmp/fg.pid) 2>/dev/null" || die "facet-gadget did not exit"
-  local clip=$FACET_RUN/franck.mp4
+  local clip=$clip_y4m
   [ -s "$clip" ] || die "no sample clip in the run folder"
   cat > /tmp/usb.json << EOF2
 { "schema_version": 1, "board": "qemu", "camera": { "uri": "replay:$clip?loop=1" },

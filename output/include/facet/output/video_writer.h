@@ -14,6 +14,8 @@
 // so data reaches the kernel at once and write errors surface on the frame that caused them.
 // An odd width or height is rounded up to even (4:2:0); frames are scaled to the opened size.
 // Ownership: the writer owns its file and codec state. Thread safety: one thread per writer.
+// The encoder lives in the loadable module facet_output_media (facet/hal/module.h), loaded at
+// the first open() of a supported path: without it open() is ENOENT naming the module.
 
 #include <cstdint>
 #include <memory>
@@ -46,5 +48,10 @@ class VideoWriter {
   struct Impl;
   std::unique_ptr<Impl> impl_;
 };
+
+// Writes a BGR image (height rows of width × 3 bytes, `stride` apart) as a PNG file (through the
+// same module; OpenCV's imwrite, so the format follows the extension: name it .png). EIO naming
+// the file; ENOENT naming the module when it is absent.
+Result<void> write_png(const std::string& path, const uint8_t* bgr, int width, int height, int stride);
 
 }  // namespace facet::output

@@ -161,7 +161,7 @@ check usb-dhcp dhcp
 check usb-teardown teardown
 
 facetd_up() {
-  local clip=$FACET_RUN/franck.mp4
+  local clip=$clip_y4m
   [ -s "$clip" ] || die "no sample clip in the run folder"
   cat > /tmp/usb.json <<EOF2
 { "schema_version": 1, "board": "qemu", "camera": { "uri": "replay:$clip?loop=1" },
