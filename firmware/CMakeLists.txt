@@ -11,12 +11,14 @@ add_library(facet_firmware
   src/controls.cpp
   src/log.cpp
   src/loop.cpp
+  src/user_file.cpp
 )
 target_include_directories(facet_firmware PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
                                           PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
 target_link_libraries(facet_firmware PUBLIC facet_output facet_tracker facet_hal nlohmann_json::nlohmann_json
                                      PRIVATE PkgConfig::SYSTEMD)
 pkg_check_modules(SODIUM REQUIRED IMPORTED_TARGET libsodium)
+target_link_libraries(facet_firmware PRIVATE PkgConfig::SODIUM)  # the user file's checksum
 add_subdirectory(update)
 
 add_library(facet_facetd_wiring STATIC facetd/wiring.cpp facetd/usb_peripheral.cpp)
@@ -26,8 +28,13 @@ target_link_libraries(facet_facetd_wiring PUBLIC facet_firmware facet_usb facet_
 add_library(facet_facetd_tracker STATIC facetd/tracker_factory.cpp)
 target_link_libraries(facet_facetd_tracker PUBLIC facet_facetd_wiring)
 
+# facetd --calibrate and the selected user's tracker (the per-user mode, docs/per-user.md): the
+# on-device trainer (facet_tracker_train).
+add_library(facet_facetd_calibrate STATIC facetd/calibrate.cpp)
+target_link_libraries(facet_facetd_calibrate PUBLIC facet_facetd_wiring facet_tracker_train)
+
 add_executable(facetd facetd/main.cpp)
-target_link_libraries(facetd PRIVATE facet_facetd_tracker facet_facetd_wiring)
+target_link_libraries(facetd PRIVATE facet_facetd_calibrate facet_facetd_tracker facet_facetd_wiring)
 
 add_executable(facetd-bench bench/facetd_bench.cpp)
 target_link_libraries(facetd-bench PRIVATE facet_facetd_tracker facet_facetd_wiring)

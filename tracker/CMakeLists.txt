@@ -42,6 +42,7 @@ add_library(facet_tracker
   runtime/src/tracker/tracker_impl.cpp
   runtime/src/tracker/neutral_translation.cpp
   runtime/src/tracker/smoothing.cpp
+  runtime/src/tracker/user_tracker.cpp
 )
 target_include_directories(facet_tracker PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/runtime/include
                                          PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/runtime/internal)
@@ -52,22 +53,28 @@ target_include_directories(facet_tracker_internal INTERFACE ${CMAKE_CURRENT_SOUR
 target_link_libraries(facet_tracker_internal INTERFACE facet_tracker facet_landmarks Eigen3::Eigen)
 
 # The bench: its headers are its own (bench/<area>/*.h), seen by its tools and the tests.
-add_library(facet_tracker_bench
-  bench/model/calibration.cpp
+# facet_tracker_train: the part of the bench the device runs too — the per-user mode's calibration
+# (facetd --calibrate: the user fit, the user's training set, the trainer and the quantiser;
+# docs/per-user.md). facet_tracker_bench is it plus the rest of the bench.
+add_library(facet_tracker_train
   bench/model/dde_space.cpp
   bench/model/fits_file.cpp
-  bench/model/ict_converter.cpp
-  bench/train/face_set.cpp
   bench/train/pairs.cpp
   bench/train/profiler.cpp
   bench/train/quantize.cpp
   bench/train/trainer.cpp
   bench/train/user_model.cpp
+)
+target_include_directories(facet_tracker_train PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/bench)
+target_link_libraries(facet_tracker_train PUBLIC facet_tracker_internal Eigen3::Eigen opencv_core opencv_imgproc
+                                          opencv_imgcodecs Threads::Threads)
+add_library(facet_tracker_bench
+  bench/model/calibration.cpp
+  bench/model/ict_converter.cpp
+  bench/train/face_set.cpp
   bench/eval/evaluation_tracker.cpp
 )
-target_include_directories(facet_tracker_bench PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/bench)
-target_link_libraries(facet_tracker_bench PUBLIC facet_tracker_internal Eigen3::Eigen opencv_core opencv_imgproc
-                                          opencv_imgcodecs Threads::Threads)
+target_link_libraries(facet_tracker_bench PUBLIC facet_tracker_train)
 
 # facet-eval synthetic's renderer and scoring: a library, so the tracker tests use the same code
 # without dlib.

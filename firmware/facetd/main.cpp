@@ -9,6 +9,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <atomic>
 #include <cstdint>
 #include <cstdio>
 #include <cstdlib>
@@ -27,6 +28,7 @@
 #include "facet/firmware/update/service.h"
 #include "facet/hal/args.h"
 #include "facet/hal/clock.h"
+#include "calibrate.h"
 #include "usb_peripheral.h"
 #include "wiring.h"
 
@@ -41,6 +43,8 @@ void usage(FILE* to) {
                "usage: facetd [--board NAME] [--board-dir DIR] [--config FILE] [options]\n"
                "       facetd --check-config FILE [--board NAME]\n"
                "       facetd --install-config NEW --config FILE\n"
+               "       facetd --calibrate NAME [--camera URI] [--board NAME] [--users-dir DIR]\n"
+               "       facetd --list-users | --delete-user NAME [--users-dir DIR]\n"
                "       facetd --version | --help\n"
                "Runs the face-tracking loop: camera -> tracker -> sinks (docs/config.md, docs/board-profile.md).\n"
                "  --board NAME         board profile board/NAME/board.json (default: host)\n"
@@ -54,6 +58,16 @@ void usage(FILE* to) {
                "  --install-config NEW validate NEW and save it atomically as --config FILE (keeps FILE.bak)\n"
                "  --factory-reset      remove the board's user config (and its backups): the next start runs the\n"
                "                       board's default config; serial, trusted keys and the slots are kept\n"
+               "  --calibrate NAME     the per-user mode's guided calibration (docs/per-user.md): follow the prompts on\n"
+               "                       stderr; the user model is fitted and trained here and written as DIR/NAME.user only\n"
+               "                       when it passes its check. SIGINT cancels (nothing written). Select it with the\n"
+               "                       config's \"user\": \"NAME\"\n"
+               "  --prompt-frames N    --calibrate: frames a prompt waits before it is skipped (default 150)\n"
+               "  --train-threads N    --calibrate: training threads (default 2)\n"
+               "  --users-dir DIR      the user files' folder (default: users/ beside the board's user config; host:\n"
+               "                       build/users in the source tree)\n"
+               "  --list-users         the calibrated users (* = the config's selected one)\n"
+               "  --delete-user NAME   remove NAME's user file\n"
                "  --version            firmware version, git hash, the model files the tracker loads\n"
                "Signals: SIGTERM/SIGINT stop cleanly (a second one exits at once), SIGUSR1 recenters the sinks.\n"
                "Output: a live status line on stderr (TTY) or periodic status log lines; at the end a summary\n"
@@ -125,16 +139,17 @@ int print_version() {
 
 struct Args {
   std::string board = "host", board_dir, config, camera, check, install, log_level, usb;
-  bool factory_reset = false, board_given = false;
-  int64_t max_frames = -1;
+  std::string calibrate, users_dir, delete_user;
+  bool factory_reset = false, board_given = false, list_users = false;
+  int64_t max_frames = -1, prompt_frames = 150, train_threads = 2;
 };
 
 // The command line into `a`; an exit status when the run ends here (--help, --version, a bad line).
 std::optional<int> parse_args(int argc, char** argv, Args& a) {
   try {
-    const hal::Args args(argc, argv, {"help", "h", "version", "factory-reset"},
+    const hal::Args args(argc, argv, {"help", "h", "version", "factory-reset", "list-users"},
                          {"board", "board-dir", "config", "camera", "check-config", "install-config", "log-level",
-                          "usb", "max-frames"});
+                          "usb", "max-frames", "calibrate", "users-dir", "delete-user", "prompt-frames", "train-threads"});
     if (args.has("help") || args.has("h")) {
       usage(stdout);
       return 0;
@@ -154,6 +169,12 @@ std::optional<int> parse_args(int argc, char** argv, Args& a) {
     if (!a.usb.empty() && a.usb != "on" && a.usb != "off")
       throw std::runtime_error("--usb '" + a.usb + "': expected on or off");
     a.max_frames = args.integer("max-frames", -1, 1);
+    a.calibrate = args.get("calibrate");
+    a.users_dir = args.get("users-dir");
+    a.delete_user = args.get("delete-user");
+    a.list_users = args.has("list-users");
+    a.prompt_frames = args.integer("prompt-frames", a.prompt_frames, 1, 100000);
+    a.train_threads = args.integer("train-threads", a.train_threads, 1, 64);
     if (!a.log_level.empty()) {
       const char* names[] = {"error", "warn", "info", "debug"};
       int level = -1;
@@ -415,6 +436,37 @@ int finish_run(const Result<LoopEnd>& result, const LoopStats& st, double second
   return lost ? 1 : 0;
 }
 
+std::atomic<bool> g_cancel{false};
+extern "C" void on_cancel(int) { g_cancel.store(true); }
+
+// facetd --calibrate NAME: the camera (--camera, else the config's, else the board's) and the
+// config's tracker and optics; SIGINT/SIGTERM cancel it (nothing written).
+int calibrate(const BoardProfile& board, const Config& cfg, const Args& a, const std::string& users) {
+  CalibrateRequest rq;
+  rq.name = a.calibrate;
+  rq.users_dir = users;
+  rq.camera_uri = !a.camera.empty() ? a.camera : cfg.camera.uri;
+  if (rq.camera_uri == "auto") {
+    auto cam = pick_camera(board);
+    if (!cam) {
+      FACET_LOG_ERROR("%s", cam.error().message.c_str());
+      return 1;
+    }
+    rq.camera_uri = *cam;
+  }
+  rq.tracker = cfg.tracker;
+  rq.tracker.camera = cfg.camera.intrinsics.known() ? cfg.camera.intrinsics : board_camera_intrinsics(board, rq.camera_uri);
+  rq.tracker.dem_async = false;
+  rq.prompt_frames = int(a.prompt_frames);
+  rq.threads = int(a.train_threads);
+  struct sigaction sa {};
+  sa.sa_handler = on_cancel;
+  sigaction(SIGINT, &sa, nullptr);
+  sigaction(SIGTERM, &sa, nullptr);
+  FACET_LOG_INFO("calibrating user '%s' from %s into %s", rq.name.c_str(), rq.camera_uri.c_str(), users.c_str());
+  return run_calibration(rq, g_cancel);
+}
+
 }  // namespace
 
 static int run_facetd(int argc, char** argv) {
@@ -441,6 +493,10 @@ static int run_facetd(int argc, char** argv) {
   auto loaded = load_run_config(*board, a, validator);
   if (!loaded) return error(loaded.error());
   const Config& cfg = loaded->config;
+  const std::string users = users_dir(*board, a.users_dir);
+  if (a.list_users) return list_users_command(users, cfg.user);
+  if (!a.delete_user.empty()) return delete_user_command(users, a.delete_user);
+  if (!a.calibrate.empty()) return calibrate(*board, cfg, a, users);
   if (a.log_level.empty()) set_log_level(cfg.log_level);
   FACET_LOG_INFO("facetd %s (git %s), board %s, config %s", FACET_VERSION, FACET_GIT_HASH, board->name.c_str(),
                  loaded->path.c_str());
@@ -457,7 +513,7 @@ static int run_facetd(int argc, char** argv) {
   if (tracker_cfg.camera.known())
     FACET_LOG_INFO("camera %s: known, hfov %.1f deg (%s); f is not re-estimated", opt->camera_uri.c_str(),
                    tracker_cfg.camera.hfov_deg, cfg.camera.intrinsics.known() ? "camera.hfov_deg" : "board profile");
-  auto trk = make_tracker(tracker_cfg);
+  auto trk = make_run_tracker(tracker_cfg, cfg.user, users);
   if (!trk) return error(trk.error());
   std::vector<SinkConfig> sink_cfgs = cfg.sinks;
   apply_board_display(*board, sink_cfgs);

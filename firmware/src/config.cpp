@@ -1,6 +1,7 @@
 #include "facet/firmware/config.h"
 
 #include "facet/hal/camera.h"
+#include "facet/firmware/user_file.h"
 #include "json_check.h"
 
 namespace facet::firmware {
@@ -203,7 +204,7 @@ std::optional<Config> config_from_json(const json& doc, Issues& issues, const Si
   }
   Issues unknown;
   Checker(unknown).object(doc, "", {"schema_version", "board", "camera", "tracker", "sinks", "controls",
-                                    "realtime", "usb", "log_level", "status_interval_ms"});
+                                    "realtime", "usb", "user", "log_level", "status_interval_ms"});
   for (auto& u : unknown) {
     if (!is_read_only_field(u.path)) ck.add(u.path, std::move(u.message));
   }
@@ -217,6 +218,10 @@ std::optional<Config> config_from_json(const json& doc, Issues& issues, const Si
   if (doc.contains("controls")) read_controls(ck, doc["controls"], c.controls);
   if (doc.contains("realtime")) read_realtime(ck, doc["realtime"], c.realtime);
   if (doc.contains("usb")) read_usb(ck, doc["usb"], c.usb);
+  c.user = ck.get_string(doc, "", "user", "");
+  if (!c.user.empty()) {
+    if (auto ok = check_user_name(c.user); !ok) ck.add("user", ok.error().message);
+  }
   std::string lvl = ck.get_enum(doc, "", "log_level", "info", {"error", "warn", "info", "debug"});
   c.log_level = lvl == "error" ? LogLevel::kError
                 : lvl == "warn" ? LogLevel::kWarn

@@ -70,6 +70,20 @@ std::string dir_of(const std::string& path) {
   return p.empty() ? "." : p.string();
 }
 
+}  // namespace
+
+Result<void> write_file_atomically(const std::string& path, const std::string& bytes) {
+  const std::string tmp = path + ".tmp";
+  if (auto w = write_synced_copy(tmp, path, bytes); !w) {
+    std::error_code ec;
+    fs::remove(tmp, ec);
+    return w;
+  }
+  return fsync_path(dir_of(path), O_RDONLY | O_DIRECTORY);
+}
+
+namespace {
+
 // Parses, migrates and validates one candidate file. nullopt with issues when unusable.
 std::optional<LoadedConfig> try_load(const std::string& path, const SinkValidator& sinks, Issues& issues) {
   auto text = read_file(path);

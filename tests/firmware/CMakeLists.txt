@@ -1,5 +1,5 @@
 # Firmware suites (facetd loop, config, update engine).
-facet_add_test(firmware_config_test SOURCES test_config.cpp test_config_store.cpp test_board.cpp
+facet_add_test(firmware_config_test SOURCES test_config.cpp test_config_store.cpp test_board.cpp test_user_file.cpp
                LIBS facet_firmware LABELS "unit;reliability")
 facet_add_test(firmware_loop_test SOURCES test_loop.cpp test_controls.cpp
                LIBS facet_firmware LABELS "unit;reliability")
@@ -16,7 +16,7 @@ add_dependencies(firmware_facetd_test facetd)
 # facetd's own main linked with the FakeTracker (tests only): the signal/shutdown path is tested on a
 # real process whether or not this tree has the real Tracker yet.
 add_executable(facetd-with-fake-tracker ${CMAKE_SOURCE_DIR}/firmware/facetd/main.cpp fake_tracker_factory.cpp)
-target_link_libraries(facetd-with-fake-tracker PRIVATE facet_facetd_wiring)
+target_link_libraries(facetd-with-fake-tracker PRIVATE facet_facetd_calibrate facet_facetd_wiring)
 set_target_properties(facetd-with-fake-tracker PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
 target_compile_definitions(firmware_facetd_test PRIVATE FACET_FAKE_FACETD_PATH="$<TARGET_FILE:facetd-with-fake-tracker>")
 add_dependencies(firmware_facetd_test facetd-with-fake-tracker)
@@ -38,3 +38,7 @@ set_tests_properties(soak_bounded PROPERTIES LABELS "reliability" TIMEOUT 400)
 
 # The update engine: image, boot state, install refusals, selection, health, the bounded power-cut run.
 facet_add_test(firmware_update_test SOURCES test_update.cpp LIBS facet_update LABELS "unit;reliability")
+
+# The per-user mode in facetd's run: no user selected = the generic Tracker's results exactly.
+facet_add_test(firmware_user_run_test SOURCES test_user_run.cpp LIBS facet_facetd_calibrate facet_facetd_tracker
+               LABELS "unit;data")

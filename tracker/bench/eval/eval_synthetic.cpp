@@ -78,6 +78,12 @@ and a yaw sweep with the jaw half open. Each face is tracked from the searching 
                       with the last user cascade's look at them (default 1)
   --user-ferns K --user-stages T --user-oversample N --user-threads N   the user cascade's training
                       (default 100, 10, 20 pairs per image, 2 threads)
+  --user-write-calibration DIR  write each face's calibration renders (the prompts followed) as
+                      DIR/<face>/NNNN.png, a replay camera source for facetd --calibrate; then stop
+  --user-switch       the fallback (user_tracker.h): the first face's user model on a sequence that
+                      switches faces (the first face's script, the second's, the first's again), tracked by
+                      create_user_tracker and by the generic Tracker: per segment the frames on the user
+                      model, NME and expr_mae (needs --faces 2 or more)
 )" FACET_EVALUATION_TRACKER_HELP R"(  --frames-dir DIR    write every frame with overlays as PNG (truth red, tracked green)
   --raw               with --frames-dir, also each frame as rendered (NAME_NNN_raw.png)
   --video FILE        the same frames as a video (.mp4: mp4v, else MJPG)

@@ -7,10 +7,16 @@
 #include <iostream>
 #include <numbers>
 #include <random>
+#include <filesystem>
+#include <opencv2/imgcodecs.hpp>
 
 #include "eval/evaluation_tracker.h"
 #include "facet/tracker/face_detector.h"
 #include "facet/tracker/tracker_tuning.h"
+#include "facet/tracker/user_tracker.h"
+#include <unistd.h>
+#include <fstream>
+#include <opencv2/imgproc.hpp>
 #include "train/quantize.h"
 #include "train/user_model.h"
 
@@ -19,29 +25,6 @@ namespace facet::tracker::tools {
 namespace {
 
 constexpr const char* kCapture = "capture:";
-
-struct Prompt {
-  std::string name;
-  double yaw = 0, pitch = 0, roll = 0;
-  std::vector<std::pair<const char*, double>> expression;
-};
-
-std::vector<Prompt> prompts() {
-  auto pose = [](const char* name, double yaw, double pitch, double roll) { return Prompt{name, yaw, pitch, roll, {}}; };
-  std::vector<Prompt> p = {pose("front", 0, 0, 0),           pose("yaw+15", 15, 0, 0),
-                           pose("yaw+30", 30, 0, 0),         pose("yaw-15", -15, 0, 0),
-                           pose("yaw-30", -30, 0, 0),        pose("pitch+15", 0, 15, 0),
-                           pose("pitch-15", 0, -15, 0),      pose("roll+10", 0, 0, 10),
-                           pose("roll-10", 0, 0, -10),       pose("yaw+20_pitch+10", 20, 10, 0),
-                           pose("yaw-20_pitch+10", -20, 10, 0), pose("yaw+20_pitch-10", 20, -10, 0),
-                           pose("yaw-20_pitch-10", -20, -10, 0)};
-  p.push_back({"mouth_stretch", 0, 0, 0, {{"jawOpen", 0.9}, {"mouthStretch_L", 0.5}, {"mouthStretch_R", 0.5}}});
-  p.push_back({"smile", 0, 0, 0, {{"mouthSmile_L", 0.9}, {"mouthSmile_R", 0.9}}});
-  p.push_back({"brow_raise", 0, 0, 0,
-               {{"browInnerUp_L", 0.9}, {"browInnerUp_R", 0.9}, {"browOuterUp_L", 0.9}, {"browOuterUp_R", 0.9}}});
-  p.push_back({"wink_left", 0, 0, 0, {{"eyeBlink_L", 1.0}}});
-  return p;
-}
 
 double seconds_since(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
@@ -99,17 +82,17 @@ std::vector<SequenceStep> calibration_script(const CaptureScriptOptions& o) {
   auto sym = [&](double a) { return a * (2 * u01(rng) - 1); };
   std::vector<SequenceStep> steps;
   SequenceStep last;  // the rest the capture starts from
-  for (const Prompt& p : prompts()) {
-    const bool expression = !p.expression.empty();
+  for (const train::CalibrationPrompt& p : train::calibration_prompts()) {
+    const bool expression = p.is_expression();
     const int hold = expression ? o.expression_hold : o.pose_hold;
     std::vector<SequenceStep> held;
     for (int h = 0; h < hold; ++h) {
       SequenceStep s;
       s.segment = kCapture + p.name;
       const double pose = expression ? o.expression_pose_deg : o.jitter_deg;
-      s.yaw = p.yaw + sym(pose);
-      s.pitch = p.pitch + sym(expression ? pose * 2 / 3 : pose);
-      s.roll = p.roll + sym(o.jitter_deg);
+      s.yaw = p.yaw_deg + sym(pose);
+      s.pitch = p.pitch_deg + sym(expression ? pose * 2 / 3 : pose);
+      s.roll = p.roll_deg + sym(o.jitter_deg);
       const double level = 0.7 + 0.3 * u01(rng);
       for (const auto& [name, w] : p.expression) s.expression[ict_index(name)] = w * level;
       held.push_back(s);
@@ -144,8 +127,79 @@ PerUserOptions per_user_options(const Args& args) {
   o.rounds = int(args.integer("user-rounds", o.rounds, 1, 5));
   o.capture_inits = int(args.integer("user-capture-inits", o.capture_inits, 0, 9));
   o.capture_weight = args.number("user-capture-weight", o.capture_weight, 0, 1);
+  o.write_calibration = args.get("user-write-calibration");
+  o.switch_faces = args.has("user-switch");
   return o;
 }
+
+namespace {
+
+// --user-switch: the first face's user model on A, B, A (each the first `n` steps of `test`), tracked
+// by create_user_tracker and by the generic Tracker. Per segment: the frames whose result came from
+// the user model, and both trackers' NME (% of the truth's outer-eye distance) and expr_mae.
+int run_switch(const std::vector<const SequenceRenderer*>& renderers, const std::vector<std::string>& names,
+               const TrackerOptions& options, Tracker& generic, const train::UserModel& user, const FixedModel& cascade,
+               const std::vector<SequenceStep>& test) {
+  const std::string tmp = (std::filesystem::temp_directory_path() / ("facet-user-switch-" + std::to_string(::getpid()) + ".qmodel")).string();
+  if (auto s = save_fixed_regressor(cascade, tmp); !s) {
+    std::cerr << "facet-eval synthetic --user-switch: " << s.error().message << "\n";
+    return 1;
+  }
+  UserProfile profile;
+  {
+    std::ifstream in(tmp, std::ios::binary);
+    profile.tracking_cascade.assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+  }
+  std::filesystem::remove(tmp);
+  profile.identity.assign(user.identity.data(), user.identity.data() + user.identity.size());
+  profile.focal_px = user.camera.focal_px, profile.width = user.camera.width, profile.height = user.camera.height;
+  auto ut = create_user_tracker(options, profile);
+  if (!ut) {
+    std::cerr << "facet-eval synthetic --user-switch: " << ut.error().message << "\n";
+    return 1;
+  }
+  const size_t n = std::min<size_t>(test.size(), 120);
+  const int order[] = {0, 1, 0};
+  (*ut)->reset();
+  generic.reset();
+  int64_t t_ns = 0;
+  uint64_t seq = 0;
+  for (int seg = 0; seg < 3; ++seg) {
+    const SequenceRenderer& r = *renderers[size_t(order[seg])];
+    int on_user = 0;
+    std::vector<FrameEval> eu, eg;
+    for (size_t i = 0; i < n; ++i) {
+      auto f = r.render(test[i]);
+      if (!f) {
+        std::cerr << "facet-eval synthetic --user-switch: " << f.error().message << "\n";
+        return 1;
+      }
+      cv::Mat grey;
+      cv::cvtColor(f->image, grey, cv::COLOR_BGR2GRAY);
+      hal::Frame frame;
+      frame.luma = {grey.data, grey.cols, grey.rows, int(grey.step)};
+      frame.sequence = seq++, frame.capture_ns = t_ns += 33'333'333;
+      auto ru = (*ut)->track(frame);
+      auto rg = generic.track(frame);
+      if (!ru || !rg) {
+        std::cerr << "facet-eval synthetic --user-switch: " << (!ru ? ru.error() : rg.error()).message << "\n";
+        return 1;
+      }
+      on_user += (*ut)->active() == ActiveModel::kUser;
+      eu.push_back(evaluate_frame(*f, *ru)), eg.push_back(evaluate_frame(*f, *rg));
+    }
+    const SyntheticSummary su = summarise(eu), sg = summarise(eg);
+    std::printf("per_user_switch segment=%d face=%s is_user=%d frames=%zu on_user_model=%d tracked=%d/%d "
+                "nme switching=%.2f%% generic=%.2f%% expr_mae switching=%.4f generic=%.4f decisions=%llu user_decisions=%llu\n",
+                seg + 1, names[size_t(order[seg])].c_str(), order[seg] == 0, n, on_user, su.tracked, sg.tracked,
+                su.nme_mean, sg.nme_mean, su.expr_mae, sg.expr_mae, (unsigned long long)(*ut)->decisions(),
+                (unsigned long long)(*ut)->user_decisions());
+    std::fflush(stdout);
+  }
+  return 0;
+}
+
+}  // namespace
 
 int run_per_user(const PerUserOptions& options, const Args& args, const std::vector<Candidate>& faces,
                  const train::FaceSet& set, const train::Profiler& profiler, RenderMode mode, Tracker& generic,
@@ -156,6 +210,9 @@ int run_per_user(const PerUserOptions& options, const Args& args, const std::vec
   };
   const FaceModel& model = profiler.model();
   CaptureScriptOptions co;
+  // Written as a replay source, the user holds each prompt longer (a third of a second at 30 fps), as
+  // a person waits for the device to accept the pose.
+  if (!options.write_calibration.empty()) co.pose_hold = 10, co.expression_hold = 12;
   const std::vector<SequenceStep> cal = calibration_script(co);
   const train::UserFitOptions& fo = options.fit;
   const train::UserSetOptions& so = options.set;
@@ -188,8 +245,15 @@ int run_per_user(const PerUserOptions& options, const Args& args, const std::vec
     SequenceRenderer renderer(profiler, set.images[c.index], c.fit, mode);
     // 1. The capture: the generic Tracker on the prompts; the captured frames' images are kept.
     std::vector<cv::Mat> shown(cal.size());
+    const std::string write_dir = options.write_calibration.empty() ? "" : options.write_calibration + "/" + name;
+    if (!write_dir.empty()) std::filesystem::create_directories(write_dir);
     const FrameDisturbance keep = [&](size_t i, SyntheticFrame& f) {
       if (is_capture(cal[i])) shown[i] = f.image.clone();
+      if (!write_dir.empty()) {
+        char file[32];
+        std::snprintf(file, sizeof file, "/%04zu.png", i);
+        cv::imwrite(write_dir + file, f.image);
+      }
     };
     auto cal_evals = track_sequence(generic, renderer, cal, name + " calibration", int(cal.size()), nullptr, keep);
     if (!cal_evals) return error(cal_evals.error().to_string(), 1);
@@ -208,6 +272,11 @@ int run_per_user(const PerUserOptions& options, const Args& args, const std::vec
     double looked_nme = 0;
     for (size_t i = 0; i < captured.size(); ++i) looked_nme += 100 * (captured[i].landmarks - captured_truth[i]).colwise().norm().mean() /
                                                               (captured_truth[i].col(36) - captured_truth[i].col(45)).norm() / double(captured.size());
+    if (!write_dir.empty()) {
+      std::printf("per_user_calibration_frames face=%s dir=%s frames=%zu captured_by_generic=%zu\n", name.c_str(),
+                  write_dir.c_str(), cal.size(), captured.size());
+      continue;
+    }
     if (captured.size() < 10) return error(name + ": only " + std::to_string(captured.size()) + " frames captured", 1);
     capture_nme /= double(captured.size());
 
@@ -252,6 +321,11 @@ int run_per_user(const PerUserOptions& options, const Args& args, const std::vec
     }
     fit_s += t_fit, set_s += t_set, train_s += t_train;
 
+    if (options.switch_faces) {
+      if (faces.size() < 2) return error("--user-switch needs --faces 2 or more", 2);
+      SequenceRenderer other(profiler, set.images[faces[1].index], faces[1].fit, mode);
+      return run_switch({&renderer, &other}, {name, faces[1].fit.name}, base.options, generic, *user, *cascade, test);
+    }
     // 3. The test sequence, three ways.
     auto evaluate = [&](Tracker& tracker, const char* label) -> Result<std::vector<FrameEval>> {
       return track_sequence(tracker, renderer, test, name + " " + label, int(test.size()), nullptr);
@@ -285,6 +359,7 @@ int run_per_user(const PerUserOptions& options, const Args& args, const std::vec
                 sg.rot_mean, si.rot_mean, su.rot_mean, sg.expr_mae, si.expr_mae, su.expr_mae);
     std::fflush(stdout);
   }
+  if (!options.write_calibration.empty()) return 0;
   print_mode("generic", all_generic);
   print_mode("identity", all_identity);
   print_mode("user", all_user);

@@ -47,6 +47,8 @@ struct PerUserOptions {
   int rounds = 1;
   int capture_inits = 9;
   double capture_weight = 0.5;
+  std::string write_calibration;  // --user-write-calibration DIR
+  bool switch_faces = false;      // --user-switch
 };
 PerUserOptions per_user_options(const Args& args);
 

@@ -465,11 +465,12 @@ int main(int argc, char** argv) try {
     if (sub == "video") {
       options.insert(options.end(), {"frames", "weights", "overlay", "dlib-model", "poses"});
     } else {
-      flags.insert(flags.end(), {"raw", "known-focal", "gaze", "per-user", "user-no-eye-views"});
+      flags.insert(flags.end(), {"raw", "known-focal", "gaze", "per-user", "user-no-eye-views", "user-switch"});
       options.insert(options.end(), {"data", "faces", "face", "render", "script", "segment", "focal", "yaw", "pitch", "roll",
                                      "frames-dir", "video", "per-frame", "landmarks", "still", "user-lambda", "user-views",
                                      "user-keep-d", "user-ferns", "user-stages", "user-oversample", "user-threads",
-                                     "user-capture-inits", "user-capture-weight", "user-rounds"});
+                                     "user-capture-inits", "user-capture-weight", "user-rounds",
+                                     "user-write-calibration"});
     }
   }
   hal::Args args(argc, argv, flags, options);

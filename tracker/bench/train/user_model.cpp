@@ -11,6 +11,33 @@
 
 namespace facet::tracker::train {
 
+std::vector<CalibrationPrompt> calibration_prompts() {
+  auto pose = [](const char* name, const char* say, double yaw, double pitch, double roll) {
+    return CalibrationPrompt{name, say, yaw, pitch, roll, {}};
+  };
+  std::vector<CalibrationPrompt> p = {
+      pose("front", "look straight into the camera", 0, 0, 0),
+      pose("yaw+15", "turn your head a little to your left (15 deg)", 15, 0, 0),
+      pose("yaw+30", "turn your head further to your left (30 deg)", 30, 0, 0),
+      pose("yaw-15", "turn your head a little to your right (15 deg)", -15, 0, 0),
+      pose("yaw-30", "turn your head further to your right (30 deg)", -30, 0, 0),
+      pose("pitch+15", "lift your chin (15 deg)", 0, 15, 0),
+      pose("pitch-15", "lower your chin (15 deg)", 0, -15, 0),
+      pose("roll+10", "tilt your head toward your left shoulder (10 deg)", 0, 0, 10),
+      pose("roll-10", "tilt your head toward your right shoulder (10 deg)", 0, 0, -10),
+      pose("yaw+20_pitch+10", "look up and to your left", 20, 10, 0),
+      pose("yaw-20_pitch+10", "look up and to your right", -20, 10, 0),
+      pose("yaw+20_pitch-10", "look down and to your left", 20, -10, 0),
+      pose("yaw-20_pitch-10", "look down and to your right", -20, -10, 0)};
+  p.push_back({"mouth_stretch", "look at the camera and open your mouth wide", 0, 0, 0,
+               {{"jawOpen", 0.9}, {"mouthStretch_L", 0.5}, {"mouthStretch_R", 0.5}}});
+  p.push_back({"smile", "look at the camera and smile broadly", 0, 0, 0, {{"mouthSmile_L", 0.9}, {"mouthSmile_R", 0.9}}});
+  p.push_back({"brow_raise", "look at the camera and raise your eyebrows", 0, 0, 0,
+               {{"browInnerUp_L", 0.9}, {"browInnerUp_R", 0.9}, {"browOuterUp_L", 0.9}, {"browOuterUp_R", 0.9}}});
+  p.push_back({"wink_left", "look at the camera and close your left eye", 0, 0, 0, {{"eyeBlink_L", 1.0}}});
+  return p;
+}
+
 Landmarks2d capture_landmarks(const Cascade& detect, const cv::Mat& bgr, const Landmarks2d& tracked, int inits,
                               double tracked_weight, bool from_points) {
   cv::Mat grey;

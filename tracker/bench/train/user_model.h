@@ -33,6 +33,21 @@
 
 namespace facet::tracker::train {
 
+// One prompt of the guided calibration capture: a head pose to hold (degrees, DESIGN §2: yaw + =
+// the subject turns to their left, pitch + = chin up, roll + = toward the left shoulder) and, for
+// the expression prompts (frontal), the ICT expression weights asked for.
+struct CalibrationPrompt {
+  std::string name;         // "front", "yaw+15", ..., "smile"
+  std::string instruction;  // what the user is told
+  double yaw_deg = 0, pitch_deg = 0, roll_deg = 0;
+  std::vector<std::pair<std::string, double>> expression;  // ICT name, weight
+  bool is_expression() const { return !expression.empty(); }
+};
+// The prompts, in order: front; yaw ±15°, ±30°; pitch ±15°; roll ±10°; the four diagonals
+// (yaw ±20°, pitch ±10°), neutral; then mouth_stretch (jawOpen 0.9, mouthStretch 0.5), smile
+// (mouthSmile 0.9), brow_raise (browInnerUp, browOuterUp 0.9), wink_left (eyeBlink_L 1).
+std::vector<CalibrationPrompt> calibration_prompts();
+
 // One accepted calibration frame: the image (BGR 8-bit) and the generic Tracker's 68 points on it.
 struct CapturedFrame {
   std::string prompt;  // what the user was asked to do ("yaw+30", "smile", ...)

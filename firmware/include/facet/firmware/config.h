@@ -99,6 +99,9 @@ struct Config {
   ControlsConfig controls;
   RealtimeConfig realtime;
   UsbConfig usb;
+  // The per-user mode (user_file.h, docs/per-user.md): the calibrated user whose file (the users
+  // folder's NAME.user) the tracker runs; "" (the default) = nobody: the generic model.
+  std::string user;
   LogLevel log_level = LogLevel::kInfo;
   int status_interval_ms = 1000;
 };

@@ -51,4 +51,8 @@ Result<LoadedConfig> load_config(const std::string& path, const SinkValidator& s
 // one). Versions older than 1 or newer than ours are EINVAL/ENOTSUP naming schema_version.
 Result<nlohmann::json> migrate_config(nlohmann::json doc);
 
+// Writes `bytes` as `path` atomically: PATH.tmp, fsync, rename over PATH, fsync the folder. On
+// error PATH is untouched and no PATH.tmp is left. (The user files, user_file.h, are saved this way.)
+Result<void> write_file_atomically(const std::string& path, const std::string& bytes);
+
 }  // namespace facet::firmware

@@ -1,0 +1,58 @@
+#pragma once
+// The per-user mode at run time (issue 34, docs/per-user.md): a Tracker that runs a calibrated
+// user's model — the user's tracking cascade with their identity u held (no DEM) and the capture
+// camera's f — while the tracked face is that user's, and the generic model (the shipped cascades,
+// DEM estimating u and f) otherwise: another person, or before the face has been recognised.
+//
+// Recognition: after every acquisition (the start, a loss and re-detection) both models track the
+// same frames for `probation_frames` tracked frames, the generic one's results being the output;
+// the face is taken as the user's when the user model's mean fit residual (TrackResult::fit_residual:
+// the landmarks against the refitted 3D face, here with the user's u) is at most
+// `max_residual_ratio` × the generic model's (whose DEM fits the face seen). Not the user → the
+// generic model until the next acquisition, or a new probation every `recheck_every` tracked frames.
+// While on the user model a loss starts a probation. Cost: two trackers' work during a probation
+// only; after warm-up nothing allocates (both trackers are built at create).
+//
+// Ownership/threading: as Tracker (one thread at a time).
+
+#include <cstdint>
+#include <memory>
+#include <vector>
+
+#include "facet/hal/error.h"
+#include "facet/tracker/tracker.h"
+
+namespace facet::tracker {
+
+struct UserProfile {
+  std::vector<double> identity;           // u, the face model's K modes
+  double focal_px = 0;                    // the capture camera's f at width × height (used when the
+  int width = 0, height = 0;              // TrackerOptions' camera is unknown)
+  std::vector<uint8_t> tracking_cascade;  // the user cascade, a fixed-point model file's bytes
+};
+
+struct UserSwitchOptions {
+  int probation_frames = 10;        // tracked frames of both models before deciding, >= 1
+  double max_residual_ratio = 1.15; // user's mean fit residual / generic's, > 0
+  int recheck_every = 300;          // tracked frames on the generic model between probations; 0 = never
+};
+
+enum class ActiveModel : uint8_t { kProbation = 0, kUser = 1, kGeneric = 2 };
+const char* to_string(ActiveModel m);
+
+class UserTracker : public Tracker {
+ public:
+  // Which model the last result came from (kProbation: the generic's, while deciding).
+  virtual ActiveModel active() const = 0;
+  // Probations decided so far, and how many found the user.
+  virtual uint64_t decisions() const = 0;
+  virtual uint64_t user_decisions() const = 0;
+};
+
+// `options` as Tracker::create (the generic model's files); the user model uses the same detection
+// cascade and face model. EINVAL naming the field when the profile does not fit the face model or
+// its cascade does not parse.
+Result<std::unique_ptr<UserTracker>> create_user_tracker(const TrackerOptions& options, const UserProfile& user,
+                                                          const UserSwitchOptions& sw = {});
+
+}  // namespace facet::tracker
