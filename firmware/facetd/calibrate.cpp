@@ -81,6 +81,30 @@ int finish(const char* status, const std::string& name, const std::string& why) 
   return 1;
 }
 
+// The user tracker, logging each change of the model it runs (user / generic / probation).
+class LoggedUserTracker final : public tracker::Tracker {
+ public:
+  LoggedUserTracker(std::unique_ptr<tracker::UserTracker> t, std::string user) : t_(std::move(t)), user_(std::move(user)) {}
+  Result<tracker::TrackResult> track(const hal::Frame& frame) override {
+    auto r = t_->track(frame);
+    if (t_->active() != last_) {
+      last_ = t_->active();
+      if (last_ == tracker::ActiveModel::kProbation) FACET_LOG_INFO("user '%s': a new face: recognising it", user_.c_str());
+      else
+        FACET_LOG_INFO("user '%s': %s (residual ratio %.3f)", user_.c_str(),
+                       last_ == tracker::ActiveModel::kUser ? "recognised: the user model" : "another face: the generic model",
+                       t_->last_ratio());
+    }
+    return r;
+  }
+  void reset() override { t_->reset(); }
+
+ private:
+  std::unique_ptr<tracker::UserTracker> t_;
+  std::string user_;
+  tracker::ActiveModel last_ = tracker::ActiveModel::kProbation;
+};
+
 }  // namespace
 
 int run_calibration(const CalibrateRequest& rq, const std::atomic<bool>& cancel) {
@@ -370,7 +394,7 @@ Result<std::unique_ptr<tracker::Tracker>> make_run_tracker(const TrackerConfig& 
   }
   FACET_LOG_INFO("user '%s': the user model (calibrated from %u frames), the generic one for anyone else", user.c_str(),
                  file->captured_frames);
-  return std::unique_ptr<tracker::Tracker>(std::move(*t));
+  return std::unique_ptr<tracker::Tracker>(std::make_unique<LoggedUserTracker>(std::move(*t), user));
 }
 
 }  // namespace facet::firmware

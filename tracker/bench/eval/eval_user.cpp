@@ -190,10 +190,10 @@ int run_switch(const std::vector<const SequenceRenderer*>& renderers, const std:
     }
     const SyntheticSummary su = summarise(eu), sg = summarise(eg);
     std::printf("per_user_switch segment=%d face=%s is_user=%d frames=%zu on_user_model=%d tracked=%d/%d "
-                "nme switching=%.2f%% generic=%.2f%% expr_mae switching=%.4f generic=%.4f decisions=%llu user_decisions=%llu\n",
+                "nme switching=%.2f%% generic=%.2f%% expr_mae switching=%.4f generic=%.4f decisions=%llu user_decisions=%llu last_ratio=%.3f\n",
                 seg + 1, names[size_t(order[seg])].c_str(), order[seg] == 0, n, on_user, su.tracked, sg.tracked,
                 su.nme_mean, sg.nme_mean, su.expr_mae, sg.expr_mae, (unsigned long long)(*ut)->decisions(),
-                (unsigned long long)(*ut)->user_decisions());
+                (unsigned long long)(*ut)->user_decisions(), (*ut)->last_ratio());
     std::fflush(stdout);
   }
   return 0;

@@ -1,11 +1,13 @@
 // The per-user mode's run-time tracker (user_tracker.h): two Trackers and the recognition between them.
 #include "facet/tracker/user_tracker.h"
 
+#include <algorithm>
 #include <cmath>
 #include <numbers>
 
 #include "facet/tracker/cascade.h"
 #include "facet/tracker/fixed_regressor.h"
+#include "facet/tracker/refit.h"
 #include "facet/tracker/tracker_tuning.h"
 
 namespace facet::tracker {
@@ -23,8 +25,17 @@ namespace {
 
 class SwitchingTracker final : public UserTracker {
  public:
-  SwitchingTracker(std::unique_ptr<Tracker> user, std::unique_ptr<Tracker> generic, const UserSwitchOptions& sw)
-      : user_(std::move(user)), generic_(std::move(generic)), sw_(sw) {}
+  SwitchingTracker(std::unique_ptr<Tracker> user, std::unique_ptr<Tracker> generic, const UserSwitchOptions& sw,
+                   FaceModel model, Eigen::VectorXd identity, CameraIntrinsics camera)
+      : user_(std::move(user)),
+        generic_(std::move(generic)),
+        sw_(sw),
+        model_(std::move(model)),
+        identity_(std::move(identity)),
+        mean_face_(Eigen::VectorXd::Zero(identity_.size())),
+        camera_(camera),
+        fit_user_(model_, shipped_refit_options()),
+        fit_mean_(model_, shipped_refit_options()) {}
 
   Result<TrackResult> track(const hal::Frame& frame) override {
     Result<TrackResult> out = fail(EINVAL, "not tracked");
@@ -49,11 +60,20 @@ class SwitchingTracker final : public UserTracker {
         out = generic_->track(frame);
         if (!u) return u;
         if (!out) break;
-        if (u->state == TrackState::kTracking && out->state == TrackState::kTracking) {
-          sum_user_ += u->fit_residual, sum_generic_ += out->fit_residual;
+        if (out->state == TrackState::kTracking && !out->restarted) {
+          // The generic model's landmarks (not biased toward the user's shape, as the user
+          // cascade's are) refitted with the user's u and with the mean face, at the user's f.
+          Landmarks2d p;
+          for (int k = 0; k < kNumLandmarks; ++k) p(0, k) = out->landmarks[size_t(k)].x, p(1, k) = out->landmarks[size_t(k)].y;
+          const PinholeCamera cam{camera_.focal_px(frame.luma.width, frame.luma.height), frame.luma.width, frame.luma.height};
+          double nu = 0, nm = 0;
+          fit_user_.fit(p, identity_, cam, &nu);
+          fit_mean_.fit(p, mean_face_, cam, &nm);
+          sum_user_ += nu, sum_generic_ += nm;
           if (++n_ >= sw_.probation_frames) decide();
         } else {
           n_ = 0, sum_user_ = sum_generic_ = 0;
+          fit_user_.reset(), fit_mean_.reset();
         }
         break;
       }
@@ -72,6 +92,7 @@ class SwitchingTracker final : public UserTracker {
   ActiveModel active() const override { return last_; }
   uint64_t decisions() const override { return decisions_; }
   uint64_t user_decisions() const override { return user_decisions_; }
+  double last_ratio() const override { return last_ratio_; }
 
  private:
   void start_probation(bool reset_user) {
@@ -79,9 +100,11 @@ class SwitchingTracker final : public UserTracker {
     else generic_->reset();  // from the user model after a loss: both look afresh
     mode_ = ActiveModel::kProbation;
     n_ = 0, sum_user_ = sum_generic_ = 0;
+    fit_user_.reset(), fit_mean_.reset();
   }
   void decide() {
     ++decisions_;
+    last_ratio_ = sum_user_ / std::max(sum_generic_, 1e-9);
     if (sum_user_ <= sw_.max_residual_ratio * sum_generic_) {
       ++user_decisions_;
       mode_ = ActiveModel::kUser;
@@ -95,6 +118,11 @@ class SwitchingTracker final : public UserTracker {
 
   std::unique_ptr<Tracker> user_, generic_;
   UserSwitchOptions sw_;
+  FaceModel model_;
+  Eigen::VectorXd identity_, mean_face_;
+  CameraIntrinsics camera_;
+  Refitter fit_user_, fit_mean_;  // the recognition's two refits (probation frames only)
+  double last_ratio_ = 0;
   ActiveModel mode_ = ActiveModel::kProbation, last_ = ActiveModel::kProbation;
   int n_ = 0, since_check_ = 0;
   double sum_user_ = 0, sum_generic_ = 0;
@@ -117,6 +145,7 @@ Result<std::unique_ptr<UserTracker>> create_user_tracker(const TrackerOptions& o
   if (!detect) return fail(detect.error().code, "detection cascade: " + detect.error().message);
   auto fm = FaceModel::load(paths.face_model);
   if (!fm) return unexpected<Error>(fm.error());
+  FaceModel recognition_model = *fm;
   if (int(user.identity.size()) != fm->num_identity())
     return fail(EINVAL, "user identity: " + std::to_string(user.identity.size()) + " modes, the face model has " +
                             std::to_string(fm->num_identity()));
@@ -132,8 +161,8 @@ Result<std::unique_ptr<UserTracker>> create_user_tracker(const TrackerOptions& o
   tuning.identity = Eigen::Map<const Eigen::VectorXd>(user.identity.data(), Eigen::Index(user.identity.size()));
   auto ut = create_tracker(std::move(*detect), Cascade(FixedRegressor(std::move(*cascade))), std::move(*fm), uo, tuning);
   if (!ut) return unexpected<Error>(ut.error());
-  return std::unique_ptr<UserTracker>(
-      std::make_unique<SwitchingTracker>(std::move(*ut), std::move(*generic), sw));
+  return std::unique_ptr<UserTracker>(std::make_unique<SwitchingTracker>(
+      std::move(*ut), std::move(*generic), sw, std::move(recognition_model), tuning.identity, uo.camera));
 }
 
 }  // namespace facet::tracker

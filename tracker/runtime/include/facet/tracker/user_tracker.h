@@ -4,15 +4,17 @@
 // camera's f — while the tracked face is that user's, and the generic model (the shipped cascades,
 // DEM estimating u and f) otherwise: another person, or before the face has been recognised.
 //
-// Recognition: after every acquisition (the start, a loss and re-detection) both models track the
-// same frames for `probation_frames` tracked frames, the generic one's results being the output;
-// the face is taken as the user's when the user model's mean fit residual (TrackResult::fit_residual:
-// the landmarks against the refitted 3D face, here with the user's u) is at most
-// `max_residual_ratio` × the generic model's (whose DEM fits the face seen). Not the user → the
-// generic model until the next acquisition, or a new probation every `recheck_every` tracked frames.
-// While on the user model a loss starts a probation. Cost: two trackers' work during a probation
-// only; after warm-up nothing allocates (both trackers are built at create).
-//
+// Recognition: after every acquisition (the start, a loss, a restart from the detector) the generic
+// model's results are the output for `probation_frames` tracked frames, while its landmarks are
+// refitted (the DDE refit, refit.h) with the user's u and with the mean face, both at the user's f;
+// the face is taken as the user's when the user's mean 3D-part residual is at most
+// `max_residual_ratio` × the mean face's (a person is closer to the mean face than to another
+// person). The generic landmarks are used because the user cascade's lean toward the user's shape
+// (its own fit residual hardly rises on another face: measured, docs/per-user.md). Not the user →
+// the generic model (DEM free) until the next acquisition, or a new probation every
+// `recheck_every` tracked frames. While on the user model a loss or a restart starts a probation.
+// The user model also runs during a probation (so that it is tracking when chosen): two trackers'
+// work then; after warm-up nothing allocates (both trackers are built at create).
 // Ownership/threading: as Tracker (one thread at a time).
 
 #include <cstdint>
@@ -32,8 +34,8 @@ struct UserProfile {
 };
 
 struct UserSwitchOptions {
-  int probation_frames = 10;        // tracked frames of both models before deciding, >= 1
-  double max_residual_ratio = 1.15; // user's mean fit residual / generic's, > 0
+  int probation_frames = 20;        // tracked frames of both models before deciding, >= 1
+  double max_residual_ratio = 1.0;  // the user's u's mean refit residual / the mean face's, > 0
   int recheck_every = 300;          // tracked frames on the generic model between probations; 0 = never
 };
 
@@ -47,6 +49,8 @@ class UserTracker : public Tracker {
   // Probations decided so far, and how many found the user.
   virtual uint64_t decisions() const = 0;
   virtual uint64_t user_decisions() const = 0;
+  // The last decision's residual ratio (user's u / mean face); 0 before the first.
+  virtual double last_ratio() const = 0;
 };
 
 // `options` as Tracker::create (the generic model's files); the user model uses the same detection
