@@ -217,5 +217,37 @@ TEST(Gaze, EstimatorHoldsThroughABlink) {
   EXPECT_FLOAT_EQ(w[size_t(arkit_index("eyeBlinkRight"))], 0.7f);
 }
 
+// The estimator's pitch is the eye rotation of the found pupil times kPitchGain (the locator's
+// vertical compression, gaze.h); yaw is passed as found. One fresh estimator, one frame (no
+// smoothing, no rest).
+TEST(Gaze, PitchIsScaledByTheLocatorsVerticalGain) {
+  auto model = FaceModel::load(default_face_model_path());
+  ASSERT_TRUE(model) << model.error().to_string();
+  GazeEstimator est(*model);
+  const DrawnEye up = draw_eye(104, 57, 9);  // the iris above the opening's middle
+  DdeShape shape;
+  shape.rotation = rotation_from_euler_deg(0, 0, 0);
+  PinholeCamera cam{1000, 200, 120};
+  const Eigen::VectorXd u = Eigen::VectorXd::Zero(model->num_identity());
+  const Eigen::VectorXd lm = model->landmarks(u, Eigen::VectorXd::Zero(kNumIctExpressions));
+  const Eigen::Vector3d c36 = lm.segment<3>(3 * 36), c39 = lm.segment<3>(3 * 39);
+  const double z = cam.focal_px * (c39 - c36).head<2>().norm() / 40.0;
+  shape.translation_mm = Eigen::Vector3d((100 - cam.cx()) * z / cam.focal_px, (60 - cam.cy()) * z / cam.focal_px, z) -
+                         shape.rotation * (0.5 * (c36 + c39));
+  Landmarks2d s = up.s;
+  for (int k = 0; k < 6; ++k) s.col(42 + k) = Eigen::Vector2d(150 + k, 20);  // the left eye closed
+  PupilWorkspace ws;
+  const PupilFix fix = locate_pupil(up.view(), s, 0, ws);
+  ASSERT_TRUE(fix.found);
+  const auto centre = EyeballModel(*model).centres(*model, u, shape.expression);
+  double yaw = 0, pitch = 0;
+  eye_rotation_deg(fix.px, centre[0], Eigen::Vector2d::Zero(), shape, cam, &yaw, &pitch);
+  ASSERT_GT(pitch, 2);  // the drawn iris reads as looking up
+  const auto g = est.update(up.view(), s, shape, u, cam);
+  ASSERT_TRUE(g[0].seen);
+  EXPECT_NEAR(g[0].pitch_deg, kPitchGain * pitch, 1e-3);
+  EXPECT_NEAR(g[0].yaw_deg, yaw, 1e-3);
+}
+
 }  // namespace
 }  // namespace facet::tracker

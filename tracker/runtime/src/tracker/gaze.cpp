@@ -307,6 +307,7 @@ std::array<EyeGaze, 2> GazeEstimator::update(const hal::LumaView& img, const Lan
     const Eigen::Vector2d shift = 0.5 * (shape.displacement.col(k0) + shape.displacement.col(k0 + 3));
     double y = 0, p = 0;
     eye_rotation_deg(fix.px, centre[size_t(eye)], shift, shape, camera, &y, &p);
+    p *= kPitchGain;  // the locator's vertical compression (gaze.h)
     out[size_t(eye)].seen = true;
     yaw += y, pitch += p, ++seen;
   }

@@ -33,6 +33,13 @@ namespace facet::tracker {
 // Distance from the eyeball centre to the pupil's apparent centre (the iris plane; ICT's eyeball
 // shell has radius 12.2 mm at the cornea's apex, its iris spans ≈ 29° around the gaze axis).
 inline constexpr double kPupilRadiusMm = 10.5;
+// The pupil locator reads vertical gaze short: the lids hide the iris's top and bottom, which
+// pulls the found centre toward the middle of the opening (raw pitch gain 0.64–0.70 against 1.06–1.08
+// for yaw on `facet-eval synthetic --gaze`). The measured pitch is multiplied by this. Swept on that
+// script (docs/eyes.md): 1.3 gave the lowest median error; 1.5 brings the gain to ≈ 0.94 but
+// amplifies the noise more. The synthetic lids do not follow the gaze as real ones do, so this is
+// a calibration on rendered eyes.
+inline constexpr double kPitchGain = 1.3;
 // eyeLook weight 1 = this many degrees of eye rotation (the angles the iFacialMocap and OpenSeeFace
 // sinks turn the weights back into: 30° across, 25° up/down).
 inline constexpr double kEyeLookFullYawDeg = 30, kEyeLookFullPitchDeg = 25;
