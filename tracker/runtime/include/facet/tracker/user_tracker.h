@@ -35,7 +35,7 @@ struct UserProfile {
 
 struct UserSwitchOptions {
   int probation_frames = 20;        // tracked frames of both models before deciding, >= 1
-  double max_residual_ratio = 1.0;  // the user's u's mean refit residual / the mean face's, > 0
+  double max_residual_ratio = 0.95; // the user's u's mean refit residual / the mean face's, > 0
   int recheck_every = 300;          // tracked frames on the generic model between probations; 0 = never
 };
 
