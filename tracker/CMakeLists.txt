@@ -3,10 +3,12 @@
 #             (fixed-point runtime and float reference), the DDE refit and DEM, the Tracker.
 #             runtime/include is its public API (tracker.h, track_result.h, face_model.h);
 #             runtime/internal holds the headers only the bench and the tests may use
-#             (target facet_tracker_internal), never the device code.
+#             (target facet_tracker_internal), and the per-user calibration (below); no other
+#             device code.
 #   bench/    facet_tracker_bench, the research bench: model building, calibration, fits files, the
-#             DDE space, quantisation, profiling, training, evaluation and their tools. Nothing on
-#             the device links it.
+#             DDE space, quantisation, profiling, training, evaluation and their tools. The device
+#             links only its training subset, facet_tracker_train, for the per-user calibration
+#             (facetd --calibrate, docs/per-user.md); nothing on the device links the rest.
 #   models/   the shipped models, installed to share/facet/models (the build tree links
 #             build/share/facet/models here, so both find them the same way: hal/data.h share_dir()).
 
