@@ -32,7 +32,7 @@ TEST(Robustness, AucCountsOrderedPairsAndTies) {
 
 TEST(Robustness, ScriptLeavesClearFramesAroundEachEvent) {
   const tools::RobustnessScript s = tools::robustness_script();
-  ASSERT_GE(s.events.size(), 14u);
+  ASSERT_GE(s.events.size(), 15u);
   int previous_end = 0;
   bool fast_yaw = false;
   for (const tools::ScriptEvent& e : s.events) {
@@ -90,6 +90,25 @@ TEST(Robustness, OccludersHideWhatTheyCover) {
   visible.fill(true);
   tools::apply_events(s, size_t(gone.start), texture, g, visible);
   for (bool v : visible) EXPECT_FALSE(v);
+
+  // The lean: held at its nearest, the face is 1.2 times its size about its centre and its depth
+  // the truth's / 1.2; the frame before it is untouched.
+  const tools::ScriptEvent& lean = s.events[s.events.size() - 2];
+  ASSERT_EQ(lean.kind, EventKind::kLean);
+  const size_t held = size_t(lean.start + lean.frames / 2);
+  auto near = r.render(s.steps[held]);
+  ASSERT_TRUE(near.has_value());
+  tools::SyntheticFrame l = *near;
+  l.image = near->image.clone();
+  tools::apply_events(s, held, texture, l, visible);
+  const double eye0 = (near->landmarks.col(36) - near->landmarks.col(45)).norm();
+  EXPECT_NEAR((l.landmarks.col(36) - l.landmarks.col(45)).norm() / eye0, 1.2, 1e-9);
+  EXPECT_NEAR(l.truth.translation_mm.z(), near->truth.translation_mm.z() / 1.2, 1e-9);
+  EXPECT_GT(cv::norm(l.image, near->image, cv::NORM_L1), 0);
+  tools::SyntheticFrame before = *near;
+  before.image = near->image.clone();
+  tools::apply_events(s, size_t(lean.start - 1), texture, before, visible);
+  EXPECT_EQ(cv::norm(before.image, near->image, cv::NORM_L1), 0);
 }
 
 // The event scoring on hand-made evaluations: recovery counted from the first clear frame against

@@ -4,10 +4,13 @@
 #include <gtest/gtest.h>
 
 #include <Eigen/Geometry>
+#include <cstdio>
+#include <vector>
 
 #include "facet/tracker/fitter.h"
 #include "model_fixture.h"
 #include "facet/tracker/refit.h"
+#include "facet/tracker/tracker_tuning.h"
 
 namespace facet::tracker {
 namespace {
@@ -248,6 +251,52 @@ TEST(Refit, TurnPriorKeepsTurnedBrowsFromReadingAsAFrown) {
   frown(frontal, 3, &b);
   EXPECT_EQ(a.expression, b.expression);
   EXPECT_TRUE(a.rotation.isApprox(b.rotation, 0));
+}
+
+// The depth prior as shipped (RefitOptions::lambda_depth, depth_band_pct). A still head whose
+// landmarks spread by 2 % for two frames (what a smile or a blink does to the regressed points,
+// docs/still-head.md) reads as a lean of over 8 mm without it; with it the depth moves less than
+// 0.4 of that. A real lean (z 600 → 500 mm over 10 frames, exact landmarks) is still followed:
+// within 1 % of the truth 5 frames after it stops (a quadratic prior of this weight, no band, lagged
+// 32 mm here with equal landmark weights).
+TEST(Refit, DepthPriorHoldsASpreadBlipAndFollowsALean) {
+  const FaceModel& m = committed_model();
+  const PinholeCamera cam{432, 360, 288};
+  const Eigen::VectorXd u = Eigen::VectorXd::Zero(m.num_identity());
+  const RefitOptions shipped = shipped_refit_options();
+  ASSERT_GT(shipped.lambda_depth, 0);
+  auto run = [&](double lambda_depth, const std::vector<double>& z, const std::vector<double>& spread) {
+    RefitOptions o = shipped;
+    o.lambda_depth = lambda_depth;
+    Refitter r(m, o);
+    std::vector<double> out;
+    for (size_t f = 0; f < z.size(); ++f) {
+      DdeShape p = posed(5, 0.0);
+      p.translation_mm.z() = z[f];
+      Landmarks2d s = project_landmarks(m, u, cam, p);
+      const Eigen::Vector2d c = s.rowwise().mean();
+      s = ((s.colwise() - c) * spread[f]).colwise() + c;
+      out.push_back(r.fit(s, u, cam, nullptr).translation_mm.z());
+    }
+    return out;
+  };
+  std::vector<double> still(16, 600.0), blip(16, 1.0);
+  blip[8] = blip[9] = 1.02;
+  auto max_dev = [](const std::vector<double>& z, double ref) {
+    double d = 0;
+    for (size_t f = 6; f < z.size(); ++f) d = std::max(d, std::fabs(z[f] - ref));
+    return d;
+  };
+  const double free_dev = max_dev(run(0, still, blip), 600);
+  const double held_dev = max_dev(run(shipped.lambda_depth, still, blip), 600);
+  std::vector<double> lean(30), ones(30, 1.0);
+  for (int f = 0; f < 30; ++f) lean[size_t(f)] = f < 8 ? 600 : f < 18 ? 600 - 10 * (f - 7) : 500;
+  const std::vector<double> followed = run(shipped.lambda_depth, lean, ones);
+  std::printf("2 %% spread blip: depth moved %.1f mm without the prior, %.1f with; lean: z %.1f mm 5 frames after (truth 500)\n",
+              free_dev, held_dev, followed[22]);
+  EXPECT_GT(free_dev, 8.0);
+  EXPECT_LT(held_dev, 0.4 * free_dev);
+  EXPECT_NEAR(followed[22], 500, 5);
 }
 
 }  // namespace

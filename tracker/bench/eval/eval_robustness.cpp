@@ -151,6 +151,20 @@ void apply_lighting(const ScriptEvent& e, int k, SyntheticFrame& f) {
   img.convertTo(f.image, CV_8UC3);
 }
 
+// The frame zoomed about the face's landmark centroid: in over 8 frames, held, out over the last 8.
+// The truth's depth divides by the zoom (weak perspective: the face nearer by that factor).
+void apply_lean(const ScriptEvent& e, int k, SyntheticFrame& f) {
+  const double a = std::clamp(std::min(double(k + 1) / 8, double(e.frames - k) / 8), 0.0, 1.0);
+  const double zoom = 1 + (e.factor - 1) * a;
+  const Eigen::Vector2d c = f.landmarks.rowwise().mean();
+  const cv::Mat m = (cv::Mat_<double>(2, 3) << zoom, 0, c.x() * (1 - zoom), 0, zoom, c.y() * (1 - zoom));
+  cv::Mat out;
+  cv::warpAffine(f.image, out, m, f.image.size(), cv::INTER_LINEAR, cv::BORDER_REPLICATE);
+  f.image = out;
+  f.landmarks = ((f.landmarks.colwise() - c) * zoom).colwise() + c;
+  f.truth.translation_mm.z() /= zoom;
+}
+
 double mean_of(const std::vector<double>& v) {
   if (v.empty()) return std::nan("");
   double s = 0;
@@ -197,9 +211,10 @@ cv::Mat background_patch(const train::FaceSet& set, size_t other) {
 
 void print_event(const char* label, const std::string& who, const EventResult& r) {
   std::printf("%s %s %s nme_clean=%.2f nme_before=%.2f nme_during_visible=%.2f nme_during_hidden=%.2f nme_after=%.2f nme_end=%.2f "
-              "recovery_frames=%d displaced=%d left_tracking=%d conf_before=%.2f conf_during=%.2f conf_after=%.2f\n",
+              "recovery_frames=%d displaced=%d left_tracking=%d conf_before=%.2f conf_during=%.2f conf_after=%.2f depth_err_pct=%.2f\n",
               label, who.c_str(), r.name.c_str(), r.nme_clean, r.nme_before, r.nme_during_visible, r.nme_during_hidden, r.nme_after,
-              r.nme_end, r.recovery_frames, int(r.displaced), int(r.left_tracking), r.conf_before, r.conf_during, r.conf_after);
+              r.nme_end, r.recovery_frames, int(r.displaced), int(r.left_tracking), r.conf_before, r.conf_during, r.conf_after,
+              r.depth_err_pct);
 }
 
 }  // namespace
@@ -214,6 +229,7 @@ std::string ScriptEvent::name() const {
     case EventKind::kFastYaw: std::snprintf(buf, sizeof buf, "fast_yaw_%d", frames); break;
     case EventKind::kFastRoll: std::snprintf(buf, sizeof buf, "fast_roll_%d", frames); break;
     case EventKind::kGone: std::snprintf(buf, sizeof buf, "gone_%d", frames); break;
+    case EventKind::kLean: std::snprintf(buf, sizeof buf, "lean_%.2f_%d", factor, frames); break;
   }
   return buf;
 }
@@ -225,7 +241,8 @@ RobustnessScript robustness_script() {
       {EventKind::kHand, "eye", 1, 0, 6},     {EventKind::kHand, "eye", 1, 0, 15},    {EventKind::kHand, "half", 1, 0, 6},
       {EventKind::kHand, "half", 1, 0, 15},   {EventKind::kObject, "mouth", 1, 0, 15}, {EventKind::kShadow, "", 1, 0, 20},
       {EventKind::kBrightness, "", 0.45, 0, 15}, {EventKind::kBrightness, "", 1.7, 0, 15},
-      {EventKind::kFastYaw, "", 1, 0, 12},    {EventKind::kFastRoll, "", 1, 0, 12},  {EventKind::kGone, "", 1, 0, 15},
+      {EventKind::kFastYaw, "", 1, 0, 12},    {EventKind::kFastRoll, "", 1, 0, 12},  {EventKind::kLean, "", 1.2, 0, 24},
+      {EventKind::kGone, "", 1, 0, 15},
   };
   int t = kLead;  // warm-up: the first detection
   for (ScriptEvent e : plan) {
@@ -258,6 +275,7 @@ void apply_events(const RobustnessScript& script, size_t i, const cv::Mat& textu
     if (k < 0 || k >= e.frames) continue;
     if (is_occluder(e.kind)) draw_occluder(e, k, texture, frame, visible);
     else if (e.kind == EventKind::kShadow || e.kind == EventKind::kBrightness) apply_lighting(e, k, frame);
+    else if (e.kind == EventKind::kLean) apply_lean(e, k, frame);
     else if (e.kind == EventKind::kGone) {
       cv::resize(texture, frame.image, frame.image.size(), 0, 0, cv::INTER_LINEAR);
       visible.fill(false);
@@ -309,6 +327,17 @@ std::vector<EventResult> score_events(const RobustnessScript& script, const std:
     r.nme_end = mean_of(end);
     r.displaced = !(end.size() == size_t(kEndWindow) && r.nme_end <= kRecovered * clean);
     r.conf_before = mean_of(cb), r.conf_during = mean_of(cd), r.conf_after = mean_of(ca);
+    if (e.kind == EventKind::kLean) {
+      std::vector<double> ratio, err;
+      double f0 = 0;
+      for (int i = e.start - kBefore; i < e.start; ++i)
+        if (const FrameEval& f = evals[size_t(i)]; f.tracked) ratio.push_back(f.tracked_z_mm / f.truth_z_mm), f0 = f.focal_px;
+      const double r0 = mean_of(ratio);
+      for (int i = e.start; i < e.start + e.frames; ++i)
+        if (const FrameEval& f = evals[size_t(i)]; f.tracked && f.focal_px > 0)
+          err.push_back(100 * std::fabs(f.tracked_z_mm * f0 / f.focal_px / f.truth_z_mm / r0 - 1));
+      r.depth_err_pct = mean_of(err);
+    }
     out.push_back(r);
   }
   return out;
@@ -348,21 +377,22 @@ int run_robustness(const RobustnessRun& run) {
   }
   for (const std::string& name : order) {
     const auto& rs = by_event[name];
-    std::vector<double> b, d, h, a, e, rec, cb, cd, ca;
+    std::vector<double> b, d, h, a, e, rec, cb, cd, ca, de;
     int ok5 = 0, disp = 0, left = 0;
     for (const EventResult& r : rs) {
       b.push_back(r.nme_before), d.push_back(r.nme_during_visible), a.push_back(r.nme_after), e.push_back(r.nme_end);
       if (!std::isnan(r.nme_during_hidden)) h.push_back(r.nme_during_hidden);
       cb.push_back(r.conf_before), cd.push_back(r.conf_during), ca.push_back(r.conf_after);
+      if (!std::isnan(r.depth_err_pct)) de.push_back(r.depth_err_pct);
       if (r.recovery_frames >= 0) rec.push_back(r.recovery_frames);
       ok5 += r.recovery_frames >= 0 && r.recovery_frames <= 5;
       disp += r.displaced, left += r.left_tracking;
     }
     std::printf("event_type %s events=%zu nme_before=%.2f nme_during_visible=%.2f nme_during_hidden=%.2f nme_after=%.2f "
                 "nme_end=%.2f recovered_within_5=%d mean_recovery_frames=%.1f displaced=%d left_tracking=%d conf_before=%.2f "
-                "conf_during=%.2f conf_after=%.2f\n",
+                "conf_during=%.2f conf_after=%.2f depth_err_pct=%.2f\n",
                 name.c_str(), rs.size(), mean_of(b), mean_of(d), mean_of(h), mean_of(a), mean_of(e), ok5, mean_of(rec), disp, left,
-                mean_of(cb), mean_of(cd), mean_of(ca));
+                mean_of(cb), mean_of(cd), mean_of(ca), mean_of(de));
   }
   print_confidence_auc(all);
   const SyntheticSummary s = summarise(all);

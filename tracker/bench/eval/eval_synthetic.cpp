@@ -87,8 +87,8 @@ and a yaw sweep with the jaw half open. Each face is tracked from the searching 
 )" FACET_EVALUATION_TRACKER_HELP R"(  --frames-dir DIR    write every frame with overlays as PNG (truth red, tracked green)
   --raw               with --frames-dir, also each frame as rendered (NAME_NNN_raw.png)
   --video FILE        the same frames as a video (.mp4: mp4v, else MJPG)
-  --per-frame FILE    per-frame table: truth and tracked pose, NME, confidence and its measures (TrackResult),
-                      truth/tracked ARKit weights
+  --per-frame FILE    per-frame table: truth and tracked pose, NME, confidence and its measures (TrackResult), focal and
+                      translation z (truth, tracked), truth/tracked ARKit weights
   --landmarks FILE    per-frame table: the truth and the tracked 68 points (tx0 ty0 .. x0 y0 ..; tracked
                       empty when not tracking), for scripts that look at where the points went
 Stdout: one "face" line per sequence, "axis" lines (per Euler angle: mean abs error, bias = mean
@@ -99,7 +99,9 @@ exercise's landmark distance per unit truth weight, % of the outer-eye distance,
 and in the tracked ones: did the regressor see it?), "neutral_truth_outputs" (the 5 largest mean outputs
 during the pose sweeps, where the truth is neutral, and mean_observed: the mean over the observed
 outputs), "rest_truth_outputs" (the same over the rests between the later exercises: truth weights all
-below 0.02), then the summary line, last:
+below 0.02), "still_pose_depth" (translation z while the head is still and the face moves: per run of
+frames with one scripted pose, its range and sigma, raw and One-Euro filtered, mm; rest_jitter.h),
+then the summary line, last:
 rot_err_deg=<mean> rot_err_median_deg=<m> rot_err_max_deg=<x> rot_rel_err_deg=<> yaw_err_deg=<>
 pitch_err_deg=<> roll_err_deg=<> pitch_bias_deg=<> expr_mae=<> expr_mae_pose=<> nme=<%> tracked=<%> frames=<n>
 over tracked frames; rotation error = angle of R_tracked R_truth^T; rot_rel_err_deg: the same for the
@@ -230,6 +232,8 @@ FrameEval evaluate_frame(const SyntheticFrame& truth, const TrackResult& r) {
   e.verify_distance = r.verify_distance;
   e.restarted = r.restarted;
   e.focal_px = r.focal_px;
+  e.truth_z_mm = truth.truth.translation_mm.z();
+  e.tracked_z_mm = r.translation_mm[2];
   e.truth_euler = euler_deg_from_rotation(truth.truth.rotation);
   e.truth_arkit = ict_to_arkit(
       std::span<const double, kNumIctExpressions>(truth.truth.expression.data(), kNumIctExpressions));
@@ -407,7 +411,7 @@ class FrameOutputs {
     if (!frames_dir_.empty()) std::filesystem::create_directories(frames_dir_);
     if (args.has("per-frame")) {
       per_frame_.open(args.get("per-frame"));
-      per_frame_ << "face\tframe\tsegment\ttracked\ttruth_yaw\ttruth_pitch\ttruth_roll\tyaw\tpitch\troll\trot_err_deg\tnme\tconfidence\tfit_residual\tmirror_spread\tverify_distance\trestarted";
+      per_frame_ << "face\tframe\tsegment\ttracked\ttruth_yaw\ttruth_pitch\ttruth_roll\tyaw\tpitch\troll\trot_err_deg\tnme\tconfidence\tfit_residual\tmirror_spread\tverify_distance\trestarted\tfocal_px\ttruth_z_mm\tz_mm";
       for (int k = 0; k < kNumBlendshapes; ++k) per_frame_ << "\ttruth_" << kArkitNames[size_t(k)];
       for (int k = 0; k < kNumBlendshapes; ++k) per_frame_ << '\t' << kArkitNames[size_t(k)];
       per_frame_ << '\n';
@@ -433,7 +437,8 @@ class FrameOutputs {
       for (int a = 0; a < 3; ++a) per_frame_ << '\t' << e.truth_euler[a];
       for (int a = 0; a < 3; ++a) per_frame_ << '\t' << e.tracked_euler[a];
       per_frame_ << '\t' << e.rot_err_deg << '\t' << e.nme << '\t' << e.confidence << '\t' << e.fit_residual << '\t'
-                 << e.mirror_spread << '\t' << e.verify_distance << '\t' << int(e.restarted);
+                 << e.mirror_spread << '\t' << e.verify_distance << '\t' << int(e.restarted) << '\t' << e.focal_px << '\t' << e.truth_z_mm << '\t'
+                 << e.tracked_z_mm;
       for (float v : e.truth_arkit) per_frame_ << '\t' << v;
       for (float v : e.tracked_arkit) per_frame_ << '\t' << v;
       per_frame_ << '\n';
@@ -709,6 +714,7 @@ int run_synthetic(const Args& args) {
   print_confidence_auc(all);
   rest.finish();
   if (still_frames > 0) std::printf("%s\n", rest.summary().c_str());
+  std::printf("%s\n", rest.pose_depth_summary().c_str());
   if (with_gaze) print_gaze(steps, all_gaze, all_segments);
   std::fprintf(stderr, "facet-eval synthetic: %zu faces, %s render, %s cascade\n", chosen.size(), mode_name.c_str(),
                args.has("float") ? "float" : "fixed-point");

@@ -96,6 +96,7 @@ struct FrameEval {
   float verify_distance = -1;                  // TrackResult's (−1: no check on this frame)
   bool restarted = false;
   float focal_px = 0;  // TrackResult's: the f the pose was solved with
+  double truth_z_mm = 0, tracked_z_mm = 0;  // translation z: the render's, TrackResult's
   Landmarks2d truth_landmarks = Landmarks2d::Zero(), tracked_landmarks = Landmarks2d::Zero();
 };
 FrameEval evaluate_frame(const SyntheticFrame& truth, const TrackResult& r);

@@ -37,6 +37,9 @@
   "  --eye-weight W      the same for the eye landmarks 36-47 (default 2)\n" \
   "  --turn-prior K      the expression prior grows with the head's turn, to (1 + K) times itself beyond\n" \
   "                      25 deg of yaw, from 10 deg (default 0 = off)\n" \
+  "  --depth-prior L     hold the refit's image scale (depth) to the last frame's: weight per % of\n" \
+  "                      scale change, squared (default 100; 0 = off)\n" \
+  "  --depth-band B      beyond B % of scale change the depth prior grows linearly (default 0.25)\n" \
   "  --verify-every N    tracked frames between checks against a fresh start (default 6; 0 = none)\n" \
   "  --verify-distance D worst landmark group's distance fresh vs tracked, % of the outer-eye distance,\n" \
   "                      above which the detector is asked (default 8)\n" \

@@ -1,6 +1,7 @@
 #include "eval/rest_jitter.h"
 
 #include <Eigen/Geometry>
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 
@@ -14,7 +15,8 @@ void append_still(std::vector<SequenceStep>& steps, int frames) {
   }
 }
 
-RestJitter::RestJitter(int settle, const SmoothingOptions& smoothing) : settle_(settle), smoother_(smoothing) {}
+RestJitter::RestJitter(int settle, const SmoothingOptions& smoothing)
+    : settle_(settle), smoother_(smoothing), pose_depth_(settle, smoothing) {}
 
 namespace {
 
@@ -31,12 +33,14 @@ double angle_deg(const Eigen::Quaterniond& a, const Eigen::Quaterniond& b) {
 }  // namespace
 
 void RestJitter::begin() {
+  pose_depth_.begin();
   close_run();
   smoother_.reset();
   has_prev_step_ = false;
 }
 
 void RestJitter::add(const SequenceStep& step, const TrackResult& r, const SyntheticFrame& truth) {
+  pose_depth_.add(step, r, truth);
   TrackResult filtered = r;
   if (r.state == TrackState::kTracking) smoother_.smooth(filtered);
   else smoother_.reset();
@@ -118,6 +122,69 @@ std::string RestJitter::summary() const {
                 rms(mean_sq_[1][1], mean_n_), rms(mean_sq_[0][2], mean_n_), rms(mean_sq_[1][2], mean_n_),
                 rms(step_sq_[0][0], lm_step), rms(step_sq_[1][0], lm_step), rms(step_sq_[0][1], step_n_),
                 rms(step_sq_[1][1], step_n_), rms(step_sq_[0][2], step_n_), rms(step_sq_[1][2], step_n_));
+  return line;
+}
+
+StillPoseDepth::StillPoseDepth(int settle, const SmoothingOptions& smoothing) : settle_(settle), smoother_(smoothing) {}
+
+void StillPoseDepth::begin() {
+  close_run();
+  smoother_.reset();
+  has_prev_ = false;
+}
+
+void StillPoseDepth::add(const SequenceStep& step, const TrackResult& r, const SyntheticFrame& truth) {
+  TrackResult filtered = r;
+  if (r.state == TrackState::kTracking) smoother_.smooth(filtered);
+  else smoother_.reset();
+  const bool same_pose = has_prev_ && step.yaw == prev_.yaw && step.pitch == prev_.pitch && step.roll == prev_.roll;
+  prev_ = step;
+  has_prev_ = true;
+  if (!same_pose || r.state != TrackState::kTracking) {
+    close_run();
+    run_length_ = same_pose ? 0 : 1;
+    return;
+  }
+  if (++run_length_ <= settle_) return;
+  if (run_[0].empty()) f0_ = r.focal_px;
+  const double k = r.focal_px > 0 ? f0_ / r.focal_px : 1;
+  run_[0].push_back(k * r.translation_mm[2]);
+  run_[1].push_back(k * filtered.translation_mm[2]);
+  run_[2].push_back(truth.truth.translation_mm.z());
+}
+
+void StillPoseDepth::close_run() {
+  const size_t n = run_[0].size();
+  if (n >= 2) {
+    for (int w = 0; w < 3; ++w) {
+      const auto [lo, hi] = std::minmax_element(run_[w].begin(), run_[w].end());
+      ranges_[w].push_back(*hi - *lo);
+      if (w == 2) continue;
+      double mean = 0;
+      for (double z : run_[w]) mean += z;
+      mean /= double(n);
+      for (double z : run_[w]) sq_[w] += (z - mean) * (z - mean);
+    }
+    n_ += long(n);
+  }
+  for (auto& v : run_) v.clear();
+  run_length_ = 0;
+}
+
+std::string StillPoseDepth::summary() const {
+  auto median = [](std::vector<double> v) {
+    if (v.empty()) return 0.0;
+    std::sort(v.begin(), v.end());
+    return v[v.size() / 2];
+  };
+  auto max = [](const std::vector<double>& v) { return v.empty() ? 0.0 : *std::max_element(v.begin(), v.end()); };
+  auto sd = [&](int w) { return n_ > 0 ? std::sqrt(sq_[w] / double(n_)) : 0.0; };
+  char line[400];
+  std::snprintf(line, sizeof line,
+                "still_pose_depth runs=%zu frames=%ld settle=%d z_range_mm median raw=%.1f filtered=%.1f truth=%.1f max "
+                "raw=%.1f filtered=%.1f truth=%.1f z_sd_mm raw=%.2f filtered=%.2f",
+                ranges_[0].size(), n_, settle_, median(ranges_[0]), median(ranges_[1]), median(ranges_[2]),
+                max(ranges_[0]), max(ranges_[1]), max(ranges_[2]), sd(0), sd(1));
   return line;
 }
 

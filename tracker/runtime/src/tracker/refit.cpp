@@ -177,10 +177,17 @@ DdeShape Refitter::fit(const Landmarks2d& s, const Eigen::VectorXd& u, const Pin
   linearise(x, r, &J);
   J0 = J;
   const ExpressionVector lambda = expression_prior(x);
+  // The depth prior in log s, toward the last frame's scale: ld·ρ(Δ), ρ Huber's (Δ² within the band,
+  // 2·band·|Δ| − band² beyond); ψ = ρ'/2 and its curvature for the Gauss–Newton step (IRLS beyond).
+  const double ld = frames_ >= 1 ? opt_.lambda_depth * 1e4 : 0, log_s_prev = prev_.image_pose.z();
+  const double band = opt_.depth_band_pct / 100;
+  auto depth_rho = [&](double d) { return std::fabs(d) <= band ? d * d : 2 * band * std::fabs(d) - band * band; };
+  auto depth_psi = [&](double d) { return std::clamp(d, -band, band); };
+  auto depth_curv = [&](double d) { return std::fabs(d) <= band ? 1.0 : band / std::fabs(d); };
   auto energy = [&](const State& at, const Residual& res) {
     double e = res.squaredNorm() + lambda.dot(at.expression);
     if (temporal) e += opt_.lambda_temporal * (J0 * difference(at, pred)).squaredNorm();
-    return e;
+    return e + ld * depth_rho(at.image_pose.z() - log_s_prev);
   };
   double E = energy(x, r);
   double mu = 1e-3;
@@ -196,6 +203,7 @@ DdeShape Refitter::fit(const Landmarks2d& s, const Eigen::VectorXd& u, const Pin
     Vec g = J.transpose() * r;
     g.segment<kNumIctExpressions>(6) += 0.5 * lambda;
     if (temporal) g += opt_.lambda_temporal * (J0.transpose() * (J0 * difference(x, pred)));
+    g(5) += ld * depth_psi(x.image_pose.z() - log_s_prev);
     const int n = free_variables(x, g, opt_.held, free_vars);
     Compact Jc(2 * kNumLandmarks, n);
     Column gc(n);
@@ -216,6 +224,8 @@ DdeShape Refitter::fit(const Landmarks2d& s, const Eigen::VectorXd& u, const Pin
       ht_vars = free_vars;
       H += opt_.lambda_temporal * Ht;
     }
+    // log s is variable 5 and always free (free_variables() keeps 0–5 at 0–5).
+    H(5, 5) += ld * depth_curv(x.image_pose.z() - log_s_prev);
     H.triangularView<Eigen::StrictlyUpper>() = H.transpose();
     bool accepted = false;
     for (int tries = 0; tries < 6 && !accepted; ++tries) {

@@ -510,6 +510,8 @@ RefitOptions shipped_refit_options() {
   RefitOptions r;
   r.jaw_weight = 0.5;
   r.eye_weight = 2;
+  r.lambda_depth = 100;  // docs/still-head.md "The depth prior"
+  r.depth_band_pct = 0.25;
   return r;
 }
 

@@ -2,7 +2,7 @@
 // Post-processing of DDE (Cao et al. 2014, survey §4): the 3D part of P = (R, t, e) refitted to the
 // regressed 2D landmarks s with the expression prior and a second-order temporal term, then
 // D = s − Π(R·B(u, e) + t):
-//   E(x) = |W·r(x)|² + λe·Σ_j e_j + λt·|J₀·(x − x̂)|²,  e ∈ [0, 1]
+//   E(x) = |W·r(x)|² + λe·Σ_j e_j + λt·|J₀·(x − x̂)|² + λd·ρ(100·(log s − log s₋₁)),  e ∈ [0, 1]
 // r in percent of the outer-eye distance of s (the fitter's units), W the landmark weights
 // (jaw_weight, eye_weight), x̂ = 2·x₋₁ − x₋₂ the constant-velocity prediction, J₀ the projection
 // Jacobian at the frame's starting point: the
@@ -49,6 +49,15 @@ struct RefitOptions {
   double turn_prior_gain = 0;
   double turn_prior_from_deg = 10, turn_prior_full_deg = 25;
   double lambda_temporal = 0.3;   // 0 = no temporal term
+  // The depth prior λd (>= 0, fitter units per % of scale change, squared; ρ Huber's, below): the
+  // image scale s = f/t_z held to the last frame's (what stays in the image when DEM changes f). The scale is the fit's least determined variable — a smile or a blink
+  // moves the landmarks' spread by 1–2 %, which the fit read as the head moving 10–20 mm in depth at
+  // a metre (docs/still-head.md). The data term weighs a 1 % scale change about 17 (68 points at
+  // ~0.5 eye distances); λd = 100 (shipped) holds an expression's change. 0 = no prior.
+  double lambda_depth = 0;
+  // Beyond this change of scale (%, > 0) the depth prior grows linearly, not quadratically (Huber):
+  // a lean, larger and lasting, is held back by a bounded force; an expression's 1–2 % is not.
+  double depth_band_pct = 1e9;
   int iterations = 4;             // per frame when warm-started
   int initial_iterations = 20;    // from the closed-form pose
 };

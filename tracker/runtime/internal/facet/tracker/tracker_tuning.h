@@ -18,7 +18,8 @@
 
 namespace facet::tracker {
 
-// The refit as the device runs it: the jaw landmarks weigh 0.5, the eye landmarks 2, the rest 1.
+// The refit as the device runs it: the jaw landmarks weigh 0.5, the eye landmarks 2, the rest 1;
+// the depth prior 100 within a 0.25 % band.
 RefitOptions shipped_refit_options();
 
 // The tracked face's check against a fresh start (tracker_impl.cpp, "verify"): every `every`
