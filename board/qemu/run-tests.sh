@@ -21,6 +21,8 @@
 #                       configured here with cmake/aarch64-sysroot.cmake when it is not)
 #   --no-setup          skip board/host/setup.sh --no-build (packages) and the build step
 #   --timeout S         per-VM limit in seconds (default 300)
+#   --jobs N            VMs booted at once (default 1; each is one qemu process, TCG, -smp 2,
+#                       2 GB): with N > 1 each VM's lines are printed when it ends, in VM order
 #   --keep              keep the run folder (logs) even when everything passed
 #   --help
 # Environment: FACET_QEMU_ACCEL=kvm to try KVM (default tcg: nested KVM hung the guest at boot).
@@ -37,6 +39,7 @@ build_dir=""
 setup=1
 vm_timeout=300
 keep=0
+jobs=1
 while [ $# -gt 0 ]; do
   case "$1" in
     --help | -h) usage; exit 0 ;;
@@ -46,11 +49,14 @@ while [ $# -gt 0 ]; do
     --no-setup) setup=0 ;;
     --keep) keep=1 ;;
     --timeout) [ $# -ge 2 ] || die "--timeout needs a value"; vm_timeout=$2; shift ;;
+    --jobs) [ $# -ge 2 ] || die "--jobs needs a value"; jobs=$2; shift ;;
     *) die "unknown option '$1' (see --help)" ;;
   esac
   shift
 done
 arch_check "$arch"
+[[ "$vm_timeout" =~ ^[1-9][0-9]*$ ]] || die "--timeout '$vm_timeout': expected a whole number of seconds"
+[[ "$jobs" =~ ^[1-9][0-9]*$ ]] && [ "$jobs" -le 8 ] || die "--jobs '$jobs': expected a whole number 1-8"
 if [ -z "$build_dir" ]; then
   build_dir="$repo_root/build"
   [ "$arch" = amd64 ] || build_dir="$repo_root/build-$arch"
@@ -129,8 +135,7 @@ if [ "$arch" = amd64 ]; then
   # unpacks it into its rootfs and the guest's processes load them from memory (init:
   # LD_LIBRARY_PATH=/facet-libs). Over 9p, each process start faulted them in page by page:
   # facet-hal-probe --help took 35 s cold and 11 s warm there against 7 s from memory (TCG, load
-  # average 11, 250 libraries then; docs/emulated-board.md). The one guest process that decodes
-  # the .mp4 (facetd-replay-track) loads hal's video module and its libraries over 9p.
+  # average 11, 250 libraries then; docs/emulated-board.md).
   libs="$run/libs.root/facet-libs"
   mkdir -p "$libs"
   ldd "${targets[@]/#/$build_dir/bin/}" | awk '$2 == "=>" && $3 ~ /^\// { print $1, $3 }' | sort -u |
@@ -142,7 +147,24 @@ if [ "$arch" = amd64 ]; then
   head -c "$pad" /dev/zero >> "$run/initrd.gz"
   (cd "$run/libs.root" && find . | cpio -o -H newc -L --quiet) >> "$run/initrd.gz" ||
     die "packing the libraries of ${targets[*]} into the initramfs failed"
-  rm -rf "$run/libs.root"
+  # A VM with a script marked "# facet-vm-libs: media" (30-facetd.sh: facetd-replay-track decodes
+  # the .mp4) boots initrd-media.gz: the same plus the libraries of hal's video module (~180 more,
+  # 250 MB; over 9p they cost that one facetd start about 30 s). The other VMs skip their
+  # unpacking (about 7 s a boot).
+  media=$(ls "$build_dir"/lib/facet/libfacet_hal_media.so "$build_dir"/lib/*/facet/libfacet_hal_media.so 2> /dev/null | head -n 1)
+  if [ -n "$media" ]; then
+    mkdir -p "$run/media.root/facet-libs"
+    ldd "$media" | awk '$2 == "=>" && $3 ~ /^\// { print $1, $3 }' | sort -u |
+      while read -r soname path; do
+        [ -e "$libs/$soname" ] || ln -sf "$path" "$run/media.root/facet-libs/$soname"
+      done
+    cp "$run/initrd.gz" "$run/initrd-media.gz"
+    pad=$(( (512 - $(stat -c %s "$run/initrd-media.gz") % 512) % 512 ))
+    head -c "$pad" /dev/zero >> "$run/initrd-media.gz"
+    (cd "$run/media.root" && find . | cpio -o -H newc -L --quiet) >> "$run/initrd-media.gz" ||
+      die "packing the libraries of $media into the initramfs failed"
+  fi
+  rm -rf "$run/libs.root" "$run/media.root"
 fi
 clip="$repo_root/build/samples/franck.mp4"
 [ -s "$clip" ] || clip="$repo_root/../shared/data/video/franck.mp4"
@@ -167,18 +189,17 @@ FACET_ROOT=$repo_root
 FACET_BUILD=$build_dir
 EOF
 
-passed=0
-failed=0
-results=()
-
+# Every check's line goes to stdout and to $run/records (the count at the end reads it: with
+# --jobs the VMs run in subshells of their own).
+: > "$run/records"
 record() {  # STATUS NAME [REASON]
   local line
   case "$1" in
-    PASS) line="PASS $2"; passed=$((passed + 1)) ;;
-    FAIL) line="FAIL $2: $3"; failed=$((failed + 1)) ;;
+    PASS) line="PASS $2" ;;
+    FAIL) line="FAIL $2: $3" ;;
     PENDING) line="PENDING $2: $3" ;;
   esac
-  results+=("$line")
+  echo "$line" >> "$run/records"
   echo "$line"
 }
 
@@ -236,12 +257,14 @@ run_vm() {
     [ -n "$want" ] && [ "$want" -gt "$one" ] && one=$want
     limit=$((limit + one))
   done
+  local initrd="$prepared/initrd.gz"
+  if [ -s "$run/initrd-media.gz" ] && grep -qx '# facet-vm-libs: media' "$@"; then initrd="$run/initrd-media.gz"; fi
   progress "booting $arch VM for $name ($(for script in "$@"; do basename "$script"; done | tr '\n' ' '| sed 's/ $//'))"
   local t_vm=$SECONDS
   timeout --kill-after=10 "$limit" "${qemu[@]}" -accel "${FACET_QEMU_ACCEL:-tcg}" -smp 2 \
     -display none -no-reboot -nic none -monitor none \
     -serial "file:$out/console.log" \
-    -kernel "$prepared/vmlinuz" -initrd "$prepared/initrd.gz" -append "$append" \
+    -kernel "$prepared/vmlinuz" -initrd "$initrd" -append "$append" \
     -virtfs local,path=/,mount_tag=hostroot,security_model=none,readonly=on \
     -virtfs "local,path=$out/guest,mount_tag=facetout,security_model=none" \
     -device virtio-serial-pci -chardev "pipe,id=port,path=$out/port" \
@@ -331,10 +354,28 @@ for s in "$checks_dir"/[0-9][0-9]-*.sh; do
 done
 [ ${#scripts[@]} -gt 0 ] || die "no check script selected in $checks_dir (--only '$only')"
 progress "kernel $abi-$arch; ${#scripts[@]} check script(s) in ${#vms[@]} VM(s); logs in $run"
-for g in "${vms[@]}"; do
-  # shellcheck disable=SC2086  # the list is split on purpose
-  run_vm "$g" ${vm_scripts[$g]}
-done
+if [ "$jobs" -eq 1 ]; then
+  for g in "${vms[@]}"; do
+    # shellcheck disable=SC2086  # the list is split on purpose
+    run_vm "$g" ${vm_scripts[$g]}
+  done
+else
+  # Up to $jobs VMs at once, started in VM order; each one's stdout and stderr are kept and
+  # printed, in VM order, as soon as it and every VM before it have ended.
+  progress "$jobs VMs at a time"
+  pids=()
+  for g in "${vms[@]}"; do
+    while [ "$(jobs -rp | wc -l)" -ge "$jobs" ]; do wait -n || true; done
+    # shellcheck disable=SC2086  # the list is split on purpose
+    (run_vm "$g" ${vm_scripts[$g]}) > "$run/$g.stdout" 2> "$run/$g.stderr" &
+    pids+=($!)
+  done
+  for i in "${!vms[@]}"; do
+    wait "${pids[$i]}" || true
+    cat "$run/${vms[$i]}.stderr" >&2
+    cat "$run/${vms[$i]}.stdout"
+  done
+fi
 if [ -z "$only" ] && [ -x "$checks_dir/pending.sh" ]; then
   while IFS= read -r line; do
     n=${line%%:*}
@@ -342,5 +383,7 @@ if [ -z "$only" ] && [ -x "$checks_dir/pending.sh" ]; then
   done < <(FACET_ROOT=$repo_root "$checks_dir/pending.sh")
 fi
 progress "done"
+passed=$(grep -c '^PASS ' "$run/records" || true)
+failed=$(grep -c '^FAIL ' "$run/records" || true)
 echo "$passed passed, $failed failed"
 [ $failed -eq 0 ] && [ $passed -gt 0 ]

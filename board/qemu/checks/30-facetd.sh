@@ -5,6 +5,9 @@
 # v4l2loopback (built from Debian's v4l2loopback-source) shows the clip, written into its output
 # node by facet-v4l2-feed, and facetd captures the other end with hal's v4l2 backend and tracks.
 # facet-vm-group: cameras
+# facetd-replay-track decodes franck.mp4 through hal's video module (facet/hal/module.h): the VM
+# gets that module's libraries in its initramfs too (run-tests.sh).
+# facet-vm-libs: media
 . "$(dirname "$0")/lib.sh"
 plan facetd-replay-track facetd-v4l2loopback-track
 

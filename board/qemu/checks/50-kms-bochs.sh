@@ -3,6 +3,9 @@
 # bochs has no render driver) on bochs-drm, qemu's bochs-display: the host takes a screendump over
 # QMP while facetd shows the avatar, and the picture is checked. Also the driver's resources as
 # facet reads them (facet-avatar kms-dump, the snapshot fixtures' recorder).
+# Shares its VM with 51-kms-vkms.sh (a boot saved) and leaves it a kernel without bochs-drm: with
+# both cards present facet's display sink on card1 dropped every frame (docs/emulated-board.md).
+# facet-vm-group: kms
 . "$(dirname "$0")/lib.sh"
 . "$(dirname "$0")/kms.sh"
 plan kms-dump-bochs kms-bochs-screen
@@ -56,4 +59,6 @@ EOF
 
 check kms-dump-bochs kms_dump "$bochs" bochs
 check kms-bochs-screen bochs_screen
+# For the next script of the group: no bochs card (facetd has ended; nothing else holds it).
+rmmod bochs 2> /dev/null || echo "rmmod bochs failed: $(lsmod | grep bochs)"
 done_

@@ -2,15 +2,19 @@
 # facetd's display sink with the kms backend on vkms, the board profile's display (card0,
 # Virtual-1): no screen, so modeset and page flips are seen in the driver's atomic state and
 # facetd's counters. Also vkms's resources as facet reads them (facet-avatar kms-dump).
+# Runs after 50-kms-bochs.sh in the same VM, which unloads bochs-drm: vkms is the only card.
+# facet-vm-group: kms
 . "$(dirname "$0")/lib.sh"
 . "$(dirname "$0")/kms.sh"
 plan kms-dump-vkms kms-vkms-flips
 
+others=$(ls /sys/class/drm | grep -x 'card[0-9]*' | tr '\n' ' ')
 vkms=$(load_card vkms vkms)
 
 vkms_flips() {
   [ -s "$clip" ] || die "no sample clip in the run folder"
   [ -n "$vkms" ] || die "no vkms card"
+  [ -z "$others" ] || die "another DRM card was present before vkms ($others): the two-card case is not this check's"
   local dri=/sys/kernel/debug/dri/${vkms#/dev/dri/card}
   facetd_display "$vkms" vkms
   wait_for 150 presented "$dri" || { stop_facetd vkms; die "no 640x480 frame presented on vkms ($dri/state)"; }

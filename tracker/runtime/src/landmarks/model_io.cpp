@@ -152,10 +152,17 @@ Result<std::vector<uint8_t>> io::read_file(const std::string& path, const std::s
   std::error_code ec;  // a folder opens as a stream whose first read throws
   if (std::filesystem::exists(path, ec) && !std::filesystem::is_regular_file(path, ec))
     return fail(EISDIR, what + ": '" + path + "' is not a regular file");
-  std::ifstream f(path, std::ios::binary);
+  std::ifstream f(path, std::ios::binary | std::ios::ate);
   if (!f) return fail(ENOENT, what + ": cannot open '" + path + "'");
-  std::vector<uint8_t> bytes((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
-  if (f.bad()) return fail(EIO, what + ": cannot read '" + path + "'");
+  // One read of the whole file: the models are 5-16 MB, and growing a vector byte by byte took
+  // most of facetd's start (1.5 s of 2.5 s on a PC; ~40 s under the emulated board's TCG).
+  const std::streamoff size = f.tellg();
+  if (size < 0) return fail(EIO, what + ": cannot read '" + path + "'");
+  std::vector<uint8_t> bytes(static_cast<size_t>(size));
+  f.seekg(0);
+  if (size > 0 && !f.read(reinterpret_cast<char*>(bytes.data()), size)) {
+    return fail(EIO, what + ": cannot read '" + path + "'");
+  }
   return bytes;
 }
 
