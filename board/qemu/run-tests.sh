@@ -151,7 +151,10 @@ if [ "$arch" = amd64 ]; then
   # the .mp4) boots initrd-media.gz: the same plus the libraries of hal's video module (~180 more,
   # 250 MB; over 9p they cost that one facetd start about 30 s). The other VMs skip their
   # unpacking (about 7 s a boot).
-  media=$(ls "$build_dir"/lib/facet/libfacet_hal_media.so "$build_dir"/lib/*/facet/libfacet_hal_media.so 2> /dev/null | head -n 1)
+  media=""
+  for m in "$build_dir"/lib/facet/libfacet_hal_media.so "$build_dir"/lib/*/facet/libfacet_hal_media.so; do
+    [ -f "$m" ] && { media=$m; break; }
+  done
   if [ -n "$media" ]; then
     mkdir -p "$run/media.root/facet-libs"
     ldd "$media" | awk '$2 == "=>" && $3 ~ /^\// { print $1, $3 }' | sort -u |
