@@ -66,9 +66,11 @@ reports() {
   local hidraw clip=$clip_y4m
   hidraw=$(cat /tmp/hidraw)
   [ -s "$clip" ] || die "no sample clip in the run folder"
+  # loop=1: at pace=fast the capture thread can reach the end of the 300-frame .y4m while the
+  # tracker has done 2 frames (seen once on a quiet machine: 2 results), before the 150 wanted.
   cat > /tmp/hid.json <<EOF
 { "schema_version": 1, "board": "qemu",
-  "camera": { "uri": "replay:$clip?pace=fast" },
+  "camera": { "uri": "replay:$clip?pace=fast&loop=1" },
   "sinks": { "hid": { "path": "/dev/hidg0" }, "file": { "jsonl": "/tmp/hid.jsonl", "video": "" } },
   "log_level": "info" }
 EOF
