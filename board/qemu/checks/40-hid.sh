@@ -66,11 +66,12 @@ reports() {
   local hidraw clip=$clip_y4m
   hidraw=$(cat /tmp/hidraw)
   [ -s "$clip" ] || die "no sample clip in the run folder"
-  # loop=1: at pace=fast the capture thread can reach the end of the 300-frame .y4m while the
-  # tracker has done 2 frames (seen once on a quiet machine: 2 results), before the 150 wanted.
+  # The .y4m at its own 24 fps, looped: at pace=fast its reads cost nothing, so the capture thread
+  # either reached the end of its 300 frames while the tracker had done 2 (seen on a quiet
+  # machine) or, looped, counted frame numbers past the reports' 16 bits (seen: "go backwards").
   cat > /tmp/hid.json <<EOF
 { "schema_version": 1, "board": "qemu",
-  "camera": { "uri": "replay:$clip?pace=fast&loop=1" },
+  "camera": { "uri": "replay:$clip?loop=1" },
   "sinks": { "hid": { "path": "/dev/hidg0" }, "file": { "jsonl": "/tmp/hid.jsonl", "video": "" } },
   "log_level": "info" }
 EOF

@@ -20,7 +20,7 @@ clip=$clip_y4m
 facetd_display() {
   cat > "/tmp/$2.json" <<EOF
 { "schema_version": 1, "board": "qemu",
-  "camera": { "uri": "replay:$clip?pace=fast&loop=1" },
+  "camera": { "uri": "replay:$clip?loop=1" },
   "sinks": { "display": { "backend": "kms", "device": "$1", "mode": "640x480", "pip": false } },
   "log_level": "info", "status_interval_ms": 200 }
 EOF
