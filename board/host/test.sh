@@ -27,8 +27,9 @@ if command -v aarch64-linux-gnu-g++ >/dev/null && command -v qemu-aarch64-static
   ctest --test-dir build-aarch64 --output-on-failure --timeout 900
 fi
 # The emulated board: needs an x86-64 host (the guest runs this build's binaries) and the qemu
-# packages of packages.txt (setup.sh installed them); 11-14 min on this loaded 2-core machine,
-# cold or warm (docs/emulated-board.md).
+# packages of packages.txt (setup.sh installed them). Two VMs at a time (FACET_QEMU_JOBS): warm,
+# 233-254 s against 371 s one at a time on this 2-core machine when quiet, 492 s at load 5-7.5
+# (docs/emulated-board.md).
 if [ "${FACET_SKIP_QEMU:-0}" = 1 ]; then
   echo "test: emulated board skipped: FACET_SKIP_QEMU=1"
 elif [ "$(uname -m)" != x86_64 ]; then
@@ -36,5 +37,6 @@ elif [ "$(uname -m)" != x86_64 ]; then
 elif ! command -v qemu-system-x86_64 >/dev/null; then
   echo "test: emulated board skipped: qemu-system-x86_64 missing (package qemu-system-x86 not installable here)"
 else
-  "$root/board/qemu/run-tests.sh" --no-setup
+  echo "test: emulated board: board/qemu/run-tests.sh --no-setup --jobs ${FACET_QEMU_JOBS:-2}"
+  "$root/board/qemu/run-tests.sh" --no-setup --jobs "${FACET_QEMU_JOBS:-2}"
 fi
