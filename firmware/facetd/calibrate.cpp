@@ -7,8 +7,6 @@
 #include <cstdio>
 #include <ctime>
 #include <filesystem>
-#include <fstream>
-#include <iterator>
 #include <opencv2/imgproc.hpp>
 
 #include "facet/firmware/log.h"
@@ -311,15 +309,12 @@ int run_calibration(const CalibrateRequest& rq, const std::atomic<bool>& cancel)
     check_cancel();
 
     // 4. The user file, atomically.
-    const std::string tmp = rq.users_dir + "/." + rq.name + ".qmodel.tmp";
     std::error_code ec;
     fs::create_directories(rq.users_dir, ec);
-    if (auto s = tracker::save_fixed_regressor(*cascade, tmp); !s) return finish("failed", rq.name, s.error().message);
-    std::ifstream in(tmp, std::ios::binary);
+    if (auto v = tracker::validate(*cascade); !v)
+      return finish("failed", rq.name, "fixed regressor: " + v.error().message);
     UserFile uf;
-    uf.cascade.assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
-    in.close();
-    fs::remove(tmp, ec);
+    uf.cascade = tracker::serialize(*cascade);  // the .qmodel image, in memory
     uf.name = rq.name;
     uf.identity.assign(user->identity.data(), user->identity.data() + user->identity.size());
     uf.focal_px = user->camera.focal_px;

@@ -51,6 +51,26 @@ DrawnEye draw_closed_eye(double half_height) {
   return d;
 }
 
+// A frontal head in `cam` (mean identity, neutral) whose model right-eye corners sit on the drawn
+// eye's: corner distance 40 px, midpoint (100, 60).
+DdeShape frontal_on_drawn_eye(const FaceModel& model, const PinholeCamera& cam) {
+  DdeShape shape;
+  shape.rotation = rotation_from_euler_deg(0, 0, 0);
+  const Eigen::VectorXd lm =
+      model.landmarks(Eigen::VectorXd::Zero(model.num_identity()), Eigen::VectorXd::Zero(kNumIctExpressions));
+  const Eigen::Vector3d c36 = lm.segment<3>(3 * 36), c39 = lm.segment<3>(3 * 39);
+  const double z = cam.focal_px * (c39 - c36).head<2>().norm() / 40.0;
+  shape.translation_mm = Eigen::Vector3d((100 - cam.cx()) * z / cam.focal_px, (60 - cam.cy()) * z / cam.focal_px, z) -
+                         shape.rotation * (0.5 * (c36 + c39));
+  return shape;
+}
+
+// The left eye's landmarks: a closed opening off the drawing (the image holds only the right eye).
+Landmarks2d with_left_eye_closed(Landmarks2d s) {
+  for (int k = 0; k < 6; ++k) s.col(42 + k) = Eigen::Vector2d(150 + k, 20);
+  return s;
+}
+
 TEST(Gaze, PupilLocatorFindsTheIrisCentre) {
   PupilWorkspace ws;
   for (double dx : {-8.0, 0.0, 6.0}) {
@@ -162,19 +182,10 @@ TEST(Gaze, EstimatorHoldsThroughABlink) {
   ASSERT_TRUE(model) << model.error().to_string();
   GazeEstimator est(*model);
   const DrawnEye open_left = draw_eye(94, 60, 9);  // the iris toward the image's left
-  DdeShape shape;
-  shape.rotation = rotation_from_euler_deg(0, 0, 0);
-  PinholeCamera cam{1000, 200, 120};
-  // Place the model's right eye corners on the drawn ones: corner distance 40 px at depth z.
+  const PinholeCamera cam{1000, 200, 120};
+  const DdeShape shape = frontal_on_drawn_eye(*model, cam);
   const Eigen::VectorXd u = Eigen::VectorXd::Zero(model->num_identity());
-  const Eigen::VectorXd lm = model->landmarks(u, Eigen::VectorXd::Zero(kNumIctExpressions));
-  const Eigen::Vector3d c36 = lm.segment<3>(3 * 36), c39 = lm.segment<3>(3 * 39);
-  const double z = cam.focal_px * (c39 - c36).head<2>().norm() / 40.0;
-  const Eigen::Vector3d mid_cam = shape.rotation * (0.5 * (c36 + c39));
-  shape.translation_mm = Eigen::Vector3d((100 - cam.cx()) * z / cam.focal_px, (60 - cam.cy()) * z / cam.focal_px, z) - mid_cam;
-  Landmarks2d s = open_left.s;
-  // The left eye: the same drawing mirrored is not in this image; give it a closed opening.
-  for (int k = 0; k < 6; ++k) s.col(42 + k) = Eigen::Vector2d(150 + k, 20);
+  const Landmarks2d s = with_left_eye_closed(open_left.s);
   const auto g1 = est.update(open_left.view(), s, shape, u, cam);
   EXPECT_TRUE(g1[0].seen);
   EXPECT_FALSE(g1[1].seen);
@@ -225,17 +236,10 @@ TEST(Gaze, PitchIsScaledByTheLocatorsVerticalGain) {
   ASSERT_TRUE(model) << model.error().to_string();
   GazeEstimator est(*model);
   const DrawnEye up = draw_eye(104, 57, 9);  // the iris above the opening's middle
-  DdeShape shape;
-  shape.rotation = rotation_from_euler_deg(0, 0, 0);
-  PinholeCamera cam{1000, 200, 120};
+  const PinholeCamera cam{1000, 200, 120};
+  const DdeShape shape = frontal_on_drawn_eye(*model, cam);
   const Eigen::VectorXd u = Eigen::VectorXd::Zero(model->num_identity());
-  const Eigen::VectorXd lm = model->landmarks(u, Eigen::VectorXd::Zero(kNumIctExpressions));
-  const Eigen::Vector3d c36 = lm.segment<3>(3 * 36), c39 = lm.segment<3>(3 * 39);
-  const double z = cam.focal_px * (c39 - c36).head<2>().norm() / 40.0;
-  shape.translation_mm = Eigen::Vector3d((100 - cam.cx()) * z / cam.focal_px, (60 - cam.cy()) * z / cam.focal_px, z) -
-                         shape.rotation * (0.5 * (c36 + c39));
-  Landmarks2d s = up.s;
-  for (int k = 0; k < 6; ++k) s.col(42 + k) = Eigen::Vector2d(150 + k, 20);  // the left eye closed
+  const Landmarks2d s = with_left_eye_closed(up.s);
   PupilWorkspace ws;
   const PupilFix fix = locate_pupil(up.view(), s, 0, ws);
   ASSERT_TRUE(fix.found);

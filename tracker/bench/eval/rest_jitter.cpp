@@ -16,7 +16,7 @@ void append_still(std::vector<SequenceStep>& steps, int frames) {
 }
 
 RestJitter::RestJitter(int settle, const SmoothingOptions& smoothing)
-    : settle_(settle), smoother_(smoothing), pose_depth_(settle, smoothing) {}
+    : settle_(settle), smoother_(smoothing), pose_depth_(settle) {}
 
 namespace {
 
@@ -40,10 +40,10 @@ void RestJitter::begin() {
 }
 
 void RestJitter::add(const SequenceStep& step, const TrackResult& r, const SyntheticFrame& truth) {
-  pose_depth_.add(step, r, truth);
   TrackResult filtered = r;
   if (r.state == TrackState::kTracking) smoother_.smooth(filtered);
   else smoother_.reset();
+  pose_depth_.add(step, r, filtered, truth);
   const bool still = has_prev_step_ && same_step(step, prev_step_);
   prev_step_ = step;
   has_prev_step_ = true;
@@ -125,18 +125,13 @@ std::string RestJitter::summary() const {
   return line;
 }
 
-StillPoseDepth::StillPoseDepth(int settle, const SmoothingOptions& smoothing) : settle_(settle), smoother_(smoothing) {}
-
 void StillPoseDepth::begin() {
   close_run();
-  smoother_.reset();
   has_prev_ = false;
 }
 
-void StillPoseDepth::add(const SequenceStep& step, const TrackResult& r, const SyntheticFrame& truth) {
-  TrackResult filtered = r;
-  if (r.state == TrackState::kTracking) smoother_.smooth(filtered);
-  else smoother_.reset();
+void StillPoseDepth::add(const SequenceStep& step, const TrackResult& r, const TrackResult& filtered,
+                         const SyntheticFrame& truth) {
   const bool same_pose = has_prev_ && step.yaw == prev_.yaw && step.pitch == prev_.pitch && step.roll == prev_.roll;
   prev_ = step;
   has_prev_ = true;

@@ -29,14 +29,15 @@ void append_still(std::vector<SequenceStep>& steps, int frames);
 // the same while the expression changes (the default script's jawOpen … eyeBlink_L exercises:
 // 6 × segment frames), tracked throughout. Per run, after `settle` frames, translation z as the sinks
 // see it: re-expressed at the run's first focal length (z · f₀ / f, what NeutralTranslation does when
-// DEM moves f), raw and after facetd's One-Euro filter; and the truth's z. Reported: per-run range
+// DEM moves f), raw and after facetd's One-Euro filter (RestJitter's, which feeds it); and the truth's z. Reported: per-run range
 // (max − min; median and max over the runs) and σ around each run's mean, pooled; mm.
 // Thread safety: one object per run, one thread.
 class StillPoseDepth {
  public:
-  explicit StillPoseDepth(int settle = 8, const SmoothingOptions& smoothing = {});
+  explicit StillPoseDepth(int settle = 8) : settle_(settle) {}
   void begin();  // a new sequence
-  void add(const SequenceStep& step, const TrackResult& r, const SyntheticFrame& truth);
+  // Frame `r` scripted as `step`, `filtered` = r through the One-Euro filter.
+  void add(const SequenceStep& step, const TrackResult& r, const TrackResult& filtered, const SyntheticFrame& truth);
   void finish() { close_run(); }
   // "still_pose_depth runs=R frames=N z_range_mm median raw=… filtered=… truth=… max raw=… filtered=…
   // truth=… z_sd_mm raw=… filtered=…"; runs=0 when no run was long enough.
@@ -46,7 +47,6 @@ class StillPoseDepth {
   void close_run();
 
   int settle_;
-  ResultSmoother smoother_;
   bool has_prev_ = false;
   SequenceStep prev_;
   int run_length_ = 0;
