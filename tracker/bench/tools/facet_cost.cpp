@@ -8,6 +8,7 @@
 // With --refit before the arguments, each frame's result also goes through the DDE post-processing
 // (refit.h: R, t, e refitted with the prior and the temporal term, the mean identity, the tracker's
 // initial focal length); count it with --toggle-collect='facet::tracker::Refitter::fit*'.
+// --depth-prior L (with --refit) sets RefitOptions::lambda_depth (0 = off) to count the depth prior's share.
 // With --gaze (needs --refit), the frame's eyes too (gaze.h: both pupils, the eye rotations);
 // count it with --toggle-collect='facet::tracker::GazeEstimator::update*'.
 // With --mirror, each frame runs as the Tracker's default tracked frame: the cascade on the frame
@@ -30,10 +31,10 @@ using namespace facet;
 using namespace facet::tracker;
 
 int main(int argc, char** argv) try {
-  const hal::Args args(argc, argv, {"refit", "mirror", "gaze", "help"}, {"frames"});
+  const hal::Args args(argc, argv, {"refit", "mirror", "gaze", "help"}, {"frames", "depth-prior"});
   const bool refit = args.has("refit"), mirror = args.has("mirror"), gaze = args.has("gaze");
   if (args.positional.empty() || args.positional.size() > 2 || args.has("help")) {
-    std::printf("usage: facet-cost [--refit [--gaze]] [--mirror] [--frames N] CLIP_DUMP [QMODEL]   (see the comment at the top of facet_cost.cpp)\n");
+    std::printf("usage: facet-cost [--refit [--gaze] [--depth-prior L]] [--mirror] [--frames N] CLIP_DUMP [QMODEL]   (see the comment at the top of facet_cost.cpp)\n");
     return args.has("help") ? 0 : 2;
   }
   const std::string clip = args.positional[0];
@@ -61,7 +62,15 @@ int main(int argc, char** argv) try {
     face.emplace(std::move(*fm));
   }
   std::optional<Refitter> refitter;
-  if (face) refitter.emplace(*face, RefitOptions{});
+  RefitOptions refit_options;
+  if (args.has("depth-prior")) {
+    if (!face) {
+      std::fprintf(stderr, "facet-cost: --depth-prior needs --refit\n");
+      return 2;
+    }
+    refit_options.lambda_depth = args.number("depth-prior", refit_options.lambda_depth, 0, 1e6);
+  }
+  if (face) refitter.emplace(*face, refit_options);
   if (gaze && !face) {
     std::fprintf(stderr, "facet-cost: --gaze needs --refit\n");
     return 2;
