@@ -222,7 +222,7 @@ int run_video(const Args& args) {
     }
     const std::vector<float> ref = dlib_points(dlib, bgr);
     stats.add(*r, pts, ref);
-    still.add(*r);
+    still.add(*r, ref);
     if (!overlay_path.empty()) {
       if (!overlay.isOpened()) {
         overlay.open(overlay_path, cv::VideoWriter::fourcc('M', 'J', 'P', 'G'), fps, bgr.size());

@@ -10,8 +10,25 @@
 
 namespace facet::tracker::tools {
 
-void StillHead::add(const TrackResult& r) {
-  Row row{r.seq, r.state == TrackState::kTracking, r.focal_px, 0, r.translation_mm[2], 0, 0, 0, 0};
+namespace {
+// The RMS distance of the rigid points (the eyes' corners, the nose) from their centroid, px.
+template <class Point>
+double rigid_radius(Point point) {
+  constexpr int kRigid[] = {36, 39, 42, 45, 27, 28, 29, 30, 31, 32, 33, 34, 35};
+  double cx = 0, cy = 0;
+  for (int k : kRigid) cx += point(k).first, cy += point(k).second;
+  cx /= std::size(kRigid), cy /= std::size(kRigid);
+  double s = 0;
+  for (int k : kRigid) s += std::pow(point(k).first - cx, 2) + std::pow(point(k).second - cy, 2);
+  return std::sqrt(s / std::size(kRigid));
+}
+}  // namespace
+
+void StillHead::add(const TrackResult& r, const std::vector<float>& dlib) {
+  Row row{r.seq, r.state == TrackState::kTracking, r.focal_px, 0, r.translation_mm[2], 0, 0, 0, 0, NAN, NAN};
+  if (dlib.size() == 2 * size_t(kNumLandmarks))
+    row.dlib_rigid_px = rigid_radius([&](int k) { return std::pair{double(dlib[2 * size_t(k)]), double(dlib[2 * size_t(k) + 1])}; });
+  row.rigid_px = rigid_radius([&](int k) { return std::pair{double(r.landmarks[size_t(k)].x), double(r.landmarks[size_t(k)].y)}; });
   if (row.tracked) {
     const Eigen::Quaterniond q(r.rotation[0], r.rotation[1], r.rotation[2], r.rotation[3]);
     const Eigen::Vector3d ypr = euler_deg_from_rotation(q.normalized().toRotationMatrix());
@@ -83,10 +100,10 @@ std::string StillHead::summary() const {
 
 bool StillHead::write_table(const std::string& path) const {
   std::ofstream o(path);
-  o << "frame\ttracked\tfocal_px\teye_px\ttz_mm\tsink_fixed_z_mm\tsink_z_mm\tyaw_deg\tpitch_deg\n";
+  o << "frame\ttracked\tfocal_px\teye_px\ttz_mm\tsink_fixed_z_mm\tsink_z_mm\tyaw_deg\tpitch_deg\tdlib_rigid_px\trigid_px\n";
   for (const Row& r : rows_)
     o << r.seq << '\t' << int(r.tracked) << '\t' << r.focal << '\t' << r.eye_px << '\t' << r.z << '\t' << r.fixed_z
-      << '\t' << r.sink_z << '\t' << r.yaw << '\t' << r.pitch << '\n';
+      << '\t' << r.sink_z << '\t' << r.yaw << '\t' << r.pitch << '\t' << r.dlib_rigid_px << '\t' << r.rigid_px << '\n';
   return bool(o);
 }
 

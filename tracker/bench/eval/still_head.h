@@ -28,11 +28,14 @@ namespace facet::tracker::tools {
 class StillHead {
  public:
   explicit StillHead(double band = 0.02) : band_(band) {}
-  void add(const TrackResult& r);
+  // dlib: dlib's 68 points on the same frame (x0 y0 x1 y1 …, px), or empty where dlib found no face:
+  // an independent size, the RMS radius of its rigid points (eye corners 36/39/42/45, nose 27–35).
+  void add(const TrackResult& r, const std::vector<float>& dlib = {});
   // One line: "still_head band=2% eye_px_median=… frames=N of=M focal_changes=K focal_step_mm tracker=…
   // sink_fixed=… sink=… z_range_mm (the same three) z_p5_p95_mm (the same three)".
   std::string summary() const;
-  // Per-frame rows (frame, state, focal_px, eye_px, tz, sink_fixed_z, sink_z, yaw, pitch), with a header; for --poses.
+  // Per-frame rows (frame, state, focal_px, eye_px, tz, sink_fixed_z, sink_z, yaw, pitch, dlib_rigid_px,
+  // tracker_rigid_px; NaN where dlib found no face), with a header; for --poses.
   bool write_table(const std::string& path) const;
 
  private:
@@ -41,6 +44,7 @@ class StillHead {
     bool tracked;
     double focal, eye_px, z, fixed_z, sink_z;
     double yaw, pitch;  // degrees, the tracker's
+    double dlib_rigid_px, rigid_px;  // RMS radius of the rigid points, dlib's (NaN: no face) and the tracker's
   };
   double band_;
   std::vector<Row> rows_;

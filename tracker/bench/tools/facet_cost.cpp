@@ -6,8 +6,8 @@
 // Links only the regressor core (no OpenCV: valgrind 3.19 cannot run libhwy's static init, which
 // OpenCV's image codecs pull in). Summary last on stdout: frames=<n> checksum=<xor of the results>.
 // With --refit before the arguments, each frame's result also goes through the DDE post-processing
-// (refit.h: R, t, e refitted with the prior and the temporal term, the mean identity, the tracker's
-// initial focal length); count it with --toggle-collect='facet::tracker::Refitter::fit*'.
+// (refit.h with the Tracker's shipped_refit_options(): R, t, e refitted with the prior and the temporal
+// term, the mean identity, the tracker's initial focal length); count it with --toggle-collect='facet::tracker::Refitter::fit*'.
 // --depth-prior L (with --refit) sets RefitOptions::lambda_depth (0 = off) to count the depth prior's share.
 // With --gaze (needs --refit), the frame's eyes too (gaze.h: both pupils, the eye rotations);
 // count it with --toggle-collect='facet::tracker::GazeEstimator::update*'.
@@ -62,7 +62,7 @@ int main(int argc, char** argv) try {
     face.emplace(std::move(*fm));
   }
   std::optional<Refitter> refitter;
-  RefitOptions refit_options;
+  RefitOptions refit_options = shipped_refit_options();  // what the Tracker runs
   if (args.has("depth-prior")) {
     if (!face) {
       std::fprintf(stderr, "facet-cost: --depth-prior needs --refit\n");

@@ -87,6 +87,15 @@ std::array<bool, kNumIctExpressions> default_held_expressions() {
   return held;
 }
 
+RefitOptions shipped_refit_options() {
+  RefitOptions r;
+  r.jaw_weight = 0.5;
+  r.eye_weight = 2;
+  r.lambda_depth = 100;  // docs/still-head.md "The depth prior"
+  r.depth_band_pct = 0.25;
+  return r;
+}
+
 Refitter::Refitter(const FaceModel& model, const RefitOptions& options) : model_(&model), opt_(options) {
   root_weight_.fill(1.0);
   for (int i = 0; i < kNumJawLandmarks; ++i) root_weight_[size_t(i)] = std::sqrt(std::max(0.0, opt_.jaw_weight));

@@ -506,15 +506,6 @@ double CameraIntrinsics::focal_px(int width, int height) const {
   return 0.5 * span / std::tan(0.5 * hfov_deg * M_PI / 180.0);
 }
 
-RefitOptions shipped_refit_options() {
-  RefitOptions r;
-  r.jaw_weight = 0.5;
-  r.eye_weight = 2;
-  r.lambda_depth = 100;  // docs/still-head.md "The depth prior"
-  r.depth_band_pct = 0.25;
-  return r;
-}
-
 TrackerModelPaths tracker_model_paths(const TrackerOptions& options) {
   TrackerModelPaths p;
   p.detect = !options.regressor_path.empty() ? options.regressor_path

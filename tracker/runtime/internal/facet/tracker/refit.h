@@ -62,6 +62,10 @@ struct RefitOptions {
   int initial_iterations = 20;    // from the closed-form pose
 };
 
+// The refit as the device runs it: the jaw landmarks weigh 0.5, the eye landmarks 2, the rest 1;
+// the depth prior 100 within a 0.25 % band.
+RefitOptions shipped_refit_options();
+
 class Refitter {
  public:
   Refitter(const FaceModel& model, const RefitOptions& options);

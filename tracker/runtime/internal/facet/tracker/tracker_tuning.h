@@ -18,10 +18,6 @@
 
 namespace facet::tracker {
 
-// The refit as the device runs it: the jaw landmarks weigh 0.5, the eye landmarks 2, the rest 1;
-// the depth prior 100 within a 0.25 % band.
-RefitOptions shipped_refit_options();
-
 // The tracked face's check against a fresh start (tracker_impl.cpp, "verify"): every `every`
 // tracked frames, and at once when the mirror spread (TrackResult::mirror_spread) exceeds
 // `suspect_spread`, the detection cascade runs once (one start, not mirrored) from the box the
