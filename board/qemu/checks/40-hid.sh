@@ -75,35 +75,55 @@ reports() {
   "sinks": { "hid": { "path": "/dev/hidg0" }, "file": { "jsonl": "/tmp/hid.jsonl", "video": "" } },
   "log_level": "info" }
 EOF
-  # The PC: read every report from hidraw until facetd has ended (/tmp/hid.done) and 5 s pass
-  # without one. The bounds only keep a broken run from hanging.
-  rm -f /tmp/hid.done
-  python3 - "$hidraw" /tmp/reports.bin << 'EOF' &
+  # The PC: read every report from hidraw. A report facet wrote can be lost on the host side
+  # before the reader has the node open: usbhid polls the interrupt endpoint only while hidraw is
+  # open, so f_hid keeps the first report queued, and when the reader opens, usbhid_open() drops
+  # what arrives in its first 50 ms (HID_RESUME_RUNNING, drivers/hid/usbhid/hid-core.c, 6.1) — that
+  # queued report. So the reader opens the node first and says so (/tmp/hid.ready, after os.open
+  # has returned, i.e. after those 50 ms), and facetd starts only then. hidraw also drops a report
+  # silently when a reader is 64 reports behind (HIDRAW_BUFFER_SIZE): the reader does nothing
+  # but read. It stops once it has read the number of reports facetd says it wrote (in
+  # /tmp/hid.done, written when facetd has ended), or 30 s after that without a report (a report
+  # still in flight when facetd exits arrives later under load); 900 s bound a broken run.
+  rm -f /tmp/hid.done /tmp/hid.ready
+  python3 - "$hidraw" /tmp/reports.bin /tmp/hid.ready /tmp/hid.done << 'EOF' &
 import os, select, sys, time
 fd = os.open(sys.argv[1], os.O_RDONLY)
-idle, t0 = 0, time.monotonic()
+open(sys.argv[3], "w").close()
+got, idle, t0 = 0, 0, time.monotonic()
 with open(sys.argv[2], "wb") as out:
-    while idle < 5 and time.monotonic() - t0 < 600:
+    while time.monotonic() - t0 < 900:
         if select.select([fd], [], [], 1.0)[0]:
             r = os.read(fd, 256)
             out.write(len(r).to_bytes(2, "little") + r)
-            idle = 0
-        elif os.path.exists("/tmp/hid.done"):
-            idle += 1
+            out.flush()
+            got, idle = got + 1, 0
+            continue
+        try:
+            want = int(open(sys.argv[4]).read())
+        except (OSError, ValueError):
+            continue  # facetd is still running
+        idle += 1
+        if got >= want or idle >= 30:
+            break
 EOF
   local reader=$!
-  sleep 0.5  # the reader has the node open before the first report (usbhid polls only then)
+  wait_for 120 test -e /tmp/hid.ready ||
+    die "the hidraw reader did not open $hidraw in 120 s ($(kill -0 $reader 2>/dev/null && echo running || echo ended))"
+  local rc=0
   "$bin/facetd" --board qemu --board-dir "$FACET_ROOT/board" --config /tmp/hid.json --max-frames 150 \
-    > /tmp/d.out 2> /tmp/d.err || die "facetd exit status $?: $(tail -n1 /tmp/d.err)"
-  touch /tmp/hid.done
-  wait $reader || die "the hidraw reader failed"
+    > /tmp/d.out 2> /tmp/d.err || rc=$?
+  [ $rc -eq 0 ] || { kill $reader; die "facetd exit status $rc: $(tail -n1 /tmp/d.err)"; }
   grep "sink hid\|sink file" /tmp/d.out
-  # Both sinks get every result (no queue drops at this rate): each file row is one report
-  # written, or dropped by the writer when f_hid is busy.
-  grep -q "sink hid .*queue_drops=0 " /tmp/d.out || die "the hid sink's queue dropped results: $(grep 'sink hid' /tmp/d.out)"
   local published drops
   published=$(sed -n 's/.*sink hid *published=\([0-9]*\).*/\1/p' /tmp/d.out)
   drops=$(sed -n 's/.*sink hid .*own_drops=\([0-9]*\).*/\1/p' /tmp/d.out)
+  # The reader reads the number once the file is whole (rename).
+  echo "${published:-0}" > /tmp/hid.done.new && mv /tmp/hid.done.new /tmp/hid.done
+  wait $reader || die "the hidraw reader failed"
+  # Both sinks get every result (no queue drops at this rate): each file row is one report
+  # written, or dropped by the writer when f_hid is busy.
+  grep -q "sink hid .*queue_drops=0 " /tmp/d.out || die "the hid sink's queue dropped results: $(grep 'sink hid' /tmp/d.out)"
   python3 - /tmp/reports.bin /tmp/hid.jsonl "${published:-0}" "${drops:-0}" << 'EOF' || die "$(tail -n1 /tmp/py.err)"
 import json, struct, sys
 def bad(msg):
@@ -125,21 +145,32 @@ if any(len(r) != 80 or r[0] != 1 or r[1] != 1 for r in reps):
     bad(f"a report is not 80 bytes with ID 1 and layout 1: {[(len(r), r[:2].hex()) for r in reps[:3]]}")
 # f_hid takes one report at a time: a write while the previous one is still in flight fails with
 # EAGAIN, and facet's writer drops that report (counted, never blocking). Under TCG the host side
-# sometimes polls late, so a few may go; most must arrive.
-if len(reps) < 0.9 * len(rows):
-    bad(f"only {len(reps)} reports arrived for {len(rows)} results")
-if len(reps) < len(rows):
-    print(f"{len(rows) - len(reps)} reports dropped while the previous one was in flight")
-# The sink's own account: written = arrived, written + dropped = results.
+# sometimes polls late, so a few may go; most must arrive. The sink's own account must hold
+# exactly: written = arrived, written + dropped = results. When it does not, the message names
+# the results that did not arrive (dropped by the writer or lost after the write) and where they
+# were in the run: the first ones point at the reader's start, the last at its stop, a run of
+# them in the middle at a reader 64 reports behind.
+seqs = [struct.unpack_from("<H", r, 2)[0] for r in reps]
+order = [r["seq"] % 65536 for r in map(json.loads, open(sys.argv[2]))]
+arrived = set(seqs)
+missing = [(k, s) for k, s in enumerate(order) if s not in arrived]
+def where(k):
+    n = len(order)
+    return "first" if k < 5 else "last" if k >= n - 5 else "middle"
+desc = ", ".join(f"{s} (result {k + 1} of {len(order)}, {where(k)})" for k, s in missing[:12])
+if len(missing) > 12:
+    desc += f", ... {len(missing) - 12} more"
 published, drops = int(sys.argv[3]), int(sys.argv[4])
 if published != len(reps) or published + drops != len(rows):
-    bad(f"the hid sink counted {published} written and {drops} dropped; {len(reps)} arrived of {len(rows)}")
+    bad(f"the hid sink counted {published} written and {drops} dropped; {len(reps)} arrived of "
+        f"{len(rows)}; not arrived: {desc or 'none'}")
+if len(reps) < 0.9 * len(rows):
+    bad(f"only {len(reps)} reports arrived for {len(rows)} results; not arrived: {desc}")
+if missing:
+    print(f"{len(missing)} reports dropped by the writer while the previous one was in flight: {desc}")
 names = list(next(iter(rows.values()))["blendshapes"].keys())
 states = {"searching": 0, "tracking": 1, "lost": 2}
-seqs = []
-for r in reps:
-    seq, = struct.unpack_from("<H", r, 2)
-    seqs.append(seq)
+for r, seq in zip(reps, seqs):
     row = rows.get(seq)
     if row is None:
         bad(f"report seq {seq} matches no row of the file sink")

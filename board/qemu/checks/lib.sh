@@ -110,3 +110,49 @@ wait_for() {
 
 # key=value from a summary line: kv KEY < text
 kv() { sed -n "s/.*\b$1=\([^ ]*\).*/\1/p" | tail -n 1; }
+
+# spawn NAME OUT ERR COMMAND...: runs COMMAND in the background (stdout to OUT, stderr to ERR);
+# /tmp/NAME.pid holds its pid and, once it has ended, /tmp/NAME.rc its exit status (128 + N:
+# killed by signal N). A wrapper subshell waits for it, so the status is known even after the check
+# that started it has ended (a daemon reparented to init leaves no status to read).
+spawn() {
+  local name=$1 out=$2 err=$3
+  shift 3
+  rm -f "/tmp/$name.pid" "/tmp/$name.rc"
+  (
+    set +e
+    "$@" > "$out" 2> "$err" < /dev/null &
+    echo $! > "/tmp/$name.pid.new" && mv "/tmp/$name.pid.new" "/tmp/$name.pid"
+    wait $!
+    echo $? > "/tmp/$name.rc.new" && mv "/tmp/$name.rc.new" "/tmp/$name.rc"
+  ) &
+  wait_for 30 test -s "/tmp/$name.pid" || die "$name: no pid after starting $1"
+}
+
+# threads_of PID: each thread's name and the kernel function it sleeps in (what a stop waits for).
+threads_of() {
+  local t
+  for t in /proc/$1/task/*; do
+    printf '%s:%s ' "$(cat "$t/comm" 2>/dev/null)" "$(cat "$t/wchan" 2>/dev/null)"
+  done
+}
+
+# stop_spawned NAME SECONDS: SIGTERM to what spawn NAME started, then waits up to SECONDS for its
+# exit status and prints it with the time the stop took. Fails when it does not end, when a signal
+# killed it (with the kernel's lines about it: a crash while stopping leaves no log line of its
+# own) or when the status is not 0. The bound keeps a broken run from hanging; no time is asserted.
+stop_spawned() {
+  local name=$1 limit=$2 pid t0 rc
+  pid=$(cat "/tmp/$name.pid")
+  t0=$(date +%s.%N)
+  kill -TERM "$pid" || die "$name (pid $pid) was not running: exit status $(cat "/tmp/$name.rc" 2>/dev/null || echo unknown)"
+  wait_for 5 test -s "/tmp/$name.rc" || echo "$name: still running 5 s after SIGTERM; threads: $(threads_of "$pid")"
+  wait_for "$limit" test -s "/tmp/$name.rc" ||
+    die "$name (pid $pid) did not exit within $limit s of SIGTERM; its threads (name:wait channel): $(threads_of "$pid")"
+  rc=$(cat "/tmp/$name.rc")
+  echo "$name: exit status $rc, $(awk -v a="$t0" -v b="$(date +%s.%N)" 'BEGIN { printf "%.1f", b - a }') s after SIGTERM"
+  if [ "$rc" -ge 128 ]; then
+    die "$name was killed by signal $((rc - 128)) ($(kill -l $((rc - 128)) 2>/dev/null)) after SIGTERM: $(dmesg | grep -E "\[$pid\]|segfault|trap" | tail -n 2 | tr '\n' ' ')"
+  fi
+  [ "$rc" -eq 0 ] || die "$name ended with exit status $rc after SIGTERM"
+}

@@ -136,9 +136,8 @@ trial_good() {
   "sinks": {}, "usb": { "enabled": true, "ncm": false }, "log_level": "info" }
 EOF2
   # A reboot: a new boot id runs the boot selection again.
-  FACET_BOOT_ID=00112233445566778899aabbccddeeff "$bin/facetd" --board qemu --board-dir /tmp/boards --config /tmp/usb.json \
-    > /tmp/d.out 2> /tmp/d.err &
-  echo $! > /tmp/d.pid
+  spawn d /tmp/d.out /tmp/d.err env FACET_BOOT_ID=00112233445566778899aabbccddeeff \
+    "$bin/facetd" --board qemu --board-dir /tmp/boards --config /tmp/usb.json
   wait_for 60 grep -q "update: " /tmp/d.err || die "facetd logged no boot decision: $(tail -n 3 /tmp/d.err)"
   grep "update: " /tmp/d.err
   grep -q "booting slot b (trial)" /tmp/d.err || die "facetd did not boot slot b on trial"
@@ -161,8 +160,7 @@ import json; s = json.load(open('/tmp/s.json')); a = s['slots'][0]; print(s['act
 raise SystemExit(0 if s['active'] == 'a' and a['state'] == 'installed' and a['version'] == '1.2.0' else 1)" ||
     die "update-status after facetctl flash: $(tr '\n' ' ' < /tmp/s.json)"
   cmp -n "$(stat -c %s $W/p2.bin)" $W/slot-a.img $W/p2.bin || die "slot a does not hold the payload"
-  kill -TERM "$(cat /tmp/d.pid)"
-  wait_for 60 bash -c "! kill -0 $(cat /tmp/d.pid) 2>/dev/null" || die "facetd did not exit"
+  stop_spawned d 60
 }
 
 check dfu-list list

@@ -169,8 +169,7 @@ facetd_up() {
   "usb": { "enabled": true }, "log_level": "info" }
 EOF2
   ip netns del pc 2>/dev/null || true
-  "$bin/facetd" --board qemu --board-dir "$FACET_ROOT/board" --config /tmp/usb.json > /tmp/d.out 2> /tmp/d.err &
-  echo $! > /tmp/d.pid
+  spawn d /tmp/d.out /tmp/d.err "$bin/facetd" --board qemu --board-dir "$FACET_ROOT/board" --config /tmp/usb.json
   wait_for 60 bash -c "lsusb -d 1209:0001" || die "facetd's gadget did not enumerate: $(tail -n3 /tmp/d.err)"
   wait_for 60 bash -c "ls /sys/class/hidraw/ | grep -q hidraw" || die "no hidraw"
   sleep 2
@@ -350,7 +349,7 @@ facetd_replug() {
   wait_for 60 bash -c "lsusb -d 1209:0001" || die "not back on the bus after binding again"
   wait_for 60 "$bin/facetctl" status || die "the control channel did not come back: $("$bin/facetctl" status 2>&1 | tail -n2)"
   timeout 120 "$bin/facetctl" stream --count 5 --timeout-ms 20000 | tail -n 2 || die "report 1 did not come back"
-  kill -0 "$(cat /tmp/d.pid)" || die "facetd exited: $(tail -n 3 /tmp/d.err)"
+  kill -0 "$(cat /tmp/d.pid)" || die "facetd exited (status $(cat /tmp/d.rc 2>/dev/null)): $(tail -n 3 /tmp/d.err)"
 }
 
 facetd_apply() {
@@ -362,13 +361,12 @@ facetd_apply() {
   wait_for 90 "$bin/facetctl" status > /dev/null || die "the device did not come back after the restart"
   "$bin/facetctl" config get | grep '"log_level": "debug"' || die "the running config is not the applied one"
   grep -q '"log_level": "debug"' /tmp/usb.json || die "/tmp/usb.json: $(cat /tmp/usb.json)"
-  kill -0 "$(cat /tmp/d.pid)" || die "facetd's process is gone"
+  kill -0 "$(cat /tmp/d.pid)" || die "facetd's process is gone (status $(cat /tmp/d.rc 2>/dev/null))"
   timeout 120 "$bin/facetctl" stream --count 3 --timeout-ms 30000 | tail -n 1 || die "no report 1 after the restart"
 }
 
 facetd_down() {
-  kill -TERM "$(cat /tmp/d.pid)"
-  wait_for 60 bash -c "! kill -0 $(cat /tmp/d.pid) 2>/dev/null" || die "facetd did not exit"
+  stop_spawned d 60
   grep "sink" /tmp/d.out || true
   tail -n 1 /tmp/d.out
   local published

@@ -95,8 +95,7 @@ up() {
 { "schema_version": 1, "board": "qemu", "camera": { "uri": "replay:$PAT?loop=1&fps=10" },
   "sinks": { "uvc": { "overlay": true } }, "usb": { "enabled": true }, "log_level": "info" }
 EOF2
-  "$bin/facetd" --board qemu --board-dir "$FACET_ROOT/board" --config /tmp/uvc.json > /tmp/d.out 2> /tmp/d.err &
-  echo $! > /tmp/d.pid
+  spawn d /tmp/d.out /tmp/d.err "$bin/facetd" --board qemu --board-dir "$FACET_ROOT/board" --config /tmp/uvc.json
   wait_for 90 bash -c "lsusb -d 1209:0001" || die "facetd's gadget did not enumerate: $(tail -n 5 /tmp/d.err)"
   wait_for 60 host_node || die "uvcvideo made no node: $(dmesg | grep -i uvc | tail -n 5)"
   grep -E "uvc" /tmp/d.err
@@ -180,12 +179,11 @@ rebind() {
   wait_for 60 host_node || die "no uvcvideo node after the rebind"
   capture rebind "width=1280&height=720&format=mjpeg" 3
   verify /tmp/rebind.pgm 3 40 jpeg
-  kill -0 "$(cat /tmp/d.pid)" || die "facetd exited: $(tail -n 3 /tmp/d.err)"
+  kill -0 "$(cat /tmp/d.pid)" || die "facetd exited (status $(cat /tmp/d.rc 2>/dev/null)): $(tail -n 3 /tmp/d.err)"
 }
 
 down() {
-  kill -TERM "$(cat /tmp/d.pid)"
-  wait_for 60 bash -c "! kill -0 $(cat /tmp/d.pid) 2>/dev/null" || die "facetd did not exit"
+  stop_spawned d 60  # its exit status too: a crash in the stop path ends facetd without its stop lines
   grep "uvc: stopped" /tmp/d.err || die "no uvc stop line: $(tail -n 3 /tmp/d.err)"
   grep "sink" /tmp/d.out || true
   grep -q "^end=stopped" /tmp/d.out || die "facetd's summary: $(tail -n 1 /tmp/d.out | cut -c1-200)"
