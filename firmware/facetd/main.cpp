@@ -436,6 +436,18 @@ int finish_run(const Result<LoopEnd>& result, const LoopStats& st, double second
   return lost ? 1 : 0;
 }
 
+// The end of a run that has stopped: the sinks are closed, the camera released, the gadget torn
+// down and the summary printed, so nothing facetd owes is left. Destroying the rest would only
+// free memory, and the tracker's destructor first waits for a DEM solve still running on its
+// worker thread (tracker_impl.cpp's DemWorker joins it): in qemu under TCG facetd's stop took
+// 23–90 s that way (facetd-usb-down, docs/emulated-board.md), past systemd's stop timeout, with a
+// board's slower CPU it is the same wait, shorter. So facetd flushes its streams and ends the
+// process here, as the restart (execv) does; the kernel releases the memory and the threads.
+[[noreturn]] void end_process(int code) {
+  std::fflush(nullptr);
+  _exit(code);
+}
+
 std::atomic<bool> g_cancel{false};
 extern "C" void on_cancel(int) { g_cancel.store(true); }
 
@@ -556,7 +568,7 @@ static int run_facetd(int argc, char** argv) {
   if (usb.control) usb.control->set_loop(nullptr);
   if (usb.usb) usb.usb->stop();  // unbind first, then FunctionFS, DHCP and the configfs tree
   const double seconds = double(hal::monotonic_ns() - t_start) / 1e9;
-  return finish_run(result, loop.stats(), seconds, usb, argv);
+  end_process(finish_run(result, loop.stats(), seconds, usb, argv));
 }
 
 int main(int argc, char** argv) {

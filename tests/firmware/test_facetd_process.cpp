@@ -93,6 +93,17 @@ int run(const std::vector<std::string>& args, const std::string& dir, std::strin
   return rc;
 }
 
+// Lets a tracking facetd start (its log names the camera), sends SIGTERM and waits for its exit:
+// its status, or -1000 when it did not end within a generous 30 s (only a hang fails a test).
+int run_then_sigterm(const Proc& p) {
+  for (int i = 0; i < 3000 && slurp(p.err_path).find("camera replay:") == std::string::npos; ++i) {
+    std::this_thread::sleep_for(10ms);
+  }
+  std::this_thread::sleep_for(300ms);
+  if (kill(p.pid, SIGTERM) != 0) return -1001;
+  return wait_exit(p, 30s);
+}
+
 // The facetd mains to run the loop with: facetd's main with the FakeTracker, and build/bin/facetd.
 std::vector<std::string> facetds_that_track() { return {FACET_FAKE_FACETD_PATH, FACET_FACETD_PATH}; }
 
@@ -174,13 +185,7 @@ TEST(Facetd, SigtermStopsTheLoopCleanly) {
   for (const auto& exe : facetds_that_track()) {
     SCOPED_TRACE(exe);
     Proc p = spawn(exe, {"--board", "host", "--config", dir + "/cfg.json"}, dir);
-    // Let it start (its log names the camera), then ask it to stop.
-    for (int i = 0; i < 3000 && slurp(p.err_path).find("camera replay:") == std::string::npos; ++i) {
-      std::this_thread::sleep_for(10ms);
-    }
-    std::this_thread::sleep_for(300ms);
-    ASSERT_EQ(kill(p.pid, SIGTERM), 0);
-    int rc = wait_exit(p, 30s);  // generous: only a hang fails this
+    int rc = run_then_sigterm(p);
     std::string out = slurp(p.out_path), err = slurp(p.err_path);
     ASSERT_NE(rc, -1000) << "facetd did not stop after SIGTERM:\n" << err;
     EXPECT_EQ(rc, 0) << err;
@@ -188,6 +193,31 @@ TEST(Facetd, SigtermStopsTheLoopCleanly) {
     EXPECT_NE(err.find("stopping"), std::string::npos) << err;
     EXPECT_EQ(out.find(" tracked=0 "), std::string::npos) << "it never tracked:\n" << out;
   }
+}
+
+// The tracker's destructor may wait for background work (the real one joins a DEM solve still
+// running on its worker: 23–90 s under qemu's TCG). Here it never returns: facetd must still stop
+// on SIGTERM, with its summary and exit status, and end a finite run, without waiting for it.
+TEST(Facetd, StopDoesNotWaitForTheTrackersBackgroundWork) {
+  std::string dir = facet::test::scratch_dir("facetd");
+  std::string clip = facet::test::write_clip(dir, 60);
+  std::ofstream(dir + "/cfg.json") << R"({"schema_version": 1, "board": "host", "sinks": {},
+      "camera": {"uri": "replay:)" + clip + R"(?loop=1&fps=30"}})";
+  ASSERT_EQ(setenv("FACET_FAKE_TRACKER_LINGER", "1", 1), 0);
+  Proc p = spawn(FACET_FAKE_FACETD_PATH, {"--board", "host", "--config", dir + "/cfg.json"}, dir);
+  Proc q = spawn(FACET_FAKE_FACETD_PATH, {"--board", "host", "--config", dir + "/cfg.json", "--max-frames", "5"}, dir);
+  unsetenv("FACET_FAKE_TRACKER_LINGER");
+  int rc = run_then_sigterm(p);
+  std::string out = slurp(p.out_path), err = slurp(p.err_path);
+  EXPECT_NE(rc, -1000) << "facetd waited for the tracker's destructor after SIGTERM:\n" << err;  // q is waited for below
+  EXPECT_EQ(rc, 0) << err;
+  EXPECT_EQ(last_line(out).rfind("end=stopped ", 0), 0u) << out;
+  EXPECT_EQ(out.find(" tracked=0 "), std::string::npos) << "it never tracked:\n" << out;
+  rc = wait_exit(q, 30s);
+  out = slurp(q.out_path);
+  ASSERT_NE(rc, -1000) << "facetd waited for the tracker's destructor at --max-frames:\n" << slurp(q.err_path);
+  EXPECT_EQ(rc, 0) << slurp(q.err_path);
+  EXPECT_EQ(last_line(out).rfind("end=max_frames ", 0), 0u) << out;
 }
 
 TEST(Facetd, EndOfAFiniteClipEndsTheRun) {
