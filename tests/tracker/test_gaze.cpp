@@ -127,8 +127,10 @@ TEST(Blink, EachEyeIsReadAgainstItsOwnRest) {
   // A wink of the right eye: 1; the left, open, 0.
   EXPECT_EQ(b.update(0, gap(0.12, 2)), 1.0);
   EXPECT_EQ(b.update(1, gap(0.2, 4)), 0.0);
-  // The left eye at the right eye's closed level is half open for it: o = 0.5 (0.6 + 0.5).
-  EXPECT_NEAR(b.update(1, gap(0.12, 2)), (BlinkEstimator::kOpen - 0.55) / (BlinkEstimator::kOpen - BlinkEstimator::kClosed),
+  // The left eye at the right eye's closed level is part open for it: its ratios are 0.6 (edges)
+  // and 0.5 (mm).
+  const double o = BlinkEstimator::kEdgesWeight * 0.6 + (1 - BlinkEstimator::kEdgesWeight) * 0.5;
+  EXPECT_NEAR(b.update(1, gap(0.12, 2)), (BlinkEstimator::kOpen - o) / (BlinkEstimator::kOpen - BlinkEstimator::kClosed),
               1e-6);
   // Not measured: no value, and nothing learnt (the rest stays).
   EXPECT_TRUE(std::isnan(b.update(0, LidGap{})));
@@ -251,6 +253,34 @@ TEST(Gaze, PitchIsScaledByTheLocatorsVerticalGain) {
   ASSERT_TRUE(g[0].seen);
   EXPECT_NEAR(g[0].pitch_deg, kPitchGain * pitch, 1e-3);
   EXPECT_NEAR(g[0].yaw_deg, yaw, 1e-3);
+}
+
+// Relative to rest: the first frame seeds the rest (output 0); a gaze held elsewhere afterwards
+// moves the rest by 1 / kRestSettleFrames per frame, so it reads nearly in full for a second and
+// not at all after a thousand frames.
+TEST(Gaze, TheRestSettlesSlowlyFromTheFirstFrame) {
+  auto model = FaceModel::load(default_face_model_path());
+  ASSERT_TRUE(model) << model.error().to_string();
+  const PinholeCamera cam{1000, 200, 120};
+  const DdeShape shape = frontal_on_drawn_eye(*model, cam);
+  const Eigen::VectorXd u = Eigen::VectorXd::Zero(model->num_identity());
+  const DrawnEye left = draw_eye(94, 60, 9), right = draw_eye(106, 60, 9);
+  const Landmarks2d s = with_left_eye_closed(left.s);
+  GazeEstimator raw(*model), rel(*model, true);
+  const double yaw_left = raw.update(left.view(), s, shape, u, cam)[0].yaw_deg;
+  raw.reset();
+  const double yaw_right = raw.update(right.view(), s, shape, u, cam)[0].yaw_deg;
+  const double swing = yaw_right - yaw_left;
+  ASSERT_GT(swing, 10);
+  EXPECT_NEAR(rel.update(left.view(), s, shape, u, cam)[0].yaw_deg, 0, 1e-6);
+  // Ten frames looking the other way: the rest moved by 1 − (1 − 1/60)¹⁰ ≈ 15 % of the swing (a
+  // plain running mean would have moved by 10/11 of it). The smoothing has converged by then.
+  double y = 0;
+  for (int i = 0; i < 10; ++i) y = rel.update(right.view(), s, shape, u, cam)[0].yaw_deg;
+  const double moved = 1 - std::pow(1 - 1.0 / GazeEstimator::kRestSettleFrames, 10);
+  EXPECT_NEAR(y, (1 - moved) * swing, 0.02 * swing);
+  for (int i = 0; i < 1200; ++i) y = rel.update(right.view(), s, shape, u, cam)[0].yaw_deg;
+  EXPECT_NEAR(y, 0, 0.02 * swing);
 }
 
 }  // namespace

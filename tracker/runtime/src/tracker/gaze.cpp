@@ -248,7 +248,8 @@ double BlinkEstimator::update(int eye, const LidGap& gap) {
   edges_[e][size_t(next_[e])] = float(gap.vertical_edges), mm_[e][size_t(next_[e])] = float(gap.mm);
   next_[e] = (next_[e] + 1) % kRestFrames, n_[e] = std::min(n_[e] + 1, kRestFrames);
   const double rest_edges = median_of_first(edges_[e], n_[e]), rest_mm = median_of_first(mm_[e], n_[e]);
-  const double o = 0.5 * (rest_edges > 0 ? gap.vertical_edges / rest_edges : 1.0) + 0.5 * (rest_mm > 0 ? gap.mm / rest_mm : 1.0);
+  const double o = kEdgesWeight * (rest_edges > 0 ? gap.vertical_edges / rest_edges : 1.0) +
+                   (1 - kEdgesWeight) * (rest_mm > 0 ? gap.mm / rest_mm : 1.0);
   return std::clamp((kOpen - o) / (kOpen - kClosed), 0.0, 1.0);
 }
 
@@ -314,8 +315,11 @@ std::array<EyeGaze, 2> GazeEstimator::update(const hal::LumaView& img, const Lan
   if (seen > 0) {
     yaw /= seen, pitch /= seen;
     if (relative_) {
+      // The first frame seeds the rest; after it the rest moves by at most 1 / kRestSettleFrames of a
+      // frame's difference (the first seconds' glances do not become the rest).
       rest_n_ = std::min(rest_n_ + 1, kRestFrames);
-      rest_yaw_ += (yaw - rest_yaw_) / rest_n_, rest_pitch_ += (pitch - rest_pitch_) / rest_n_;
+      const double k = rest_n_ == 1 ? 1.0 : double(std::max(rest_n_, kRestSettleFrames));
+      rest_yaw_ += (yaw - rest_yaw_) / k, rest_pitch_ += (pitch - rest_pitch_) / k;
       yaw -= rest_yaw_, pitch -= rest_pitch_;
     }
     // Noise-sized changes are smoothed, saccade-sized ones pass at once (no lag where it shows).

@@ -97,14 +97,18 @@ inline constexpr float kLidMinContrast = 12;  // grey levels (skin − darkest) 
 // `px_per_mm`: the image scale at the eye (focal / the eyeball centre's depth).
 LidGap measure_lid_gap(const hal::LumaView& img, const Landmarks2d& s, int eye, double px_per_mm);
 
-// Per-eye blink weights from the lid measures: openness o = ½ (vertical_edges / its median +
-// mm / its median), medians over the eye's last kRestFrames valid frames (the person's open eye:
-// eyes are open most of the time); eyeBlink = clamp((kOpen − o) / (kOpen − kClosed), 0, 1).
-// kOpen, kClosed: measured on the synthetic blink/wink script (docs/eyes.md). Allocates nothing.
+// Per-eye blink weights from the lid measures: openness o = kEdgesWeight · vertical_edges / its
+// median + (1 − kEdgesWeight) · mm / its median, medians over the eye's last kRestFrames valid
+// frames (the person's open eye: eyes are open most of the time); eyeBlink = clamp((kOpen − o) /
+// (kOpen − kClosed), 0, 1). kOpen, kClosed, kEdgesWeight: measured on the synthetic blink/wink
+// scripts (docs/eyes.md). Allocates nothing.
 class BlinkEstimator {
  public:
   static constexpr int kRestFrames = 300;
   static constexpr double kOpen = 0.8, kClosed = 0.5;
+  // o's weight on vertical_edges (the rest on mm): re-derived in session 16 on main's tracking, where
+  // the dark run of one eye read only 0.73 of its open median at a full blink (docs/eyes.md).
+  static constexpr double kEdgesWeight = 0.7;
   void reset() { n_ = {0, 0}, next_ = {0, 0}; }
   // The weight of eye `eye` (0 right, 1 left) for this frame's measure; NaN when !gap.valid
   // (nothing is learnt from it).
@@ -131,13 +135,19 @@ void write_eye_look(const std::array<EyeGaze, 2>& eyes, std::array<float, kNumBl
 class GazeEstimator {
  public:
   // `relative_to_rest`: the output is the rotation relative to the person's rest gaze, the running
-  // mean of the measured rotation over the last ≈ kRestFrames frames with the eyes seen (a person
+  // mean of the measured rotation over the last ≈ kRestFrames frames with the eyes seen, seeded by
+  // the first (kRestSettleFrames) (a person
   // mostly looks at their screen, near the camera; the eyeball's place in the model is not theirs:
   // on franck the raw gaze sat at 17° up). false = the measured rotation.
   explicit GazeEstimator(const FaceModel& model, bool relative_to_rest = false)
       : model_(&model), eyeball_(model), relative_(relative_to_rest) {}
   void reset() { have_ = false, rest_n_ = 0, rest_yaw_ = rest_pitch_ = 0, blinks_.reset(), blink_ = {kNoBlink, kNoBlink}; }
   static constexpr int kRestFrames = 300;
+  // The rest is seeded by the first frame with the eyes seen, then learnt no faster than a mean over
+  // this many frames (2 s at 30 fps): with a plain running mean the first second's glances became
+  // the rest (on the synthetic gaze script, whose sweep starts at the centre, the head-still part's
+  // 90th percentile error was 16.8°; docs/eyes.md).
+  static constexpr int kRestSettleFrames = 60;
   // `s`: the tracked 68 points; `shape`, `identity`, `camera`: the frame's refit and DEM state.
   std::array<EyeGaze, 2> update(const hal::LumaView& img, const Landmarks2d& s, const DdeShape& shape,
                                 const Eigen::VectorXd& identity, const PinholeCamera& camera);
