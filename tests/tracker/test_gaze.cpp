@@ -255,32 +255,29 @@ TEST(Gaze, PitchIsScaledByTheLocatorsVerticalGain) {
   EXPECT_NEAR(g[0].yaw_deg, yaw, 1e-3);
 }
 
-// Relative to rest: the first frame seeds the rest (output 0); a gaze held elsewhere afterwards
-// moves the rest by 1 / kRestSettleFrames per frame, so it reads nearly in full for a second and
-// not at all after a thousand frames.
-TEST(Gaze, TheRestSettlesSlowlyFromTheFirstFrame) {
+// Relative to rest: the rest starts from kRestPriorFrames frames at 0, so the first frame reads
+// n0 / (1 + n0) of the measured rotation (not 0, as a plain running mean would), and a gaze held
+// for long becomes the rest.
+TEST(Gaze, TheRestStartsFromAPriorAtTheMeasuredRotation) {
   auto model = FaceModel::load(default_face_model_path());
   ASSERT_TRUE(model) << model.error().to_string();
   const PinholeCamera cam{1000, 200, 120};
   const DdeShape shape = frontal_on_drawn_eye(*model, cam);
   const Eigen::VectorXd u = Eigen::VectorXd::Zero(model->num_identity());
-  const DrawnEye left = draw_eye(94, 60, 9), right = draw_eye(106, 60, 9);
+  const DrawnEye left = draw_eye(94, 60, 9);
   const Landmarks2d s = with_left_eye_closed(left.s);
   GazeEstimator raw(*model), rel(*model, true);
-  const double yaw_left = raw.update(left.view(), s, shape, u, cam)[0].yaw_deg;
-  raw.reset();
-  const double yaw_right = raw.update(right.view(), s, shape, u, cam)[0].yaw_deg;
-  const double swing = yaw_right - yaw_left;
-  ASSERT_GT(swing, 10);
-  EXPECT_NEAR(rel.update(left.view(), s, shape, u, cam)[0].yaw_deg, 0, 1e-6);
-  // Ten frames looking the other way: the rest moved by 1 − (1 − 1/60)¹⁰ ≈ 15 % of the swing (a
-  // plain running mean would have moved by 10/11 of it). The smoothing has converged by then.
+  const auto m = raw.update(left.view(), s, shape, u, cam)[0];
+  ASSERT_LT(m.yaw_deg, -5);
+  const double n0 = GazeEstimator::kRestPriorFrames;
+  const auto g = rel.update(left.view(), s, shape, u, cam)[0];
+  EXPECT_NEAR(g.yaw_deg, m.yaw_deg * n0 / (1 + n0), 1e-3);
+  EXPECT_NEAR(g.pitch_deg, m.pitch_deg * n0 / (1 + n0), 1e-3);
   double y = 0;
-  for (int i = 0; i < 10; ++i) y = rel.update(right.view(), s, shape, u, cam)[0].yaw_deg;
-  const double moved = 1 - std::pow(1 - 1.0 / GazeEstimator::kRestSettleFrames, 10);
-  EXPECT_NEAR(y, (1 - moved) * swing, 0.02 * swing);
-  for (int i = 0; i < 1200; ++i) y = rel.update(right.view(), s, shape, u, cam)[0].yaw_deg;
-  EXPECT_NEAR(y, 0, 0.02 * swing);
+  for (int i = 0; i < 1200; ++i) y = rel.update(left.view(), s, shape, u, cam)[0].yaw_deg;
+  EXPECT_NEAR(y, 0, 0.01 * std::fabs(m.yaw_deg));
+  rel.reset();  // a new person: the prior again
+  EXPECT_NEAR(rel.update(left.view(), s, shape, u, cam)[0].yaw_deg, m.yaw_deg * n0 / (1 + n0), 1e-3);
 }
 
 }  // namespace

@@ -315,12 +315,12 @@ std::array<EyeGaze, 2> GazeEstimator::update(const hal::LumaView& img, const Lan
   if (seen > 0) {
     yaw /= seen, pitch /= seen;
     if (relative_) {
-      // The first frame seeds the rest; after it the rest moves by at most 1 / kRestSettleFrames of a
-      // frame's difference (the first seconds' glances do not become the rest).
       rest_n_ = std::min(rest_n_ + 1, kRestFrames);
-      const double k = rest_n_ == 1 ? 1.0 : double(std::max(rest_n_, kRestSettleFrames));
-      rest_yaw_ += (yaw - rest_yaw_) / k, rest_pitch_ += (pitch - rest_pitch_) / k;
-      yaw -= rest_yaw_, pitch -= rest_pitch_;
+      rest_yaw_ += (yaw - rest_yaw_) / rest_n_, rest_pitch_ += (pitch - rest_pitch_) / rest_n_;
+      // The mean shrunk toward 0 (the measured rotation) by kRestPriorFrames frames' worth.
+      rest_seen_ = std::min(rest_seen_ + 1, 1 << 30);
+      const double w = rest_seen_ / (rest_seen_ + kRestPriorFrames);
+      yaw -= w * rest_yaw_, pitch -= w * rest_pitch_;
     }
     // Noise-sized changes are smoothed, saccade-sized ones pass at once (no lag where it shows).
     const double step = std::hypot(yaw - yaw_, pitch - pitch_);

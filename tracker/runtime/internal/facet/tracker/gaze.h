@@ -135,19 +135,21 @@ void write_eye_look(const std::array<EyeGaze, 2>& eyes, std::array<float, kNumBl
 class GazeEstimator {
  public:
   // `relative_to_rest`: the output is the rotation relative to the person's rest gaze, the running
-  // mean of the measured rotation over the last ≈ kRestFrames frames with the eyes seen, seeded by
-  // the first (kRestSettleFrames) (a person
+  // mean of the measured rotation over the last ≈ kRestFrames frames with the eyes seen, shrunk
+  // toward 0 over the first frames (kRestPriorFrames) (a person
   // mostly looks at their screen, near the camera; the eyeball's place in the model is not theirs:
   // on franck the raw gaze sat at 17° up). false = the measured rotation.
   explicit GazeEstimator(const FaceModel& model, bool relative_to_rest = false)
       : model_(&model), eyeball_(model), relative_(relative_to_rest) {}
-  void reset() { have_ = false, rest_n_ = 0, rest_yaw_ = rest_pitch_ = 0, blinks_.reset(), blink_ = {kNoBlink, kNoBlink}; }
+  void reset() { have_ = false, rest_n_ = rest_seen_ = 0, rest_yaw_ = rest_pitch_ = 0, blinks_.reset(), blink_ = {kNoBlink, kNoBlink}; }
   static constexpr int kRestFrames = 300;
-  // The rest is seeded by the first frame with the eyes seen, then learnt no faster than a mean over
-  // this many frames (2 s at 30 fps): with a plain running mean the first second's glances became
-  // the rest (on the synthetic gaze script, whose sweep starts at the centre, the head-still part's
-  // 90th percentile error was 16.8°; docs/eyes.md).
-  static constexpr int kRestSettleFrames = 60;
+  // The rest starts from a prior of this many frames at 0 (the measured rotation is the rest), as
+  // RestOffset's prior_frames: rest = n · mean / (n + kRestPriorFrames), n = frames with the eyes
+  // seen since reset(). Without it the first frame was the whole rest and the next second's glances
+  // moved it (synthetic gaze script, head still: 90th percentile 16.8°). The cost: a person whose
+  // measured rotation is biased reads the bias at first (franck, 22° up: 18° on the first frame,
+  // 3° by the 10th; docs/eyes.md).
+  static constexpr double kRestPriorFrames = 3;
   // `s`: the tracked 68 points; `shape`, `identity`, `camera`: the frame's refit and DEM state.
   std::array<EyeGaze, 2> update(const hal::LumaView& img, const Landmarks2d& s, const DdeShape& shape,
                                 const Eigen::VectorXd& identity, const PinholeCamera& camera);
@@ -172,7 +174,7 @@ class GazeEstimator {
   std::array<double, 2> blink_{kNoBlink, kNoBlink};
   bool relative_ = false, have_ = false;
   double yaw_ = 0, pitch_ = 0;
-  int rest_n_ = 0;
+  int rest_n_ = 0, rest_seen_ = 0;
   double rest_yaw_ = 0, rest_pitch_ = 0;
 };
 
