@@ -120,6 +120,10 @@ PerUserOptions per_user_options(const Args& args) {
   o.set.views_per_frame = int(args.integer("user-views", o.set.views_per_frame, 0, 1000));
   o.set.keep_displacement = args.number("user-keep-d", o.set.keep_displacement, 0, 1);
   o.set.profiler_expressions = !args.has("user-no-eye-views");
+  o.fit.prompt_prior = args.number("user-prompt-prior", o.fit.prompt_prior, 0, 1e9);
+  o.fit.neutral_prior = args.number("user-neutral-prior", o.fit.neutral_prior, 0, 1e9);
+  o.set.p_model_expression = args.number("user-model-expressions", o.set.p_model_expression, 0, 1);
+  o.set.keep_displacement_expression = args.number("user-keep-d-expression", o.set.keep_displacement_expression, -1, 1);
   o.train.train.ferns = int(args.integer("user-ferns", o.train.train.ferns, 1, 2000));
   o.train.train.stages = int(args.integer("user-stages", o.train.train.stages, 1, 50));
   o.train.pairs.oversample = int(args.integer("user-oversample", o.train.pairs.oversample, 1, 1000));
@@ -288,7 +292,12 @@ int run_per_user(const PerUserOptions& options, const Args& args, const std::vec
     std::optional<FixedModel> cascade;
     std::optional<train::UserTrainingSet> tset;
     train::UserTrainReport rep;
-    double t_fit = 0, t_set = 0, t_train = 0, label_nme = 0;
+    double t_fit = 0, t_set = 0, t_train = 0, label_nme = 0, label_nme_expr = 0;
+    const std::vector<train::CalibrationPrompt> prompts = train::calibration_prompts();
+    auto expression_frame = [&](const train::CapturedFrame& f) {
+      return std::any_of(prompts.begin(), prompts.end(), [&](const auto& p) { return p.name == f.prompt && p.is_expression(); });
+    };
+    const size_t n_expr = size_t(std::count_if(captured.begin(), captured.end(), expression_frame));
     for (int round = 0; round < rounds; ++round) {
       if (round > 0) {
         const Cascade last(FixedRegressor(std::move(*cascade)));
@@ -306,18 +315,21 @@ int run_per_user(const PerUserOptions& options, const Args& args, const std::vec
       tset.emplace(std::move(*ts));
       t_set += seconds_since(t0);
       // The training labels of the captured frames against the render's truth (what the cascade can learn at best).
-      label_nme = 0;
+      label_nme = label_nme_expr = 0;
       for (size_t i = 0; i < captured.size(); ++i) {
         std::vector<float> t(2 * kNumLandmarks);
         for (int k = 0; k < kNumLandmarks; ++k) t[2 * size_t(k)] = float(captured_truth[i](0, k)), t[2 * size_t(k) + 1] = float(captured_truth[i](1, k));
-        label_nme += train::nme_percent(t, tset->landmarks[i]) / double(captured.size());
+        const double e = train::nme_percent(t, tset->landmarks[i]);
+        label_nme += e / double(captured.size());
+        if (expression_frame(captured[i])) label_nme_expr += e / double(std::max<size_t>(1, n_expr));
       }
       t0 = std::chrono::steady_clock::now();
       auto cas = train::train_user_cascade(*tset, *detector, to, &rep);
       if (!cas) return error(name + ": user cascade: " + cas.error().to_string(), 1);
       cascade.emplace(std::move(*cas));
       t_train += seconds_since(t0);
-      std::fprintf(stderr, "facet-eval synthetic --per-user: %s round %d: label NME %.2f%%\n", name.c_str(), round + 1, label_nme);
+      std::fprintf(stderr, "facet-eval synthetic --per-user: %s round %d: label NME %.2f%% (expression prompts' %zu frames %.2f%%)\n",
+                   name.c_str(), round + 1, label_nme, n_expr, label_nme_expr);
     }
     fit_s += t_fit, set_s += t_set, train_s += t_train;
 
@@ -351,10 +363,10 @@ int run_per_user(const PerUserOptions& options, const Args& args, const std::vec
     const SyntheticSummary sg = summarise(*g), si = summarise(*id), su = summarise(*us);
     const double u_err = train::identity_shape_nme(model, user->identity, c.fit.identity, c.fit.camera),
                  u0_err = train::identity_shape_nme(model, Eigen::VectorXd::Zero(c.fit.identity.size()), c.fit.identity, c.fit.camera);
-    std::printf("per_user_face %s captured=%zu capture_nme=%.2f%% looked_nme=%.2f%% label_nme=%.2f%% fit_nme3d=%.2f%% focal_px=%.0f identity_shape_nme=%.2f%% "
+    std::printf("per_user_face %s captured=%zu capture_nme=%.2f%% looked_nme=%.2f%% label_nme=%.2f%% label_nme_expression=%.2f%% fit_nme3d=%.2f%% focal_px=%.0f identity_shape_nme=%.2f%% "
                 "(mean face %.2f%%) train_images=%zu pairs=%zu energy_kept=%.3f fit_s=%.1f set_s=%.1f train_s=%.1f "
                 "nme generic=%.2f%% identity=%.2f%% user=%.2f%% rot_err_deg %.2f/%.2f/%.2f expr_mae %.4f/%.4f/%.4f\n",
-                name.c_str(), captured.size(), capture_nme, looked_nme, label_nme, user->mean_nme_3d, user->camera.focal_px, u_err, u0_err,
+                name.c_str(), captured.size(), capture_nme, looked_nme, label_nme, label_nme_expr, user->mean_nme_3d, user->camera.focal_px, u_err, u0_err,
                 rep.images, rep.pairs, rep.energy_kept, t_fit, t_set, t_train, sg.nme_mean, si.nme_mean, su.nme_mean,
                 sg.rot_mean, si.rot_mean, su.rot_mean, sg.expr_mae, si.expr_mae, su.expr_mae);
     std::fflush(stdout);

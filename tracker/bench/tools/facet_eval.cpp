@@ -470,7 +470,8 @@ int main(int argc, char** argv) try {
                                      "frames-dir", "video", "per-frame", "landmarks", "still", "user-lambda", "user-views",
                                      "user-keep-d", "user-ferns", "user-stages", "user-oversample", "user-threads",
                                      "user-capture-inits", "user-capture-weight", "user-rounds",
-                                     "user-write-calibration"});
+                                     "user-write-calibration", "user-prompt-prior", "user-neutral-prior",
+                                     "user-model-expressions", "user-keep-d-expression"});
     }
   }
   hal::Args args(argc, argv, flags, options);

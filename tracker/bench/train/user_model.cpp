@@ -62,6 +62,25 @@ Landmarks2d capture_landmarks(const Cascade& detect, const cv::Mat& bgr, const L
   return p;
 }
 
+std::vector<ExpressionPrior> prompt_priors(std::span<const CapturedFrame> frames, double prompt_prior, double neutral_prior) {
+  if (!(prompt_prior > 0) && !(neutral_prior > 0)) return {};
+  const std::vector<CalibrationPrompt> prompts = calibration_prompts();
+  std::vector<ExpressionPrior> out(frames.size());
+  for (size_t i = 0; i < frames.size(); ++i) {
+    auto p = std::find_if(prompts.begin(), prompts.end(), [&](const CalibrationPrompt& c) { return c.name == frames[i].prompt; });
+    ExpressionPrior& q = out[i];
+    if (p == prompts.end()) continue;  // an unknown prompt: no prior
+    if (p->is_expression()) {
+      for (const auto& [name, w] : p->expression)
+        if (const int k = ict_index(name); k >= 0) q.target[k] = w, q.weight[k] = prompt_prior;
+    } else {
+      for (int k = 0; k < kNumIctExpressions; ++k)
+        if (kIctExpressionNames[size_t(k)].rfind("eye", 0) != 0) q.weight[k] = neutral_prior;
+    }
+  }
+  return out;
+}
+
 Result<UserModel> fit_user(const FaceModel& model, std::span<const CapturedFrame> frames, const PinholeCamera& start,
                            const UserFitOptions& options) {
   if (frames.empty()) return fail(EINVAL, "user fit: no captured frame");
@@ -82,14 +101,27 @@ Result<UserModel> fit_user(const FaceModel& model, std::span<const CapturedFrame
   for (const CapturedFrame& f : frames) adapter.offer(f.landmarks, DdeShape{});
   if (auto e = adapter.update(); !e) return unexpected<Error>(e.error());
 
-  // Per-frame P at that u and f, solved to convergence (the fitter's defaults, u held).
   UserModel user;
   user.identity = adapter.identity();
   user.camera = start;
   user.camera.focal_px = adapter.focal_px();
   std::vector<FitObservation> obs;
   for (const CapturedFrame& f : frames) obs.push_back({f.landmarks, user.camera});
+  const std::vector<ExpressionPrior> priors = prompt_priors(frames, options.prompt_prior, options.neutral_prior);
   FitOptions fo;
+  if (!priors.empty()) {
+    // u once more, jointly with the prompts' priors (DEM's prior per frame, its solver effort), at DEM's f.
+    FitOptions joint;
+    joint.lambda_identity = options.lambda_identity * double(frames.size());
+    joint.contour_rounds = options.contour_rounds;
+    joint.iterations_per_round = joint.final_iterations = options.iterations;
+    joint.expression_priors = priors;
+    auto j = fit_subject(model, obs, joint, &user.identity);
+    if (!j) return unexpected<Error>(j.error());
+    user.identity = j->identity;
+    fo.expression_priors = priors;
+  }
+  // Per-frame P at that u and f, solved to convergence (the fitter's defaults, u held).
   fo.solve_identity = false;
   auto fit = fit_subject(model, obs, fo, &user.identity);
   if (!fit) return unexpected<Error>(fit.error());
@@ -127,9 +159,30 @@ Result<UserTrainingSet> user_training_set(const Profiler& profiler, std::span<co
     to.images.push_back(image);
     to.landmarks.push_back(std::move(v));
   };
+  const std::vector<CalibrationPrompt> prompts = calibration_prompts();
+  auto is_expression_prompt = [&](const std::string& name) {
+    return std::any_of(prompts.begin(), prompts.end(), [&](const CalibrationPrompt& c) { return c.name == name && c.is_expression(); });
+  };
+  // The face model's own expressions for p_model_expression's views (eyeLook* move no landmark).
+  std::vector<int> channels;
+  for (int k = 0; k < kNumIctExpressions; ++k)
+    if (kIctExpressionNames[size_t(k)].rfind("eyeLook", 0) != 0) channels.push_back(k);
+  auto model_expression = [&] {
+    ExpressionVector e = ExpressionVector::Zero();
+    const int k = channels[std::min(channels.size() - 1, size_t(u01(rng) * double(channels.size())))];
+    const double level = 0.3 + 0.7 * u01(rng);
+    e[k] = level;
+    const std::string_view n = kIctExpressionNames[size_t(k)];
+    if (u01(rng) < 0.7 && n.size() > 2 && (n.ends_with("_L") || n.ends_with("_R"))) {
+      const std::string other = std::string(n.substr(0, n.size() - 1)) + (n.back() == 'L' ? "R" : "L");
+      if (const int o = ict_index(other); o >= 0) e[o] = level;
+    }
+    return e;
+  };
   for (size_t i = 0; i < frames.size(); ++i) {
     FitRecord rec = user.frames[i];
-    rec.shape.displacement *= options.keep_displacement;  // the refined landmarks: 3D part + a share of D
+    const bool expression_frame = options.keep_displacement_expression >= 0 && is_expression_prompt(frames[i].prompt);
+    rec.shape.displacement *= expression_frame ? options.keep_displacement_expression : options.keep_displacement;  // the refined landmarks: 3D part + a share of D
     push(set, frames[i].image, profiler.view_landmarks(rec, {}));
     ++set.frames;
     if (check_fit(rec) != FitCheck::kOk) {
@@ -144,7 +197,9 @@ Result<UserTrainingSet> user_training_set(const Profiler& profiler, std::span<co
       const double yaw = std::clamp(eu.x() + sym(options.yaw_deg), -45.0, 45.0);
       const double pitch = std::clamp(eu.y() + sym(options.pitch_deg), -25.0, 25.0);
       c.offset = {yaw - eu.x(), pitch - eu.y(), sym(options.roll_deg)};
-      if (options.profiler_expressions) {
+      if (options.p_model_expression > 0 && u01(rng) < options.p_model_expression) {
+        c.expression = model_expression();
+      } else if (options.profiler_expressions) {
         // facet-profile's expression views: another captured frame's expression (p = 1/2), then
         // eyes closed (p = 0.6): the capture's wink alone teaches neither a blink nor the other eye.
         size_t j = size_t(u01(rng) * double(frames.size()));

@@ -25,6 +25,7 @@
 #include "facet/tracker/cascade.h"
 #include "facet/tracker/face_detector.h"
 #include "facet/tracker/face_model.h"
+#include "facet/tracker/fitter.h"
 #include "facet/tracker/fixed_regressor.h"
 #include "model/fits_file.h"
 #include "train/pairs.h"
@@ -71,6 +72,12 @@ struct UserFitOptions {
   double min_focal_px = 200, max_focal_px = 20000;
   int focal_steps = 8;                       // golden-section steps on log f
   int contour_rounds = 1, iterations = 15;   // solver effort of each joint solve (DEM's)
+  // The prompt as a prior on each frame's expression (fitter.h ExpressionPrior): a pose prompt's
+  // frame toward the neutral face (weight `neutral_prior` on every weight but the eyes', which blink
+  // whatever was asked), an expression prompt's toward the weights asked for (`prompt_prior` on
+  // those). When either is > 0, u is solved once more jointly with the priors at DEM's f, from DEM's
+  // u. Both 0: the landmarks and the L1 prior alone (DEM's own fit).
+  double prompt_prior = 0, neutral_prior = 0;
 };
 
 struct UserModel {
@@ -79,6 +86,10 @@ struct UserModel {
   std::vector<FitRecord> frames; // per captured frame: its P = (R, t, e), D = observed − 3D part
   double mean_nme_3d = 0;        // % : mean over frames of the 3D part's NME against the landmarks
 };
+
+// Each frame's prior from its prompt (UserFitOptions::prompt_prior, neutral_prior; a frame of an
+// unknown prompt gets none); empty when both weights are 0.
+std::vector<ExpressionPrior> prompt_priors(std::span<const CapturedFrame> frames, double prompt_prior, double neutral_prior);
 
 // Fails when no frame is given or the joint solve fails. `start`: the frames' camera (its size;
 // its f is the search's start, or the result when !adapt_focal).
@@ -102,6 +113,13 @@ struct UserSetOptions {
   // captured frame's fitted expression with p_other_expression, else the frame's own.
   bool profiler_expressions = true;
   double p_other_expression = 0.5;
+  // Share of the views whose expression is instead one of the face model's own: one ICT expression
+  // (with its other side with p = 0.7), eyeLook* excepted, at U(0.3, 1); the capture's prompts show
+  // four expressions, the runtime sees all of them (and the captured ones beyond their capture).
+  double p_model_expression = 0;
+  // keep_displacement for the expression prompts' frames (< 0: keep_displacement): with the prompt
+  // prior the 3D part holds what was asked where the generic landmarks under-read it.
+  double keep_displacement_expression = -1;
   uint64_t seed = 1;
 };
 

@@ -30,6 +30,10 @@ double energy_of(const FaceModel& m, std::span<const FitObservation> obs, const 
     const Landmarks2d p = project_3d(m, u, obs[i].camera, st[i].shape, st[i].contour);
     e += (st[i].scale_norm * (p - obs[i].points)).squaredNorm();
     e += opt.lambda_expression * st[i].shape.expression.sum();
+    if (!opt.expression_priors.empty()) {
+      const ExpressionPrior& q = opt.expression_priors[i];
+      e += (q.weight.array() * (st[i].shape.expression - q.target).array().square()).sum();
+    }
   }
   return e;
 }
@@ -83,6 +87,9 @@ DdeShape initial_pose(const FaceModel& m, const FitObservation& obs) {
 Result<FitResult> fit_subject(const FaceModel& m, std::span<const FitObservation> obs, const FitOptions& opt,
                               const Eigen::VectorXd* identity) {
   if (obs.empty()) return fail(EINVAL, "fit: no observations");
+  if (!opt.expression_priors.empty() && opt.expression_priors.size() != obs.size())
+    return fail(EINVAL, "fit: " + std::to_string(opt.expression_priors.size()) + " expression priors for " +
+                            std::to_string(obs.size()) + " observations");
   const int K = opt.num_identity < 0 ? m.num_identity() : std::min(opt.num_identity, m.num_identity());
   const int nu = opt.solve_identity ? K : 0;
   const int N = int(obs.size());
@@ -139,6 +146,11 @@ Result<FitResult> fit_subject(const FaceModel& m, std::span<const FitObservation
         H.block<kImageVars, kImageVars>(off, off) = J.transpose() * J;
         g.segment<kImageVars>(off) = J.transpose() * r;
         g.segment<kNumIctExpressions>(off + 6).array() += 0.5 * opt.lambda_expression;
+        if (!opt.expression_priors.empty()) {  // half the prior's gradient and Hessian, as J'r and J'J
+          const ExpressionPrior& q = opt.expression_priors[size_t(i)];
+          g.segment<kNumIctExpressions>(off + 6) += q.weight.cwiseProduct(s.shape.expression - q.target);
+          H.block<kNumIctExpressions, kNumIctExpressions>(off + 6, off + 6).diagonal() += q.weight;
+        }
         if (nu > 0) {
           const Eigen::MatrixXd Ju = jac_u * s.scale_norm;
           H.block(off, N * kImageVars, kImageVars, nu) = J.transpose() * Ju;

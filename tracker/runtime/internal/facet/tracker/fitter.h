@@ -24,6 +24,14 @@
 
 namespace facet::tracker {
 
+// A prior on one image's expression (the per-user calibration's prompted expression, user_model.h):
+// adds Σ_j weight_j·(e_ij − target_j)² to E (E's units: % of the outer-eye distance, squared).
+// A zero weight leaves that expression weight to the landmarks and the L1 prior alone.
+struct ExpressionPrior {
+  ExpressionVector target = ExpressionVector::Zero();
+  ExpressionVector weight = ExpressionVector::Zero();
+};
+
 struct FitOptions {
   double lambda_identity = 5;      // λu
   double lambda_expression = 100;  // λe (L1)
@@ -33,6 +41,9 @@ struct FitOptions {
   int iterations_per_round = 15;   // LM iterations in each of the first rounds
   int final_iterations = 150;      // cap for the last round
   double tolerance = 1e-6;         // converged: relative energy decrease below this
+  // Empty (the default: E as above), or one prior per observation of fit_subject. Not owned: the
+  // caller keeps the priors alive during the call.
+  std::span<const ExpressionPrior> expression_priors;
 };
 
 struct FitObservation {
