@@ -105,14 +105,30 @@ class LoggedUserTracker final : public tracker::Tracker {
 
 }  // namespace
 
+nlohmann::json to_json(const CalibrationProgress& p) {
+  return {{"state", p.state},         {"prompt", p.prompt},     {"instruction", p.instruction},
+          {"prompt_index", p.prompt_index}, {"prompts", p.prompts}, {"accepted", p.accepted},
+          {"hold", p.hold},           {"captured", p.captured}, {"progress", p.progress},
+          {"message", p.message},     {"finished", p.finished()}};
+}
+
 int run_calibration(const CalibrateRequest& rq, const std::atomic<bool>& cancel) {
   const auto t_start = std::chrono::steady_clock::now();
-  if (auto ok = check_user_name(rq.name); !ok) return finish("failed", rq.name, ok.error().message);
+  CalibrationProgress prog;
+  auto post = [&] {
+    if (rq.on_progress) rq.on_progress(prog);
+  };
+  auto end = [&](const char* status, const std::string& why) {
+    prog.state = status, prog.message = why;
+    post();
+    return finish(status, rq.name, why);
+  };
+  if (auto ok = check_user_name(rq.name); !ok) return end("failed", ok.error().message);
   auto cam = hal::open_camera(rq.camera_uri);
-  if (!cam) return finish("failed", rq.name, cam.error().message);
-  if (auto s = (*cam)->start(); !s) return finish("failed", rq.name, s.error().message);
+  if (!cam) return end("failed", cam.error().message);
+  if (auto s = (*cam)->start(); !s) return end("failed", s.error().message);
   auto generic = tracker::Tracker::create(rq.tracker);
-  if (!generic) return finish("failed", rq.name, "tracker: " + generic.error().message);
+  if (!generic) return end("failed", "tracker: " + generic.error().message);
 
   // 1. The guided capture.
   const std::vector<trn::CalibrationPrompt> prompts = trn::calibration_prompts();
@@ -127,9 +143,15 @@ int run_calibration(const CalibrateRequest& rq, const std::atomic<bool>& cancel)
     const int hold = p.is_expression() ? rq.expression_hold : rq.pose_hold;
     const double tol = p.is_expression() ? rq.expression_tol_deg : rq.pose_tol_deg;
     std::fprintf(stderr, "calibrate: prompt %zu/%zu %s: %s\n", pi + 1, prompts.size(), p.name.c_str(), p.instruction.c_str());
+    prog.prompt = p.name, prog.instruction = p.instruction;
+    prog.prompt_index = int(pi + 1), prog.prompts = int(prompts.size());
+    prog.accepted = 0, prog.hold = hold, prog.progress = double(pi) / double(prompts.size());
+    post();
     PromptTally t;
     while (t.accepted < hold && t.frames < rq.prompt_frames) {
       if (cancel.load()) {
+        prog.state = "cancelled", prog.message = "cancelled during the capture: nothing written";
+        post();
         std::printf("calibrate=cancelled user=%s captured=%zu\n", rq.name.c_str(), captured.size());
         std::fprintf(stderr, "calibrate: cancelled: nothing written\n");
         return 1;
@@ -141,12 +163,12 @@ int run_calibration(const CalibrateRequest& rq, const std::atomic<bool>& cancel)
           source_ended = true;
           break;
         }
-        return finish("failed", rq.name, "camera: " + f.error().message);
+        return end("failed", "camera: " + f.error().message);
       }
       ++t.frames, ++total_frames;
       const hal::Frame& fr = **f;
       auto r = (*generic)->track(fr);
-      if (!r) return finish("failed", rq.name, "tracker: " + r.error().message);
+      if (!r) return end("failed", "tracker: " + r.error().message);
       if (r->state != tracker::TrackState::kTracking) {
         ++t.untracked, have_last = false;
         continue;
@@ -187,6 +209,8 @@ int run_calibration(const CalibrateRequest& rq, const std::atomic<bool>& cancel)
       captured.push_back({{p.name, bgr, pts}, previous});
       width = fr.luma.width, height = fr.luma.height;
       ++t.accepted;
+      prog.accepted = t.accepted, prog.captured = int(captured.size());
+      post();
       std::fprintf(stderr, "calibrate:   accepted %d/%d (pose yaw %.1f pitch %.1f roll %.1f)\n", t.accepted, hold, e.yaw,
                    e.pitch, e.roll);
     }
@@ -203,7 +227,7 @@ int run_calibration(const CalibrateRequest& rq, const std::atomic<bool>& cancel)
                captured.size(), prompts_done, prompts.size(), total_frames);
   const bool front = std::count_if(captured.begin(), captured.end(), [](const Captured& c) { return c.frame.prompt == "front"; }) > 0;
   if (int(captured.size()) < rq.min_frames || !front)
-    return finish("refused", rq.name,
+    return end("refused",
                   "capture: " + std::to_string(captured.size()) + " frames accepted (at least " +
                       std::to_string(rq.min_frames) + " and the front prompt are needed)");
 
@@ -214,18 +238,24 @@ int run_calibration(const CalibrateRequest& rq, const std::atomic<bool>& cancel)
     };
     const tracker::TrackerModelPaths paths = tracker::tracker_model_paths(rq.tracker);
     auto model = tracker::FaceModel::load(paths.face_model);
-    if (!model) return finish("failed", rq.name, model.error().message);
+    if (!model) return end("failed", model.error().message);
     auto detect = tracker::Cascade::load(paths.detect, true);
-    if (!detect) return finish("failed", rq.name, "detection cascade: " + detect.error().message);
+    if (!detect) return end("failed", "detection cascade: " + detect.error().message);
     auto generic_track = tracker::Cascade::load(paths.tracking.empty() ? paths.detect : paths.tracking, true);
-    if (!generic_track) return finish("failed", rq.name, "tracking cascade: " + generic_track.error().message);
+    if (!generic_track) return end("failed", "tracking cascade: " + generic_track.error().message);
     auto t0 = std::chrono::steady_clock::now();
     std::vector<trn::CapturedFrame> frames;
+    auto step = [&](const char* state, double done) {
+      prog.state = state, prog.progress = done;
+      post();
+    };
     for (Captured& c : captured) {
+      step("looking", double(frames.size()) / double(captured.size()));
       c.frame.landmarks = trn::capture_landmarks(*detect, c.frame.image, c.frame.landmarks, 9, 0.5);
       frames.push_back(c.frame);
       check_cancel();
     }
+    step("fitting", 0);
     const double look_s = seconds_since(t0);
     t0 = std::chrono::steady_clock::now();
     const bool known = rq.tracker.camera.known();
@@ -236,7 +266,7 @@ int run_calibration(const CalibrateRequest& rq, const std::atomic<bool>& cancel)
     std::fprintf(stderr, "calibrate: fitting the user model to %zu frames%s...\n", frames.size(),
                  known ? " (camera known)" : " (and the camera's f)");
     auto user = trn::fit_user(*model, frames, start, fo);
-    if (!user) return finish("failed", rq.name, "user fit: " + user.error().message);
+    if (!user) return end("failed", "user fit: " + user.error().message);
     const double fit_s = seconds_since(t0);
     std::fprintf(stderr, "calibrate: user fit: residual %.2f%%, f %.0f px (%.1f s)\n", user->mean_nme_3d,
                  user->camera.focal_px, fit_s);
@@ -256,19 +286,20 @@ int run_calibration(const CalibrateRequest& rq, const std::atomic<bool>& cancel)
     t0 = std::chrono::steady_clock::now();
     trn::Profiler profiler(*model);
     auto set = trn::user_training_set(profiler, train_frames, train_user);
-    if (!set) return finish("failed", rq.name, "training set: " + set.error().message);
+    if (!set) return end("failed", "training set: " + set.error().message);
     trn::UserSetOptions label_only;
     label_only.views_per_frame = 0;
     auto labels = trn::user_training_set(profiler, check_frames, check_user, label_only);
-    if (!labels) return finish("failed", rq.name, "check labels: " + labels.error().message);
+    if (!labels) return end("failed", "check labels: " + labels.error().message);
     const double set_s = seconds_since(t0);
     check_cancel();
     auto detector = tracker::FaceDetector::create();
-    if (!detector) return finish("failed", rq.name, detector.error().message);
+    if (!detector) return end("failed", detector.error().message);
     trn::UserTrainOptions to;
     to.train.threads = rq.threads;
     const int total_ferns = to.train.stages * to.train.ferns;
-    int last_pct = -1;
+    int last_pct = -1, last_posted = -1;
+    step("training", 0);
     std::fprintf(stderr, "calibrate: training the user cascade on %zu images (%d stages x %d ferns, %d threads)...\n",
                  set->images.size(), to.train.stages, to.train.ferns, to.train.threads);
     t0 = std::chrono::steady_clock::now();
@@ -276,15 +307,17 @@ int run_calibration(const CalibrateRequest& rq, const std::atomic<bool>& cancel)
     auto cascade = trn::train_user_cascade(*set, *detector, to, &rep, [&](int stage, int fern) {
       check_cancel();  // on the training's calling thread, between ferns: unwinds cleanly
       const int pct = 100 * (stage * to.train.ferns + fern + 1) / total_ferns;
+      if (pct != last_posted) step("training", pct / 100.0), last_posted = pct;
       if (pct / 10 != last_pct / 10) {
         std::fprintf(stderr, "calibrate:   training %d%% (%.0f s)\n", pct, seconds_since(t0));
         last_pct = pct;
       }
     });
-    if (!cascade) return finish("failed", rq.name, "training: " + cascade.error().message);
+    if (!cascade) return end("failed", "training: " + cascade.error().message);
     const double train_s = seconds_since(t0);
 
     // 3. The check on the held-out frames.
+    step("checking", 0);
     const tracker::Cascade user_cascade{tracker::FixedRegressor(*cascade)};
     double nme_user = 0, nme_generic = 0;
     for (size_t j = 0; j < check_frames.size(); ++j) {
@@ -300,6 +333,10 @@ int run_calibration(const CalibrateRequest& rq, const std::atomic<bool>& cancel)
                                 std::to_string(user->mean_nme_3d) + " check_nme_user=" + std::to_string(nme_user) +
                                 " check_nme_generic=" + std::to_string(nme_generic);
     if (user->mean_nme_3d > rq.max_fit_residual || !(nme_user <= nme_generic)) {
+      prog.state = "refused";
+      prog.message = user->mean_nme_3d > rq.max_fit_residual ? "the fit residual is above the limit"
+                                                             : "the user cascade is not closer than the generic one";
+      post();
       std::printf("calibrate=refused user=%s%s\n", rq.name.c_str(), figures.c_str());
       std::fprintf(stderr, "calibrate: refused: %s; nothing written\n",
                    user->mean_nme_3d > rq.max_fit_residual ? "the fit residual is above the limit"
@@ -312,7 +349,7 @@ int run_calibration(const CalibrateRequest& rq, const std::atomic<bool>& cancel)
     std::error_code ec;
     fs::create_directories(rq.users_dir, ec);
     if (auto v = tracker::validate(*cascade); !v)
-      return finish("failed", rq.name, "fixed regressor: " + v.error().message);
+      return end("failed", "fixed regressor: " + v.error().message);
     UserFile uf;
     uf.cascade = tracker::serialize(*cascade);  // the .qmodel image, in memory
     uf.name = rq.name;
@@ -323,16 +360,20 @@ int run_calibration(const CalibrateRequest& rq, const std::atomic<bool>& cancel)
     uf.captured_frames = uint32_t(captured.size());
     uf.fit_residual_pct = user->mean_nme_3d, uf.check_nme_user_pct = nme_user, uf.check_nme_generic_pct = nme_generic;
     check_cancel();
-    if (auto s = save_user_file(rq.users_dir, uf); !s) return finish("failed", rq.name, s.error().message);
+    if (auto s = save_user_file(rq.users_dir, uf); !s) return end("failed", s.error().message);
     const std::string path = user_file_path(rq.users_dir, rq.name);
     std::fprintf(stderr, "calibrate: wrote %s (%zu bytes); select it with the config's \"user\": \"%s\"\n", path.c_str(),
                  size_t(fs::file_size(path, ec)), rq.name.c_str());
+    prog.state = "ok", prog.progress = 1, prog.message = path;
+    post();
     std::printf("calibrate=ok user=%s file=%s bytes=%zu%s train_images=%zu pairs=%zu look_s=%.1f fit_s=%.1f set_s=%.1f "
                 "train_s=%.1f total_s=%.1f\n",
                 rq.name.c_str(), path.c_str(), size_t(fs::file_size(path, ec)), figures.c_str(), rep.images, rep.pairs,
                 look_s, fit_s, set_s, train_s, seconds_since(t_start));
     return 0;
   } catch (const Cancelled&) {
+    prog.state = "cancelled", prog.message = "cancelled: nothing written";
+    post();
     std::printf("calibrate=cancelled user=%s captured=%zu\n", rq.name.c_str(), captured.size());
     std::fprintf(stderr, "calibrate: cancelled: nothing written\n");
     return 1;

@@ -16,7 +16,9 @@
 // Thread safety: one calibration at a time; `cancel` may be set from any thread.
 
 #include <atomic>
+#include <functional>
 #include <memory>
+#include <nlohmann/json.hpp>
 #include <string>
 
 #include "facet/firmware/board.h"
@@ -24,6 +26,21 @@
 #include "facet/tracker/user_tracker.h"
 
 namespace facet::firmware {
+
+// What the calibration is doing (the control channel's calibrate-status, facetctl calibrate).
+struct CalibrationProgress {
+  // "capturing", "looking" (the still look), "fitting", "training", "checking", then one of the ends
+  // "ok", "refused", "cancelled", "failed" (the same word as the calibrate= line).
+  std::string state = "capturing";
+  std::string prompt, instruction;  // capturing: the current prompt (calibration_prompts)
+  int prompt_index = 0, prompts = 0;  // capturing: 1-based
+  int accepted = 0, hold = 0;         // capturing: the prompt's frames accepted, needed
+  int captured = 0;                   // frames accepted in all
+  double progress = 0;                // the current step's share done, 0–1 (training: the ferns)
+  std::string message;                // an end's reason, or the file written
+  bool finished() const { return state == "ok" || state == "refused" || state == "cancelled" || state == "failed"; }
+};
+nlohmann::json to_json(const CalibrationProgress& p);
 
 struct CalibrateRequest {
   std::string name, camera_uri, users_dir;
@@ -38,6 +55,9 @@ struct CalibrateRequest {
   int min_frames = 30;            // fewer accepted frames: the calibration is refused
   double max_fit_residual = 5;    // % of the eye distance
   int threads = 2;                // training threads
+  // Called on the calibration's thread at each prompt, accepted frame, step, 1 % of the training and
+  // at the end (whatever the end). Empty: none (stderr and the calibrate= line only).
+  std::function<void(const CalibrationProgress&)> on_progress;
 };
 
 // Runs the calibration; prints progress and prompts on stderr, one key=value line on stdout

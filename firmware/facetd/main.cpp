@@ -10,6 +10,7 @@
 
 #include <algorithm>
 #include <atomic>
+#include <chrono>
 #include <cstdint>
 #include <cstdio>
 #include <cstdlib>
@@ -371,8 +372,10 @@ void supervise(Loop& loop, const std::atomic<bool>& done, const sigset_t& sigs, 
     }
     if (usb.control && usb.control->requested() != AfterControl::kNothing && !stopping) {
       stopping = true;
-      FACET_LOG_INFO("usb control: %s requested: stopping",
-                     usb.control->requested() == AfterControl::kReboot ? "reboot" : "restart");
+      const AfterControl what = usb.control->requested();
+      FACET_LOG_INFO("usb control: %s requested: stopping", what == AfterControl::kReboot      ? "reboot"
+                                                            : what == AfterControl::kCalibrate ? "calibration"
+                                                                                               : "restart");
       loop.stop();
     }
     const int64_t now = hal::monotonic_ns();
@@ -451,32 +454,84 @@ int finish_run(const Result<LoopEnd>& result, const LoopStats& st, double second
 std::atomic<bool> g_cancel{false};
 extern "C" void on_cancel(int) { g_cancel.store(true); }
 
-// facetd --calibrate NAME: the camera (--camera, else the config's, else the board's) and the
-// config's tracker and optics; SIGINT/SIGTERM cancel it (nothing written).
-int calibrate(const BoardProfile& board, const Config& cfg, const Args& a, const std::string& users) {
+// The calibration's request: the camera (`camera`, else the config's, else the board's) and the
+// config's tracker and optics.
+Result<CalibrateRequest> calibrate_request(const BoardProfile& board, const Config& cfg, const std::string& camera,
+                                           const std::string& name, const std::string& users) {
   CalibrateRequest rq;
-  rq.name = a.calibrate;
+  rq.name = name;
   rq.users_dir = users;
-  rq.camera_uri = !a.camera.empty() ? a.camera : cfg.camera.uri;
+  rq.camera_uri = !camera.empty() ? camera : cfg.camera.uri;
   if (rq.camera_uri == "auto") {
     auto cam = pick_camera(board);
-    if (!cam) {
-      FACET_LOG_ERROR("%s", cam.error().message.c_str());
-      return 1;
-    }
+    if (!cam) return unexpected<Error>(cam.error());
     rq.camera_uri = *cam;
   }
   rq.tracker = cfg.tracker;
   rq.tracker.camera = cfg.camera.intrinsics.known() ? cfg.camera.intrinsics : board_camera_intrinsics(board, rq.camera_uri);
   rq.tracker.dem_async = false;
-  rq.prompt_frames = int(a.prompt_frames);
-  rq.threads = int(a.train_threads);
+  return rq;
+}
+
+// facetd --calibrate NAME; SIGINT/SIGTERM cancel it (nothing written).
+int calibrate(const BoardProfile& board, const Config& cfg, const Args& a, const std::string& users) {
+  auto rq = calibrate_request(board, cfg, a.camera, a.calibrate, users);
+  if (!rq) {
+    FACET_LOG_ERROR("%s", rq.error().message.c_str());
+    return 1;
+  }
+  rq->prompt_frames = int(a.prompt_frames);
+  rq->threads = int(a.train_threads);
   struct sigaction sa {};
   sa.sa_handler = on_cancel;
   sigaction(SIGINT, &sa, nullptr);
   sigaction(SIGTERM, &sa, nullptr);
-  FACET_LOG_INFO("calibrating user '%s' from %s into %s", rq.name.c_str(), rq.camera_uri.c_str(), users.c_str());
-  return run_calibration(rq, g_cancel);
+  FACET_LOG_INFO("calibrating user '%s' from %s into %s", rq->name.c_str(), rq->camera_uri.c_str(), users.c_str());
+  return run_calibration(*rq, g_cancel);
+}
+
+// calibrate-begin over the control channel (facetctl calibrate): after the loop stopped, with the
+// USB still up, the calibration on its own thread, its progress posted to the control channel;
+// SIGINT/SIGTERM (taken here, as in supervise) cancel it and facetd then exits; otherwise facetd
+// restarts once facetctl has seen the end (or after 5 s), to track again.
+void calibrate_over_usb(const BoardProfile& board, const Config& cfg, const std::string& camera, const std::string& users,
+                        const Args& a, FacetdControl& control, const sigset_t& sigs) {
+  const std::string name = control.calibration_name();
+  auto rq = calibrate_request(board, cfg, camera, name, users);
+  if (!rq) {
+    FACET_LOG_ERROR("usb control: calibrate: %s", rq.error().message.c_str());
+    CalibrationProgress p;
+    p.state = "failed", p.message = rq.error().message;
+    control.post_calibration(to_json(p));
+  } else {
+    rq->threads = int(a.train_threads);
+    rq->prompt_frames = int(a.prompt_frames);
+    rq->on_progress = [&control](const CalibrationProgress& p) { control.post_calibration(to_json(p)); };
+    FACET_LOG_INFO("usb control: calibrating user '%s' from %s into %s", name.c_str(), rq->camera_uri.c_str(), users.c_str());
+    std::atomic<bool> done{false};
+    std::thread worker([&] {
+      run_calibration(*rq, control.calibration_cancel());
+      done.store(true);
+      ::kill(::getpid(), SIGHUP);  // wakes sigtimedwait at once
+    });
+    bool signalled = false;
+    while (!done.load()) {
+      timespec ts{0, 100 * 1000000};
+      const int sig = sigtimedwait(&sigs, nullptr, &ts);
+      if ((sig == SIGINT || sig == SIGTERM) && !signalled) {
+        FACET_LOG_INFO("%s: cancelling the calibration, then exiting", strsignal(sig));
+        signalled = true;
+        (void)control.calibrate_cancel();
+      }
+    }
+    worker.join();
+    if (signalled) {
+      control.end_calibration(false);
+      return;
+    }
+  }
+  for (int i = 0; i < 50 && !control.calibration_end_seen(); ++i) std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  control.end_calibration(true);
 }
 
 }  // namespace
@@ -534,6 +589,7 @@ static int run_facetd(int argc, char** argv) {
   UsbRun usb;
   if (auto u = start_usb(*board, usb_cfg, *loaded, a, validator, updates, opt->camera_uri, sink_cfgs, usb); !u)
     return error(u.error());
+  if (usb.control) usb.control->set_users(users, cfg.user);
   auto sinks = make_sinks(sink_cfgs);
   if (!sinks) return error(sinks.error());
   if (usb.usb) {
@@ -566,6 +622,8 @@ static int run_facetd(int argc, char** argv) {
   runner.join();
   end_status_line();
   if (usb.control) usb.control->set_loop(nullptr);
+  if (usb.control && usb.control->requested() == AfterControl::kCalibrate)
+    calibrate_over_usb(*board, cfg, opt->camera_uri, users, a, *usb.control, sigs);
   if (usb.usb) usb.usb->stop();  // unbind first, then FunctionFS, DHCP and the configfs tree
   const double seconds = double(hal::monotonic_ns() - t_start) / 1e9;
   end_process(finish_run(result, loop.stats(), seconds, usb, argv));

@@ -7,6 +7,7 @@
 #include "facet/firmware/config_store.h"
 #include "facet/firmware/log.h"
 #include "facet/firmware/update/service.h"
+#include "facet/firmware/user_file.h"
 #include "facet/hal/clock.h"
 #include "facet/output/usb/head_tracker_sink.h"
 
@@ -116,6 +117,82 @@ void FacetdControl::set_update(usb::StreamingInstall* installer, std::function<j
 Result<json> FacetdControl::update_status() {
   if (!update_status_) return fail(EOPNOTSUPP, "update-status: board '" + board_.name + "' takes no updates (no update slots)");
   return update_status_();
+}
+
+void FacetdControl::set_users(std::string dir, std::string selected) {
+  std::lock_guard lock(users_mu_);
+  users_dir_ = std::move(dir);
+  selected_user_ = std::move(selected);
+}
+
+Result<json> FacetdControl::calibrate_begin(const std::string& name) {
+  std::lock_guard lock(users_mu_);
+  if (!users_dir_) return fail(EOPNOTSUPP, "calibrate-begin: this facetd has no users folder");
+  if (auto ok = check_user_name(name); !ok) return fail(EINVAL, "calibrate-begin: name: " + ok.error().message);
+  if (!calibration_name_.empty()) return fail(EBUSY, "calibrate-begin: user '" + calibration_name_ + "' is being calibrated");
+  AfterControl none = AfterControl::kNothing;
+  if (!after_.compare_exchange_strong(none, AfterControl::kCalibrate))
+    return fail(EBUSY, "calibrate-begin: a restart or reboot is already pending");
+  calibration_name_ = name;
+  calibration_cancel_ = false;
+  calibration_end_seen_ = false;
+  calibration_status_ = {{"state", "starting"}, {"user", name}, {"finished", false}};
+  return json{{"user", name}, {"users_dir", *users_dir_}};
+}
+
+Result<json> FacetdControl::calibrate_status() {
+  std::lock_guard lock(users_mu_);
+  if (!users_dir_) return fail(EOPNOTSUPP, "calibrate-status: this facetd has no users folder");
+  if (calibration_status_.value("finished", false)) calibration_end_seen_ = true;
+  return calibration_status_;
+}
+
+Result<json> FacetdControl::calibrate_cancel() {
+  std::lock_guard lock(users_mu_);
+  if (!users_dir_) return fail(EOPNOTSUPP, "calibrate-cancel: this facetd has no users folder");
+  const bool running = !calibration_name_.empty() && !calibration_status_.value("finished", false);
+  if (running) calibration_cancel_ = true;
+  return json{{"cancelled", running}};
+}
+
+Result<json> FacetdControl::users_list() {
+  std::lock_guard lock(users_mu_);
+  if (!users_dir_) return fail(EOPNOTSUPP, "users-list: this facetd has no users folder");
+  json users = json::array();
+  for (const UserEntry& u : list_users(*users_dir_))
+    users.push_back({{"name", u.name}, {"bytes", u.bytes}, {"ok", u.problem.empty()}, {"problem", u.problem}});
+  return json{{"users", users}, {"selected", selected_user_}, {"users_dir", *users_dir_}};
+}
+
+Result<json> FacetdControl::user_delete(const std::string& name) {
+  std::lock_guard lock(users_mu_);
+  if (!users_dir_) return fail(EOPNOTSUPP, "user-delete: this facetd has no users folder");
+  if (!calibration_name_.empty()) return fail(EBUSY, "user-delete: user '" + calibration_name_ + "' is being calibrated");
+  if (auto ok = check_user_name(name); !ok) return fail(EINVAL, "user-delete: name: " + ok.error().message);
+  if (auto r = delete_user(*users_dir_, name); !r) return unexpected<Error>(r.error());
+  // The running tracker keeps the selected user's model it loaded; the next start runs the generic one.
+  return json{{"deleted", name}, {"was_selected", name == selected_user_}};
+}
+
+std::string FacetdControl::calibration_name() const {
+  std::lock_guard lock(users_mu_);
+  return calibration_name_;
+}
+
+void FacetdControl::post_calibration(json status) {
+  std::lock_guard lock(users_mu_);
+  status["user"] = calibration_name_;
+  calibration_status_ = std::move(status);
+  calibration_end_seen_ = false;
+}
+
+bool FacetdControl::calibration_end_seen() const {
+  std::lock_guard lock(users_mu_);
+  return calibration_end_seen_;
+}
+
+void FacetdControl::end_calibration(bool restart) {
+  after_ = restart ? AfterControl::kRestart : AfterControl::kNothing;
 }
 
 json update_status_json(const update::UpdateService& updates, const UsbPeripheral* usb) {

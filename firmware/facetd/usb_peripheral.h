@@ -31,8 +31,9 @@
 
 namespace facet::firmware {
 
-// What a control request may ask facetd to do once its response is sent.
-enum class AfterControl { kNothing, kRestart, kReboot };
+// What a control request may ask facetd to do once its response is sent (kCalibrate: stop the
+// loop, run the calibration with the USB up, then restart; FacetdControl's per-user part).
+enum class AfterControl { kNothing, kRestart, kReboot, kCalibrate };
 
 class FacetdControl final : public output::usb::ControlHandler {
  public:
@@ -57,7 +58,36 @@ class FacetdControl final : public output::usb::ControlHandler {
   output::usb::StreamingInstall* installer() override { return installer_; }
   Result<nlohmann::json> update_status() override;
 
+  // The per-user mode (docs/per-user.md). set_users: the users folder and the config's selected
+  // user ("" = none; without set_users the per-user requests are EOPNOTSUPP). calibrate-begin checks
+  // the name and asks facetd to stop the loop (AfterControl::kCalibrate); facetd then runs the
+  // calibration (calibrate.h) with the USB up, posting each progress (post_calibration: what
+  // calibrate-status returns, {"state": "idle"} before any) and polling calibration_cancel() (set by
+  // calibrate-cancel); at its end, end_calibration(true) asks for the restart that resumes tracking.
+  // users-list / user-delete act on the folder (user-delete is refused during a calibration).
+  void set_users(std::string dir, std::string selected);
+  Result<nlohmann::json> calibrate_begin(const std::string& name) override;
+  Result<nlohmann::json> calibrate_status() override;
+  Result<nlohmann::json> calibrate_cancel() override;
+  Result<nlohmann::json> users_list() override;
+  Result<nlohmann::json> user_delete(const std::string& name) override;
+  std::string calibration_name() const;  // what calibrate-begin asked for ("" = nothing)
+  void post_calibration(nlohmann::json status);
+  const std::atomic<bool>& calibration_cancel() const { return calibration_cancel_; }
+  // Whether calibrate-status has returned a finished state since it was posted (facetd waits for
+  // facetctl to see the end before the restart takes the USB down).
+  bool calibration_end_seen() const;
+  // restart: facetd restarts (AfterControl::kRestart); else nothing more is asked (facetd exits).
+  void end_calibration(bool restart);
+
  private:
+  mutable std::mutex users_mu_;  // the per-user state below (not mu_: a calibration posts while stats run)
+  std::optional<std::string> users_dir_;
+  std::string selected_user_, calibration_name_;
+  nlohmann::json calibration_status_ = {{"state", "idle"}};
+  bool calibration_end_seen_ = false;
+  std::atomic<bool> calibration_cancel_{false};
+
   output::usb::StreamingInstall* installer_ = nullptr;
   std::function<nlohmann::json()> update_status_;
   BoardProfile board_;

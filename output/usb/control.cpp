@@ -38,8 +38,27 @@ const char* op_name(uint8_t op) {
     case Op::kUpdateData: return "update-data";
     case Op::kUpdateEnd: return "update-end";
     case Op::kUpdateStatus: return "update-status";
+    case Op::kCalibrateBegin: return "calibrate-begin";
+    case Op::kCalibrateStatus: return "calibrate-status";
+    case Op::kCalibrateCancel: return "calibrate-cancel";
+    case Op::kUsersList: return "users-list";
+    case Op::kUserDelete: return "user-delete";
   }
   return "unknown";
+}
+
+Result<nlohmann::json> ControlHandler::calibrate_begin(const std::string&) {
+  return fail(EOPNOTSUPP, "calibrate-begin: this device has no per-user mode");
+}
+Result<nlohmann::json> ControlHandler::calibrate_status() {
+  return fail(EOPNOTSUPP, "calibrate-status: this device has no per-user mode");
+}
+Result<nlohmann::json> ControlHandler::calibrate_cancel() {
+  return fail(EOPNOTSUPP, "calibrate-cancel: this device has no per-user mode");
+}
+Result<nlohmann::json> ControlHandler::users_list() { return fail(EOPNOTSUPP, "users-list: this device has no per-user mode"); }
+Result<nlohmann::json> ControlHandler::user_delete(const std::string&) {
+  return fail(EOPNOTSUPP, "user-delete: this device has no per-user mode");
 }
 
 std::vector<uint8_t> encode_frame(const Frame& in) {
@@ -209,6 +228,16 @@ std::vector<uint8_t> ControlServer::handle(const Frame& req) {
       case Op::kReboot:
         if (auto v = handler_.reboot(); !v) r = unexpected<Error>(v.error());
         break;
+      case Op::kCalibrateBegin:
+      case Op::kUserDelete:
+        if (!has_arg || !arg.contains("name") || !arg["name"].is_string())
+          return error_frame(req.op, req.seq, EINVAL, name + ": the payload must be {\"name\": \"USER\"}");
+        r = Op(req.op) == Op::kCalibrateBegin ? handler_.calibrate_begin(arg["name"].get<std::string>())
+                                              : handler_.user_delete(arg["name"].get<std::string>());
+        break;
+      case Op::kCalibrateStatus: r = handler_.calibrate_status(); break;
+      case Op::kCalibrateCancel: r = handler_.calibrate_cancel(); break;
+      case Op::kUsersList: r = handler_.users_list(); break;
       default: break;
     }
   }

@@ -20,7 +20,8 @@ target_link_libraries(facetd-with-fake-tracker PRIVATE facet_facetd_calibrate fa
 set_target_properties(facetd-with-fake-tracker PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
 target_compile_definitions(firmware_facetd_test PRIVATE FACET_FAKE_FACETD_PATH="$<TARGET_FILE:facetd-with-fake-tracker>")
 add_dependencies(firmware_facetd_test facetd-with-fake-tracker)
-facet_add_test(firmware_usb_test SOURCES test_usb_control.cpp LIBS facet_facetd_wiring LABELS "usb;unit")
+facet_add_test(firmware_usb_test SOURCES test_usb_control.cpp test_usb_calibrate.cpp
+               LIBS facet_facetd_wiring facet_facetd_calibrate facet_facetd_tracker facet_facetctl_core LABELS "usb;unit")
 target_compile_definitions(firmware_usb_test PRIVATE FACET_GADGET_PATH="$<TARGET_FILE:facet-gadget>")
 add_dependencies(firmware_usb_test facet-gadget)
 

@@ -1,5 +1,7 @@
 #include "device.h"
 
+#include "calibrate_client.h"
+
 #include <hidapi/hidapi.h>
 
 #include <chrono>
@@ -173,14 +175,7 @@ Result<nlohmann::json> ControlChannel::request(usb::Op op, const std::string& pa
       if (ev.kind == usb::FrameParser::Event::Kind::kNone) break;
       if (ev.kind == usb::FrameParser::Event::Kind::kError) continue;  // garbage: keep reading
       if (ev.frame.seq != f.seq || ev.frame.op != (f.op | usb::kResponseBit)) continue;  // a stale response
-      auto j = nlohmann::json::parse(ev.frame.payload, nullptr, false);
-      if (ev.frame.status != 0) {
-        std::string msg = j.is_object() && j.contains("error") && j["error"].is_string() ? j["error"].get<std::string>()
-                                                                                       : ev.frame.payload;
-        return fail(ev.frame.status, msg);
-      }
-      if (j.is_discarded()) return fail(EBADMSG, std::string(usb::op_name(f.op)) + ": the response is not JSON");
-      return j;
+      return response_result(ev.frame);
     }
   }
 }

@@ -1,7 +1,7 @@
 // facetctl: the PC's tool for a facet device on USB (DESIGN §4 "Flashing and control"): list the
 // devices, talk to facetd over the vendor control channel (status, config, stats, recenter,
-// reboot, flash a signed update image, update-status), decode HID report 1 (stream) and bridge it
-// to the network protocols (bridge).
+// reboot, flash a signed update image, update-status, the per-user mode's calibrate, users and
+// delete-user), decode HID report 1 (stream) and bridge it to the network protocols (bridge).
 // Exit status: 0 ok, 1 a device or protocol error, 2 a usage error. The last stdout line is a
 // key=value summary (DESIGN §8).
 
@@ -14,6 +14,7 @@
 #include <sstream>
 
 #include "bridge.h"
+#include "calibrate_client.h"
 #include "device.h"
 #include "report_decode.h"
 
@@ -109,6 +110,16 @@ int main(int argc, char** argv) {
   flash->add_option("IMAGE", image_file, "the image file")->required()->check(CLI::ExistingFile);
   auto* update_status = app.add_subcommand("update-status", "the slots, the boot state and the last install or DFU result");
 
+  std::string user_name;
+  int poll_ms = 250;
+  auto* calibrate = app.add_subcommand("calibrate", "learn a user's face on the device: follow the prompts (docs/per-user.md); "
+                                                   "Ctrl-C cancels and writes nothing");
+  calibrate->add_option("NAME", user_name, "the user (1-32 of A-Z a-z 0-9 _ -)")->required();
+  calibrate->add_option("--poll-ms", poll_ms, "how often the progress is read (default 250)")->check(CLI::Range(20, 10000));
+  auto* users = app.add_subcommand("users", "the calibrated users on the device (and the config's selected one)");
+  auto* delete_user = app.add_subcommand("delete-user", "remove a calibrated user's file from the device");
+  delete_user->add_option("NAME", user_name, "the user")->required();
+
   auto* config = app.add_subcommand("config", "read or change facetd's config (validated by facetd's schema)");
   config->require_subcommand(1);
   auto* cfg_get = config->add_subcommand("get", "print the running config and whether a change is staged");
@@ -167,6 +178,22 @@ int main(int argc, char** argv) {
   if (*reboot) return control("reboot", serial, usb::Op::kReboot);
   if (*update_status) return control("update-status", serial, usb::Op::kUpdateStatus);
   if (*flash) return flash_image(serial, image_file);
+  if (*users) return control("users-list", serial, usb::Op::kUsersList);
+  if (*delete_user) return control("user-delete", serial, usb::Op::kUserDelete, nlohmann::json{{"name", user_name}}.dump());
+  if (*calibrate) {
+    auto ch = ControlChannel::open(serial);
+    if (!ch) return report_error("calibrate", ch.error());
+    CalibrateClientOptions co;
+    co.poll_ms = poll_ms;
+    co.cancel_requested = [] { return g_stop != 0; };
+    auto end = run_calibrate_client([&](usb::Op op, const std::string& p) { return (*ch)->request(op, p); }, user_name, co);
+    if (!end) return report_error("calibrate", end.error());
+    std::printf("%s\n", end->dump(2).c_str());
+    const std::string state = end->value("state", "");
+    std::printf("facetctl=%s command=calibrate user=%s state=%s\n", state == "ok" ? "ok" : "error", user_name.c_str(),
+                state.c_str());
+    return state == "ok" ? 0 : 1;
+  }
   if (*cfg_get) return control("config-get", serial, usb::Op::kConfigGet);
   if (*cfg_set) {
     auto p = read_json_arg("config set PATCH", patch);

@@ -298,3 +298,22 @@ TEST(ControlProtocol, EncoderLayout) {
   uint32_t crc = facet::hal::crc32({b.data(), 14});
   EXPECT_EQ(b[14] | b[15] << 8 | b[16] << 16 | uint32_t(b[17]) << 24, crc);
 }
+
+// The per-user mode's requests: a handler without it answers EOPNOTSUPP naming the request; a
+// name-taking request without {"name": string} is refused before the handler (EINVAL).
+TEST(ControlProtocol, PerUserRequestsWithoutThePerUserMode) {
+  TestHandler h;
+  ControlServer s(h);
+  uint16_t seq = 0;
+  for (Op op : {Op::kCalibrateBegin, Op::kCalibrateStatus, Op::kCalibrateCancel, Op::kUsersList, Op::kUserDelete}) {
+    const bool named = op == Op::kCalibrateBegin || op == Op::kUserDelete;
+    auto out = s.feed(request(op, ++seq, named ? R"({"name":"alice"})" : ""), 0);
+    EXPECT_EQ(decode(out.at(0)).status, EOPNOTSUPP) << op_name(uint8_t(op));
+    EXPECT_NE(body(out.at(0))["error"].get<std::string>().find(op_name(uint8_t(op))), std::string::npos);
+    if (!named) continue;
+    for (const char* bad : {"", R"({"name":3})", R"({"user":"alice"})"}) {
+      out = s.feed(request(op, ++seq, bad), 0);
+      EXPECT_EQ(decode(out.at(0)).status, EINVAL) << op_name(uint8_t(op)) << " " << bad;
+    }
+  }
+}

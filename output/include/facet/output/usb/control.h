@@ -69,6 +69,12 @@ enum class Op : uint8_t {
                          // payload); offset must be the bytes sent so far → {"received": total}
   kUpdateEnd = 0x0A,     // → {"result": "<what was installed>"} once verified, read back, switched
   kUpdateStatus = 0x0B,  // → the boot state and the last install/DFU result
+  // The per-user mode (facetctl calibrate, users, delete-user; docs/per-user.md):
+  kCalibrateBegin = 0x0C,   // payload {"name": NAME}: stop tracking, run the guided calibration → {}
+  kCalibrateStatus = 0x0D,  // → {"state", "prompt", "instruction", "progress", ...} (the latest)
+  kCalibrateCancel = 0x0E,  // → {"cancelled": bool}: nothing is written, tracking resumes
+  kUsersList = 0x0F,        // → {"users": [{"name", "bytes", "ok", "problem"}], "selected"}
+  kUserDelete = 0x10,       // payload {"name": NAME} → {"deleted": NAME}
 };
 const char* op_name(uint8_t op);  // "status", …, or "unknown"
 
@@ -125,6 +131,13 @@ class ControlHandler {
   // The update engine's streaming install; nullptr (the default): update requests are EOPNOTSUPP.
   virtual StreamingInstall* installer() { return nullptr; }
   virtual Result<nlohmann::json> update_status() { return fail(EOPNOTSUPP, "update-status: this device takes no updates"); }
+  // The per-user mode; the defaults (a device without it): EOPNOTSUPP. `name` is the payload's
+  // "name" string (the server refuses a payload without one, EINVAL).
+  virtual Result<nlohmann::json> calibrate_begin(const std::string& name);
+  virtual Result<nlohmann::json> calibrate_status();
+  virtual Result<nlohmann::json> calibrate_cancel();
+  virtual Result<nlohmann::json> users_list();
+  virtual Result<nlohmann::json> user_delete(const std::string& name);
 };
 
 class ControlServer {
