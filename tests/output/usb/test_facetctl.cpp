@@ -196,10 +196,11 @@ TEST(Facetctl, UdevRuleFileIsTheOnePrinted) {
 TEST(Facetctl, EveryCommandHasHelp) {
   auto top = run("--help");
   EXPECT_EQ(top.status, 0) << top.out;
-  for (const char* c : {"list", "status", "stats", "config", "stream", "recenter", "reboot", "bridge"})
+  for (const char* c : {"list", "status", "stats", "config", "stream", "recenter", "reboot", "bridge", "calibrate", "users",
+                        "delete-user"})
     EXPECT_NE(top.out.find(c), std::string::npos) << c;
   for (const char* c : {"list", "status", "stats", "recenter", "reboot", "config get", "config set", "config apply",
-                        "stream", "bridge"}) {
+                        "stream", "bridge", "calibrate", "users", "delete-user"}) {
     auto h = run(std::string(c) + " --help");
     EXPECT_EQ(h.status, 0) << c << "\n" << h.out;
     EXPECT_NE(h.out.find("Usage"), std::string::npos) << c << "\n" << h.out;
@@ -230,6 +231,15 @@ TEST(Facetctl, RefusesUnknownCommandsOptionsAndBadNumbers) {
   auto missing = run("config set");
   EXPECT_EQ(missing.status, 2);
   EXPECT_NE(missing.out.find("PATCH"), std::string::npos) << missing.out;
+  auto noname = run("calibrate");
+  EXPECT_EQ(noname.status, 2);
+  EXPECT_NE(noname.out.find("NAME"), std::string::npos) << noname.out;
+  auto poll = run("calibrate alice --poll-ms often");
+  EXPECT_EQ(poll.status, 2);
+  EXPECT_NE(poll.out.find("--poll-ms"), std::string::npos) << poll.out;
+  auto nodel = run("delete-user");
+  EXPECT_EQ(nodel.status, 2);
+  EXPECT_NE(nodel.out.find("NAME"), std::string::npos) << nodel.out;
 }
 
 TEST(Facetctl, NoDeviceIsSaidPlainly) {
@@ -238,4 +248,7 @@ TEST(Facetctl, NoDeviceIsSaidPlainly) {
   EXPECT_EQ(r.status, 1) << r.out;
   EXPECT_NE(r.out.find("no facet device (1209:0001)"), std::string::npos) << r.out;
   EXPECT_NE(r.out.find("facetctl=error command=status errno=ENODEV"), std::string::npos) << r.out;
+  auto c = run("calibrate alice");
+  EXPECT_EQ(c.status, 1) << c.out;
+  EXPECT_NE(c.out.find("facetctl=error command=calibrate errno=ENODEV"), std::string::npos) << c.out;
 }
