@@ -323,6 +323,24 @@ int run_per_user(const PerUserOptions& options, const Args& args, const std::vec
         label_nme += e / double(captured.size());
         if (expression_frame(captured[i])) label_nme_expr += e / double(std::max<size_t>(1, n_expr));
       }
+      {
+        // The labels' error against the truth for other shares of D kept (what --user-keep-d would give).
+        std::string by_d;
+        for (double kd : {0.0, 0.25, 0.5, 0.75, 1.0}) {
+          double e = 0;
+          for (size_t i = 0; i < captured.size(); ++i) {
+            FitRecord rec = user->frames[i];
+            rec.shape.displacement *= kd;
+            const Landmarks2d l = profiler.view_landmarks(rec, {});
+            e += 100 * (l - captured_truth[i]).colwise().norm().mean() / (captured_truth[i].col(36) - captured_truth[i].col(45)).norm() /
+                 double(captured.size());
+          }
+          char b[48];
+          std::snprintf(b, sizeof b, " %.2f:%.2f%%", kd, e);
+          by_d += b;
+        }
+        std::fprintf(stderr, "facet-eval synthetic --per-user: %s label NME by the share of D kept:%s\n", name.c_str(), by_d.c_str());
+      }
       t0 = std::chrono::steady_clock::now();
       auto cas = train::train_user_cascade(*tset, *detector, to, &rep);
       if (!cas) return error(name + ": user cascade: " + cas.error().to_string(), 1);
