@@ -564,6 +564,18 @@ static int run_facetd(int argc, char** argv) {
   if (a.list_users) return list_users_command(users, cfg.user);
   if (!a.delete_user.empty()) return delete_user_command(users, a.delete_user);
   if (!a.calibrate.empty()) return calibrate(*board, cfg, a, users);
+
+  // Signals are taken synchronously by the main thread (sigtimedwait, supervise()); every other
+  // thread blocks them. So they are blocked here, before any thread exists — the tracker's DEM
+  // worker, the USB peripheral's FunctionFS, DHCP, DFU and UVC threads all inherit this mask. A
+  // thread started before it took a process-directed SIGTERM, or the SIGHUP the loop's runner sends
+  // to wake supervise(), with the default action whenever the main thread was not in sigtimedwait:
+  // facetd died of its own SIGHUP (exit status 129, no summary, the gadget left bound; seen in the
+  // emulated board's DFU check). A SIGTERM during the start-up is acted on once the loop runs.
+  sigset_t sigs;
+  sigemptyset(&sigs);
+  for (int s : {SIGINT, SIGTERM, SIGUSR1, SIGHUP}) sigaddset(&sigs, s);
+  pthread_sigmask(SIG_BLOCK, &sigs, nullptr);
   if (a.log_level.empty()) set_log_level(cfg.log_level);
   FACET_LOG_INFO("facetd %s (git %s), board %s, config %s", FACET_VERSION, FACET_GIT_HASH, board->name.c_str(),
                  loaded->path.c_str());
@@ -597,12 +609,6 @@ static int run_facetd(int argc, char** argv) {
     if (auto uv = usb.usb->take_uvc_sink()) sinks->push_back({std::move(uv), usb.uvc_queue_depth});
   }
   if (sinks->empty()) FACET_LOG_WARN("no sink is enabled: results go nowhere");
-
-  // Signals are taken synchronously by this thread (sigtimedwait); every other thread blocks them.
-  sigset_t sigs;
-  sigemptyset(&sigs);
-  for (int s : {SIGINT, SIGTERM, SIGUSR1, SIGHUP}) sigaddset(&sigs, s);
-  pthread_sigmask(SIG_BLOCK, &sigs, nullptr);
 
   Loop loop(*opt, std::move(*trk), std::move(*sinks));
   if (usb.control) usb.control->set_loop(&loop);

@@ -191,6 +191,9 @@ TEST(Facetd, SigtermStopsTheLoopCleanly) {
     EXPECT_EQ(rc, 0) << err;
     EXPECT_EQ(last_line(out).rfind("end=stopped ", 0), 0u) << out;
     EXPECT_NE(err.find("stopping"), std::string::npos) << err;
+    // The fake tracker reports being made with facetd's signals unblocked (a thread it starts would
+    // take them: facetd died of its own SIGHUP that way); the real one prints nothing either way.
+    EXPECT_EQ(err.find("unblocked"), std::string::npos) << err;
     EXPECT_EQ(out.find(" tracked=0 "), std::string::npos) << "it never tracked:\n" << out;
   }
 }
