@@ -127,6 +127,61 @@ TEST(UserFit, RecoversFaceShapeAndFocalFromExactLandmarks) {
               user->camera.focal_px, user->identity.norm(), shrunk->identity.norm());
 }
 
+// The prompt as a prior (UserFitOptions::prompt_prior, neutral_prior): a pose prompt's frame
+// toward the neutral face on every weight but the eyes', an expression prompt's toward what was
+// asked on the asked weights, an unknown prompt none; and in the fit, a brow raise the landmarks
+// under-read (they show browInnerUp/browOuterUp 0.25 where 0.9 was asked; without the prior the
+// fit reads even less, the L1 prior and u taking it) comes out higher with the prior, while the
+// landmarks still have their say (below the target).
+TEST(UserFit, ThePromptedExpressionIsAPriorOnTheFrame) {
+  std::vector<train::CapturedFrame> named = {{"front", cv::Mat(), {}}, {"brow_raise", cv::Mat(), {}}, {"capture:front", cv::Mat(), {}}};
+  const auto q = train::prompt_priors(named, 3000, 100);
+  ASSERT_EQ(q.size(), 3u);
+  EXPECT_EQ(q[0].weight[ict_index("jawOpen")], 100);
+  EXPECT_EQ(q[0].weight[ict_index("eyeBlink_L")], 0);  // people blink whatever was asked
+  EXPECT_EQ(q[0].target.norm(), 0);
+  EXPECT_EQ(q[1].weight[ict_index("browInnerUp_L")], 3000);
+  EXPECT_EQ(q[1].target[ict_index("browOuterUp_R")], 0.9);
+  EXPECT_EQ(q[1].weight[ict_index("jawOpen")], 0);
+  EXPECT_EQ(q[2].weight.norm(), 0);
+  EXPECT_TRUE(train::prompt_priors(named, 0, 0).empty());
+
+  const PinholeCamera cam{1000, 256, 256};
+  const Eigen::VectorXd u = test_identity();
+  std::vector<train::CapturedFrame> frames;
+  const char* brows[] = {"browInnerUp_L", "browInnerUp_R", "browOuterUp_L", "browOuterUp_R"};
+  for (int i = 0; i < 6; ++i) {
+    DdeShape p;
+    p.rotation = rotation_from_euler_deg(6.0 * (i % 3) - 6, 0, 0);
+    p.translation_mm = Eigen::Vector3d(5, -3, 700);
+    const bool raise = i >= 3;
+    if (raise)
+      for (const char* b : brows) p.expression[ict_index(b)] = 0.25;  // what the tracker saw
+    frames.push_back({raise ? "brow_raise" : "front", cv::Mat(), project_landmarks(committed_model(), u, cam, p)});
+  }
+  train::UserFitOptions off{5, false};
+  off.prompt_prior = off.neutral_prior = 0;
+  train::UserFitOptions on = off;
+  on.prompt_prior = 3000, on.neutral_prior = 100;
+  auto a = train::fit_user(committed_model(), frames, cam, off), b = train::fit_user(committed_model(), frames, cam, on);
+  ASSERT_TRUE(a.has_value()) << a.error().to_string();
+  ASSERT_TRUE(b.has_value()) << b.error().to_string();
+  const int k = ict_index("browInnerUp_L");
+  for (size_t i = 3; i < frames.size(); ++i) {
+    EXPECT_LE(a->frames[i].shape.expression[k], 0.35) << i;  // at most what the landmarks show (L1 prior)
+    EXPECT_GT(b->frames[i].shape.expression[k], a->frames[i].shape.expression[k] + 0.15) << i;
+    EXPECT_LT(b->frames[i].shape.expression[k], 0.9) << i;
+  }
+  // The fitter refuses priors that are not one per observation, naming both counts.
+  FitOptions fo;
+  std::vector<ExpressionPrior> two(2);
+  fo.expression_priors = two;
+  std::vector<FitObservation> obs = {{frames[0].landmarks, cam}};
+  auto bad = fit_subject(committed_model(), obs, fo);
+  ASSERT_FALSE(bad.has_value());
+  EXPECT_NE(bad.error().message.find("2 expression priors for 1 observations"), std::string::npos) << bad.error().message;
+}
+
 // The training labels of the captured frames are the fit's landmarks with the asked share of D:
 // none = the 3D part, all = the captured points; the views follow the frames.
 TEST(UserTrainingSet, LabelsAreTheFitsLandmarksWithTheAskedShareOfD) {

@@ -72,12 +72,13 @@ and a yaw sweep with the jaw half open. Each face is tracked from the searching 
   --user-no-eye-views the views take another captured frame's expression (p 0.5) and never close the
                       eyes (default: facet-profile's expression views, eyes closed in 60 %)
   --user-prompt-prior W  the prompted expression as a prior in the user fit: an expression prompt's
-                      frame toward the weights asked for, W per weight (default 0: none)
+                      frame toward the weights asked for, W per weight (default 3000; 0: none)
   --user-neutral-prior W  a pose prompt's frame toward the neutral face, W per weight but the eyes'
-                      (default 0: none)
+                      (default 100; 0: none)
   --user-model-expressions P  share of the views with one of the face model's own expressions (one
-                      ICT expression, both sides with p 0.7, at U(0.3, 1)) (default 0)
-  --user-keep-d-expression S  --user-keep-d for the expression prompts' frames (default: the same)
+                      ICT expression, both sides with p 0.7, at U(0.3, 1)) (default 0.5)
+  --user-keep-d-expression S  --user-keep-d for the expression prompts' frames, -1 = the same
+                      (default 0.25)
   --user-capture-inits N  the still look at each captured frame: the detection cascade's starts, each
                       mirrored (default 9; 0 = the tracked points alone)
   --user-capture-weight W  the tracked points' share in a captured frame's points (default 0.5)

@@ -76,8 +76,9 @@ struct UserFitOptions {
   // frame toward the neutral face (weight `neutral_prior` on every weight but the eyes', which blink
   // whatever was asked), an expression prompt's toward the weights asked for (`prompt_prior` on
   // those). When either is > 0, u is solved once more jointly with the priors at DEM's f, from DEM's
-  // u. Both 0: the landmarks and the L1 prior alone (DEM's own fit).
-  double prompt_prior = 0, neutral_prior = 0;
+  // u. Both 0: the landmarks and the L1 prior alone (DEM's own fit). The defaults: docs/per-user.md
+  // (session 16's comparison on 4 faces).
+  double prompt_prior = 3000, neutral_prior = 100;
 };
 
 struct UserModel {
@@ -116,10 +117,10 @@ struct UserSetOptions {
   // Share of the views whose expression is instead one of the face model's own: one ICT expression
   // (with its other side with p = 0.7), eyeLook* excepted, at U(0.3, 1); the capture's prompts show
   // four expressions, the runtime sees all of them (and the captured ones beyond their capture).
-  double p_model_expression = 0;
+  double p_model_expression = 0.5;
   // keep_displacement for the expression prompts' frames (< 0: keep_displacement): with the prompt
   // prior the 3D part holds what was asked where the generic landmarks under-read it.
-  double keep_displacement_expression = -1;
+  double keep_displacement_expression = 0.25;
   uint64_t seed = 1;
 };
 
