@@ -32,16 +32,19 @@ BoardProfile host_board() {
   return b;
 }
 
-// A Requester speaking the wire protocol to `server` (one frame each way, sequence numbers counted).
+// A Requester speaking the wire protocol to `server` (one frame each way, sequence numbers counted;
+// `served`: the requests answered, read by the fake calibration's thread).
 struct Wire {
   usb::ControlServer& server;
   uint16_t seq = 0;
   int requests = 0;
+  std::atomic<int> served{0};
   Result<json> operator()(usb::Op op, const std::string& payload) {
     usb::Frame f;
     f.op = uint8_t(op), f.seq = ++seq, f.payload = payload;
     ++requests;
     auto out = server.feed(usb::encode_frame(f), 0);
+    ++served;
     if (out.size() != 1) return fail(EPROTO, "expected one response frame, got " + std::to_string(out.size()));
     usb::FrameParser p;
     p.push(out[0], 0);
@@ -62,25 +65,32 @@ UserFile sample_user(const std::string& name) {
 }
 
 // The posting side: calibrate.cpp's CalibrationProgress and its to_json, as run_calibration posts it.
+// Each state but an end is held until the client has polled it (two requests answered after the
+// post: the client is sequential, so the second began after the post), so that a loaded machine
+// cannot make the client miss a prompt; the wait is bounded (30 s) only so that a broken client
+// cannot hang the test. An end stays posted (the client stops polling once it has seen it).
 struct CalibrationProgressFake {
   FacetdControl& c;
+  const std::atomic<int>& served;
   void post(const char* state, const char* prompt, int accepted, int pct, const char* message) {
     CalibrationProgress p;
     p.state = state, p.prompt = prompt, p.instruction = std::string("do ") + prompt;
     p.prompt_index = 1, p.prompts = 17, p.accepted = accepted, p.hold = 3, p.captured = accepted;
     p.progress = pct / 100.0, p.message = message;
     c.post_calibration(to_json(p));
-    std::this_thread::sleep_for(std::chrono::milliseconds(1));
+    if (p.finished()) return;
+    const int after = served.load();
+    for (int i = 0; i < 30000 && served.load() < after + 2; ++i) std::this_thread::sleep_for(std::chrono::milliseconds(1));
   }
 };
 
 // What facetd's calibrate_over_usb does, with a scripted calibration: waits for calibrate-begin's
 // request, posts two prompts and the training's progress, stops at the cancel flag; `hold`: the
 // first prompt waits for the cancel (up to 10 s), as a user who does not follow it.
-void fake_calibration(FacetdControl& c, bool hold) {
+void fake_calibration(FacetdControl& c, const std::atomic<int>& served, bool hold) {
   const bool ok = true;
   while (c.requested() != AfterControl::kCalibrate) std::this_thread::sleep_for(std::chrono::milliseconds(1));
-  CalibrationProgressFake p{c};
+  CalibrationProgressFake p{c, served};
   for (const char* prompt : {"front", "yaw+15"}) {
     for (int i = 0; hold && !c.calibration_cancel() && i < 10000; ++i) {
       p.post("capturing", prompt, 0, 0, "");
@@ -105,7 +115,7 @@ TEST(UsbCalibrate, ClientFollowsTheCalibrationToItsEndAndFacetdRestarts) {
   c.set_users(test::scratch_dir("usb_calibrate_ok"), "");
   usb::ControlServer server(c);
   Wire wire{server};
-  std::thread device([&] { fake_calibration(c, false); });
+  std::thread device([&] { fake_calibration(c, wire.served, false); });
   std::string lines;
   char* buf = nullptr;
   size_t len = 0;
@@ -135,7 +145,7 @@ TEST(UsbCalibrate, CancelReachesTheCalibrationAndItsEndIsReported) {
   c.set_users(test::scratch_dir("usb_calibrate_cancel"), "");
   usb::ControlServer server(c);
   Wire wire{server};
-  std::thread device([&] { fake_calibration(c, true); });
+  std::thread device([&] { fake_calibration(c, wire.served, true); });
   facetctl::CalibrateClientOptions o;
   o.poll_ms = 1;
   FILE* null = std::fopen("/dev/null", "w");
