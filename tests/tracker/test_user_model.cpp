@@ -318,7 +318,8 @@ TEST(UserOptions, ParsedUpFrontAndBadNumbersNamed) {
     std::vector<char*> argv;
     for (std::string& w : words) argv.push_back(w.data());
     const hal::Args args(int(argv.size()), argv.data(), {"user-no-eye-views"},
-                         {"user-ferns", "user-rounds", "user-keep-d", "user-capture-weight"});
+                         {"user-ferns", "user-rounds", "user-keep-d", "user-capture-weight", "user-prompt-prior",
+                          "user-neutral-prior", "user-model-expressions", "user-keep-d-expression"});
     return per_user_options(args);
   };
   const PerUserOptions defaults = parse({});
@@ -329,8 +330,18 @@ TEST(UserOptions, ParsedUpFrontAndBadNumbersNamed) {
   EXPECT_EQ(set.train.train.ferns, 40);
   EXPECT_EQ(set.rounds, 2);
   EXPECT_FALSE(set.set.profiler_expressions);
+  EXPECT_EQ(defaults.fit.prompt_prior, train::UserFitOptions().prompt_prior);
+  EXPECT_EQ(defaults.set.keep_displacement_expression, train::UserSetOptions().keep_displacement_expression);
+  const PerUserOptions priors = parse({"--user-prompt-prior", "20", "--user-neutral-prior", "0", "--user-model-expressions",
+                                       "0.25", "--user-keep-d-expression", "-1"});
+  EXPECT_EQ(priors.fit.prompt_prior, 20);
+  EXPECT_EQ(priors.fit.neutral_prior, 0);
+  EXPECT_EQ(priors.set.p_model_expression, 0.25);
+  EXPECT_EQ(priors.set.keep_displacement_expression, -1);
   for (const auto& [option, value] : std::vector<std::pair<std::string, std::string>>{
-           {"user-ferns", "abc"}, {"user-rounds", "9"}, {"user-keep-d", "1.5"}, {"user-capture-weight", "x"}}) {
+           {"user-ferns", "abc"}, {"user-rounds", "9"}, {"user-keep-d", "1.5"}, {"user-capture-weight", "x"},
+           {"user-prompt-prior", "-1"}, {"user-neutral-prior", "lots"}, {"user-model-expressions", "2"},
+           {"user-keep-d-expression", "-2"}}) {
     try {
       parse({"--" + option, value});
       ADD_FAILURE() << "--" << option << " " << value << " was accepted";

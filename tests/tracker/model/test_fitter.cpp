@@ -148,6 +148,44 @@ TEST(Fitter, SubjectFitSharesIdentity) {
   EXPECT_LT(shape_error(x_fit, x_true), 0.6 * shape_error(x_mean, x_true));
 }
 
+// FitOptions::expression_priors on fit_subject itself (the per-user fit's use: test_user_model.cpp):
+// all-zero weights leave the fit as without priors; a strong prior pulls a weight the landmarks do
+// not show to its target and one they show back toward 0, at the landmarks' expense.
+TEST(Fitter, ExpressionPriorPullsTowardItsTarget) {
+  const FaceModel& m = committed_model();
+  std::mt19937 rng(21);
+  const Synthetic s0 = make_face(rng, 0.0);
+  const int jaw = ict_index("jawOpen"), smile = ict_index("mouthSmile_L");
+  std::vector<FitObservation> obs;
+  for (double open : {0.0, 0.7}) {
+    DdeShape p = s0.shape;
+    p.expression.setZero();
+    p.expression[jaw] = open;
+    obs.push_back({project_landmarks(m, s0.u, PinholeCamera{}, p), PinholeCamera{}});
+  }
+  FitOptions opt;
+  auto plain = fit_subject(m, obs, opt);
+  ASSERT_TRUE(plain) << plain.error().to_string();
+  EXPECT_LT(plain->images[0].shape.expression[smile], 0.1);
+  EXPECT_GT(plain->images[1].shape.expression[jaw], 0.5);
+
+  std::vector<ExpressionPrior> priors(2);
+  opt.expression_priors = priors;
+  auto zero = fit_subject(m, obs, opt);
+  ASSERT_TRUE(zero) << zero.error().to_string();
+  for (size_t i = 0; i < 2; ++i)
+    EXPECT_LT((zero->images[i].shape.expression - plain->images[i].shape.expression).cwiseAbs().maxCoeff(), 1e-9) << i;
+
+  priors[0].target[smile] = 0.8, priors[0].weight[smile] = 1e6;  // asked, not shown
+  priors[1].weight[jaw] = 1e6;                                  // shown, toward the neutral face
+  opt.expression_priors = priors;
+  auto pulled = fit_subject(m, obs, opt);
+  ASSERT_TRUE(pulled) << pulled.error().to_string();
+  EXPECT_NEAR(pulled->images[0].shape.expression[smile], 0.8, 0.05);
+  EXPECT_LT(pulled->images[1].shape.expression[jaw], 0.05);
+  EXPECT_GT(pulled->images[1].nme_sliding, plain->images[1].nme_sliding);  // the landmarks disagree
+}
+
 TEST(Dem, FramesJoinOnExpressionChangeAndUpdateAdapts) {
   const FaceModel& m = committed_model();
   std::mt19937 rng(16);
