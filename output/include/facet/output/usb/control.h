@@ -70,11 +70,11 @@ enum class Op : uint8_t {
   kUpdateEnd = 0x0A,     // → {"result": "<what was installed>"} once verified, read back, switched
   kUpdateStatus = 0x0B,  // → the boot state and the last install/DFU result
   // The per-user mode (facetctl calibrate, users, delete-user; docs/per-user.md):
-  kCalibrateBegin = 0x0C,   // payload {"name": NAME}: stop tracking, run the guided calibration → {}
+  kCalibrateBegin = 0x0C,   // payload {"name": NAME}: stop tracking, run the guided calibration → {"user", "users_dir"}
   kCalibrateStatus = 0x0D,  // → {"state", "prompt", "instruction", "progress", ...} (the latest)
   kCalibrateCancel = 0x0E,  // → {"cancelled": bool}: nothing is written, tracking resumes
   kUsersList = 0x0F,        // → {"users": [{"name", "bytes", "ok", "problem"}], "selected"}
-  kUserDelete = 0x10,       // payload {"name": NAME} → {"deleted": NAME}
+  kUserDelete = 0x10,       // payload {"name": NAME} → {"deleted": NAME, "was_selected": bool}
 };
 const char* op_name(uint8_t op);  // "status", …, or "unknown"
 
