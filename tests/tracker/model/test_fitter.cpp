@@ -1,4 +1,5 @@
 // Fitter: synthetic round trips (with and without noise), D, determinism, DEM, .fits files.
+#include <atomic>
 #include <gtest/gtest.h>
 
 #include <Eigen/Geometry>
@@ -234,6 +235,33 @@ TEST(Dem, FocalSearchStaysInBoundsAndLowersEnergy) {
   EXPECT_GE(dem.focal_px(), opt.min_focal_px);
   EXPECT_LE(dem.focal_px(), opt.max_focal_px);
   EXPECT_LT(dem.focal_px(), 3000);  // moved toward the true, shorter focal length
+}
+
+// A cancelled solve (the tracker being destroyed while its worker solves) fails with ECANCELED
+// and leaves u and f as they were; an uncancelled flag changes nothing.
+TEST(Dem, CancelledUpdateFailsAndKeepsTheEstimate) {
+  const FaceModel& m = committed_model();
+  std::mt19937 rng(19);
+  const Synthetic s0 = make_face(rng, 0.0);
+  DemOptions opt;
+  DemAdapter dem(m, opt, PinholeCamera{3000, 256, 256});
+  DdeShape p = s0.shape;
+  p.translation_mm.z() = 600;
+  for (int i = 0; i < 3; ++i) {
+    p.rotation = rotation_from_euler_deg(-25 + 25 * i, 0, 0);
+    p.expression.setZero();
+    p.expression[ict_index("jawOpen")] = 0.4 * i;
+    ASSERT_TRUE(dem.offer(project_landmarks(m, s0.u, PinholeCamera{500, 256, 256}, p), p));
+  }
+  const std::atomic<bool> cancelled{true};
+  auto e = dem.update(&cancelled);
+  ASSERT_FALSE(e);
+  EXPECT_EQ(e.error().code, ECANCELED);
+  EXPECT_EQ(dem.focal_px(), 3000);
+  EXPECT_EQ(dem.identity().squaredNorm(), 0);
+  const std::atomic<bool> running{false};
+  ASSERT_TRUE(dem.update(&running));  // not cancelled: the same solve runs to its end
+  EXPECT_LT(dem.focal_px(), 3000);
 }
 
 TEST(FitsFile, RoundTripAndCorruption) {

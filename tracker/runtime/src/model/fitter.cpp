@@ -125,6 +125,7 @@ Result<FitResult> fit_subject(const FaceModel& m, std::span<const FitObservation
     const int cap = last ? opt.final_iterations : opt.iterations_per_round;
     bool round_converged = false;
     for (int it = 0; it < cap && !round_converged; ++it) {
+      if (opt.cancel && opt.cancel->load(std::memory_order_relaxed)) return fail(ECANCELED, "fit: cancelled");
       ++res.iterations;
       // Normal equations.
       H.setZero();
@@ -287,7 +288,7 @@ void DemAdapter::adopt(const DemAdapter& solved) {
   updates_ = solved.updates_;
 }
 
-Result<double> DemAdapter::update() {
+Result<double> DemAdapter::update(const std::atomic<bool>* cancel) {
   if (frames_.empty()) return fail(EINVAL, "dem: no representative frames held");
   FitOptions fo;
   // The prior grows with the held frames: regressed landmarks of one person in one session are
@@ -297,6 +298,7 @@ Result<double> DemAdapter::update() {
   fo.contour_rounds = opt_.contour_rounds;
   fo.iterations_per_round = opt_.iterations;
   fo.final_iterations = opt_.iterations;
+  fo.cancel = cancel;
   auto solve = [&](double f) -> Result<FitResult> {
     std::vector<FitObservation> obs = frames_;
     for (FitObservation& o : obs) o.camera.focal_px = f;

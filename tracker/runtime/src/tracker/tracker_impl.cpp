@@ -51,7 +51,10 @@ class DemWorker {
   DemWorker() : thread_([this] { loop(); }) {}
   DemWorker(const DemWorker&) = delete;
   DemWorker& operator=(const DemWorker&) = delete;
+  // Stops a running solve at its next iteration (FitOptions::cancel), then joins: destroying the
+  // tracker does not wait for a solve (seconds on a board's core, a minute in qemu under TCG).
   ~DemWorker() {
+    cancel_.store(true);
     {
       std::lock_guard lock(mutex_);
       quit_ = true;
@@ -104,7 +107,7 @@ class DemWorker {
       if (quit_) return;
       state_ = State::kRunning;
       lock.unlock();
-      const bool ok = job_->update().has_value();
+      const bool ok = job_->update(&cancel_).has_value();
       lock.lock();
       solved_ = ok;
       state_ = State::kDone;
@@ -115,6 +118,7 @@ class DemWorker {
   std::condition_variable cv_;
   State state_ = State::kIdle;
   bool quit_ = false, solved_ = false;
+  std::atomic<bool> cancel_{false};
   uint64_t generation_ = 0;
   std::optional<DemAdapter> job_;
   std::thread thread_;  // last: started after the members it reads
@@ -368,7 +372,7 @@ class CascadeTracker final : public Tracker {
     faces_seen_ = int(faces->size());
     const FaceBox& b = faces->front();
     initial_landmarks(detect_.box_to_shape(), detect_.mean_shape(), b.x, b.y, b.w, b.h, start_);
-    refit_.reset();
+    if (!verify_.keep_refit) refit_.reset();
     r.restarted = true;
     return detect_and_check(img, r, std::clamp(verify_.restart_inits, 1, kDetectInits));
   }

@@ -15,6 +15,7 @@
 // Deterministic (no randomness, no threads inside); one call is independent of others, so separate
 // calls may run concurrently on the same const FaceModel.
 
+#include <atomic>
 #include <Eigen/Core>
 #include <span>
 #include <vector>
@@ -44,6 +45,9 @@ struct FitOptions {
   // Empty (the default: E as above), or one prior per observation of fit_subject. Not owned: the
   // caller keeps the priors alive during the call.
   std::span<const ExpressionPrior> expression_priors;
+  // When set and true (from any thread), the fit stops before its next iteration and fails with
+  // ECANCELED: a DEM solve on the tracker's worker ends when the tracker is destroyed.
+  const std::atomic<bool>* cancel = nullptr;
 };
 
 struct FitObservation {
@@ -104,8 +108,9 @@ class DemAdapter {
   // Offers a tracked frame: its observed landmarks and current P. Returns true when it joined.
   bool offer(const Landmarks2d& points, const DdeShape& shape);
   // Re-estimates u (joint fit over the held frames, P warm-started) and, when adapt_focal, f (a
-  // golden-section search on log f). Returns the new energy. Fails when no frame is held.
-  Result<double> update();
+  // golden-section search on log f). Returns the new energy. Fails when no frame is held, and with
+  // ECANCELED when `cancel` turns true during the solve (u and f are then left as they were).
+  Result<double> update(const std::atomic<bool>* cancel = nullptr);
   // Takes u, f and the update count from `solved`, a copy of this adapter that ran update() (on
   // another thread) while this one kept receiving offers.
   void adopt(const DemAdapter& solved);

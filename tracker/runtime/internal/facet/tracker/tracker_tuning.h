@@ -32,6 +32,9 @@ struct VerifyOptions {
   double max_distance = 8;      // %, > 0
   double suspect_spread = 6;    // %, > 0
   int restart_inits = 1;        // 1..9 (a detection's: 9)
+  // A restart keeps the refit's history (pose, expression, depth) instead of starting it from the
+  // closed-form pose: the head has not moved, only the landmarks were replaced.
+  bool keep_refit = false;
 };
 
 struct TrackerTuning {
