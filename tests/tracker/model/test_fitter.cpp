@@ -215,21 +215,26 @@ TEST(Dem, FramesJoinOnExpressionChangeAndUpdateAdapts) {
   EXPECT_FALSE(empty.update());
 }
 
-TEST(Dem, FocalSearchStaysInBoundsAndLowersEnergy) {
-  const FaceModel& m = committed_model();
-  std::mt19937 rng(17);
-  const Synthetic s0 = make_face(rng, 0.0);
-  const PinholeCamera truth{500, 256, 256};
-  DemOptions opt;
-  DemAdapter dem(m, opt, PinholeCamera{3000, 256, 256});
+// Offers three views of s0 at 600 mm (yaw −25/0/25°, jaw 0/0.4/0.8) seen by a 500 px camera.
+void offer_three_views(const FaceModel& m, const Synthetic& s0, DemAdapter& dem) {
   DdeShape p = s0.shape;
   p.translation_mm.z() = 600;
   for (int i = 0; i < 3; ++i) {
     p.rotation = rotation_from_euler_deg(-25 + 25 * i, 0, 0);
     p.expression.setZero();
     p.expression[ict_index("jawOpen")] = 0.4 * i;
-    ASSERT_TRUE(dem.offer(project_landmarks(m, s0.u, truth, p), p));
+    ASSERT_TRUE(dem.offer(project_landmarks(m, s0.u, PinholeCamera{500, 256, 256}, p), p));
   }
+}
+
+TEST(Dem, FocalSearchStaysInBoundsAndLowersEnergy) {
+  const FaceModel& m = committed_model();
+  std::mt19937 rng(17);
+  const Synthetic s0 = make_face(rng, 0.0);
+  DemOptions opt;
+  DemAdapter dem(m, opt, PinholeCamera{3000, 256, 256});
+  offer_three_views(m, s0, dem);
+  ASSERT_EQ(dem.num_frames(), 3);
   auto e = dem.update();
   ASSERT_TRUE(e);
   EXPECT_GE(dem.focal_px(), opt.min_focal_px);
@@ -245,14 +250,8 @@ TEST(Dem, CancelledUpdateFailsAndKeepsTheEstimate) {
   const Synthetic s0 = make_face(rng, 0.0);
   DemOptions opt;
   DemAdapter dem(m, opt, PinholeCamera{3000, 256, 256});
-  DdeShape p = s0.shape;
-  p.translation_mm.z() = 600;
-  for (int i = 0; i < 3; ++i) {
-    p.rotation = rotation_from_euler_deg(-25 + 25 * i, 0, 0);
-    p.expression.setZero();
-    p.expression[ict_index("jawOpen")] = 0.4 * i;
-    ASSERT_TRUE(dem.offer(project_landmarks(m, s0.u, PinholeCamera{500, 256, 256}, p), p));
-  }
+  offer_three_views(m, s0, dem);
+  ASSERT_EQ(dem.num_frames(), 3);
   const std::atomic<bool> cancelled{true};
   auto e = dem.update(&cancelled);
   ASSERT_FALSE(e);
