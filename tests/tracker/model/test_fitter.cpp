@@ -227,6 +227,8 @@ void offer_three_views(const FaceModel& m, const Synthetic& s0, DemAdapter& dem)
   }
 }
 
+// Also: a cancelled solve (the tracker destroyed while its worker solves) fails with ECANCELED
+// and leaves u and f as they were.
 TEST(Dem, FocalSearchStaysInBoundsAndLowersEnergy) {
   const FaceModel& m = committed_model();
   std::mt19937 rng(17);
@@ -235,32 +237,18 @@ TEST(Dem, FocalSearchStaysInBoundsAndLowersEnergy) {
   DemAdapter dem(m, opt, PinholeCamera{3000, 256, 256});
   offer_three_views(m, s0, dem);
   ASSERT_EQ(dem.num_frames(), 3);
-  auto e = dem.update();
+  const std::atomic<bool> cancelled{true};
+  const auto c = dem.update(&cancelled);
+  ASSERT_FALSE(c);
+  EXPECT_EQ(c.error().code, ECANCELED);
+  EXPECT_EQ(dem.focal_px(), 3000);
+  EXPECT_EQ(dem.identity().squaredNorm(), 0);
+  const std::atomic<bool> running{false};
+  auto e = dem.update(&running);
   ASSERT_TRUE(e);
   EXPECT_GE(dem.focal_px(), opt.min_focal_px);
   EXPECT_LE(dem.focal_px(), opt.max_focal_px);
   EXPECT_LT(dem.focal_px(), 3000);  // moved toward the true, shorter focal length
-}
-
-// A cancelled solve (the tracker being destroyed while its worker solves) fails with ECANCELED
-// and leaves u and f as they were; an uncancelled flag changes nothing.
-TEST(Dem, CancelledUpdateFailsAndKeepsTheEstimate) {
-  const FaceModel& m = committed_model();
-  std::mt19937 rng(19);
-  const Synthetic s0 = make_face(rng, 0.0);
-  DemOptions opt;
-  DemAdapter dem(m, opt, PinholeCamera{3000, 256, 256});
-  offer_three_views(m, s0, dem);
-  ASSERT_EQ(dem.num_frames(), 3);
-  const std::atomic<bool> cancelled{true};
-  auto e = dem.update(&cancelled);
-  ASSERT_FALSE(e);
-  EXPECT_EQ(e.error().code, ECANCELED);
-  EXPECT_EQ(dem.focal_px(), 3000);
-  EXPECT_EQ(dem.identity().squaredNorm(), 0);
-  const std::atomic<bool> running{false};
-  ASSERT_TRUE(dem.update(&running));  // not cancelled: the same solve runs to its end
-  EXPECT_LT(dem.focal_px(), 3000);
 }
 
 TEST(FitsFile, RoundTripAndCorruption) {
