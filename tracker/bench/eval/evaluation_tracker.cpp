@@ -9,7 +9,7 @@ const std::vector<std::string> kEvaluationTrackerOptions = {
     "model", "track-model", "face-model", "rank", "detect-every", "hfov", "jaw-weight", "eye-weight", "turn-prior", "depth-prior", "depth-band",
     "verify-every", "verify-distance", "suspect-spread", "restart-inits"};
 const std::vector<std::string> kEvaluationTrackerFlags = {"float", "fixed", "no-mirror-tracking",
-                                                          "no-relative-to-rest", "restart-keep-refit"};
+                                                          "no-relative-to-rest", "restart-reset-refit"};
 
 EvaluationSetup evaluation_setup(const Args& args, const CameraIntrinsics& known) {
   EvaluationSetup setup;
@@ -36,7 +36,7 @@ EvaluationSetup evaluation_setup(const Args& args, const CameraIntrinsics& known
   v.max_distance = args.number("verify-distance", v.max_distance, 0.01, 1000);
   v.suspect_spread = args.number("suspect-spread", v.suspect_spread, 0.01, 1000);
   v.restart_inits = int(args.integer("restart-inits", v.restart_inits, 1, 9));
-  v.keep_refit = args.has("restart-keep-refit");
+  v.keep_refit = args.has("restart-reset-refit");
 
   setup.quantize.rank = int(args.integer("rank", setup.quantize.rank, 1, 136));
   return setup;

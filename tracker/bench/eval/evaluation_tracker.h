@@ -45,7 +45,7 @@
   "                      above which the detector is asked (default 8)\n" \
   "  --suspect-spread S  a mirror spread above S % checks at once (default 6)\n" \
   "  --restart-inits N   starts of a restart from the detector's box, each mirrored too (default 1)\n" \
-  "  --restart-keep-refit  a restart keeps the refit's pose, expression and depth history\n" \
+  "  --restart-reset-refit  a restart also restarts the refit (closed-form pose; default: it keeps its history)\n" \
 
 
 namespace facet::tracker::tools {

@@ -33,8 +33,9 @@ struct VerifyOptions {
   double suspect_spread = 6;    // %, > 0
   int restart_inits = 1;        // 1..9 (a detection's: 9)
   // A restart keeps the refit's history (pose, expression, depth) instead of starting it from the
-  // closed-form pose: the head has not moved, only the landmarks were replaced.
-  bool keep_refit = false;
+  // closed-form pose: the head has not moved, only the landmarks were replaced (a restarted refit
+  // moved a still head's depth by up to 17 mm in one frame; docs/still-head.md).
+  bool keep_refit = true;
 };
 
 struct TrackerTuning {
