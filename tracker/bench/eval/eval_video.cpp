@@ -37,7 +37,9 @@ Last stdout line: tracked=<p>% redetections=<n> agreement_dlib=<a>% jitter=<j>% 
   where dlib finds the face; agreement_dlib: mean NME facet vs dlib (dlib's outer-eye distance);
   jitter: RMS frame-to-frame landmark motion after removing the best similarity (rigid head motion),
   over consecutive tracked frames, in % of the outer-eye distance; ms_per_frame: mean Tracker time.
-The line before it: "still_head band=2% ... focal_step_mm ... z_range_mm ... z_p5_p95_mm ...": the
+Before them: "blinks left_events=N left_frames=F right_events=… right_frames=…": per eye, the runs of
+tracked frames whose eyeBlink weight exceeds 0.5 (events) and those frames (no truth needed).
+The line before the last: "still_head band=2% ... focal_step_mm ... z_range_mm ... z_p5_p95_mm ...": the
 spread of translation z over the tracked frames whose outer-eye distance is within 2 % of its median
 (the face's size unchanged), as the tracker reports it and as the sinks send it, and the step of each
 at a focal re-estimate (still_head.h).
@@ -100,9 +102,23 @@ class VideoStats {
       jitter_sq_ += sq / 68.0 / std::max(iod * iod, 1e-6);
       ++jitter_n_;
     }
+    // Blink events per eye: runs of tracked frames whose eyeBlink weight exceeds 0.5.
+    static const int kBlink[2] = {arkit_index("eyeBlinkLeft"), arkit_index("eyeBlinkRight")};
+    for (int e = 0; e < 2; ++e) {
+      const bool closed = tracking && r.blendshapes[size_t(kBlink[e])] > 0.5f;
+      blink_events_[e] += closed && !blink_closed_[e];
+      blink_frames_[e] += closed;
+      blink_closed_[e] = closed;
+    }
     prev_tracking_ = tracking;
     prev_pts_ = tracking ? pts : std::vector<float>{};
     ++frames_;
+  }
+
+  // "blinks left_events=… left_frames=… right_events=… right_frames=…" (stdout, before the summary).
+  void print_blinks() const {
+    std::printf("blinks left_events=%ld left_frames=%ld right_events=%ld right_frames=%ld\n", blink_events_[0],
+                blink_frames_[0], blink_events_[1], blink_frames_[1]);
   }
 
   long frames() const { return frames_; }
@@ -132,6 +148,8 @@ class VideoStats {
   double agree_sum_ = 0, jitter_sq_ = 0;
   double stage_us_[5] = {0, 0, 0, 0, 0}, dem_max_us_ = 0;
   bool ever_tracked_ = false, prev_tracking_ = false;
+  long blink_events_[2] = {0, 0}, blink_frames_[2] = {0, 0};
+  bool blink_closed_[2] = {false, false};
   std::vector<float> prev_pts_;
   std::vector<std::vector<float>> per_weight_ = std::vector<std::vector<float>>(kNumBlendshapes);
 };
@@ -238,6 +256,7 @@ int run_video(const Args& args) {
   stats.print_details();
   if (stats.frames() == 0) return error("no frames in '" + file + "'");
   if (args.has("poses") && !still.write_table(args.get("poses"))) return error("cannot write '" + args.get("poses") + "'");
+  stats.print_blinks();
   std::printf("%s\n", still.summary().c_str());
   stats.print_summary(track_ms);
   return 0;
