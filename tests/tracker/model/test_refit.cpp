@@ -11,6 +11,7 @@
 #include "model_fixture.h"
 #include "facet/tracker/refit.h"
 #include "facet/tracker/tracker_tuning.h"
+#include "eval/evaluation_tracker.h"
 
 namespace facet::tracker {
 namespace {
@@ -301,3 +302,28 @@ TEST(Refit, DepthPriorHoldsASpreadBlipAndFollowsALean) {
 
 }  // namespace
 }  // namespace facet::tracker
+
+namespace facet::tracker::tools {
+namespace {
+
+// The bench's tracker runs the shipped refit and restart unless an option says otherwise.
+TEST(EvaluationSetup, DefaultsAreTheTrackersAndOptionsChangeThem) {
+  auto setup = [](std::vector<std::string> words) {
+    words.insert(words.begin(), "facet-eval");
+    std::vector<char*> argv;
+    for (std::string& w : words) argv.push_back(w.data());
+    const Args args(int(argv.size()), argv.data(), kEvaluationTrackerFlags, kEvaluationTrackerOptions);
+    return evaluation_setup(args);
+  };
+  const EvaluationSetup d = setup({});
+  EXPECT_EQ(d.tuning.refit.lambda_depth, shipped_refit_options().lambda_depth);
+  EXPECT_EQ(d.tuning.refit.depth_band_pct, shipped_refit_options().depth_band_pct);
+  EXPECT_EQ(d.tuning.verify.keep_refit, VerifyOptions{}.keep_refit);
+  EXPECT_TRUE(d.tuning.verify.keep_refit);
+  const EvaluationSetup o = setup({"--restart-reset-refit", "--depth-prior", "0"});
+  EXPECT_FALSE(o.tuning.verify.keep_refit);
+  EXPECT_EQ(o.tuning.refit.lambda_depth, 0);
+}
+
+}  // namespace
+}  // namespace facet::tracker::tools

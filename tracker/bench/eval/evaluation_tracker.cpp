@@ -36,7 +36,7 @@ EvaluationSetup evaluation_setup(const Args& args, const CameraIntrinsics& known
   v.max_distance = args.number("verify-distance", v.max_distance, 0.01, 1000);
   v.suspect_spread = args.number("suspect-spread", v.suspect_spread, 0.01, 1000);
   v.restart_inits = int(args.integer("restart-inits", v.restart_inits, 1, 9));
-  v.keep_refit = args.has("restart-reset-refit");
+  v.keep_refit = !args.has("restart-reset-refit");
 
   setup.quantize.rank = int(args.integer("rank", setup.quantize.rank, 1, 136));
   return setup;
