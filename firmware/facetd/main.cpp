@@ -441,11 +441,10 @@ int finish_run(const Result<LoopEnd>& result, const LoopStats& st, double second
 
 // The end of a run that has stopped: the sinks are closed, the camera released, the gadget torn
 // down and the summary printed, so nothing facetd owes is left. Destroying the rest would only
-// free memory, and the tracker's destructor first waits for a DEM solve still running on its
-// worker thread (tracker_impl.cpp's DemWorker joins it): in qemu under TCG facetd's stop took
-// 23–90 s that way (facetd-usb-down, docs/emulated-board.md), past systemd's stop timeout, with a
-// board's slower CPU it is the same wait, shorter. So facetd flushes its streams and ends the
-// process here, as the restart (execv) does; the kernel releases the memory and the threads.
+// free memory; before DEM's solve became cancellable (FitOptions::cancel) the tracker's destructor
+// waited for a solve on its worker thread, and facetd's stop took up to 161 s in qemu under TCG
+// (docs/emulated-board.md). Ending here keeps the stop independent of whatever the tracker and the
+// output threads still hold, as the restart (execv) does; the kernel releases memory and threads.
 [[noreturn]] void end_process(int code) {
   std::fflush(nullptr);
   _exit(code);

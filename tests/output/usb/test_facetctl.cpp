@@ -1,5 +1,6 @@
 // facetctl without a device: decoding golden report 1, the bridge's datagrams decoded as the
 // receivers read them, the udev rule, and the command line (--help, unknown options, bad numbers).
+#include <utility>
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -210,36 +211,27 @@ TEST(Facetctl, EveryCommandHasHelp) {
 }
 
 TEST(Facetctl, RefusesUnknownCommandsOptionsAndBadNumbers) {
-  auto none = run("");
-  EXPECT_EQ(none.status, 2) << none.out;
-  auto unknown = run("frobnicate");
-  EXPECT_EQ(unknown.status, 2);
-  auto opt = run("status --loud");
-  EXPECT_EQ(opt.status, 2);
-  EXPECT_NE(opt.out.find("--loud"), std::string::npos) << opt.out;
-  auto num = run("stream --count many");
-  EXPECT_EQ(num.status, 2);
-  EXPECT_NE(num.out.find("--count"), std::string::npos) << num.out;
-  auto neg = run("stream --count -3");
-  EXPECT_EQ(neg.status, 2) << neg.out;
-  auto target = run("bridge --vmc 127.0.0.1:99999");
-  EXPECT_EQ(target.status, 2);
-  EXPECT_NE(target.out.find("outside 1..65535"), std::string::npos) << target.out;
-  auto empty = run("bridge");
-  EXPECT_EQ(empty.status, 2);
-  EXPECT_NE(empty.out.find("at least one of"), std::string::npos);
-  auto missing = run("config set");
-  EXPECT_EQ(missing.status, 2);
-  EXPECT_NE(missing.out.find("PATCH"), std::string::npos) << missing.out;
-  auto noname = run("calibrate");
-  EXPECT_EQ(noname.status, 2);
-  EXPECT_NE(noname.out.find("NAME"), std::string::npos) << noname.out;
-  auto poll = run("calibrate alice --poll-ms often");
-  EXPECT_EQ(poll.status, 2);
-  EXPECT_NE(poll.out.find("--poll-ms"), std::string::npos) << poll.out;
-  auto nodel = run("delete-user");
-  EXPECT_EQ(nodel.status, 2);
-  EXPECT_NE(nodel.out.find("NAME"), std::string::npos) << nodel.out;
+  // Each command line is refused with status 2 and, where given, a message naming what is wrong.
+  const std::pair<const char*, const char*> refused[] = {
+      {"", nullptr},
+      {"frobnicate", nullptr},
+      {"status --loud", "--loud"},
+      {"stream --count many", "--count"},
+      {"stream --count -3", nullptr},
+      {"bridge --vmc 127.0.0.1:99999", "outside 1..65535"},
+      {"bridge", "at least one of"},
+      {"config set", "PATCH"},
+      {"calibrate", "NAME"},
+      {"calibrate alice --poll-ms often", "--poll-ms"},
+      {"delete-user", "NAME"},
+  };
+  for (const auto& [command, names] : refused) {
+    const auto r = run(command);
+    EXPECT_EQ(r.status, 2) << "'" << command << "'\n" << r.out;
+    if (names) {
+      EXPECT_NE(r.out.find(names), std::string::npos) << "'" << command << "'\n" << r.out;
+    }
+  }
 }
 
 TEST(Facetctl, NoDeviceIsSaidPlainly) {
