@@ -30,8 +30,8 @@ target_link_libraries(facet_facetd_tracker PUBLIC facet_facetd_wiring)
 
 # facetd --calibrate and the selected user's tracker (the per-user mode, docs/per-user.md): the
 # on-device trainer (facet_tracker_train).
-add_library(facet_facetd_calibrate STATIC facetd/calibrate.cpp)
-target_link_libraries(facet_facetd_calibrate PUBLIC facet_facetd_wiring facet_tracker_train)
+add_library(facet_facetd_calibrate STATIC facetd/calibrate.cpp facetd/calibrate_screen.cpp)
+target_link_libraries(facet_facetd_calibrate PUBLIC facet_facetd_wiring facet_tracker_train facet_display)
 
 add_executable(facetd facetd/main.cpp)
 target_link_libraries(facetd PRIVATE facet_facetd_calibrate facet_facetd_tracker facet_facetd_wiring)

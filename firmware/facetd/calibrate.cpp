@@ -28,6 +28,13 @@ namespace {
 
 struct Cancelled {};
 
+// Runs `f` on every exit of a scope.
+template <class F>
+struct AtExit {
+  F f;
+  ~AtExit() { f(); }
+};
+
 double seconds_since(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }
@@ -169,6 +176,9 @@ int run_calibration(const CalibrateRequest& rq, const std::atomic<bool>& cancel)
       const hal::Frame& fr = **f;
       auto r = (*generic)->track(fr);
       if (!r) return end("failed", "tracker: " + r.error().message);
+      const AtExit judged{[&] {
+        if (rq.on_frame) rq.on_frame(*f, *r, prog);
+      }};
       if (r->state != tracker::TrackState::kTracking) {
         ++t.untracked, have_last = false;
         continue;

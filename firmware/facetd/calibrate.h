@@ -23,6 +23,7 @@
 
 #include "facet/firmware/board.h"
 #include "facet/firmware/config.h"
+#include "facet/hal/frame.h"
 #include "facet/tracker/user_tracker.h"
 
 namespace facet::firmware {
@@ -58,6 +59,10 @@ struct CalibrateRequest {
   // Called on the calibration's thread at each prompt, accepted frame, step, 1 % of the training and
   // at the end (whatever the end). Empty: none (stderr and the calibrate= line only).
   std::function<void(const CalibrationProgress&)> on_progress;
+  // Called on the calibration's thread for every frame of the capture the tracker ran on, once it
+  // is judged (after on_progress when it was accepted): the frame, the generic tracker's result and
+  // the progress. Must not throw. Empty: none. The HDMI prompt screen (calibrate_screen.h) uses it.
+  std::function<void(const hal::FramePtr&, const tracker::TrackResult&, const CalibrationProgress&)> on_frame;
 };
 
 // Runs the calibration; prints progress and prompts on stderr, one key=value line on stdout

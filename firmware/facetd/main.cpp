@@ -30,6 +30,7 @@
 #include "facet/hal/args.h"
 #include "facet/hal/clock.h"
 #include "calibrate.h"
+#include "calibrate_screen.h"
 #include "usb_peripheral.h"
 #include "wiring.h"
 
@@ -472,6 +473,13 @@ Result<CalibrateRequest> calibrate_request(const BoardProfile& board, const Conf
   return rq;
 }
 
+// The calibration's prompts on the config's display sink, when one is enabled (calibrate_screen.h).
+std::unique_ptr<CalibrationScreen> calibration_screen(const BoardProfile& board, const Config& cfg) {
+  std::vector<SinkConfig> sinks = cfg.sinks;
+  apply_board_display(board, sinks);
+  return CalibrationScreen::open(sinks);
+}
+
 // facetd --calibrate NAME; SIGINT/SIGTERM cancel it (nothing written).
 int calibrate(const BoardProfile& board, const Config& cfg, const Args& a, const std::string& users) {
   auto rq = calibrate_request(board, cfg, a.camera, a.calibrate, users);
@@ -486,6 +494,8 @@ int calibrate(const BoardProfile& board, const Config& cfg, const Args& a, const
   sigaction(SIGINT, &sa, nullptr);
   sigaction(SIGTERM, &sa, nullptr);
   FACET_LOG_INFO("calibrating user '%s' from %s into %s", rq->name.c_str(), rq->camera_uri.c_str(), users.c_str());
+  auto screen = calibration_screen(board, cfg);
+  if (screen) screen->attach(*rq);
   return run_calibration(*rq, g_cancel);
 }
 
@@ -506,6 +516,8 @@ void calibrate_over_usb(const BoardProfile& board, const Config& cfg, const std:
     rq->threads = int(a.train_threads);
     rq->prompt_frames = int(a.prompt_frames);
     rq->on_progress = [&control](const CalibrationProgress& p) { control.post_calibration(to_json(p)); };
+    auto screen = calibration_screen(board, cfg);
+    if (screen) screen->attach(*rq);
     FACET_LOG_INFO("usb control: calibrating user '%s' from %s into %s", name.c_str(), rq->camera_uri.c_str(), users.c_str());
     std::atomic<bool> done{false};
     std::thread worker([&] {

@@ -6,6 +6,8 @@
 #include <filesystem>
 #include <opencv2/core.hpp>
 
+#include "facet/hal/clock.h"
+#include "facet/output/display/prompt_overlay.h"
 #include "facet/output/video_writer.h"
 
 namespace facet::output::display {
@@ -53,15 +55,18 @@ struct AvatarDisplay::Impl {
   OffscreenBackend* offscreen = nullptr;  // = backend when offscreen
   KmsBackend* kms = nullptr;
   std::unique_ptr<AvatarRenderer> renderer;
+  std::unique_ptr<OverlayRenderer> overlay;  // with options.prompt_overlay
   VideoWriter video;
   cv::Mat bgr;  // read-back frame, allocated at open()
   uint64_t png_index = 0;
+  float overlay_us = 0;  // the last overlay draw call's CPU time (the GPU's part is in end_frame)
   std::string png_path;  // scratch, reserved at open()
 
   ~Impl() {
     if (!backend) return;
     backend->make_current();  // the renderer deletes its GL objects in this context
     renderer.reset();
+    overlay.reset();
     backend.reset();
   }
 };
@@ -88,6 +93,16 @@ Result<std::unique_ptr<AvatarDisplay>> AvatarDisplay::open(const AvatarDisplayOp
   auto r = AvatarRenderer::create(mesh, o.renderer);
   if (!r) return unexpected(r.error());
   impl->renderer = std::move(*r);
+  if (o.prompt_overlay) {
+    auto font = find_font(o.font);
+    if (!font) return fail(font.error().code, "display: " + font.error().message);
+    const std::array<int, 2> sizes = prompt_text_sizes(impl->backend->height());
+    auto atlas = build_glyph_atlas(*font, sizes);
+    if (!atlas) return fail(atlas.error().code, "display: " + atlas.error().message);
+    auto ov = OverlayRenderer::create(std::move(*atlas), o.renderer.pip_fraction);
+    if (!ov) return unexpected(ov.error());
+    impl->overlay = std::move(*ov);
+  }
 
   if (impl->offscreen) {
     impl->bgr.create(o.height, o.width, CV_8UC3);
@@ -121,6 +136,12 @@ Result<bool> AvatarDisplay::show(const AvatarInput& input) {
   if (!*ready) return false;
   if (auto ok = m.renderer->draw(input, m.backend->width(), m.backend->height()); !ok)
     return unexpected(ok.error());
+  if (m.overlay && input.overlay) {
+    const int64_t t0 = hal::monotonic_ns();
+    if (auto ok = m.overlay->draw(*input.overlay, m.backend->width(), m.backend->height()); !ok)
+      return unexpected(ok.error());
+    m.overlay_us = float(hal::monotonic_ns() - t0) / 1e3f;
+  }
   if (auto ok = m.backend->end_frame(); !ok) return unexpected(ok.error());
   if (m.offscreen && (m.video.is_open() || !m.options.png_dir.empty())) {
     if (auto ok = m.offscreen->read_bgr({m.bgr.data, m.bgr.total() * 3}); !ok) return unexpected(ok.error());
@@ -149,6 +170,8 @@ Result<void> AvatarDisplay::close() {
 }
 
 const RenderTimes& AvatarDisplay::last_times() const { return impl_->renderer->last_times(); }
+float AvatarDisplay::last_overlay_us() const { return impl_->overlay_us; }
+const OverlayRenderer* AvatarDisplay::overlay() const { return impl_->overlay.get(); }
 
 std::string AvatarDisplay::describe() const {
   const Impl& m = *impl_;

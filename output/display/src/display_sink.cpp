@@ -16,6 +16,8 @@
 //   blend       "cpu" | "gpu"               default "cpu" (measured faster: docs/display.md)
 //   face_model  face.fmodel path ("" = the shipped one)
 //   distance_mm framing distance            default 650
+//   font        TTF of the calibration's prompt overlay ("" = DejaVu Sans Bold, fonts-dejavu-core);
+//               read only when facetd's calibration enables the overlay (PromptOverlayTarget)
 //   device, connector, mode   kms: DRM card ("" = auto), connector name ("" = HDMI first),
 //               "WxH" or "WxH@Hz" ("" = the display's preferred mode)
 // Threading: open() builds everything on the caller's thread and releases the GL context;
@@ -24,6 +26,7 @@
 
 #include "facet/output/display/avatar_display.h"
 #include "facet/output/display/display_mesh.h"
+#include "facet/output/display/prompt_overlay.h"
 #include "facet/output/pose.h"
 #include "facet/output/sink.h"
 #include "options.h"
@@ -33,7 +36,7 @@ namespace {
 
 using namespace display;
 
-class DisplaySink final : public Sink {
+class DisplaySink final : public Sink, public PromptOverlayTarget {
  public:
   DisplaySink(AvatarDisplayOptions o, AvatarFraming framing, bool mirror, bool pip, std::string face_model,
               bool fps_given)
@@ -41,6 +44,9 @@ class DisplaySink final : public Sink {
         fps_given_(fps_given) {}
 
   std::string_view name() const override { return "display"; }
+
+  void enable_prompt_overlay() override { options_.prompt_overlay = true; }
+  void set_prompt_overlay(const PromptOverlay* overlay) override { overlay_ = overlay; }
 
   void set_source(const hal::CameraInfo& camera) override {
     if (!fps_given_ && camera.fps > 0) options_.fps = camera.fps;
@@ -57,7 +63,13 @@ class DisplaySink final : public Sink {
 
   Result<void> publish(const tracker::TrackResult& r, const hal::FramePtr& frame) override {
     if (!display_) return fail(EBADF, "display: publish before open");
-    if (r.state == tracker::TrackState::kTracking) {
+    if (overlay_ && overlay_->show_target) {  // the pose asked for, as the user's mirror image
+      frame_avatar(head_rotation_deg(-overlay_->target_yaw_deg, overlay_->target_pitch_deg, -overlay_->target_roll_deg),
+                   {0, 0, 0}, framing_, input_);
+      for (int i = 0; i < tracker::kNumBlendshapes; ++i)
+        input_.weights[size_t(mirror_blendshape_index(i))] = overlay_->target_weights[size_t(i)];
+      constrain_weights(input_.weights);
+    } else if (r.state == tracker::TrackState::kTracking) {
       const HeadPose hp = pose_.convert(r);
       frame_avatar({float(hp.camera_rotation.w), float(hp.camera_rotation.x),
                     float(hp.camera_rotation.y), float(hp.camera_rotation.z)},
@@ -72,6 +84,7 @@ class DisplaySink final : public Sink {
     input_.pip_frame = pip_ && frame ? frame.get() : nullptr;
     landmarks_ = r.landmarks;
     input_.pip_landmarks = r.state == tracker::TrackState::kTracking ? &landmarks_ : nullptr;
+    input_.overlay = overlay_;
     auto shown = display_->show(input_);
     input_.pip_frame = nullptr;
     if (!shown) {
@@ -101,6 +114,7 @@ class DisplaySink final : public Sink {
   std::string face_model_;
   bool fps_given_;
   std::unique_ptr<AvatarDisplay> display_;
+  const PromptOverlay* overlay_ = nullptr;
   AvatarInput input_;
   std::array<tracker::Point2f, tracker::kNumLandmarks> landmarks_{};
   SinkCounters counters_;
@@ -122,6 +136,7 @@ Result<std::unique_ptr<Sink>> make_display_sink(const nlohmann::json& options) {
   const bool pip = r.get_bool("pip", true);
   o.renderer.blend = r.get_enum("blend", "cpu", {"cpu", "gpu"}) == "gpu" ? BlendMode::kGpu : BlendMode::kCpu;
   const std::string face_model = r.get_string("face_model", "");
+  o.font = r.get_string("font", "");
   AvatarFraming framing;
   framing.distance_mm = float(r.get_double("distance_mm", 650, 200, 5000));
   o.kms.device = r.get_string("device", "");

@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "facet/hal/clock.h"
+#include "gl_program.h"
 #include "shaders.h"
 
 namespace facet::output::display {
@@ -33,53 +34,6 @@ constexpr float kMaterialTable[kNumMaterials][4] = {
 };
 
 constexpr int kDeltaTextureWidth = 1024;
-
-// `src`: the source's pieces, in order (a shared prelude, then the shader).
-Result<GLuint> compile(GLenum type, std::initializer_list<const char*> src, const char* what) {
-  GLuint s = glCreateShader(type);
-  glShaderSource(s, GLsizei(src.size()), src.begin(), nullptr);
-  glCompileShader(s);
-  GLint ok = 0;
-  glGetShaderiv(s, GL_COMPILE_STATUS, &ok);
-  if (!ok) {
-    char log[2048] = {};
-    glGetShaderInfoLog(s, sizeof log, nullptr, log);
-    glDeleteShader(s);
-    return fail(EIO, std::string("renderer: shader ") + what + " does not compile: " + log);
-  }
-  return s;
-}
-
-struct Program {
-  GLuint id = 0;
-  GLint attr(const char* n) const { return glGetAttribLocation(id, n); }
-  GLint uni(const char* n) const { return glGetUniformLocation(id, n); }
-};
-
-Result<Program> link(std::initializer_list<const char*> vs_src, const char* fs_src, const char* what) {
-  auto vs = compile(GL_VERTEX_SHADER, vs_src, what);
-  if (!vs) return unexpected(vs.error());
-  auto fs = compile(GL_FRAGMENT_SHADER, {fs_src}, what);
-  if (!fs) {
-    glDeleteShader(*vs);
-    return unexpected(fs.error());
-  }
-  Program p{glCreateProgram()};
-  glAttachShader(p.id, *vs);
-  glAttachShader(p.id, *fs);
-  glLinkProgram(p.id);
-  glDeleteShader(*vs);
-  glDeleteShader(*fs);
-  GLint ok = 0;
-  glGetProgramiv(p.id, GL_LINK_STATUS, &ok);
-  if (!ok) {
-    char log[2048] = {};
-    glGetProgramInfoLog(p.id, sizeof log, nullptr, log);
-    glDeleteProgram(p.id);
-    return fail(EIO, std::string("renderer: program ") + what + " does not link: " + log);
-  }
-  return p;
-}
 
 // Column-major 4×4 and 3×3 as GL wants them.
 struct Mat4 {

@@ -27,6 +27,7 @@
 #include "facet/output/display/display_mesh.h"
 #include "facet/output/display/face_model_avatar.h"
 #include "facet/output/display/kms_select.h"
+#include "facet/output/display/prompt_overlay.h"
 #include "facet/output/display/renderer.h"
 #include "facet/output/video_writer.h"
 
@@ -50,10 +51,13 @@ constexpr const char* kHelp = R"(facet-avatar: the facet avatar renderer (GLES 2
       --face-model PATH  default: the shipped tracker/models/face.fmodel
       --mesh display|full  the display level of detail (default) or the full ICT mesh
       --cull on|off      back-face culling (default on)
+      --prompt TEXT      the calibration's prompt overlay (prompt_overlay.h) with this instruction;
+      --heading TEXT  --detail TEXT  --progress F (0..1; default none)  --tone normal|good|bad
+      --font PATH        its TTF (default DejaVu Sans Bold of fonts-dejavu-core)
   facet-avatar bench [options]
       Frame time offscreen (set LP_NUM_THREADS for llvmpipe's thread count).
       --size WxH (1280x720)  --frames N (200)  --active N (16 shapes moving)  --blend cpu|gpu
-      --mesh display|full  --cull on|off
+      --mesh display|full  --cull on|off  --prompt TEXT (the overlay too, progress moving; --font)
       Prints wall-clock frame times (mean, median, p95) and the CPU time per frame of the
       process (cpu_ms: all llvmpipe threads), of the calling thread (main_cpu_ms: blending,
       upload, llvmpipe's vertex stage, triangle set-up and binning) and the rest (raster_cpu_ms:
@@ -94,6 +98,24 @@ facet::Result<AvatarMesh> load_mesh(const Args& a) {
   return m;
 }
 
+// The prompt overlay of --prompt/--heading/--detail/--progress/--tone, or none (nullptr) without --prompt.
+facet::Result<std::unique_ptr<OverlayRenderer>> make_overlay(const Args& a, int height, PromptOverlay& o) {
+  if (!a.has("prompt")) return std::unique_ptr<OverlayRenderer>();
+  set_text(o.instruction, a.get("prompt"));
+  set_text(o.heading, a.get("heading"));
+  set_text(o.detail, a.get("detail"));
+  if (a.has("progress")) o.progress = float(a.number("progress", 0, 0, 1));
+  const std::string tone = a.get("tone", "normal");
+  if (tone != "normal" && tone != "good" && tone != "bad")
+    return facet::fail(EINVAL, "--tone: expected normal, good or bad, not '" + tone + "'");
+  o.tone = tone == "good" ? PromptOverlay::Tone::kGood : tone == "bad" ? PromptOverlay::Tone::kBad : PromptOverlay::Tone::kNormal;
+  auto font = find_font(a.get("font"));
+  if (!font) return facet::unexpected(font.error());
+  auto atlas = build_glyph_atlas(*font, prompt_text_sizes(height));
+  if (!atlas) return facet::unexpected(atlas.error());
+  return OverlayRenderer::create(std::move(*atlas), RendererOptions{}.pip_fraction);
+}
+
 int cmd_render(const Args& a) {
   int w = 480, h = 360;
   if (!parse_size(a.get("size", "480x360"), w, h)) return fail_exit("--size: expected WxH");
@@ -130,6 +152,9 @@ int cmd_render(const Args& a) {
   ro.cull_back_faces = a.get("cull", "on") != "off";
   auto r = AvatarRenderer::create(*mesh, ro);
   if (!r) return fail_exit(r.error().to_string());
+  PromptOverlay prompt;
+  auto overlay = make_overlay(a, h, prompt);
+  if (!overlay) return fail_exit(overlay.error().to_string());
 
   // PiP test pattern: a gradient frame with the landmarks on a circle.
   auto storage = std::make_shared<facet::hal::HeapStorage>(320 * 240);
@@ -146,6 +171,8 @@ int cmd_render(const Args& a) {
   }
   if (auto ok = (*be)->begin_frame(); !ok) return fail_exit(ok.error().to_string());
   if (auto ok = (*r)->draw(in, w, h); !ok) return fail_exit(ok.error().to_string());
+  if (*overlay)
+    if (auto ok = (*overlay)->draw(prompt, w, h); !ok) return fail_exit(ok.error().to_string());
   if (auto ok = (*be)->end_frame(); !ok) return fail_exit(ok.error().to_string());
   cv::Mat img(h, w, CV_8UC3);
   if (auto ok = (*be)->read_bgr({img.data, img.total() * 3}); !ok) return fail_exit(ok.error().to_string());
@@ -181,9 +208,12 @@ int cmd_bench(const Args& a) {
   ro.cull_back_faces = a.get("cull", "on") != "off";
   auto r = AvatarRenderer::create(*mesh, ro);
   if (!r) return fail_exit(r.error().to_string());
+  PromptOverlay prompt;
+  auto overlay = make_overlay(a, h, prompt);
+  if (!overlay) return fail_exit(overlay.error().to_string());
 
   // `active` shapes in motion (the tracked ones first: skip tongueOut, index 51).
-  std::vector<double> frame_ms, blend_us, upload_us, submit_us, finish_us, cpu_ms, main_cpu_ms;
+  std::vector<double> frame_ms, blend_us, upload_us, submit_us, finish_us, cpu_ms, main_cpu_ms, overlay_us;
   AvatarInput in;
   for (int f = -10; f < frames; ++f) {  // 10 warm-up frames
     for (int s = 0; s < active; ++s)
@@ -194,6 +224,12 @@ int cmd_bench(const Args& a) {
     const int64_t c0 = cpu_ns(CLOCK_PROCESS_CPUTIME_ID), m0 = cpu_ns(CLOCK_THREAD_CPUTIME_ID);
     if (auto ok = (*be)->begin_frame(); !ok) return fail_exit(ok.error().to_string());
     if (auto ok = (*r)->draw(in, w, h); !ok) return fail_exit(ok.error().to_string());
+    const int64_t to = facet::hal::monotonic_ns();
+    if (*overlay) {
+      prompt.progress = float((f + 10) % 100) / 100.0f;
+      std::snprintf(prompt.detail.data(), prompt.detail.size(), "accepted %d of 5", (f + 10) % 6);
+      if (auto ok = (*overlay)->draw(prompt, w, h); !ok) return fail_exit(ok.error().to_string());
+    }
     const int64_t t1 = facet::hal::monotonic_ns();
     if (auto ok = (*be)->end_frame(); !ok) return fail_exit(ok.error().to_string());  // glFinish
     const int64_t t2 = facet::hal::monotonic_ns();
@@ -207,6 +243,7 @@ int cmd_bench(const Args& a) {
     upload_us.push_back(t.upload_us);
     submit_us.push_back(t.draw_us);
     finish_us.push_back(double(t2 - t1) / 1e3);
+    overlay_us.push_back(double(t1 - to) / 1e3);
     if (f % 50 == 0) std::cerr << "bench: frame " << f << "/" << frames << "\n";
   }
   auto mean = [](const std::vector<double>& v) {
@@ -225,11 +262,12 @@ int cmd_bench(const Args& a) {
                 "size=%dx%d mesh=%s triangles=%d cull=%s blend=%s active=%d lp_threads=%s frames=%d "
                 "frame_ms=%.2f p95_ms=%.2f fps=%.1f "
                 "median_ms=%.2f blend_us=%.0f upload_us=%.0f submit_us=%.0f gpu_finish_us=%.0f cpu_ms=%.2f "
-                "main_cpu_ms=%.2f raster_cpu_ms=%.2f",
+                "main_cpu_ms=%.2f raster_cpu_ms=%.2f overlay=%s overlay_submit_us=%.0f",
                 w, h, a.get("mesh", "display").c_str(), mesh->num_triangles(), ro.cull_back_faces ? "on" : "off",
                 gpu ? "gpu" : "cpu", active, threads ? threads : "default", frames, mean(frame_ms),
                 pct(frame_ms, 0.95), 1000.0 / mean(frame_ms), pct(frame_ms, 0.5), mean(blend_us),
-                mean(upload_us), mean(submit_us), mean(finish_us), cpu, main_cpu, cpu - main_cpu);
+                mean(upload_us), mean(submit_us), mean(finish_us), cpu, main_cpu, cpu - main_cpu,
+                *overlay ? "on" : "off", mean(overlay_us));
   std::cout << line << "\n";
   return 0;
 }
@@ -261,7 +299,7 @@ int main(int argc, char** argv) {
   try {
     const Args a(argc, argv, {"help", "pip"},
                  {"size", "out", "weights", "yaw", "pitch", "roll", "distance", "blend", "cull", "mesh", "face-model",
-                  "frames", "active", "device"});
+                  "frames", "active", "device", "prompt", "heading", "detail", "progress", "tone", "font"});
     if (a.has("help") || a.positional.empty()) {
       std::cout << kHelp;
       return a.has("help") ? 0 : 1;

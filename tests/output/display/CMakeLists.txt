@@ -27,3 +27,10 @@ target_compile_definitions(display_golden_test PRIVATE
 facet_add_test(display_sink_test SOURCES test_display_sink.cpp
   LIBS facet_output facet_display opencv_core opencv_imgcodecs opencv_videoio LABELS gl
   ENVIRONMENT ASAN_OPTIONS=detect_leaks=0)
+
+# The prompt overlay: its glyphs compared with FreeType's own rendering (so the test links it too).
+pkg_check_modules(FACET_FREETYPE_TEST REQUIRED IMPORTED_TARGET freetype2)
+facet_add_test(display_prompt_overlay_test SOURCES test_prompt_overlay.cpp
+  LIBS facet_output facet_display facet_display_test_mesh PkgConfig::FACET_FREETYPE_TEST opencv_core opencv_imgproc
+       opencv_imgcodecs LABELS gl
+  ENVIRONMENT ASAN_OPTIONS=detect_leaks=0)

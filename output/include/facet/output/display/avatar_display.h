@@ -21,6 +21,7 @@
 #include "facet/hal/error.h"
 #include "facet/output/display/avatar_mesh.h"
 #include "facet/output/display/kms_backend.h"
+#include "facet/output/display/prompt_overlay.h"
 #include "facet/output/display/renderer.h"
 
 namespace facet::output::display {
@@ -55,6 +56,10 @@ struct AvatarDisplayOptions {
   double fps = 30;                 // MP4 frame rate
   RendererOptions renderer;
   KmsOptions kms;
+  // Also build the prompt overlay (prompt_overlay.h) at open(): the glyph atlas of `font`
+  // (find_font: "" = DejaVu Sans Bold) at prompt_text_sizes(the target's height).
+  bool prompt_overlay = false;
+  std::string font;
 };
 
 class AvatarDisplay {
@@ -65,7 +70,7 @@ class AvatarDisplay {
                                                      const AvatarMesh& mesh);
   ~AvatarDisplay();
 
-  // Renders one frame and sends it out (writes it, or flips it to the screen). Returns false when
+  // Renders one frame (and input.overlay when opened with prompt_overlay) and sends it out (writes it, or flips it to the screen). Returns false when
   // the frame was skipped because the kms backend has no connected display.
   Result<bool> show(const AvatarInput& input);
   // Finishes the MP4 (also done by the destructor, which cannot report an error).
@@ -73,6 +78,8 @@ class AvatarDisplay {
 
   uint64_t frames_shown() const { return shown_; }
   const RenderTimes& last_times() const;
+  float last_overlay_us() const;            // issuing the last overlay's draw (0 before one)
+  const OverlayRenderer* overlay() const;   // with prompt_overlay; nullptr otherwise
   std::string describe() const;  // "offscreen 1280x720 → out/avatar.mp4" / the kms output
 
   struct Impl;

@@ -34,6 +34,8 @@
 
 namespace facet::output::display {
 
+struct PromptOverlay;  // prompt_overlay.h
+
 enum class BlendMode : uint8_t { kCpu, kGpu };
 inline constexpr int kMaxGpuShapes = 16;
 
@@ -70,6 +72,9 @@ struct AvatarInput {
   // Picture-in-picture (drawn when `pip_frame` is set and has a luma plane).
   const hal::Frame* pip_frame = nullptr;
   const std::array<tracker::Point2f, tracker::kNumLandmarks>* pip_landmarks = nullptr;  // pixels
+  // Text and bar over everything (prompt_overlay.h); drawn by AvatarDisplay when it was opened with
+  // prompt_overlay, ignored by AvatarRenderer::draw.
+  const PromptOverlay* overlay = nullptr;
 };
 
 struct RenderTimes {
