@@ -43,3 +43,9 @@ facet_add_test(firmware_update_test SOURCES test_update.cpp LIBS facet_update LA
 # The per-user mode in facetd's run: no user selected = the generic Tracker's results exactly.
 facet_add_test(firmware_user_run_test SOURCES test_user_run.cpp LIBS facet_facetd_calibrate facet_facetd_tracker
                LABELS "unit;data")
+
+# The calibration's HDMI screen: the hooks' order in a real (short, refused) calibration over a
+# replay, the overlay's text per state, the frames rendered offscreen.
+facet_add_test(firmware_calibrate_screen_test SOURCES test_calibrate_screen.cpp
+               LIBS facet_facetd_calibrate facet_facetd_tracker opencv_core opencv_imgcodecs LABELS "gl;data"
+               ENVIRONMENT ASAN_OPTIONS=detect_leaks=0)
