@@ -3,6 +3,7 @@
 
 #include <cctype>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <thread>
 
@@ -60,8 +61,8 @@ void fill_prompt_overlay(const CalibrationProgress& p, const tracker::TrackResul
     if (r && r->state == tracker::TrackState::kTracking) {
       const output::Quat q{r->rotation[0], r->rotation[1], r->rotation[2], r->rotation[3]};
       const output::EulerDeg e = output::to_euler_deg(output::conjugate(output::kLookingIntoCamera) * output::normalized(q));
-      std::snprintf(o.detail.data() + n, o.detail.size() - size_t(n), "   -   you: yaw %.0f, pitch %.0f, roll %.0f",
-                    e.yaw, e.pitch, e.roll);
+      std::snprintf(o.detail.data() + n, o.detail.size() - size_t(n), "   -   you: yaw %ld, pitch %ld, roll %ld",
+                    std::lround(e.yaw), std::lround(e.pitch), std::lround(e.roll));  // no "-0"
     } else if (r) {
       std::snprintf(o.detail.data() + n, o.detail.size() - size_t(n), "   -   no face found");
     }
@@ -95,7 +96,7 @@ void fill_prompt_overlay(const CalibrationProgress& p, const tracker::TrackResul
                               : s == "refused"   ? "Refused: the generic model stays"
                               : s == "cancelled" ? "Cancelled"
                                                  : "Failed");
-  set_sentence(o.detail, p.message.empty() ? std::string("nothing was written") : p.message);
+  ds::set_text(o.detail, p.message.empty() ? std::string("nothing was written") : p.message);  // as is: a path
 }
 
 CalibrationScreen::CalibrationScreen(std::unique_ptr<output::Sink> sink, bool kms) : sink_(std::move(sink)), kms_(kms) {}

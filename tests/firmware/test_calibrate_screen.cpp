@@ -13,6 +13,7 @@
 
 #include "calibrate.h"
 #include "calibrate_screen.h"
+#include "facet/output/display/avatar_display.h"
 #include "facet/firmware/user_file.h"
 #include "test_data.h"
 
@@ -37,6 +38,11 @@ TEST(CalibrationOverlay, EachStateSaysWhatToDoAndHowFar) {
   EXPECT_TRUE(o.show_target);
   EXPECT_EQ(o.target_yaw_deg, 30);
   EXPECT_EQ(o.tone, ds::PromptOverlay::Tone::kNormal);
+  tracker::TrackResult tracked;  // the reading of the head, DESIGN §2 angles
+  tracked.state = tracker::TrackState::kTracking;
+  tracked.rotation = ds::head_rotation_deg(12, -3, 5);
+  fill_prompt_overlay(p, &tracked, o);
+  EXPECT_EQ(text(o.detail), "accepted 2 of 3   -   you: yaw 12, pitch -3, roll 5");
 
   p.prompt = "smile", p.instruction = "look at the camera and smile broadly", p.prompt_index = 15;
   fill_prompt_overlay(p, nullptr, o);
@@ -58,11 +64,12 @@ TEST(CalibrationOverlay, EachStateSaysWhatToDoAndHowFar) {
   fill_prompt_overlay(p, nullptr, o);
   EXPECT_EQ(o.tone, ds::PromptOverlay::Tone::kBad);
   EXPECT_LT(o.progress, 0);
-  EXPECT_EQ(text(o.detail), "The user cascade is not closer than the generic one");
+  EXPECT_EQ(text(o.detail), "the user cascade is not closer than the generic one");
   p.state = "ok", p.message = "/data/users/alice.user";
   fill_prompt_overlay(p, nullptr, o);
   EXPECT_EQ(o.tone, ds::PromptOverlay::Tone::kGood);
   EXPECT_EQ(o.progress, 1);
+  EXPECT_EQ(text(o.detail), "/data/users/alice.user");
 }
 
 TEST(CalibrationScreen, NoneWithoutAnEnabledDisplayOrWhenItCannotOpen) {
