@@ -543,6 +543,9 @@ void calibrate_over_usb(const BoardProfile& board, const Config& cfg, const std:
     }
   }
   for (int i = 0; i < 50 && !control.calibration_end_seen(); ++i) std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  // Said so that a test can tell the handshake from the 5 s bound (docs/emulated-board.md).
+  FACET_LOG_INFO("usb control: calibration over, %s: restarting",
+                 control.calibration_end_seen() ? "the host has read its end" : "the host did not read its end within 5 s");
   control.end_calibration(true);
 }
 

@@ -1,0 +1,1 @@
+../../../tests/firmware/qemu/65-usb-calibrate.sh
