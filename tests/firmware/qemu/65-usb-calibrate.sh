@@ -7,6 +7,9 @@
 #   usb-users              facetctl users names a truncated file's problem and accepts a file this
 #                          script encoded from user_file.h's format; delete-user: a missing user is
 #                          ENOENT naming it, a bad name EINVAL, an existing one is gone
+#   usb-control-unread    a PC program sends a request and exits without reading the response
+#                          (raw usbfs, frames from the protocol doc): the device's FunctionFS write
+#                          of it waits for the host; the next facetctl still gets its answers
 #   usb-calibrate-refused  facetctl calibrate: one frame per prompt, so at most 17 of the 30 frames
 #                          needed: `refused` naming why, exit 1; the device's log has all 17 prompts
 #                          and the same count; nothing written
@@ -24,7 +27,7 @@
 # Runs after 40-hid.sh and 60-usb.sh in the same VM (one boot):
 # facet-vm-group: usb
 . "$(dirname "$0")/lib.sh"
-plan usb-cal-up usb-users usb-calibrate-refused usb-calibrate-restart usb-calibrate-cancel usb-calibrate-busy usb-calibrate-signal
+plan usb-cal-up usb-users usb-control-unread usb-calibrate-refused usb-calibrate-restart usb-calibrate-cancel usb-calibrate-busy usb-calibrate-signal
 for m in dummy_hcd libcomposite usb_f_hid usb_f_ncm usb_f_fs usbhid hid-generic cdc_ncm; do
   modprobe $m || die "modprobe $m failed"
 done
@@ -76,7 +79,7 @@ open(sys.argv[1] + "/short.user", "wb").write(user_file("short")[:40])
 PY
   short_md5 > /tmp/short.md5
   cat > /tmp/cal.json << EOF2
-{ "schema_version": 1, "board": "qemu", "camera": { "uri": "$cam" },
+{ "schema_version": 1, "board": "qemu", "camera": { "uri": "$cam", "hfov_deg": 66 },
   "sinks": { "file": { "jsonl": "/tmp/cal-results.jsonl", "video": "" } },
   "usb": { "enabled": true }, "log_level": "info" }
 EOF2
@@ -118,6 +121,47 @@ PY
   [ ! -e $U/spare.user ] || die "spare.user is still there"
   [ "$(files)" = "short.user " ] || die "the users folder holds: $(files)"
   ctl users | grep -c '"name"' | grep -qx 1 || die "the listing after the delete: $(ctl users | tr -s ' \n' ' ')"
+}
+
+unread() {
+  # status (0x01), sequence 7, sent through usbfs (USBDEVFS_CLAIMINTERFACE, USBDEVFS_BULK) to the
+  # vendor interface's bulk OUT endpoint; the program then closes the device without reading.
+  python3 - << 'PY' || die "$(tail -n1 /tmp/py.err)"
+import ctypes, fcntl, glob, os, struct, sys, zlib
+def bad(m):
+    open("/tmp/py.err", "w").write(m + "\n"); print(m); sys.exit(1)
+dev = None
+for d in glob.glob("/sys/bus/usb/devices/*"):
+    try:
+        if open(d + "/idVendor").read().strip() == "1209" and open(d + "/idProduct").read().strip() == "0001": dev = d
+    except OSError: pass
+if not dev: bad("no 1209:0001 in sysfs")
+ifn = ep_out = None
+for i in glob.glob(dev + "/" + os.path.basename(dev) + ":*"):
+    if open(i + "/bInterfaceClass").read().strip() != "ff": continue
+    ifn = int(open(i + "/bInterfaceNumber").read(), 16)
+    for e in glob.glob(i + "/ep_*"):
+        if open(e + "/type").read().strip() == "Bulk" and open(e + "/direction").read().strip() == "out":
+            ep_out = int(open(e + "/bEndpointAddress").read(), 16)
+if ifn is None or ep_out is None: bad("no vendor interface with a bulk OUT endpoint under %s" % dev)
+node = "/dev/bus/usb/%03d/%03d" % (int(open(dev + "/busnum").read()), int(open(dev + "/devnum").read()))
+b = b"fc" + bytes([1, 0x01]) + struct.pack("<HHI", 7, 0, 0)
+b += struct.pack("<I", zlib.crc32(b))
+fd = os.open(node, os.O_RDWR)
+fcntl.ioctl(fd, 0x8004550F, bytearray(struct.pack("I", ifn)), True)  # USBDEVFS_CLAIMINTERFACE
+data = ctypes.create_string_buffer(b, len(b))
+n = fcntl.ioctl(fd, 0xC0185502, bytearray(struct.pack("IIIxxxxQ", ep_out, len(b), 3000, ctypes.addressof(data))), True)  # USBDEVFS_BULK
+if n != len(b): bad("usbfs sent %d of %d bytes" % (n, len(b)))
+os.close(fd)
+print("sent status (sequence 7, %d bytes) to interface %d, endpoint 0x%02x of %s; exited without reading" % (len(b), ifn, ep_out, node))
+PY
+  local t0 t1
+  t0=$(date +%s.%N)
+  ctl status > /tmp/st2.out 2>&1 || die "facetctl status after an unread response: $(tail -n 2 /tmp/st2.out | tr '\n' ' ')"
+  t1=$(date +%s.%N)
+  grep -q '"board": "qemu"' /tmp/st2.out || die "status: $(tr '\n' ' ' < /tmp/st2.out)"
+  echo "facetctl status answered in $(awk -v a="$t0" -v b="$t1" 'BEGIN { printf "%.2f", b - a }') s"
+  ctl users > /dev/null || die "a second request failed"
 }
 
 calibrate_refused() {
@@ -173,7 +217,8 @@ calibrate_cancel() {
   n0=$(starts)
   ctl config apply | tail -n 2
   back $((n0 + 1))
-  grep -q "stall_at=6" /tmp/cal.json || die "config apply did not save the camera: $(cat /tmp/cal.json)"
+  grep -q "stall_at=6" /tmp/cal.json && grep -q '"hfov_deg": 66' /tmp/cal.json ||
+    die "config apply did not save the camera: $(tr -s ' \n' ' ' < /tmp/cal.json)"
   wait_for 120 captured || die "the restarted facetd captures nothing"
   spawn c /tmp/cal2.out /tmp/cal2.err "$bin/facetctl" calibrate later
   wait_for 180 grep -q '^facetctl calibrate: prompt ' /tmp/cal2.err ||
@@ -235,9 +280,12 @@ calibrate_signal() {
 
 check usb-cal-up cal_up
 check usb-users users
+check usb-control-unread unread
 check usb-calibrate-refused calibrate_refused
 check usb-calibrate-restart calibrate_restart
 check usb-calibrate-cancel calibrate_cancel
 check usb-calibrate-busy calibrate_busy
 check usb-calibrate-signal calibrate_signal
+# facetd's own log and summary lines, for a failure's reader (the run folder's usb/guest/).
+[ -w /out ] && cp /tmp/cd.err /out/facetd-calibrate.err && cp /tmp/cd.out /out/facetd-calibrate.out
 done_
