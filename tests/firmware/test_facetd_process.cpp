@@ -604,4 +604,33 @@ TEST(FacetdRobustness, ASinkWhosePortIsTakenIsRetriedAndNeverStopsTheOthers) {
   EXPECT_EQ(err.find("sink opentrack: "), std::string::npos) << err;
 }
 
+// facetd --calibrate shows its prompts on the config's display sink (calibrate_screen.h), here
+// offscreen into PNGs: a faceless clip (every prompt skipped after 2 frames) is a frame per camera
+// frame plus the end; without a display sink, no screen.
+TEST(Facetd, CalibrationShowsItsPromptsOnTheConfiguredDisplayOnly) {
+  std::string dir = facet::test::scratch_dir("facetd_calibrate_screen");
+  const std::string clip = "replay:" + facet::test::write_mono_y4m(dir + "/c.y4m", 64, 48, 60) + "?pace=fast";
+  for (bool display : {true, false}) {
+    SCOPED_TRACE(display);
+    write_config(dir + "/cfg.json", clip,
+                 display ? R"({"display": {"width": 160, "height": 90, "mp4": "", "png_dir": ")" + dir + R"(/frames"}})"
+                         : std::string("{}"));
+    std::string out, err;
+    EXPECT_EQ(run({"--board", "host", "--config", dir + "/cfg.json", "--calibrate", "bob", "--prompt-frames", "2",
+                   "--users-dir", dir + "/users"},
+                  dir, &out, &err),
+              1)
+        << err;
+    EXPECT_EQ(last_line(out).rfind("calibrate=refused user=bob", 0), 0u) << out;
+    size_t pngs = 0;
+    if (std::filesystem::exists(dir + "/frames"))
+      for ([[maybe_unused]] const auto& e : std::filesystem::directory_iterator(dir + "/frames")) ++pngs;
+    if (display && err.find("calibration screen: sinks.display") != std::string::npos)
+      GTEST_SKIP() << "no offscreen display here: " << err;
+    EXPECT_EQ(pngs, display ? 17u * 2 + 1 : 0u) << err;
+    EXPECT_EQ(err.find("calibration screen: the prompts on the display sink") != std::string::npos, display) << err;
+    std::filesystem::remove_all(dir + "/frames");
+  }
+}
+
 }  // namespace
