@@ -96,7 +96,10 @@ Result<std::unique_ptr<AvatarDisplay>> AvatarDisplay::open(const AvatarDisplayOp
   if (o.prompt_overlay) {
     auto font = find_font(o.font);
     if (!font) return fail(font.error().code, "display: " + font.error().message);
-    const std::array<int, 2> sizes = prompt_text_sizes(impl->backend->height());
+    // Sized once for the target's height at open(); kms with no display connected yet (height 0):
+    // for 1080 lines. A later mode of another height keeps these sizes.
+    const int height = impl->backend->height();
+    const std::array<int, 2> sizes = prompt_text_sizes(height > 0 ? height : 1080);
     auto atlas = build_glyph_atlas(*font, sizes);
     if (!atlas) return fail(atlas.error().code, "display: " + atlas.error().message);
     auto ov = OverlayRenderer::create(std::move(*atlas), o.renderer.pip_fraction);
