@@ -135,6 +135,7 @@ TEST(UsbCalibrate, ClientFollowsTheCalibrationToItsEndAndFacetdRestarts) {
   EXPECT_NE(lines.find("prompt 1/17 front: do front"), std::string::npos) << lines;
   EXPECT_NE(lines.find("training"), std::string::npos) << lines;
   EXPECT_NE(lines.find("ok: users/alice.user"), std::string::npos) << lines;
+  EXPECT_EQ(lines.find("calibrate: ok 100%"), std::string::npos) << lines;  // the end once, with its message
   EXPECT_GT(wire.requests, 2);
   c.end_calibration(true);
   EXPECT_EQ(c.requested(), AfterControl::kRestart);

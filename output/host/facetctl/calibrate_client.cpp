@@ -55,7 +55,9 @@ Result<json> run_calibrate_client(const Requester& request, const std::string& n
       if (accepted != last_accepted && accepted > 0)
         std::fprintf(o.out, "facetctl calibrate:   accepted %d/%d (%d frames in all)\n", accepted,
                      st->value("hold", 0), st->value("captured", 0));
-    } else if (state != last_state || pct / 10 != last_pct / 10) {
+    } else if (!st->value("finished", false) && (state != last_state || pct / 10 != last_pct / 10)) {
+      // (an end is printed once, with its message, below: its progress is the last step's share,
+      // which read as e.g. "refused 94%" in the emulated board)
       std::fprintf(o.out, "facetctl calibrate: %s %d%%\n", state.c_str(), pct);
     }
     last_state = state, last_prompt = prompt, last_pct = pct, last_accepted = accepted;
