@@ -54,16 +54,6 @@ double nme(const tracker::Landmarks2d& a, const std::vector<float>& label) {
   return 100 * sum / tracker::kNumLandmarks / std::max(eyes, 1e-6);
 }
 
-// Mean |Laplacian| of the luma over the landmarks' box (the face's sharpness; a blurred frame has less).
-double sharpness(const cv::Mat& grey, const tracker::Landmarks2d& p) {
-  const double x0 = std::max(0.0, p.row(0).minCoeff()), y0 = std::max(0.0, p.row(1).minCoeff());
-  const double x1 = std::min(double(grey.cols), p.row(0).maxCoeff()), y1 = std::min(double(grey.rows), p.row(1).maxCoeff());
-  if (x1 - x0 < 8 || y1 - y0 < 8) return 0;
-  cv::Mat lap;
-  cv::Laplacian(grey(cv::Rect(int(x0), int(y0), int(x1 - x0), int(y1 - y0))), lap, CV_16S, 3);
-  return cv::mean(cv::abs(lap))[0];
-}
-
 output::EulerDeg head_pose(const tracker::TrackResult& r) {
   const output::Quat q{r.rotation[0], r.rotation[1], r.rotation[2], r.rotation[3]};
   return output::to_euler_deg(output::conjugate(output::kLookingIntoCamera) * output::normalized(q));
@@ -145,7 +135,7 @@ int run_calibration(const CalibrateRequest& rq, const std::atomic<bool>& cancel)
   bool have_last = false, source_ended = false;
   int width = 0, height = 0, total_frames = 0, prompts_done = 0;
   const int jaw = tracker::arkit_index("jawOpen");
-  for (size_t pi = 0; pi < prompts.size() && !source_ended; ++pi) {
+  for (size_t pi = 0; pi < prompts.size() && !source_ended && rq.unguided_frames == 0; ++pi) {
     const trn::CalibrationPrompt& p = prompts[pi];
     const int hold = p.is_expression() ? rq.expression_hold : rq.pose_hold;
     const double tol = p.is_expression() ? rq.expression_tol_deg : rq.pose_tol_deg;
@@ -186,7 +176,7 @@ int run_calibration(const CalibrateRequest& rq, const std::atomic<bool>& cancel)
       const cv::Mat grey = cv::Mat(fr.luma.height, fr.luma.width, CV_8UC1, const_cast<uint8_t*>(fr.luma.data),
                                    size_t(fr.luma.stride));
       const tracker::Landmarks2d pts = to_landmarks(*r);
-      const double sharp = sharpness(grey, pts);
+      const double sharp = trn::face_sharpness(grey, pts);
       std::vector<double> sorted = recent_sharpness;
       recent_sharpness.push_back(sharp);
       if (recent_sharpness.size() > 31) recent_sharpness.erase(recent_sharpness.begin());
@@ -232,10 +222,46 @@ int run_calibration(const CalibrateRequest& rq, const std::atomic<bool>& cancel)
                  hold, t.frames, t.untracked, t.off_pose, t.closest_deg < 1e8 ? t.closest_deg : -1.0, t.blurred,
                  t.no_expression);
   }
+  if (rq.unguided_frames > 0) {
+    // The unguided capture: no prompts; frames chosen from the next unguided_frames for their poses,
+    // expressions and sharpness (trn::UnguidedCapture), with the same tracked and blur checks.
+    trn::UnguidedCapture pick;
+    prog.prompt = "unguided", prog.instruction = "move your head and face as you like", prog.prompts = 0;
+    std::fprintf(stderr, "calibrate: unguided: watching %d frames (%s)\n", rq.unguided_frames, prog.instruction.c_str());
+    post();
+    while (total_frames < rq.unguided_frames && !source_ended) {
+      if (cancel.load()) {
+        prog.state = "cancelled", prog.message = "cancelled during the capture: nothing written";
+        post();
+        std::printf("calibrate=cancelled user=%s captured=0\n", rq.name.c_str());
+        return 1;
+      }
+      auto f = (*cam)->next(std::chrono::milliseconds(rq.timeout_ms));
+      if (!f) {
+        if (f.error().code == ETIMEDOUT || f.error().code == EBADMSG) continue;
+        if (f.error().code == ENODATA) break;
+        return end("failed", "camera: " + f.error().message);
+      }
+      const hal::Frame& fr = **f;
+      auto r = (*generic)->track(fr);
+      if (!r) return end("failed", "tracker: " + r.error().message);
+      const cv::Mat grey(fr.luma.height, fr.luma.width, CV_8UC1, const_cast<uint8_t*>(fr.luma.data), size_t(fr.luma.stride));
+      pick.offer(total_frames++, grey, *r);
+      width = fr.luma.width, height = fr.luma.height;
+      if (total_frames % std::max(1, rq.unguided_frames / 10) == 0) {
+        prog.progress = double(total_frames) / rq.unguided_frames;
+        post();
+      }
+    }
+    for (trn::UnguidedCapture::Selected& s : pick.frames()) captured.push_back({std::move(s.frame), s.previous});
+    prog.captured = int(captured.size());
+    std::fprintf(stderr, "calibrate: unguided: %ld frames, %ld tracked, %ld blurred; %zu pose bins, %zu expressions seen\n",
+                 pick.offered(), pick.tracked(), pick.blurred(), pick.pose_bins(), pick.expression_bins());
+  }
   (*cam)->stop();
   std::fprintf(stderr, "calibrate: capture: %zu frames accepted, %d of %zu prompts completed, %d frames seen\n",
                captured.size(), prompts_done, prompts.size(), total_frames);
-  const bool front = std::count_if(captured.begin(), captured.end(), [](const Captured& c) { return c.frame.prompt == "front"; }) > 0;
+  const bool front = std::count_if(captured.begin(), captured.end(), [](const Captured& c) { return c.frame.prompt == "front" || c.frame.prompt == trn::kUnguidedFront; }) > 0;
   if (int(captured.size()) < rq.min_frames || !front)
     return end("refused",
                   "capture: " + std::to_string(captured.size()) + " frames accepted (at least " +

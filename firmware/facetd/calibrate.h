@@ -56,6 +56,10 @@ struct CalibrateRequest {
   int min_frames = 30;            // fewer accepted frames: the calibration is refused
   double max_fit_residual = 5;    // % of the eye distance
   int threads = 2;                // training threads
+  // > 0: the unguided capture instead of the prompts (trn::UnguidedCapture): frames chosen from the
+  // camera's next unguided_frames (e.g. the first part of a recorded clip), for a person who does
+  // not follow prompts; the same checks, fit, training and check after it.
+  int unguided_frames = 0;
   // Called on the calibration's thread at each prompt, accepted frame, step, 1 % of the training and
   // at the end (whatever the end). Empty: none (stderr and the calibrate= line only).
   std::function<void(const CalibrationProgress&)> on_progress;

@@ -67,6 +67,9 @@ void usage(FILE* to) {
                "                       config's \"user\": \"NAME\"\n"
                "  --prompt-frames N    --calibrate: frames a prompt waits before it is skipped (default 150)\n"
                "  --train-threads N    --calibrate: training threads (default 2)\n"
+               "  --unguided N         --calibrate without prompts: frames chosen from the camera's next N for their\n"
+               "                       poses, expressions and sharpness (a recorded clip, or a person who does not\n"
+               "                       follow prompts; docs/per-user.md); default 0 = the guided prompts\n"
                "  --users-dir DIR      the user files' folder (default: users/ beside the board's user config; host:\n"
                "                       build/users in the source tree)\n"
                "  --list-users         the calibrated users (* = the config's selected one)\n"
@@ -144,7 +147,7 @@ struct Args {
   std::string board = "host", board_dir, config, camera, check, install, log_level, usb;
   std::string calibrate, users_dir, delete_user;
   bool factory_reset = false, board_given = false, list_users = false;
-  int64_t max_frames = -1, prompt_frames = 150, train_threads = 2;
+  int64_t max_frames = -1, prompt_frames = 150, train_threads = 2, unguided = 0;
 };
 
 // The command line into `a`; an exit status when the run ends here (--help, --version, a bad line).
@@ -152,7 +155,8 @@ std::optional<int> parse_args(int argc, char** argv, Args& a) {
   try {
     const hal::Args args(argc, argv, {"help", "h", "version", "factory-reset", "list-users"},
                          {"board", "board-dir", "config", "camera", "check-config", "install-config", "log-level",
-                          "usb", "max-frames", "calibrate", "users-dir", "delete-user", "prompt-frames", "train-threads"});
+                          "usb", "max-frames", "calibrate", "users-dir", "delete-user", "prompt-frames", "train-threads",
+                          "unguided"});
     if (args.has("help") || args.has("h")) {
       usage(stdout);
       return 0;
@@ -178,6 +182,7 @@ std::optional<int> parse_args(int argc, char** argv, Args& a) {
     a.list_users = args.has("list-users");
     a.prompt_frames = args.integer("prompt-frames", a.prompt_frames, 1, 100000);
     a.train_threads = args.integer("train-threads", a.train_threads, 1, 64);
+    a.unguided = args.integer("unguided", a.unguided, 0, 1000000);
     if (!a.log_level.empty()) {
       const char* names[] = {"error", "warn", "info", "debug"};
       int level = -1;
@@ -490,6 +495,7 @@ int calibrate(const BoardProfile& board, const Config& cfg, const Args& a, const
   }
   rq->prompt_frames = int(a.prompt_frames);
   rq->threads = int(a.train_threads);
+  rq->unguided_frames = int(a.unguided);
   struct sigaction sa {};
   sa.sa_handler = on_cancel;
   sigaction(SIGINT, &sa, nullptr);

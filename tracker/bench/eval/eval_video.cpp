@@ -14,6 +14,15 @@
 #include "eval/dlib_reference.h"
 #include "eval/still_head.h"
 #include "train/face_set.h"
+#include "train/user_model.h"
+#include "facet/tracker/face_detector.h"
+#include "facet/tracker/fixed_regressor.h"
+#include "facet/tracker/tracker_tuning.h"
+#include "facet/tracker/user_tracker.h"
+#include "facet/tracker/dde_shape.h"
+#include <filesystem>
+#include <numbers>
+#include <opencv2/imgcodecs.hpp>
 #include "facet/tracker/regressor.h"
 #include "facet/tracker/shape_space.h"
 #include "facet/tracker/tracker.h"
@@ -32,6 +41,16 @@ every frame of the same clip.
                       the translation z the sinks send (sink_fixed_z_mm: raw, from a neutral that
                       ignores the camera estimate; sink_z_mm: facetd's path, the One-Euro filter then
                       PoseConverter's offset, both following the camera estimate), yaw_deg, pitch_deg
+  --per-user-split N  the per-user mode on the clip (issue 34, docs/per-user.md): the unguided capture
+                      (train::UnguidedCapture: frames chosen for pose, expression and sharpness) of
+                      frames [0, N) through this Tracker, the user model and cascade trained on them
+                      (as facetd --calibrate), then frames [N, end) tracked by this Tracker, the user
+                      model (the user cascade, u and f held) and the device's switching user tracker
+                      (create_user_tracker), each from a reset, all against dlib on the same frames:
+                      one "per_user_video mode=..." line each (the figures below), the switching
+                      tracker's frames on each model and its decisions; --overlay then draws the test
+                      part: dlib red, generic green, user blue
+  --per-user-stills DIR  with --per-user-split: that overlay as DIR/NNNNN.png every 240th test frame
 Last stdout line: tracked=<p>% redetections=<n> agreement_dlib=<a>% jitter=<j>% ms_per_frame=<t>
   tracked: frames in state tracking whose landmarks are within 8 % NME of dlib's, over the frames
   where dlib finds the face; agreement_dlib: mean NME facet vs dlib (dlib's outer-eye distance);
@@ -136,6 +155,15 @@ class VideoStats {
   }
 
   // The summary line (stdout).
+  // The figures of one tracker (--per-user-split), one line.
+  void print_mode(const char* mode, double track_ms) const {
+    std::printf("per_user_video mode=%s frames=%ld tracked=%.1f%% redetections=%ld agreement_dlib=%.2f%% jitter=%.3f%% "
+                "blinks_left=%ld blinks_right=%ld blink_frames_left=%ld blink_frames_right=%ld ms_per_frame=%.2f\n",
+                mode, frames_, dlib_frames_ ? 100.0 * double(tracked_agree_) / double(dlib_frames_) : 0.0, redetections_,
+                agree_n_ ? agree_sum_ / double(agree_n_) : 0.0, jitter_n_ ? 100.0 * std::sqrt(jitter_sq_ / double(jitter_n_)) : 0.0,
+                blink_events_[0], blink_events_[1], blink_frames_[0], blink_frames_[1], track_ms / double(std::max(1L, frames_)));
+  }
+
   void print_summary(double track_ms) const {
     std::printf("tracked=%.1f%% redetections=%ld agreement_dlib=%.2f%% jitter=%.3f%% ms_per_frame=%.2f\n",
                 dlib_frames_ ? 100.0 * double(tracked_agree_) / double(dlib_frames_) : 0.0, redetections_,
@@ -179,6 +207,161 @@ cv::Mat overlay_frame(const cv::Mat& bgr, long frame, const TrackResult& r, cons
   return o;
 }
 
+// One test frame's points into (x0 y0 ...) floats.
+std::vector<float> points(const TrackResult& r) {
+  std::vector<float> p(136);
+  for (int i = 0; i < 68; ++i) p[2 * size_t(i)] = r.landmarks[size_t(i)].x, p[2 * size_t(i) + 1] = r.landmarks[size_t(i)].y;
+  return p;
+}
+
+hal::Frame luma_frame(const cv::Mat& grey, long frame, double fps) {
+  hal::Frame f;
+  f.luma = {grey.data, grey.cols, grey.rows, int(grey.step)};
+  f.sequence = uint64_t(frame);
+  f.capture_ns = int64_t(double(frame) * 1e9 / fps);
+  return f;
+}
+
+// --per-user-split N (the help above).
+int run_video_per_user(const Args& args, cv::VideoCapture& cap) {
+  auto error = [](const std::string& what) {
+    std::cerr << "facet-eval video --per-user-split: " << what << "\n";
+    return 1;
+  };
+  const long split = long(args.integer("per-user-split", 0, 1, 1L << 40));
+  const long max_frames = long(args.number("frames", 1e12));
+  const std::string overlay_path = args.get("overlay"), stills = args.get("per-user-stills");
+  const double fps = cap.get(cv::CAP_PROP_FPS) > 0 ? cap.get(cv::CAP_PROP_FPS) : 25;
+  const EvaluationSetup base = evaluation_setup(args);
+  if (!base.options.fixed_point) return error("the user cascade is fixed-point: --float is not supported");
+  auto generic = evaluation_tracker(args);
+  if (!generic) return error(generic.error().to_string());
+  DlibReference dlib;
+  std::string err;
+  if (!dlib.load(args.get("dlib-model", "/usr/share/dlib/shape_predictor_68_face_landmarks.dat"), err)) return error(err);
+  if (!stills.empty()) std::filesystem::create_directories(stills);
+
+  // 1. The unguided capture of frames [0, split) through the generic Tracker.
+  train::UnguidedCapture pick;
+  cv::Mat bgr, grey;
+  long frame = 0;
+  for (; frame < split && cap.read(bgr); ++frame) {
+    cv::cvtColor(bgr, grey, cv::COLOR_BGR2GRAY);
+    auto r = (*generic)->track(luma_frame(grey, frame, fps));
+    if (!r) return error("frame " + std::to_string(frame) + ": " + r.error().to_string());
+    pick.offer(frame, grey, *r);
+  }
+  if (frame < split) return error("the clip has " + std::to_string(frame) + " frames, not more than the split " + std::to_string(split));
+  std::vector<train::UnguidedCapture::Selected> selected = pick.frames();
+  std::fprintf(stderr, "facet-eval video: unguided capture of frames 0-%ld: %ld tracked, %ld blurred, %zu pose bins, %zu expressions; %zu frames chosen\n",
+               split - 1, pick.tracked(), pick.blurred(), pick.pose_bins(), pick.expression_bins(), selected.size());
+  double yaw[2] = {1e9, -1e9}, pitch[2] = {1e9, -1e9};
+  for (const auto& s : selected)
+    yaw[0] = std::min(yaw[0], s.yaw), yaw[1] = std::max(yaw[1], s.yaw), pitch[0] = std::min(pitch[0], s.pitch), pitch[1] = std::max(pitch[1], s.pitch);
+  if (selected.size() < 10) return error("only " + std::to_string(selected.size()) + " frames chosen");
+
+  // 2. The user model and cascade, as facetd --calibrate does (the still look, the fit, the set,
+  // the cascade), trained on every chosen frame.
+  const TrackerModelPaths paths = tracker_model_paths(base.options);
+  auto detect = load_cascade(paths.detect, true, base.quantize);
+  if (!detect) return error("--model: " + detect.error().message);
+  auto model = FaceModel::load(paths.face_model);
+  if (!model) return error("--face-model: " + model.error().message);
+  auto detector = FaceDetector::create();
+  if (!detector) return error(detector.error().to_string());
+  std::vector<train::CapturedFrame> frames;
+  for (const auto& s : selected) {
+    frames.push_back(s.frame);
+    frames.back().landmarks = train::capture_landmarks(*detect, s.frame.image, s.frame.landmarks, 9, 0.5);
+  }
+  const int w = frames[0].image.cols, h = frames[0].image.rows;
+  const bool known = base.options.camera.known();
+  const PinholeCamera start{known ? base.options.camera.focal_px(w, h) : 1.2 * std::max(w, h), w, h};
+  train::UserFitOptions fo;
+  fo.adapt_focal = !known;
+  auto t0 = std::chrono::steady_clock::now();
+  auto user = train::fit_user(*model, frames, start, fo);
+  if (!user) return error("user fit: " + user.error().to_string());
+  const double fit_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  train::Profiler profiler(*model);
+  t0 = std::chrono::steady_clock::now();
+  auto set = train::user_training_set(profiler, frames, *user);
+  if (!set) return error("user training set: " + set.error().to_string());
+  train::UserTrainReport rep;
+  auto cascade = train::train_user_cascade(*set, *detector, train::UserTrainOptions{}, &rep);
+  if (!cascade) return error("user cascade: " + cascade.error().to_string());
+  const double train_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  std::printf("per_user_capture split=%ld chosen=%zu tracked=%ld blurred=%ld pose_bins=%zu expressions=%zu yaw=%.1f..%.1f "
+              "pitch=%.1f..%.1f fit_residual=%.2f%% focal_px=%.0f train_images=%zu fit_s=%.1f set_train_s=%.1f\n",
+              split, selected.size(), pick.tracked(), pick.blurred(), pick.pose_bins(), pick.expression_bins(), yaw[0], yaw[1],
+              pitch[0], pitch[1], user->mean_nme_3d, user->camera.focal_px, rep.images, fit_s, train_s);
+  std::fflush(stdout);
+
+  // 3. The test part: three trackers from a reset on the same frames.
+  UserProfile profile;
+  profile.identity.assign(user->identity.data(), user->identity.data() + user->identity.size());
+  profile.focal_px = user->camera.focal_px, profile.width = w, profile.height = h;
+  profile.tracking_cascade = serialize(*cascade);
+  EvaluationSetup us = base;
+  if (!known) us.options.camera = CameraIntrinsics{2 * std::atan(0.5 * w / user->camera.focal_px) * 180 / std::numbers::pi, 0};
+  us.tuning.identity = user->identity;
+  auto user_track = create_tracker(std::move(*detect), Cascade(FixedRegressor(std::move(*cascade))), std::move(*model), us.options, us.tuning);
+  if (!user_track) return error(user_track.error().to_string());
+  auto switching = create_user_tracker(base.options, profile);
+  if (!switching) return error(switching.error().to_string());
+  (*generic)->reset();
+  Tracker* trackers[3] = {generic->get(), user_track->get(), switching->get()};
+  const char* names[3] = {"generic", "user", "switching"};
+  VideoStats stats[3];
+  double ms[3] = {0, 0, 0};
+  long on_model[3] = {0, 0, 0};  // the switching tracker's frames by ActiveModel
+  double nme_user_generic = 0;   // mean NME user vs generic where both track
+  long both = 0;
+  cv::VideoWriter overlay;
+  for (; frame < max_frames && cap.read(bgr); ++frame) {
+    cv::cvtColor(bgr, grey, cv::COLOR_BGR2GRAY);
+    const hal::Frame f = luma_frame(grey, frame, fps);
+    TrackResult res[3];
+    for (int k = 0; k < 3; ++k) {
+      const auto t = std::chrono::steady_clock::now();
+      auto r = trackers[k]->track(f);
+      ms[k] += std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t).count();
+      if (!r) return error(std::string(names[k]) + " frame " + std::to_string(frame) + ": " + r.error().to_string());
+      res[k] = *r;
+    }
+    ++on_model[int((*switching)->active())];
+    const std::vector<float> ref = dlib_points(dlib, bgr);
+    for (int k = 0; k < 3; ++k) stats[k].add(res[k], points(res[k]), ref);
+    if (res[0].state == TrackState::kTracking && res[1].state == TrackState::kTracking)
+      nme_user_generic += train::nme_percent(points(res[0]), points(res[1])), ++both;
+    const long test_frame = frame - split;
+    if (overlay_path.empty() && (stills.empty() || test_frame % 240 != 0)) continue;
+    cv::Mat o = overlay_frame(bgr, frame, res[0], points(res[0]), ref);
+    for (size_t i = 0; i < 68 && res[1].state == TrackState::kTracking; ++i)
+      cv::circle(o, {int(std::lround(res[1].landmarks[i].x)), int(std::lround(res[1].landmarks[i].y))}, 1, {255, 128, 0}, -1);
+    if (!overlay_path.empty()) {
+      if (!overlay.isOpened() && !overlay.open(overlay_path, cv::VideoWriter::fourcc('M', 'J', 'P', 'G'), fps, bgr.size()))
+        return error("cannot write '" + overlay_path + "'");
+      overlay.write(o);
+    }
+    if (!stills.empty() && test_frame % 240 == 0) {
+      char name[32];
+      std::snprintf(name, sizeof name, "/%05ld.png", frame);
+      if (!cv::imwrite(stills + name, o)) return error("cannot write '" + stills + name + "'");
+    }
+    if (test_frame % 200 == 0) std::fprintf(stderr, "\rfacet-eval video: test frame %ld", test_frame);
+  }
+  std::fprintf(stderr, "\n");
+  for (int k = 0; k < 3; ++k) stats[k].print_mode(names[k], ms[k]);
+  const auto& sw = **switching;
+  std::printf("per_user_switching frames=%ld on_user=%ld on_generic=%ld on_probation=%ld decisions=%llu user_decisions=%llu "
+              "last_ratio=%.3f nme_user_vs_generic=%.2f%%\n",
+              stats[2].frames(), on_model[int(ActiveModel::kUser)], on_model[int(ActiveModel::kGeneric)],
+              on_model[int(ActiveModel::kProbation)], (unsigned long long)sw.decisions(), (unsigned long long)sw.user_decisions(),
+              sw.last_ratio(), both ? nme_user_generic / double(both) : 0.0);
+  return 0;
+}
+
 }  // namespace
 
 int run_video(const Args& args) {
@@ -197,6 +380,7 @@ int run_video(const Args& args) {
   const std::string file = args.positional[1];
   cv::VideoCapture cap(file);
   if (!cap.isOpened()) return error("cannot open '" + file + "'");
+  if (args.has("per-user-split")) return run_video_per_user(args, cap);
   auto tracker = evaluation_tracker(args);
   if (!tracker) return error(tracker.error().to_string());
   DlibReference dlib;

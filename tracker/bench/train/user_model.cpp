@@ -2,7 +2,10 @@
 // cascade.
 #include "train/user_model.h"
 
+#include <Eigen/Geometry>
 #include <algorithm>
+#include <cmath>
+#include <cstdio>
 #include <opencv2/imgproc.hpp>
 #include <random>
 
@@ -60,6 +63,124 @@ Landmarks2d capture_landmarks(const Cascade& detect, const cv::Mat& bgr, const L
     for (int c = 0; c < 2; ++c)
       p(c, k) = tracked_weight * tracked(c, k) + (1 - tracked_weight) * double(out[2 * size_t(k) + size_t(c)]);
   return p;
+}
+
+double face_sharpness(const cv::Mat& grey, const Landmarks2d& p) {
+  const double x0 = std::max(0.0, p.row(0).minCoeff()), y0 = std::max(0.0, p.row(1).minCoeff());
+  const double x1 = std::min(double(grey.cols), p.row(0).maxCoeff()), y1 = std::min(double(grey.rows), p.row(1).maxCoeff());
+  if (x1 - x0 < 8 || y1 - y0 < 8) return 0;
+  cv::Mat lap;
+  cv::Laplacian(grey(cv::Rect(int(x0), int(y0), int(x1 - x0), int(y1 - y0))), lap, CV_16S, 3);
+  return cv::mean(cv::abs(lap))[0];
+}
+
+UnguidedCapture::UnguidedCapture(const UnguidedOptions& options) : o_(options) {
+  for (const char* n : {"jawOpen", "smile", "browInnerUp", "eyeBlinkLeft", "eyeBlinkRight", "mouthPucker", "mouthFunnel"})
+    expression_.push_back({n, {}});
+}
+
+size_t UnguidedCapture::expression_bins() const {
+  return size_t(std::count_if(expression_.begin(), expression_.end(), [](const auto& b) { return !b.second.empty(); }));
+}
+
+// Keeps the `cap` best-scoring entries at least min_gap frames apart: a new entry displaces the
+// worse ones it is too close to, or the bin's worst when the bin is full.
+bool UnguidedCapture::insert(std::vector<Entry>& bin, const Entry& e, int cap) const {
+  const long at = e.frame->index;
+  for (const Entry& b : bin)
+    if (std::abs(b.frame->index - at) < o_.min_gap && b.score >= e.score) return false;
+  std::erase_if(bin, [&](const Entry& b) { return std::abs(b.frame->index - at) < o_.min_gap; });
+  if (int(bin.size()) >= cap) {
+    auto worst = std::min_element(bin.begin(), bin.end(), [](const Entry& a, const Entry& b) { return a.score < b.score; });
+    if (worst->score >= e.score) return false;
+    bin.erase(worst);
+  }
+  bin.push_back(e);
+  std::sort(bin.begin(), bin.end(), [](const Entry& a, const Entry& b) { return a.score > b.score; });
+  return true;
+}
+
+bool UnguidedCapture::offer(long index, const cv::Mat& grey, const TrackResult& r) {
+  ++offered_;
+  if (r.state != TrackState::kTracking || r.restarted) {
+    have_last_ = false;
+    return false;
+  }
+  ++tracked_;
+  Landmarks2d pts;
+  for (int k = 0; k < kNumLandmarks; ++k) pts(0, k) = r.landmarks[size_t(k)].x, pts(1, k) = r.landmarks[size_t(k)].y;
+  const double sharp = face_sharpness(grey, pts);
+  std::vector<double> sorted = recent_sharpness_;
+  recent_sharpness_.push_back(sharp);
+  if (recent_sharpness_.size() > 31) recent_sharpness_.erase(recent_sharpness_.begin());
+  const Landmarks2d previous = have_last_ ? last_points_ : pts;
+  last_points_ = pts, have_last_ = true;
+  if (sorted.size() >= 5) {
+    std::nth_element(sorted.begin(), sorted.begin() + long(sorted.size() / 2), sorted.end());
+    if (sharp < o_.blur_ratio * sorted[sorted.size() / 2]) {
+      ++blurred_;
+      return false;
+    }
+  }
+  const Eigen::Vector3d eu = euler_deg_from_rotation(
+      Eigen::Quaterniond(r.rotation[0], r.rotation[1], r.rotation[2], r.rotation[3]).normalized().toRotationMatrix());
+  const int by = int(std::lround(eu.x() / o_.yaw_bin_deg)), bp = int(std::lround(eu.y() / o_.pitch_bin_deg));
+  char name[64];
+  if (by == 0 && bp == 0) std::snprintf(name, sizeof name, "%s", kUnguidedFront);
+  else std::snprintf(name, sizeof name, "seen:yaw%+.0f_pitch%+.0f", by * o_.yaw_bin_deg, bp * o_.pitch_bin_deg);
+  std::shared_ptr<Selected> sel;  // made once, shared by the bins that keep it
+  auto make = [&] {
+    if (sel) return sel;
+    sel = std::make_shared<Selected>();
+    cv::cvtColor(grey, sel->frame.image, cv::COLOR_GRAY2BGR);
+    sel->frame.landmarks = pts, sel->previous = previous, sel->index = index;
+    sel->yaw = eu.x(), sel->pitch = eu.y(), sel->roll = eu.z();
+    return sel;
+  };
+  // A cheap look first (does any bin want it?), the image copied only then.
+  auto wants = [&](const std::vector<Entry>& bin, double score, int cap) {
+    for (const Entry& b : bin)
+      if (std::abs(b.frame->index - index) < o_.min_gap && b.score >= score) return false;
+    return int(bin.size()) < cap || bin.back().score < score;
+  };
+  bool kept = false;
+  auto pose = std::find_if(pose_.begin(), pose_.end(), [&](const auto& b) { return b.first == name; });
+  if (pose == pose_.end()) pose = pose_.insert(pose_.end(), {name, {}});
+  if (wants(pose->second, sharp, o_.per_pose_bin)) {
+    make()->frame.prompt = name;
+    kept |= insert(pose->second, {sharp, sel}, o_.per_pose_bin);
+  }
+  auto w = [&](const char* n) { return double(r.blendshapes[size_t(arkit_index(n))]); };
+  for (auto& [ename, bin] : expression_) {
+    const double s = ename == "smile" ? 0.5 * (w("mouthSmileLeft") + w("mouthSmileRight")) : w(ename.c_str());
+    if (s < o_.expression_min || !wants(bin, s, o_.per_expression)) continue;
+    if (!sel) make()->frame.prompt = "seen:" + ename;
+    kept |= insert(bin, {s, sel}, o_.per_expression);
+  }
+  return kept;
+}
+
+std::vector<UnguidedCapture::Selected> UnguidedCapture::frames() const {
+  std::vector<const std::vector<Entry>*> bins;
+  for (const auto& b : pose_)
+    if (b.first == kUnguidedFront) bins.insert(bins.begin(), &b.second);
+    else bins.push_back(&b.second);
+  for (const auto& b : expression_) bins.push_back(&b.second);
+  std::vector<Selected> out;
+  std::vector<long> taken;
+  for (size_t round = 0; int(out.size()) < o_.max_frames; ++round) {
+    bool any = false;
+    for (const auto* bin : bins) {
+      if (round >= bin->size() || int(out.size()) >= o_.max_frames) continue;
+      any = true;
+      const Selected& s = *(*bin)[round].frame;
+      if (std::find(taken.begin(), taken.end(), s.index) != taken.end()) continue;
+      taken.push_back(s.index);
+      out.push_back(s);
+    }
+    if (!any) break;
+  }
+  return out;
 }
 
 std::vector<ExpressionPrior> prompt_priors(std::span<const CapturedFrame> frames, double prompt_prior, double neutral_prior) {

@@ -16,6 +16,7 @@
 // Deterministic for the given seeds and thread count. Thread safety: pure functions.
 
 #include <Eigen/Core>
+#include <memory>
 #include <opencv2/core.hpp>
 #include <span>
 #include <string>
@@ -27,6 +28,7 @@
 #include "facet/tracker/face_model.h"
 #include "facet/tracker/fitter.h"
 #include "facet/tracker/fixed_regressor.h"
+#include "facet/tracker/track_result.h"
 #include "model/fits_file.h"
 #include "train/pairs.h"
 #include "train/profiler.h"
@@ -65,6 +67,68 @@ struct CapturedFrame {
 // user's own in a second round) instead of the mean shape in their box.
 Landmarks2d capture_landmarks(const Cascade& detect, const cv::Mat& bgr, const Landmarks2d& tracked, int inits = 9,
                               double tracked_weight = 0.5, bool from_points = false);
+
+// A face's sharpness: the mean |Laplacian| (3×3) of the luma `grey` (8-bit) over the landmarks' box;
+// 0 when the box is under 8 px. A blurred frame of the same face scores less (the captures' check).
+double face_sharpness(const cv::Mat& grey, const Landmarks2d& landmarks);
+
+// The unguided capture: frames of a person who follows no prompts (a recorded clip such as
+// franck's; issue 34's "calibrate on the first part of franck"), chosen from what the generic
+// Tracker tracks for the coverage of head poses and expressions and for sharpness. The guided
+// capture's checks otherwise: the face tracked (and not just restarted), not blurred (sharpness at
+// least blur_ratio × the median of the last 31 tracked frames'). Bins: yaw × pitch
+// (euler_deg_from_rotation of the TrackResult's rotation: the prompts' convention, degrees), each
+// keeping its `per_pose_bin` sharpest frames; and per expression (the tracker's jawOpen, smile (the
+// mean of both sides), browInnerUp, each eye's blink, mouthPucker, mouthFunnel, when ≥
+// expression_min) its `per_expression` strongest. Frames kept in one bin are at least `min_gap`
+// frames apart (not one moment twice). frames() takes every bin's best, then every bin's second, ...
+// (the frontal bin first) up to max_frames. The names ("seen:front" for the frontal bin,
+// "seen:yaw+10_pitch-8", "seen:jawOpen") are no prompt's: the user fit puts no prompt prior on them,
+// nothing having been asked. Holds only the kept frames' images. Thread safety: one thread.
+struct UnguidedOptions {
+  double yaw_bin_deg = 8, pitch_bin_deg = 6;  // bin widths; bin 0 is centred on 0
+  int per_pose_bin = 3, per_expression = 4;
+  double expression_min = 0.3;
+  int min_gap = 12;
+  int max_frames = 60;
+  double blur_ratio = 0.6;
+};
+inline constexpr const char* kUnguidedFront = "seen:front";
+
+class UnguidedCapture {
+ public:
+  explicit UnguidedCapture(const UnguidedOptions& options = {});
+  // One frame of the source: its position `index` (increasing), its luma (8-bit; copied when kept)
+  // and the generic Tracker's result on it. Returns whether the frame was kept (for now: a later,
+  // better one may displace it).
+  bool offer(long index, const cv::Mat& grey, const TrackResult& result);
+  struct Selected {
+    CapturedFrame frame;    // BGR image, the tracked points
+    Landmarks2d previous;   // the last tracked frame's points before it (a tracking check's start)
+    long index = 0;
+    double yaw = 0, pitch = 0, roll = 0;
+  };
+  std::vector<Selected> frames() const;
+  // Counts so far: frames offered, tracked, refused as blurred; bins filled.
+  long offered() const { return offered_; }
+  long tracked() const { return tracked_; }
+  long blurred() const { return blurred_; }
+  size_t pose_bins() const { return pose_.size(); }
+  size_t expression_bins() const;
+
+ private:
+  struct Entry {
+    double score = 0;
+    std::shared_ptr<const Selected> frame;
+  };
+  bool insert(std::vector<Entry>& bin, const Entry& e, int cap) const;
+  UnguidedOptions o_;
+  std::vector<std::pair<std::string, std::vector<Entry>>> pose_, expression_;
+  std::vector<double> recent_sharpness_;
+  Landmarks2d last_points_ = Landmarks2d::Zero();
+  bool have_last_ = false;
+  long offered_ = 0, tracked_ = 0, blurred_ = 0;
+};
 
 struct UserFitOptions {
   double lambda_identity = 5;  // per captured frame (DemOptions::lambda_identity)
