@@ -11,6 +11,7 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include "eval/evaluation_tracker.h"
+#include "eval/rest_jitter.h"
 #include "facet/tracker/face_detector.h"
 #include "facet/tracker/tracker_tuning.h"
 #include "facet/tracker/user_tracker.h"
@@ -133,6 +134,7 @@ PerUserOptions per_user_options(const Args& args) {
   o.capture_weight = args.number("user-capture-weight", o.capture_weight, 0, 1);
   o.write_calibration = args.get("user-write-calibration");
   o.switch_faces = args.has("user-switch");
+  o.starts = int(args.integer("user-starts", o.starts, 0, 1000));
   return o;
 }
 
@@ -242,7 +244,8 @@ int run_per_user(const PerUserOptions& options, const Args& args, const std::vec
                cal.size(), int(std::count_if(cal.begin(), cal.end(), is_capture)), so.views_per_frame,
                so.keep_displacement, to.train.stages, to.train.ferns, to.pairs.oversample, to.rank);
 
-  ModeFigures all_generic, all_identity, all_user;
+  ModeFigures all_generic, all_identity, all_user, all_starts;
+  RestJitter rest[4];  // generic, identity, user, user from L starts: the still frames (--still N)
   double fit_s = 0, set_s = 0, train_s = 0;
   for (const Candidate& c : faces) {
     const std::string& name = c.fit.name;
@@ -357,24 +360,37 @@ int run_per_user(const PerUserOptions& options, const Args& args, const std::vec
       return run_switch({&renderer, &other}, {name, faces[1].fit.name}, base.options, generic, *user, *cascade, test);
     }
     // 3. The test sequence, three ways.
-    auto evaluate = [&](Tracker& tracker, const char* label) -> Result<std::vector<FrameEval>> {
-      return track_sequence(tracker, renderer, test, name + " " + label, int(test.size()), nullptr);
+    auto evaluate = [&](Tracker& tracker, const char* label, RestJitter& r) -> Result<std::vector<FrameEval>> {
+      r.begin();
+      return track_sequence(tracker, renderer, test, name + " " + label, int(test.size()), nullptr, {}, &r);
     };
-    auto user_tracker = [&](std::optional<Cascade> track) {
+    auto user_tracker = [&](std::optional<Cascade> track, int starts = 0) {
       EvaluationSetup s = base;
       s.options.camera = CameraIntrinsics{2 * std::atan(0.5 * img.cols / user->camera.focal_px) * 180 / std::numbers::pi, 0};
       s.tuning.identity = user->identity;
+      s.tuning.shape_starts = starts;
+      if (starts > 0) s.tuning.start_shapes = tset->landmarks;  // the user's training shapes (frames and views)
       return create_tracker(*detect, std::move(track), model, s.options, s.tuning);
     };
-    auto g = evaluate(generic, "generic");
+    auto g = evaluate(generic, "generic", rest[0]);
     if (!g) return error(g.error().to_string(), 1);
     auto ti = user_tracker(generic_track);
     if (!ti) return error(ti.error().to_string(), 1);
-    auto id = evaluate(**ti, "identity");
+    auto id = evaluate(**ti, "identity", rest[1]);
     if (!id) return error(id.error().to_string(), 1);
+    if (options.starts > 0) {
+      auto tl = user_tracker(Cascade(FixedRegressor(*cascade)), options.starts);
+      if (!tl) return error(tl.error().to_string(), 1);
+      auto ls = evaluate(**tl, "user_starts", rest[3]);
+      if (!ls) return error(ls.error().to_string(), 1);
+      all_starts.add(*ls, test);
+      const SyntheticSummary sl = summarise(*ls);
+      std::printf("per_user_face_starts %s starts=%d nme=%.2f%% rot_err_deg=%.2f expr_mae=%.4f\n", name.c_str(), options.starts,
+                  sl.nme_mean, sl.rot_mean, sl.expr_mae);
+    }
     auto tu = user_tracker(Cascade(FixedRegressor(std::move(*cascade))));
     if (!tu) return error(tu.error().to_string(), 1);
-    auto us = evaluate(**tu, "user");
+    auto us = evaluate(**tu, "user", rest[2]);
     if (!us) return error(us.error().to_string(), 1);
     all_generic.add(*g, test), all_identity.add(*id, test), all_user.add(*us, test);
 
@@ -393,6 +409,12 @@ int run_per_user(const PerUserOptions& options, const Args& args, const std::vec
   print_mode("generic", all_generic);
   print_mode("identity", all_identity);
   print_mode("user", all_user);
+  if (options.starts > 0) print_mode("user_starts", all_starts);
+  const char* rest_names[4] = {"generic", "identity", "user", "user_starts"};
+  for (int k = 0; k < (options.starts > 0 ? 4 : 3); ++k) {
+    rest[k].finish();
+    std::printf("per_user_rest %s %s\n", rest_names[k], rest[k].summary().c_str());
+  }
   const SyntheticSummary sg = summarise(all_generic.frames), su = summarise(all_user.frames);
   const double n = double(faces.size());
   std::printf("per_user faces=%zu nme_ratio=%.3f expr_mae_ratio=%.3f rot_err_ratio=%.3f nme_generic=%.2f%% nme_user=%.2f%% "

@@ -46,7 +46,8 @@ every frame of the same clip.
                       frames [0, N) through this Tracker, the user model and cascade trained on them
                       (as facetd --calibrate), then frames [N, end) tracked by this Tracker, the user
                       model (the user cascade, u and f held) and the device's switching user tracker
-                      (create_user_tracker), each from a reset, all against dlib on the same frames:
+                      (create_user_tracker), and the generic cascades with the user's u and f held
+                      ("identity"), each from a reset, all against dlib on the same frames:
                       one "per_user_video mode=..." line each (the figures below), the switching
                       tracker's frames on each model and its decisions; --overlay then draws the test
                       part: dlib red, generic green, user blue
@@ -222,6 +223,25 @@ hal::Frame luma_frame(const cv::Mat& grey, long frame, double fps) {
   return f;
 }
 
+// The test part's overlay at `scale` × the frame: dlib red, the generic tracker green, the user
+// model magenta (a blue dot is lost on franck's backdrop), the frame number and both confidences.
+cv::Mat compare_frame(const cv::Mat& bgr, long frame, const TrackResult& generic, const TrackResult& user,
+                      const std::vector<float>& ref, int scale) {
+  cv::Mat o;
+  cv::resize(bgr, o, bgr.size() * scale, 0, 0, cv::INTER_LINEAR);
+  auto dot = [&](float x, float y, const cv::Scalar& c) {
+    cv::circle(o, {int(std::lround(x * float(scale))), int(std::lround(y * float(scale)))}, scale, c, -1);
+  };
+  for (size_t i = 0; i < 68 && ref.size() == 136; ++i) dot(ref[2 * i], ref[2 * i + 1], {0, 0, 255});
+  for (const auto& [r, c] : {std::pair{&generic, cv::Scalar(0, 255, 0)}, std::pair{&user, cv::Scalar(255, 0, 255)}})
+    for (size_t i = 0; i < 68 && r->state == TrackState::kTracking; ++i) dot(r->landmarks[i].x, r->landmarks[i].y, c);
+  char text[96];
+  std::snprintf(text, sizeof text, "%ld generic(green) %.2f user(magenta) %.2f dlib red", frame, double(generic.confidence),
+                double(user.confidence));
+  cv::putText(o, text, {5, 15 * scale}, cv::FONT_HERSHEY_SIMPLEX, 0.45 * scale, {255, 255, 255}, 1, cv::LINE_AA);
+  return o;
+}
+
 // --per-user-split N (the help above).
 int run_video_per_user(const Args& args, cv::VideoCapture& cap) {
   auto error = [](const std::string& what) {
@@ -305,15 +325,24 @@ int run_video_per_user(const Args& args, cv::VideoCapture& cap) {
   EvaluationSetup us = base;
   if (!known) us.options.camera = CameraIntrinsics{2 * std::atan(0.5 * w / user->camera.focal_px) * 180 / std::numbers::pi, 0};
   us.tuning.identity = user->identity;
+  std::optional<Cascade> generic_track;  // the shipped tracking cascade, for the identity mode
+  if (!paths.tracking.empty()) {
+    auto t = load_cascade(paths.tracking, true, base.quantize);
+    if (!t) return error("--track-model: " + t.error().message);
+    generic_track.emplace(std::move(*t));
+  }
+  auto identity_track = create_tracker(*detect, std::move(generic_track), *model, us.options, us.tuning);
+  if (!identity_track) return error(identity_track.error().to_string());
   auto user_track = create_tracker(std::move(*detect), Cascade(FixedRegressor(std::move(*cascade))), std::move(*model), us.options, us.tuning);
   if (!user_track) return error(user_track.error().to_string());
   auto switching = create_user_tracker(base.options, profile);
   if (!switching) return error(switching.error().to_string());
   (*generic)->reset();
-  Tracker* trackers[3] = {generic->get(), user_track->get(), switching->get()};
-  const char* names[3] = {"generic", "user", "switching"};
-  VideoStats stats[3];
-  double ms[3] = {0, 0, 0};
+  constexpr int kModes = 4;
+  Tracker* trackers[kModes] = {generic->get(), user_track->get(), switching->get(), identity_track->get()};
+  const char* names[kModes] = {"generic", "user", "switching", "identity"};
+  VideoStats stats[kModes];
+  double ms[kModes] = {0, 0, 0, 0};
   long on_model[3] = {0, 0, 0};  // the switching tracker's frames by ActiveModel
   double nme_user_generic = 0;   // mean NME user vs generic where both track
   long both = 0;
@@ -321,8 +350,8 @@ int run_video_per_user(const Args& args, cv::VideoCapture& cap) {
   for (; frame < max_frames && cap.read(bgr); ++frame) {
     cv::cvtColor(bgr, grey, cv::COLOR_BGR2GRAY);
     const hal::Frame f = luma_frame(grey, frame, fps);
-    TrackResult res[3];
-    for (int k = 0; k < 3; ++k) {
+    TrackResult res[kModes];
+    for (int k = 0; k < kModes; ++k) {
       const auto t = std::chrono::steady_clock::now();
       auto r = trackers[k]->track(f);
       ms[k] += std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t).count();
@@ -331,28 +360,27 @@ int run_video_per_user(const Args& args, cv::VideoCapture& cap) {
     }
     ++on_model[int((*switching)->active())];
     const std::vector<float> ref = dlib_points(dlib, bgr);
-    for (int k = 0; k < 3; ++k) stats[k].add(res[k], points(res[k]), ref);
+    for (int k = 0; k < kModes; ++k) stats[k].add(res[k], points(res[k]), ref);
     if (res[0].state == TrackState::kTracking && res[1].state == TrackState::kTracking)
       nme_user_generic += train::nme_percent(points(res[0]), points(res[1])), ++both;
     const long test_frame = frame - split;
     if (overlay_path.empty() && (stills.empty() || test_frame % 240 != 0)) continue;
-    cv::Mat o = overlay_frame(bgr, frame, res[0], points(res[0]), ref);
-    for (size_t i = 0; i < 68 && res[1].state == TrackState::kTracking; ++i)
-      cv::circle(o, {int(std::lround(res[1].landmarks[i].x)), int(std::lround(res[1].landmarks[i].y))}, 1, {255, 128, 0}, -1);
     if (!overlay_path.empty()) {
-      if (!overlay.isOpened() && !overlay.open(overlay_path, cv::VideoWriter::fourcc('M', 'J', 'P', 'G'), fps, bgr.size()))
+      const cv::Mat o = compare_frame(bgr, frame, res[0], res[1], ref, 1);
+      if (!overlay.isOpened() && !overlay.open(overlay_path, cv::VideoWriter::fourcc('M', 'J', 'P', 'G'), fps, o.size()))
         return error("cannot write '" + overlay_path + "'");
       overlay.write(o);
     }
     if (!stills.empty() && test_frame % 240 == 0) {
       char name[32];
       std::snprintf(name, sizeof name, "/%05ld.png", frame);
-      if (!cv::imwrite(stills + name, o)) return error("cannot write '" + stills + name + "'");
+      if (!cv::imwrite(stills + name, compare_frame(bgr, frame, res[0], res[1], ref, 3)))
+        return error("cannot write '" + stills + name + "'");
     }
     if (test_frame % 200 == 0) std::fprintf(stderr, "\rfacet-eval video: test frame %ld", test_frame);
   }
   std::fprintf(stderr, "\n");
-  for (int k = 0; k < 3; ++k) stats[k].print_mode(names[k], ms[k]);
+  for (int k = 0; k < kModes; ++k) stats[k].print_mode(names[k], ms[k]);
   const auto& sw = **switching;
   std::printf("per_user_switching frames=%ld on_user=%ld on_generic=%ld on_probation=%ld decisions=%llu user_decisions=%llu "
               "last_ratio=%.3f nme_user_vs_generic=%.2f%%\n",

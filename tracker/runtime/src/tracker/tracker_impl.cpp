@@ -19,6 +19,7 @@
 #include "facet/tracker/fixed_regressor.h"
 #include "facet/tracker/gaze.h"
 #include "facet/tracker/regressor.h"
+#include "facet/tracker/shape_space.h"
 #include "facet/tracker/rest_offset.h"
 #include "facet/tracker/tracker.h"
 #include "facet/tracker/tracker_tuning.h"
@@ -139,6 +140,13 @@ class CascadeTracker final : public Tracker {
     out_.resize(2 * kNumLandmarks);
     fresh_start_.resize(2 * kNumLandmarks);
     fresh_.resize(2 * kNumLandmarks);
+    for (const std::vector<float>& sh : tuning.start_shapes)
+      if (sh.size() == 2 * kNumLandmarks) shapes_.insert(shapes_.end(), sh.begin(), sh.end());
+    const size_t n_shapes = shapes_.size() / (2 * kNumLandmarks);
+    shape_starts_ = int(std::min<size_t>(size_t(std::max(0, tuning.shape_starts)), n_shapes));
+    shape_order_.resize(n_shapes);
+    shape_runs_.resize(size_t(shape_starts_) * 2 * kNumLandmarks);
+    shape_column_.resize(size_t(shape_starts_));
   }
 
   void reset() override {
@@ -337,6 +345,44 @@ class CascadeTracker final : public Tracker {
     mirror_spread_ = eye > 0 ? 100 * 2 * sum / kNumLandmarks / eye : 0;
   }
 
+  // The 2013 runtime (TrackerTuning::shape_starts): cascade `c` from the start_shapes nearest start_
+  // (the previous frame's face) after the best similarity, into out_ (their per-coordinate median).
+  // No allocation: the buffers are sized at construction.
+  void regress_from_shapes(const hal::LumaView& img, const Cascade& c, RegressorWorkspace& ws) {
+    constexpr size_t kS = 2 * kNumLandmarks;
+    auto shape = [&](size_t j) { return std::span<const float>(shapes_.data() + j * kS, kS); };
+    for (size_t j = 0; j < shape_order_.size(); ++j) {
+      const Similarity t = fit_similarity(shape(j), start_);
+      double d = 0;
+      for (size_t i = 0; i < kNumLandmarks; ++i) {
+        float x, y;
+        t.apply(shape(j)[2 * i], shape(j)[2 * i + 1], x, y);
+        d += double(x - start_[2 * i]) * (x - start_[2 * i]) + double(y - start_[2 * i + 1]) * (y - start_[2 * i + 1]);
+      }
+      shape_order_[j] = {d, j};
+    }
+    const size_t L = size_t(shape_starts_);
+    std::partial_sort(shape_order_.begin(), shape_order_.begin() + long(L), shape_order_.end());
+    for (size_t l = 0; l < L; ++l) {
+      const std::span<const float> s = shape(shape_order_[l].second);
+      const Similarity t = fit_similarity(s, start_);
+      for (size_t i = 0; i < kNumLandmarks; ++i) t.apply(s[2 * i], s[2 * i + 1], fresh_start_[2 * i], fresh_start_[2 * i + 1]);
+      c.run_median(img, fresh_start_, 1, std::span<float>(shape_runs_.data() + l * kS, kS), ws);
+    }
+    for (size_t k = 0; k < kS; ++k) {
+      for (size_t l = 0; l < L; ++l) shape_column_[l] = shape_runs_[l * kS + k];
+      std::sort(shape_column_.begin(), shape_column_.end());
+      out_[k] = L % 2 ? shape_column_[L / 2] : 0.5f * (shape_column_[L / 2 - 1] + shape_column_[L / 2]);
+    }
+    // The runs' spread: twice their mean distance from the median (the mirror spread's measure).
+    double sum = 0;
+    for (size_t l = 0; l < L; ++l)
+      for (size_t i = 0; i < kNumLandmarks; ++i)
+        sum += std::hypot(shape_runs_[l * kS + 2 * i] - out_[2 * i], shape_runs_[l * kS + 2 * i + 1] - out_[2 * i + 1]);
+    const double eye = std::hypot(out_[2 * 36] - out_[2 * 45], out_[2 * 36 + 1] - out_[2 * 45 + 1]);
+    mirror_spread_ = eye > 0 ? 100 * 2 * sum / double(L * kNumLandmarks) / eye : 0;
+  }
+
   // Distance between two landmark sets: the mean point distance of the worst group (jaw 0–16,
   // brows 17–26, nose 27–35, eyes 36–47, mouth 48–67), % of b's outer-eye distance. A mouth left
   // hanging below the real one moves one group, so the worst group's mean shows it where the mean
@@ -390,7 +436,8 @@ class CascadeTracker final : public Tracker {
   bool track_and_check(const hal::LumaView& img, TrackResult& r) {
     const Cascade& c = track_ ? *track_ : detect_;
     RegressorWorkspace& ws = track_ ? ws_track_ : ws_;
-    regress(img, c, ws, kTrackInits, opt_.mirror_tracking);
+    if (shape_starts_ > 0) regress_from_shapes(img, c, ws);
+    else regress(img, c, ws, kTrackInits, opt_.mirror_tracking);
     return check_and_refit(img, ws, r);
   }
 
@@ -488,13 +535,19 @@ class CascadeTracker final : public Tracker {
   DdeShape shape_;
   Landmarks2d observed_ = Landmarks2d::Zero();  // out_ as the last refit saw it (learn, track_eyes)
   std::vector<float> start_, out_;
+  // The 2013 runtime's (TrackerTuning::shape_starts): the shapes (136 floats each), their order by
+  // distance, the runs and one coordinate's values across them.
+  std::vector<float> shapes_, shape_runs_, shape_column_;
+  std::vector<std::pair<double, size_t>> shape_order_;
+  int shape_starts_ = 0;
   std::optional<FaceBox> last_box_;  // the lost face's box, until the next detection
   TrackState state_ = TrackState::kSearching;
   int faces_seen_ = 0, since_detect_ = 0, frames_since_dem_ = 0;
   double fit_nme_ = 0, mirror_spread_ = 0;  // TrackResult::fit_residual, mirror_spread of the last run
   VerifyOptions verify_;
   Eigen::VectorXd user_identity_;  // TrackerTuning::identity (empty: DEM adapts u)
-  std::vector<float> fresh_start_, fresh_;  // verify(): the fresh start and its result
+  std::vector<float> fresh_start_, fresh_;  // verify(): the fresh start and its result (fresh_start_: also
+                                            // regress_from_shapes' start, before verify runs)
   int since_verify_ = 0;
   double pending_focal_px_ = 0;  // DEM's f, for the next frame (adopt_dem); 0 = none
   uint64_t dem_generation_ = 0;

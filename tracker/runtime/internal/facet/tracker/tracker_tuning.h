@@ -9,6 +9,7 @@
 #include <memory>
 #include <string>
 #include <optional>
+#include <vector>
 
 #include "facet/hal/error.h"
 #include "facet/tracker/cascade.h"
@@ -47,6 +48,14 @@ struct TrackerTuning {
   // set, u is held at it and DEM does not run (give the user's camera f as TrackerOptions::camera,
   // or f stays the start guess). Empty (the default): DEM adapts u (and f) from the tracked frames.
   Eigen::VectorXd identity;
+  // The 2013 runtime (Cao et al. 2013, survey §3; issue 34, docs/per-user.md): when shape_starts > 0
+  // and start_shapes is not empty, a tracked frame runs the tracking cascade from the shape_starts
+  // shapes of start_shapes (136 floats each: 68 points x, y in px of any frame — the user's training
+  // shapes) nearest the previous frame's face after the best similarity onto it, each mapped by that
+  // similarity, not mirrored; the per-coordinate median of the runs is the frame's landmarks (and
+  // the runs' spread its mirror_spread). 0 (the default): one start, the previous frame's face.
+  int shape_starts = 0;
+  std::vector<std::vector<float>> start_shapes;
 };
 
 // A Tracker over cascades the caller loaded (the bench quantises float models in memory).
