@@ -3,11 +3,13 @@
 // with the user's identity held.
 #include <gtest/gtest.h>
 
+#include <Eigen/Geometry>
 #include <cmath>
 #include <map>
 #include <opencv2/imgproc.hpp>
 
 #include "eval/eval_user.h"
+#include "facet/tracker/dde_shape.h"
 #include "facet/tracker/fitter.h"
 #include "facet/tracker/tracker_tuning.h"
 #include "model_fixture.h"
@@ -302,6 +304,129 @@ TEST(UserTracker, HeldIdentityIsUsedAndDemDoesNotRun) {
   run(src.fit.identity, &own);
   run(Eigen::VectorXd::Zero(src.fit.identity.size()), &mean_face);
   EXPECT_LT(own, mean_face) << "the person's u should explain their face better";
+}
+
+// The 2013 runtime (TrackerTuning::shape_starts): the user's shapes as starts, their median. It
+// tracks the face as well as the shipped single start does, it is a different computation (the
+// results differ), and off (shape_starts 0, shapes given or not) it is exactly the shipped runtime.
+TEST(UserTracker, TheLStartsRuntimeTracksAndIsOffByDefault) {
+  FACET_REQUIRE_DATA("faces-300w/dev/landmarks.tsv");
+  const test::Source src = test::dev_face("helen_test_2988557119_1");
+  ASSERT_FALSE(src.image.empty());
+  const tools::SequenceRenderer r(test::profiler(), src.image, src.fit, tools::RenderMode::kRealFace);
+  std::vector<SequenceStep> steps;
+  for (int i = 0; i < 40; ++i) {
+    SequenceStep s{"s", 20 * std::sin(i * 0.3), 5 * std::sin(i * 0.2), 0, ExpressionVector::Zero()};
+    s.expression[ict_index("jawOpen")] = 0.5 * (1 - std::cos(i * 0.4));
+    steps.push_back(s);
+  }
+  // Start shapes: the truth of other poses and expressions than the test's (a user's training set).
+  std::vector<std::vector<float>> shapes;
+  for (int i = 0; i < 12; ++i) {
+    SequenceStep s{"t", -25.0 + 5 * i, i % 3 * 6.0 - 6, 0, ExpressionVector::Zero()};
+    s.expression[ict_index("jawOpen")] = 0.1 * (i % 5);
+    auto f = r.render(s);
+    ASSERT_TRUE(f.has_value());
+    std::vector<float> v(2 * kNumLandmarks);
+    for (int k = 0; k < kNumLandmarks; ++k) v[2 * size_t(k)] = float(f->landmarks(0, k)), v[2 * size_t(k) + 1] = float(f->landmarks(1, k));
+    shapes.push_back(v);
+  }
+  auto run = [&](int starts, bool give_shapes) {
+    TrackerOptions o;
+    o.dem_async = false;
+    TrackerTuning t;
+    t.identity = src.fit.identity;
+    t.shape_starts = starts;
+    if (give_shapes) t.start_shapes = shapes;
+    auto tracker = create_tracker(o, t);
+    EXPECT_TRUE(tracker.has_value()) << tracker.error().to_string();
+    std::vector<tools::FrameEval> e;
+    if (!tracker) return e;
+    auto ev = tools::track_sequence(**tracker, r, steps, "starts", 1000, nullptr);
+    EXPECT_TRUE(ev.has_value());
+    return ev ? *ev : e;
+  };
+  const auto shipped = run(0, false), off = run(0, true), five = run(5, true), clamped = run(50, true);
+  ASSERT_EQ(shipped.size(), steps.size());
+  ASSERT_EQ(off.size(), steps.size());
+  ASSERT_EQ(five.size(), steps.size());
+  ASSERT_EQ(clamped.size(), steps.size());
+  double nme_shipped = 0, nme_five = 0, moved = 0;
+  int tracked_five = 0, tracked_clamped = 0;
+  for (size_t i = 0; i < steps.size(); ++i) {
+    EXPECT_EQ(off[i].tracked, shipped[i].tracked) << i;
+    EXPECT_EQ(off[i].tracked_landmarks, shipped[i].tracked_landmarks) << i;
+    tracked_five += five[i].tracked, tracked_clamped += clamped[i].tracked;
+    if (shipped[i].tracked && five[i].tracked) {
+      nme_shipped += shipped[i].nme, nme_five += five[i].nme;
+      moved += (five[i].tracked_landmarks - shipped[i].tracked_landmarks).colwise().norm().mean();
+    }
+  }
+  EXPECT_GE(tracked_five, 35);
+  EXPECT_GE(tracked_clamped, 35);  // 50 starts of 12 shapes: all 12
+  EXPECT_GT(moved, 0) << "the L starts should give other landmarks than the single start";
+  EXPECT_LT(nme_five, 1.5 * nme_shipped) << "the L starts' median should track the face about as well";
+}
+
+// The unguided capture (UnguidedCapture): untracked, just-restarted and blurred frames are refused;
+// each pose bin keeps its sharpest frames min_gap apart, each expression its strongest; the frontal
+// bin comes first and no name is a prompt's (no prompt prior: nothing was asked).
+TEST(UnguidedCapture, ChoosesSharpTrackedFramesAcrossPosesAndExpressions) {
+  cv::Mat sharp(240, 240, CV_8UC1), blurred;
+  cv::randu(sharp, 0, 255);
+  cv::GaussianBlur(sharp, blurred, {0, 0}, 3);
+  train::UnguidedOptions o;
+  o.min_gap = 4, o.per_pose_bin = 2, o.per_expression = 2, o.max_frames = 7;
+  train::UnguidedCapture pick(o);
+  auto result = [](double yaw, double pitch, float jaw) {
+    TrackResult r;
+    r.state = TrackState::kTracking;
+    const Eigen::Quaterniond q(rotation_from_euler_deg(yaw, pitch, 0));
+    r.rotation = {float(q.w()), float(q.x()), float(q.y()), float(q.z())};
+    for (int k = 0; k < kNumLandmarks; ++k) r.landmarks[size_t(k)] = {float(60 + 120 * (k % 9) / 8), float(60 + 120 * (k / 9) / 7)};
+    r.blendshapes[size_t(arkit_index("jawOpen"))] = jaw;
+    return r;
+  };
+  long i = 0;
+  for (; i < 10; ++i) pick.offer(i, sharp, result(1, 0, 0));  // frontal
+  EXPECT_FALSE(pick.offer(i++, blurred, result(1, 0, 0)));      // blurred
+  TrackResult lost = result(1, 0, 0);
+  lost.state = TrackState::kLost;
+  EXPECT_FALSE(pick.offer(i++, sharp, lost));
+  TrackResult restarted = result(1, 0, 0);
+  restarted.restarted = true;
+  EXPECT_FALSE(pick.offer(i++, sharp, restarted));
+  for (int k = 0; k < 10; ++k) pick.offer(i++, sharp, result(17, 0, 0));  // yaw bin +16
+  EXPECT_TRUE(pick.offer(i++, sharp, result(-1, 13, 0.2f)));  // pitch bin +12; jawOpen below 0.3
+  EXPECT_TRUE(pick.offer(i++, sharp, result(0, 0, 0.9f)));    // the mouth open
+  EXPECT_EQ(pick.offered(), i);
+  EXPECT_EQ(pick.blurred(), 1);
+  EXPECT_EQ(pick.tracked(), i - 2);
+  EXPECT_EQ(pick.pose_bins(), 3u);
+  EXPECT_EQ(pick.expression_bins(), 1u);
+  const std::vector<train::UnguidedCapture::Selected> got = pick.frames();
+  ASSERT_FALSE(got.empty());
+  EXPECT_EQ(got.front().frame.prompt, train::kUnguidedFront);
+  EXPECT_LE(got.size(), size_t(o.max_frames));
+  std::map<std::string, std::vector<long>> by_name;
+  bool jaw = false;
+  for (const auto& s : got) {
+    by_name[s.frame.prompt].push_back(s.index);
+    jaw |= s.index == i - 1;
+    EXPECT_EQ(s.frame.image.type(), CV_8UC3);
+    EXPECT_NE(s.index, 10) << "the blurred frame";
+  }
+  EXPECT_TRUE(jaw) << "the open mouth is the jawOpen bin's";
+  for (const auto& [name, idx] : by_name) {
+    EXPECT_EQ(name.rfind("seen:", 0), 0u) << name;
+    for (size_t a = 0; a < idx.size(); ++a)
+      for (size_t b = a + 1; b < idx.size(); ++b) EXPECT_GE(std::abs(idx[a] - idx[b]), o.min_gap) << name;
+  }
+  EXPECT_EQ(by_name.count("seen:yaw+16_pitch+0"), 1u);
+  EXPECT_EQ(by_name.count("seen:yaw-0_pitch+12") + by_name.count("seen:yaw+0_pitch+12"), 1u);
+  std::vector<train::CapturedFrame> frames;
+  for (const auto& s : got) frames.push_back(s.frame);
+  for (const ExpressionPrior& p : train::prompt_priors(frames, 3000, 100)) EXPECT_EQ(p.weight.maxCoeff(), 0) << "no prompt, no prior";
 }
 
 }  // namespace

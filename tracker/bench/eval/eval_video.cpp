@@ -52,6 +52,7 @@ every frame of the same clip.
                       tracker's frames on each model and its decisions; --overlay then draws the test
                       part: dlib red, generic green, user blue
   --per-user-stills DIR  with --per-user-split: that overlay as DIR/NNNNN.png every 240th test frame
+  --per-user-save FILE  with --per-user-split: also write the user cascade (.qmodel), e.g. for facet-cost
 Last stdout line: tracked=<p>% redetections=<n> agreement_dlib=<a>% jitter=<j>% ms_per_frame=<t>
   tracked: frames in state tracking whose landmarks are within 8 % NME of dlib's, over the frames
   where dlib finds the face; agreement_dlib: mean NME facet vs dlib (dlib's outer-eye distance);
@@ -317,7 +318,9 @@ int run_video_per_user(const Args& args, cv::VideoCapture& cap) {
               pitch[0], pitch[1], user->mean_nme_3d, user->camera.focal_px, rep.images, fit_s, train_s);
   std::fflush(stdout);
 
-  // 3. The test part: three trackers from a reset on the same frames.
+  if (args.has("per-user-save"))
+    if (auto ok = save_fixed_regressor(*cascade, args.get("per-user-save")); !ok) return error(ok.error().message);
+  // 3. The test part: the trackers from a reset on the same frames.
   UserProfile profile;
   profile.identity.assign(user->identity.data(), user->identity.data() + user->identity.size());
   profile.focal_px = user->camera.focal_px, profile.width = w, profile.height = h;
