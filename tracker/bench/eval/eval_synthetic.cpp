@@ -92,8 +92,8 @@ and a yaw sweep with the jaw half open. Each face is tracked from the searching 
                       switches faces (the first face's script, the second's, the first's again), tracked by
                       create_user_tracker and by the generic Tracker: per segment the frames on the user
                       model, NME and expr_mae (needs --faces 2 or more)
-  --user-starts L     also the 2013 runtime (tracker_tuning.h shape_starts): the user cascade from the L
-                      training shapes nearest the previous frame's, their median ("user_starts" lines);
+  --user-starts L[,L..]  also the 2013 runtime (tracker_tuning.h shape_starts): the user cascade from the L
+                      training shapes nearest the previous frame's, their median ("user_startsL" lines);
                       with --still N each mode's rest jitter ("per_user_rest" lines)
 )" FACET_EVALUATION_TRACKER_HELP R"(  --frames-dir DIR    write every frame with overlays as PNG (truth red, tracked green)
   --raw               with --frames-dir, also each frame as rendered (NAME_NNN_raw.png)

@@ -134,7 +134,16 @@ PerUserOptions per_user_options(const Args& args) {
   o.capture_weight = args.number("user-capture-weight", o.capture_weight, 0, 1);
   o.write_calibration = args.get("user-write-calibration");
   o.switch_faces = args.has("user-switch");
-  o.starts = int(args.integer("user-starts", o.starts, 0, 1000));
+  for (std::string rest = args.get("user-starts"); !rest.empty();) {
+    const size_t comma = rest.find(',');
+    const std::string item = rest.substr(0, comma);
+    char* end = nullptr;
+    const long v = std::strtol(item.c_str(), &end, 10);
+    if (item.empty() || *end || v < 1 || v > 1000)
+      throw std::runtime_error("--user-starts: '" + item + "' is not a whole number in [1, 1000]");
+    o.starts.push_back(int(v));
+    rest = comma == std::string::npos ? "" : rest.substr(comma + 1);
+  }
   return o;
 }
 
@@ -244,8 +253,10 @@ int run_per_user(const PerUserOptions& options, const Args& args, const std::vec
                cal.size(), int(std::count_if(cal.begin(), cal.end(), is_capture)), so.views_per_frame,
                so.keep_displacement, to.train.stages, to.train.ferns, to.pairs.oversample, to.rank);
 
-  ModeFigures all_generic, all_identity, all_user, all_starts;
-  RestJitter rest[4];  // generic, identity, user, user from L starts: the still frames (--still N)
+  ModeFigures all_generic, all_identity, all_user;
+  RestJitter rest[3];  // generic, identity, user: the still frames (--still N)
+  std::vector<ModeFigures> all_starts(options.starts.size());  // the user cascade from L starts, per L
+  std::vector<RestJitter> rest_starts(options.starts.size());
   double fit_s = 0, set_s = 0, train_s = 0;
   for (const Candidate& c : faces) {
     const std::string& name = c.fit.name;
@@ -378,14 +389,15 @@ int run_per_user(const PerUserOptions& options, const Args& args, const std::vec
     if (!ti) return error(ti.error().to_string(), 1);
     auto id = evaluate(**ti, "identity", rest[1]);
     if (!id) return error(id.error().to_string(), 1);
-    if (options.starts > 0) {
-      auto tl = user_tracker(Cascade(FixedRegressor(*cascade)), options.starts);
+    for (size_t k = 0; k < options.starts.size(); ++k) {
+      const int L = options.starts[k];
+      auto tl = user_tracker(Cascade(FixedRegressor(*cascade)), L);
       if (!tl) return error(tl.error().to_string(), 1);
-      auto ls = evaluate(**tl, "user_starts", rest[3]);
+      auto ls = evaluate(**tl, "user_starts", rest_starts[k]);
       if (!ls) return error(ls.error().to_string(), 1);
-      all_starts.add(*ls, test);
+      all_starts[k].add(*ls, test);
       const SyntheticSummary sl = summarise(*ls);
-      std::printf("per_user_face_starts %s starts=%d nme=%.2f%% rot_err_deg=%.2f expr_mae=%.4f\n", name.c_str(), options.starts,
+      std::printf("per_user_face_starts %s starts=%d nme=%.2f%% rot_err_deg=%.2f expr_mae=%.4f\n", name.c_str(), L,
                   sl.nme_mean, sl.rot_mean, sl.expr_mae);
     }
     auto tu = user_tracker(Cascade(FixedRegressor(std::move(*cascade))));
@@ -409,11 +421,16 @@ int run_per_user(const PerUserOptions& options, const Args& args, const std::vec
   print_mode("generic", all_generic);
   print_mode("identity", all_identity);
   print_mode("user", all_user);
-  if (options.starts > 0) print_mode("user_starts", all_starts);
-  const char* rest_names[4] = {"generic", "identity", "user", "user_starts"};
-  for (int k = 0; k < (options.starts > 0 ? 4 : 3); ++k) {
+  for (size_t k = 0; k < options.starts.size(); ++k)
+    print_mode(("user_starts" + std::to_string(options.starts[k])).c_str(), all_starts[k]);
+  const char* rest_names[3] = {"generic", "identity", "user"};
+  for (int k = 0; k < 3; ++k) {
     rest[k].finish();
     std::printf("per_user_rest %s %s\n", rest_names[k], rest[k].summary().c_str());
+  }
+  for (size_t k = 0; k < options.starts.size(); ++k) {
+    rest_starts[k].finish();
+    std::printf("per_user_rest user_starts%d %s\n", options.starts[k], rest_starts[k].summary().c_str());
   }
   const SyntheticSummary sg = summarise(all_generic.frames), su = summarise(all_user.frames);
   const double n = double(faces.size());

@@ -49,7 +49,7 @@ struct PerUserOptions {
   double capture_weight = 0.5;
   std::string write_calibration;  // --user-write-calibration DIR
   bool switch_faces = false;      // --user-switch
-  int starts = 0;                 // --user-starts L: also the 2013 runtime (TrackerTuning::shape_starts)
+  std::vector<int> starts;        // --user-starts L[,L..]: also the 2013 runtime (TrackerTuning::shape_starts)
 };
 PerUserOptions per_user_options(const Args& args);
 
