@@ -92,6 +92,7 @@ and a yaw sweep with the jaw half open. Each face is tracked from the searching 
                       switches faces (the first face's script, the second's, the first's again), tracked by
                       create_user_tracker and by the generic Tracker: per segment the frames on the user
                       model, NME and expr_mae (needs --faces 2 or more)
+  --user-brow-views P  share of the views with a brow movement alone (UserSetOptions::p_brow_expression)
   --user-starts L[,L..]  also the 2013 runtime (tracker_tuning.h shape_starts): the user cascade from the L
                       training shapes nearest the previous frame's, their median ("user_startsL" lines);
                       with --still N each mode's rest jitter ("per_user_rest" lines)

@@ -124,6 +124,7 @@ PerUserOptions per_user_options(const Args& args) {
   o.fit.prompt_prior = args.number("user-prompt-prior", o.fit.prompt_prior, 0, 1e9);
   o.fit.neutral_prior = args.number("user-neutral-prior", o.fit.neutral_prior, 0, 1e9);
   o.set.p_model_expression = args.number("user-model-expressions", o.set.p_model_expression, 0, 1);
+  o.set.p_brow_expression = args.number("user-brow-views", o.set.p_brow_expression, 0, 1);
   o.set.keep_displacement_expression = args.number("user-keep-d-expression", o.set.keep_displacement_expression, -1, 1);
   o.train.train.ferns = int(args.integer("user-ferns", o.train.train.ferns, 1, 2000));
   o.train.train.stages = int(args.integer("user-stages", o.train.train.stages, 1, 50));

@@ -300,6 +300,16 @@ Result<UserTrainingSet> user_training_set(const Profiler& profiler, std::span<co
     }
     return e;
   };
+  auto brow_expression = [&] {
+    static constexpr const char* kBrows[] = {"browInnerUp", "browOuterUp", "browDown"};
+    const std::string b = kBrows[std::min<size_t>(2, size_t(u01(rng) * 3))];
+    const double level = 0.3 + 0.7 * u01(rng);
+    ExpressionVector e = ExpressionVector::Zero();
+    const bool both = u01(rng) < 0.7, left = u01(rng) < 0.5;
+    if (both || left) e[ict_index(b + "_L")] = level;
+    if (both || !left) e[ict_index(b + "_R")] = level;
+    return e;
+  };
   for (size_t i = 0; i < frames.size(); ++i) {
     FitRecord rec = user.frames[i];
     const bool expression_frame = options.keep_displacement_expression >= 0 && is_expression_prompt(frames[i].prompt);
@@ -318,7 +328,9 @@ Result<UserTrainingSet> user_training_set(const Profiler& profiler, std::span<co
       const double yaw = std::clamp(eu.x() + sym(options.yaw_deg), -45.0, 45.0);
       const double pitch = std::clamp(eu.y() + sym(options.pitch_deg), -25.0, 25.0);
       c.offset = {yaw - eu.x(), pitch - eu.y(), sym(options.roll_deg)};
-      if (options.p_model_expression > 0 && u01(rng) < options.p_model_expression) {
+      if (options.p_brow_expression > 0 && u01(rng) < options.p_brow_expression) {
+        c.expression = brow_expression();
+      } else if (options.p_model_expression > 0 && u01(rng) < options.p_model_expression) {
         c.expression = model_expression();
       } else if (options.profiler_expressions) {
         // facet-profile's expression views: another captured frame's expression (p = 1/2), then

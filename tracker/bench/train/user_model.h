@@ -182,6 +182,11 @@ struct UserSetOptions {
   // (with its other side with p = 0.7), eyeLook* excepted, at U(0.3, 1); the capture's prompts show
   // four expressions, the runtime sees all of them (and the captured ones beyond their capture).
   double p_model_expression = 0.5;
+  // Share of the views (drawn before p_model_expression's) whose expression is a brow movement alone:
+  // browInnerUp, browOuterUp or browDown (one of the three; both sides with p = 0.7) at U(0.3, 1). The
+  // capture's brow raise is inner and outer together, and the model's expressions raise a brow in
+  // ~4 % of the views: the user cascade's brows hardly moved on an inner raise (docs/per-user.md).
+  double p_brow_expression = 0;
   // keep_displacement for the expression prompts' frames (< 0: keep_displacement): with the prompt
   // prior the 3D part holds what was asked where the generic landmarks under-read it.
   double keep_displacement_expression = 0.25;
