@@ -388,6 +388,7 @@ int run_calibration(const CalibrateRequest& rq, const std::atomic<bool>& cancel)
       return end("failed", "fixed regressor: " + v.error().message);
     UserFile uf;
     uf.cascade = tracker::serialize(*cascade);  // the .qmodel image, in memory
+    uf.start_shapes = set->landmarks;  // the training shapes: the 2013 runtime's starts
     uf.name = rq.name;
     uf.identity.assign(user->identity.data(), user->identity.data() + user->identity.size());
     uf.focal_px = user->camera.focal_px;
@@ -459,6 +460,7 @@ Result<std::unique_ptr<tracker::Tracker>> make_run_tracker(const TrackerConfig& 
   profile.focal_px = file->focal_px;
   profile.width = int(file->width), profile.height = int(file->height);
   profile.tracking_cascade = std::move(file->cascade);
+  profile.start_shapes = std::move(file->start_shapes);
   auto t = tracker::create_user_tracker(config, profile);
   if (!t) {
     FACET_LOG_WARN("user '%s': %s; running the generic model", user.c_str(), t.error().message.c_str());

@@ -22,6 +22,8 @@ namespace {
 constexpr char kMagic[8] = {'F', 'A', 'C', 'E', 'T', 'U', 'S', 'R'};
 constexpr size_t kHeaderBytes = 64, kHashedHeader = 32, kHashBytes = 32;
 constexpr uint32_t kMaxModes = 4096;
+constexpr size_t kShapeFloats = 136;     // one start shape: 68 points x, y
+constexpr uint32_t kMaxShapes = 8192;
 
 void checksum(const uint8_t* header, const uint8_t* payload, size_t n, uint8_t out[kHashBytes]) {
   crypto_generichash_state st;
@@ -84,7 +86,7 @@ Result<void> check_user_name(const std::string& name) {
   return {};
 }
 
-std::vector<uint8_t> encode_user_file(const UserFile& u) {
+std::vector<uint8_t> encode_user_file(const UserFile& u, uint32_t version) {
   std::vector<uint8_t> payload;
   put(payload, uint32_t(u.name.size()));
   payload.insert(payload.end(), u.name.begin(), u.name.end());
@@ -100,9 +102,14 @@ std::vector<uint8_t> encode_user_file(const UserFile& u) {
   put(payload, u.check_nme_generic_pct);
   put(payload, uint64_t(u.cascade.size()));
   payload.insert(payload.end(), u.cascade.begin(), u.cascade.end());
+  if (version >= 2) {
+    put(payload, uint32_t(u.start_shapes.size()));
+    for (const std::vector<float>& sh : u.start_shapes)
+      for (size_t c = 0; c < kShapeFloats; ++c) put(payload, c < sh.size() ? sh[c] : 0.f);
+  }
 
   std::vector<uint8_t> out(kMagic, kMagic + 8);
-  put(out, kUserFileVersion);
+  put(out, version);
   put(out, uint32_t(kHeaderBytes));
   put(out, uint64_t(payload.size()));
   put(out, uint64_t(0));
@@ -123,11 +130,11 @@ Result<UserFile> decode_user_file(const std::vector<uint8_t>& b, const std::stri
   std::memcpy(&version, b.data() + 8, 4);
   std::memcpy(&header, b.data() + 12, 4);
   std::memcpy(&payload, b.data() + 16, 8);
-  if (version != kUserFileVersion)
-    return fail(ENOTSUP, what + ": version " + std::to_string(version) + ", this firmware reads version " +
+  if (version < 1 || version > kUserFileVersion)
+    return fail(ENOTSUP, what + ": version " + std::to_string(version) + ", this firmware reads versions 1 to " +
                              std::to_string(kUserFileVersion));
   if (header != kHeaderBytes)
-    return fail(EINVAL, what + ": header size " + std::to_string(header) + ", version 1 has " + std::to_string(kHeaderBytes));
+    return fail(EINVAL, what + ": header size " + std::to_string(header) + ", the format has " + std::to_string(kHeaderBytes));
   if (payload != b.size() - kHeaderBytes)
     return fail(EINVAL, what + ": " + (payload > b.size() - kHeaderBytes ? "truncated" : "trailing bytes") +
                             ": the header says " + std::to_string(payload) + " payload bytes, the file has " +
@@ -174,7 +181,20 @@ Result<UserFile> decode_user_file(const std::vector<uint8_t>& b, const std::stri
   auto cascade = r.bytes("cascade", *cn);
   if (!cascade) return unexpected<Error>(cascade.error());
   u.cascade = std::move(*cascade);
-  if (r.left() != 0) return fail(EINVAL, what + ": " + std::to_string(r.left()) + " bytes after the cascade");
+  if (version >= 2) {
+    auto ns = r.get<uint32_t>("start shapes");
+    if (!ns) return unexpected<Error>(ns.error());
+    if (*ns > kMaxShapes) return fail(EINVAL, what + ": " + std::to_string(*ns) + " start shapes, at most " + std::to_string(kMaxShapes));
+    u.start_shapes.assign(*ns, std::vector<float>(kShapeFloats));
+    for (uint32_t j = 0; j < *ns; ++j)
+      for (size_t c = 0; c < kShapeFloats; ++c) {
+        auto x = r.get<float>("start shape");
+        if (!x) return unexpected<Error>(x.error());
+        if (!std::isfinite(*x)) return fail(EINVAL, what + ": start shape " + std::to_string(j) + " is not finite");
+        u.start_shapes[j][c] = *x;
+      }
+  }
+  if (r.left() != 0) return fail(EINVAL, what + ": " + std::to_string(r.left()) + " bytes after the last field");
   return u;
 }
 

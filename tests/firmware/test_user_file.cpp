@@ -24,6 +24,10 @@ UserFile sample(const std::string& name = "alice") {
   u.focal_px = 612.5, u.width = 640, u.height = 480, u.created_unix_s = 1766600000, u.captured_frames = 59;
   u.fit_residual_pct = 1.8, u.check_nme_user_pct = 2.1, u.check_nme_generic_pct = 2.6;
   for (int i = 0; i < 1000; ++i) u.cascade.push_back(uint8_t(i * 7));
+  for (int j = 0; j < 3; ++j) {
+    u.start_shapes.emplace_back(136);
+    for (int c = 0; c < 136; ++c) u.start_shapes.back()[size_t(c)] = float(100 + j * 3 + c * 0.5);
+  }
   return u;
 }
 
@@ -44,6 +48,20 @@ TEST(UserFile, RoundTripsEveryField) {
   EXPECT_EQ(d->check_nme_user_pct, u.check_nme_user_pct);
   EXPECT_EQ(d->check_nme_generic_pct, u.check_nme_generic_pct);
   EXPECT_EQ(d->cascade, u.cascade);
+  EXPECT_EQ(d->start_shapes, u.start_shapes);
+}
+
+// A version-1 file (before the start shapes) still loads, with none.
+TEST(UserFile, VersionOneStillLoadsWithoutStartShapes) {
+  const UserFile u = sample();
+  const auto bytes = encode_user_file(u, 1);
+  EXPECT_EQ(bytes[8], 1);
+  auto d = decode_user_file(bytes, "v1");
+  ASSERT_TRUE(d) << message(d);
+  EXPECT_EQ(d->cascade, u.cascade);
+  EXPECT_EQ(d->identity, u.identity);
+  EXPECT_TRUE(d->start_shapes.empty());
+  EXPECT_LT(bytes.size(), encode_user_file(u).size());
 }
 
 TEST(UserFile, EveryTruncationIsRefusedNamingIt) {
@@ -70,11 +88,11 @@ TEST(UserFile, AnyFlippedByteIsRefused) {
 
 TEST(UserFile, WrongVersionAndMagicAreNamed) {
   auto b = encode_user_file(sample());
-  b[8] = 2;  // version 2
+  b[8] = 3;  // version 3
   auto d = decode_user_file(b, "f");
   ASSERT_FALSE(d);
   EXPECT_EQ(d.error().code, ENOTSUP);
-  EXPECT_NE(message(d).find("version 2, this firmware reads version 1"), std::string::npos) << message(d);
+  EXPECT_NE(message(d).find("version 3, this firmware reads versions 1 to 2"), std::string::npos) << message(d);
   b = encode_user_file(sample());
   b[0] = 'X';
   d = decode_user_file(b, "f");

@@ -155,7 +155,7 @@ namespace {
 // the user model, and both trackers' NME (% of the truth's outer-eye distance) and expr_mae.
 int run_switch(const std::vector<const SequenceRenderer*>& renderers, const std::vector<std::string>& names,
                const TrackerOptions& options, Tracker& generic, const train::UserModel& user, const FixedModel& cascade,
-               const std::vector<SequenceStep>& test) {
+               const std::vector<std::vector<float>>& shapes, const std::vector<SequenceStep>& test) {
   const std::string tmp = (std::filesystem::temp_directory_path() / ("facet-user-switch-" + std::to_string(::getpid()) + ".qmodel")).string();
   if (auto s = save_fixed_regressor(cascade, tmp); !s) {
     std::cerr << "facet-eval synthetic --user-switch: " << s.error().message << "\n";
@@ -169,6 +169,7 @@ int run_switch(const std::vector<const SequenceRenderer*>& renderers, const std:
   std::filesystem::remove(tmp);
   profile.identity.assign(user.identity.data(), user.identity.data() + user.identity.size());
   profile.focal_px = user.camera.focal_px, profile.width = user.camera.width, profile.height = user.camera.height;
+  profile.start_shapes = shapes;
   auto ut = create_user_tracker(options, profile);
   if (!ut) {
     std::cerr << "facet-eval synthetic --user-switch: " << ut.error().message << "\n";
@@ -369,7 +370,7 @@ int run_per_user(const PerUserOptions& options, const Args& args, const std::vec
     if (options.switch_faces) {
       if (faces.size() < 2) return error("--user-switch needs --faces 2 or more", 2);
       SequenceRenderer other(profiler, set.images[faces[1].index], faces[1].fit, mode);
-      return run_switch({&renderer, &other}, {name, faces[1].fit.name}, base.options, generic, *user, *cascade, test);
+      return run_switch({&renderer, &other}, {name, faces[1].fit.name}, base.options, generic, *user, *cascade, tset->landmarks, test);
     }
     // 3. The test sequence, three ways.
     auto evaluate = [&](Tracker& tracker, const char* label, RestJitter& r) -> Result<std::vector<FrameEval>> {

@@ -45,9 +45,10 @@ every frame of the same clip.
                       (train::UnguidedCapture: frames chosen for pose, expression and sharpness) of
                       frames [0, N) through this Tracker, the user model and cascade trained on them
                       (as facetd --calibrate), then frames [N, end) tracked by this Tracker, the user
-                      model (the user cascade, u and f held) and the device's switching user tracker
-                      (create_user_tracker), and the generic cascades with the user's u and f held
-                      ("identity"), each from a reset, all against dlib on the same frames:
+                      model (the user cascade, u and f held; "user": one start, "user_startsL": the
+                      2013 runtime, UserProfile's L), the device's switching user tracker
+                      (create_user_tracker, with the 2013 runtime), and the generic cascades with the
+                      user's u and f held ("identity"), each from a reset, against dlib on the same frames:
                       one "per_user_video mode=..." line each (the figures below), the switching
                       tracker's frames on each model and its decisions; --overlay then draws the test
                       part: dlib red, generic green, user blue
@@ -325,6 +326,7 @@ int run_video_per_user(const Args& args, cv::VideoCapture& cap) {
   profile.identity.assign(user->identity.data(), user->identity.data() + user->identity.size());
   profile.focal_px = user->camera.focal_px, profile.width = w, profile.height = h;
   profile.tracking_cascade = serialize(*cascade);
+  profile.start_shapes = set->landmarks;  // as facetd --calibrate stores them
   EvaluationSetup us = base;
   if (!known) us.options.camera = CameraIntrinsics{2 * std::atan(0.5 * w / user->camera.focal_px) * 180 / std::numbers::pi, 0};
   us.tuning.identity = user->identity;
@@ -336,16 +338,22 @@ int run_video_per_user(const Args& args, cv::VideoCapture& cap) {
   }
   auto identity_track = create_tracker(*detect, std::move(generic_track), *model, us.options, us.tuning);
   if (!identity_track) return error(identity_track.error().to_string());
+  EvaluationSetup ls = us;  // the 2013 runtime, as the device runs the user model (UserProfile's default L)
+  ls.tuning.shape_starts = profile.shape_starts;
+  ls.tuning.start_shapes = profile.start_shapes;
+  auto starts_track = create_tracker(*detect, Cascade(FixedRegressor(*cascade)), *model, ls.options, ls.tuning);
+  if (!starts_track) return error(starts_track.error().to_string());
   auto user_track = create_tracker(std::move(*detect), Cascade(FixedRegressor(std::move(*cascade))), std::move(*model), us.options, us.tuning);
   if (!user_track) return error(user_track.error().to_string());
   auto switching = create_user_tracker(base.options, profile);
   if (!switching) return error(switching.error().to_string());
   (*generic)->reset();
-  constexpr int kModes = 4;
-  Tracker* trackers[kModes] = {generic->get(), user_track->get(), switching->get(), identity_track->get()};
-  const char* names[kModes] = {"generic", "user", "switching", "identity"};
+  constexpr int kModes = 5;
+  Tracker* trackers[kModes] = {generic->get(), user_track->get(), switching->get(), identity_track->get(), starts_track->get()};
+  const std::string starts_name = "user_starts" + std::to_string(profile.shape_starts);
+  const char* names[kModes] = {"generic", "user", "switching", "identity", starts_name.c_str()};
   VideoStats stats[kModes];
-  double ms[kModes] = {0, 0, 0, 0};
+  double ms[kModes] = {0, 0, 0, 0, 0};
   long on_model[3] = {0, 0, 0};  // the switching tracker's frames by ActiveModel
   double nme_user_generic = 0;   // mean NME user vs generic where both track
   long both = 0;

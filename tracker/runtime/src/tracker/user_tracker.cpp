@@ -159,6 +159,8 @@ Result<std::unique_ptr<UserTracker>> create_user_tracker(const TrackerOptions& o
   }
   TrackerTuning tuning;
   tuning.identity = Eigen::Map<const Eigen::VectorXd>(user.identity.data(), Eigen::Index(user.identity.size()));
+  tuning.shape_starts = user.shape_starts;
+  tuning.start_shapes = user.start_shapes;
   auto ut = create_tracker(std::move(*detect), Cascade(FixedRegressor(std::move(*cascade))), std::move(*fm), uo, tuning);
   if (!ut) return unexpected<Error>(ut.error());
   return std::unique_ptr<UserTracker>(std::make_unique<SwitchingTracker>(
