@@ -226,7 +226,9 @@ int run_calibration(const CalibrateRequest& rq, const std::atomic<bool>& cancel)
     // The unguided capture: no prompts; frames chosen from the next unguided_frames for their poses,
     // expressions and sharpness (trn::UnguidedCapture), with the same tracked and blur checks.
     trn::UnguidedCapture pick;
-    prog.prompt = "unguided", prog.instruction = "move your head and face as you like", prog.prompts = 0;
+    // One "prompt" for the screen and calibrate-status: hold = the frames to watch, accepted = watched.
+    prog.prompt = "unguided", prog.instruction = "move your head and face as you like";
+    prog.prompt_index = 1, prog.prompts = 1, prog.hold = rq.unguided_frames, prog.accepted = 0;
     std::fprintf(stderr, "calibrate: unguided: watching %d frames (%s)\n", rq.unguided_frames, prog.instruction.c_str());
     post();
     while (total_frames < rq.unguided_frames && !source_ended) {
@@ -247,6 +249,8 @@ int run_calibration(const CalibrateRequest& rq, const std::atomic<bool>& cancel)
       if (!r) return end("failed", "tracker: " + r.error().message);
       const cv::Mat grey(fr.luma.height, fr.luma.width, CV_8UC1, const_cast<uint8_t*>(fr.luma.data), size_t(fr.luma.stride));
       pick.offer(total_frames++, grey, *r);
+      prog.accepted = total_frames;
+      if (rq.on_frame) rq.on_frame(*f, *r, prog);  // the HDMI screen (calibrate_screen.h), as for a prompt
       width = fr.luma.width, height = fr.luma.height;
       if (total_frames % std::max(1, rq.unguided_frames / 10) == 0) {
         prog.progress = double(total_frames) / rq.unguided_frames;

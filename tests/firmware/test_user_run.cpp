@@ -97,5 +97,43 @@ TEST(UserRun, AProfileThatDoesNotFitIsRefusedNamingThePart) {
   EXPECT_NE(r.error().message.find("user cascade"), std::string::npos) << r.error().message;
 }
 
+// facetd --calibrate --unguided N: no prompts; the N frames watched (each shown through on_frame),
+// the frames picked from them, then the usual end. With more frames required than 40 can give, the
+// calibration is refused after the capture (before the fit), naming the count, and writes nothing.
+TEST(UserRun, AnUnguidedCalibrationWatchesTheFramesAndPicksSomeWithoutPrompts) {
+  FACET_REQUIRE_DATA("video/franck.mp4");
+  const std::string dir = test::scratch_dir("user_unguided");
+  CalibrateRequest rq;
+  rq.name = "franck";
+  rq.users_dir = dir;
+  rq.camera_uri = "replay:" + test::data_dir() + "/video/franck.mp4?pace=fast";
+  rq.tracker = deterministic();
+  rq.unguided_frames = 40;
+  rq.min_frames = 1000;
+  std::vector<CalibrationProgress> posts;
+  int frames = 0, tracked = 0;
+  rq.on_progress = [&](const CalibrationProgress& p) { posts.push_back(p); };
+  rq.on_frame = [&](const hal::FramePtr& f, const tracker::TrackResult& r, const CalibrationProgress& p) {
+    ++frames;
+    tracked += r.state == tracker::TrackState::kTracking;
+    EXPECT_TRUE(f);
+    EXPECT_EQ(p.prompt, "unguided");
+    EXPECT_EQ(p.accepted, frames);  // frames watched so far
+    EXPECT_EQ(p.hold, 40);
+  };
+  const std::atomic<bool> cancel{false};
+  EXPECT_EQ(run_calibration(rq, cancel), 1);
+  EXPECT_EQ(frames, 40);
+  EXPECT_GT(tracked, 30);
+  ASSERT_FALSE(posts.empty());
+  EXPECT_EQ(posts.front().prompt, "unguided");
+  EXPECT_EQ(posts.back().state, "refused");
+  // 40 frames of one still pose: the frontal bin's 3 frames (12 apart) and a few expressions.
+  EXPECT_GE(posts.back().captured, 1);
+  EXPECT_LE(posts.back().captured, 40);
+  EXPECT_NE(posts.back().message.find("frames accepted"), std::string::npos) << posts.back().message;
+  EXPECT_FALSE(std::filesystem::exists(user_file_path(dir, "franck")));
+}
+
 }  // namespace
 }  // namespace facet::firmware
