@@ -252,6 +252,17 @@ TEST(UserCapture, StillLookImprovesAPoorEstimate) {
   EXPECT_LT((train::capture_landmarks(*detect, f->image, poor, 9, 1) - poor).norm(), 1e-9);
 }
 
+// 40 frames: the head turning ±20° (and nodding ±pitch_deg) while the jaw opens and closes.
+std::vector<SequenceStep> turning_with_the_jaw(double pitch_deg) {
+  std::vector<SequenceStep> steps;
+  for (int i = 0; i < 40; ++i) {
+    SequenceStep s{"s", 20 * std::sin(i * 0.3), pitch_deg * std::sin(i * 0.2), 0, ExpressionVector::Zero()};
+    s.expression[ict_index("jawOpen")] = 0.5 * (1 - std::cos(i * 0.4));
+    steps.push_back(s);
+  }
+  return steps;
+}
+
 // Held identity: the Tracker fits with the given u and runs no DEM, so its f stays where it
 // started; the person's own u explains the rendered face better than the mean face held.
 TEST(UserTracker, HeldIdentityIsUsedAndDemDoesNotRun) {
@@ -259,12 +270,7 @@ TEST(UserTracker, HeldIdentityIsUsedAndDemDoesNotRun) {
   const test::Source src = test::dev_face("helen_test_2988557119_1");
   ASSERT_FALSE(src.image.empty());
   const tools::SequenceRenderer r(test::profiler(), src.image, src.fit, tools::RenderMode::kRealFace);
-  std::vector<SequenceStep> steps;
-  for (int i = 0; i < 40; ++i) {
-    SequenceStep s{"s", 20 * std::sin(i * 0.3), 0, 0, ExpressionVector::Zero()};
-    s.expression[ict_index("jawOpen")] = 0.5 * (1 - std::cos(i * 0.4));
-    steps.push_back(s);
-  }
+  const std::vector<SequenceStep> steps = turning_with_the_jaw(0);
   auto run = [&](const Eigen::VectorXd& identity, double* residual) {
     TrackerOptions o;
     o.dem_async = false;
@@ -314,12 +320,7 @@ TEST(UserTracker, TheLStartsRuntimeTracksAndIsOffByDefault) {
   const test::Source src = test::dev_face("helen_test_2988557119_1");
   ASSERT_FALSE(src.image.empty());
   const tools::SequenceRenderer r(test::profiler(), src.image, src.fit, tools::RenderMode::kRealFace);
-  std::vector<SequenceStep> steps;
-  for (int i = 0; i < 40; ++i) {
-    SequenceStep s{"s", 20 * std::sin(i * 0.3), 5 * std::sin(i * 0.2), 0, ExpressionVector::Zero()};
-    s.expression[ict_index("jawOpen")] = 0.5 * (1 - std::cos(i * 0.4));
-    steps.push_back(s);
-  }
+  const std::vector<SequenceStep> steps = turning_with_the_jaw(5);
   // Start shapes: the truth of other poses and expressions than the test's (a user's training set).
   std::vector<std::vector<float>> shapes;
   for (int i = 0; i < 12; ++i) {
