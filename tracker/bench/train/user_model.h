@@ -185,8 +185,9 @@ struct UserSetOptions {
   // Share of the views (drawn before p_model_expression's) whose expression is a brow movement alone:
   // browInnerUp, browOuterUp or browDown (one of the three; both sides with p = 0.7) at U(0.3, 1). The
   // capture's brow raise is inner and outer together, and the model's expressions raise a brow in
-  // ~4 % of the views: the user cascade's brows hardly moved on an inner raise (docs/per-user.md).
-  double p_brow_expression = 0;
+  // ~4 % of the views: the user cascade's brows hardly moved on an inner raise. 0.15: browInnerUp's
+  // gain 0.067 -> 0.194 (generic 0.149) on 4 faces, NME 3.23 -> 3.13 % (docs/per-user.md, session 17).
+  double p_brow_expression = 0.15;
   // keep_displacement for the expression prompts' frames (< 0: keep_displacement): with the prompt
   // prior the 3D part holds what was asked where the generic landmarks under-read it.
   double keep_displacement_expression = 0.25;
