@@ -46,14 +46,15 @@ every frame of the same clip.
                       frames [0, N) through this Tracker, the user model and cascade trained on them
                       (as facetd --calibrate), then frames [N, end) tracked by this Tracker, the user
                       model (the user cascade, u and f held; "user": one start, "user_startsL": the
-                      2013 runtime, UserProfile's L), the device's switching user tracker
-                      (create_user_tracker, with the 2013 runtime), and the generic cascades with the
+                      2013 runtime from --per-user-starts L starts, default 3), the device's switching
+                      user tracker (create_user_tracker, its defaults), and the generic cascades with the
                       user's u and f held ("identity"), each from a reset, against dlib on the same frames:
                       one "per_user_video mode=..." line each (the figures below), the switching
                       tracker's frames on each model and its decisions; --overlay then draws the test
-                      part: dlib red, generic green, user blue
+                      part: dlib red, generic green, user magenta
   --per-user-stills DIR  with --per-user-split: that overlay as DIR/NNNNN.png every 240th test frame
   --per-user-save FILE  with --per-user-split: also write the user cascade (.qmodel), e.g. for facet-cost
+  --per-user-starts L  with --per-user-split: the 2013 runtime's starts for the user_startsL mode (default 3)
 Last stdout line: tracked=<p>% redetections=<n> agreement_dlib=<a>% jitter=<j>% ms_per_frame=<t>
   tracked: frames in state tracking whose landmarks are within 8 % NME of dlib's, over the frames
   where dlib finds the face; agreement_dlib: mean NME facet vs dlib (dlib's outer-eye distance);
@@ -338,8 +339,8 @@ int run_video_per_user(const Args& args, cv::VideoCapture& cap) {
   }
   auto identity_track = create_tracker(*detect, std::move(generic_track), *model, us.options, us.tuning);
   if (!identity_track) return error(identity_track.error().to_string());
-  EvaluationSetup ls = us;  // the 2013 runtime, as the device runs the user model (UserProfile's default L)
-  ls.tuning.shape_starts = profile.shape_starts;
+  EvaluationSetup ls = us;  // the 2013 runtime (--per-user-starts L)
+  ls.tuning.shape_starts = int(args.integer("per-user-starts", 3, 1, 1000));
   ls.tuning.start_shapes = profile.start_shapes;
   auto starts_track = create_tracker(*detect, Cascade(FixedRegressor(*cascade)), *model, ls.options, ls.tuning);
   if (!starts_track) return error(starts_track.error().to_string());
@@ -350,7 +351,7 @@ int run_video_per_user(const Args& args, cv::VideoCapture& cap) {
   (*generic)->reset();
   constexpr int kModes = 5;
   Tracker* trackers[kModes] = {generic->get(), user_track->get(), switching->get(), identity_track->get(), starts_track->get()};
-  const std::string starts_name = "user_starts" + std::to_string(profile.shape_starts);
+  const std::string starts_name = "user_starts" + std::to_string(ls.tuning.shape_starts);
   const char* names[kModes] = {"generic", "user", "switching", "identity", starts_name.c_str()};
   VideoStats stats[kModes];
   double ms[kModes] = {0, 0, 0, 0, 0};

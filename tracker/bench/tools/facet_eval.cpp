@@ -463,7 +463,8 @@ int main(int argc, char** argv) try {
     flags.insert(flags.end(), tools::kEvaluationTrackerFlags.begin(), tools::kEvaluationTrackerFlags.end());
     options = tools::kEvaluationTrackerOptions;
     if (sub == "video") {
-      options.insert(options.end(), {"frames", "weights", "overlay", "dlib-model", "poses", "per-user-split", "per-user-stills", "per-user-save"});
+      options.insert(options.end(), {"frames", "weights", "overlay", "dlib-model", "poses", "per-user-split", "per-user-stills", "per-user-save",
+                                     "per-user-starts"});
     } else {
       flags.insert(flags.end(), {"raw", "known-focal", "gaze", "per-user", "user-no-eye-views", "user-switch"});
       options.insert(options.end(), {"data", "faces", "face", "render", "script", "segment", "focal", "yaw", "pitch", "roll",

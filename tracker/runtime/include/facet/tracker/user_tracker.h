@@ -31,12 +31,13 @@ struct UserProfile {
   double focal_px = 0;                    // the capture camera's f at width × height (used when the
   int width = 0, height = 0;              // TrackerOptions' camera is unknown)
   std::vector<uint8_t> tracking_cascade;  // the user cascade, a fixed-point model file's bytes
-  // The 2013 runtime (tracker_tuning.h TrackerTuning::shape_starts): the user model's tracked frames
-  // start from the `shape_starts` training shapes nearest the previous frame's, their median. No
-  // shapes (a version-1 user file) or 0: the single start from the previous frame's face.
+  // The 2013 runtime (tracker_tuning.h TrackerTuning::shape_starts): when > 0, the user model's
+  // tracked frames start from the `shape_starts` training shapes nearest the previous frame's, their
+  // median. 0 (the default) or no shapes (a version-1 user file): the single start from the previous
+  // frame's face. The default is session 17's table (docs/per-user.md): L = 3 lowers NME 5 % but
+  // halves the pucker's gain and takes eyeBlink's below the generic model's.
   std::vector<std::vector<float>> start_shapes;  // 136 floats each: 68 points x, y, px
-  int shape_starts = kDefaultShapeStarts;
-  static constexpr int kDefaultShapeStarts = 3;  // docs/per-user.md, session 17's table
+  int shape_starts = 0;
 };
 
 struct UserSwitchOptions {
