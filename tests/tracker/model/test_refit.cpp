@@ -254,6 +254,20 @@ TEST(Refit, TurnPriorKeepsTurnedBrowsFromReadingAsAFrown) {
   EXPECT_TRUE(a.rotation.isApprox(b.rotation, 0));
 }
 
+// The largest |z − ref| from frame 6 on (the warm-started frames).
+double max_dev(const std::vector<double>& z, double ref) {
+  double d = 0;
+  for (size_t f = 6; f < z.size(); ++f) d = std::max(d, std::fabs(z[f] - ref));
+  return d;
+}
+
+// A lean toward the camera: z 600 → 500 mm over frames 8–17, then held to frame 29.
+std::vector<double> lean_600_to_500() {
+  std::vector<double> lean(30);
+  for (int f = 0; f < 30; ++f) lean[size_t(f)] = f < 8 ? 600 : f < 18 ? 600 - 10 * (f - 7) : 500;
+  return lean;
+}
+
 // The depth prior as shipped (RefitOptions::lambda_depth, depth_band_pct). A still head whose
 // landmarks spread by 2 % for two frames (what a smile or a blink does to the regressed points,
 // docs/still-head.md) reads as a lean of over 8 mm without it; with it the depth moves less than
@@ -283,21 +297,56 @@ TEST(Refit, DepthPriorHoldsASpreadBlipAndFollowsALean) {
   };
   std::vector<double> still(16, 600.0), blip(16, 1.0);
   blip[8] = blip[9] = 1.02;
-  auto max_dev = [](const std::vector<double>& z, double ref) {
-    double d = 0;
-    for (size_t f = 6; f < z.size(); ++f) d = std::max(d, std::fabs(z[f] - ref));
-    return d;
-  };
   const double free_dev = max_dev(run(0, still, blip), 600);
   const double held_dev = max_dev(run(shipped.lambda_depth, still, blip), 600);
-  std::vector<double> lean(30), ones(30, 1.0);
-  for (int f = 0; f < 30; ++f) lean[size_t(f)] = f < 8 ? 600 : f < 18 ? 600 - 10 * (f - 7) : 500;
+  const std::vector<double> lean = lean_600_to_500(), ones(lean.size(), 1.0);
   const std::vector<double> followed = run(shipped.lambda_depth, lean, ones);
   std::printf("2 %% spread blip: depth moved %.1f mm without the prior, %.1f with; lean: z %.1f mm 5 frames after (truth 500)\n",
               free_dev, held_dev, followed[22]);
   EXPECT_GT(free_dev, 8.0);
   EXPECT_LT(held_dev, 0.4 * free_dev);
   EXPECT_NEAR(followed[22], 500, 5);
+}
+
+// RefitOptions::rigid_depth. A still head whose mouth opens wide and smiles while the fit may not
+// read those shapes (held at 0: the stand-in for what the expression fit leaves unexplained) spreads
+// the lower face's landmarks; the joint fit reads part of that as depth, the rigid points do not.
+// Exact landmarks of a lean are still followed, and the fit's residual (the confidence's input)
+// stays the joint fit's.
+TEST(Refit, RigidDepthIgnoresAnUnexplainedExpressionAndFollowsALean) {
+  const FaceModel& m = committed_model();
+  const PinholeCamera cam{432, 360, 288};
+  const Eigen::VectorXd u = Eigen::VectorXd::Zero(m.num_identity());
+  const char* unexplained[] = {"jawOpen", "mouthSmile_L", "mouthSmile_R", "mouthStretch_L", "mouthStretch_R"};
+  auto run = [&](bool rigid, const std::vector<double>& z, const std::vector<double>& amount, std::vector<double>* nme) {
+    RefitOptions o = shipped_refit_options();
+    o.rigid_depth = rigid;
+    for (const char* n : unexplained) o.held[size_t(ict_index(n))] = true;
+    Refitter r(m, o);
+    std::vector<double> out;
+    for (size_t f = 0; f < z.size(); ++f) {
+      DdeShape p = posed(5, 0.0);
+      p.translation_mm.z() = z[f];
+      for (const char* n : unexplained) p.expression[ict_index(n)] = amount[f];
+      double e = 0;
+      out.push_back(r.fit(project_landmarks(m, u, cam, p), u, cam, &e).translation_mm.z());
+      if (nme) nme->push_back(e);
+    }
+    return out;
+  };
+  std::vector<double> still(24, 600.0), expression(24, 0.0), none(24, 0.0);
+  for (int f = 8; f < 24; ++f) expression[size_t(f)] = std::min(1.0, 0.1 * (f - 7));
+  std::vector<double> nme_joint, nme_rigid;
+  const double joint_dev = max_dev(run(false, still, expression, &nme_joint), 600);
+  const double rigid_dev = max_dev(run(true, still, expression, &nme_rigid), 600);
+  const std::vector<double> lean = lean_600_to_500();
+  const std::vector<double> followed = run(true, lean, none, nullptr);
+  std::printf("unexplained expression: depth moved %.1f mm (joint fit), %.1f mm (rigid points); lean: z %.1f mm 5 frames after (truth 500)\n",
+              joint_dev, rigid_dev, followed[22]);
+  EXPECT_GT(joint_dev, 3.0);
+  EXPECT_LT(rigid_dev, 0.5 * joint_dev);
+  EXPECT_NEAR(followed[22], 500, 5);
+  EXPECT_NEAR(nme_rigid.back(), nme_joint.back(), 0.1 * nme_joint.back() + 0.05);
 }
 
 }  // namespace

@@ -151,6 +151,40 @@ ExpressionVector Refitter::expression_prior(const State& x) const {
   return lambda;
 }
 
+void Refitter::rigid_image_pose(State& x, const Landmarks2d& p, const Landmarks2d& s, const PinholeCamera& cam,
+                                double ld, double log_s_prev) const {
+  // The rigid points' projections under x, about the head origin's image o = c + (a_x, a_y): a change
+  // (d, log σ) of the image pose moves them to o + d + σ·(p − o) (weak perspective about the origin,
+  // exact for points at the origin's depth). Least squares in % of the outer-eye distance, as the
+  // joint fit's data term, plus its depth prior on log s: a 3 × 3 system, one step.
+  static constexpr std::array<int, 13> kRigid = {27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 39, 42, 45};
+  const double k = 100.0 / std::max(1e-6, (s.col(36) - s.col(45)).norm());
+  const Eigen::Vector2d o(cam.cx() + x.image_pose.x(), cam.cy() + x.image_pose.y());
+  Eigen::Matrix3d H = Eigen::Matrix3d::Zero();
+  Eigen::Vector3d g = Eigen::Vector3d::Zero();
+  for (int i : kRigid) {
+    const double w2 = k * k * root_weight_[size_t(i)] * root_weight_[size_t(i)];
+    const Eigen::Vector2d q = p.col(i) - o, r = p.col(i) - s.col(i);
+    for (int c = 0; c < 2; ++c) {
+      const Eigen::Vector3d j(c == 0, c == 1, q(c));  // ∂p/∂(d_x, d_y, log σ) at 0
+      H += w2 * j * j.transpose();
+      g += w2 * j * r(c);
+    }
+  }
+  // The prior weighs against the rigid points' hold on the scale as it did against all points'
+  // in the joint fit (Σ w²|p − o|² over them vs over all 68): a lean is followed as fast.
+  double all = 0;
+  for (int i = 0; i < kNumLandmarks; ++i)
+    all += k * k * root_weight_[size_t(i)] * root_weight_[size_t(i)] * (p.col(i) - o).squaredNorm();
+  const double l = all > 0 ? ld * H(2, 2) / all : ld;
+  const double band = opt_.depth_band_pct / 100, dz = x.image_pose.z() - log_s_prev;
+  g(2) += l * std::clamp(dz, -band, band);
+  H(2, 2) += l * (std::fabs(dz) <= band ? 1.0 : band / std::fabs(dz));
+  const Eigen::Vector3d d = -H.ldlt().solve(g);
+  if (!d.allFinite()) return;
+  x.image_pose += Eigen::Vector3d(d(0), d(1), std::clamp(d(2), -1.0, 1.0));
+}
+
 DdeShape Refitter::fit(const Landmarks2d& s, const Eigen::VectorXd& u, const PinholeCamera& cam, double* nme_3d) {
   State pred;
   int iters = 0;
@@ -263,9 +297,15 @@ DdeShape Refitter::fit(const Landmarks2d& s, const Eigen::VectorXd& u, const Pin
     if (it + 1 < iters) linearise(x, r, &J);
   }
   DdeShape out = to_shape(x, f);
-  const Landmarks2d proj = proj_.project(cam, out);
-  out.displacement = s - proj;
+  Landmarks2d proj = proj_.project(cam, out);
+  // The fit's residual is the joint fit's (what the confidence reads), whatever the depth below.
   if (nme_3d) *nme_3d = nme_percent(s, proj);
+  if (opt_.rigid_depth) {
+    rigid_image_pose(x, proj, s, cam, ld, log_s_prev);
+    out = to_shape(x, f);
+    proj = proj_.project(cam, out);
+  }
+  out.displacement = s - proj;
   prev2_ = frames_ >= 1 ? prev_ : x;
   prev_ = x;
   ++frames_;

@@ -58,6 +58,11 @@ struct RefitOptions {
   // Beyond this change of scale (%, > 0) the depth prior grows linearly, not quadratically (Huber):
   // a lean, larger and lasting, is held back by a bounded force; an expression's 1–2 % is not.
   double depth_band_pct = 1e9;
+  // After the joint fit, the image pose (a_x, a_y, log s) re-solved on the rigid points alone (nose
+  // 27–35, the eyes' corners 36/39/42/45), rotation and expression held, with the same depth prior:
+  // the depth then follows the face's rigid size, not the spread a smile or an open jaw adds that
+  // the expression fit leaves unexplained (docs/still-head.md). false = the joint fit's depth.
+  bool rigid_depth = false;
   int iterations = 4;             // per frame when warm-started
   int initial_iterations = 20;    // from the closed-form pose
 };
@@ -88,6 +93,10 @@ class Refitter {
   State start_state(const Landmarks2d& observed, const PinholeCamera& camera, State* pred, int* iters) const;
   // The L1 expression prior's weights, grown in head turns (RefitOptions::turn_prior_*).
   ExpressionVector expression_prior(const State& at_start) const;
+  // RefitOptions::rigid_depth: x's image pose re-solved on the rigid points of `observed`, from
+  // `projected` (x's projection); `ld` and `log_s_prev` the frame's depth prior (ld = 0: none).
+  void rigid_image_pose(State& x, const Landmarks2d& projected, const Landmarks2d& observed,
+                        const PinholeCamera& camera, double ld, double log_s_prev) const;
 
   const FaceModel* model_;
   RefitOptions opt_;
