@@ -482,6 +482,8 @@ int run_video(const Args& args) {
   if (args.has("poses") && !still.write_table(args.get("poses"))) return error("cannot write '" + args.get("poses") + "'");
   stats.print_blinks();
   std::printf("%s\n", still.summary().c_str());
+  for (const auto& [frames, band] : {std::pair{30, 0.01}, std::pair{60, 0.01}, std::pair{150, 0.02}})
+    std::printf("%s\n", still.windows_summary(frames, band).c_str());
   stats.print_summary(track_ms);
   return 0;
 }

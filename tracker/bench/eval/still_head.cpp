@@ -98,6 +98,40 @@ std::string StillHead::summary() const {
   return line;
 }
 
+std::string StillHead::windows_summary(int frames, double size_band) const {
+  const size_t n = rows_.size(), w = size_t(std::max(1, frames));
+  std::vector<double> size(n, NAN);
+  for (size_t i = 0; i < n; ++i) {
+    double sum = 0;
+    int count = 0;
+    for (size_t k = i >= 3 ? i - 3 : 0; k <= std::min(n - 1, i + 3); ++k)
+      if (std::isfinite(rows_[k].dlib_rigid_px)) sum += rows_[k].dlib_rigid_px, ++count;
+    if (count > 0) size[i] = sum / count;
+  }
+  std::vector<double> ranges;
+  for (size_t i = 0; i + w <= n;) {
+    double lo = INFINITY, hi = -INFINITY, zlo = INFINITY, zhi = -INFINITY, mean = 0;
+    bool ok = true;
+    for (size_t k = i; k < i + w && ok; ++k) {
+      const Row& r = rows_[k];
+      ok = r.tracked && std::isfinite(size[k]) && std::fabs(r.yaw) <= 10 && std::fabs(r.pitch) <= 10;
+      lo = std::min(lo, size[k]), hi = std::max(hi, size[k]), mean += size[k] / double(w);
+      zlo = std::min(zlo, r.sink_z), zhi = std::max(zhi, r.sink_z);
+    }
+    if (ok && hi - lo <= size_band * mean) {
+      ranges.push_back(zhi - zlo);
+      i += w;
+    } else {
+      ++i;
+    }
+  }
+  char line[256];
+  std::snprintf(line, sizeof line, "still_windows frames=%d size_within=%.1f%% windows=%zu sink_z_range_mm median=%.1f p90=%.1f max=%.1f",
+                frames, 100 * size_band, ranges.size(), quantile(ranges, 0.5), quantile(ranges, 0.9),
+                ranges.empty() ? 0.0 : *std::max_element(ranges.begin(), ranges.end()));
+  return line;
+}
+
 bool StillHead::write_table(const std::string& path) const {
   std::ofstream o(path);
   o << "frame\ttracked\tfocal_px\teye_px\ttz_mm\tsink_fixed_z_mm\tsink_z_mm\tyaw_deg\tpitch_deg\tdlib_rigid_px\trigid_px\n";

@@ -34,6 +34,12 @@ class StillHead {
   // One line: "still_head band=2% eye_px_median=… frames=N of=M focal_changes=K focal_step_mm tracker=…
   // sink_fixed=… sink=… z_range_mm (the same three) z_p5_p95_mm (the same three)".
   std::string summary() const;
+  // The same question asked locally in time, against dlib's independent size: non-overlapping windows
+  // of `frames` tracked frames (taken greedily from the start) over which dlib's rigid-point radius
+  // (a 7-frame running mean) varies by at most `size_band` of its window mean and the head stays
+  // within ±10° yaw and pitch; over each, the sinks' z range (max − min). One line: "still_windows
+  // frames=30 size_within=1% windows=N sink_z_range_mm median=… p90=… max=…" (windows=0: none).
+  std::string windows_summary(int frames, double size_band) const;
   // Per-frame rows (frame, state, focal_px, eye_px, tz, sink_fixed_z, sink_z, yaw, pitch, dlib_rigid_px,
   // tracker_rigid_px; NaN where dlib found no face), with a header; for --poses.
   bool write_table(const std::string& path) const;

@@ -8,7 +8,8 @@
 // With --refit before the arguments, each frame's result also goes through the DDE post-processing
 // (refit.h with the Tracker's shipped_refit_options(): R, t, e refitted with the prior and the temporal
 // term, the mean identity, the tracker's initial focal length); count it with --toggle-collect='facet::tracker::Refitter::fit*'.
-// --depth-prior L (with --refit) sets RefitOptions::lambda_depth (0 = off) to count the depth prior's share.
+// --depth-prior L (with --refit) sets RefitOptions::lambda_depth (0 = off) to count the depth prior's share;
+// --rigid-depth 0|1 (with --refit) sets RefitOptions::rigid_depth (the rigid points' depth) the same way.
 // With --gaze (needs --refit), the frame's eyes too (gaze.h: both pupils, the eye rotations);
 // count it with --toggle-collect='facet::tracker::GazeEstimator::update*'.
 // With --mirror, each frame runs as the Tracker's default tracked frame: the cascade on the frame
@@ -31,10 +32,10 @@ using namespace facet;
 using namespace facet::tracker;
 
 int main(int argc, char** argv) try {
-  const hal::Args args(argc, argv, {"refit", "mirror", "gaze", "help"}, {"frames", "depth-prior"});
+  const hal::Args args(argc, argv, {"refit", "mirror", "gaze", "help"}, {"frames", "depth-prior", "rigid-depth"});
   const bool refit = args.has("refit"), mirror = args.has("mirror"), gaze = args.has("gaze");
   if (args.positional.empty() || args.positional.size() > 2 || args.has("help")) {
-    std::printf("usage: facet-cost [--refit [--gaze] [--depth-prior L]] [--mirror] [--frames N] CLIP_DUMP [QMODEL]   (see the comment at the top of facet_cost.cpp)\n");
+    std::printf("usage: facet-cost [--refit [--gaze] [--depth-prior L] [--rigid-depth 0|1]] [--mirror] [--frames N] CLIP_DUMP [QMODEL]   (see the comment at the top of facet_cost.cpp)\n");
     return args.has("help") ? 0 : 2;
   }
   const std::string clip = args.positional[0];
@@ -63,13 +64,13 @@ int main(int argc, char** argv) try {
   }
   std::optional<Refitter> refitter;
   RefitOptions refit_options = shipped_refit_options();  // what the Tracker runs
-  if (args.has("depth-prior")) {
-    if (!face) {
-      std::fprintf(stderr, "facet-cost: --depth-prior needs --refit\n");
+  for (const char* option : {"depth-prior", "rigid-depth"})
+    if (args.has(option) && !face) {
+      std::fprintf(stderr, "facet-cost: --%s needs --refit\n", option);
       return 2;
     }
-    refit_options.lambda_depth = args.number("depth-prior", refit_options.lambda_depth, 0, 1e6);
-  }
+  refit_options.lambda_depth = args.number("depth-prior", refit_options.lambda_depth, 0, 1e6);
+  refit_options.rigid_depth = args.integer("rigid-depth", refit_options.rigid_depth, 0, 1) != 0;
   if (face) refitter.emplace(*face, refit_options);
   if (gaze && !face) {
     std::fprintf(stderr, "facet-cost: --gaze needs --refit\n");
