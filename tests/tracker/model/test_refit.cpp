@@ -283,6 +283,7 @@ TEST(Refit, DepthPriorHoldsASpreadBlipAndFollowsALean) {
   auto run = [&](double lambda_depth, const std::vector<double>& z, const std::vector<double>& spread) {
     RefitOptions o = shipped;
     o.lambda_depth = lambda_depth;
+    o.rigid_depth = false;  // the joint fit's prior (the rigid points' depth: the test below)
     Refitter r(m, o);
     std::vector<double> out;
     for (size_t f = 0; f < z.size(); ++f) {
@@ -311,8 +312,8 @@ TEST(Refit, DepthPriorHoldsASpreadBlipAndFollowsALean) {
 // RefitOptions::rigid_depth. A still head whose mouth opens wide and smiles while the fit may not
 // read those shapes (held at 0: the stand-in for what the expression fit leaves unexplained) spreads
 // the lower face's landmarks; the joint fit reads part of that as depth, the rigid points do not.
-// Exact landmarks of a lean are still followed, and the fit's residual (the confidence's input)
-// stays the joint fit's.
+// Exact landmarks of a lean are still followed (more slowly), and the fit's residual (the
+// confidence's input) stays the joint fit's.
 TEST(Refit, RigidDepthIgnoresAnUnexplainedExpressionAndFollowsALean) {
   const FaceModel& m = committed_model();
   const PinholeCamera cam{432, 360, 288};
@@ -334,18 +335,22 @@ TEST(Refit, RigidDepthIgnoresAnUnexplainedExpressionAndFollowsALean) {
     }
     return out;
   };
-  std::vector<double> still(24, 600.0), expression(24, 0.0), none(24, 0.0);
+  std::vector<double> still(24, 600.0), expression(24, 0.0);
   for (int f = 8; f < 24; ++f) expression[size_t(f)] = std::min(1.0, 0.1 * (f - 7));
   std::vector<double> nme_joint, nme_rigid;
   const double joint_dev = max_dev(run(false, still, expression, &nme_joint), 600);
   const double rigid_dev = max_dev(run(true, still, expression, &nme_rigid), 600);
-  const std::vector<double> lean = lean_600_to_500();
+  const std::vector<double> lean = lean_600_to_500(), none(lean.size(), 0.0);
   const std::vector<double> followed = run(true, lean, none, nullptr);
-  std::printf("unexplained expression: depth moved %.1f mm (joint fit), %.1f mm (rigid points); lean: z %.1f mm 5 frames after (truth 500)\n",
-              joint_dev, rigid_dev, followed[22]);
+  std::printf("unexplained expression: depth moved %.1f mm (joint fit), %.1f mm (rigid points); lean: z %.1f / %.1f mm 5 / 12 frames after (truth 500)\n",
+              joint_dev, rigid_dev, followed[22], followed[29]);
   EXPECT_GT(joint_dev, 3.0);
   EXPECT_LT(rigid_dev, 0.5 * joint_dev);
-  EXPECT_NEAR(followed[22], 500, 5);
+  // Slower than the joint fit (its prior holds harder against 13 points than against 68): the cost
+  // of the still head, measured as the lean's depth error (docs/still-head.md).
+  EXPECT_NEAR(followed[22], 500, 15);
+  EXPECT_NEAR(followed[29], 500, 10);
+  EXPECT_LT(followed[29], followed[22]);
   EXPECT_NEAR(nme_rigid.back(), nme_joint.back(), 0.1 * nme_joint.back() + 0.05);
 }
 
@@ -368,6 +373,8 @@ TEST(EvaluationSetup, DefaultsAreTheTrackersAndOptionsChangeThem) {
   EXPECT_EQ(d.tuning.refit.lambda_depth, shipped_refit_options().lambda_depth);
   EXPECT_EQ(d.tuning.refit.depth_band_pct, shipped_refit_options().depth_band_pct);
   EXPECT_EQ(d.tuning.verify.keep_refit, VerifyOptions{}.keep_refit);
+  EXPECT_TRUE(d.tuning.refit.rigid_depth);
+  EXPECT_FALSE(setup({"--no-rigid-depth"}).tuning.refit.rigid_depth);
   EXPECT_TRUE(d.tuning.verify.keep_refit);
   const EvaluationSetup o = setup({"--restart-reset-refit", "--depth-prior", "0"});
   EXPECT_FALSE(o.tuning.verify.keep_refit);

@@ -9,7 +9,7 @@ const std::vector<std::string> kEvaluationTrackerOptions = {
     "model", "track-model", "face-model", "rank", "detect-every", "hfov", "jaw-weight", "eye-weight", "turn-prior", "depth-prior", "depth-band",
     "verify-every", "verify-distance", "suspect-spread", "restart-inits"};
 const std::vector<std::string> kEvaluationTrackerFlags = {"float", "fixed", "no-mirror-tracking",
-                                                          "no-relative-to-rest", "restart-reset-refit", "rigid-depth"};
+                                                          "no-relative-to-rest", "restart-reset-refit", "no-rigid-depth"};
 
 EvaluationSetup evaluation_setup(const Args& args, const CameraIntrinsics& known) {
   EvaluationSetup setup;
@@ -31,7 +31,7 @@ EvaluationSetup evaluation_setup(const Args& args, const CameraIntrinsics& known
   r.turn_prior_gain = args.number("turn-prior", r.turn_prior_gain, 0, 100);
   r.lambda_depth = args.number("depth-prior", r.lambda_depth, 0, 1e6);
   r.depth_band_pct = args.number("depth-band", r.depth_band_pct, 0.01, 1e9);
-  if (args.has("rigid-depth")) r.rigid_depth = true;
+  if (args.has("no-rigid-depth")) r.rigid_depth = false;
   VerifyOptions& v = tuning.verify;
   v.every = int(args.integer("verify-every", v.every, 0, 100000));
   v.max_distance = args.number("verify-distance", v.max_distance, 0.01, 1000);

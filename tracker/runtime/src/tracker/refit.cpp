@@ -93,6 +93,7 @@ RefitOptions shipped_refit_options() {
   r.eye_weight = 2;
   r.lambda_depth = 100;  // docs/still-head.md "The depth prior"
   r.depth_band_pct = 0.25;
+  r.rigid_depth = true;  // docs/still-head.md "The rigid points' depth"
   return r;
 }
 
@@ -151,12 +152,13 @@ ExpressionVector Refitter::expression_prior(const State& x) const {
   return lambda;
 }
 
-void Refitter::rigid_image_pose(State& x, const Landmarks2d& p, const Landmarks2d& s, const PinholeCamera& cam,
+void Refitter::rigid_image_pose(State& x, Landmarks2d& p, const Landmarks2d& s, const PinholeCamera& cam,
                                 double ld, double log_s_prev) const {
   // The rigid points' projections under x, about the head origin's image o = c + (a_x, a_y): a change
   // (d, log σ) of the image pose moves them to o + d + σ·(p − o) (weak perspective about the origin,
   // exact for points at the origin's depth). Least squares in % of the outer-eye distance, as the
-  // joint fit's data term, plus its depth prior on log s: a 3 × 3 system, one step.
+  // joint fit's data term, plus its depth prior on log s: a 3 × 3 system, one step. `p` is moved
+  // with x.
   static constexpr std::array<int, 13> kRigid = {27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 39, 42, 45};
   const double k = 100.0 / std::max(1e-6, (s.col(36) - s.col(45)).norm());
   const Eigen::Vector2d o(cam.cx() + x.image_pose.x(), cam.cy() + x.image_pose.y());
@@ -171,18 +173,20 @@ void Refitter::rigid_image_pose(State& x, const Landmarks2d& p, const Landmarks2
       g += w2 * j * r(c);
     }
   }
-  // The prior weighs against the rigid points' hold on the scale as it did against all points'
-  // in the joint fit (Σ w²|p − o|² over them vs over all 68): a lean is followed as fast.
-  double all = 0;
-  for (int i = 0; i < kNumLandmarks; ++i)
-    all += k * k * root_weight_[size_t(i)] * root_weight_[size_t(i)] * (p.col(i) - o).squaredNorm();
-  const double l = all > 0 ? ld * H(2, 2) / all : ld;
+  // The depth prior with the joint fit's weight: against the 13 rigid points' hold on the scale it
+  // holds harder than among all 68. Scaled to the same relative pull, the still-head runs at
+  // franck's geometry read z ranges of median / max 11.5 / 28.5 mm, against 3.7 / 8.7 mm as it is
+  // (a lean's depth error 4.9 % against the joint fit's 2.0 %: docs/still-head.md "The rigid points' depth").
+  const double l = ld;
   const double band = opt_.depth_band_pct / 100, dz = x.image_pose.z() - log_s_prev;
   g(2) += l * std::clamp(dz, -band, band);
   H(2, 2) += l * (std::fabs(dz) <= band ? 1.0 : band / std::fabs(dz));
   const Eigen::Vector3d d = -H.ldlt().solve(g);
   if (!d.allFinite()) return;
-  x.image_pose += Eigen::Vector3d(d(0), d(1), std::clamp(d(2), -1.0, 1.0));
+  const double log_sigma = std::clamp(d(2), -1.0, 1.0), sigma = std::exp(log_sigma);
+  x.image_pose += Eigen::Vector3d(d(0), d(1), log_sigma);
+  // The projection moved by the same model (the full one would cost 0.1 M instructions a frame).
+  for (int i = 0; i < kNumLandmarks; ++i) p.col(i) = o + d.head<2>() + sigma * (p.col(i) - o);
 }
 
 DdeShape Refitter::fit(const Landmarks2d& s, const Eigen::VectorXd& u, const PinholeCamera& cam, double* nme_3d) {
@@ -302,8 +306,7 @@ DdeShape Refitter::fit(const Landmarks2d& s, const Eigen::VectorXd& u, const Pin
   if (nme_3d) *nme_3d = nme_percent(s, proj);
   if (opt_.rigid_depth) {
     rigid_image_pose(x, proj, s, cam, ld, log_s_prev);
-    out = to_shape(x, f);
-    proj = proj_.project(cam, out);
+    out = to_shape(x, f);  // rotation and expression as fitted
   }
   out.displacement = s - proj;
   prev2_ = frames_ >= 1 ? prev_ : x;

@@ -68,7 +68,7 @@ struct RefitOptions {
 };
 
 // The refit as the device runs it: the jaw landmarks weigh 0.5, the eye landmarks 2, the rest 1;
-// the depth prior 100 within a 0.25 % band.
+// the depth prior 100 within a 0.25 % band; the depth from the rigid points.
 RefitOptions shipped_refit_options();
 
 class Refitter {
@@ -94,8 +94,8 @@ class Refitter {
   // The L1 expression prior's weights, grown in head turns (RefitOptions::turn_prior_*).
   ExpressionVector expression_prior(const State& at_start) const;
   // RefitOptions::rigid_depth: x's image pose re-solved on the rigid points of `observed`, from
-  // `projected` (x's projection); `ld` and `log_s_prev` the frame's depth prior (ld = 0: none).
-  void rigid_image_pose(State& x, const Landmarks2d& projected, const Landmarks2d& observed,
+  // `projected` (x's projection, moved with it); `ld` and `log_s_prev` the frame's depth prior (ld = 0: none).
+  void rigid_image_pose(State& x, Landmarks2d& projected, const Landmarks2d& observed,
                         const PinholeCamera& camera, double ld, double log_s_prev) const;
 
   const FaceModel* model_;
