@@ -231,9 +231,18 @@ DdeShape Refitter::fit(const Landmarks2d& s, const Eigen::VectorXd& u, const Pin
   auto depth_rho = [&](double d) { return std::fabs(d) <= band ? d * d : 2 * band * std::fabs(d) - band * band; };
   auto depth_psi = [&](double d) { return std::clamp(d, -band, band); };
   auto depth_curv = [&](double d) { return std::fabs(d) <= band ? 1.0 : band / std::fabs(d); };
+  // J₀·(x − x̂), over the variables that differ: most expressions sit at 0 in both (a dense product
+  // was a sixth of the refit's instructions).
+  auto predicted_motion = [&](const State& at) {
+    const Vec d = difference(at, pred);
+    Residual m = Residual::Zero();
+    for (int v = 0; v < kP; ++v)
+      if (d(v) != 0) m += J0.col(v) * d(v);
+    return m;
+  };
   auto energy = [&](const State& at, const Residual& res) {
     double e = res.squaredNorm() + lambda.dot(at.expression);
-    if (temporal) e += opt_.lambda_temporal * (J0 * difference(at, pred)).squaredNorm();
+    if (temporal) e += opt_.lambda_temporal * predicted_motion(at).squaredNorm();
     return e + ld * depth_rho(at.image_pose.z() - log_s_prev);
   };
   double E = energy(x, r);
@@ -249,7 +258,7 @@ DdeShape Refitter::fit(const Landmarks2d& s, const Eigen::VectorXd& u, const Pin
   for (int it = 0; it < iters; ++it) {
     Vec g = J.transpose() * r;
     g.segment<kNumIctExpressions>(6) += 0.5 * lambda;
-    if (temporal) g += opt_.lambda_temporal * (J0.transpose() * (J0 * difference(x, pred)));
+    if (temporal) g += opt_.lambda_temporal * (J0.transpose() * predicted_motion(x));
     g(5) += ld * depth_psi(x.image_pose.z() - log_s_prev);
     const int n = free_variables(x, g, opt_.held, free_vars);
     Compact Jc(2 * kNumLandmarks, n);
