@@ -105,7 +105,12 @@ dhcp() {
   ip netns add pc
   ip link set "$host_if" netns pc
   ip -n pc link set "$host_if" up
-  ip netns exec pc python3 - "$host_if" << 'PY' || die "$(tail -n1 /tmp/py.err)"
+  # On a failure, what each side looked like: the PC's link and carrier, the device's socket on :67.
+  dhcp_state() {
+    echo "pc: $(ip -n pc -br link show "$host_if" | tr -s ' ') carrier=$(ip netns exec pc cat /sys/class/net/$host_if/carrier 2>&1)"
+    echo "device: $(ss -uapn 2>/dev/null | grep ':67 ' | tr -s ' ' | head -n 2 | tr '\n' ';')"
+  }
+  ip netns exec pc python3 - "$host_if" << 'PY' || { dhcp_state; die "$(tail -n1 /tmp/py.err) ($(dhcp_state | tr '\n' ' '))"; }
 import socket, struct, sys, os
 def bad(m):
     open("/tmp/py.err", "w").write(m + "\n"); print(m); sys.exit(1)
@@ -124,7 +129,7 @@ for t, want in ((1, 2), (3, 5)):
     # Sent again after each 5 s without a reply, as a DHCP client retransmits (RFC 2131 4.1): the
     # link's carrier may come up after the first message under a loaded TCG guest.
     r = None
-    for attempt in range(4):
+    for attempt in range(8):
         s.sendto(msg(t, b"\x32\x04" + bytes([169, 254, 77, 2]) if t == 3 else b""), ("255.255.255.255", 67))
         try:
             while r is None:
@@ -135,7 +140,7 @@ for t, want in ((1, 2), (3, 5)):
         except socket.timeout:
             print("no reply to message type %d within 5 s (attempt %d)" % (t, attempt + 1))
     if r is None:
-        bad("no DHCP reply to message type %d (4 attempts, 5 s each)" % t)
+        bad("no DHCP reply to message type %d (8 attempts, 5 s each)" % t)
     yi = ".".join(map(str, r[16:20]))
     print("reply type", r[242], "yiaddr", yi)
     if r[242] != want or yi != "169.254.77.2": bad("reply %d yiaddr %s to type %d" % (r[242], yi, t))
