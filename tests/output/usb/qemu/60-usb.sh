@@ -102,6 +102,11 @@ dhcp() {
     [ "$(basename "$(readlink "$n/device/driver" 2>/dev/null)")" = cdc_ncm ] && host_if=$(basename "$n")
   done
   [ -n "$host_if" ] || die "no cdc_ncm interface on the host side"
+  # The PC's link up in its own namespace first, until the device's connection notification has set
+  # the carrier (seen: the carrier still 0 after 40 s when the link was first opened in the
+  # namespace, in the full suite only); then moved, the carrier kept.
+  ip link set "$host_if" up
+  wait_for 20 grep -q 1 /sys/class/net/$host_if/carrier || echo "no carrier on $host_if before the move"
   ip netns add pc
   ip link set "$host_if" netns pc
   ip -n pc link set "$host_if" up
