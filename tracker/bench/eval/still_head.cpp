@@ -7,6 +7,7 @@
 #include <Eigen/Geometry>
 
 #include "facet/tracker/dde_shape.h"
+#include "facet/tracker/refit.h"
 
 namespace facet::tracker::tools {
 
@@ -14,13 +15,12 @@ namespace {
 // The RMS distance of the rigid points (the eyes' corners, the nose) from their centroid, px.
 template <class Point>
 double rigid_radius(Point point) {
-  constexpr int kRigid[] = {36, 39, 42, 45, 27, 28, 29, 30, 31, 32, 33, 34, 35};
   double cx = 0, cy = 0;
-  for (int k : kRigid) cx += point(k).first, cy += point(k).second;
-  cx /= std::size(kRigid), cy /= std::size(kRigid);
+  for (int k : kDepthLandmarks) cx += point(k).first, cy += point(k).second;
+  cx /= std::size(kDepthLandmarks), cy /= std::size(kDepthLandmarks);
   double s = 0;
-  for (int k : kRigid) s += std::pow(point(k).first - cx, 2) + std::pow(point(k).second - cy, 2);
-  return std::sqrt(s / std::size(kRigid));
+  for (int k : kDepthLandmarks) s += std::pow(point(k).first - cx, 2) + std::pow(point(k).second - cy, 2);
+  return std::sqrt(s / std::size(kDepthLandmarks));
 }
 }  // namespace
 

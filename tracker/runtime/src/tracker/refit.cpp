@@ -69,6 +69,12 @@ Vec difference(const State& x, const State& pred) {
   return d;
 }
 
+// The depth prior's Huber ρ on a change d of log s (d² within ±band, 2·band·|d| − band² beyond),
+// ψ = ρ'/2 and the curvature its Gauss–Newton step uses (IRLS beyond the band).
+double depth_rho(double d, double band) { return std::fabs(d) <= band ? d * d : 2 * band * std::fabs(d) - band * band; }
+double depth_psi(double d, double band) { return std::clamp(d, -band, band); }
+double depth_curv(double d, double band) { return std::fabs(d) <= band ? 1.0 : band / std::fabs(d); }
+
 // The lower triangle of JᵀJ, column pairs as dot products: at 136 × ~20, Eigen's blocked GEMM
 // and rank-update kernels spend more on packing than on arithmetic (callgrind: 7× the instructions).
 template <class Jac, class Gram>
@@ -159,12 +165,11 @@ void Refitter::rigid_image_pose(State& x, Landmarks2d& p, const Landmarks2d& s, 
   // exact for points at the origin's depth). Least squares in % of the outer-eye distance, as the
   // joint fit's data term, plus its depth prior on log s: a 3 × 3 system, one step. `p` is moved
   // with x.
-  static constexpr std::array<int, 13> kRigid = {27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 39, 42, 45};
   const double k = 100.0 / std::max(1e-6, (s.col(36) - s.col(45)).norm());
   const Eigen::Vector2d o(cam.cx() + x.image_pose.x(), cam.cy() + x.image_pose.y());
   Eigen::Matrix3d H = Eigen::Matrix3d::Zero();
   Eigen::Vector3d g = Eigen::Vector3d::Zero();
-  for (int i : kRigid) {
+  for (int i : kDepthLandmarks) {
     const double w2 = k * k * root_weight_[size_t(i)] * root_weight_[size_t(i)];
     const Eigen::Vector2d q = p.col(i) - o, r = p.col(i) - s.col(i);
     for (int c = 0; c < 2; ++c) {
@@ -177,10 +182,9 @@ void Refitter::rigid_image_pose(State& x, Landmarks2d& p, const Landmarks2d& s, 
   // holds harder than among all 68. Scaled to the same relative pull, the still-head runs at
   // franck's geometry read z ranges of median / max 11.5 / 28.5 mm, against 3.7 / 8.7 mm as it is
   // (a lean's depth error 4.9 % against the joint fit's 2.0 %: docs/still-head.md "The rigid points' depth").
-  const double l = ld;
   const double band = opt_.depth_band_pct / 100, dz = x.image_pose.z() - log_s_prev;
-  g(2) += l * std::clamp(dz, -band, band);
-  H(2, 2) += l * (std::fabs(dz) <= band ? 1.0 : band / std::fabs(dz));
+  g(2) += ld * depth_psi(dz, band);
+  H(2, 2) += ld * depth_curv(dz, band);
   const Eigen::Vector3d d = -H.ldlt().solve(g);
   if (!d.allFinite()) return;
   const double log_sigma = std::clamp(d(2), -1.0, 1.0), sigma = std::exp(log_sigma);
@@ -228,9 +232,6 @@ DdeShape Refitter::fit(const Landmarks2d& s, const Eigen::VectorXd& u, const Pin
   // 2·band·|Δ| − band² beyond); ψ = ρ'/2 and its curvature for the Gauss–Newton step (IRLS beyond).
   const double ld = frames_ >= 1 ? opt_.lambda_depth * 1e4 : 0, log_s_prev = prev_.image_pose.z();
   const double band = opt_.depth_band_pct / 100;
-  auto depth_rho = [&](double d) { return std::fabs(d) <= band ? d * d : 2 * band * std::fabs(d) - band * band; };
-  auto depth_psi = [&](double d) { return std::clamp(d, -band, band); };
-  auto depth_curv = [&](double d) { return std::fabs(d) <= band ? 1.0 : band / std::fabs(d); };
   // J₀·(x − x̂), over the variables that differ: most expressions sit at 0 in both (a dense product
   // was a sixth of the refit's instructions).
   auto predicted_motion = [&](const State& at) {
@@ -243,7 +244,7 @@ DdeShape Refitter::fit(const Landmarks2d& s, const Eigen::VectorXd& u, const Pin
   auto energy = [&](const State& at, const Residual& res) {
     double e = res.squaredNorm() + lambda.dot(at.expression);
     if (temporal) e += opt_.lambda_temporal * predicted_motion(at).squaredNorm();
-    return e + ld * depth_rho(at.image_pose.z() - log_s_prev);
+    return e + ld * depth_rho(at.image_pose.z() - log_s_prev, band);
   };
   double E = energy(x, r);
   double mu = 1e-3;
@@ -259,7 +260,7 @@ DdeShape Refitter::fit(const Landmarks2d& s, const Eigen::VectorXd& u, const Pin
     Vec g = J.transpose() * r;
     g.segment<kNumIctExpressions>(6) += 0.5 * lambda;
     if (temporal) g += opt_.lambda_temporal * (J0.transpose() * predicted_motion(x));
-    g(5) += ld * depth_psi(x.image_pose.z() - log_s_prev);
+    g(5) += ld * depth_psi(x.image_pose.z() - log_s_prev, band);
     const int n = free_variables(x, g, opt_.held, free_vars);
     Compact Jc(2 * kNumLandmarks, n);
     Column gc(n);
@@ -281,7 +282,7 @@ DdeShape Refitter::fit(const Landmarks2d& s, const Eigen::VectorXd& u, const Pin
       H += opt_.lambda_temporal * Ht;
     }
     // log s is variable 5 and always free (free_variables() keeps 0–5 at 0–5).
-    H(5, 5) += ld * depth_curv(x.image_pose.z() - log_s_prev);
+    H(5, 5) += ld * depth_curv(x.image_pose.z() - log_s_prev, band);
     H.triangularView<Eigen::StrictlyUpper>() = H.transpose();
     bool accepted = false;
     for (int tries = 0; tries < 6 && !accepted; ++tries) {

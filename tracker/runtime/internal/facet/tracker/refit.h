@@ -29,6 +29,11 @@ namespace facet::tracker {
 // through the franck clip, explaining identity mismatch instead of motion.
 std::array<bool, kNumIctExpressions> default_held_expressions();
 
+// The landmarks expressions barely move (iBUG 68): the nose 27–35 and the eyes' corners 36, 39, 42,
+// 45; the depth's points (rigid_depth, the bench's size measure). face_model.h's kRigidLandmarks,
+// the closed-form pose's, also has the contour's ends, which an open jaw moves.
+inline constexpr std::array<int, 13> kDepthLandmarks = {27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 39, 42, 45};
+
 struct RefitOptions {
   std::array<bool, kNumIctExpressions> held = default_held_expressions();
   // L1 prior on e, fitter units (>= 0): the fitter's value for the training labels; lower values
