@@ -106,6 +106,7 @@ nlohmann::json to_json(const CalibrationProgress& p) {
   return {{"state", p.state},         {"prompt", p.prompt},     {"instruction", p.instruction},
           {"prompt_index", p.prompt_index}, {"prompts", p.prompts}, {"accepted", p.accepted},
           {"hold", p.hold},           {"captured", p.captured}, {"progress", p.progress},
+          {"watched", p.watched},     {"watch", p.watch},
           {"message", p.message},     {"finished", p.finished()}};
 }
 
@@ -225,10 +226,13 @@ int run_calibration(const CalibrateRequest& rq, const std::atomic<bool>& cancel)
   if (rq.unguided_frames > 0) {
     // The unguided capture: no prompts; frames chosen from the next unguided_frames for their poses,
     // expressions and sharpness (trn::UnguidedCapture), with the same tracked and blur checks.
-    trn::UnguidedCapture pick;
-    // One "prompt" for the screen and calibrate-status: hold = the frames to watch, accepted = watched.
+    const trn::UnguidedOptions picking;
+    trn::UnguidedCapture pick(picking);
+    // One "prompt" for the screen and calibrate-status: watched of watch, accepted (= captured) =
+    // the frames kept so far of at most hold.
     prog.prompt = "unguided", prog.instruction = "move your head and face as you like";
-    prog.prompt_index = 1, prog.prompts = 1, prog.hold = rq.unguided_frames, prog.accepted = 0;
+    prog.prompt_index = 1, prog.prompts = 1, prog.hold = picking.max_frames, prog.accepted = 0;
+    prog.watch = rq.unguided_frames, prog.watched = 0;
     std::fprintf(stderr, "calibrate: unguided: watching %d frames (%s)\n", rq.unguided_frames, prog.instruction.c_str());
     post();
     while (total_frames < rq.unguided_frames && !source_ended) {
@@ -249,13 +253,11 @@ int run_calibration(const CalibrateRequest& rq, const std::atomic<bool>& cancel)
       if (!r) return end("failed", "tracker: " + r.error().message);
       const cv::Mat grey(fr.luma.height, fr.luma.width, CV_8UC1, const_cast<uint8_t*>(fr.luma.data), size_t(fr.luma.stride));
       pick.offer(total_frames++, grey, *r);
-      prog.accepted = total_frames;
+      prog.watched = total_frames, prog.accepted = prog.captured = pick.kept();
+      prog.progress = double(total_frames) / rq.unguided_frames;
       if (rq.on_frame) rq.on_frame(*f, *r, prog);  // the HDMI screen (calibrate_screen.h), as for a prompt
       width = fr.luma.width, height = fr.luma.height;
-      if (total_frames % std::max(1, rq.unguided_frames / 10) == 0) {
-        prog.progress = double(total_frames) / rq.unguided_frames;
-        post();
-      }
+      if (total_frames % std::max(1, rq.unguided_frames / 10) == 0) post();
     }
     for (trn::UnguidedCapture::Selected& s : pick.frames()) captured.push_back({std::move(s.frame), s.previous});
     prog.captured = int(captured.size());

@@ -36,7 +36,10 @@ struct CalibrationProgress {
   std::string prompt, instruction;  // capturing: the current prompt (calibration_prompts)
   int prompt_index = 0, prompts = 0;  // capturing: 1-based
   int accepted = 0, hold = 0;         // capturing: the prompt's frames accepted, needed
+                                      // (unguided: the frames kept so far, the most it keeps)
   int captured = 0;                   // frames accepted in all
+  int watched = 0, watch = 0;         // the unguided capture: frames of the source watched, to
+                                      // watch (--unguided N); 0 for the guided one
   double progress = 0;                // the current step's share done, 0–1 (training: the ferns)
   std::string message;                // an end's reason, or the file written
   bool finished() const { return state == "ok" || state == "refused" || state == "cancelled" || state == "failed"; }

@@ -55,9 +55,13 @@ void fill_prompt_overlay(const CalibrationProgress& p, const tracker::TrackResul
   o.progress = float(p.progress);
   const std::string& s = p.state;
   if (s == "capturing") {
-    std::snprintf(o.heading.data(), o.heading.size(), "Calibration  %d / %d", p.prompt_index, p.prompts);
+    const bool unguided = p.watch > 0;  // no prompts: the frames watched and those kept of them
+    if (unguided) ds::set_text(o.heading, "Calibration  (no prompts)");
+    else std::snprintf(o.heading.data(), o.heading.size(), "Calibration  %d / %d", p.prompt_index, p.prompts);
     set_sentence(o.instruction, p.instruction);
-    int n = std::snprintf(o.detail.data(), o.detail.size(), "accepted %d of %d", p.accepted, p.hold);
+    int n = unguided ? std::snprintf(o.detail.data(), o.detail.size(), "watched %d of %d frames, kept %d", p.watched,
+                                     p.watch, p.accepted)
+                     : std::snprintf(o.detail.data(), o.detail.size(), "accepted %d of %d", p.accepted, p.hold);
     if (r && r->state == tracker::TrackState::kTracking) {
       const output::Quat q{r->rotation[0], r->rotation[1], r->rotation[2], r->rotation[3]};
       const output::EulerDeg e = output::to_euler_deg(output::conjugate(output::kLookingIntoCamera) * output::normalized(q));
@@ -66,7 +70,9 @@ void fill_prompt_overlay(const CalibrationProgress& p, const tracker::TrackResul
     } else if (r) {
       std::snprintf(o.detail.data() + n, o.detail.size() - size_t(n), "   -   no face found");
     }
-    if (p.prompts > 0)
+    if (unguided)
+      o.progress = float(p.watched) / float(p.watch);
+    else if (p.prompts > 0)
       o.progress = float((p.prompt_index - 1 + double(p.accepted) / std::max(1, p.hold)) / p.prompts);
     for (const Target& t : targets())
       if (t.name == p.prompt) {

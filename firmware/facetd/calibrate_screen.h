@@ -7,7 +7,9 @@
 //  - capture: the prompt's number ("3 / 17"), its instruction, the frames accepted of it and the
 //    tracker's reading of the head pose (or "no face found"); the bar: the capture's share done;
 //    the avatar takes the pose and expression asked for, as the user's mirror image; the camera
-//    picture with the landmarks bottom-right (the sink's pip option);
+//    picture with the landmarks bottom-right (the sink's pip option); the unguided capture
+//    (--unguided N, no prompts): the frames watched of N and those kept so far, the bar N's share
+//    watched, the tracked avatar;
 //  - looking, fitting, training, checking: the step (n of 4) and its progress; a neutral avatar;
 //  - the end: ok (the file written), refused or failed (why), cancelled; on a kms display it stays
 //    up for kEndHoldMs before the sink closes (the console comes back).

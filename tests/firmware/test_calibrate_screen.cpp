@@ -14,6 +14,7 @@
 #include "calibrate.h"
 #include "calibrate_screen.h"
 #include "facet/output/display/avatar_display.h"
+#include "facet/output/display/renderer.h"
 #include "facet/firmware/user_file.h"
 #include "test_data.h"
 
@@ -52,6 +53,17 @@ TEST(CalibrationOverlay, EachStateSaysWhatToDoAndHowFar) {
   EXPECT_EQ(o.target_weights[size_t(tracker::arkit_index("jawOpen"))], 0);
   EXPECT_EQ(text(o.detail), "accepted 2 of 3");
 
+  // The unguided capture (--unguided 300): the frames watched and those kept, not "accepted".
+  CalibrationProgress u;
+  u.prompt = "unguided", u.instruction = "move your head and face as you like";
+  u.prompt_index = 1, u.prompts = 1, u.accepted = 12, u.hold = 60, u.captured = 12, u.watched = 85, u.watch = 300;
+  fill_prompt_overlay(u, &tracked, o);
+  EXPECT_EQ(text(o.heading), "Calibration  (no prompts)");
+  EXPECT_EQ(text(o.instruction), "Move your head and face as you like");
+  EXPECT_EQ(text(o.detail), "watched 85 of 300 frames, kept 12   -   you: yaw 12, pitch -3, roll 5");
+  EXPECT_NEAR(o.progress, 85.0 / 300, 1e-6);
+  EXPECT_FALSE(o.show_target) << "no pose asked for";
+
   p.state = "training", p.progress = 0.45, p.captured = 62;
   fill_prompt_overlay(p, nullptr, o);
   EXPECT_EQ(text(o.heading), "Calibration  step 3 of 4  -  62 frames captured");
@@ -81,19 +93,28 @@ TEST(CalibrationScreen, NoneWithoutAnEnabledDisplayOrWhenItCannotOpen) {
   EXPECT_EQ(CalibrationScreen::open({no_font}), nullptr);
 }
 
-TEST(CalibrationScreen, ACalibrationCallsTheHooksInOrderAndTheScreenShowsThem) {
-  FACET_REQUIRE_DATA("video/franck.mp4");
-  const std::string dir = test::scratch_dir("calibrate_screen");
-  SinkConfig display{"display", true, 2,
-                     nlohmann::json{{"width", 320}, {"height", 180}, {"mp4", ""}, {"png_dir", dir + "/frames"}}};
-  auto screen = CalibrationScreen::open({display});
-  if (!screen) GTEST_SKIP() << "no offscreen display here (EGL surfaceless or the font)";
+// An offscreen screen writing DIR/frames/frame_*.png; nullptr where EGL or the font is missing.
+std::unique_ptr<CalibrationScreen> offscreen_screen(const std::string& dir, int w, int h) {
+  return CalibrationScreen::open({SinkConfig{
+      "display", true, 2, nlohmann::json{{"width", w}, {"height", h}, {"mp4", ""}, {"png_dir", dir + "/frames"}}}});
+}
 
+// A calibration of NAME over the franck replay, as fast as it reads, into DIR/users.
+CalibrateRequest franck_request(const std::string& dir, const std::string& name) {
   CalibrateRequest rq;
-  rq.name = "alice";
+  rq.name = name;
   rq.users_dir = dir + "/users";
   rq.camera_uri = "replay:" + test::data_dir() + "/video/franck.mp4?pace=fast";
   rq.tracker.dem_async = false;
+  return rq;
+}
+
+TEST(CalibrationScreen, ACalibrationCallsTheHooksInOrderAndTheScreenShowsThem) {
+  FACET_REQUIRE_DATA("video/franck.mp4");
+  const std::string dir = test::scratch_dir("calibrate_screen");
+  auto screen = offscreen_screen(dir, 320, 180);
+  if (!screen) GTEST_SKIP() << "no offscreen display here (EGL surfaceless or the font)";
+  CalibrateRequest rq = franck_request(dir, "alice");
   rq.prompt_frames = 4;  // 17 prompts × 4 frames: too few accepted, refused before the fit
   struct Post {
     bool frame;
@@ -161,6 +182,70 @@ TEST(CalibrationScreen, ACalibrationCallsTheHooksInOrderAndTheScreenShowsThem) {
   ASSERT_FALSE(first.empty());
   const int red_first = red_pixels(first);
   EXPECT_LT(red_first, red / 4);
+}
+
+// facetd --calibrate NAME --unguided N: the screen says how many frames were watched of N and how
+// many kept, and its bar is the share watched (not the frames kept of their most). A real unguided
+// calibration over franck (40 frames, refused for more frames required than it can give).
+TEST(CalibrationScreen, TheUnguidedCaptureShowsTheFramesWatchedAndKept) {
+  FACET_REQUIRE_DATA("video/franck.mp4");
+  const std::string dir = test::scratch_dir("calibrate_screen_unguided");
+  constexpr int kW = 320, kH = 180, kWatch = 40;
+  auto screen = offscreen_screen(dir, kW, kH);
+  if (!screen) GTEST_SKIP() << "no offscreen display here (EGL surfaceless or the font)";
+  CalibrateRequest rq = franck_request(dir, "franck");
+  rq.unguided_frames = kWatch;
+  rq.min_frames = 1000;
+  std::vector<CalibrationProgress> frames;
+  CalibrationProgress end;
+  rq.on_progress = [&](const CalibrationProgress& p) { end = p; };
+  screen->attach(rq);
+  const auto hooked = rq.on_frame;
+  rq.on_frame = [&](const hal::FramePtr& f, const tracker::TrackResult& r, const CalibrationProgress& p) {
+    frames.push_back(p);
+    hooked(f, r, p);
+  };
+  std::atomic<bool> cancel{false};
+  EXPECT_EQ(run_calibration(rq, cancel), 1);
+  ASSERT_EQ(frames.size(), size_t(kWatch));
+  EXPECT_EQ(end.state, "refused");
+  for (size_t i = 0; i < frames.size(); ++i) {
+    SCOPED_TRACE(i);
+    EXPECT_EQ(frames[i].watched, int(i + 1));
+    EXPECT_EQ(frames[i].watch, kWatch);
+    EXPECT_LE(frames[i].accepted, frames[i].watched);
+    EXPECT_EQ(frames[i].captured, frames[i].accepted);
+  }
+  const int kept = frames.back().accepted;
+  EXPECT_GE(kept, 1);
+  EXPECT_LT(kept, kWatch) << "the frames kept, not those watched";
+  EXPECT_EQ(end.captured, kept) << "the count shown is the count the fit would get";
+  EXPECT_EQ(screen->frames_shown(), uint64_t(kWatch) + 1);
+  screen.reset();
+
+  // Frame 19 (the 20th watched): its detail and a bar at 20 / 40, measured on the PNG along the
+  // layout's bar.
+  ds::PromptOverlay o;
+  fill_prompt_overlay(frames[19], nullptr, o);
+  char want[64];
+  std::snprintf(want, sizeof want, "watched 20 of 40 frames, kept %d", frames[19].accepted);
+  EXPECT_EQ(text(o.detail), want);
+  auto font = ds::find_font("");
+  ASSERT_TRUE(font) << font.error().message;
+  auto atlas = ds::build_glyph_atlas(*font, ds::prompt_text_sizes(kH));
+  ASSERT_TRUE(atlas) << atlas.error().to_string();
+  ds::PromptLayout l;
+  ds::layout_prompt(o, *atlas, kW, kH, ds::RendererOptions{}.pip_fraction, l);
+  ASSERT_GT(l.bar_back.w, 40);
+  const cv::Mat img = cv::imread(dir + "/frames/frame_000019.png");
+  ASSERT_FALSE(img.empty());
+  const int row = l.bar_back.y + l.bar_back.h / 2;
+  int filled = 0;
+  for (int x = l.bar_back.x; x < l.bar_back.x + l.bar_back.w; ++x) {
+    const cv::Vec3b px = img.at<cv::Vec3b>(row, x);
+    filled += px[0] > px[2] + 80;  // the normal tone's blue (BGR)
+  }
+  EXPECT_NEAR(filled, 0.5 * l.bar_back.w, 1.0) << "the bar is the share watched";
 }
 
 }  // namespace

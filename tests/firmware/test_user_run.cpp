@@ -118,8 +118,9 @@ TEST(UserRun, AnUnguidedCalibrationWatchesTheFramesAndPicksSomeWithoutPrompts) {
     tracked += r.state == tracker::TrackState::kTracking;
     EXPECT_TRUE(f);
     EXPECT_EQ(p.prompt, "unguided");
-    EXPECT_EQ(p.accepted, frames);  // frames watched so far
-    EXPECT_EQ(p.hold, 40);
+    EXPECT_EQ(p.watched, frames);  // frames watched so far, of 40
+    EXPECT_EQ(p.watch, 40);
+    EXPECT_LE(p.accepted, frames);  // kept so far
   };
   const std::atomic<bool> cancel{false};
   EXPECT_EQ(run_calibration(rq, cancel), 1);

@@ -409,6 +409,14 @@ TEST(UnguidedCapture, ChoosesSharpTrackedFramesAcrossPosesAndExpressions) {
   ASSERT_FALSE(got.empty());
   EXPECT_EQ(got.front().frame.prompt, train::kUnguidedFront);
   EXPECT_LE(got.size(), size_t(o.max_frames));
+  EXPECT_EQ(pick.kept(), int(got.size()));
+  o.max_frames = 100;  // uncapped: every distinct frame of the bins
+  train::UnguidedCapture all(o);
+  for (long k = 0; k < 40; ++k) {
+    all.offer(k, sharp, result(k % 2 ? 17 : 1, 0, 0));
+    EXPECT_EQ(all.kept(), int(all.frames().size())) << k;
+  }
+  EXPECT_EQ(all.kept(), 4) << "two bins of 2";
   std::map<std::string, std::vector<long>> by_name;
   bool jaw = false;
   for (const auto& s : got) {

@@ -83,6 +83,15 @@ size_t UnguidedCapture::expression_bins() const {
   return size_t(std::count_if(expression_.begin(), expression_.end(), [](const auto& b) { return !b.second.empty(); }));
 }
 
+int UnguidedCapture::kept() const {
+  std::vector<long> at;
+  for (const auto* bins : {&pose_, &expression_})
+    for (const auto& b : *bins)
+      for (const Entry& e : b.second) at.push_back(e.frame->index);
+  std::sort(at.begin(), at.end());
+  return std::min(o_.max_frames, int(std::unique(at.begin(), at.end()) - at.begin()));
+}
+
 // Keeps the `cap` best-scoring entries at least min_gap frames apart: a new entry displaces the
 // worse ones it is too close to, or the bin's worst when the bin is full.
 bool UnguidedCapture::insert(std::vector<Entry>& bin, const Entry& e, int cap) const {

@@ -115,6 +115,9 @@ class UnguidedCapture {
   long blurred() const { return blurred_; }
   size_t pose_bins() const { return pose_.size(); }
   size_t expression_bins() const;
+  // The frames kept so far: how many frames() would return now (distinct frames over the bins, at
+  // most max_frames). Cheap (no image copied).
+  int kept() const;
 
  private:
   struct Entry {
