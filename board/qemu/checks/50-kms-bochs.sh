@@ -2,13 +2,16 @@
 # facetd's display sink with the kms backend (DRM/KMS + GBM + EGL; Mesa's software rasteriser, as
 # bochs has no render driver) on bochs-drm, qemu's bochs-display: the host takes a screendump over
 # QMP while facetd shows the avatar, and the picture is checked. Also the driver's resources as
-# facet reads them (facet-avatar kms-dump, the snapshot fixtures' recorder).
+# facet reads them (facet-avatar kms-dump, the snapshot fixtures' recorder), and the calibration's
+# prompt overlay on that screen (kms-bochs-prompt; its ~1 min under TCG is why the VM's bound is
+# 420 s rather than 300).
 # Shares its VM with 51-kms-vkms.sh (a boot saved) and leaves it a kernel without bochs-drm: with
 # both cards present facet's display sink on card1 dropped every frame (docs/emulated-board.md).
 # facet-vm-group: kms
+# facet-vm-timeout: 420
 . "$(dirname "$0")/lib.sh"
 . "$(dirname "$0")/kms.sh"
-plan kms-dump-bochs kms-bochs-screen
+plan kms-dump-bochs kms-bochs-screen kms-bochs-prompt
 
 bochs=$(load_card bochs bochs-drm)
 
@@ -25,6 +28,7 @@ bochs_screen() {
   reply=$(host_request screendump bochs)
   stop_facetd bochs
   case "$reply" in ok\ *) ;; *) die "screendump: $reply" ;; esac
+  echo "${reply#ok }" > /tmp/bochs-avatar.path  # the avatar alone: kms-bochs-prompt's reference
   python3 - "${reply#ok }" << 'EOF' || die "$(tail -n1 /tmp/py.err)"
 import sys
 def bad(msg):
@@ -57,8 +61,142 @@ if centre < 0.5:
 EOF
 }
 
+# The calibration's prompt overlay on the same screen (docs/display.md "Prompt overlay"): facetd
+# --calibrate with the display sink on kms, one frame per prompt, the camera stalling after 5
+# frames (stall_at counts from 0): the screen holds prompt 5's frame, read back by a screendump; then
+# SIGTERM: the cancelled end, held 3 s on kms, read back too. Both against the avatar-only
+# screendump of kms-bochs-screen, by the overlay's exact colours (prompt_overlay.cpp: the bar and
+# the text's fully covered pixels are opaque): the bar's back and fill where the layout puts them
+# (centred in the panel x 8..444, its bottom pad ending at y 472), its fill = progress × width
+# within 1 px; the end's white instruction and red detail inside the panel; none of these colours
+# in the avatar-only frame. The two frames are written as PNGs to the guest log folder.
+bochs_prompt() {
+  [ -s "$clip" ] || die "no sample clip in the run folder"
+  [ -n "$bochs" ] || die "no bochs-drm card"
+  local avatar reply capture pid i last summary='^calibrate: prompt [a-z_0-9+-]+: [a-z ]+, [0-9]+/[0-9]+ accepted'
+  local dumps=()
+  avatar=$(cat /tmp/bochs-avatar.path 2> /dev/null) || true
+  [ -s "$avatar" ] || die "no avatar-only screendump (kms-bochs-screen takes it)"
+  cat > /tmp/bochs-cal.json << JSON
+{ "schema_version": 1, "board": "qemu",
+  "camera": { "uri": "replay:$clip?stall_at=5&stall_ms=600000" },
+  "sinks": { "display": { "backend": "kms", "device": "$bochs", "mode": "640x480", "pip": false } },
+  "log_level": "info" }
+JSON
+  spawn cal /tmp/cal.out /tmp/cal.err "$bin/facetd" --board qemu --board-dir "$FACET_ROOT/board" \
+    --config /tmp/bochs-cal.json --calibrate alice --prompt-frames 1 --users-dir /tmp/cal-users
+  pid=$(cat /tmp/cal.pid)
+  # Prompt 6 begun: frame 5, the last before the stall, has been judged and drawn (a frame judged
+  # later would change the summaries' count the bar is checked against).
+  wait_for 150 grep -q "^calibrate: prompt 6/" /tmp/cal.err ||
+    { kill -TERM "$pid"; die "the calibration did not reach prompt 6: $(tail -n 2 /tmp/cal.err | tr '\n' ' ')"; }
+  sleep 1  # its page flip
+  reply=$(host_request screendump bochs-prompt)
+  case "$reply" in ok\ *) capture=${reply#ok } ;; *) kill -TERM "$pid"; die "screendump: $reply" ;; esac
+  kill -TERM "$pid"
+  # The end (drawn, then held 3 s): screendumps until facetd has exited.
+  for i in $(seq 1 40); do
+    [ -s /tmp/cal.rc ] && break
+    reply=$(host_request screendump "bochs-end$i")
+    case "$reply" in ok\ *) dumps+=("${reply#ok }") ;; esac
+  done
+  wait_for 30 test -s /tmp/cal.rc || die "facetd --calibrate did not end after SIGTERM"
+  grep -E "^calibrate: prompt|^calibrate:   accepted|calibration screen|warn|error" /tmp/cal.err | tail -n 16
+  cat /tmp/cal.out
+  grep -q "calibration screen: the prompts on the display sink (kms)" /tmp/cal.err ||
+    die "no calibration screen on kms: $(grep 'calibration screen' /tmp/cal.err)"
+  grep -q "^calibrate=cancelled" /tmp/cal.out || die "not cancelled: $(cat /tmp/cal.out)"
+  # The frame on screen is the last summarised prompt's ("calibrate: prompt NAME: skipped, A/H
+  # accepted ..."), the N-th: its bar is (N - 1 + A/H) / 17.
+  last=$(grep -E "$summary" /tmp/cal.err | tail -n 1)
+  [ -n "$last" ] || die "no prompt summary in the log"
+  python3 - "$avatar" "$capture" "$(grep -c -E "$summary" /tmp/cal.err)" \
+    "$(sed -E 's/.*, ([0-9]+)\/([0-9]+) accepted.*/\1 \2/' <<< "$last")" "${dumps[@]}" << 'PY' || die "$(tail -n1 /tmp/py.err)"
+import re, struct, sys, zlib
+def bad(msg):
+    open("/tmp/py.err", "w").write(msg + "\n")
+    sys.exit(msg)
+W, H = 640, 480
+def load(path):
+    parts = open(path, "rb").read().split(b"\n", 3)
+    if parts[0] != b"P6" or tuple(map(int, parts[1].split())) != (W, H):
+        bad(f"{path}: not a {W}x{H} P6 screendump: {parts[:2]}")
+    return parts[3]
+def where(pix, rgb):  # the pixels of exactly this colour, (x, y)
+    pat = re.compile(b"(?=" + re.escape(bytes(rgb)) + b")")
+    return [(i // 3 % W, i // 3 // W) for i in (m.start() for m in pat.finditer(pix)) if i % 3 == 0]
+def png(pix, path):  # to look at
+    raw = b"".join(b"\0" + pix[3 * W * y:3 * W * (y + 1)] for y in range(H))
+    chunk = lambda t, d: struct.pack(">I", len(d)) + t + d + struct.pack(">I", zlib.crc32(t + d))
+    open(path, "wb").write(b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", struct.pack(">IIBBBBB", W, H, 8, 2, 0, 0, 0)) +
+                           chunk(b"IDAT", zlib.compress(raw, 1)) + chunk(b"IEND", b""))
+FILL, BACK, RED, WHITE = (90, 170, 255), (60, 64, 76), (255, 96, 80), (255, 255, 255)
+PANEL_X0, PANEL_X1, PANEL_Y1 = 8, 445, 472  # layout_prompt at 640x480 (margin 8, the PiP's 28 % kept free)
+avatar, capture = load(sys.argv[1]), load(sys.argv[2])
+index, (accepted, hold) = int(sys.argv[3]), map(int, sys.argv[4].split())
+ends = sys.argv[5:]
+progress = (index - 1 + accepted / hold) / 17
+for name, rgb in ("fill", FILL), ("back", BACK), ("red", RED):
+    if len(where(avatar, rgb)) > 3:
+        bad(f"the avatar-only frame has {len(where(avatar, rgb))} pixels of the overlay's {name}: the measure cannot tell")
+png(capture, "/out/kms-bochs-prompt-capture.png")
+# The capture's frame: the bar, a solid rectangle of back with the fill from its left.
+fill, back = where(capture, FILL), where(capture, BACK)
+per_row = {}
+for x, y in fill + back:
+    per_row[y] = per_row.get(y, 0) + 1
+rows = sorted(y for y, n in per_row.items() if n > 100)
+if not rows:
+    bad(f"no progress bar on the screen ({len(fill)} fill, {len(back)} back pixels)")
+if rows != list(range(rows[0], rows[-1] + 1)):
+    bad(f"the bar's rows are not contiguous: {rows}")
+spans = set()
+for y in rows:
+    fx = sorted(x for x, yy in fill if yy == y)
+    bx = sorted(x for x, yy in back if yy == y)
+    x0 = min(fx + bx)
+    if fx != list(range(x0, x0 + len(fx))) or bx != list(range(x0 + len(fx), x0 + len(fx) + len(bx))):
+        bad(f"row {y}: the fill does not run from the bar's left with the back after it")
+    spans.add((x0, len(fx), len(fx) + len(bx)))
+if len(spans) != 1:
+    bad(f"the bar's rows differ: {sorted(spans)}")
+(x0, filled, width), = spans
+pad = x0 - PANEL_X0
+print(f"capture: prompt {index} ({accepted}/{hold} accepted): bar x {x0}..{x0 + width - 1}, rows {rows[0]}..{rows[-1]}, "
+      f"filled {filled} of {width} px = {filled / width:.3f}; progress {progress:.3f} ({progress * width:.1f} px)")
+if x0 + width + pad != PANEL_X1 or rows[-1] + 1 + pad != PANEL_Y1:
+    bad(f"the bar is not where the layout puts it: pad {pad}, right {x0 + width + pad} (want {PANEL_X1}), "
+        f"bottom {rows[-1] + 1 + pad} (want {PANEL_Y1})")
+if abs(filled - progress * width) > 1:
+    bad(f"the bar is filled {filled} px; the progress {progress:.3f} of {width} px is {progress * width:.1f}")
+# The end: "Cancelled" (white, large) and its reason in red inside the panel, no bar.
+shown = []
+for path in ends:
+    pix = load(path)
+    red = where(pix, RED)
+    if len(red) > 30:
+        shown.append((path, pix, red))
+if not shown:
+    bad(f"none of {len(ends)} screendumps after SIGTERM shows the end's red detail")
+path, end, red = shown[-1]
+png(end, "/out/kms-bochs-prompt-end.png")
+band = lambda pts: [p for p in pts if PANEL_X0 + pad <= p[0] < PANEL_X1 - pad and 240 <= p[1] < PANEL_Y1 - pad]
+white, white_avatar = band(where(end, WHITE)), band(where(avatar, WHITE))
+print(f"end: {len(shown)} of {len(ends)} screendumps after SIGTERM show it; {path}: {len(red)} red pixels at y "
+      f"{min(y for _, y in red)}..{max(y for _, y in red)}, x {min(x for x, _ in red)}..{max(x for x, _ in red)}; "
+      f"{len(white)} white in the panel's text area (the avatar-only frame: {len(white_avatar)})")
+if len(band(red)) != len(red):
+    bad(f"{len(red) - len(band(red))} red pixels outside the panel's text area")
+if len(white) < 100 or len(white_avatar) > len(white) // 4:
+    bad(f"the end's instruction: {len(white)} white pixels in the panel, {len(white_avatar)} in the avatar-only frame")
+if where(end, FILL):
+    bad("the end shows a progress bar")
+PY
+}
+
 check kms-dump-bochs kms_dump "$bochs" bochs
 check kms-bochs-screen bochs_screen
+check kms-bochs-prompt bochs_prompt
 # For the next script of the group: no bochs card (facetd has ended; nothing else holds it).
 rmmod bochs 2> /dev/null || echo "rmmod bochs failed: $(lsmod | grep bochs)"
 done_
