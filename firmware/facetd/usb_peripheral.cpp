@@ -263,6 +263,10 @@ std::optional<UvcRequest> take_uvc_request(std::vector<SinkConfig>& sinks, const
 }
 
 namespace {
+
+// FfsFunction's events (a control response the host did not read) as facetd warnings.
+void log_ffs_event(const std::string& line) { FACET_LOG_WARN("%s", line.c_str()); }
+
 // After the UDC is bound: the streamer finds the gadget's video node and opens it.
 Result<std::unique_ptr<usb::UvcStreamer>> start_uvc(const usb::Gadget& gadget, const std::string& udc,
                                                    const usb::UvcFunctionSpec& spec, const usb::UvcOptions& opt) {
@@ -318,6 +322,7 @@ Result<std::unique_ptr<UsbPeripheral>> UsbPeripheral::start(const BoardProfile& 
     p->control_ = &control;
     p->ffs_ = std::make_unique<usb::FfsFunction>(p->gadget_.paths().ffs_mount, layout, p->head_tracker_.get(),
                                                  u.control ? &control : nullptr, p->dfu_.get());
+    p->ffs_->set_event_log(log_ffs_event);
     if (auto r = p->ffs_->start(); !r) return undo(r.error());
     if (p->ffs_->winusb_refused())
       FACET_LOG_WARN("usb: the kernel refused the WINUSB OS descriptor; Windows needs WinUSB installed for facetctl");
@@ -377,6 +382,7 @@ void UsbPeripheral::dfu_switch_main() {
     for (int attempt = 0; attempt < 30; ++attempt) {
       next = std::make_unique<usb::FfsFunction>(gadget_.paths().ffs_mount, l, head_tracker_.get(),
                                                 layout_.control ? control_ : nullptr, dfu_.get());
+      next->set_event_log(log_ffs_event);
       started = next->start();
       if (started) break;
       std::this_thread::sleep_for(std::chrono::milliseconds(100));

@@ -6,6 +6,7 @@ add_library(facet_usb
   ffs.cpp
   control.cpp
   ffs_function.cpp
+  endpoint_write.cpp
   dhcp.cpp
   head_tracker_sink.cpp
   uvc/control.cpp

@@ -13,6 +13,7 @@
 
 #include "facet/hal/clock.h"
 #include "facet/output/usb/dfu.h"
+#include "facet/output/usb/endpoint_write.h"
 
 namespace facet::output::usb {
 namespace {
@@ -27,21 +28,11 @@ class FdEp0 final : public Ep0Io {
   int fd_;
 };
 
-void wake_handler(int) {}
-
 // Sets its flag when the thread function returns, however it returns.
 struct ExitFlag {
   std::atomic<bool>& flag;
   ~ExitFlag() { flag = true; }
 };
-
-void install_wake_signal() {
-  struct sigaction sa {};
-  sa.sa_handler = wake_handler;
-  sigemptyset(&sa.sa_mask);
-  sa.sa_flags = 0;  // no SA_RESTART: a blocked endpoint read/write returns EINTR
-  sigaction(SIGUSR2, &sa, nullptr);
-}
 
 Result<void> write_blob(int fd, const std::vector<uint8_t>& b, const std::string& what, const std::string& path) {
   ssize_t n = ::write(fd, b.data(), b.size());
@@ -115,6 +106,7 @@ FfsFunction::Counters FfsFunction::counters() const {
   c.head_tracker_reports = reports_;
   c.control_requests = requests_;
   c.io_errors = io_errors_;
+  c.responses_dropped = dropped_;
   return c;
 }
 
@@ -186,6 +178,10 @@ void FfsFunction::control_main() {
   ExitFlag exit{ctl_exited_};
   int out_fd = -1, in_fd = -1;
   ControlServer server(*control_);
+  EndpointWriter writer;  // its timer signals this thread
+  if (!writer.bounded())
+    event("usb control: no write deadline (timer_create: " + std::string(std::strerror(writer.timer_error())) +
+          "): a response the host does not read holds the channel");
   std::vector<uint8_t> buf(16 * 1024);
   while (!stop_) {
     if (!wait_enabled()) break;
@@ -209,16 +205,42 @@ void FfsFunction::control_main() {
       }
       continue;
     }
+    bool host_gone = false;  // a response timed out: the rest of this batch is dropped unsent
     for (const auto& resp : server.feed({buf.data(), size_t(n)}, hal::monotonic_ns())) {
-      ssize_t w = ::write(in_fd, resp.data(), resp.size());
-      if (w != ssize_t(resp.size())) ++io_errors_;
+      if (host_gone) {
+        drop_response(resp, "an earlier response of its batch was not read");
+        continue;
+      }
+      auto o = writer.write(in_fd, resp, kControlResponseTimeoutNs, stop_);
       // A response that is a multiple of the packet size needs a zero-length packet to end it.
-      if (w > 0 && resp.size() % kBulkPacketHs == 0) (void)::write(in_fd, resp.data(), 0);
+      if (o.end == EndpointWriter::End::kWritten && resp.size() % kBulkPacketHs == 0)
+        o = writer.write(in_fd, {}, kControlResponseTimeoutNs, stop_);
+      if (o.end == EndpointWriter::End::kTimedOut) {
+        host_gone = true;
+        drop_response(resp, "the host did not read it in " + std::to_string(kControlResponseTimeoutNs / 1'000'000'000) +
+                                " s (" + std::to_string(o.written) + " bytes had gone out)");
+      } else if (o.end == EndpointWriter::End::kFailed) {
+        ++io_errors_;
+      } else if (o.end == EndpointWriter::End::kStopped) {
+        break;
+      }
     }
     requests_ = server.counters().requests;
   }
   if (out_fd >= 0) ::close(out_fd);
   if (in_fd >= 0) ::close(in_fd);
+}
+
+void FfsFunction::drop_response(std::span<const uint8_t> resp, const std::string& why) {
+  const uint64_t total = ++dropped_;
+  const uint8_t op = resp.size() > 3 ? uint8_t(resp[3] & ~kResponseBit) : 0;
+  const unsigned seq = resp.size() > 5 ? unsigned(resp[4] | resp[5] << 8) : 0;
+  event("usb control: the response to " + std::string(op_name(op)) + " (sequence " + std::to_string(seq) + ", " +
+        std::to_string(resp.size()) + " bytes) dropped: " + why + "; " + std::to_string(total) + " dropped since start");
+}
+
+void FfsFunction::event(const std::string& line) {
+  if (on_event_) on_event_(line);
 }
 
 }  // namespace facet::output::usb

@@ -140,6 +140,21 @@ TEST(Facetd, VersionNamesTheModelsTheTrackerLoads) {
   EXPECT_NE(value_of(last, "detect_model_sha256"), value_of(last, "tracking_model_sha256"));
 }
 
+TEST(Facetd, HelpsCalibrationSynopsisNamesEachOfItsOptions) {
+  std::string dir = facet::test::scratch_dir("facetd");
+  std::string out;
+  ASSERT_EQ(run({"--help"}, dir, &out), 0);
+  // The synopsis of --calibrate: from its line to the next synopsis line.
+  const size_t b = out.find("facetd --calibrate NAME");
+  ASSERT_NE(b, std::string::npos) << out;
+  const std::string syn = out.substr(b, out.find("       facetd ", b) - b);
+  for (const char* opt : {"--camera URI", "--config FILE", "--board NAME", "--users-dir DIR", "--prompt-frames N",
+                          "--unguided N", "--train-threads N"}) {
+    EXPECT_NE(syn.find(opt), std::string::npos) << opt << " is not in the synopsis: " << syn;
+    EXPECT_NE(out.find(std::string("\n  ") + opt), std::string::npos) << opt << " has no line of its own";
+  }
+}
+
 TEST(Facetd, CheckConfigNamesEveryInvalidFieldAndFails) {
   std::string dir = facet::test::scratch_dir("facetd");
   std::ofstream(dir + "/bad.json") << R"({"schema_version": 1, "camera": {"uri": "", "timeout_ms": 5},

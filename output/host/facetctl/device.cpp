@@ -139,10 +139,10 @@ Result<std::unique_ptr<ControlChannel>> ControlChannel::open(const std::string& 
   if (int ce = libusb_claim_interface(c->h_, c->interface_); ce != 0)
     return unexpected<Error>(usb_error(ce, "claim the control interface " + std::to_string(c->interface_)));
   // A response no one read (the interface's previous program died or gave up between a request
-  // and its response) holds the device's control endpoint: FunctionFS's write waits until the host
-  // takes it, and the device reads no request meanwhile. Take what is pending first (reads of
-  // 100 ms until one times out; at most 16 responses); seen in the emulated board after a
-  // facetctl was killed during its status polling (docs/emulated-board.md).
+  // and its response) holds the device's control endpoint until the device drops it (3 s,
+  // usb::kControlResponseTimeoutNs; a device before that bound held it for good). Take what is
+  // pending first (reads of 100 ms until one times out; at most 16 responses), so that this
+  // program's requests need not wait for that deadline (docs/emulated-board.md).
   std::vector<uint8_t> stale(16 * 1024);
   for (int i = 0; i < 16; ++i) {
     int got = 0;

@@ -7,9 +7,11 @@
 #   usb-users              facetctl users names a truncated file's problem and accepts a file this
 #                          script encoded from user_file.h's format; delete-user: a missing user is
 #                          ENOENT naming it, a bad name EINVAL, an existing one is gone
-#   usb-control-unread    a PC program sends a request and exits without reading the response
-#                          (raw usbfs, frames from the protocol doc): the device's FunctionFS write
-#                          of it waits for the host; the next facetctl still gets its answers
+#   usb-control-unread     a PC program sends a request and exits without reading the response
+#                          (raw usbfs, frames from the protocol doc); a second raw program, with no
+#                          drain, sends another: the device drops the unread response at its deadline
+#                          (3 s, logged), takes the request within 3 + 15 s and the first response
+#                          read is the new one; facetctl then gets its answers
 #   usb-calibrate-refused  facetctl calibrate: one frame per prompt, so at most 17 of the 30 frames
 #                          needed: `refused` naming why, exit 1; the device's log has all 17 prompts
 #                          and the same count; nothing written
@@ -123,11 +125,17 @@ PY
   ctl users | grep -c '"name"' | grep -qx 1 || die "the listing after the delete: $(ctl users | tr -s ' \n' ' ')"
 }
 
-unread() {
-  # status (0x01), sequence 7, sent through usbfs (USBDEVFS_CLAIMINTERFACE, USBDEVFS_BULK) to the
-  # vendor interface's bulk OUT endpoint; the program then closes the device without reading.
-  python3 - << 'PY' || die "$(tail -n1 /tmp/py.err)"
-import ctypes, fcntl, glob, os, struct, sys, zlib
+# The device's deadline for a response the host does not read (ffs_function.h
+# kControlResponseTimeoutNs: 3 s) and this check's margin over it (TCG under load).
+resp_deadline_s=3
+resp_margin_s=15
+# usbraw.py send-only | ask: a PC program on raw usbfs (USBDEVFS_CLAIMINTERFACE, USBDEVFS_BULK) to the
+# vendor interface's bulk pair, frames from docs/usb-control-protocol.md; no drain before its request.
+#   send-only  sends status (0x01, sequence 7) and exits without reading the response
+#   ask T      sends users-list (0x0F, sequence 8) with a T-second OUT timeout, then reads IN until
+#              a whole frame (T s): it must be the users-list response, not the status one
+cat > /tmp/usbraw.py << 'PY'
+import ctypes, errno, fcntl, glob, os, struct, sys, time, zlib
 def bad(m):
     open("/tmp/py.err", "w").write(m + "\n"); print(m); sys.exit(1)
 dev = None
@@ -136,25 +144,67 @@ for d in glob.glob("/sys/bus/usb/devices/*"):
         if open(d + "/idVendor").read().strip() == "1209" and open(d + "/idProduct").read().strip() == "0001": dev = d
     except OSError: pass
 if not dev: bad("no 1209:0001 in sysfs")
-ifn = ep_out = None
+ifn = ep_out = ep_in = None
 for i in glob.glob(dev + "/" + os.path.basename(dev) + ":*"):
     if open(i + "/bInterfaceClass").read().strip() != "ff": continue
-    ifn = int(open(i + "/bInterfaceNumber").read(), 16)
     for e in glob.glob(i + "/ep_*"):
-        if open(e + "/type").read().strip() == "Bulk" and open(e + "/direction").read().strip() == "out":
-            ep_out = int(open(e + "/bEndpointAddress").read(), 16)
-if ifn is None or ep_out is None: bad("no vendor interface with a bulk OUT endpoint under %s" % dev)
+        if open(e + "/type").read().strip() != "Bulk": continue
+        ifn = int(open(i + "/bInterfaceNumber").read(), 16)
+        a = int(open(e + "/bEndpointAddress").read(), 16)
+        if open(e + "/direction").read().strip() == "out": ep_out = a
+        else: ep_in = a
+if ifn is None or ep_out is None or ep_in is None: bad("no vendor interface with a bulk pair under %s" % dev)
 node = "/dev/bus/usb/%03d/%03d" % (int(open(dev + "/busnum").read()), int(open(dev + "/devnum").read()))
-b = b"fc" + bytes([1, 0x01]) + struct.pack("<HHI", 7, 0, 0)
-b += struct.pack("<I", zlib.crc32(b))
 fd = os.open(node, os.O_RDWR)
 fcntl.ioctl(fd, 0x8004550F, bytearray(struct.pack("I", ifn)), True)  # USBDEVFS_CLAIMINTERFACE
-data = ctypes.create_string_buffer(b, len(b))
-n = fcntl.ioctl(fd, 0xC0185502, bytearray(struct.pack("IIIxxxxQ", ep_out, len(b), 3000, ctypes.addressof(data))), True)  # USBDEVFS_BULK
-if n != len(b): bad("usbfs sent %d of %d bytes" % (n, len(b)))
-os.close(fd)
-print("sent status (sequence 7, %d bytes) to interface %d, endpoint 0x%02x of %s; exited without reading" % (len(b), ifn, ep_out, node))
+def bulk(ep, buf, n, timeout_s):  # USBDEVFS_BULK: bytes transferred
+    return fcntl.ioctl(fd, 0xC0185502, bytearray(struct.pack("IIIxxxxQ", ep, n, int(timeout_s * 1000), ctypes.addressof(buf))), True)
+def send(op, seq, timeout_s):
+    b = b"fc" + bytes([1, op]) + struct.pack("<HHI", seq, 0, 0)
+    b += struct.pack("<I", zlib.crc32(b))
+    n = bulk(ep_out, ctypes.create_string_buffer(b, len(b)), len(b), timeout_s)
+    if n != len(b): bad("usbfs sent %d of %d bytes" % (n, len(b)))
+    return len(b)
+t0 = time.monotonic()
+if sys.argv[1] == "send-only":
+    n = send(0x01, 7, 3)
+    os.close(fd)
+    open("/tmp/unread.t", "w").write("%.3f" % time.monotonic())
+    print("sent status (sequence 7, %d bytes) to interface %d, endpoint 0x%02x of %s; exited without reading" % (n, ifn, ep_out, node))
+    sys.exit(0)
+limit = float(sys.argv[2])
+try:
+    send(0x0F, 8, limit)
+except OSError as e:
+    bad("users-list (sequence 8) not taken by the device in %.0f s (%s): its control endpoint is still held by the unread response" % (limit, errno.errorcode.get(e.errno, e.errno)))
+sent = time.monotonic() - t0
+got = b""
+buf = ctypes.create_string_buffer(16384)
+while len(got) < 12 or len(got) < 16 + struct.unpack_from("<I", got, 8)[0]:
+    left = limit - (time.monotonic() - t0)
+    if left <= 0: bad("no whole response in %.0f s (%d bytes read)" % (limit, len(got)))
+    try:
+        n = bulk(ep_in, buf, 16384, left)
+    except OSError as e:
+        bad("reading the response: %s (%d bytes read)" % (errno.errorcode.get(e.errno, e.errno), len(got)))
+    got += buf.raw[:n]
+op, seq, status, plen = struct.unpack_from("<BHHI", got, 3)
+if got[:3] != b"fc\x01": bad("not a frame: %r" % got[:12])
+if (op, seq) != (0x8F, 8): bad("the first response read is op 0x%02x sequence %d, not users-list's (0x8f, 8): the unread one was delivered" % (op, seq))
+if zlib.crc32(got[:12 + plen]) != struct.unpack_from("<I", got, 12 + plen)[0]: bad("CRC mismatch")
+if status != 0 or b'"users"' not in got[12:12 + plen]: bad("users-list: status %d %r" % (status, got[12:12 + plen][:120]))
+t7 = float(open("/tmp/unread.t").read())
+print("users-list (sequence 8) sent %.2f s after the unread status, taken after %.2f s, its response (%d bytes, status 0) read %.2f s after the unread status; nothing else before it" % (t0 - t7, sent, len(got), time.monotonic() - t7))
 PY
+
+unread() {
+  python3 /tmp/usbraw.py send-only || die "$(tail -n1 /tmp/py.err)"
+  # A second raw program, without facetctl's drain: the device must have dropped the unread
+  # response (within its deadline) and read this request.
+  python3 /tmp/usbraw.py ask $((resp_deadline_s + resp_margin_s)) || die "$(tail -n1 /tmp/py.err)"
+  grep 'usb control: ' /tmp/cd.err | grep 'dropped' || true
+  grep -q "usb control: the response to status (sequence 7, [0-9]* bytes) dropped: the host did not read it in $resp_deadline_s s" /tmp/cd.err ||
+    die "facetd did not log the dropped response: $(grep 'usb control' /tmp/cd.err | tail -n 2 | tr '\n' ' ')"
   local t0 t1
   t0=$(date +%s.%N)
   ctl status > /tmp/st2.out 2>&1 || die "facetctl status after an unread response: $(tail -n 2 /tmp/st2.out | tr '\n' ' ')"

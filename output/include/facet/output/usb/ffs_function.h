@@ -6,7 +6,7 @@
 //   head-tracker thread writes input report 3 to its interrupt endpoint when HeadTracker says one
 //                       is due (reporting and power on, at the requested period)
 //   control thread      reads the bulk OUT endpoint into ControlServer and writes its responses
-//                       to bulk IN
+//                       to bulk IN, each within kControlResponseTimeoutNs (EndpointWriter)
 // FunctionFS endpoint I/O blocks until the host transfers (FunctionFS has no poll() on endpoint
 // files), so these threads never touch the tracker's path; stop() wakes them with SIGUSR2 (a
 // no-op handler installed without SA_RESTART) and joins them. Call Gadget::unbind() before
@@ -15,9 +15,19 @@
 // Ownership: borrows the HeadTracker and the ControlHandler (both must outlive stop()); owns the
 // fds and threads. Thread safety: start()/stop() from one thread; the head-tracker sink only
 // touches HeadTracker (which locks).
+//
+// A response the host does not read (its program died between request and response) would hold
+// the control thread in its write, and no later request would be read. Each response write is
+// therefore bounded: at kControlResponseTimeoutNs after it began, the kernel dequeues it (see
+// endpoint_write.h), the response is dropped (never sent later; the rest of its batch too),
+// counted (Counters::responses_dropped) and reported through the event log naming its opcode and
+// sequence; the channel then reads the next request. A host that retries the same request (same
+// sequence) gets the response again from ControlServer.
 
 #include <atomic>
 #include <condition_variable>
+#include <functional>
+#include <span>
 #include <mutex>
 #include <string>
 #include <thread>
@@ -28,11 +38,18 @@
 
 namespace facet::output::usb {
 
+// How long a control response may wait for the host to read it (a live host reads within
+// milliseconds: its IN transfer is already pending when the response is written).
+inline constexpr int64_t kControlResponseTimeoutNs = 3'000'000'000;
+
 class FfsFunction {
  public:
   struct Counters {
     uint64_t ep0_events = 0, stalls = 0, head_tracker_reports = 0, control_requests = 0, io_errors = 0;
+    uint64_t responses_dropped = 0;  // control responses the host did not read in time
   };
+  // One line per event worth a log line (a dropped response); called on the control thread.
+  using EventLog = std::function<void(const std::string&)>;
 
   // `dfu` serves the DFU interface when layout.dfu (borrowed; must outlive stop()).
   FfsFunction(std::string mount_dir, FfsLayout layout, HeadTracker* head_tracker, ControlHandler* control,
@@ -44,6 +61,8 @@ class FfsFunction {
   // Opens ep0, writes the blobs (EINVAL from the kernel names the blob), starts the ep0 thread;
   // the endpoint threads start once ENABLE arrives. Errors name the file.
   Result<void> start();
+  // Before start(): where events go (default: nowhere).
+  void set_event_log(EventLog log) { on_event_ = std::move(log); }
   void stop();
   Counters counters() const;
   // True when the kernel refused the MS OS (WINUSB) descriptor and the function runs without it.
@@ -54,6 +73,8 @@ class FfsFunction {
   void head_tracker_main();
   void control_main();
   bool wait_enabled();  // false when stopping
+  void drop_response(std::span<const uint8_t> resp, const std::string& why);
+  void event(const std::string& line);
   std::string ep_path(int index) const;
 
   std::string dir_;
@@ -69,7 +90,8 @@ class FfsFunction {
   std::condition_variable cv_;
   bool enabled_ = false;
   std::thread ep0_thread_, ht_thread_, ctl_thread_;
-  std::atomic<uint64_t> ep0_events_{0}, stalls_{0}, reports_{0}, requests_{0}, io_errors_{0};
+  std::atomic<uint64_t> ep0_events_{0}, stalls_{0}, reports_{0}, requests_{0}, io_errors_{0}, dropped_{0};
+  EventLog on_event_;
 };
 
 }  // namespace facet::output::usb

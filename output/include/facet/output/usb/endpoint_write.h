@@ -1,0 +1,68 @@
+#pragma once
+// Bounded writes to a FunctionFS IN endpoint file.
+//
+// A synchronous FunctionFS endpoint write (Linux 6.1 drivers/usb/gadget/function/f_fs.c,
+// ffs_epfile_io) queues one USB request and sleeps until the host has taken all of it; endpoint
+// files have no poll(), and O_NONBLOCK only bounds the wait for the endpoint's mutex and for ENABLE,
+// not the transfer. A signal ends the sleep: the kernel dequeues the request (usb_ep_dequeue),
+// waits for its completion and returns EINTR, or the byte count when the transfer completed
+// meanwhile. EndpointWriter relies on that: a POSIX timer aimed at the writing thread sends
+// SIGUSR2 (a no-op handler without SA_RESTART, wake_signal()) at the deadline and every 50 ms
+// after it until the write is out, so a write entered just after the first signal is still cut.
+//
+// Thread safety: one EndpointWriter per thread; create, use and destroy it on that thread (its
+// timer signals the creating thread). The signal disposition is process-wide (idempotent).
+
+#include <time.h>
+
+#include <atomic>
+#include <cstddef>
+#include <cstdint>
+#include <span>
+#include <string>
+
+namespace facet::output::usb {
+
+// Installs SIGUSR2 → no-op, without SA_RESTART: a blocked endpoint read/write returns EINTR.
+void install_wake_signal();
+
+class EndpointWriter {
+ public:
+  enum class End {
+    kWritten,   // every byte went out
+    kTimedOut,  // the deadline passed first: `written` bytes went out, the rest never will
+    kStopped,   // `stop` was set when the write was interrupted (a shutdown's SIGUSR2)
+    kFailed,    // a write error other than EINTR (error = errno; ESHUTDOWN: the host deconfigured)
+  };
+  struct Outcome {
+    End end = End::kFailed;
+    size_t written = 0;
+    int error = 0;
+  };
+
+  // Creates the timer for the calling thread and installs the wake signal. When the kernel
+  // refuses the timer (EAGAIN/ENOMEM), bounded() is false and write() is unbounded.
+  EndpointWriter();
+  ~EndpointWriter();
+  EndpointWriter(const EndpointWriter&) = delete;
+  EndpointWriter& operator=(const EndpointWriter&) = delete;
+
+  bool bounded() const { return have_timer_; }
+  int timer_error() const { return timer_error_; }  // errno of timer_create when !bounded()
+
+  // Writes all of `bytes` to the blocking fd `fd` (a FunctionFS IN endpoint file: all or nothing;
+  // a pipe: possibly in parts) and gives up `timeout_ns` (> 0, CLOCK_MONOTONIC) after the call.
+  // Empty `bytes` is one zero-length write (a USB zero-length packet). `stop` is read after each
+  // interruption.
+  Outcome write(int fd, std::span<const uint8_t> bytes, int64_t timeout_ns, const std::atomic<bool>& stop);
+
+ private:
+  void arm(int64_t first_ns);
+  timer_t timer_{};
+  bool have_timer_ = false;
+  int timer_error_ = 0;
+};
+
+const char* to_string(EndpointWriter::End end);  // "written", "timed out", "stopped", "failed"
+
+}  // namespace facet::output::usb

@@ -1,0 +1,139 @@
+// EndpointWriter (the control channel's bounded response write) on pipes: a pipe nobody reads
+// blocks a write the way an IN endpoint nobody reads does; the real FunctionFS behaviour (EINTR
+// after the kernel's dequeue) is checked in the emulated board (usb-control-unread).
+#include <gtest/gtest.h>
+
+#include <fcntl.h>
+#include <pthread.h>
+#include <signal.h>
+#include <sys/ioctl.h>
+#include <unistd.h>
+
+#include <atomic>
+#include <thread>
+#include <vector>
+
+#include "facet/output/usb/endpoint_write.h"
+
+using namespace facet::output::usb;
+
+namespace {
+
+struct Pipe {
+  int r = -1, w = -1;
+  Pipe() {
+    int fds[2];
+    EXPECT_EQ(::pipe2(fds, O_CLOEXEC), 0);
+    r = fds[0];
+    w = fds[1];
+  }
+  ~Pipe() {
+    if (r >= 0) ::close(r);
+    if (w >= 0) ::close(w);
+  }
+  int pending() const {
+    int n = -1;
+    ::ioctl(r, FIONREAD, &n);
+    return n;
+  }
+};
+
+std::vector<uint8_t> pattern(size_t n) {
+  std::vector<uint8_t> b(n);
+  for (size_t i = 0; i < n; ++i) b[i] = uint8_t(i * 7 + i / 251);
+  return b;
+}
+
+constexpr int64_t kLong = 600'000'000'000;  // never reached by a passing test
+
+}  // namespace
+
+TEST(EndpointWrite, WritesEverythingAReaderTakesInParts) {
+  Pipe p;
+  const auto data = pattern(1 << 20);  // 16 times a pipe's default capacity: many partial writes
+  std::vector<uint8_t> got;
+  std::thread reader([&] {
+    std::vector<uint8_t> buf(4096);
+    for (;;) {
+      ssize_t n = ::read(p.r, buf.data(), buf.size());
+      if (n <= 0) break;
+      got.insert(got.end(), buf.begin(), buf.begin() + n);
+    }
+  });
+  std::atomic<bool> stop{false};
+  EndpointWriter w;
+  ASSERT_TRUE(w.bounded()) << "timer_create: errno " << w.timer_error();
+  auto o = w.write(p.w, data, kLong, stop);
+  ::close(p.w);
+  p.w = -1;
+  reader.join();
+  EXPECT_EQ(o.end, EndpointWriter::End::kWritten);
+  EXPECT_EQ(o.written, data.size());
+  EXPECT_EQ(got, data);
+}
+
+TEST(EndpointWrite, GivesUpAtTheDeadlineWhenNobodyReadsAndSaysHowMuchWentOut) {
+  Pipe p;
+  const auto data = pattern(1 << 20);
+  std::atomic<bool> stop{false};
+  EndpointWriter w;
+  auto o = w.write(p.w, data, 100'000'000, stop);
+  EXPECT_EQ(o.end, EndpointWriter::End::kTimedOut);
+  EXPECT_LT(o.written, data.size());
+  EXPECT_EQ(size_t(p.pending()), o.written);  // what the pipe holds is what the writer counted
+  // The writer is usable again, and its timer was disarmed: a write that fits goes out whole.
+  std::vector<uint8_t> all(size_t(p.pending()));
+  ASSERT_EQ(::read(p.r, all.data(), all.size()), ssize_t(all.size()));
+  EXPECT_TRUE(std::equal(all.begin(), all.end(), data.begin()));
+  const auto small = pattern(100);
+  o = w.write(p.w, small, kLong, stop);
+  EXPECT_EQ(o.end, EndpointWriter::End::kWritten);
+  EXPECT_EQ(p.pending(), 100);
+}
+
+TEST(EndpointWrite, AnEmptyWriteIsOneZeroLengthWrite) {
+  Pipe p;
+  std::atomic<bool> stop{false};
+  EndpointWriter w;
+  auto o = w.write(p.w, {}, kLong, stop);
+  EXPECT_EQ(o.end, EndpointWriter::End::kWritten);
+  EXPECT_EQ(o.written, 0u);
+  EXPECT_EQ(p.pending(), 0);
+}
+
+TEST(EndpointWrite, StopsWhenInterruptedWithStopSet) {
+  Pipe p;
+  const auto data = pattern(1 << 20);
+  std::atomic<bool> stop{false};
+  std::atomic<bool> done{false};
+  EndpointWriter::Outcome o;
+  install_wake_signal();  // before any signal, as FfsFunction::start() does
+  std::thread writer([&] {
+    EndpointWriter w;
+    o = w.write(p.w, data, kLong, stop);
+    done = true;
+  });
+  // As FfsFunction::stop() does: set the flag, then signal until the thread is out.
+  stop = true;
+  while (!done) {
+    pthread_kill(writer.native_handle(), SIGUSR2);
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
+  writer.join();
+  EXPECT_EQ(o.end, EndpointWriter::End::kStopped);
+  EXPECT_LT(o.written, data.size());
+}
+
+TEST(EndpointWrite, AWriteErrorIsReportedWithItsErrno) {
+  int fd = ::open("/dev/null", O_RDONLY | O_CLOEXEC);
+  ASSERT_GE(fd, 0);
+  std::atomic<bool> stop{false};
+  EndpointWriter w;
+  const auto data = pattern(10);
+  auto o = w.write(fd, data, kLong, stop);
+  ::close(fd);
+  EXPECT_EQ(o.end, EndpointWriter::End::kFailed);
+  EXPECT_EQ(o.error, EBADF);
+  EXPECT_EQ(o.written, 0u);
+  EXPECT_STREQ(to_string(o.end), "failed");
+}
