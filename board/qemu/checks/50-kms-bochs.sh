@@ -94,11 +94,12 @@ JSON
   reply=$(host_request screendump bochs-prompt)
   case "$reply" in ok\ *) capture=${reply#ok } ;; *) kill -TERM "$pid"; die "screendump: $reply" ;; esac
   kill -TERM "$pid"
-  # The end (drawn, then held 3 s): screendumps until facetd has exited.
-  for i in $(seq 1 40); do
+  # The end (drawn, then held 3 s): screendumps until facetd has exited (at most 100, ~1 MB each).
+  for i in $(seq 1 100); do
     [ -s /tmp/cal.rc ] && break
     reply=$(host_request screendump "bochs-end$i")
     case "$reply" in ok\ *) dumps+=("${reply#ok }") ;; esac
+    sleep 0.3
   done
   wait_for 30 test -s /tmp/cal.rc || die "facetd --calibrate did not end after SIGTERM"
   grep -E "^calibrate: prompt|^calibrate:   accepted|calibration screen|warn|error" /tmp/cal.err | tail -n 16
