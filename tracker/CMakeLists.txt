@@ -81,7 +81,8 @@ target_link_libraries(facet_tracker_bench PUBLIC facet_tracker_train)
 # facet-eval synthetic's renderer and scoring: a library, so the tracker tests use the same code
 # without dlib.
 add_library(facet_eval_synthetic bench/eval/eval_synthetic.cpp bench/eval/eval_robustness.cpp bench/eval/rest_jitter.cpp
-                                bench/eval/synthetic_gaze.cpp bench/eval/eval_user.cpp)
+                                bench/eval/synthetic_gaze.cpp bench/eval/eval_user.cpp
+                                bench/eval/label_error.cpp)
 target_link_libraries(facet_eval_synthetic PUBLIC facet_tracker_bench PRIVATE opencv_videoio opencv_imgcodecs)
 
 add_executable(facet-model bench/tools/facet_model.cpp)

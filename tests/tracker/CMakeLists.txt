@@ -30,3 +30,4 @@ facet_add_test(tracker_user_model_test SOURCES test_user_model.cpp LIBS facet_ev
 target_include_directories(tracker_user_model_test PRIVATE ${PROJECT_SOURCE_DIR}/tests/tracker/model)
 facet_add_test(tracker_still_head_test SOURCES test_still_head.cpp ${PROJECT_SOURCE_DIR}/tracker/bench/eval/still_head.cpp
                LIBS facet_tracker_bench LABELS "unit")
+facet_add_test(tracker_label_error_test SOURCES test_label_error.cpp LIBS facet_eval_synthetic LABELS "unit")

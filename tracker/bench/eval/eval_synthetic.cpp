@@ -93,6 +93,11 @@ and a yaw sweep with the jaw half open. Each face is tracked from the searching 
                       create_user_tracker and by the generic Tracker: per segment the frames on the user
                       model, NME and expr_mae (needs --faces 2 or more)
   --user-brow-views P  share of the views with a brow movement alone (UserSetOptions::p_brow_expression)
+  --user-label-oracle none|bias|systematic|truth  a diagnostic: the captured points replaced before the
+                      fit by the truth plus their error's bias (the face's mean, truth-normalised), plus
+                      bias and condition (the prompt's mean: the noise removed), or the truth itself;
+                      every run prints per_user_label_error lines (eval/label_error.h: the tracked and
+                      looked points' and the labels' error split into bias, condition and noise)
   --user-starts L[,L..]  also the 2013 runtime (tracker_tuning.h shape_starts): the user cascade from the L
                       training shapes nearest the previous frame's, their median ("user_startsL" lines);
                       with --still N each mode's rest jitter ("per_user_rest" lines)

@@ -11,6 +11,7 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include "eval/evaluation_tracker.h"
+#include "eval/label_error.h"
 #include "eval/rest_jitter.h"
 #include "facet/tracker/face_detector.h"
 #include "facet/tracker/tracker_tuning.h"
@@ -134,6 +135,12 @@ PerUserOptions per_user_options(const Args& args) {
   o.capture_inits = int(args.integer("user-capture-inits", o.capture_inits, 0, 9));
   o.capture_weight = args.number("user-capture-weight", o.capture_weight, 0, 1);
   o.write_calibration = args.get("user-write-calibration");
+  if (const std::string oracle = args.get("user-label-oracle"); !oracle.empty()) {
+    for (LabelOracle k : {LabelOracle::kNone, LabelOracle::kBias, LabelOracle::kSystematic, LabelOracle::kTruth})
+      if (oracle == label_oracle_name(k)) o.label_oracle = k;
+    if (oracle != label_oracle_name(o.label_oracle))
+      throw std::runtime_error("--user-label-oracle: '" + oracle + "' is not none, bias, systematic or truth");
+  }
   o.switch_faces = args.has("user-switch");
   for (std::string rest = args.get("user-starts"); !rest.empty();) {
     const size_t comma = rest.find(',');
@@ -260,6 +267,7 @@ int run_per_user(const PerUserOptions& options, const Args& args, const std::vec
   std::vector<ModeFigures> all_starts(options.starts.size());  // the user cascade from L starts, per L
   std::vector<RestJitter> rest_starts(options.starts.size());
   double fit_s = 0, set_s = 0, train_s = 0;
+  std::vector<LabelErrorSplit> splits[3];  // per face: the tracked points, the looked points, the labels
   for (const Candidate& c : faces) {
     const std::string& name = c.fit.name;
     SequenceRenderer renderer(profiler, set.images[c.index], c.fit, mode);
@@ -278,7 +286,7 @@ int run_per_user(const PerUserOptions& options, const Args& args, const std::vec
     auto cal_evals = track_sequence(generic, renderer, cal, name + " calibration", int(cal.size()), nullptr, keep);
     if (!cal_evals) return error(cal_evals.error().to_string(), 1);
     std::vector<train::CapturedFrame> captured;
-    std::vector<Landmarks2d> captured_truth;
+    std::vector<Landmarks2d> captured_truth, captured_tracked;
     double capture_nme = 0;
     for (size_t i = 0; i < cal.size(); ++i)
       if (is_capture(cal[i]) && (*cal_evals)[i].tracked) {
@@ -288,6 +296,7 @@ int run_per_user(const PerUserOptions& options, const Args& args, const std::vec
                                               : tracked});
         capture_nme += (*cal_evals)[i].nme;
         captured_truth.push_back((*cal_evals)[i].truth_landmarks);
+        captured_tracked.push_back(tracked);
       }
     double looked_nme = 0;
     for (size_t i = 0; i < captured.size(); ++i) looked_nme += 100 * (captured[i].landmarks - captured_truth[i]).colwise().norm().mean() /
@@ -299,6 +308,22 @@ int run_per_user(const PerUserOptions& options, const Args& args, const std::vec
     }
     if (captured.size() < 10) return error(name + ": only " + std::to_string(captured.size()) + " frames captured", 1);
     capture_nme /= double(captured.size());
+    // The captured points' error split by what the face's frames share (label_error.h), the tracked
+    // and the looked points; --user-label-oracle then replaces the looked points by a part of it.
+    std::vector<std::string> conditions;
+    std::vector<Landmarks2d> looked;
+    for (const train::CapturedFrame& f : captured) conditions.push_back(f.prompt), looked.push_back(f.landmarks);
+    const LabelErrorSplit tracked_split = split_label_error(captured_tracked, captured_truth, conditions),
+                          looked_split = split_label_error(looked, captured_truth, conditions);
+    splits[0].push_back(tracked_split), splits[1].push_back(looked_split);
+    for (int g = 0; g < kNumGroups; ++g)
+      std::printf("per_user_label_error face=%s points=tracked %s\nper_user_label_error face=%s points=looked %s\n", name.c_str(),
+                  describe(tracked_split.groups[size_t(g)], g).c_str(), name.c_str(), describe(looked_split.groups[size_t(g)], g).c_str());
+    for (size_t i = 0; i < captured.size(); ++i)
+      if (options.label_oracle != LabelOracle::kNone)
+        captured[i].landmarks = options.label_oracle == LabelOracle::kTruth  ? captured_truth[i]
+                                : options.label_oracle == LabelOracle::kBias ? looked_split.truth_plus_bias[i]
+                                                                             : looked_split.truth_plus_systematic[i];
 
     // 2. The user model, its training set and cascade; from the second round on, each captured
     // frame's points are averaged with the last round's user cascade's look at it (self-training).
@@ -365,6 +390,14 @@ int run_per_user(const PerUserOptions& options, const Args& args, const std::vec
       std::fprintf(stderr, "facet-eval synthetic --per-user: %s round %d: label NME %.2f%% (expression prompts' %zu frames %.2f%%)\n",
                    name.c_str(), round + 1, label_nme, n_expr, label_nme_expr);
     }
+    {
+      std::vector<Landmarks2d> labels(captured.size());
+      for (size_t i = 0; i < captured.size(); ++i)
+        for (int k = 0; k < kNumLandmarks; ++k) labels[i].col(k) << tset->landmarks[i][2 * size_t(k)], tset->landmarks[i][2 * size_t(k) + 1];
+      splits[2].push_back(split_label_error(labels, captured_truth, conditions));
+      for (int g = 0; g < kNumGroups; ++g)
+        std::printf("per_user_label_error face=%s points=labels %s\n", name.c_str(), describe(splits[2].back().groups[size_t(g)], g).c_str());
+    }
     fit_s += t_fit, set_s += t_set, train_s += t_train;
 
     if (options.switch_faces) {
@@ -420,6 +453,12 @@ int run_per_user(const PerUserOptions& options, const Args& args, const std::vec
     std::fflush(stdout);
   }
   if (!options.write_calibration.empty()) return 0;
+  for (int s = 0; s < 3; ++s) {
+    const auto m = mean_label_error(splits[s]);
+    for (int g = 0; g < kNumGroups; ++g)
+      std::printf("per_user_label_error_mean faces=%zu points=%s oracle=%s %s\n", splits[s].size(), s == 0 ? "tracked" : s == 1 ? "looked" : "labels",
+                  label_oracle_name(options.label_oracle), describe(m[size_t(g)], g).c_str());
+  }
   print_mode("generic", all_generic);
   print_mode("identity", all_identity);
   print_mode("user", all_user);

@@ -40,6 +40,14 @@ bool is_capture(const SequenceStep& s);
 
 // The --user-* options (facet-eval synthetic --help). Read before the faces are fitted, so that a
 // malformed or out-of-range number is refused at once, naming the option (hal::Args throws).
+// --user-label-oracle (a bench diagnostic, never the device's): the looked points replaced before the
+// fit by the truth, or by the truth plus a part of their error (label_error.h): "bias" (noise and
+// condition removed), "systematic" (bias + condition: the noise removed).
+enum class LabelOracle { kNone, kBias, kSystematic, kTruth };
+inline const char* label_oracle_name(LabelOracle o) {
+  return o == LabelOracle::kBias ? "bias" : o == LabelOracle::kSystematic ? "systematic" : o == LabelOracle::kTruth ? "truth" : "none";
+}
+
 struct PerUserOptions {
   train::UserFitOptions fit;
   train::UserSetOptions set;
@@ -49,6 +57,7 @@ struct PerUserOptions {
   double capture_weight = 0.5;
   std::string write_calibration;  // --user-write-calibration DIR
   bool switch_faces = false;      // --user-switch
+  LabelOracle label_oracle = LabelOracle::kNone;  // --user-label-oracle
   std::vector<int> starts;        // --user-starts L[,L..]: also the 2013 runtime (TrackerTuning::shape_starts)
 };
 PerUserOptions per_user_options(const Args& args);

@@ -472,7 +472,7 @@ int main(int argc, char** argv) try {
                                      "user-keep-d", "user-ferns", "user-stages", "user-oversample", "user-threads",
                                      "user-capture-inits", "user-capture-weight", "user-rounds",
                                      "user-write-calibration", "user-prompt-prior", "user-neutral-prior",
-                                     "user-model-expressions", "user-keep-d-expression", "user-starts", "user-brow-views"});
+                                     "user-model-expressions", "user-keep-d-expression", "user-starts", "user-brow-views", "user-label-oracle"});
     }
   }
   hal::Args args(argc, argv, flags, options);
