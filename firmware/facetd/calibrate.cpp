@@ -1,6 +1,7 @@
 // facetd --calibrate (calibrate.h).
 #include "calibrate.h"
 
+#include <sys/resource.h>
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -37,6 +38,14 @@ struct AtExit {
 
 double seconds_since(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+// The process's CPU time so far (user + system, all threads), s: the budget is CPU time on
+// one core, which a loaded machine's wall times do not show.
+double cpu_seconds() {
+  rusage u{};
+  getrusage(RUSAGE_SELF, &u);
+  return double(u.ru_utime.tv_sec + u.ru_stime.tv_sec) + 1e-6 * double(u.ru_utime.tv_usec + u.ru_stime.tv_usec);
 }
 
 tracker::Landmarks2d to_landmarks(const tracker::TrackResult& r) {
@@ -112,6 +121,7 @@ nlohmann::json to_json(const CalibrationProgress& p) {
 
 int run_calibration(const CalibrateRequest& rq, const std::atomic<bool>& cancel) {
   const auto t_start = std::chrono::steady_clock::now();
+  const double cpu_start = cpu_seconds();
   CalibrationProgress prog;
   auto post = [&] {
     if (rq.on_progress) rq.on_progress(prog);
@@ -286,6 +296,13 @@ int run_calibration(const CalibrateRequest& rq, const std::atomic<bool>& cancel)
     auto generic_track = tracker::Cascade::load(paths.tracking.empty() ? paths.detect : paths.tracking, true);
     if (!generic_track) return end("failed", "tracking cascade: " + generic_track.error().message);
     auto t0 = std::chrono::steady_clock::now();
+    double cpu0 = cpu_seconds();
+    const double capture_cpu_s = cpu0 - cpu_start;  // with the start-up (models, camera)
+    auto cpu_since = [&] {
+      const double now = cpu_seconds(), d = now - cpu0;
+      cpu0 = now;
+      return d;
+    };
     std::vector<trn::CapturedFrame> frames;
     auto step = [&](const char* state, double done) {
       prog.state = state, prog.progress = done;
@@ -298,7 +315,7 @@ int run_calibration(const CalibrateRequest& rq, const std::atomic<bool>& cancel)
       check_cancel();
     }
     step("fitting", 0);
-    const double look_s = seconds_since(t0);
+    const double look_s = seconds_since(t0), look_cpu_s = cpu_since();
     t0 = std::chrono::steady_clock::now();
     const bool known = rq.tracker.camera.known();
     const tracker::PinholeCamera start{known ? rq.tracker.camera.focal_px(width, height) : 1.2 * std::max(width, height),
@@ -309,7 +326,7 @@ int run_calibration(const CalibrateRequest& rq, const std::atomic<bool>& cancel)
                  known ? " (camera known)" : " (and the camera's f)");
     auto user = trn::fit_user(*model, frames, start, fo);
     if (!user) return end("failed", "user fit: " + user.error().message);
-    const double fit_s = seconds_since(t0);
+    const double fit_s = seconds_since(t0), fit_cpu_s = cpu_since();
     std::fprintf(stderr, "calibrate: user fit: residual %.2f%%, f %.0f px (%.1f s)\n", user->mean_nme_3d,
                  user->camera.focal_px, fit_s);
     check_cancel();
@@ -333,7 +350,7 @@ int run_calibration(const CalibrateRequest& rq, const std::atomic<bool>& cancel)
     label_only.views_per_frame = 0;
     auto labels = trn::user_training_set(profiler, check_frames, check_user, label_only);
     if (!labels) return end("failed", "check labels: " + labels.error().message);
-    const double set_s = seconds_since(t0);
+    const double set_s = seconds_since(t0), set_cpu_s = cpu_since();
     check_cancel();
     auto detector = tracker::FaceDetector::create();
     if (!detector) return end("failed", detector.error().message);
@@ -356,7 +373,7 @@ int run_calibration(const CalibrateRequest& rq, const std::atomic<bool>& cancel)
       }
     });
     if (!cascade) return end("failed", "training: " + cascade.error().message);
-    const double train_s = seconds_since(t0);
+    const double train_s = seconds_since(t0), train_cpu_s = cpu_since();
 
     // 3. The check on the held-out frames.
     step("checking", 0);
@@ -410,9 +427,10 @@ int run_calibration(const CalibrateRequest& rq, const std::atomic<bool>& cancel)
     prog.state = "ok", prog.progress = 1, prog.message = path;
     post();
     std::printf("calibrate=ok user=%s file=%s bytes=%zu%s train_images=%zu pairs=%zu look_s=%.1f fit_s=%.1f set_s=%.1f "
-                "train_s=%.1f total_s=%.1f\n",
+                "train_s=%.1f total_s=%.1f capture_cpu_s=%.1f look_cpu_s=%.1f fit_cpu_s=%.1f set_cpu_s=%.1f train_cpu_s=%.1f cpu_s=%.1f\n",
                 rq.name.c_str(), path.c_str(), size_t(fs::file_size(path, ec)), figures.c_str(), rep.images, rep.pairs,
-                look_s, fit_s, set_s, train_s, seconds_since(t_start));
+                look_s, fit_s, set_s, train_s, seconds_since(t_start), capture_cpu_s, look_cpu_s, fit_cpu_s, set_cpu_s,
+                train_cpu_s, cpu_seconds() - cpu_start);
     return 0;
   } catch (const Cancelled&) {
     prog.state = "cancelled", prog.message = "cancelled: nothing written";
