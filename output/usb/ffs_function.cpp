@@ -213,12 +213,13 @@ void FfsFunction::control_main() {
       }
       auto o = writer.write(in_fd, resp, kControlResponseTimeoutNs, stop_);
       // A response that is a multiple of the packet size needs a zero-length packet to end it.
-      if (o.end == EndpointWriter::End::kWritten && resp.size() % kBulkPacketHs == 0)
-        o = writer.write(in_fd, {}, kControlResponseTimeoutNs, stop_);
+      const bool zlp = o.end == EndpointWriter::End::kWritten && resp.size() % kBulkPacketHs == 0;
+      if (zlp) o = writer.write(in_fd, {}, kControlResponseTimeoutNs, stop_);
       if (o.end == EndpointWriter::End::kTimedOut) {
         host_gone = true;
+        // No byte count otherwise: an interrupted endpoint write reports none (endpoint_write.h).
         drop_response(resp, "the host did not read it in " + std::to_string(kControlResponseTimeoutNs / 1'000'000'000) +
-                                " s (" + std::to_string(o.written) + " bytes had gone out)");
+                                " s" + (zlp ? " (its bytes went out, its zero-length end did not)" : ""));
       } else if (o.end == EndpointWriter::End::kFailed) {
         ++io_errors_;
       } else if (o.end == EndpointWriter::End::kStopped) {

@@ -7,9 +7,12 @@
 #include <pthread.h>
 #include <signal.h>
 #include <sys/ioctl.h>
+#include <time.h>
 #include <unistd.h>
 
 #include <atomic>
+#include <cerrno>
+#include <chrono>
 #include <thread>
 #include <vector>
 
@@ -81,7 +84,11 @@ TEST(EndpointWrite, GivesUpAtTheDeadlineWhenNobodyReadsAndSaysHowMuchWentOut) {
   EXPECT_EQ(o.end, EndpointWriter::End::kTimedOut);
   EXPECT_LT(o.written, data.size());
   EXPECT_EQ(size_t(p.pending()), o.written);  // what the pipe holds is what the writer counted
-  // The writer is usable again, and its timer was disarmed: a write that fits goes out whole.
+  // Disarmed: no refire (SIGUSR2 every 50 ms while armed) interrupts this thread's next blocking
+  // call (a signal pending at the disarm was delivered as write() returned).
+  timespec nap{0, 300'000'000}, left{};
+  EXPECT_EQ(::nanosleep(&nap, &left), 0) << "interrupted (errno " << errno << "): the timer still fires";
+  // The writer is usable again: a write that fits goes out whole.
   std::vector<uint8_t> all(size_t(p.pending()));
   ASSERT_EQ(::read(p.r, all.data(), all.size()), ssize_t(all.size()));
   EXPECT_TRUE(std::equal(all.begin(), all.end(), data.begin()));
@@ -113,6 +120,10 @@ TEST(EndpointWrite, StopsWhenInterruptedWithStopSet) {
     o = w.write(p.w, data, kLong, stop);
     done = true;
   });
+  // The writer blocked in its write: the pipe full (1 MB does not fit), nobody reading.
+  const int capacity = ::fcntl(p.w, F_GETPIPE_SZ);
+  ASSERT_GT(capacity, 0);
+  while (p.pending() < capacity) std::this_thread::sleep_for(std::chrono::milliseconds(1));
   // As FfsFunction::stop() does: set the flag, then signal until the thread is out.
   stop = true;
   while (!done) {
@@ -121,7 +132,7 @@ TEST(EndpointWrite, StopsWhenInterruptedWithStopSet) {
   }
   writer.join();
   EXPECT_EQ(o.end, EndpointWriter::End::kStopped);
-  EXPECT_LT(o.written, data.size());
+  EXPECT_EQ(o.written, size_t(capacity)) << "what went out before the interruption";
 }
 
 TEST(EndpointWrite, AWriteErrorIsReportedWithItsErrno) {

@@ -7,8 +7,10 @@
 // not the transfer. A signal ends the sleep: the kernel dequeues the request (usb_ep_dequeue),
 // waits for its completion and returns EINTR, or the byte count when the transfer completed
 // meanwhile. EndpointWriter relies on that: a POSIX timer aimed at the writing thread sends
-// SIGUSR2 (a no-op handler without SA_RESTART, wake_signal()) at the deadline and every 50 ms
-// after it until the write is out, so a write entered just after the first signal is still cut.
+// SIGUSR2 (a no-op handler without SA_RESTART, install_wake_signal()) at the deadline and every
+// 50 ms after it until the write is out, so a write entered just after the first signal is still
+// cut. EINTR carries no count: packets of a dequeued request may have reached the host (its
+// req->actual), so on an endpoint `written` is 0 after a timeout whatever went out.
 //
 // Thread safety: one EndpointWriter per thread; create, use and destroy it on that thread (its
 // timer signals the creating thread). The signal disposition is process-wide (idempotent).
@@ -30,8 +32,9 @@ class EndpointWriter {
  public:
   enum class End {
     kWritten,   // every byte went out
-    kTimedOut,  // the deadline passed first: `written` bytes went out, the rest never will
-    kStopped,   // `stop` was set when the write was interrupted (a shutdown's SIGUSR2)
+    kTimedOut,  // the deadline passed first: `written` bytes counted as out (a pipe's exact
+                // count; an endpoint's 0, see above), the rest never goes
+    kStopped,   // `stop` was set before the write or when it was interrupted (a shutdown's SIGUSR2)
     kFailed,    // a write error other than EINTR (error = errno; ESHUTDOWN: the host deconfigured)
   };
   struct Outcome {

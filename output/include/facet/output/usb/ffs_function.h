@@ -22,7 +22,9 @@
 // endpoint_write.h), the response is dropped (never sent later; the rest of its batch too),
 // counted (Counters::responses_dropped) and reported through the event log naming its opcode and
 // sequence; the channel then reads the next request. A host that retries the same request (same
-// sequence) gets the response again from ControlServer.
+// sequence, opcode and payload) gets the response again from ControlServer's cache only when it was
+// the last request answered without an error; any other (an error's, or an earlier one of the
+// dropped batch) runs again.
 
 #include <atomic>
 #include <condition_variable>
