@@ -28,6 +28,10 @@ if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND CMAKE_CXX_COMPILER_VERSION VERSION_G
   # (the release and aarch64 presets); the -O2 and -O0 builds do without.
   add_compile_options("$<$<AND:$<COMPILE_LANGUAGE:CXX>,$<CONFIG:Release>>:SHELL:-include ${CMAKE_SOURCE_DIR}/cmake/gcc12_header_warnings.h>")
 endif()
+# Executables and modules keep their debug info zlib-compressed (about 4x smaller; gdb, valgrind and
+# ASan's symboliser read it): uncompressed, a fresh build and the sanitizer build took ~9 GB, and
+# session 17's CI run ran out of disk while linking.
+add_link_options(LINKER:--compress-debug-sections=zlib)
 if(FACET_NATIVE)
   add_compile_options(-march=native)
 endif()
