@@ -344,7 +344,13 @@ Result<std::unique_ptr<UsbPeripheral>> UsbPeripheral::start(const BoardProfile& 
                      p->gadget_.dir().c_str());
     } else if (auto r = usb::configure_interface(p->ncm_ifname_, usb::kDeviceIp, usb::kPrefixLength); !r) {
       FACET_LOG_WARN("%s", r.error().message.c_str());  // the PC can still set its address statically
-    } else if (u.dhcp) {
+    } else {
+      p->link_watch_ = std::make_unique<usb::LinkWatch>(p->ncm_ifname_, [](bool failed, const std::string& line) {
+        if (failed) FACET_LOG_WARN("%s", line.c_str());
+        else FACET_LOG_INFO("%s", line.c_str());
+      });
+    }
+    if (p->link_watch_ && u.dhcp) {
       p->dhcp_ = std::make_unique<usb::DhcpServer>();
       if (auto d = p->dhcp_->start(p->ncm_ifname_); !d) {
         FACET_LOG_WARN("%s", d.error().message.c_str());
@@ -415,6 +421,7 @@ void UsbPeripheral::stop() {
   }
   if (uvc_) uvc_->stop();  // closing the node disconnects the gadget; the unbind follows at once
   if (auto r = gadget_.unbind(); !r) FACET_LOG_WARN("%s", r.error().message.c_str());
+  link_watch_.reset();
   if (dhcp_) dhcp_->stop();
   if (ffs_) ffs_->stop();
   if (auto r = gadget_.teardown(); !r) FACET_LOG_WARN("%s", r.error().message.c_str());

@@ -156,6 +156,7 @@ class UsbPeripheral {
   std::unique_ptr<output::usb::HeadTracker> head_tracker_;
   std::unique_ptr<output::usb::FfsFunction> ffs_;
   std::unique_ptr<output::usb::DhcpServer> dhcp_;
+  std::unique_ptr<output::usb::LinkWatch> link_watch_;  // re-announces the link to a PC that missed it
   std::unique_ptr<output::usb::UvcStreamer> uvc_;
   output::usb::UvcOptions uvc_options_;
   std::string ncm_ifname_;

@@ -8,8 +8,11 @@
 #include <sys/socket.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
+#include <chrono>
 #include <cstring>
+#include <fstream>
 
 namespace facet::output::usb {
 namespace {
@@ -137,6 +140,80 @@ Result<void> configure_interface(const std::string& ifname, const Ipv4& address,
   }
   ::close(s);
   return r;
+}
+
+bool LinkAnnouncer::step(double now_s, bool carrier, uint64_t rx_frames) {
+  if (!carrier) {
+    up_ = heard_ = false;
+    count_ = 0;
+    wait_s_ = o_.first_s;
+    return false;
+  }
+  if (!up_) {
+    up_ = true;
+    since_s_ = now_s;
+    rx0_ = rx_frames;
+    return false;
+  }
+  if (heard_ || rx_frames != rx0_) {
+    heard_ = true;
+    return false;
+  }
+  if (now_s - since_s_ < wait_s_) return false;
+  ++count_;
+  since_s_ = now_s;
+  wait_s_ = std::min(2 * wait_s_, o_.max_wait_s);
+  return true;
+}
+
+Result<void> cycle_interface(const std::string& ifname) {
+  if (ifname.empty() || ifname.size() >= IFNAMSIZ) return fail(EINVAL, "usb ncm: bad interface name '" + ifname + "'");
+  int s = ::socket(AF_INET, SOCK_DGRAM | SOCK_CLOEXEC, 0);
+  if (s < 0) return fail(errno, std::string("usb ncm: socket: ") + std::strerror(errno));
+  ifreq ifr{};
+  std::strncpy(ifr.ifr_name, ifname.c_str(), IFNAMSIZ - 1);
+  Result<void> r;
+  if (::ioctl(s, SIOCGIFFLAGS, &ifr) != 0 || (ifr.ifr_flags &= short(~IFF_UP), ::ioctl(s, SIOCSIFFLAGS, &ifr) != 0) ||
+      (ifr.ifr_flags |= IFF_UP, ::ioctl(s, SIOCSIFFLAGS, &ifr) != 0)) {
+    int e = errno;
+    r = fail(e, "usb ncm: cycle '" + ifname + "' down and up: " + std::strerror(e));
+  }
+  ::close(s);
+  return r;
+}
+
+LinkWatch::LinkWatch(std::string ifname, Report report, LinkAnnouncer::Options o)
+    : ifname_(std::move(ifname)), report_(std::move(report)), announcer_(o), thread_([this] { run(); }) {}
+
+LinkWatch::~LinkWatch() {
+  {
+    std::lock_guard lock(mu_);
+    stop_ = true;
+  }
+  cv_.notify_all();
+  thread_.join();
+}
+
+void LinkWatch::run() {
+  const std::string dir = "/sys/class/net/" + ifname_;
+  const auto t0 = std::chrono::steady_clock::now();
+  std::unique_lock lock(mu_);
+  while (!cv_.wait_for(lock, std::chrono::seconds(1), [this] { return stop_; })) {
+    int carrier = 0;
+    uint64_t rx = 0;
+    std::ifstream(dir + "/carrier") >> carrier;  // unreadable while down: no carrier
+    std::ifstream(dir + "/statistics/rx_packets") >> rx;
+    double now = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    if (!announcer_.step(now, carrier == 1, rx)) continue;
+    if (auto r = cycle_interface(ifname_); !r) {
+      if (report_) report_(true, r.error().message);
+      continue;
+    }
+    ++announcements_;
+    if (report_)
+      report_(false, "usb ncm: no frame from the PC on " + ifname_ + " since its link came up; link re-announced (" +
+                         std::to_string(announcer_.count()) + ")");
+  }
 }
 
 DhcpServer::~DhcpServer() { stop(); }

@@ -1,7 +1,9 @@
 // The NCM link's DHCP answers, from packets built here field by field (RFC 2131/2132).
 #include <gtest/gtest.h>
 
+#include <chrono>
 #include <map>
+#include <thread>
 
 #include "facet/output/usb/dhcp.h"
 
@@ -117,4 +119,59 @@ TEST(Dhcp, MalformedPacketsGetNoReply) {
   std::vector<uint8_t> none(good.begin(), good.begin() + 240);
   none.push_back(255);
   EXPECT_FALSE(dhcp_reply(none, {}));
+}
+
+// The NCM link's re-announcement schedule (dhcp.h LinkAnnouncer), fed one look a second.
+TEST(LinkAnnouncer, ReannouncesASilentLinkWithDoublingWaitsUpToTheLongest) {
+  LinkAnnouncer a({.first_s = 2.0, .max_wait_s = 16.0});
+  std::vector<int> at;
+  for (int t = 0; t <= 80; ++t)
+    if (a.step(t, true, 0)) at.push_back(t);
+  // Carrier seen at 0 s, silent since: after 2, 4, 8 s, then every 16 s.
+  EXPECT_EQ(at, (std::vector<int>{2, 6, 14, 30, 46, 62, 78}));
+  EXPECT_EQ(a.count(), 7);
+  EXPECT_FALSE(a.heard());
+}
+
+TEST(LinkAnnouncer, AFrameFromThePcStopsItUntilTheCarrierDrops) {
+  LinkAnnouncer a({.first_s = 3.0, .max_wait_s = 16.0});
+  EXPECT_FALSE(a.step(0, true, 7));  // frames counted before this link are not the PC's answer
+  EXPECT_FALSE(a.step(1, true, 7));
+  EXPECT_FALSE(a.step(2, true, 7));
+  EXPECT_TRUE(a.step(3, true, 7));
+  EXPECT_FALSE(a.step(4, true, 9));  // the PC answered
+  EXPECT_TRUE(a.heard());
+  for (int t = 5; t < 100; ++t) EXPECT_FALSE(a.step(t, true, 9)) << t;
+  // Unplugged and plugged again: a new link, a new schedule.
+  EXPECT_FALSE(a.step(100, false, 9));
+  EXPECT_FALSE(a.heard());
+  EXPECT_EQ(a.count(), 0);
+  EXPECT_FALSE(a.step(101, true, 9));
+  EXPECT_FALSE(a.step(103, true, 9));
+  EXPECT_TRUE(a.step(104, true, 9));
+}
+
+TEST(LinkAnnouncer, NoCarrierNeverAsks) {
+  LinkAnnouncer a;
+  for (int t = 0; t < 300; ++t) EXPECT_FALSE(a.step(t, false, 0)) << t;
+  EXPECT_EQ(a.count(), 0);
+}
+
+// The watch itself on an interface that does not exist: no carrier, so it never cycles anything,
+// and it stops promptly.
+TEST(LinkWatch, AMissingInterfaceIsNeverCycled) {
+  std::vector<std::string> lines;
+  {
+    LinkWatch w("facet-none0", [&](bool, const std::string& l) { lines.push_back(l); }, {.first_s = 0.0, .max_wait_s = 1.0});
+    std::this_thread::sleep_for(std::chrono::milliseconds(2500));
+    EXPECT_EQ(w.announcements(), 0u);
+  }
+  EXPECT_TRUE(lines.empty());
+}
+
+TEST(LinkWatch, CyclingAMissingInterfaceNamesIt) {
+  auto r = cycle_interface("facet-none0");
+  ASSERT_FALSE(r);
+  EXPECT_NE(r.error().message.find("facet-none0"), std::string::npos) << r.error().message;
+  EXPECT_FALSE(cycle_interface(""));
 }

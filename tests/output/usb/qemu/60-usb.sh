@@ -102,14 +102,15 @@ dhcp() {
     [ "$(basename "$(readlink "$n/device/driver" 2>/dev/null)")" = cdc_ncm ] && host_if=$(basename "$n")
   done
   [ -n "$host_if" ] || die "no cdc_ncm interface on the host side"
-  # The PC's link up in its own namespace first, until the device's connection notification has set
-  # the carrier (seen: the carrier still 0 after 40 s when the link was first opened in the
-  # namespace, in the full suite only); then moved, the carrier kept.
-  ip link set "$host_if" up
-  wait_for 20 grep -q 1 /sys/class/net/$host_if/carrier || echo "no carrier on $host_if before the move"
+  # The PC's link opened in the check's namespace. Linux 6.1's usbnet can drop the device's
+  # connection notification when it arrives while the link is being opened (output/usb dhcp.h
+  # LinkAnnouncer): the device re-announces its link while it hears nothing from the PC (at most
+  # 16 s apart). Seen in full suites under load before it did: carrier 0 for 40 s, no DHCP reply.
   ip netns add pc
   ip link set "$host_if" netns pc
   ip -n pc link set "$host_if" up
+  wait_for 30 ip netns exec pc grep -q 1 /sys/class/net/$host_if/carrier || echo "no carrier on $host_if after 30 s"
+  echo "device: link re-announced $(grep -c 're-announced' /tmp/fg.err) times"
   # On a failure, what each side looked like: the PC's link and carrier, the device's socket on :67.
   dhcp_state() {
     echo "pc: $(ip -n pc -br link show "$host_if" | tr -s ' ') carrier=$(ip netns exec pc cat /sys/class/net/$host_if/carrier 2>&1)"
