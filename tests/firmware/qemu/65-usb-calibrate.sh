@@ -129,11 +129,12 @@ PY
 # kControlResponseTimeoutNs: 3 s) and this check's margin over it (TCG under load).
 resp_deadline_s=3
 resp_margin_s=15
-# usbraw.py send-only | ask: a PC program on raw usbfs (USBDEVFS_CLAIMINTERFACE, USBDEVFS_BULK) to the
-# vendor interface's bulk pair, frames from docs/usb-control-protocol.md; no drain before its request.
-#   send-only  sends status (0x01, sequence 7) and exits without reading the response
-#   ask T      sends users-list (0x0F, sequence 8) with a T-second OUT timeout, then reads IN until
-#              a whole frame (T s): it must be the users-list response, not the status one
+# usbraw.py T: PC programs on raw usbfs (USBDEVFS_CLAIMINTERFACE, USBDEVFS_BULK) to the vendor
+# interface's bulk pair, frames from docs/usb-control-protocol.md, no drain before a request:
+#   first   sends status (0x01, sequence 7) and closes the device without reading (as a program
+#           that dies: usbfs releases the interface on close)
+#   second  opens it at once, sends users-list (0x0F, sequence 8) with a T-second OUT timeout, then
+#           reads IN until a whole frame (T s): it must be the users-list response, not the status one
 cat > /tmp/usbraw.py << 'PY'
 import ctypes, errno, fcntl, glob, os, struct, sys, time, zlib
 def bad(m):
@@ -155,8 +156,11 @@ for i in glob.glob(dev + "/" + os.path.basename(dev) + ":*"):
         else: ep_in = a
 if ifn is None or ep_out is None or ep_in is None: bad("no vendor interface with a bulk pair under %s" % dev)
 node = "/dev/bus/usb/%03d/%03d" % (int(open(dev + "/busnum").read()), int(open(dev + "/devnum").read()))
-fd = os.open(node, os.O_RDWR)
-fcntl.ioctl(fd, 0x8004550F, bytearray(struct.pack("I", ifn)), True)  # USBDEVFS_CLAIMINTERFACE
+fd = -1
+def claim():
+    global fd
+    fd = os.open(node, os.O_RDWR)
+    fcntl.ioctl(fd, 0x8004550F, bytearray(struct.pack("I", ifn)), True)  # USBDEVFS_CLAIMINTERFACE
 def bulk(ep, buf, n, timeout_s):  # USBDEVFS_BULK: bytes transferred
     return fcntl.ioctl(fd, 0xC0185502, bytearray(struct.pack("IIIxxxxQ", ep, n, int(timeout_s * 1000), ctypes.addressof(buf))), True)
 def send(op, seq, timeout_s):
@@ -165,14 +169,14 @@ def send(op, seq, timeout_s):
     n = bulk(ep_out, ctypes.create_string_buffer(b, len(b)), len(b), timeout_s)
     if n != len(b): bad("usbfs sent %d of %d bytes" % (n, len(b)))
     return len(b)
+claim()
+n = send(0x01, 7, 3)
+os.close(fd)
+t7 = time.monotonic()
+print("first: sent status (sequence 7, %d bytes) to interface %d, endpoint 0x%02x of %s; closed without reading" % (n, ifn, ep_out, node))
+claim()
 t0 = time.monotonic()
-if sys.argv[1] == "send-only":
-    n = send(0x01, 7, 3)
-    os.close(fd)
-    open("/tmp/unread.t", "w").write("%.3f" % time.monotonic())
-    print("sent status (sequence 7, %d bytes) to interface %d, endpoint 0x%02x of %s; exited without reading" % (n, ifn, ep_out, node))
-    sys.exit(0)
-limit = float(sys.argv[2])
+limit = float(sys.argv[1])
 try:
     send(0x0F, 8, limit)
 except OSError as e:
@@ -193,15 +197,13 @@ if got[:3] != b"fc\x01": bad("not a frame: %r" % got[:12])
 if (op, seq) != (0x8F, 8): bad("the first response read is op 0x%02x sequence %d, not users-list's (0x8f, 8): the unread one was delivered" % (op, seq))
 if zlib.crc32(got[:12 + plen]) != struct.unpack_from("<I", got, 12 + plen)[0]: bad("CRC mismatch")
 if status != 0 or b'"users"' not in got[12:12 + plen]: bad("users-list: status %d %r" % (status, got[12:12 + plen][:120]))
-t7 = float(open("/tmp/unread.t").read())
-print("users-list (sequence 8) sent %.2f s after the unread status, taken after %.2f s, its response (%d bytes, status 0) read %.2f s after the unread status; nothing else before it" % (t0 - t7, sent, len(got), time.monotonic() - t7))
+print("second: users-list (sequence 8) sent %.2f s after the unread status, taken after %.2f s, its response (%d bytes, status 0) read %.2f s after the unread status; nothing else before it" % (t0 - t7, sent, len(got), time.monotonic() - t7))
 PY
 
 unread() {
-  python3 /tmp/usbraw.py send-only || die "$(tail -n1 /tmp/py.err)"
-  # A second raw program, without facetctl's drain: the device must have dropped the unread
-  # response (within its deadline) and read this request.
-  python3 /tmp/usbraw.py ask $((resp_deadline_s + resp_margin_s)) || die "$(tail -n1 /tmp/py.err)"
+  # The second program has no drain: the device must have dropped the unread response (at its
+  # deadline) to read the second request.
+  python3 /tmp/usbraw.py $((resp_deadline_s + resp_margin_s)) || die "$(tail -n1 /tmp/py.err)"
   grep 'usb control: ' /tmp/cd.err | grep 'dropped' || true
   grep -q "usb control: the response to status (sequence 7, [0-9]* bytes) dropped: the host did not read it in $resp_deadline_s s" /tmp/cd.err ||
     die "facetd did not log the dropped response: $(grep 'usb control' /tmp/cd.err | tail -n 2 | tr '\n' ' ')"
