@@ -349,12 +349,12 @@ Result<std::unique_ptr<UsbPeripheral>> UsbPeripheral::start(const BoardProfile& 
         if (failed) FACET_LOG_WARN("%s", line.c_str());
         else FACET_LOG_INFO("%s", line.c_str());
       });
-    }
-    if (p->link_watch_ && u.dhcp) {
-      p->dhcp_ = std::make_unique<usb::DhcpServer>();
-      if (auto d = p->dhcp_->start(p->ncm_ifname_); !d) {
-        FACET_LOG_WARN("%s", d.error().message.c_str());
-        p->dhcp_.reset();
+      if (u.dhcp) {
+        p->dhcp_ = std::make_unique<usb::DhcpServer>();
+        if (auto d = p->dhcp_->start(p->ncm_ifname_); !d) {
+          FACET_LOG_WARN("%s", d.error().message.c_str());
+          p->dhcp_.reset();
+        }
       }
     }
   }

@@ -57,6 +57,23 @@ void opt(std::vector<uint8_t>& b, uint8_t code, std::initializer_list<uint8_t> v
 }
 void opt_ip(std::vector<uint8_t>& b, uint8_t code, const Ipv4& ip) { opt(b, code, {ip[0], ip[1], ip[2], ip[3]}); }
 
+// The interface ioctls' socket, after the name's check; the caller closes it.
+Result<int> interface_socket(const std::string& ifname) {
+  if (ifname.empty() || ifname.size() >= IFNAMSIZ) return fail(EINVAL, "usb ncm: bad interface name '" + ifname + "'");
+  int s = ::socket(AF_INET, SOCK_DGRAM | SOCK_CLOEXEC, 0);
+  if (s < 0) return fail(errno, std::string("usb ncm: socket: ") + std::strerror(errno));
+  return s;
+}
+
+// Sets or clears IFF_UP on `ifname` (SIOCGIFFLAGS, SIOCSIFFLAGS); false with errno on failure.
+bool set_interface_up(int s, const std::string& ifname, bool up) {
+  ifreq ifr{};
+  std::strncpy(ifr.ifr_name, ifname.c_str(), IFNAMSIZ - 1);
+  if (::ioctl(s, SIOCGIFFLAGS, &ifr) != 0) return false;
+  ifr.ifr_flags = up ? short(ifr.ifr_flags | IFF_UP) : short(ifr.ifr_flags & ~IFF_UP);
+  return ::ioctl(s, SIOCSIFFLAGS, &ifr) == 0;
+}
+
 }  // namespace
 
 std::optional<std::vector<uint8_t>> dhcp_reply(std::span<const uint8_t> q, const DhcpLease& lease) {
@@ -111,9 +128,9 @@ std::optional<std::vector<uint8_t>> dhcp_reply(std::span<const uint8_t> q, const
 }
 
 Result<void> configure_interface(const std::string& ifname, const Ipv4& address, int prefix_length) {
-  if (ifname.empty() || ifname.size() >= IFNAMSIZ) return fail(EINVAL, "usb ncm: bad interface name '" + ifname + "'");
-  int s = ::socket(AF_INET, SOCK_DGRAM | SOCK_CLOEXEC, 0);
-  if (s < 0) return fail(errno, std::string("usb ncm: socket: ") + std::strerror(errno));
+  auto sock = interface_socket(ifname);
+  if (!sock) return unexpected<Error>(sock.error());
+  const int s = *sock;
   auto set = [&](unsigned long req, const Ipv4& ip, const char* what) -> Result<void> {
     ifreq ifr{};
     std::strncpy(ifr.ifr_name, ifname.c_str(), IFNAMSIZ - 1);
@@ -130,13 +147,9 @@ Result<void> configure_interface(const std::string& ifname, const Ipv4& address,
   Ipv4 m{uint8_t(mask >> 24), uint8_t(mask >> 16), uint8_t(mask >> 8), uint8_t(mask)};
   Result<void> r = set(SIOCSIFADDR, address, "set address");
   if (r) r = set(SIOCSIFNETMASK, m, "set netmask");
-  if (r) {
-    ifreq ifr{};
-    std::strncpy(ifr.ifr_name, ifname.c_str(), IFNAMSIZ - 1);
-    if (::ioctl(s, SIOCGIFFLAGS, &ifr) != 0 || (ifr.ifr_flags |= IFF_UP, ::ioctl(s, SIOCSIFFLAGS, &ifr) != 0)) {
-      int e = errno;
-      r = fail(e, "usb ncm: bring '" + ifname + "' up: " + std::strerror(e));
-    }
+  if (r && !set_interface_up(s, ifname, true)) {
+    int e = errno;
+    r = fail(e, "usb ncm: bring '" + ifname + "' up: " + std::strerror(e));
   }
   ::close(s);
   return r;
@@ -167,14 +180,11 @@ bool LinkAnnouncer::step(double now_s, bool carrier, uint64_t rx_frames) {
 }
 
 Result<void> cycle_interface(const std::string& ifname) {
-  if (ifname.empty() || ifname.size() >= IFNAMSIZ) return fail(EINVAL, "usb ncm: bad interface name '" + ifname + "'");
-  int s = ::socket(AF_INET, SOCK_DGRAM | SOCK_CLOEXEC, 0);
-  if (s < 0) return fail(errno, std::string("usb ncm: socket: ") + std::strerror(errno));
-  ifreq ifr{};
-  std::strncpy(ifr.ifr_name, ifname.c_str(), IFNAMSIZ - 1);
+  auto sock = interface_socket(ifname);
+  if (!sock) return unexpected<Error>(sock.error());
+  const int s = *sock;
   Result<void> r;
-  if (::ioctl(s, SIOCGIFFLAGS, &ifr) != 0 || (ifr.ifr_flags &= short(~IFF_UP), ::ioctl(s, SIOCSIFFLAGS, &ifr) != 0) ||
-      (ifr.ifr_flags |= IFF_UP, ::ioctl(s, SIOCSIFFLAGS, &ifr) != 0)) {
+  if (!set_interface_up(s, ifname, false) || !set_interface_up(s, ifname, true)) {
     int e = errno;
     r = fail(e, "usb ncm: cycle '" + ifname + "' down and up: " + std::strerror(e));
   }
