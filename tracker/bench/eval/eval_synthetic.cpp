@@ -43,10 +43,12 @@ and a yaw sweep with the jaw half open. Each face is tracked from the searching 
   --face NAME         this face only (any pose)
   --render face|model face: the photo re-posed (default); model: the bare model mesh, procedural texture
   --segment S         frames per exercise (default 24)
-  --script default|robustness  robustness: occluders (hands, an object), a shadow, brightness steps and
+  --script default|robustness|calibration  robustness: occluders (hands, an object), a shadow, brightness steps and
                       fast head motion on a still face instead of the exercises (eval_robustness.h);
                       prints per-event lines (NME before / during on the visible points / after, frames
-                      until recovery, confidence) and the confidence AUC
+                      until recovery, confidence) and the confidence AUC; calibration: the per-user
+                      capture's 17 prompts (eval_user.h calibration_script; segments "capture:NAME"
+                      and "move"), for what the generic tracker reads at each prompt (--per-frame)
   --focal F           the camera of the fits and renders, px (default 1000, as facet-model fit)
   --known-focal       tell the Tracker that camera (TrackerOptions::camera): f is not estimated
   --still N           append N frames of rest (frontal, neutral: segment "still") to the script and
@@ -664,7 +666,8 @@ int run_synthetic(const Args& args, const SecondSourceFactory& second) {
   const std::string mode_name = args.get("render", "face");
   if (mode_name != "face" && mode_name != "model") return error("--render must be face or model", 2);
   const std::string script = args.get("script", "default");
-  if (script != "default" && script != "robustness") return error("--script must be default or robustness", 2);
+  if (script != "default" && script != "robustness" && script != "calibration")
+    return error("--script must be default, robustness or calibration, not '" + script + "'", 2);
   const RenderMode mode = mode_name == "face" ? RenderMode::kRealFace : RenderMode::kModel;
   std::optional<PerUserOptions> per_user;
   if (args.has("per-user")) per_user = per_user_options(args);  // before the fits: bad numbers fail now
@@ -685,7 +688,9 @@ int run_synthetic(const Args& args, const SecondSourceFactory& second) {
   so.roll_deg = args.number("roll", 10, 0, 80);
   if (so.segment_frames < 4) return error("--segment must be >= 4", 2);
   const bool with_gaze = args.has("gaze");
-  std::vector<SequenceStep> steps = with_gaze ? gaze_sequence(so) : default_sequence(so);
+  std::vector<SequenceStep> steps = script == "calibration" ? calibration_script()
+                                    : with_gaze              ? gaze_sequence(so)
+                                                             : default_sequence(so);
   const int still_frames = int(args.integer("still", 0, 0, 10000));
   append_still(steps, still_frames);
 
