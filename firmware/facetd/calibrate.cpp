@@ -145,7 +145,6 @@ int run_calibration(const CalibrateRequest& rq, const std::atomic<bool>& cancel)
   tracker::Landmarks2d last_points = tracker::Landmarks2d::Zero();
   bool have_last = false, source_ended = false;
   int width = 0, height = 0, total_frames = 0, prompts_done = 0;
-  const int jaw = tracker::arkit_index("jawOpen");
   for (size_t pi = 0; pi < prompts.size() && !source_ended && rq.unguided_frames == 0; ++pi) {
     const trn::CalibrationPrompt& p = prompts[pi];
     const int hold = p.is_expression() ? rq.expression_hold : rq.pose_hold;
@@ -211,7 +210,7 @@ int run_calibration(const CalibrateRequest& rq, const std::atomic<bool>& cancel)
           continue;
         }
       }
-      if (p.name == "mouth_stretch" && r->blendshapes[size_t(jaw)] < 0.25f) {
+      if (!trn::shows_expression(p, r->blendshapes)) {
         ++t.no_expression;
         continue;
       }

@@ -4,6 +4,8 @@
 #include <gtest/gtest.h>
 
 #include <Eigen/Geometry>
+#include <algorithm>
+#include <array>
 #include <cmath>
 #include <map>
 #include <opencv2/imgproc.hpp>
@@ -64,6 +66,38 @@ TEST(UserCalibration, ScriptHasThePromptsAndMovesBetweenThem) {
     EXPECT_LT(std::fabs(s[i].yaw - s[i - 1].yaw), 13) << i;
     EXPECT_LT((s[i].expression - s[i - 1].expression).cwiseAbs().maxCoeff(), 0.31) << i;
   }
+}
+
+// Each expression prompt's frame is accepted only when the generic tracker's outputs show that
+// expression: the neutral face passes the pose prompts only, each expression its own prompt only
+// (at the level its renders read, 0.3-0.5), and a blink of both eyes is not a wink.
+TEST(UserCalibration, EachExpressionPromptChecksTheTrackersOutputs) {
+  const std::vector<train::CalibrationPrompt> prompts = train::calibration_prompts();
+  auto face = [](std::initializer_list<std::pair<const char*, float>> w) {
+    std::array<float, kNumBlendshapes> a{};
+    for (const auto& [n, v] : w) a[size_t(arkit_index(n))] = v;
+    return a;
+  };
+  const std::map<std::string, std::array<float, kNumBlendshapes>> shown = {
+      {"mouth_stretch", face({{"jawOpen", 0.3f}})},
+      {"smile", face({{"mouthSmileLeft", 0.3f}, {"mouthSmileRight", 0.25f}})},
+      {"brow_raise", face({{"browOuterUpLeft", 0.3f}, {"browOuterUpRight", 0.2f}})},
+      {"wink_left", face({{"eyeBlinkLeft", 0.5f}, {"eyeBlinkRight", 0.1f}})}};
+  const auto neutral = face({{"jawOpen", 0.1f}, {"mouthSmileLeft", 0.1f}, {"eyeBlinkLeft", 0.1f}});
+  int expression_prompts = 0;
+  for (const train::CalibrationPrompt& p : prompts) {
+    EXPECT_EQ(train::shows_expression(p, neutral), !p.is_expression()) << p.name;
+    for (const auto& [name, a] : shown) EXPECT_EQ(train::shows_expression(p, a), !p.is_expression() || name == p.name) << p.name << " shown " << name;
+    expression_prompts += p.is_expression();
+  }
+  EXPECT_EQ(expression_prompts, int(shown.size()));
+  const auto wink = std::find_if(prompts.begin(), prompts.end(), [](const auto& p) { return p.name == "wink_left"; });
+  ASSERT_NE(wink, prompts.end());
+  EXPECT_FALSE(train::shows_expression(*wink, face({{"eyeBlinkLeft", 1.0f}, {"eyeBlinkRight", 0.95f}})));
+  const auto brow = std::find_if(prompts.begin(), prompts.end(), [](const auto& p) { return p.name == "brow_raise"; });
+  ASSERT_NE(brow, prompts.end());
+  EXPECT_TRUE(train::shows_expression(*brow, face({{"browInnerUp", 0.25f}})));
+  EXPECT_FALSE(train::shows_expression(*brow, face({{"browOuterUpLeft", 0.3f}})));  // one brow, mean 0.15
 }
 
 // Captured frames of one person with exact landmarks: the model's, with identity u* at the

@@ -41,6 +41,16 @@ std::vector<CalibrationPrompt> calibration_prompts() {
   return p;
 }
 
+bool shows_expression(const CalibrationPrompt& prompt, std::span<const float> arkit) {
+  auto w = [&](const char* name) { return double(arkit[size_t(arkit_index(name))]); };
+  if (prompt.name == "mouth_stretch") return w("jawOpen") >= 0.25;
+  if (prompt.name == "smile") return 0.5 * (w("mouthSmileLeft") + w("mouthSmileRight")) >= 0.25;
+  if (prompt.name == "brow_raise")
+    return std::max(w("browInnerUp"), 0.5 * (w("browOuterUpLeft") + w("browOuterUpRight"))) >= 0.2;
+  if (prompt.name == "wink_left") return w("eyeBlinkLeft") >= 0.25 && w("eyeBlinkLeft") - w("eyeBlinkRight") >= 0.125;
+  return true;
+}
+
 Landmarks2d capture_landmarks(const Cascade& detect, const cv::Mat& bgr, const Landmarks2d& tracked, int inits,
                               double tracked_weight, bool from_points) {
   cv::Mat grey;

@@ -51,6 +51,16 @@ struct CalibrationPrompt {
 // (mouthSmile 0.9), brow_raise (browInnerUp, browOuterUp 0.9), wink_left (eyeBlink_L 1).
 std::vector<CalibrationPrompt> calibration_prompts();
 
+// Whether the generic Tracker's ARKit outputs (`arkit`: kNumBlendshapes weights, 0..1, in the
+// ARKit order of track_result.h) show what `prompt` asked for; a pose prompt asks for nothing
+// (true). mouth_stretch: jawOpen >= 0.25; smile: the mean of mouthSmileLeft/Right >= 0.25;
+// brow_raise: browInnerUp, or the mean of browOuterUpLeft/Right, >= 0.2; wink_left: eyeBlinkLeft
+// >= 0.25 and at least 0.125 above eyeBlinkRight (a blink of both eyes is not a wink). The levels
+// are where the generic tracker's readings of the prompts' renders separate from the neutral
+// prompts' (docs/per-user.md, "The expression prompts' check"): each accepts 85-100 % of its own
+// frames and 1.6-5.5 % of the neutral ones.
+bool shows_expression(const CalibrationPrompt& prompt, std::span<const float> arkit);
+
 // One accepted calibration frame: the image (BGR 8-bit) and the generic Tracker's 68 points on it.
 struct CapturedFrame {
   std::string prompt;  // what the user was asked to do ("yaw+30", "smile", ...)
