@@ -254,6 +254,14 @@ uint64_t HeadTracker::set_reports() const {
   std::lock_guard lock(mu_);
   return set_reports_;
 }
+void HeadTracker::report_dropped() {
+  std::lock_guard lock(mu_);
+  ++dropped_;
+}
+uint64_t HeadTracker::dropped() const {
+  std::lock_guard lock(mu_);
+  return dropped_;
+}
 
 // ─── Ep0Handler ───
 

@@ -171,6 +171,7 @@ void FfsFunction::head_tracker_main() {
         ++reports_;
       } else if (o.end == EndpointWriter::End::kTimedOut) {
         ++ht_dropped_;
+        ht_->report_dropped();  // the sink's `dropped` (facetctl stats)
       } else if (o.end == EndpointWriter::End::kFailed) {
         ++io_errors_;  // ESHUTDOWN: disabled meanwhile; the loop waits for ENABLE again
       }

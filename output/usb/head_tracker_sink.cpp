@@ -21,6 +21,7 @@ class HeadTrackerSink final : public Sink {
   SinkCounters counters() const override {
     SinkCounters c;
     c.published = published_;
+    c.dropped = target_.dropped();  // reports the host did not poll in time (HeadTracker::report_dropped)
     return c;
   }
   void recenter() override { pose_.request_recenter(); }

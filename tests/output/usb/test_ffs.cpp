@@ -8,6 +8,7 @@
 
 #include "facet/output/hid.h"
 #include "facet/output/usb/ffs.h"
+#include "facet/output/usb/head_tracker_sink.h"
 
 using namespace facet;
 using namespace facet::output;
@@ -326,6 +327,19 @@ TEST(HeadTrackerSchedule, ReportsOnlyWhileReportingAndPoweredAtThePeriod) {
   // Nothing new offered: nothing sent, even when due.
   EXPECT_FALSE(ht.next_report(t0 + 3'000'000'000, out, wait));
   EXPECT_EQ(ht.sent(), 11u);
+}
+
+TEST(HeadTrackerSchedule, ADroppedReportCountsAsTheSinksDropped) {
+  // FfsFunction calls report_dropped() when a write was not polled within its bound; facetctl
+  // stats shows it as the usb_head_tracker sink's `dropped`.
+  HeadTracker ht(test_id());
+  auto sink = make_head_tracker_sink(ht);
+  EXPECT_EQ(sink->counters().dropped, 0u);
+  ht.report_dropped();
+  ht.report_dropped();
+  EXPECT_EQ(ht.dropped(), 2u);
+  EXPECT_EQ(sink->counters().dropped, 2u);
+  EXPECT_EQ(sink->counters().published, 0u);
 }
 
 TEST(HeadTrackerSchedule, UniqueIdIsAStableVersion8Uuid) {

@@ -103,9 +103,14 @@ class HeadTracker {
   // `now_ns`; otherwise false and `wait_ns` is how long until one could be (or a poll period).
   bool next_report(int64_t now_ns, hid::HeadTrackerInput& out, int64_t& wait_ns);
 
+  // Writer thread: the report next_report() gave was dropped, the host not polling for it in time
+  // (FfsFunction, kHeadTrackerReportTimeoutNs).
+  void report_dropped();
+
   hid::HeadTrackerState state() const;
   uint64_t sent() const;
   uint64_t set_reports() const;  // SET_REPORT(feature 3) accepted
+  uint64_t dropped() const;      // report_dropped() calls: the head tracker's sink counts them dropped
 
  private:
   hid::UniqueId id_;
@@ -115,7 +120,7 @@ class HeadTracker {
   bool fresh_ = false;
   int64_t last_sent_ns_ = 0;
   bool sent_any_ = false;
-  uint64_t sent_ = 0, set_reports_ = 0;
+  uint64_t sent_ = 0, set_reports_ = 0, dropped_ = 0;
   uint8_t idle_ = 0;
 };
 
