@@ -5,7 +5,8 @@
 # FunctionFS head tracker + control, NCM); the same guest's host side (usbhid, hidraw, cdc_ncm,
 # libusb through facetctl) stands for the PC. Needs the sample clip in the run folder (facetd part).
 # Run on Debian's 6.1.0-59 kernel with dummy_hcd: all 15 checks passed (facetd-ncm-vmc-osf twice; the
-# others in earlier runs; facetd-apply/-usb-down did not finish under load 17–25 in the last run).
+# others in earlier runs; facetd-apply/-usb-down did not finish under load 17–25 in the last run);
+# all 16 with facetd-head-tracker-unpolled (session 20, --only usb, VM 102–129 s at load 3–7).
 # facet-vm-timeout: 1200
 # (202 s measured on a quiet machine; at a load average of 7 on 2 cores the VM passed 300 s mid-run,
 # at 10–12 it passed 480 s, after 40-hid in the same VM at 17–25 it passed 900 s: the limit only
@@ -13,11 +14,22 @@
 # Runs after board/qemu/checks/40-hid.sh in the same VM (one boot for both):
 # facet-vm-group: usb
 . "$(dirname "$0")/lib.sh"
-plan usb-bind usb-enumerate usb-hid-descriptors usb-head-tracker usb-control usb-dhcp usb-teardown facetd-usb-up facetd-ncm-vmc-osf facetd-stream facetd-head-tracker-reports facetd-control facetd-replug facetd-apply facetd-usb-down
+plan usb-bind usb-enumerate usb-hid-descriptors usb-head-tracker usb-control usb-dhcp usb-teardown facetd-usb-up facetd-ncm-vmc-osf facetd-stream facetd-head-tracker-reports facetd-head-tracker-unpolled facetd-control facetd-replug facetd-apply facetd-usb-down
 for m in dummy_hcd libcomposite usb_f_hid usb_f_ncm usb_f_fs usbhid hid-generic cdc_ncm; do
   modprobe $m || die "modprobe $m failed"
 done
 G=/sys/kernel/config/usb_gadget/facet
+
+# The head tracker's hidraw node: facet's HID_ID and a report descriptor that begins 05 20 09 e1
+# (sensor page, its head-tracker collection); prints nothing when there is none.
+head_tracker_hidraw() {
+  local u
+  for u in /sys/class/hidraw/*/device/uevent; do
+    grep -q 'HID_ID=0003:00001209:00000001' "$u" || continue
+    [ "$(head -c 4 "$(dirname "$u")/report_descriptor" | od -An -tx1 | tr -d ' \n')" = 052009e1 ] || continue
+    echo "/dev/$(echo "$u" | cut -d/ -f5)"
+  done
+}
 
 bind() {
   "$bin/facet-gadget" up --board qemu --board-dir "$FACET_ROOT/board" > /tmp/fg.out 2> /tmp/fg.err &
@@ -53,19 +65,16 @@ hid_descriptors() {
 }
 
 head_tracker() {
-  python3 - << 'PY' || die "$(tail -n1 /tmp/py.err)"
-import fcntl, glob, os, sys
+  local node
+  node=$(head_tracker_hidraw)
+  [ -n "$node" ] || die "no hidraw with the head tracker's descriptor (05 20 09 e1)"
+  python3 - "$node" << 'PY' || die "$(tail -n1 /tmp/py.err)"
+import fcntl, os, sys
 def bad(m):
     open("/tmp/py.err", "w").write(m + "\n"); print(m); sys.exit(1)
 def ioc(dir_, nr, size):  # _IOC(dir, 'H', nr, size)
     return (dir_ << 30) | (size << 16) | (ord('H') << 8) | nr
-node = None
-for u in glob.glob("/sys/class/hidraw/*/device/uevent"):
-    if "HID_ID=0003:00001209:00000001" not in open(u).read(): continue
-    desc = open(os.path.join(os.path.dirname(u), "report_descriptor"), "rb").read()
-    if desc[:4] == bytes([0x05, 0x20, 0x09, 0xe1]):
-        node = "/dev/" + u.split("/")[4]
-if not node: bad("no hidraw with the head tracker's descriptor (05 20 09 e1)")
+node = sys.argv[1]
 fd = os.open(node, os.O_RDWR)
 buf = bytearray(40); buf[0] = 4
 n = fcntl.ioctl(fd, ioc(3, 0x07, 40), buf, True)  # HIDIOCGFEATURE(40)
@@ -309,17 +318,15 @@ facetd_stream() {
 }
 
 facetd_head_tracker_reports() {
-  python3 - << 'PY' || die "$(tail -n1 /tmp/py.err)"
-import fcntl, glob, os, select, sys, time
+  local node
+  node=$(head_tracker_hidraw)
+  [ -n "$node" ] || die "no head-tracker hidraw"
+  python3 - "$node" << 'PY' || die "$(tail -n1 /tmp/py.err)"
+import fcntl, os, select, sys, time
 def bad(m):
     open("/tmp/py.err", "w").write(m + "\n"); print(m); sys.exit(1)
 def ioc(d, nr, size): return (d << 30) | (size << 16) | (ord('H') << 8) | nr
-node = None
-for u in glob.glob("/sys/class/hidraw/*/device/uevent"):
-    if "HID_ID=0003:00001209:00000001" not in open(u).read(): continue
-    if open(os.path.join(os.path.dirname(u), "report_descriptor"), "rb").read()[:4] == bytes([5, 0x20, 9, 0xe1]):
-        node = "/dev/" + u.split("/")[4]
-if not node: bad("no head-tracker hidraw")
+node = sys.argv[1]
 fd = os.open(node, os.O_RDWR | os.O_NONBLOCK)
 def read_for(seconds):
     got, end = [], time.monotonic() + seconds
@@ -341,6 +348,88 @@ time.sleep(0.5); read_for(0.5)
 after = read_for(3)
 print("after off:", len(after), "reports")
 if after: bad("%d input reports after turning reporting off" % len(after))
+PY
+}
+
+facetd_head_tracker_unpolled() {
+  # Linux's usbhid polls the head tracker's interrupt IN endpoint only while its hidraw is open
+  # (usbhid_open submits the interrupt URB, usbhid_close kills it; no HID_QUIRK_ALWAYS_POLL for
+  # 1209:0001): seen with usbmon in this VM, no URB submitted for 14 s with the hidraw closed. With
+  # reporting on and the hidraw closed, facetd's head-tracker thread writes a report nobody takes:
+  # the write must end at kHeadTrackerReportTimeoutNs (3 s, ffs_function.h) and the report count
+  # as dropped (facetctl stats: the usb_head_tracker sink's `dropped`; at most one per 3 s), while
+  # the control channel keeps answering. A recenter while closed marks the reports made after it
+  # (the reset counter, byte 13); once the sink has published twice since, the hidraw is opened
+  # again: the first report must come within 1 s and every report read must be current. The one
+  # written before the open (up to 3 s old) is the host's first, taken within 1 ms of the URB, and
+  # usbhid_open discards what arrives in its first 50 ms (HID_RESUME_RUNNING; usbmon saw it), so no
+  # reader on Linux gets it.
+  local node
+  node=$(head_tracker_hidraw)
+  [ -n "$node" ] || die "no head-tracker hidraw"
+  python3 - "$node" "$bin/facetctl" << 'PY' || die "$(tail -n1 /tmp/py.err)"
+import fcntl, json, os, select, subprocess, sys, time
+def bad(m):
+    open("/tmp/py.err", "w").write(m + "\n"); print(m); sys.exit(1)
+def ioc(d, nr, size): return (d << 30) | (size << 16) | (ord('H') << 8) | nr
+def ctl(*args):
+    t = time.monotonic()
+    p = subprocess.run([sys.argv[2], *args], capture_output=True, text=True, timeout=120)
+    dt = time.monotonic() - t
+    if p.returncode != 0: bad("facetctl %s: exit %d after %.1f s: %s" % (args[0], p.returncode, dt, (p.stderr or p.stdout).strip()[-200:]))
+    return p.stdout, dt
+def ht_sink():
+    out, dt = ctl("stats")
+    j = json.loads(out[:out.rindex("facetctl=ok")])
+    s = [s for s in j["sinks"] if s["name"] == "usb_head_tracker"]
+    if not s: bad("stats lists no usb_head_tracker sink: %s" % [x["name"] for x in j["sinks"]])
+    return s[0], dt
+node = sys.argv[1]
+def read_for(fd, seconds, until=None):
+    got, end = [], time.monotonic() + seconds
+    while time.monotonic() < end:
+        if select.select([fd], [], [], 0.05)[0]:
+            try: got.append((time.monotonic(), os.read(fd, 64)))
+            except BlockingIOError: pass
+            if until and until(got): break
+    return got
+fd = os.open(node, os.O_RDWR | os.O_NONBLOCK)
+fcntl.ioctl(fd, ioc(3, 0x06, 2), bytearray([3, 0x03 | (63 << 2)]), True)  # reporting and power on, 100 ms
+on = read_for(fd, 8, lambda g: len(g) >= 5)
+if not on: bad("no input report 3 with the hidraw open and reporting on (is the face tracked?)")
+count0 = on[-1][1][13]
+before, _ = ht_sink()
+print("open: %d reports, reset counter %d; usb_head_tracker published %d dropped %d" % (len(on), count0, before["published"], before["dropped"]))
+os.close(fd)  # nobody has it open now: nobody polls (reporting stays on in the device)
+t_close = time.monotonic()
+answers = []
+while time.monotonic() - t_close < 9:
+    _, dt = ctl("status"); answers.append(dt)
+    time.sleep(1)
+after, _ = ht_sink()
+closed_s = time.monotonic() - t_close
+dropped = after["dropped"] - before["dropped"]
+print("closed %.1f s: usb_head_tracker dropped %d -> %d (+%d), published %d; %d status answers (slowest %.2f s)" %
+      (closed_s, before["dropped"], after["dropped"], dropped, after["published"], len(answers), max(answers)))
+if dropped < 1: bad("no head-tracker report dropped in %.1f s with nobody polling (dropped %d -> %d): the write is not bounded" % (closed_s, before["dropped"], after["dropped"]))
+if dropped > closed_s / 3 + 1: bad("%d reports dropped in %.1f s: more than one per 3 s bound" % (dropped, closed_s))
+ctl("recenter")  # reports made from the next tracked frame on carry reset counter count0 + 1
+t_rc = time.monotonic()
+p_rc = ht_sink()[0]["published"]
+while ht_sink()[0]["published"] < p_rc + 2:  # the sink applies it at its next tracked result
+    if time.monotonic() - t_rc > 60: bad("the head tracker's sink published nothing in 60 s after the recenter")
+    time.sleep(0.2)
+fd = os.open(node, os.O_RDWR | os.O_NONBLOCK)
+t_open = time.monotonic()
+got = read_for(fd, 8, lambda g: len(g) >= 10)
+os.close(fd)
+if not got: bad("no report within 8 s of opening the hidraw again")
+first = got[0][0] - t_open
+print("opened again %.1f s after the recenter: %d reports; the first %.3f s after open; reset counters %s" %
+      (t_open - t_rc, len(got), first, [r[13] for _, r in got]))
+if first > 1: bad("the first report came %.2f s after opening the hidraw (bound 1 s)" % first)
+new = (count0 + 1) & 0xFF
+if any(r[13] != new for _, r in got): bad("reports not current: reset counters %s, the recenter's is %d" % ([r[13] for _, r in got], new))
 PY
 }
 
@@ -390,6 +479,7 @@ check facetd-usb-up facetd_up
 check facetd-ncm-vmc-osf facetd_ncm_vmc_osf
 check facetd-stream facetd_stream
 check facetd-head-tracker-reports facetd_head_tracker_reports
+check facetd-head-tracker-unpolled facetd_head_tracker_unpolled
 check facetd-control facetd_control
 check facetd-replug facetd_replug
 check facetd-apply facetd_apply
