@@ -6,7 +6,7 @@
 # libusb through facetctl) stands for the PC. Needs the sample clip in the run folder (facetd part).
 # Run on Debian's 6.1.0-59 kernel with dummy_hcd: all 15 checks passed (facetd-ncm-vmc-osf twice; the
 # others in earlier runs; facetd-apply/-usb-down did not finish under load 17–25 in the last run);
-# all 16 with facetd-head-tracker-unpolled (session 20, --only usb, VM 102–129 s at load 3–7).
+# all 16 with facetd-head-tracker-unpolled (session 20, --only usb, VM 89–129 s at load 3–7).
 # facet-vm-timeout: 1200
 # (202 s measured on a quiet machine; at a load average of 7 on 2 cores the VM passed 300 s mid-run,
 # at 10–12 it passed 480 s, after 40-hid in the same VM at 17–25 it passed 900 s: the limit only
