@@ -7,8 +7,8 @@
 // when the face is tracked, the head pose is within the tolerance of the prompt's (per axis), the face is not
 // blurred (its mean |Laplacian| at least blur_ratio × the median of the last 31 tracked frames')
 // and, for an expression prompt, the tracker's outputs show it (train::shows_expression). A prompt
-// not completed within prompt_frames frames is skipped. Then the user fit (train::fit_user), the training set and the user cascade, trained
-// here; the check: every 5th captured frame is held out of training, and the user cascade's NME
+// not completed within prompt_frames frames is skipped. Then the user fit (train::fit_user), the
+// training set and the user cascade, trained here; the check: every 5th captured frame is held out of training, and the user cascade's NME
 // on them (from the previous frame's points, against their fit-refined labels) must not exceed the
 // generic tracking cascade's, nor the fit residual max_fit_residual. Only then is NAME.user
 // written (atomically); a cancel (the flag, set by SIGINT/SIGTERM) or a failed step writes nothing

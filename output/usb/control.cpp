@@ -239,10 +239,10 @@ std::vector<uint8_t> ControlServer::handle(const Frame& req) {
         int unguided = 0;
         if (arg.contains("unguided")) {
           const auto& u = arg["unguided"];
-          // A JSON integer only (not 12.5, "12", true); bounds checked on the 64-bit value.
+          // A JSON integer only (not 12.5, "12", true). An unsigned one beyond INT64_MAX reads back
+          // negative, so the one range check refuses every value out of bounds.
           const int64_t v = u.is_number_integer() ? u.get<int64_t>() : -1;
-          if (!u.is_number_integer() || (u.is_number_unsigned() && u.get<uint64_t>() > uint64_t(kMaxUnguidedFrames)) || v < 0 ||
-              v > kMaxUnguidedFrames)
+          if (v < 0 || v > kMaxUnguidedFrames)
             return error_frame(req.op, req.seq, EINVAL,
                                name + ": unguided: must be a whole number of frames from 0 to " +
                                    std::to_string(kMaxUnguidedFrames) + " (0: the prompts), not " + u.dump());

@@ -108,7 +108,7 @@ FfsFunction::Counters FfsFunction::counters() const {
   c.io_errors = io_errors_;
   c.responses_dropped = dropped_;
   c.in_halts = in_halts_;
-  c.head_tracker_dropped = ht_dropped_;
+  c.head_tracker_dropped = ht_ ? ht_->dropped() : 0;
   return c;
 }
 
@@ -144,9 +144,8 @@ void FfsFunction::ep0_main() {
 }
 
 void FfsFunction::head_tracker_main() {
-  unblock_wake_signal();  // stop()'s SIGUSR2 (the process may block it elsewhere)
   ExitFlag exit{ht_exited_};
-  EndpointWriter writer;  // its timer signals this thread
+  EndpointWriter writer;  // its timer signals this thread; unblocks stop()'s SIGUSR2 here (endpoint_write.h)
   int fd = -1;
   while (!stop_) {
     if (!wait_enabled()) break;
@@ -170,8 +169,7 @@ void FfsFunction::head_tracker_main() {
       if (o.end == EndpointWriter::End::kWritten) {
         ++reports_;
       } else if (o.end == EndpointWriter::End::kTimedOut) {
-        ++ht_dropped_;
-        ht_->report_dropped();  // the sink's `dropped` (facetctl stats)
+        ht_->report_dropped();  // Counters::head_tracker_dropped and the sink's `dropped` (facetctl stats)
       } else if (o.end == EndpointWriter::End::kFailed) {
         ++io_errors_;  // ESHUTDOWN: disabled meanwhile; the loop waits for ENABLE again
       }

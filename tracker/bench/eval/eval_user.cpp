@@ -15,6 +15,7 @@
 #include "eval/evaluation_tracker.h"
 #include "eval/label_error.h"
 #include "eval/rest_jitter.h"
+#include "facet/tracker/dde_shape.h"
 #include "facet/tracker/face_detector.h"
 #include "facet/tracker/tracker_tuning.h"
 #include "facet/tracker/user_tracker.h"
@@ -72,11 +73,6 @@ struct ModeFigures {
     return response(t, y).gain;
   }
 };
-
-// A frame's points against its truth: NME in % of the truth's outer-eye distance.
-double frame_nme(const Landmarks2d& points, const Landmarks2d& truth) {
-  return 100 * (points - truth).colwise().norm().mean() / (truth.col(36) - truth.col(45)).norm();
-}
 
 const char* kExercises[] = {"jawOpen", "eyeBlink", "mouthSmile", "browInnerUp", "mouthPucker", "eyeBlink_L"};
 
@@ -329,7 +325,7 @@ int run_per_user(const PerUserOptions& options, const Args& args, const std::vec
         captured_tracked.push_back(tracked);
       }
     double looked_nme = 0;
-    for (size_t i = 0; i < captured.size(); ++i) looked_nme += frame_nme(captured[i].landmarks, captured_truth[i]) / double(captured.size());
+    for (size_t i = 0; i < captured.size(); ++i) looked_nme += nme_percent(captured_truth[i], captured[i].landmarks) / double(captured.size());
     if (!write_dir.empty()) {
       std::printf("per_user_calibration_frames face=%s dir=%s frames=%zu captured_by_generic=%zu\n", name.c_str(),
                   write_dir.c_str(), cal.size(), captured.size());
@@ -372,7 +368,7 @@ int run_per_user(const PerUserOptions& options, const Args& args, const std::vec
       for (double w : {0.0, 0.25, 0.5, 0.75, 1.0}) {
         double e = 0;
         for (size_t i = 0; i < captured.size(); ++i)
-          e += frame_nme((1 - w) * looked[i] + w * second_points[i], captured_truth[i]) / double(captured.size());
+          e += nme_percent(captured_truth[i], (1 - w) * looked[i] + w * second_points[i]) / double(captured.size());
         std::printf(" %.2f:%.2f%%", w, e);
       }
       std::printf("\n");
@@ -434,7 +430,7 @@ int run_per_user(const PerUserOptions& options, const Args& args, const std::vec
             FitRecord rec = user->frames[i];
             rec.shape.displacement *= kd;
             const Landmarks2d l = profiler.view_landmarks(rec, {});
-            e += frame_nme(l, captured_truth[i]) / double(captured.size());
+            e += nme_percent(captured_truth[i], l) / double(captured.size());
           }
           char b[48];
           std::snprintf(b, sizeof b, " %.2f:%.2f%%", kd, e);

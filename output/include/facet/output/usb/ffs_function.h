@@ -69,7 +69,7 @@ class FfsFunction {
     uint64_t ep0_events = 0, stalls = 0, head_tracker_reports = 0, control_requests = 0, io_errors = 0;
     uint64_t responses_dropped = 0;  // control responses the host did not read in time
     uint64_t in_halts = 0;           // times the control IN endpoint was halted after such a drop
-    uint64_t head_tracker_dropped = 0;  // head-tracker reports the host did not poll in time
+    uint64_t head_tracker_dropped = 0;  // head-tracker reports the host did not poll in time (HeadTracker::dropped)
   };
   // One line per event worth a log line (a dropped response); called on the control thread.
   using EventLog = std::function<void(const std::string&)>;
@@ -114,7 +114,7 @@ class FfsFunction {
   bool enabled_ = false;
   std::thread ep0_thread_, ht_thread_, ctl_thread_;
   std::atomic<uint64_t> ep0_events_{0}, stalls_{0}, reports_{0}, requests_{0}, io_errors_{0}, dropped_{0};
-  std::atomic<uint64_t> in_halts_{0}, ht_dropped_{0};
+  std::atomic<uint64_t> in_halts_{0};
   EventLog on_event_;
 };
 
